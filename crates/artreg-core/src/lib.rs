@@ -1,0 +1,17 @@
+//! artreg-core: the numerical heart of artreg, in pure Rust (no Python).
+//!
+//! * [`lie`], [`so3`], [`se3`]: Lie groups with right plus/minus, Jacobians and adjoints.
+//!
+//! Conventions (one set, everywhere): metres and radians; a pose is `world_T_object`;
+//! tangent vectors are `(v, w)`, translation first; perturbations are on the right,
+//! `X (+) xi = X Exp(xi)` and `Y (-) X = Log(X^-1 Y)`.
+
+pub mod error;
+pub mod lie;
+pub mod se3;
+pub mod so3;
+
+pub use error::{Error, Result};
+pub use lie::LieGroup;
+pub use se3::SE3;
+pub use so3::SO3;
