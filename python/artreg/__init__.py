@@ -1,0 +1,12 @@
+"""artreg: visuo-tactile pose tracking and manipulation of unseen (articulated) objects.
+
+The numerical core (SE(3), the manifold UKF, correspondence search) is Rust, exposed as
+``artreg._core``; this package adds the Python-facing API and, behind optional extras,
+perception (``artreg[perception]``), simulation (``artreg[sim]``) and benchmarks
+(``artreg[bench]``).
+"""
+
+from artreg import se3
+from artreg._core import __version__
+
+__all__ = ["__version__", "se3"]
