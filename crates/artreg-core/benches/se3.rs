@@ -13,7 +13,14 @@ fn tangents(n: usize) -> Vec<Vector6<f64>> {
         .map(|i| {
             let t = i as f64 * 0.618_033_988_749_895;
             let a = t.fract();
-            Vector6::new(a - 0.5, (3.0 * a).fract() - 0.5, 0.3, 2.9 * a * (t * 1.3).cos(), 2.9 * a * (t * 1.3).sin() * 0.5, 0.2)
+            Vector6::new(
+                a - 0.5,
+                (3.0 * a).fract() - 0.5,
+                0.3,
+                2.9 * a * (t * 1.3).cos(),
+                2.9 * a * (t * 1.3).sin() * 0.5,
+                0.2,
+            )
         })
         .collect()
 }
@@ -28,13 +35,26 @@ fn bench_se3(c: &mut Criterion) {
         let mut out = vec![[0.0; 3]; n];
         g.throughput(Throughput::Elements(n as u64));
         g.bench_with_input(BenchmarkId::new("exp", n), &xis, |b, xis| {
-            b.iter(|| xis.iter().map(|xi| SE3::exp(black_box(xi))).fold(0.0, |s, x| s + x.translation().x))
+            b.iter(|| {
+                xis.iter()
+                    .map(|xi| SE3::exp(black_box(xi)))
+                    .fold(0.0, |s, x| s + x.translation().x)
+            })
         });
         g.bench_with_input(BenchmarkId::new("log", n), &xs, |b, xs| {
-            b.iter(|| xs.iter().map(|x| black_box(x).log()).fold(0.0, |s, v| s + v[0]))
+            b.iter(|| {
+                xs.iter()
+                    .map(|x| black_box(x).log())
+                    .fold(0.0, |s, v| s + v[0])
+            })
         });
         g.bench_with_input(BenchmarkId::new("compose", n), &xs, |b, xs| {
-            b.iter(|| xs.iter().zip(&ys).map(|(x, y)| black_box(x).compose(y)).fold(0.0, |s, x| s + x.translation().x))
+            b.iter(|| {
+                xs.iter()
+                    .zip(&ys)
+                    .map(|(x, y)| black_box(x).compose(y))
+                    .fold(0.0, |s, x| s + x.translation().x)
+            })
         });
         g.bench_with_input(BenchmarkId::new("transform_points", n), &pts, |b, pts| {
             b.iter(|| {

@@ -8,7 +8,7 @@ use nalgebra::{Matrix3, Matrix4, Matrix6, Vector3, Vector6};
 
 use crate::error::{Error, Result};
 use crate::lie::LieGroup;
-use crate::so3::{self, hat, SO3, SMALL_ANGLE};
+use crate::so3::{self, hat, SMALL_ANGLE, SO3};
 
 /// Largest deviation of a homogeneous matrix's bottom row from `[0, 0, 0, 1]` that is accepted.
 pub const HOMOGENEOUS_TOLERANCE: f64 = 1e-6;
@@ -57,7 +57,8 @@ impl SE3 {
         if m.iter().any(|x| !x.is_finite()) {
             return Err(Error::NonFinite { arg });
         }
-        let deviation = (m.fixed_view::<1, 4>(3, 0) - nalgebra::RowVector4::new(0.0, 0.0, 0.0, 1.0)).amax();
+        let deviation =
+            (m.fixed_view::<1, 4>(3, 0) - nalgebra::RowVector4::new(0.0, 0.0, 0.0, 1.0)).amax();
         if deviation > HOMOGENEOUS_TOLERANCE {
             return Err(Error::NotHomogeneous { arg, deviation });
         }
@@ -68,7 +69,8 @@ impl SE3 {
     /// The homogeneous 4x4 matrix.
     pub fn to_matrix(&self) -> Matrix4<f64> {
         let mut m = Matrix4::identity();
-        m.fixed_view_mut::<3, 3>(0, 0).copy_from(self.rotation.matrix());
+        m.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(self.rotation.matrix());
         m.fixed_view_mut::<3, 1>(0, 3).copy_from(&self.translation);
         m
     }
