@@ -42,6 +42,12 @@ pub enum Error {
         /// The norm found.
         norm: f64,
     },
+    /// An input that must not be empty is.
+    #[error("{arg} must not be empty")]
+    Empty {
+        /// Name of the offending argument.
+        arg: &'static str,
+    },
     /// Any other invalid value, with a message.
     #[error("{arg}: {message}")]
     Invalid {

@@ -8,6 +8,7 @@
 
 pub mod error;
 pub mod lie;
+pub mod nn;
 pub mod se3;
 pub mod so3;
 

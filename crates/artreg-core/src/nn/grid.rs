@@ -1,0 +1,313 @@
+//! An exact precomputed grid over the model frame: each cell keeps the few model points that
+//! can be nearest to *any* query inside it, so a query scans a handful of points.
+//!
+//! Exactness (the argument the tests check against brute force). For a cell box `B` let
+//! `U = min_q maxdist(B, q)` over model points `q`. A query `x` in `B` has its nearest model
+//! point `p*` within `|x - q| <= maxdist(B, q)` for every `q`, so `|x - p*| <= U`, and
+//! therefore `mindist(B, p*) <= |x - p*| <= U`. Keeping every `p` with `mindist(B, p) <= U`
+//! keeps `p*` — and every point tied with it, since they are exactly as far — so the scan
+//! returns the brute-force answer, lowest index on ties included.
+//!
+//! Build. Cells are refined from the whole grid down by halving blocks: a child block's
+//! candidates are a subset of its parent's (its `mindist` can only grow and its `U` only
+//! shrink), and any parent candidate `q` gives a valid bound `U <= maxdist(child, q)`; so the
+//! parent list is filtered, never the whole model. Rounding is made harmless by inflating each
+//! box by a tiny slack and `U` by a relative `1e-9`: both only add candidates.
+//!
+//! Cells with more than [`MAX_CANDIDATES`] candidates (deep inside a hollow model or far from
+//! a dense one, where many points are almost equidistant) and cells farther from the model than
+//! the margin are marked as fallback: their queries go to the kd-tree, still exact.
+//!
+//! Query. Candidates are sorted by their distance `k` from the cell centre `c` (stored as an
+//! `f32` rounded down). With `r = |x - c|` and the best distance so far `d`, any later
+//! candidate has `|x - p| >= k - r`, so the scan stops once `k > d + r`.
+
+use super::kdtree::{better, dist_sq};
+use crate::error::{Error, Result};
+
+/// Cells holding more candidates than this answer from the kd-tree instead.
+pub const MAX_CANDIDATES: usize = 48;
+
+/// Cap on the grid's memory (cell table plus candidate lists), in bytes.
+pub const MEMORY_CAP_BYTES: usize = 1 << 29;
+
+/// The grid covers the model's bounding box grown on each side by
+/// `max(MARGIN_CELLS * cell, MARGIN_FRACTION * largest extent)`.
+pub const MARGIN_CELLS: f64 = 3.0;
+/// See [`MARGIN_CELLS`].
+pub const MARGIN_FRACTION: f64 = 0.1;
+
+/// Marks a cell whose queries go to the kd-tree.
+const FALLBACK: u32 = u32::MAX;
+
+/// Relative inflation of `U^2`; rounding errors are ~1e-16, so this is a wide safety factor.
+const U_SLACK: f64 = 1e-9;
+
+/// The exact grid. Indices refer to the model cloud the grid was built on.
+#[derive(Debug, Clone)]
+pub struct ExactGrid {
+    origin: [f64; 3],
+    cell: f64,
+    inv_cell: f64,
+    dims: [usize; 3],
+    /// Per cell `[start, len]` into `cand`/`key`; `len == FALLBACK` sends queries to the tree.
+    cells: Vec<[u32; 2]>,
+    cand: Vec<u32>,
+    key: Vec<f32>,
+    /// Slack added to every box on each side, so a query rounded into a cell is inside its box.
+    slack: f64,
+}
+
+/// Where one query stands with respect to the grid.
+pub enum Lookup {
+    /// Inside the grid: the answer `(model index, dist_sq)`.
+    Found(u32, f64),
+    /// Outside the grid or in a fallback cell: ask the kd-tree.
+    Fallback,
+}
+
+impl ExactGrid {
+    /// Builds the grid for a non-empty, finite model with cell size `cell > 0` (checked by the
+    /// caller). Errors when the grid would exceed [`MEMORY_CAP_BYTES`].
+    pub fn build(points: &[[f64; 3]], cell: f64) -> Result<ExactGrid> {
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for p in points {
+            for d in 0..3 {
+                lo[d] = lo[d].min(p[d]);
+                hi[d] = hi[d].max(p[d]);
+            }
+        }
+        let extent = (0..3).map(|d| hi[d] - lo[d]).fold(0.0, f64::max);
+        let margin = (MARGIN_CELLS * cell).max(MARGIN_FRACTION * extent);
+        let mut origin = [0.0; 3];
+        let mut dims = [0usize; 3];
+        let mut n_cells = 1.0f64;
+        for d in 0..3 {
+            origin[d] = lo[d] - margin;
+            let n = ((hi[d] - lo[d] + 2.0 * margin) / cell).ceil().max(1.0);
+            n_cells *= n;
+            dims[d] = n.min(u32::MAX as f64) as usize;
+        }
+        let table_bytes = n_cells * std::mem::size_of::<[u32; 2]>() as f64;
+        if !table_bytes.is_finite() || table_bytes > MEMORY_CAP_BYTES as f64 {
+            return Err(too_large(cell, n_cells, table_bytes));
+        }
+        let n_cells = n_cells as usize;
+        let scale = (0..3)
+            .map(|d| {
+                origin[d]
+                    .abs()
+                    .max((origin[d] + dims[d] as f64 * cell).abs())
+            })
+            .fold(0.0, f64::max);
+        let mut grid = ExactGrid {
+            origin,
+            cell,
+            inv_cell: 1.0 / cell,
+            dims,
+            cells: vec![[0, FALLBACK]; n_cells],
+            cand: Vec::new(),
+            key: Vec::new(),
+            slack: 1e-6 * cell + 1e-12 * scale,
+        };
+        let all: Vec<u32> = (0..points.len() as u32).collect();
+        let mut builder = Builder {
+            points,
+            grid: &mut grid,
+            margin_sq: margin * margin,
+            buf: Vec::new(),
+        };
+        builder.refine([0, 0, 0], dims, &all)?;
+        grid.cand.shrink_to_fit();
+        grid.key.shrink_to_fit();
+        Ok(grid)
+    }
+
+    /// Answers `q` from its cell, or says to fall back to the kd-tree.
+    #[inline]
+    pub fn lookup(&self, points: &[[f64; 3]], q: &[f64; 3]) -> Lookup {
+        let fx = (q[0] - self.origin[0]) * self.inv_cell;
+        let fy = (q[1] - self.origin[1]) * self.inv_cell;
+        let fz = (q[2] - self.origin[2]) * self.inv_cell;
+        // Written so that NaN fails the test and falls back.
+        if !(fx >= 0.0 && fy >= 0.0 && fz >= 0.0) {
+            return Lookup::Fallback;
+        }
+        let (ix, iy, iz) = (fx as usize, fy as usize, fz as usize);
+        if ix >= self.dims[0] || iy >= self.dims[1] || iz >= self.dims[2] {
+            return Lookup::Fallback;
+        }
+        let [start, len] = self.cells[(ix * self.dims[1] + iy) * self.dims[2] + iz];
+        if len == FALLBACK {
+            return Lookup::Fallback;
+        }
+        let c = self.centre([ix, iy, iz]);
+        let r = dist_sq(q, &c).sqrt();
+        let (start, end) = (start as usize, start as usize + len as usize);
+        let mut best_i = self.cand[start];
+        let mut best_d = dist_sq(q, &points[best_i as usize]);
+        let mut stop = (best_d.sqrt() + r) * (1.0 + U_SLACK);
+        for k in start + 1..end {
+            if self.key[k] as f64 > stop {
+                break;
+            }
+            let i = self.cand[k];
+            let d = dist_sq(q, &points[i as usize]);
+            if better(d, i, best_d, best_i) {
+                best_i = i;
+                best_d = d;
+                stop = (best_d.sqrt() + r) * (1.0 + U_SLACK);
+            }
+        }
+        Lookup::Found(best_i, best_d)
+    }
+
+    fn centre(&self, ijk: [usize; 3]) -> [f64; 3] {
+        let mut c = [0.0; 3];
+        for d in 0..3 {
+            c[d] = self.origin[d] + (ijk[d] as f64 + 0.5) * self.cell;
+        }
+        c
+    }
+
+    /// Cell side in metres.
+    pub fn cell(&self) -> f64 {
+        self.cell
+    }
+
+    /// Number of cells in the grid.
+    pub fn n_cells(&self) -> usize {
+        self.cells.len()
+    }
+
+    /// Number of cells answered by the kd-tree instead.
+    pub fn n_fallback_cells(&self) -> usize {
+        self.cells.iter().filter(|c| c[1] == FALLBACK).count()
+    }
+
+    /// Heap bytes held by the grid.
+    pub fn heap_bytes(&self) -> usize {
+        self.cells.capacity() * std::mem::size_of::<[u32; 2]>()
+            + self.cand.capacity() * std::mem::size_of::<u32>()
+            + self.key.capacity() * std::mem::size_of::<f32>()
+    }
+}
+
+fn too_large(cell: f64, n_cells: f64, bytes: f64) -> Error {
+    Error::Invalid {
+        arg: "cell",
+        message: format!(
+            "a grid with cell = {cell:e} m needs {n_cells:.3e} cells (~{:.0} MiB or more), over the \
+             {} MiB memory cap; use a larger cell or the kd-tree",
+            bytes / (1u64 << 20) as f64,
+            MEMORY_CAP_BYTES >> 20
+        ),
+    }
+}
+
+struct Builder<'a> {
+    points: &'a [[f64; 3]],
+    grid: &'a mut ExactGrid,
+    margin_sq: f64,
+    buf: Vec<(f32, u32)>,
+}
+
+impl Builder<'_> {
+    /// Refines the block of cells `[lo, hi)` whose candidates lie within `parent`.
+    fn refine(&mut self, lo: [usize; 3], hi: [usize; 3], parent: &[u32]) -> Result<()> {
+        let g = &*self.grid;
+        let mut bmin = [0.0; 3];
+        let mut bmax = [0.0; 3];
+        for d in 0..3 {
+            bmin[d] = g.origin[d] + lo[d] as f64 * g.cell - g.slack;
+            bmax[d] = g.origin[d] + hi[d] as f64 * g.cell + g.slack;
+        }
+        let u_sq = parent
+            .iter()
+            .map(|&q| max_dist_sq(&bmin, &bmax, &self.points[q as usize]))
+            .fold(f64::INFINITY, f64::min)
+            * (1.0 + U_SLACK);
+        let mut near_sq = f64::INFINITY;
+        let mine: Vec<u32> = parent
+            .iter()
+            .copied()
+            .filter(|&p| {
+                let m = min_dist_sq(&bmin, &bmax, &self.points[p as usize]);
+                near_sq = near_sq.min(m);
+                m <= u_sq
+            })
+            .collect();
+        // The block's distance to the model (its nearest point is a candidate): beyond the
+        // margin the tracker has gated the point out anyway, so leave it to the kd-tree.
+        if near_sq > self.margin_sq {
+            return Ok(());
+        }
+        let sizes = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+        if sizes == [1, 1, 1] {
+            return self.store(lo, &mine);
+        }
+        let d = (0..3).max_by_key(|&d| sizes[d]).unwrap_or(0);
+        let mid = lo[d] + sizes[d] / 2;
+        let (mut hi_a, mut lo_b) = (hi, lo);
+        hi_a[d] = mid;
+        lo_b[d] = mid;
+        self.refine(lo, hi_a, &mine)?;
+        self.refine(lo_b, hi, &mine)
+    }
+
+    fn store(&mut self, ijk: [usize; 3], mine: &[u32]) -> Result<()> {
+        if mine.len() > MAX_CANDIDATES || mine.is_empty() {
+            return Ok(());
+        }
+        let g = &mut *self.grid;
+        let c = g.centre(ijk);
+        self.buf.clear();
+        for &p in mine {
+            let k = dist_sq(&c, &self.points[p as usize]).sqrt() * (1.0 - U_SLACK);
+            self.buf.push((round_down_f32(k), p));
+        }
+        self.buf
+            .sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let start = g.cand.len();
+        let bytes = g.cells.len() * 8 + (start + mine.len()) * 8;
+        if bytes > MEMORY_CAP_BYTES {
+            return Err(too_large(g.cell, g.cells.len() as f64, bytes as f64));
+        }
+        g.cand.extend(self.buf.iter().map(|e| e.1));
+        g.key.extend(self.buf.iter().map(|e| e.0));
+        g.cells[(ijk[0] * g.dims[1] + ijk[1]) * g.dims[2] + ijk[2]] =
+            [start as u32, mine.len() as u32];
+        Ok(())
+    }
+}
+
+/// Largest `f32` not above `x` (for `x >= 0`), so a stored key never overstates a distance.
+fn round_down_f32(x: f64) -> f32 {
+    let k = x as f32;
+    if k as f64 > x && k > 0.0 {
+        f32::from_bits(k.to_bits() - 1)
+    } else {
+        k
+    }
+}
+
+/// Squared distance from `p` to the box: per axis, how far `p` lies outside it.
+fn min_dist_sq(bmin: &[f64; 3], bmax: &[f64; 3], p: &[f64; 3]) -> f64 {
+    let mut s = 0.0;
+    for d in 0..3 {
+        let e = (bmin[d] - p[d]).max(p[d] - bmax[d]).max(0.0);
+        s += e * e;
+    }
+    s
+}
+
+/// Squared distance from `p` to the farthest corner of the box.
+fn max_dist_sq(bmin: &[f64; 3], bmax: &[f64; 3], p: &[f64; 3]) -> f64 {
+    let mut s = 0.0;
+    for d in 0..3 {
+        let e = (p[d] - bmin[d]).abs().max((bmax[d] - p[d]).abs());
+        s += e * e;
+    }
+    s
+}

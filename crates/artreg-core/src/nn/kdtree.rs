@@ -1,0 +1,187 @@
+//! A std-only kd-tree over 3-D points with exact nearest queries.
+//!
+//! Built once per model (a median split on the widest axis, buckets of [`LEAF_SIZE`] points
+//! stored contiguously so a leaf scan walks one cache-friendly run of memory).
+//!
+//! Exactness. The lower bound for a subtree is the squared distance from the query to the
+//! subtree's box, kept per axis (`off`) and summed fresh in the same order as a point distance
+//! (`dx*dx + dy*dy + dz*dz`). Every term is a correctly rounded `|q - s|` with `s` the split,
+//! which cannot exceed the rounded `|q - p|` of any point on the far side, so the bound never
+//! exceeds the distance of a point it guards, bit for bit. Subtrees are pruned only when the
+//! bound is *strictly* larger than the best distance, so ties are seen and settled by the
+//! lowest model index: results equal a brute-force scan exactly, index included.
+
+/// Points per leaf bucket (16: the measured sweet spot, see BENCHMARKS.md).
+pub const LEAF_SIZE: usize = 16;
+
+/// Squared Euclidean distance, in the one summation order every query in `nn` uses, so
+/// the same pair of points always gives the same bits.
+#[inline(always)]
+pub(crate) fn dist_sq(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    let dx = a[0] - b[0];
+    let dy = a[1] - b[1];
+    let dz = a[2] - b[2];
+    dx * dx + dy * dy + dz * dz
+}
+
+/// `(dist_sq, index)` is better than the current best: nearer, or as near with a lower index.
+#[inline(always)]
+pub(crate) fn better(d: f64, i: u32, best_d: f64, best_i: u32) -> bool {
+    d < best_d || (d == best_d && i < best_i)
+}
+
+/// Node of the tree. Internal: `dim` in 0..3, children at `a` (low side, coordinates
+/// <= `split`) and `b` (high side, coordinates >= `split`). Leaf: `dim == LEAF`, points
+/// `a..b` of the bucket arrays.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    split: f64,
+    a: u32,
+    b: u32,
+    dim: u8,
+}
+
+const LEAF: u8 = 3;
+
+/// Exact kd-tree over a model cloud; indices refer to the cloud as given to [`KdTree::build`].
+#[derive(Debug, Clone)]
+pub struct KdTree {
+    nodes: Vec<Node>,
+    /// Points reordered into leaf buckets.
+    pts: Vec<[f64; 3]>,
+    /// Original model index of each entry of `pts`.
+    idx: Vec<u32>,
+    /// Position of model point 0 in `pts`: every search starts from it.
+    seed: usize,
+}
+
+impl KdTree {
+    /// Builds the tree. The caller guarantees `points` is non-empty, finite and has fewer
+    /// than `u32::MAX` entries (checked in `ModelIndex::build`).
+    pub fn build(points: &[[f64; 3]]) -> KdTree {
+        let mut order: Vec<u32> = (0..points.len() as u32).collect();
+        let mut nodes = Vec::with_capacity(2 * points.len() / LEAF_SIZE + 1);
+        build_node(points, &mut order, 0, &mut nodes);
+        let pts = order.iter().map(|&i| points[i as usize]).collect();
+        let seed = order.iter().position(|&i| i == 0).unwrap_or(0);
+        KdTree {
+            nodes,
+            pts,
+            idx: order,
+            seed,
+        }
+    }
+
+    /// Nearest point to `q`: `(model index, squared distance)`; ties go to the lowest index.
+    /// A query with a NaN coordinate gets `(0, NaN)`; one at infinity `(0, inf)`.
+    pub fn nearest(&self, q: &[f64; 3]) -> (u32, f64) {
+        // Seed with model point 0 so that NaN/inf queries end with a defined answer.
+        let mut best = (self.idx[self.seed], dist_sq(q, &self.pts[self.seed]));
+        let mut off = [0.0; 3];
+        self.search(0, q, &mut off, &mut best, u32::MAX);
+        best
+    }
+
+    /// Nearest point to `q` other than model index `skip` (used for the model's own spacing).
+    /// `None` when the tree holds only `skip`.
+    pub fn nearest_excluding(&self, q: &[f64; 3], skip: u32) -> Option<(u32, f64)> {
+        let mut best = (u32::MAX, f64::INFINITY);
+        let mut off = [0.0; 3];
+        self.search(0, q, &mut off, &mut best, skip);
+        (best.0 != u32::MAX).then_some(best)
+    }
+
+    fn search(&self, n: usize, q: &[f64; 3], off: &mut [f64; 3], best: &mut (u32, f64), skip: u32) {
+        let node = self.nodes[n];
+        if node.dim == LEAF {
+            for k in node.a as usize..node.b as usize {
+                let i = self.idx[k];
+                let d = dist_sq(q, &self.pts[k]);
+                if better(d, i, best.1, best.0) && i != skip {
+                    *best = (i, d);
+                }
+            }
+            return;
+        }
+        let dim = node.dim as usize;
+        let diff = q[dim] - node.split;
+        let (near, far) = if diff < 0.0 {
+            (node.a, node.b)
+        } else {
+            (node.b, node.a)
+        };
+        self.search(near as usize, q, off, best, skip);
+        let old = off[dim];
+        off[dim] = diff.abs();
+        let rd = off[0] * off[0] + off[1] * off[1] + off[2] * off[2];
+        // `<=`: a subtree whose box is exactly as far as the best may hold a lower-index tie.
+        if rd <= best.1 {
+            self.search(far as usize, q, off, best, skip);
+        }
+        off[dim] = old;
+    }
+
+    /// Heap bytes held by the tree.
+    pub fn heap_bytes(&self) -> usize {
+        self.nodes.capacity() * std::mem::size_of::<Node>()
+            + self.pts.capacity() * std::mem::size_of::<[f64; 3]>()
+            + self.idx.capacity() * std::mem::size_of::<u32>()
+    }
+}
+
+/// Builds the subtree over `order` (a window starting at `start` of the full order) and
+/// returns its node index.
+fn build_node(points: &[[f64; 3]], order: &mut [u32], start: usize, nodes: &mut Vec<Node>) -> u32 {
+    let me = nodes.len() as u32;
+    if order.len() <= LEAF_SIZE {
+        nodes.push(Node {
+            split: 0.0,
+            a: start as u32,
+            b: (start + order.len()) as u32,
+            dim: LEAF,
+        });
+        return me;
+    }
+    // Split the widest axis of the bounding box: it keeps boxes close to cubes, which is what
+    // makes the box-distance bound tight.
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for &i in order.iter() {
+        let p = &points[i as usize];
+        for d in 0..3 {
+            lo[d] = lo[d].min(p[d]);
+            hi[d] = hi[d].max(p[d]);
+        }
+    }
+    let dim = (0..3)
+        .max_by(|&x, &y| (hi[x] - lo[x]).total_cmp(&(hi[y] - lo[y])))
+        .unwrap_or(0);
+    if hi[dim] <= lo[dim] {
+        // All points coincide: splitting cannot separate them, keep one (large) leaf.
+        nodes.push(Node {
+            split: 0.0,
+            a: start as u32,
+            b: (start + order.len()) as u32,
+            dim: LEAF,
+        });
+        return me;
+    }
+    let mid = order.len() / 2;
+    order.select_nth_unstable_by(mid, |&x, &y| {
+        points[x as usize][dim].total_cmp(&points[y as usize][dim])
+    });
+    // After the selection, order[..mid] <= split <= order[mid..] along `dim`.
+    let split = points[order[mid] as usize][dim];
+    nodes.push(Node {
+        split,
+        a: 0,
+        b: 0,
+        dim: dim as u8,
+    });
+    let (left, right) = order.split_at_mut(mid);
+    let a = build_node(points, left, start, nodes);
+    let b = build_node(points, right, start + mid, nodes);
+    nodes[me as usize].a = a;
+    nodes[me as usize].b = b;
+    me
+}

@@ -1,0 +1,197 @@
+//! Nearest-neighbour search in a model cloud: the tracker's correspondence step.
+//!
+//! A [`ModelIndex`] is built once per model (in the model frame) and answers exact nearest
+//! queries: for a query `x` it returns the model point `p` minimising `|x - p|`, with the
+//! **squared** Euclidean distance. Ties (several model points exactly as near, e.g. duplicated
+//! points) go to the **lowest model index**, whichever [`SearchKind`] is used, so the kd-tree,
+//! the grid and a brute-force scan return identical results, index included.
+//!
+//! Two structures, chosen by a config value ([`SearchKind`]):
+//! * [`SearchKind::KdTree`]: a std-only kd-tree (leaf buckets of 16), ~O(log n) per query.
+//! * [`SearchKind::Grid`]: an exact precomputed grid (see `grid.rs` for the argument) that
+//!   answers a query near the model in a few nanoseconds, with the kd-tree as fallback outside
+//!   the grid and in the few cells it does not cover. Costs build time and memory.
+//!
+//! The kd-tree was chosen over `kiddo` and `parry3d` by the criterion bench `benches/nn.rs`;
+//! the figures are in BENCHMARKS.md ("Nearest-neighbour search").
+
+mod grid;
+mod kdtree;
+
+use std::sync::OnceLock;
+
+use crate::error::{Error, Result};
+use grid::{ExactGrid, Lookup};
+use kdtree::KdTree;
+
+pub use grid::{MARGIN_CELLS, MARGIN_FRACTION, MAX_CANDIDATES, MEMORY_CAP_BYTES};
+pub use kdtree::LEAF_SIZE;
+
+/// The nearest model point to a query.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Nearest {
+    /// Index of the model point in the cloud given to [`ModelIndex::build`]
+    /// (the lowest such index on exact ties).
+    pub index: usize,
+    /// **Squared** Euclidean distance from the query to that point (metres squared).
+    pub dist_sq: f64,
+}
+
+impl Default for Nearest {
+    fn default() -> Self {
+        Nearest {
+            index: 0,
+            dist_sq: f64::INFINITY,
+        }
+    }
+}
+
+/// Which search structure a [`ModelIndex`] uses. Both are exact.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SearchKind {
+    /// A kd-tree only: cheap to build, ~100-500 ns per query.
+    KdTree,
+    /// An exact grid of cubic cells of side `cell` (metres) over the model's bounding box plus a
+    /// margin of `max(3 cells, 10% of the largest extent)`; queries outside it, or in cells
+    /// holding more than [`MAX_CANDIDATES`] candidates, fall back to the kd-tree.
+    Grid {
+        /// Cell side in metres, `> 0` (0.002 suits a ~2000-point, ~20 cm model).
+        cell: f64,
+    },
+}
+
+/// Exact nearest-neighbour index over one model cloud; `Send + Sync`, built once per model.
+#[derive(Debug, Clone)]
+pub struct ModelIndex {
+    points: Vec<[f64; 3]>,
+    tree: KdTree,
+    grid: Option<ExactGrid>,
+    spacing: OnceLock<f64>,
+}
+
+impl ModelIndex {
+    /// Builds the index over `points` (copied).
+    ///
+    /// Errors: `points` empty ([`Error::Empty`]), containing NaN/inf ([`Error::NonFinite`]) or
+    /// holding `u32::MAX` points or more; for a grid, `cell` not finite or `<= 0`, or so small
+    /// that the grid would exceed [`MEMORY_CAP_BYTES`] (all [`Error::Invalid`] naming the argument).
+    pub fn build(points: &[[f64; 3]], kind: &SearchKind) -> Result<ModelIndex> {
+        if points.is_empty() {
+            return Err(Error::Empty { arg: "points" });
+        }
+        if points.iter().any(|p| p.iter().any(|v| !v.is_finite())) {
+            return Err(Error::NonFinite { arg: "points" });
+        }
+        if points.len() >= u32::MAX as usize {
+            return Err(Error::Invalid {
+                arg: "points",
+                message: format!(
+                    "at most {} points are supported (got {})",
+                    u32::MAX - 1,
+                    points.len()
+                ),
+            });
+        }
+        let grid = match *kind {
+            SearchKind::KdTree => None,
+            SearchKind::Grid { cell } => {
+                if !(cell.is_finite() && cell > 0.0) {
+                    return Err(Error::Invalid {
+                        arg: "cell",
+                        message: format!("must be finite and > 0 (got {cell})"),
+                    });
+                }
+                Some(ExactGrid::build(points, cell)?)
+            }
+        };
+        Ok(ModelIndex {
+            points: points.to_vec(),
+            tree: KdTree::build(points),
+            grid,
+            spacing: OnceLock::new(),
+        })
+    }
+
+    /// The exact nearest model point to `query` (lowest index on ties). A query with a NaN
+    /// coordinate gets `Nearest { index: 0, dist_sq: NaN }`, one at infinity `dist_sq = inf`.
+    #[inline]
+    pub fn nearest(&self, query: &[f64; 3]) -> Nearest {
+        if let Some(grid) = &self.grid {
+            if let Lookup::Found(i, d) = grid.lookup(&self.points, query) {
+                return Nearest {
+                    index: i as usize,
+                    dist_sq: d,
+                };
+            }
+        }
+        let (i, d) = self.tree.nearest(query);
+        Nearest {
+            index: i as usize,
+            dist_sq: d,
+        }
+    }
+
+    /// [`ModelIndex::nearest`] for each query, written to `out`.
+    ///
+    /// # Panics
+    /// If `out.len() != queries.len()` (a caller bug, like `copy_from_slice`).
+    pub fn nearest_many(&self, queries: &[[f64; 3]], out: &mut [Nearest]) {
+        assert_eq!(
+            queries.len(),
+            out.len(),
+            "nearest_many: queries and out differ in length"
+        );
+        for (q, o) in queries.iter().zip(out.iter_mut()) {
+            *o = self.nearest(q);
+        }
+    }
+
+    /// The model points, in the order given to [`ModelIndex::build`].
+    pub fn points(&self) -> &[[f64; 3]] {
+        &self.points
+    }
+
+    /// Mean distance (not squared) from each model point to its nearest *other* model point;
+    /// a duplicate counts at distance 0, and a one-point model has spacing 0. Computed on first
+    /// call (an O(n log n) pass) and cached.
+    pub fn mean_spacing(&self) -> f64 {
+        *self.spacing.get_or_init(|| {
+            if self.points.len() < 2 {
+                return 0.0;
+            }
+            let sum: f64 = self
+                .points
+                .iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    self.tree
+                        .nearest_excluding(p, i as u32)
+                        .map_or(0.0, |(_, d)| d.sqrt())
+                })
+                .sum();
+            sum / self.points.len() as f64
+        })
+    }
+
+    /// The structure in use.
+    pub fn kind(&self) -> SearchKind {
+        match &self.grid {
+            None => SearchKind::KdTree,
+            Some(g) => SearchKind::Grid { cell: g.cell() },
+        }
+    }
+
+    /// Heap bytes held by the index (points, kd-tree and grid).
+    pub fn heap_bytes(&self) -> usize {
+        self.points.capacity() * std::mem::size_of::<[f64; 3]>()
+            + self.tree.heap_bytes()
+            + self.grid.as_ref().map_or(0, ExactGrid::heap_bytes)
+    }
+
+    /// `(cells, fallback cells)` of the grid, `None` for a kd-tree index.
+    pub fn grid_cells(&self) -> Option<(usize, usize)> {
+        self.grid
+            .as_ref()
+            .map(|g| (g.n_cells(), g.n_fallback_cells()))
+    }
+}

@@ -1,0 +1,318 @@
+//! Every query kind of `nn::ModelIndex` against brute-force linear search on seeded clouds
+//! (kiddo's lesson): uniform, clustered, a flat planar patch (degenerate in one axis),
+//! duplicated points and a single point; queries near the surface, on cell boundaries and far
+//! outside the grid (kd-tree fallback). Ties go to the lowest index everywhere, so index and
+//! distance must match brute force exactly, bit for bit.
+
+use artreg_core::nn::{ModelIndex, Nearest, SearchKind};
+
+/// SplitMix64: a tiny seeded generator, so the tests need no RNG crate.
+struct Rng(u64);
+
+impl Rng {
+    fn next_f64(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next_f64()
+    }
+    fn below(&mut self, n: usize) -> usize {
+        ((self.next_f64() * n as f64) as usize).min(n - 1)
+    }
+    /// Roughly normal (sum of uniforms), standard deviation `s`.
+    fn normal(&mut self, s: f64) -> f64 {
+        (0..4).map(|_| self.uniform(-1.0, 1.0)).sum::<f64>() * s * (3.0f64 / 4.0).sqrt()
+    }
+}
+
+fn brute(points: &[[f64; 3]], q: &[f64; 3]) -> Nearest {
+    let mut best = Nearest {
+        index: 0,
+        dist_sq: f64::INFINITY,
+    };
+    for (i, p) in points.iter().enumerate() {
+        let (dx, dy, dz) = (q[0] - p[0], q[1] - p[1], q[2] - p[2]);
+        let d = dx * dx + dy * dy + dz * dz;
+        // Strict `<`: the first (lowest) index wins ties.
+        if d < best.dist_sq {
+            best = Nearest {
+                index: i,
+                dist_sq: d,
+            };
+        }
+    }
+    best
+}
+
+/// The clouds, all roughly 0.2 m across as a tracked object's model would be.
+fn clouds(seed: u64) -> Vec<(&'static str, Vec<[f64; 3]>)> {
+    let mut rng = Rng(seed);
+    let uniform: Vec<[f64; 3]> = (0..1500)
+        .map(|_| {
+            [
+                rng.uniform(-0.1, 0.1),
+                rng.uniform(-0.08, 0.08),
+                rng.uniform(-0.05, 0.05),
+            ]
+        })
+        .collect();
+    let centres: Vec<[f64; 3]> = (0..6)
+        .map(|_| {
+            [
+                rng.uniform(-0.1, 0.1),
+                rng.uniform(-0.1, 0.1),
+                rng.uniform(-0.1, 0.1),
+            ]
+        })
+        .collect();
+    let clustered: Vec<[f64; 3]> = (0..1500)
+        .map(|_| {
+            let c = centres[rng.below(centres.len())];
+            [
+                c[0] + rng.normal(0.004),
+                c[1] + rng.normal(0.004),
+                c[2] + rng.normal(0.004),
+            ]
+        })
+        .collect();
+    // A flat face: every z exactly equal, and a regular lattice so many distances tie exactly.
+    let mut planar: Vec<[f64; 3]> = Vec::new();
+    for i in 0..30 {
+        for j in 0..30 {
+            planar.push([i as f64 * 0.004 - 0.06, j as f64 * 0.004 - 0.06, 0.0125]);
+        }
+    }
+    for _ in 0..300 {
+        planar.push([rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06), 0.0125]);
+    }
+    // Every point three times, shuffled, plus a blob of 40 copies of one point.
+    let mut duplicated: Vec<[f64; 3]> = Vec::new();
+    for &p in uniform.iter().take(400) {
+        duplicated.extend([p, p, p]);
+    }
+    duplicated.extend(std::iter::repeat_n([0.01, 0.02, 0.03], 40));
+    for i in (1..duplicated.len()).rev() {
+        let j = rng.below(i + 1);
+        duplicated.swap(i, j);
+    }
+    let single = vec![[0.03, -0.02, 0.01]];
+    vec![
+        ("uniform", uniform),
+        ("clustered", clustered),
+        ("planar", planar),
+        ("duplicated", duplicated),
+        ("single", single),
+    ]
+}
+
+/// Queries a tracker would make (model points + 5 mm noise), some exactly on model points,
+/// uniform ones in and around the bounding box, and far outliers beyond any grid.
+fn queries(points: &[[f64; 3]], rng: &mut Rng) -> Vec<[f64; 3]> {
+    let mut qs = Vec::new();
+    for _ in 0..600 {
+        let p = points[rng.below(points.len())];
+        qs.push([
+            p[0] + rng.normal(0.005),
+            p[1] + rng.normal(0.005),
+            p[2] + rng.normal(0.005),
+        ]);
+    }
+    for _ in 0..50 {
+        qs.push(points[rng.below(points.len())]);
+    }
+    for _ in 0..300 {
+        qs.push([
+            rng.uniform(-0.15, 0.15),
+            rng.uniform(-0.15, 0.15),
+            rng.uniform(-0.15, 0.15),
+        ]);
+    }
+    for _ in 0..50 {
+        let s = 10f64.powf(rng.uniform(0.0, 3.0));
+        qs.push([rng.uniform(-s, s), rng.uniform(-s, s), rng.uniform(-s, s)]);
+    }
+    qs
+}
+
+fn kinds() -> Vec<SearchKind> {
+    vec![
+        SearchKind::KdTree,
+        SearchKind::Grid { cell: 0.005 },
+        SearchKind::Grid { cell: 0.0137 },
+    ]
+}
+
+fn check(name: &str, kind: &SearchKind, index: &ModelIndex, points: &[[f64; 3]], qs: &[[f64; 3]]) {
+    let mut many = vec![Nearest::default(); qs.len()];
+    index.nearest_many(qs, &mut many);
+    for (q, m) in qs.iter().zip(&many) {
+        let want = brute(points, q);
+        let got = index.nearest(q);
+        assert_eq!(got, want, "{name} {kind:?}: nearest({q:?})");
+        assert_eq!(*m, want, "{name} {kind:?}: nearest_many at {q:?}");
+    }
+}
+
+#[test]
+fn every_kind_equals_brute_force_on_every_cloud() {
+    for seed in [1u64, 2] {
+        for (name, points) in clouds(seed) {
+            let mut rng = Rng(seed * 7919);
+            let qs = queries(&points, &mut rng);
+            for kind in kinds() {
+                let index = ModelIndex::build(&points, &kind).unwrap();
+                assert_eq!(index.points(), &points[..]);
+                check(name, &kind, &index, &points, &qs);
+            }
+        }
+    }
+}
+
+/// Queries exactly on cell faces, edges and corners of the grid, where a query's cell is decided
+/// by rounding: the lattice is rebuilt from the grid's own parameters (origin = bbox min minus
+/// the margin), and the points of a lattice model sit on cell boundaries too.
+#[test]
+fn grid_queries_on_cell_boundaries_equal_brute_force() {
+    let mut rng = Rng(11);
+    let cell = 0.004;
+    let mut points: Vec<[f64; 3]> = Vec::new();
+    for i in 0..12 {
+        for j in 0..12 {
+            points.push([
+                i as f64 * cell,
+                j as f64 * cell,
+                (i + j) as f64 * 0.5 * cell,
+            ]);
+        }
+    }
+    for _ in 0..200 {
+        points.push([
+            rng.uniform(0.0, 0.044),
+            rng.uniform(0.0, 0.044),
+            rng.uniform(0.0, 0.044),
+        ]);
+    }
+    let index = ModelIndex::build(&points, &SearchKind::Grid { cell }).unwrap();
+    let (lo, extent) = bbox(&points);
+    let margin =
+        (artreg_core::nn::MARGIN_CELLS * cell).max(artreg_core::nn::MARGIN_FRACTION * extent);
+    let mut qs = Vec::new();
+    for _ in 0..3000 {
+        let mut q = [0.0; 3];
+        for (d, v) in q.iter_mut().enumerate() {
+            let k = rng.below(20) as f64 - 2.0;
+            // Exact boundary in some axes, a random offset in others.
+            *v = lo[d] - margin
+                + k * cell
+                + if rng.next_f64() < 0.5 {
+                    0.0
+                } else {
+                    rng.uniform(0.0, cell)
+                };
+        }
+        qs.push(q);
+    }
+    check("lattice", &SearchKind::Grid { cell }, &index, &points, &qs);
+}
+
+fn bbox(points: &[[f64; 3]]) -> ([f64; 3], f64) {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in points {
+        for d in 0..3 {
+            lo[d] = lo[d].min(p[d]);
+            hi[d] = hi[d].max(p[d]);
+        }
+    }
+    (lo, (0..3).map(|d| hi[d] - lo[d]).fold(0.0, f64::max))
+}
+
+#[test]
+fn grid_covers_most_near_surface_cells() {
+    // Not a timing test: the grid must actually answer near-surface queries itself, else it
+    // is a kd-tree in disguise. A sparse tracker-sized model leaves few fallback cells.
+    let points = &clouds(5)[0].1;
+    let index = ModelIndex::build(points, &SearchKind::Grid { cell: 0.005 }).unwrap();
+    let (cells, fallback) = index.grid_cells().unwrap();
+    assert!(
+        cells > 0 && fallback < cells / 2,
+        "{fallback} of {cells} cells fall back"
+    );
+    assert_eq!(
+        ModelIndex::build(points, &SearchKind::KdTree)
+            .unwrap()
+            .grid_cells(),
+        None
+    );
+}
+
+#[test]
+fn mean_spacing_equals_brute_force() {
+    for (name, points) in clouds(4) {
+        let index = ModelIndex::build(&points, &SearchKind::KdTree).unwrap();
+        let want = if points.len() < 2 {
+            0.0
+        } else {
+            let sum: f64 = (0..points.len())
+                .map(|i| {
+                    (0..points.len())
+                        .filter(|&j| j != i)
+                        .map(|j| {
+                            let (a, b) = (points[i], points[j]);
+                            ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2))
+                                .sqrt()
+                        })
+                        .fold(f64::INFINITY, f64::min)
+                })
+                .sum();
+            sum / points.len() as f64
+        };
+        let got = index.mean_spacing();
+        assert!(
+            (got - want).abs() <= 1e-12 * want.max(1e-300),
+            "{name}: mean_spacing {got} != {want}"
+        );
+        let grid = ModelIndex::build(&points, &SearchKind::Grid { cell: 0.003 }).unwrap();
+        assert_eq!(
+            grid.mean_spacing(),
+            got,
+            "{name}: spacing must not depend on the kind"
+        );
+    }
+    let dup = ModelIndex::build(&[[1.0, 2.0, 3.0]; 5], &SearchKind::KdTree).unwrap();
+    assert_eq!(dup.mean_spacing(), 0.0);
+}
+
+#[test]
+fn non_finite_queries_do_not_panic() {
+    let points = &clouds(6)[0].1;
+    for kind in kinds() {
+        let index = ModelIndex::build(points, &kind).unwrap();
+        let n = index.nearest(&[f64::NAN, 0.0, 0.0]);
+        assert_eq!(n.index, 0);
+        assert!(n.dist_sq.is_nan());
+        let n = index.nearest(&[0.0, f64::INFINITY, 0.0]);
+        assert_eq!(
+            n,
+            Nearest {
+                index: 0,
+                dist_sq: f64::INFINITY
+            }
+        );
+        let n = index.nearest(&[0.0, 0.0, -1e200]);
+        assert_eq!(n, brute(points, &[0.0, 0.0, -1e200]));
+    }
+}
+
+#[test]
+fn model_index_is_send_sync_clone() {
+    fn assert_send_sync<T: Send + Sync + Clone + std::fmt::Debug>() {}
+    assert_send_sync::<ModelIndex>();
+    assert_send_sync::<SearchKind>();
+    assert_send_sync::<Nearest>();
+}
