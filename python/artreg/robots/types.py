@@ -1,0 +1,326 @@
+"""Plain data that crosses the robot seam: camera frames, clouds, meshes, arm and tactile state.
+
+Pure numpy: a real robot driver fills these exactly as the simulator does (paper Sec. 4.1:
+an eye-in-hand RGB-D camera, 3-axis taxel arrays on the second arm's fingers).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:  # open3d is the `perception` extra; only `to_open3d` needs it
+    import open3d
+
+__all__ = [
+    "ArmState",
+    "CameraIntrinsics",
+    "Mesh",
+    "MoveResult",
+    "PointCloud",
+    "RGBDFrame",
+    "TactileReading",
+]
+
+
+def _array(value: Any, name: str, shape: tuple[int | None, ...], dtype: Any) -> NDArray[Any]:
+    """Return a C-contiguous copy of `value` with `dtype`, checking its shape (None = any)."""
+    try:
+        arr = np.array(value, dtype=dtype, copy=True, order="C")
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name} must be array-like of {np.dtype(dtype).name}: {exc}") from None
+    ok = arr.ndim == len(shape) and all(
+        s is None or s == n for s, n in zip(shape, arr.shape, strict=False)
+    )
+    if not ok:
+        want = "(" + ", ".join("n" if s is None else str(s) for s in shape) + ")"
+        raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
+    if arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite")
+    return arr
+
+
+def _pose(value: Any, name: str) -> NDArray[np.float64]:
+    """Check a 4x4 homogeneous rigid transform (rotation orthonormal to 1e-6)."""
+    T = _array(value, name, (4, 4), np.float64)
+    R = T[:3, :3]
+    if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0], atol=1e-9):
+        raise ValueError(f"{name} must have last row [0, 0, 0, 1]")
+    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) <= 0:
+        raise ValueError(f"{name} must hold a rotation (orthonormal, det +1, tol 1e-6)")
+    return T
+
+
+@dataclass(frozen=True)
+class CameraIntrinsics:
+    """Pinhole intrinsics, OpenCV convention: pixel (col u, row v) has its centre at (u, v).
+
+    Parameters
+    ----------
+    width, height : int
+        Image size in pixels.
+    fx, fy : float
+        Focal lengths in pixels.
+    cx, cy : float
+        Principal point in pixels.
+    """
+
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+    def __post_init__(self) -> None:
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v <= 0:
+                raise ValueError(f"{name} must be a positive int, got {v!r}")
+        for name in ("fx", "fy", "cx", "cy"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float, np.floating, np.integer)) or not np.isfinite(v):
+                raise TypeError(f"{name} must be a finite number, got {v!r}")
+        if self.fx <= 0 or self.fy <= 0:
+            raise ValueError("fx and fy must be positive")
+
+    @property
+    def matrix(self) -> NDArray[np.float64]:
+        """The 3x3 camera matrix K."""
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    def scaled(self, factor: float) -> CameraIntrinsics:
+        """The same field of view at `factor` times the resolution (e.g. 0.25 for fast tests)."""
+        if not factor > 0:
+            raise ValueError(f"factor must be positive, got {factor!r}")
+        w, h = round(self.width * factor), round(self.height * factor)
+        sx, sy = w / self.width, h / self.height
+        # Pixel centres sit at integers, so the principal point scales about -0.5.
+        return CameraIntrinsics(
+            w, h, self.fx * sx, self.fy * sy, (self.cx + 0.5) * sx - 0.5, (self.cy + 0.5) * sy - 0.5
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class PointCloud:
+    """A coloured cloud in the world frame, remembering the pixel each point came from.
+
+    Attributes
+    ----------
+    points : (N, 3) float64
+        World-frame positions, metres.
+    colors : (N, 3) float64
+        RGB in [0, 1].
+    pixels : (N, 2) int64
+        (row, col) of each point in the frame it was taken from.
+    """
+
+    points: NDArray[np.float64]
+    colors: NDArray[np.float64]
+    pixels: NDArray[np.int64]
+
+    def __post_init__(self) -> None:
+        pts = _array(self.points, "points", (None, 3), np.float64)
+        n = len(pts)
+        object.__setattr__(self, "points", pts)
+        object.__setattr__(self, "colors", _array(self.colors, "colors", (n, 3), np.float64))
+        object.__setattr__(self, "pixels", _array(self.pixels, "pixels", (n, 2), np.int64))
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def to_open3d(self) -> open3d.geometry.PointCloud:
+        """Return an ``open3d.geometry.PointCloud`` with points and colours (needs open3d)."""
+        import open3d as o3d
+
+        pcd = o3d.geometry.PointCloud()
+        pcd.points = o3d.utility.Vector3dVector(self.points)
+        pcd.colors = o3d.utility.Vector3dVector(self.colors)
+        return pcd
+
+
+@dataclass(frozen=True, eq=False)
+class RGBDFrame:
+    """One RGB-D image, registered: `rgb` and `depth` share `intrinsics`.
+
+    Attributes
+    ----------
+    rgb : (H, W, 3) uint8
+    depth : (H, W) float64
+        Metric depth along the optical axis (camera z), metres; 0.0 where invalid.
+    intrinsics : CameraIntrinsics
+    world_T_camera : (4, 4) float64
+        Camera pose; camera frame x right, y down, z forward (OpenCV).
+    timestamp : float
+        Seconds (simulated time in ``artreg.sim``).
+    object_ids, link_ids : (H, W) int32 or None
+        Ground truth from a simulator: body id per pixel (-1 = nothing or the table) and link
+        index (-1 = the body's base). None on a real camera.
+    """
+
+    rgb: NDArray[np.uint8]
+    depth: NDArray[np.float64]
+    intrinsics: CameraIntrinsics
+    world_T_camera: NDArray[np.float64]
+    timestamp: float = 0.0
+    object_ids: NDArray[np.int32] | None = None
+    link_ids: NDArray[np.int32] | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.intrinsics, CameraIntrinsics):
+            raise TypeError("intrinsics must be a CameraIntrinsics")
+        h, w = self.intrinsics.height, self.intrinsics.width
+        rgb = np.asarray(self.rgb)
+        if rgb.dtype != np.uint8:
+            raise TypeError(f"rgb must be uint8, got {rgb.dtype}")
+        object.__setattr__(self, "rgb", _array(rgb, "rgb", (h, w, 3), np.uint8))
+        depth = _array(self.depth, "depth", (h, w), np.float64)
+        if np.any(depth < 0):
+            raise ValueError("depth must be >= 0 (0 marks invalid pixels)")
+        object.__setattr__(self, "depth", depth)
+        object.__setattr__(self, "world_T_camera", _pose(self.world_T_camera, "world_T_camera"))
+        object.__setattr__(self, "timestamp", float(self.timestamp))
+        for name in ("object_ids", "link_ids"):
+            v = getattr(self, name)
+            if v is not None:
+                object.__setattr__(self, name, _array(v, name, (h, w), np.int32))
+
+    def camera_points(self, stride: int = 1) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        """Back-project the valid pixels into the camera frame.
+
+        Parameters
+        ----------
+        stride : int
+            Take every `stride`-th row and column.
+
+        Returns
+        -------
+        points : (N, 3) float64
+            Camera-frame points of the pixels with depth > 0.
+        pixels : (N, 2) int64
+            Their (row, col).
+        """
+        if not isinstance(stride, (int, np.integer)) or isinstance(stride, bool) or stride < 1:
+            raise ValueError(f"stride must be a positive int, got {stride!r}")
+        k = self.intrinsics
+        rows, cols = np.nonzero(self.depth[::stride, ::stride] > 0)
+        rows, cols = rows * stride, cols * stride
+        z = self.depth[rows, cols]
+        pts = np.stack([(cols - k.cx) / k.fx * z, (rows - k.cy) / k.fy * z, z], axis=1)
+        return pts, np.stack([rows, cols], axis=1).astype(np.int64)
+
+    def to_point_cloud(self, stride: int = 1) -> PointCloud:
+        """The valid pixels as a coloured world-frame cloud.
+
+        Parameters
+        ----------
+        stride : int
+            Take every `stride`-th row and column (1 = all pixels).
+        """
+        pts, pix = self.camera_points(stride)
+        T = self.world_T_camera
+        world = pts @ T[:3, :3].T + T[:3, 3]
+        colors = self.rgb[pix[:, 0], pix[:, 1]].astype(np.float64) / 255.0
+        return PointCloud(world, colors, pix)
+
+
+@dataclass(frozen=True, eq=False)
+class Mesh:
+    """A triangle mesh: `vertices` (V, 3) float64 (frame stated where used), `faces` (F, 3)."""
+
+    vertices: NDArray[np.float64]
+    faces: NDArray[np.int64]
+
+    def __post_init__(self) -> None:
+        v = _array(self.vertices, "vertices", (None, 3), np.float64)
+        f = _array(self.faces, "faces", (None, 3), np.int64)
+        if f.size and (f.min() < 0 or f.max() >= len(v)):
+            raise ValueError("faces must index into vertices")
+        object.__setattr__(self, "vertices", v)
+        object.__setattr__(self, "faces", f)
+
+    def transformed(self, T: NDArray[np.float64]) -> Mesh:
+        """This mesh with its vertices mapped by the 4x4 transform `T`."""
+        T = _pose(T, "T")
+        return Mesh(self.vertices @ T[:3, :3].T + T[:3, 3], self.faces)
+
+
+@dataclass(frozen=True, eq=False)
+class ArmState:
+    """Joint state and posed geometry of an arm at one instant.
+
+    Attributes
+    ----------
+    name : str
+    joint_positions : (J,) float64
+        Radians (revolute) or metres (prismatic: the gripper fingers).
+    link_poses : list of (4, 4) float64
+        World pose of each link's collision frame, aligned with `link_meshes`.
+    link_meshes : list of Mesh
+        Collision meshes already posed in the world frame (for masking the robot out of clouds).
+    world_T_ee : (4, 4) float64
+        The end-effector (tool) frame.
+    """
+
+    name: str
+    joint_positions: NDArray[np.float64]
+    link_poses: list[NDArray[np.float64]]
+    link_meshes: list[Mesh]
+    world_T_ee: NDArray[np.float64] = field(default_factory=lambda: np.eye(4))
+
+
+@dataclass(frozen=True, eq=False)
+class TactileReading:
+    """One read of a taxel array (paper Sec. 4.1: 3-axis force per sensing point).
+
+    Attributes
+    ----------
+    timestamp : float
+    positions : (T, 3) float64
+        World position of each taxel centre (on the pad's sensing face).
+    normals : (T, 3) float64
+        World outward normal of the pad at each taxel (pointing into what it touches).
+    forces : (T, 3) float64
+        Force the touched object exerts on each taxel, newtons, in the pad frame:
+        (normal, shear1, shear2); normal > 0 means pressing.
+    in_contact : bool
+        True when the total normal force exceeds the sensor's threshold.
+    """
+
+    timestamp: float
+    positions: NDArray[np.float64]
+    normals: NDArray[np.float64]
+    forces: NDArray[np.float64]
+    in_contact: bool
+
+    def contact_points(self, min_force: float = 0.05) -> NDArray[np.float64]:
+        """World positions of the taxels pressed with at least `min_force` newtons (K, 3)."""
+        return self.positions[self.forces[:, 0] >= min_force]
+
+
+@dataclass(frozen=True)
+class MoveResult:
+    """Outcome of a Cartesian move.
+
+    Attributes
+    ----------
+    reached : bool
+        The target was reached (within the arm's tolerance) without a stop.
+    stopped_by : str or None
+        Name of the stop condition that ended the move early, or None.
+    world_T_ee : (4, 4) float64
+        End-effector pose at the end of the move.
+    distance : float
+        Straight-line distance travelled by the end effector, metres.
+    duration : float
+        Time the move took, seconds.
+    """
+
+    reached: bool
+    stopped_by: str | None
+    world_T_ee: NDArray[np.float64]
+    distance: float
+    duration: float

@@ -1,0 +1,57 @@
+"""pybullet stand-in for the paper's robots (Sec. 4.1), behind the ``artreg.robots`` seam.
+
+Headless (DIRECT), seeded, one pybullet client per ``World`` (several Worlds can live in one
+process or a process pool). Units metres / radians / seconds; poses 4x4 ``world_T_x``.
+
+Layout: the table top is the plane z = 0 (1.2 m x 0.8 m, the paper's 1.0 m x 0.55 m
+workspace at its centre). The camera arm (a Franka Panda with the wrist RGB-D camera) stands
+at y = +0.5 m, the tactile arm (a second Panda; pybullet_data has no UR5 / Robotiq) at
+y = -0.5 m, both facing the workspace.
+
+Quick reference::
+
+    from artreg.sim import World, ObjectSpec, PairSpec
+    with World(seed=0, background="plain", lighting="normal") as world:
+        obj = world.add_object(PairSpec(ObjectSpec("cuboid", color="red"),
+                                        ObjectSpec("cube", color="blue"), joint="revolute"))
+        world.settle()
+        frame = world.camera.capture()          # RGBDFrame, with object_ids / link_ids
+        cloud = frame.to_point_cloud(stride=2)  # PointCloud in the world frame
+        truth = obj.link_poses()                # {-1: world_T_base, 0: world_T_link0}
+
+Ground truth and conventions others rely on:
+
+- ``RGBDFrame.object_ids`` holds pybullet body ids (``SimObject.body_id``; the arms' ids are
+  ``world.arm_body_ids``); -1 for nothing and for the table. ``link_ids`` holds the link
+  index (-1 = base). The tiny renderer's pixel convention and the depth linearisation are
+  handled in ``artreg.sim.camera`` (the cloud matches ray casts to < 0.1 mm).
+- ``SimObject.link_poses()`` gives URDF link frames (not pybullet's inertial frames).
+  Generated parts have their frame at their bounding-box centre, x along the length, z up,
+  except a hinged pair's link 0, whose frame is on the hinge axis (see ``objects``).
+  ``SimObject.link_meshes()`` gives world-frame meshes of generated objects.
+- ``world.arms`` is ``{"camera": SimArm, "tactile": SimArm}``; ``world.tactile`` the two
+  pads of the tactile arm (left 4 x 4, right 4 x 6 taxels). ``world.point_camera(T)`` moves
+  the wrist camera; ``world.free_camera(T, intrinsics, noise)`` makes a fixed camera.
+- ``World(arms=False)``: no arms; ``world.camera`` is then a free camera at DEFAULT_VIEW.
+"""
+
+from artreg.sim.bodies import JointInfo, SimObject
+from artreg.sim.camera import AZURE_KINECT, DepthNoise, LowLight, SimCamera
+from artreg.sim.objects import COLORS, SHAPES, ObjectSpec, PairSpec
+from artreg.sim.world import DEFAULT_VIEW, TABLE_SIZE, World
+
+__all__ = [
+    "AZURE_KINECT",
+    "COLORS",
+    "DEFAULT_VIEW",
+    "SHAPES",
+    "TABLE_SIZE",
+    "DepthNoise",
+    "JointInfo",
+    "LowLight",
+    "ObjectSpec",
+    "PairSpec",
+    "SimCamera",
+    "SimObject",
+    "World",
+]

@@ -1,0 +1,166 @@
+"""Taxel arrays on the tactile arm's finger pads, driven by pybullet contact points.
+
+Paper Sec. 4.1: XELA (4 x 4) and Contactile (4 x 6 here) arrays on the fingers, each taxel a
+3-axis force. Every contact point pybullet reports on the pad's face is split onto the four
+nearest taxels with bilinear weights, so the total force and its centre of pressure are kept
+exactly while the taxels stay discrete.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as p
+from numpy.typing import NDArray
+
+from artreg.robots.types import TactileReading
+from artreg.sim._geometry import pose_from_pq
+
+__all__ = ["PadGeometry", "TactilePad"]
+
+
+@dataclass(frozen=True)
+class PadGeometry:
+    """Where a pad sits on its finger link, in the link frame.
+
+    Attributes
+    ----------
+    centre : (3,) float
+        Centre of the sensing face.
+    normal : (3,) float
+        Outward unit normal of the face (towards what the pad touches).
+    axis1 : (3,) float
+        Unit direction of the pad's rows (shear1); shear2 = normal x axis1.
+    shape : (int, int)
+        Taxels along axis1 and along axis2.
+    size : (float, float)
+        Extent of the sensing face along axis1 and axis2, metres.
+    """
+
+    centre: tuple[float, float, float]
+    normal: tuple[float, float, float]
+    axis1: tuple[float, float, float]
+    shape: tuple[int, int]
+    size: tuple[float, float]
+
+    def frame(self) -> NDArray[np.float64]:
+        """``link_T_pad``: columns (normal, axis1, axis2), origin at the face centre."""
+        n, a1 = np.asarray(self.normal, float), np.asarray(self.axis1, float)
+        T = np.eye(4)
+        T[:3, :3] = np.column_stack([n, a1, np.cross(n, a1)])
+        T[:3, 3] = self.centre
+        return T
+
+    def taxel_coords(self) -> NDArray[np.float64]:
+        """(T, 2) taxel centres (along axis1, axis2) in the face plane, row-major."""
+        (n1, n2), (s1, s2) = self.shape, self.size
+        c1 = ((np.arange(n1) + 0.5) / n1 - 0.5) * s1
+        c2 = ((np.arange(n2) + 0.5) / n2 - 0.5) * s2
+        return np.stack(np.meshgrid(c1, c2, indexing="ij"), axis=-1).reshape(-1, 2)
+
+
+class TactilePad:
+    """One simulated taxel array (implements ``artreg.robots.TactileSensor``).
+
+    Parameters
+    ----------
+    client, body_id, link : int
+        pybullet client, the arm's body and the finger link carrying the pad.
+    geometry : PadGeometry
+    clock : callable returning float
+        Simulated time for timestamps.
+    threshold : float
+        Total normal force (N) above which ``in_contact`` is True.
+    name : str
+    """
+
+    #: Contacts further than this from the face plane (m) are on the finger's sides, not the pad.
+    FACE_TOLERANCE = 0.002
+
+    def __init__(
+        self,
+        client: int,
+        body_id: int,
+        link: int,
+        geometry: PadGeometry,
+        clock: Callable[[], float],
+        threshold: float = 0.1,
+        name: str = "pad",
+    ) -> None:
+        self.client, self.body_id, self.link = client, body_id, link
+        self.geometry = geometry
+        self.name = name
+        self.threshold = float(threshold)
+        self._clock = clock
+        self._link_T_pad = geometry.frame()
+        self._coords = geometry.taxel_coords()
+
+    @property
+    def num_taxels(self) -> int:
+        """Number of taxels in the array."""
+        return len(self._coords)
+
+    def world_T_pad(self) -> NDArray[np.float64]:
+        """Pad frame in the world: columns (normal, axis1, axis2), origin at the face centre."""
+        s = p.getLinkState(
+            self.body_id, self.link, computeForwardKinematics=1, physicsClientId=self.client
+        )
+        return pose_from_pq(s[4], s[5]) @ self._link_T_pad
+
+    def read(self) -> TactileReading:
+        """Per-taxel 3-axis force (pad frame) and world position, from the current contacts."""
+        T = self.world_T_pad()
+        R, o = T[:3, :3], T[:3, 3]
+        taxels = o + (self._coords @ R[:, 1:].T)
+        forces = np.zeros((self.num_taxels, 3))
+        cps = p.getContactPoints(
+            bodyA=self.body_id, linkIndexA=self.link, physicsClientId=self.client
+        )
+        if cps:
+            c = np.array([(*cp[5], *cp[7], cp[9], cp[10], *cp[11], cp[12], *cp[13]) for cp in cps])
+            pos, n_b = c[:, 0:3], c[:, 3:6]
+            # Force on the pad (body A): normal along B's normal (B -> A) plus both frictions.
+            f_world = c[:, 6:7] * n_b + c[:, 7:8] * c[:, 8:11] + c[:, 11:12] * c[:, 12:15]
+            local = (pos - o) @ R
+            f_pad = f_world @ R
+            f_pad[:, 0] = -f_pad[:, 0]  # pressing pushes against the outward normal
+            (n1, n2), (s1, s2) = self.geometry.shape, self.geometry.size
+            on_face = (
+                (np.abs(local[:, 0]) <= self.FACE_TOLERANCE)
+                & (np.abs(local[:, 1]) <= s1 / 2)
+                & (np.abs(local[:, 2]) <= s2 / 2)
+            )
+            self._splat(forces, local[on_face, 1:], f_pad[on_face], (n1, n2), (s1, s2))
+        return TactileReading(
+            timestamp=self._clock(),
+            positions=taxels,
+            normals=np.tile(R[:, 0], (self.num_taxels, 1)),
+            forces=forces,
+            in_contact=bool(forces[:, 0].sum() > self.threshold),
+        )
+
+    @staticmethod
+    def _splat(
+        out: NDArray[np.float64],
+        uv: NDArray[np.float64],
+        f: NDArray[np.float64],
+        shape: tuple[int, int],
+        size: tuple[float, float],
+    ) -> None:
+        """Add forces `f` at face coordinates `uv` onto the taxel grid, bilinearly."""
+        idx, frac = [], []
+        for k in range(2):
+            n = shape[k]
+            g = (uv[:, k] + size[k] / 2) / (size[k] / n) - 0.5  # in taxel units
+            i0 = np.clip(np.floor(g), 0, max(n - 2, 0)).astype(int)
+            idx.append(i0)
+            frac.append(np.clip(g - i0, 0.0, 1.0) if n > 1 else np.zeros_like(g))
+        n2 = shape[1]
+        for di in (0, 1):
+            for dj in (0, 1):
+                if (di and shape[0] == 1) or (dj and n2 == 1):
+                    continue
+                w = (frac[0] if di else 1 - frac[0]) * (frac[1] if dj else 1 - frac[1])
+                np.add.at(out, (idx[0] + di) * n2 + idx[1] + dj, f * w[:, None])

@@ -1,0 +1,109 @@
+"""artreg.robots data types: validation, copies, and back-projection against brute force."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from artreg.robots import CameraIntrinsics, Mesh, PointCloud, RGBDFrame, TactileReading
+
+K = CameraIntrinsics(8, 6, 10.0, 12.0, 3.5, 2.5)
+
+
+def _frame(depth, **kw):
+    rgb = np.arange(6 * 8 * 3, dtype=np.uint8).reshape(6, 8, 3)
+    return RGBDFrame(rgb, depth, K, np.eye(4), **kw)
+
+
+def test_point_cloud_matches_per_pixel_pinhole():
+    rng = np.random.default_rng(0)
+    depth = rng.uniform(0.5, 2.0, (6, 8))
+    depth[1, 2] = 0.0
+    T = np.eye(4)
+    T[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
+    T[:3, 3] = [0.1, -0.2, 0.3]
+    frame = RGBDFrame(np.zeros((6, 8, 3), np.uint8), depth, K, T)
+    cloud = frame.to_point_cloud()
+    assert len(cloud) == 47  # every pixel but the invalid one
+    for (r, c), pt in zip(cloud.pixels, cloud.points, strict=True):
+        z = depth[r, c]
+        cam = np.array([(c - K.cx) * z / K.fx, (r - K.cy) * z / K.fy, z])
+        np.testing.assert_allclose(pt, T[:3, :3] @ cam + T[:3, 3], atol=1e-12)
+
+
+def test_stride_takes_every_kth_pixel_and_colours_follow():
+    frame = _frame(np.ones((6, 8)))
+    cloud = frame.to_point_cloud(stride=2)
+    assert len(cloud) == 12
+    assert set(map(tuple, cloud.pixels)) == {(r, c) for r in range(0, 6, 2) for c in range(0, 8, 2)}
+    np.testing.assert_allclose(
+        cloud.colors, frame.rgb[cloud.pixels[:, 0], cloud.pixels[:, 1]] / 255
+    )
+
+
+def test_caller_arrays_are_copied_not_modified():
+    depth = np.ones((6, 8))
+    frame = _frame(depth)
+    depth[0, 0] = 5.0
+    assert frame.depth[0, 0] == 1.0
+    pts = np.zeros((3, 3))
+    cloud = PointCloud(pts, np.zeros((3, 3)), np.zeros((3, 2), int))
+    pts[0, 0] = 1.0
+    assert cloud.points[0, 0] == 0.0
+
+
+def test_intrinsics_matrix_and_scaling():
+    np.testing.assert_array_equal(K.matrix, [[10, 0, 3.5], [0, 12, 2.5], [0, 0, 1]])
+    half = CameraIntrinsics(640, 480, 504.0, 504.0, 319.5, 239.5).scaled(0.5)
+    # The centre of the image stays the centre: (W - 1) / 2.
+    assert (half.width, half.height, half.cx, half.cy, half.fx) == (320, 240, 159.5, 119.5, 252.0)
+
+
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (lambda: _frame(np.ones((5, 8))), "depth must have shape"),
+        (lambda: _frame(-np.ones((6, 8))), "depth must be >= 0"),
+        (lambda: _frame(np.full((6, 8), np.nan)), "depth must be finite"),
+        (
+            lambda: RGBDFrame(np.zeros((6, 8, 3)), np.ones((6, 8)), K, np.eye(4)),
+            "rgb must be uint8",
+        ),
+        (
+            lambda: RGBDFrame(np.zeros((6, 8, 3), np.uint8), np.ones((6, 8)), K, 2 * np.eye(4)),
+            "world_T_camera",
+        ),
+        (
+            lambda: _frame(np.ones((6, 8)), object_ids=np.zeros((6, 7))),
+            "object_ids must have shape",
+        ),
+        (
+            lambda: PointCloud(np.zeros((3, 2)), np.zeros((3, 3)), np.zeros((3, 2))),
+            "points must have shape",
+        ),
+        (
+            lambda: PointCloud(np.zeros((3, 3)), np.zeros((2, 3)), np.zeros((3, 2))),
+            "colors must have shape",
+        ),
+        (lambda: Mesh(np.zeros((3, 3)), np.array([[0, 1, 3]])), "faces must index"),
+        (lambda: CameraIntrinsics(0, 6, 1.0, 1.0, 0.0, 0.0), "width"),
+        (lambda: CameraIntrinsics(8, 6, -1.0, 1.0, 0.0, 0.0), "fx"),
+        (lambda: _frame(np.ones((6, 8))).to_point_cloud(stride=0), "stride"),
+    ],
+)
+def test_bad_input_names_the_argument(make, match):
+    with pytest.raises((ValueError, TypeError), match=match):
+        make()
+
+
+def test_tactile_contact_points_threshold():
+    forces = np.array([[0.0, 0, 0], [0.2, 0, 0], [0.04, 1.0, 0]])
+    reading = TactileReading(0.0, np.eye(3), np.tile([0, 0, 1.0], (3, 1)), forces, True)
+    np.testing.assert_array_equal(reading.contact_points(0.05), [[0, 1, 0]])
+
+
+def test_mesh_transformed_moves_vertices():
+    mesh = Mesh(np.eye(3), np.array([[0, 1, 2]]))
+    T = np.eye(4)
+    T[:3, 3] = [1, 2, 3]
+    np.testing.assert_array_equal(mesh.transformed(T).vertices, np.eye(3) + np.array([1, 2, 3]))
