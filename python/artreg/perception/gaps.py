@@ -1,0 +1,140 @@
+"""Free-space test of neighbour edges against the depth image.
+
+Two touching parts of one colour at one height are one smooth surface to every local test
+except this one: where a gap (>= 3 mm) separates them, the camera sees *past* the segment
+joining points on either side. Sampling the segment, projecting the samples into the depth
+image and finding a surface markedly behind a sample (or no depth at all) marks the edge as
+crossing empty space. Voxel downsampling does not hurt the test, since the depth image keeps
+its full resolution.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from artreg.perception._checks import as_transform, positive
+
+
+def crosses_gap(
+    start: NDArray[np.float64],
+    end: NDArray[np.float64],
+    depth: NDArray[np.float64],
+    fx: float,
+    fy: float,
+    cx: float,
+    cy: float,
+    camera_T_world: NDArray[np.float64],
+    *,
+    tolerance: float = 0.003,
+    samples: int = 5,
+) -> NDArray[np.bool_]:
+    """Which segments ``start[i] -> end[i]`` pass in front of a farther surface or a hole.
+
+    Parameters
+    ----------
+    start, end : ndarray, shape (E, 3)
+        Segment end points in the world frame.
+    depth : ndarray, shape (H, W)
+        Depth image (camera z, metres, 0 = invalid) the points were measured in.
+    fx, fy, cx, cy : float
+        Pinhole intrinsics of ``depth`` (OpenCV: pixel centres at integers).
+    camera_T_world : ndarray, shape (4, 4)
+        Maps world points into the camera frame (inverse of ``world_T_camera``).
+    tolerance : float
+        How far behind a sample the seen surface must lie to count as a gap, metres.
+    samples : int
+        Interior samples per segment (the end points themselves are not tested).
+
+    Returns
+    -------
+    ndarray of bool, shape (E,)
+    """
+    tol = positive("tolerance", tolerance)
+    cam = as_transform("camera_T_world", camera_T_world)
+    d = np.asarray(depth, dtype=np.float64)
+    if d.ndim != 2:
+        raise ValueError(f"depth must have shape (h, w), got {d.shape}")
+    if start.shape != end.shape or start.ndim != 2 or start.shape[1:] != (3,):
+        raise ValueError(
+            f"start and end must both have shape (e, 3), got {start.shape}, {end.shape}"
+        )
+    if start.shape[0] == 0:
+        return np.zeros(0, dtype=bool)
+    r, t = cam[:3, :3], cam[:3, 3]
+    a = start @ r.T + t
+    b = end @ r.T + t
+    h, w = d.shape
+    gap = np.zeros(start.shape[0], dtype=bool)
+    # A short loop over the few sample fractions; each step is vectorised over all edges.
+    for s in np.arange(1, samples + 1) / (samples + 1):
+        p = a + s * (b - a)
+        z = p[:, 2]
+        zs = np.where(z > 1e-9, z, 1e-9)
+        col = np.rint(fx * p[:, 0] / zs + cx).astype(np.int64)
+        row = np.rint(fy * p[:, 1] / zs + cy).astype(np.int64)
+        inside = (z > 1e-9) & (row >= 0) & (row < h) & (col >= 0) & (col < w)
+        seen = np.zeros_like(z)
+        seen[inside] = d[row[inside], col[inside]]
+        gap |= inside & ((seen <= 0.0) | (seen > z + tol))
+    return gap
+
+
+def boundary_pixels(
+    depth: NDArray[np.float64],
+    keep: NDArray[np.bool_],
+    fx: float,
+    fy: float,
+    cx: float,
+    cy: float,
+    *,
+    jump_factor: float = 2.5,
+) -> NDArray[np.bool_]:
+    """Kept pixels on a silhouette or a depth discontinuity.
+
+    A kept pixel is a boundary pixel when one of its 4-neighbours is not kept (table, robot,
+    invalid) or lies farther from it in 3D than ``jump_factor`` pixel footprints (z / f).
+    Leaving these pixels and their 4-neighbours out of region growing erodes every part by
+    two pixels, which widens each gap between parts by at least two pixels (a 3 mm gap at
+    0.7 m becomes >= 6 mm), so that the voxel neighbour graph has no edge across it.
+
+    Parameters
+    ----------
+    depth : ndarray, shape (H, W)
+        Depth image (camera z, metres, 0 = invalid).
+    keep : ndarray of bool, shape (H, W)
+        Pixels still in play (above the table, not the robot).
+    fx, fy, cx, cy : float
+        Pinhole intrinsics.
+    jump_factor : float
+        Discontinuity threshold in pixel footprints.
+
+    Returns
+    -------
+    ndarray of bool, shape (H, W)
+    """
+    d = np.asarray(depth, dtype=np.float64)
+    k = np.asarray(keep, dtype=bool)
+    if d.ndim != 2 or k.shape != d.shape:
+        raise ValueError(f"depth and keep must be (h, w) images of one shape: {d.shape}, {k.shape}")
+    factor = positive("jump_factor", jump_factor)
+    h, w = d.shape
+    rx = (np.arange(w) - cx) / fx
+    ry = (np.arange(h) - cy) / fy
+    px, py = d * rx[None, :], d * ry[:, None]
+
+    def smooth(a_sl, b_sl):
+        dist = np.sqrt(
+            (px[a_sl] - px[b_sl]) ** 2 + (py[a_sl] - py[b_sl]) ** 2 + (d[a_sl] - d[b_sl]) ** 2
+        )
+        foot = np.maximum(d[a_sl], d[b_sl]) / min(fx, fy)
+        return k[a_sl] & k[b_sl] & (dist <= factor * foot)
+
+    ok_x = smooth((slice(None), slice(1, None)), (slice(None), slice(None, -1)))  # (h, w-1)
+    ok_y = smooth((slice(1, None), slice(None)), (slice(None, -1), slice(None)))  # (h-1, w)
+    interior = k.copy()
+    interior[:, 1:] &= ok_x
+    interior[:, :-1] &= ok_x
+    interior[1:, :] &= ok_y
+    interior[:-1, :] &= ok_y
+    return k & ~interior

@@ -1,0 +1,434 @@
+"""From one RGB-D frame to parts with frames (paper Sec. 3.4.1, the whole pipeline).
+
+Stages: support plane (RANSAC) -> robot bodies -> voxel downsampling -> statistical
+outliers -> normals -> region growing (geometry, free-space and colour tests on kd-tree
+neighbour edges) -> colour merging -> small-region absorption -> labels carried back to
+every full-resolution pixel through its voxel -> one :class:`Part` per region.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.ndimage import uniform_filter
+from scipy.spatial import cKDTree
+
+from artreg.perception import regions
+from artreg.perception._checks import as_matching, as_points, as_vector3
+from artreg.perception.colour import colour_features
+from artreg.perception.downsample import group_means, voxel_groups
+from artreg.perception.frames import part_frame
+from artreg.perception.gaps import boundary_pixels, crosses_gap
+from artreg.perception.normals import estimate_normals
+from artreg.perception.outliers import inliers_from_distances
+from artreg.perception.parts import Part
+from artreg.perception.plane import Plane, fit_plane
+from artreg.perception.robot import robot_points_mask
+
+
+@dataclass(frozen=True)
+class SegmentationConfig:
+    """Parameters of :func:`segment` (metres, radians).
+
+    Attributes
+    ----------
+    plane_distance : float
+        RANSAC inlier distance; points nearer the table than this are the table.
+    plane_iterations : int
+        RANSAC hypotheses.
+    plane_stride : int
+        The plane is fitted on every ``plane_stride``-th pixel row and column.
+    max_height : float
+        Points farther above the table are ignored.
+    robot_margin : float
+        Points nearer a robot link mesh are the robot's.
+    jump_factor : float
+        Depth discontinuity between neighbour pixels, in pixel footprints (z / f).
+    voxel_size : float
+        Downsampling voxel edge (region growing runs on one point per voxel).
+    neighbours : int
+        k of the kd-tree neighbour graph (normals, outliers and edges).
+    max_edge_length : float
+        Longest neighbour edge, as a multiple of ``voxel_size``.
+    outlier_std_ratio : float
+        Statistical outlier threshold (standard deviations).
+    max_normal_angle : float
+        Smoothness test: largest angle between neighbour normals.
+    max_tangent_offset : float
+        Smoothness test: largest sine of an edge's elevation off the tangent plane.
+    convex_margin : float
+        Convexity test margin (see :mod:`artreg.perception.regions`).
+    colour_threshold : float
+        Per-edge colour distance limit (:mod:`artreg.perception.colour`).
+    merge_colour_threshold : float
+        Mean-colour distance under which adjacent regions are merged.
+    brightness_weight : float
+        Weight of log-brightness against chromaticity in colour distances.
+    gap_tolerance : float
+        Free-space test: how far behind an edge the seen surface must be.
+    min_region_points : int
+        Regions with fewer voxels are absorbed by a neighbour (or dropped).
+    fill_distance : float
+        Unlabelled points (boundaries, dropped slivers) within this distance of a labelled
+        voxel take its label.
+    min_part_points : int
+        Regions with fewer voxels are not reported as parts.
+    seed : int
+        RANSAC seed.
+    workers : int
+        Threads for kd-tree queries (-1: all cores).
+    """
+
+    plane_distance: float = 0.006
+    plane_iterations: int = 200
+    plane_stride: int = 4
+    max_height: float = 0.6
+    robot_margin: float = 0.008
+    jump_factor: float = 5.0
+    voxel_size: float = 0.003
+    neighbours: int = 10
+    max_edge_length: float = 1.5
+    outlier_std_ratio: float = 3.0
+    max_normal_angle: float = np.deg2rad(20.0)
+    max_tangent_offset: float = 0.35
+    convex_margin: float = 0.05
+    colour_threshold: float = 0.12
+    merge_colour_threshold: float = 0.08
+    brightness_weight: float = 0.2
+    gap_tolerance: float = 0.0015
+    min_region_points: int = 50
+    fill_distance: float = 0.01
+    min_part_points: int = 30
+    seed: int = 0
+    workers: int = 1
+
+
+@dataclass(frozen=True, eq=False)
+class Segmentation:
+    """Everything :func:`segment_frame` found.
+
+    Attributes
+    ----------
+    parts : list of Part
+        Largest first.
+    labels : ndarray of int32, shape (H, W)
+        Part index per pixel, -1 for table, robot, outliers and invalid depth.
+    plane : Plane or None
+        The support plane (its ``inliers`` refer to the pixel sample it was fitted on).
+    table : ndarray of bool, shape (H, W)
+        Pixels within ``plane_distance`` of the plane.
+    timings : dict of str to float
+        Seconds spent per stage.
+    """
+
+    parts: list[Part]
+    labels: NDArray[np.int32]
+    plane: Plane | None
+    table: NDArray[np.bool_]
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+def _check_frame(frame) -> None:
+    for attr in ("rgb", "depth", "intrinsics", "world_T_camera"):
+        if not hasattr(frame, attr):
+            raise TypeError(f"frame must be an RGBDFrame (it has no attribute {attr!r})")
+    depth = np.asarray(frame.depth)
+    if depth.ndim != 2 or not np.issubdtype(depth.dtype, np.floating):
+        raise ValueError(
+            f"frame.depth must be a float (h, w) array, got {depth.dtype} {depth.shape}"
+        )
+    if np.isnan(depth).any():
+        raise ValueError("frame.depth contains NaN (use 0.0 for invalid pixels)")
+
+
+def label_regions(
+    points: NDArray[np.float64],
+    colors: NDArray[np.float64],
+    viewpoint: NDArray[np.float64],
+    config: SegmentationConfig = SegmentationConfig(),
+    *,
+    depth_view: tuple | None = None,
+    timings: dict[str, float] | None = None,
+) -> NDArray[np.intp]:
+    """Region labels of an (already plane- and robot-free) cloud; -1 for dropped points.
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, 3)
+        World-frame points (one per voxel, or any cloud).
+    colors : ndarray, shape (N, 3)
+        RGB in [0, 1].
+    viewpoint : ndarray, shape (3,)
+        Camera position (normals face it).
+    config : SegmentationConfig
+    depth_view : tuple, optional
+        ``(depth, fx, fy, cx, cy, camera_T_world)`` of the image the points came from; enables
+        the free-space (gap) test. Without it only local geometry and colour separate parts.
+    timings : dict, optional
+        Filled with seconds per stage.
+
+    Returns
+    -------
+    ndarray of intp, shape (N,)
+        Region index (0 = largest) or -1.
+    """
+    pts = as_points("points", points, allow_empty=True)
+    cols = as_matching("colors", colors, pts.shape[0], 3)
+    view = as_vector3("viewpoint", viewpoint)
+    t = timings if timings is not None else {}
+    n = pts.shape[0]
+    k = config.neighbours
+    if n <= k:
+        return np.full(n, -1, dtype=np.intp)
+
+    t0 = time.perf_counter()
+    tree = cKDTree(pts)
+    dist, nbr = tree.query(pts, k=k + 1, workers=config.workers)
+    t["neighbours"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    keep = inliers_from_distances(dist[:, 1:], config.outlier_std_ratio)
+    t["outliers"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    normals, _ = estimate_normals(pts, nbr, view)
+    t["normals"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    edges = regions.knn_edges(nbr, dist, config.max_edge_length * config.voxel_size)
+    edges = edges[keep[edges[:, 0]] & keep[edges[:, 1]]]
+    geometric = regions.geometry_test(
+        pts,
+        normals,
+        edges,
+        max_normal_angle=config.max_normal_angle,
+        max_tangent_offset=config.max_tangent_offset,
+        convex_margin=config.convex_margin,
+    )
+    if depth_view is not None:
+        depth, fx, fy, cx, cy, cam_T_world = depth_view
+        free = ~crosses_gap(
+            pts[edges[:, 0]],
+            pts[edges[:, 1]],
+            depth,
+            fx,
+            fy,
+            cx,
+            cy,
+            cam_T_world,
+            tolerance=config.gap_tolerance,
+        )
+    else:
+        free = np.ones(len(edges), dtype=bool)
+    feats = colour_features(cols)
+    coloured = regions.colour_test(
+        feats, edges, threshold=config.colour_threshold, brightness_weight=config.brightness_weight
+    )
+    labels = regions.components(n, edges, geometric & free & coloured)
+    labels[~keep] = -1
+    labels = regions.merge_similar_colour(
+        labels,
+        edges,
+        geometric & free & ~coloured,
+        feats,
+        threshold=config.merge_colour_threshold,
+        brightness_weight=config.brightness_weight,
+    )
+    labels = regions.absorb_small(
+        labels, edges, np.ones(len(edges), dtype=bool), config.min_region_points
+    )
+    sizes = np.bincount(labels[labels >= 0]) if labels.max() >= 0 else np.zeros(0, np.intp)
+    labels[(labels >= 0) & (sizes[np.maximum(labels, 0)] < config.min_part_points)] = -1
+    t["regions"] = time.perf_counter() - t0
+    return regions.compact(labels)
+
+
+def build_parts(
+    points: NDArray[np.float64],
+    colors: NDArray[np.float64],
+    pixels: NDArray[np.int64],
+    labels: NDArray[np.intp],
+    up: NDArray[np.float64],
+) -> list[Part]:
+    """One :class:`Part` per label >= 0 (label order), with its frame and bounding box."""
+    order = np.argsort(labels, kind="stable")
+    sorted_labels = labels[order]
+    parts = []
+    for lab in range(int(labels.max()) + 1 if labels.size else 0):
+        lo, hi = np.searchsorted(sorted_labels, [lab, lab + 1])
+        if hi <= lo:
+            continue
+        idx = order[lo:hi]
+        p, c = points[idx], colors[idx]
+        f = part_frame(p, up)
+        parts.append(
+            Part(
+                points=p,
+                colors=c,
+                pixels=pixels[idx],
+                centroid=f.centroid,
+                axes=f.axes,
+                world_T_part=f.world_T_part,
+                obb_center=f.obb_center,
+                obb_extents=f.obb_extents,
+                mean_color=c.mean(axis=0),
+            )
+        )
+    return parts
+
+
+def _back_project(depth, intrinsics, rows, cols):
+    """Camera-frame points of the given pixels (OpenCV pinhole, pixel centres at integers)."""
+    z = depth[rows, cols]
+    return np.stack(
+        [(cols - intrinsics.cx) / intrinsics.fx * z, (rows - intrinsics.cy) / intrinsics.fy * z, z],
+        axis=1,
+    )
+
+
+def segment_frame(
+    frame, robot_state=None, config: SegmentationConfig = SegmentationConfig()
+) -> Segmentation:
+    """Segment an RGB-D frame into parts; see :func:`segment` (this also returns labels,
+    the plane, the table mask and per-stage timings).
+    """
+    _check_frame(frame)
+    if not isinstance(config, SegmentationConfig):
+        raise TypeError(f"config must be a SegmentationConfig, got {type(config).__name__}")
+    timings: dict[str, float] = {}
+    t_all = time.perf_counter()
+    depth = np.asarray(frame.depth, dtype=np.float64)
+    rgb = np.asarray(frame.rgb)
+    intr = frame.intrinsics
+    h, w = depth.shape
+    labels_img = np.full((h, w), -1, dtype=np.int32)
+    world_T_camera = np.asarray(frame.world_T_camera, dtype=np.float64)
+    rot, trans = world_T_camera[:3, :3], world_T_camera[:3, 3]
+    empty = Segmentation([], labels_img, None, np.zeros((h, w), dtype=bool), timings)
+
+    # The plane is fitted on every `plane_stride`-th pixel, then applied to all pixels in the
+    # image domain: back-projecting all 307k pixels would cost more than the whole rest.
+    t0 = time.perf_counter()
+    s = config.plane_stride
+    rows, cols = np.nonzero(depth[::s, ::s] > 0)
+    rows, cols = rows * s, cols * s
+    if rows.size < 3:
+        timings["total"] = time.perf_counter() - t_all
+        return empty
+    sample = _back_project(depth, intr, rows, cols) @ rot.T + trans
+    plane = fit_plane(
+        sample,
+        distance_threshold=config.plane_distance,
+        iterations=config.plane_iterations,
+        viewpoint=trans,
+        seed=config.seed,
+    )
+    # Height above the plane of every pixel: z (n_c . ray(u, v)) + d_c in the camera frame.
+    n_c = rot.T @ plane.normal
+    d_c = plane.d + plane.normal @ trans
+    ray_x = (np.arange(w) - intr.cx) / intr.fx
+    ray_y = (np.arange(h) - intr.cy) / intr.fy
+    height = depth * (n_c[0] * ray_x[None, :] + n_c[1] * ray_y[:, None] + n_c[2]) + d_c
+    valid = depth > 0
+    table = valid & (np.abs(height) < config.plane_distance)
+    keep_img = valid & (height > config.plane_distance) & (height < config.max_height)
+    rows, cols = np.nonzero(keep_img)
+    pts = _back_project(depth, intr, rows, cols) @ rot.T + trans
+    cols_rgb = rgb[rows, cols].astype(np.float64) / 255.0
+    pix = np.stack([rows, cols], axis=1).astype(np.int64)
+    timings["plane"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    if robot_state is not None and len(pts):
+        on_robot = robot_points_mask(pts, robot_state, margin=config.robot_margin)
+        keep_img[pix[on_robot, 0], pix[on_robot, 1]] = False
+        pts, cols_rgb, pix = pts[~on_robot], cols_rgb[~on_robot], pix[~on_robot]
+    timings["robot"] = time.perf_counter() - t0
+    if len(pts) <= config.neighbours:
+        timings["total"] = time.perf_counter() - t_all
+        return Segmentation([], labels_img, plane, table, timings)
+
+    t0 = time.perf_counter()
+    rim = boundary_pixels(
+        depth, keep_img, intr.fx, intr.fy, intr.cx, intr.cy, jump_factor=config.jump_factor
+    )[pix[:, 0], pix[:, 1]]
+    inner = np.flatnonzero(~rim)
+    timings["boundaries"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    _, group = voxel_groups(pts[inner], config.voxel_size)
+    # Voxel means: averaging a voxel's pixels divides the depth noise and the low-light colour
+    # noise by the square root of their number before any normal or colour is compared.
+    vox_pts = group_means(pts[inner], group)
+    vox_cols = group_means(cols_rgb[inner], group)
+    timings["downsample"] = time.perf_counter() - t0
+
+    # The free-space test reads a 3x3 box-filtered depth: it divides the per-pixel noise by
+    # three while a 2-pixel-wide gap keeps two thirds of its depth step.
+    smooth_depth = uniform_filter(depth, size=3, mode="nearest")
+    depth_view = (
+        smooth_depth,
+        intr.fx,
+        intr.fy,
+        intr.cx,
+        intr.cy,
+        np.linalg.inv(world_T_camera),
+    )
+    vox_labels = label_regions(
+        vox_pts, vox_cols, trans, config, depth_view=depth_view, timings=timings
+    )
+
+    t0 = time.perf_counter()
+    point_labels = np.full(len(pts), -1, dtype=np.intp)
+    point_labels[inner] = vox_labels[group]
+    # Boundary pixels, and points whose voxels fell out (outliers, slivers of steep side faces
+    # seen edge-on, too sparse to grow), take the label of the nearest labelled voxel in reach.
+    labelled = np.flatnonzero(vox_labels >= 0)
+    todo = np.flatnonzero(point_labels < 0)
+    if labelled.size and todo.size:
+        dist, near = cKDTree(vox_pts[labelled]).query(
+            pts[todo], distance_upper_bound=config.fill_distance, workers=config.workers
+        )
+        hit = np.isfinite(dist)
+        point_labels[todo[hit]] = vox_labels[labelled[near[hit]]]
+    timings["relabel"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    parts = build_parts(pts, cols_rgb, pix, point_labels, plane.normal)
+    on = point_labels >= 0
+    labels_img[pix[on, 0], pix[on, 1]] = point_labels[on]
+    timings["parts"] = time.perf_counter() - t0
+    timings["total"] = time.perf_counter() - t_all
+    return Segmentation(parts, labels_img, plane, table, timings)
+
+
+def segment(
+    frame, robot_state=None, config: SegmentationConfig = SegmentationConfig()
+) -> list[Part]:
+    """Segment an RGB-D frame into parts with principal-axes frames (paper Sec. 3.4.1).
+
+    Parameters
+    ----------
+    frame : artreg.robots.RGBDFrame
+        A registered RGB-D frame (any camera; world pose of the camera included).
+    robot_state : ArmState or sequence of ArmState, optional
+        Arms whose posed link meshes are removed from the cloud.
+    config : SegmentationConfig
+        Thresholds and sizes.
+
+    Returns
+    -------
+    list of Part
+        Largest first; empty if nothing stands on the support plane.
+
+    Raises
+    ------
+    TypeError
+        If ``frame`` is not an RGB-D frame or ``config`` not a SegmentationConfig.
+    ValueError
+        If the frame's depth holds NaN.
+    """
+    return segment_frame(frame, robot_state, config).parts
