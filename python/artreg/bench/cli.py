@@ -1,0 +1,160 @@
+"""Benchmarks of the paper's Sec. 4.5: ``artreg bench partnet`` and ``artreg bench tracking``.
+
+``partnet`` runs the PartNet-Mobility protocol (ADI per link against the baselines) on the
+built-in generated objects or on a folder of PartNet-Mobility objects and writes
+``results.json``, ``report.md`` and PNG plots into ``--out``. ``tracking`` writes the
+Table-1-like tracking tables (single, multiple and articulated objects in the simulated world).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+__all__ = ["configure", "run"]
+
+
+def _executor_arg(value: str) -> str:
+    if value == "local" or value == "dask" or value.startswith("dask:"):
+        return value
+    raise argparse.ArgumentTypeError("must be 'local', 'dask' or 'dask:ADDRESS'")
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the ``bench`` subcommands to ``parser``."""
+    sub = parser.add_subparsers(dest="bench_command", metavar="BENCHMARK", required=True)
+    p = sub.add_parser("partnet", help="PartNet-Mobility ADI benchmark (paper Sec. 4.5)")
+    p.add_argument(
+        "--objects",
+        default="generated",
+        help="'generated' (default), a folder of object folders, or one object folder",
+    )
+    p.add_argument(
+        "--methods", default="artreg,filterreg,icp-p2p,icp-p2l,pf", help="comma-separated methods"
+    )
+    p.add_argument(
+        "--poses", type=int, default=10, help="joint configurations per object (default 10)"
+    )
+    p.add_argument("--protocol", choices=("static", "sequence"), default="static")
+    p.add_argument(
+        "--segments",
+        choices=("mask", "none"),
+        default="mask",
+        help="per-link segments from the sim mask, or the whole cloud",
+    )
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("bench-out/partnet"),
+        help="output folder (default bench-out/partnet)",
+    )
+    p.add_argument(
+        "--executor",
+        type=_executor_arg,
+        default="local",
+        help="local (process pool) or dask[:ADDRESS]",
+    )
+    p.add_argument(
+        "--workers", type=int, default=None, help="worker processes (default: CPU count)"
+    )
+    p.add_argument(
+        "--scale", type=float, default=1.0, help="object scale (1.0: the paper's protocol)"
+    )
+    p.add_argument(
+        "--points", type=int, default=10000, help="model points per link (default 10000)"
+    )
+    p.add_argument(
+        "--scene-points", type=int, default=2000, help="at most this many scene points per segment"
+    )
+    p.add_argument("--budget", type=int, default=50, help="rounds per link per frame, every method")
+    p.set_defaults(bench_run=_run_partnet)
+    t = sub.add_parser("tracking", help="Table-1-like tracking tables in the simulated world")
+    t.add_argument("--out", type=Path, default=Path("bench-out/tracking"), help="output folder")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--trials", type=int, default=5, help="trials per scenario (default 5)")
+    t.set_defaults(bench_run=_run_tracking)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the chosen benchmark; return the exit code."""
+    return int(args.bench_run(args))
+
+
+def _sources(objects: str, seed: int) -> list[str]:
+    from artreg.bench.generated import CATEGORIES
+    from artreg.bench.partnet import find_objects
+
+    if objects == "generated":
+        return [f"generated:{c}:{seed}" for c in CATEGORIES]
+    return [str(p) for p in find_objects(objects)]
+
+
+def _run_partnet(args: argparse.Namespace) -> int:
+    from artreg.bench import report
+    from artreg.bench.methods import NOT_RUN
+    from artreg.bench.runner import make_executor, plan_trials, run_trials
+
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    try:
+        sources = _sources(args.objects, args.seed)
+        specs = plan_trials(
+            sources,
+            methods,
+            poses=args.poses,
+            protocol=args.protocol,
+            segments=args.segments,
+            seed=args.seed,
+            scale=args.scale,
+            n_model_points=args.points,
+            max_scene_points=args.scene_points,
+            budget=args.budget,
+        )
+    except ValueError as exc:
+        print(f"artreg bench partnet: {exc}")
+        return 2
+    workers = args.workers or min(len(specs), os.cpu_count() or 1)
+    executor, close = make_executor(args.executor, max_workers=workers)
+    try:
+        records = [r for recs in run_trials(specs, executor, progress=True) for r in recs]
+    finally:
+        close()
+    args.out.mkdir(parents=True, exist_ok=True)
+    settings = {
+        "objects": args.objects,
+        "methods": methods,
+        "poses": args.poses,
+        "protocol": args.protocol,
+        "segments": args.segments,
+        "seed": args.seed,
+        "scale": args.scale,
+        "n_model_points": args.points,
+        "max_scene_points": args.scene_points,
+        "budget": args.budget,
+        "executor": args.executor,
+        "workers": workers,
+    }
+    path = report.write_results(args.out / "results.json", records, settings)
+    doc = report.load_results(path)
+    report.write_report(args.out / "report.md", doc, NOT_RUN)
+    report.write_plots(args.out, doc)
+    _print_summary(report.summarise(records))
+    print(f"wrote {path}, {args.out / 'report.md'} and plots")
+    return 0
+
+
+def _print_summary(summary: dict) -> None:
+    print(f"{'category':<14} {'method':<10} {'n':>4} {'mean cm':>9} {'median cm':>10}")
+    for cat in summary["categories"]:
+        for m in summary["methods"]:
+            row = summary["table"][cat][m]
+            print(
+                f"{cat:<14} {m:<10} {row['n']:>4} {row['mean_cm']:>9.3f} {row['median_cm']:>10.3f}"
+            )
+
+
+def _run_tracking(args: argparse.Namespace) -> int:
+    from artreg.bench.tracking_tables import run_tables
+
+    return run_tables(out=args.out, seed=args.seed, trials=args.trials)

@@ -1,0 +1,413 @@
+"""The compared methods behind one interface, each under the same per-frame budget.
+
+Every method gets the same inputs: per-link model clouds (link frame, with mesh normals),
+the initial ``world_T_part`` of each link, and per frame either one segment per link or
+the whole object cloud (then each link registers against all of it). None is told a
+joint's axis or type.
+
+Budget (one for all): ``budget`` = 50 *rounds* per link per frame, a round being one pass
+of correspondence search over the frame's points followed by one estimate update:
+
+================  ==========================================================================
+``artreg``        ``budget`` filter updates on the frame (the tracker's own iterations inside
+                  each), see :class:`ArtRegMethod` for the TrackerConfig used.
+``icp-p2p``       Open3D point-to-point ICP, scene onto model, coarse-to-fine correspondence
+                  distances (``icp_schedule``), ``budget`` iterations in all.
+``icp-p2l``       The same with point-to-plane (model normals from the meshes).
+``filterreg``     probreg FilterReg, scene onto model (3000 model points), point-to-point,
+                  sigma^2 from (0.02 extent)^2 learned from the data, w = 0.05 outliers,
+                  ``maxiter = budget``.
+``pf``            Particle filter on SE(3): 200 particles, ``budget`` rounds of
+                  perturb-weigh-resample with annealed noise, truncated Gaussian likelihood of
+                  nearest-model-point distances (model kd-tree), 300 scene points a round.
+================  ==========================================================================
+
+Distances in the settings are fractions of the object's size ``extent`` (the largest
+model-cloud bounding-box diagonal), so the same settings serve a 10 cm and a 2 m object.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
+
+__all__ = [
+    "METHODS",
+    "NOT_RUN",
+    "ArtRegMethod",
+    "FilterRegMethod",
+    "IcpMethod",
+    "Method",
+    "ModelInput",
+    "ParticleFilterMethod",
+    "make_method",
+]
+
+# Methods the paper compares with that cannot run here, with the reason (a report row).
+NOT_RUN: dict[str, str] = {
+    "ancsh": "needs category-level weights trained on labelled PartNet-Mobility data "
+    "(Li et al. 2020); the trained weights cannot be fetched here and training is out of scope",
+}
+
+Frame = Sequence[np.ndarray] | np.ndarray
+
+
+@dataclass(frozen=True)
+class ModelInput:
+    """One link's model: points and unit normals in the link frame, (N, 3) each."""
+
+    points: np.ndarray
+    normals: np.ndarray
+
+
+class Method(Protocol):
+    """A tracker of several rigid links from point clouds."""
+
+    name: str
+
+    def track(
+        self,
+        models: Sequence[ModelInput],
+        init_poses: Sequence[np.ndarray],
+        frames: Iterable[Frame],
+    ) -> list[list[np.ndarray]]:
+        """Track every link through ``frames``; return per frame the list of ``world_T_part``.
+
+        A frame is a list with one (M_i, 3) segment per link, or one (M, 3) whole cloud.
+        """
+        ...
+
+
+def _check_inputs(
+    models: Sequence[ModelInput], init_poses: Sequence[np.ndarray]
+) -> list[np.ndarray]:
+    if len(models) == 0:
+        raise ValueError("models must hold at least one link model")
+    if len(init_poses) != len(models):
+        raise ValueError(
+            f"init_poses must have one pose per model ({len(models)}), got {len(init_poses)}"
+        )
+    poses = []
+    for k, T in enumerate(init_poses):
+        T = np.asarray(T, dtype=np.float64)
+        if T.shape != (4, 4):
+            raise ValueError(f"init_poses[{k}] must have shape (4, 4), got {T.shape}")
+        poses.append(T.copy())
+    return poses
+
+
+def _segments(frame: Frame, n_links: int) -> list[np.ndarray]:
+    """The points each link registers against: its segment, or the whole cloud for all."""
+    if isinstance(frame, np.ndarray):
+        if frame.ndim != 2 or frame.shape[1] != 3:
+            raise ValueError(f"frames: a whole cloud must have shape (M, 3), got {frame.shape}")
+        return [frame] * n_links
+    if len(frame) != n_links:
+        raise ValueError(
+            f"frames: a frame must hold one segment per link ({n_links}), got {len(frame)}"
+        )
+    return [np.asarray(s, dtype=np.float64).reshape(-1, 3) for s in frame]
+
+
+def _extent(models: Sequence[ModelInput]) -> float:
+    return max(float(np.linalg.norm(np.ptp(m.points, axis=0))) for m in models)
+
+
+def _inverse(T: np.ndarray) -> np.ndarray:
+    Ti = np.eye(4)
+    Ti[:3, :3] = T[:3, :3].T
+    Ti[:3, 3] = -T[:3, :3].T @ T[:3, 3]
+    return Ti
+
+
+class _PerLink:
+    """Shared loop: each link is registered independently, frame after frame."""
+
+    name = "per-link"
+    min_points = 10  # fewer scene points than this: keep the previous estimate
+
+    def _register(self, k: int, scene: np.ndarray, world_T_part: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def _prepare(self, models: Sequence[ModelInput]) -> None:
+        self.models = list(models)
+        self.extent = _extent(models)
+
+    def track(
+        self,
+        models: Sequence[ModelInput],
+        init_poses: Sequence[np.ndarray],
+        frames: Iterable[Frame],
+    ) -> list[list[np.ndarray]]:
+        """See :meth:`Method.track`."""
+        poses = _check_inputs(models, init_poses)
+        self._prepare(models)
+        out = []
+        for frame in frames:
+            for k, scene in enumerate(_segments(frame, len(models))):
+                if len(scene) >= self.min_points:
+                    poses[k] = self._register(k, scene, poses[k])
+            out.append([T.copy() for T in poses])
+        return out
+
+
+@dataclass
+class IcpMethod(_PerLink):
+    """Open3D ICP of each link's segment onto its model (point-to-point or point-to-plane).
+
+    The scene is the source and the model the target: every observed point finds a model
+    point, which is right for partial views (the model's hidden side has no scene partner).
+    ``icp_schedule`` splits the budget over decreasing correspondence distances (fractions
+    of the object's extent) for capture range first and precision last.
+    """
+
+    plane: bool = False
+    budget: int = 50
+    icp_schedule: tuple[float, ...] = (0.2, 0.1, 0.05, 0.02, 0.01)
+
+    def __post_init__(self) -> None:
+        self.name = "icp-p2l" if self.plane else "icp-p2p"
+
+    def _prepare(self, models: Sequence[ModelInput]) -> None:
+        import open3d as o3d
+
+        super()._prepare(models)
+        self._targets = []
+        for m in models:
+            pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(m.points))
+            pc.normals = o3d.utility.Vector3dVector(m.normals)
+            self._targets.append(pc)
+
+    def _register(self, k: int, scene: np.ndarray, world_T_part: np.ndarray) -> np.ndarray:
+        import open3d as o3d
+
+        reg = o3d.pipelines.registration
+        est = (
+            reg.TransformationEstimationPointToPlane()
+            if self.plane
+            else reg.TransformationEstimationPointToPoint()
+        )
+        source = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(scene))
+        part_T_world = _inverse(world_T_part)
+        per_stage = np.diff(np.linspace(0, self.budget, len(self.icp_schedule) + 1).round()).astype(
+            int
+        )
+        for frac, iters in zip(self.icp_schedule, per_stage, strict=True):
+            criteria = reg.ICPConvergenceCriteria(
+                relative_fitness=1e-7, relative_rmse=1e-7, max_iteration=int(iters)
+            )
+            res = reg.registration_icp(
+                source, self._targets[k], frac * self.extent, part_T_world, est, criteria
+            )
+            if len(res.correspondence_set) >= 3:  # no match at this distance: keep the pose
+                part_T_world = np.asarray(res.transformation)
+        return _inverse(part_T_world)
+
+
+@dataclass
+class FilterRegMethod(_PerLink):
+    """probreg FilterReg of each link's segment onto its model.
+
+    The model is moved to the current estimate first, so FilterReg solves only the
+    increment. The scene is the source (as for ICP): with the model as the source, its
+    hidden side dragged static links by ~10 cm off their true pose in tuning. The GMM width
+    starts at ``sigma0`` (fraction of the extent) and is learned from the data; ``w`` is
+    the uniform outlier weight. Tuned on the generated objects over sigma0 in
+    {auto, 0.01, 0.02, 0.03, 0.05}, w in {0, 0.05, 0.2}, learned or fixed sigma^2.
+    """
+
+    budget: int = 50
+    sigma0: float = 0.02
+    w: float = 0.05
+    tol: float = 1e-6
+    max_model_points: int = 3000
+    name: str = field(default="filterreg", init=False)
+
+    def _prepare(self, models: Sequence[ModelInput]) -> None:
+        super()._prepare(models)
+        rng = np.random.default_rng(0)
+        # The permutohedral lattice's cost grows with the model: a fixed seeded subset.
+        self._model_pts = [
+            m.points[rng.choice(len(m.points), self.max_model_points, replace=False)]
+            if len(m.points) > self.max_model_points
+            else m.points
+            for m in models
+        ]
+
+    def _register(self, k: int, scene: np.ndarray, world_T_part: np.ndarray) -> np.ndarray:
+        from probreg import filterreg
+
+        model_w = self._model_pts[k] @ world_T_part[:3, :3].T + world_T_part[:3, 3]
+        res = filterreg.registration_filterreg(
+            scene,
+            model_w,
+            sigma2=(self.sigma0 * self.extent) ** 2,
+            update_sigma2=True,
+            w=self.w,
+            objective_type="pt2pt",
+            maxiter=self.budget,
+            tol=self.tol,
+            min_sigma2=(1e-3 * self.extent) ** 2,
+        )
+        tf = res.transformation
+        scene_to_model = np.eye(4)
+        scene_to_model[:3, :3] = np.asarray(tf.rot)
+        scene_to_model[:3, 3] = np.asarray(tf.t)
+        if not np.all(np.isfinite(scene_to_model)):
+            return world_T_part
+        return _inverse(scene_to_model) @ world_T_part
+
+
+@dataclass
+class ParticleFilterMethod(_PerLink):
+    """A particle filter on SE(3) with kd-tree nearest-model-point likelihoods.
+
+    Particles are ``world_T_part`` hypotheses perturbed on the right by a random rotation
+    vector and translation (in the part frame). Each round scores every particle by a
+    truncated Gaussian of the distances from ``n_scene`` scene points (moved into the
+    particle's part frame) to their nearest model points, resamples systematically, and
+    anneals the perturbation and the likelihood width geometrically from ``sigma0`` to
+    ``sigma1`` (fractions of the extent; rotations in radians) over the rounds. The
+    estimate is the weighted mean of the last round's particles.
+    """
+
+    budget: int = 50
+    n_particles: int = 200
+    n_scene: int = 300
+    sigma_t: tuple[float, float] = (0.05, 0.002)
+    sigma_r: tuple[float, float] = (0.25, 0.01)
+    sigma_obs: tuple[float, float] = (0.05, 0.004)
+    seed: int = 0
+    name: str = field(default="pf", init=False)
+
+    def _prepare(self, models: Sequence[ModelInput]) -> None:
+        super()._prepare(models)
+        self._trees = [cKDTree(m.points) for m in models]
+        self._rng = np.random.default_rng(self.seed)
+
+    def _register(self, k: int, scene: np.ndarray, world_T_part: np.ndarray) -> np.ndarray:
+        rng, n, ext = self._rng, self.n_particles, self.extent
+        pts = scene[rng.choice(len(scene), min(self.n_scene, len(scene)), replace=False)]
+        R = np.broadcast_to(world_T_part[:3, :3], (n, 3, 3)).copy()
+        t = np.broadcast_to(world_T_part[:3, 3], (n, 3)).copy()
+        w = np.full(n, 1.0 / n)
+        steps = max(self.budget, 1)
+        anneal = np.linspace(0.0, 1.0, steps)
+
+        def geo(pair: tuple[float, float], a: float) -> float:
+            return pair[0] * (pair[1] / pair[0]) ** a
+
+        for a in anneal:
+            st, sr, so = (
+                geo(self.sigma_t, a) * ext,
+                geo(self.sigma_r, a),
+                geo(self.sigma_obs, a) * ext,
+            )
+            dR = Rotation.from_rotvec(rng.normal(0.0, sr, (n, 3))).as_matrix()
+            dt = rng.normal(0.0, st, (n, 3))
+            t = t + np.einsum("nij,nj->ni", R, dt)  # right perturbation: in the part frame
+            R = R @ dR
+            # scene point s in particle i's part frame: R_i^T (s - t_i)
+            local = np.einsum("nji,nmj->nmi", R, pts[None, :, :] - t[:, None, :])
+            d, _ = self._trees[k].query(local.reshape(-1, 3), k=1)
+            d2 = np.minimum(d.reshape(n, -1) ** 2, (3.0 * so) ** 2)  # truncated: outliers
+            logw = -d2.sum(axis=1) / (2.0 * so**2)
+            w = np.exp(logw - logw.max())
+            w /= w.sum()
+            # systematic resampling
+            idx = np.searchsorted(np.cumsum(w), (rng.random() + np.arange(n)) / n)
+            idx = np.minimum(idx, n - 1)
+            R, t, w_last = R[idx], t[idx], w
+        del w_last
+        out = np.eye(4)
+        out[:3, :3] = Rotation.from_matrix(R).mean().as_matrix()
+        out[:3, 3] = t.mean(axis=0)
+        return out
+
+
+@dataclass
+class ArtRegMethod:
+    """ArtReg: one manifold UKF on SE(3) per link (:class:`artreg.Tracker`).
+
+    With per-link segments each link's tracker gets its segment; with the whole cloud a
+    :class:`artreg.MultiTracker` assigns the points to the links. Each frame is given to
+    the filters ``budget`` times (a static frame is a sequence of identical measurements,
+    which is how the filter converges from a far initial pose).
+
+    ``config`` holds the :class:`artreg.TrackerConfig` fields the benchmark sets; distances
+    among them (keys ending in ``_m``) are fractions of the object's extent, scaled at run
+    time, so one setting serves every object size.
+    """
+
+    budget: int = 50
+    config: dict[str, Any] = field(default_factory=dict)
+    name: str = field(default="artreg", init=False)
+
+    def _tracker_config(self, extent: float) -> Any:
+        from artreg import TrackerConfig
+
+        kw = {}
+        for key, value in self.config.items():
+            kw[key] = value * extent if key.endswith("_m") else value
+        return TrackerConfig(**kw)
+
+    def track(
+        self,
+        models: Sequence[ModelInput],
+        init_poses: Sequence[np.ndarray],
+        frames: Iterable[Frame],
+    ) -> list[list[np.ndarray]]:
+        """See :meth:`Method.track`."""
+        from artreg import MultiTracker, Tracker
+
+        poses = _check_inputs(models, init_poses)
+        cfg = self._tracker_config(_extent(models))
+        trackers = [Tracker(m.points, T, config=cfg) for m, T in zip(models, poses, strict=True)]
+        multi = None
+        out = []
+        for frame in frames:
+            for _ in range(self.budget):
+                if isinstance(frame, np.ndarray):
+                    multi = multi or MultiTracker(trackers)
+                    estimates = multi.update(frame)
+                    poses = [np.asarray(e.world_T_part) for e in _estimates(estimates)]
+                else:
+                    segs = _segments(frame, len(models))
+                    for k, (trk, seg) in enumerate(zip(trackers, segs, strict=True)):
+                        if len(seg) >= 3:
+                            poses[k] = np.asarray(trk.update(seg).world_T_part)
+            out.append([T.copy() for T in poses])
+        return out
+
+
+def _estimates(result: Any) -> list[Any]:
+    """The per-tracker PoseEstimates of a MultiTracker update (list, or an object holding one)."""
+    if isinstance(result, list | tuple):
+        return list(result)
+    return list(result.estimates)
+
+
+# The TrackerConfig the benchmark uses (see BENCHMARKS.md for how it was chosen).
+ARTREG_CONFIG: dict[str, Any] = {}
+
+METHODS: tuple[str, ...] = ("artreg", "filterreg", "icp-p2p", "icp-p2l", "pf")
+
+
+def make_method(name: str, budget: int = 50, seed: int = 0) -> Method:
+    """Build a method by its benchmark name (see :data:`METHODS`)."""
+    if name == "artreg":
+        return ArtRegMethod(budget=budget, config=dict(ARTREG_CONFIG))
+    if name == "icp-p2p":
+        return IcpMethod(plane=False, budget=budget)
+    if name == "icp-p2l":
+        return IcpMethod(plane=True, budget=budget)
+    if name == "filterreg":
+        return FilterRegMethod(budget=budget)
+    if name == "pf":
+        return ParticleFilterMethod(budget=budget, seed=seed)
+    raise ValueError(f"method must be one of {METHODS}, got {name!r}")

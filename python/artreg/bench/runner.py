@@ -1,0 +1,300 @@
+"""The PartNet-Mobility protocols as independent, seeded trials on any executor.
+
+A trial is one object at one sampled joint configuration; it renders its frames, runs every
+method on the same inputs and returns one record per method. Trials share nothing, so they
+run on any :class:`concurrent.futures.Executor` - a local process pool or a Dask cluster -
+and give the same records (timings aside) whatever ran them.
+
+Protocols (paper Sec. 4.5):
+
+- ``static``: each movable joint at a seeded fraction in [0, 1] of its range; one frame;
+  every method starts from the link poses at fraction 0 and spends its whole budget on it.
+- ``sequence``: the joints move linearly from 0 to those fractions over ``SEQUENCE_FRAMES``
+  frames at 5 Hz; every method tracks frame to frame with ``budget // SEQUENCE_FRAMES``
+  rounds a frame, so a trial costs the same budget in both protocols.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import tempfile
+import time
+import zlib
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+__all__ = [
+    "SEQUENCE_FRAMES",
+    "SEQUENCE_RATE_HZ",
+    "TrialSpec",
+    "make_executor",
+    "plan_trials",
+    "run_trial",
+    "run_trials",
+]
+
+SEQUENCE_FRAMES = 10
+SEQUENCE_RATE_HZ = 5.0
+# A trial counts as converged when every link's ADI is within this fraction of the object's
+# size (3 cm on a 1.5 m object): a tolerance for "found the pose", not a quality figure.
+CONVERGED_FRACTION = 0.02
+
+Protocol = Literal["static", "sequence"]
+SegmentsMode = Literal["mask", "none"]
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """Everything a trial needs; plain data, so it pickles to any worker.
+
+    ``source`` is an object folder, or ``generated:<category>:<seed>`` for an object the
+    worker writes itself (so a remote worker needs no shared file system for those).
+    """
+
+    source: str
+    pose_index: int
+    fractions: tuple[float, ...]
+    methods: tuple[str, ...]
+    protocol: Protocol = "static"
+    segments: SegmentsMode = "mask"
+    seed: int = 0
+    scale: float = 1.0
+    n_model_points: int = 10000
+    max_scene_points: int = 2000
+    budget: int = 50
+
+
+@functools.lru_cache(maxsize=8)
+def _generated_folder(category: str, seed: int) -> str:
+    from artreg.bench.generated import generate_object
+
+    root = tempfile.mkdtemp(prefix="artreg-bench-gen-")
+    return str(generate_object(category, root, seed))
+
+
+def _resolve(source: str) -> Path:
+    if source.startswith("generated:"):
+        _, category, seed = source.split(":")
+        return Path(_generated_folder(category, int(seed)))
+    return Path(source)
+
+
+@functools.lru_cache(maxsize=4)
+def _load(source: str, scale: float, n_points: int, seed: int) -> tuple[Any, list[Any]]:
+    """The object and its model clouds (cached per worker: every pose of an object reuses them)."""
+    from artreg.bench.partnet import load_object, model_clouds
+
+    obj = load_object(_resolve(source), scale=scale)
+    return obj, model_clouds(obj, n_points=n_points, seed=seed)
+
+
+def _name_seed(name: str) -> int:
+    # A stable per-object seed: Python's hash() of a str changes between processes.
+    return zlib.crc32(name.encode())
+
+
+def plan_trials(
+    sources: Sequence[str],
+    methods: Sequence[str],
+    poses: int = 10,
+    protocol: Protocol = "static",
+    segments: SegmentsMode = "mask",
+    seed: int = 0,
+    **kwargs: Any,
+) -> list[TrialSpec]:
+    """The trials of a run: ``poses`` seeded joint configurations per object.
+
+    Each movable joint draws its own fraction in [0, 1), from a generator seeded by
+    ``seed`` and the object's name, so an object's configurations do not depend on which
+    other objects are in the run. ``kwargs`` go to :class:`TrialSpec`.
+    """
+    if protocol not in ("static", "sequence"):
+        raise ValueError(f"protocol must be 'static' or 'sequence', got {protocol!r}")
+    if segments not in ("mask", "none"):
+        raise ValueError(f"segments must be 'mask' or 'none', got {segments!r}")
+    if not isinstance(poses, int) or poses < 1:
+        raise ValueError(f"poses must be a positive int, got {poses!r}")
+    from artreg.bench.methods import METHODS
+    from artreg.bench.partnet import load_object
+
+    bad = [m for m in methods if m not in METHODS]
+    if bad or not methods:
+        raise ValueError(f"methods must be a non-empty subset of {METHODS}, got {list(methods)}")
+    specs = []
+    for source in sources:
+        obj = load_object(_resolve(source), scale=kwargs.get("scale", 1.0))
+        rng = np.random.default_rng([seed, _name_seed(obj.name)])
+        fr = rng.random((poses, len(obj.movable_joints)))
+        for k in range(poses):
+            specs.append(
+                TrialSpec(
+                    source,
+                    k,
+                    tuple(float(u) for u in fr[k]),
+                    tuple(methods),
+                    protocol,
+                    segments,
+                    seed,
+                    **kwargs,
+                )
+            )
+    return specs
+
+
+def _frames(
+    spec: TrialSpec, scene: Any, models: list[Any], rng: np.random.Generator
+) -> tuple[list[Any], list[list[np.ndarray]]]:
+    """The frames given to the methods and the true link poses at each frame."""
+    target = np.asarray(spec.fractions)
+    steps = (
+        [1.0]
+        if spec.protocol == "static"
+        else list(np.arange(1, SEQUENCE_FRAMES + 1) / SEQUENCE_FRAMES)
+    )
+    frames, truth = [], []
+    for a in steps:
+        scene.set_joint_fractions(list(a * target))
+        cap = scene.capture(spec.max_scene_points, rng)
+        frames.append(cap.cloud if spec.segments == "none" else cap.segments)
+        truth.append(cap.world_T_links)
+    return frames, truth
+
+
+def run_trial(spec: TrialSpec) -> list[dict[str, Any]]:
+    """Run one trial; return one record per method (see :mod:`artreg.bench.report`)."""
+    from artreg.bench.methods import ModelInput, make_method
+    from artreg.bench.metrics import adi
+    from artreg.bench.scene import ObjectScene
+
+    obj, clouds = _load(spec.source, spec.scale, spec.n_model_points, spec.seed)
+    models = [ModelInput(c.points, c.normals) for c in clouds]
+    extent = max(float(np.linalg.norm(np.ptp(c.points, axis=0))) for c in clouds)
+    trial_seed = [spec.seed, _name_seed(obj.name), spec.pose_index]
+    scene = ObjectScene(obj, seed=int(np.random.SeedSequence(trial_seed).generate_state(1)[0]))
+    try:
+        scene.aim([c.points for c in clouds])  # leaves the joints at 0
+        init = scene.link_poses()
+        frames, truth = _frames(spec, scene, models, np.random.default_rng(trial_seed))
+        values = scene.set_joint_fractions(list(spec.fractions))
+    finally:
+        scene.close()
+    rounds = spec.budget if spec.protocol == "static" else max(1, spec.budget // SEQUENCE_FRAMES)
+    records = []
+    for name in spec.methods:
+        method = make_method(name, budget=rounds, seed=spec.seed)
+        t0 = time.perf_counter()
+        est = method.track(models, init, frames)
+        elapsed = time.perf_counter() - t0
+        per_frame = [
+            [adi(m.points, g, e) for m, g, e in zip(models, gts, ests, strict=True)]
+            for gts, ests in zip(truth, est, strict=True)
+        ]
+        final = per_frame[-1]
+        records.append(
+            {
+                "object": obj.name,
+                "category": obj.category,
+                "paper_category": obj.paper_category,
+                "source": spec.source,
+                "pose_index": spec.pose_index,
+                "joint_fractions": list(spec.fractions),
+                "joint_values": values,
+                "joint_types": [j.type for j in obj.movable_joints],
+                "links": [link.name for link in obj.mesh_links],
+                "method": name,
+                "protocol": spec.protocol,
+                "segments": spec.segments,
+                "adi_m": final,
+                "adi_mean_m": float(np.mean(final)),
+                "adi_per_frame_m": per_frame if spec.protocol == "sequence" else None,
+                "scene_points": [len(f) for f in frames[-1]]
+                if spec.segments == "mask"
+                else [len(frames[-1])],
+                "extent_m": extent,
+                "time_s": elapsed,
+                "time_per_frame_s": elapsed / len(frames),
+                "converged": bool(max(final) <= CONVERGED_FRACTION * extent),
+                "est_world_T_links": [T.tolist() for T in est[-1]],
+                "gt_world_T_links": [np.asarray(T).tolist() for T in truth[-1]],
+                "init_world_T_links": [np.asarray(T).tolist() for T in init],
+                "spec": asdict(spec),
+            }
+        )
+    return records
+
+
+def _single_thread() -> None:
+    # Workers share few cores; one thread each keeps Open3D's reductions in a fixed order,
+    # so a trial gives the same numbers whichever worker runs it.
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = "1"
+
+
+def make_executor(
+    spec: str = "local", max_workers: int | None = None
+) -> tuple[Executor, Callable[[], None]]:
+    """An executor from ``local`` or ``dask[:ADDRESS]``, and the function that shuts it down.
+
+    ``dask`` alone starts a :class:`distributed.LocalCluster` (one thread per worker);
+    ``dask:tcp://host:8786`` connects to a running scheduler. Needs the ``dask`` extra.
+    """
+    if spec == "local":
+        import multiprocessing
+
+        pool = ProcessPoolExecutor(
+            max_workers=max_workers or max(1, (os.cpu_count() or 1)),
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_single_thread,
+        )
+        return pool, lambda: pool.shutdown(wait=True)
+    if spec == "dask" or spec.startswith("dask:"):
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError as exc:
+            raise ValueError(
+                "executor 'dask' needs the dask extra: pip install 'artreg[dask]'"
+            ) from exc
+        address = spec[len("dask:") :] if spec.startswith("dask:") else None
+        cluster = None
+        if address:
+            client = Client(address)
+        else:
+            env = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+            cluster = LocalCluster(
+                n_workers=max_workers or max(1, (os.cpu_count() or 1)),
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                env=env,
+            )
+            client = Client(cluster)
+
+        def close() -> None:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+
+        return client.get_executor(pure=False), close
+    raise ValueError(f"executor must be 'local' or 'dask[:ADDRESS]', got {spec!r}")
+
+
+def run_trials(
+    specs: Sequence[TrialSpec], executor: Executor | None = None, progress: bool = False
+) -> Iterator[list[dict[str, Any]]]:
+    """Run trials on ``executor`` (here when None); yield their records in ``specs`` order."""
+    if executor is None:
+        results: Iterator[list[dict[str, Any]]] = map(run_trial, specs)
+    else:
+        futures = [executor.submit(run_trial, s) for s in specs]
+        results = (f.result() for f in futures)
+    if progress:
+        from tqdm import tqdm
+
+        results = tqdm(results, total=len(specs), desc="trials", unit="trial")
+    yield from results

@@ -1,0 +1,67 @@
+"""A reduced ``artreg bench partnet`` run end to end, on generated objects, in CI."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from artreg.bench import report
+from artreg.bench.partnet import load_object, model_clouds
+from artreg.bench.runner import _resolve
+from artreg.cli import main
+
+
+def _adi_brute(points: np.ndarray, gt: np.ndarray, est: np.ndarray) -> float:
+    a = points @ gt[:3, :3].T + gt[:3, 3]
+    b = points @ est[:3, :3].T + est[:3, 3]
+    return float(np.linalg.norm(a[:, None] - b[None], axis=2).min(axis=1).mean())
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("bench")
+    argv = ["bench", "partnet", "--objects", "generated", "--methods", "icp-p2p,pf"]
+    argv += ["--poses", "1", "--points", "1500", "--scene-points", "300", "--budget", "10"]
+    argv += ["--workers", "1", "--seed", "4", "--out", str(out)]
+    assert main(argv) == 0
+    return out
+
+
+def test_run_writes_valid_results_report_and_plots(run_dir: Path) -> None:
+    doc = report.load_results(run_dir / "results.json")  # validates the schema
+    recs = doc["records"]
+    # 4 generated objects x 1 pose x 2 methods, each method on the same trials
+    assert len(recs) == 8
+    assert sorted({r["category"] for r in recs}) == ["blade", "dishwasher", "drawer", "eyeglasses"]
+    for obj in {r["object"] for r in recs}:
+        pair = [r for r in recs if r["object"] == obj]
+        assert [r["method"] for r in pair] == ["icp-p2p", "pf"]
+        assert pair[0]["joint_values"] == pair[1]["joint_values"]
+        assert pair[0]["gt_world_T_links"] == pair[1]["gt_world_T_links"]
+    text = (run_dir / "report.md").read_text()
+    assert "| all | icp-p2p |" in text and "| all | ancsh | 0 | not run |" in text
+    for png in ("adi_violin.png", "adi_vs_joint.png"):
+        assert (run_dir / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_recorded_adi_matches_brute_force(run_dir: Path) -> None:
+    doc = json.loads((run_dir / "results.json").read_text())
+    for r in doc["records"]:
+        spec = r["spec"]
+        obj = load_object(_resolve(spec["source"]))
+        clouds = model_clouds(obj, n_points=spec["n_model_points"], seed=spec["seed"])
+        assert len(clouds) == len(r["adi_m"])
+        for c, a, gt, est in zip(
+            clouds, r["adi_m"], r["gt_world_T_links"], r["est_world_T_links"], strict=True
+        ):
+            assert a == pytest.approx(_adi_brute(c.points, np.array(gt), np.array(est)), rel=1e-9)
+
+
+def test_bad_arguments_exit_with_a_message(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["bench", "partnet", "--methods", "nope", "--out", str(tmp_path)]) == 2
+    assert "methods" in capsys.readouterr().out
