@@ -17,6 +17,7 @@ from artreg import __version__
 # name -> (module, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("artreg.demo", "run the main job in simulation and write results into --out"),
+    "bench": ("artreg.bench.cli", "benchmarks: PartNet-Mobility ADI and tracking tables"),
 }
 
 
