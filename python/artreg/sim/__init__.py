@@ -5,8 +5,8 @@ process or a process pool). Units metres / radians / seconds; poses 4x4 ``world_
 
 Layout: the table top is the plane z = 0 (1.2 m x 0.8 m, the paper's 1.0 m x 0.55 m
 workspace at its centre). The camera arm (a Franka Panda with the wrist RGB-D camera) stands
-at y = +0.5 m, the tactile arm (a second Panda; pybullet_data has no UR5 / Robotiq) at
-y = -0.5 m, both facing the workspace.
+at (-0.3, +0.5, 0), the tactile arm (a second Panda; pybullet_data has no UR5 / Robotiq) at
+(+0.3, -0.5, 0), both facing the table centre.
 
 Quick reference::
 

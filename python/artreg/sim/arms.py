@@ -2,8 +2,9 @@
 
 pybullet_data ships no UR5 or Robotiq gripper (ARCHITECTURE.md), so the tactile arm of the
 paper (UR5 + Robotiq 2F-140 with XELA / Contactile arrays) is a second Franka Panda whose
-fingers are replaced at load time by flat 3 x 5 cm pads opening to 14 cm (the 2F-140's
-stroke), carrying a 4 x 4 array (left) and a 4 x 6 array (right) on their inner faces.
+fingers are replaced at load time by flat 10 cm fingers opening to 14 cm (the 2F-140's
+stroke), carrying a 3 x 5 cm pad with a 4 x 4 array (left) and a 4 x 6 array (right) at the
+tips of their inner faces.
 Both arms are position-controlled through pybullet's IK; Cartesian moves interpolate a
 straight line (orientation slerped) and check a stop condition at every control tick.
 """
@@ -39,8 +40,12 @@ HAND_T_CAMERA = np.array(
     [[1.0, 0.0, 0.0, 0.08], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.02], [0.0, 0.0, 0.0, 1.0]]
 )
 _FINGER_ORIGIN_Z = 0.0584  # finger joints' origin on the hand (panda.urdf)
-_PAD = (0.03, 0.05, 0.012)  # tactile finger box: across (x), along (z), thickness (y)
-_PAD_Z = (0.01, 0.06)  # the box spans these heights in the finger frame
+# Tactile finger: a box 3 cm across (finger x), 1.2 cm thick (y), spanning z in _FINGER_Z of
+# the finger frame; long enough that the hand clears 6 cm tall objects pushed at mid-height.
+# The pad senses the lower 5 cm of its inner face (_PAD_Z).
+_FINGER = (0.03, 0.012)
+_FINGER_Z = (0.01, 0.11)
+_PAD_Z = (0.06, 0.11)
 _CONTROL_STEPS = 4  # physics steps per control tick (60 Hz at dt = 1/240)
 
 
@@ -51,8 +56,9 @@ def panda_urdf(folder: Path, tactile: bool) -> Path:
     for mesh in root.iter("mesh"):
         mesh.set("filename", str(_PANDA / mesh.get("filename", "").replace("package://", "")))
     if tactile:
-        w, length, t = _PAD
-        z = sum(_PAD_Z) / 2
+        w, t = _FINGER
+        length = _FINGER_Z[1] - _FINGER_Z[0]
+        z = sum(_FINGER_Z) / 2
         for link in root.iter("link"):
             side = {"panda_leftfinger": 1.0, "panda_rightfinger": -1.0}.get(link.get("name", ""))
             if side is None:
@@ -88,7 +94,7 @@ def panda_urdf(folder: Path, tactile: bool) -> Path:
             if joint.get("name") == "panda_grasptarget_hand":
                 origin = joint.find("origin")
                 assert origin is not None
-                origin.set("xyz", f"0 0 {_FINGER_ORIGIN_Z + z}")
+                origin.set("xyz", f"0 0 {_FINGER_ORIGIN_Z + sum(_PAD_Z) / 2}")
     path = folder / ("panda_tactile.urdf" if tactile else "panda.urdf")
     tree.write(path)
     return path
@@ -189,7 +195,7 @@ class SimArm:
     def _build_pads(self) -> None:
         """4 x 4 on the left finger, 4 x 6 on the right, on the inner faces."""
         z = sum(_PAD_Z) / 2
-        across, along = _PAD[0] * 0.9, (_PAD_Z[1] - _PAD_Z[0]) * 0.9
+        across, along = _FINGER[0], _PAD_Z[1] - _PAD_Z[0]
         for joint, side, grid in (
             (self.finger_joints[0], 1.0, (4, 4)),
             (self.finger_joints[1], -1.0, (6, 4)),
@@ -340,6 +346,45 @@ class SimArm:
                 return True
         return False
 
+    def pad_pose(
+        self, point: NDArray[np.float64], direction: NDArray[np.float64], pad: int = 0
+    ) -> NDArray[np.float64]:
+        """Tool pose putting pad `pad`'s face centre at `point`, facing `direction`.
+
+        The fingers point down and keep their current opening, so with the gripper open the
+        fingers straddle what the pad pushes (the pads sit on the fingers' inner faces).
+
+        Parameters
+        ----------
+        point : (3,) float
+            Where the pad's face centre goes, world frame.
+        direction : (3,) float
+            Horizontal push direction: the pad's outward normal.
+        pad : int
+            Index into ``self.pads`` (0 = left, 4 x 4; 1 = right, 4 x 6).
+
+        Returns
+        -------
+        (4, 4) float64
+            ``world_T_ee`` to pass to `move_linear` or `teleport`.
+        """
+        if not self.pads:
+            raise ValueError(f"arm {self.name!r} has no tactile pads")
+        d = np.asarray(direction, dtype=np.float64).ravel()
+        pt = np.asarray(point, dtype=np.float64).ravel()
+        if d.shape != (3,) or pt.shape != (3,) or not np.all(np.isfinite(np.r_[d, pt])):
+            raise ValueError("point and direction must be finite 3-vectors")
+        d = d - d[2] * np.array([0.0, 0.0, 1.0])
+        if not np.linalg.norm(d) > 1e-9:
+            raise ValueError("direction must have a horizontal component")
+        d /= np.linalg.norm(d)
+        down = np.array([0.0, 0.0, -1.0])
+        goal = np.eye(4)
+        goal[:3, :3] = np.column_stack([d, down, np.cross(d, down)])
+        goal[:3, 3] = pt
+        ee_T_pad = np.linalg.inv(self.ee_pose()) @ self.pads[pad].world_T_pad()
+        return goal @ np.linalg.inv(ee_T_pad)
+
     def move_linear(
         self,
         world_T_ee_target: NDArray[np.float64],
@@ -410,21 +455,29 @@ class SimArm:
             if not self.pads:
                 raise ValueError(f"arm {self.name!r} has no tactile pads for 'contact_lost'")
             return lambda: not any(pad.read().in_contact for pad in self.pads)
-        return lambda: bool(p.getContactPoints(bodyA=self.body_id, physicsClientId=self.client))
+        return lambda: bool(self.contacts())
+
+    def contacts(self) -> list[tuple[int, int, int]]:
+        """(own link, other body, other link) of every contact the arm has now."""
+        cps = p.getContactPoints(bodyA=self.body_id, physicsClientId=self.client)
+        return sorted({(cp[3], cp[2], cp[4]) for cp in cps})
 
     # --- gripper -----------------------------------------------------------------------------
 
+    def _command_finger(self, joint: int, target: float, force: float, velocity: float) -> None:
+        p.setJointMotorControl2(
+            self.body_id,
+            joint,
+            p.POSITION_CONTROL,
+            targetPosition=target,
+            force=force,
+            maxVelocity=velocity,
+            physicsClientId=self.client,
+        )
+
     def _command_fingers(self, each: float, force: float, velocity: float = 0.1) -> None:
         for j in self.finger_joints:
-            p.setJointMotorControl2(
-                self.body_id,
-                j,
-                p.POSITION_CONTROL,
-                targetPosition=each,
-                force=force,
-                maxVelocity=velocity,
-                physicsClientId=self.client,
-            )
+            self._command_finger(j, each, force, velocity)
 
     def open_gripper(self) -> None:
         """Open the fingers fully (up to 1.5 s of simulated time)."""
@@ -445,6 +498,9 @@ class SimArm:
     def close_until_contact(self, max_force: float = 10.0, timeout: float = 3.0) -> bool:
         """Close slowly until both fingers touch, then grip with `max_force` N per finger.
 
+        Like an adaptive gripper, a finger that touches first waits for the other, so the
+        grasp does not shove the object sideways.
+
         Returns
         -------
         bool
@@ -453,37 +509,53 @@ class SimArm:
         if not (isinstance(max_force, (int, float)) and 0 < max_force <= 100):
             raise ValueError(f"max_force must be in (0, 100] N, got {max_force!r}")
         self._finger_force = float(max_force)
-        self._command_fingers(0.0, max_force, velocity=0.05)
         t_end = self.world.time + timeout
-        while self.world.time < t_end:
+        touching = [False, False]
+        while self.world.time < t_end and not all(touching):
+            q = self.joint_positions()[7:]
+            for j, qj, done in zip(self.finger_joints, q, touching, strict=True):
+                target = float(qj) if done else 0.0
+                self._command_finger(j, target, max_force, velocity=0.05)
             self.world.step_n(_CONTROL_STEPS)
-            if all(self._fingers_touch()):
-                self.world.step(0.25)  # let the grip force build up and settle
-                return all(self._fingers_touch())
+            touching = [a or b for a, b in zip(touching, self._fingers_touch(), strict=True)]
             if self.gripper_width() < 1e-3:
-                break
-        return False
+                return False
+        self._command_fingers(0.0, max_force, velocity=0.05)
+        self.world.step(0.25)  # let the grip force build up and settle
+        return all(self._fingers_touch())
 
-    def hold(self, force_n: float, max_travel: float = 0.03) -> bool:
-        """Press along the tool z axis until the contact force reaches `force_n` N, then stay.
+    def hold(self, force_n: float, max_travel: float = 0.03, timeout: float = 3.0) -> bool:
+        """Press along the tool z axis until the contact force is `force_n` N, then stay.
+
+        An admittance loop: each control tick moves the tool by 0.25 mm until it touches,
+        then by a step proportional to the force error, until the force has stayed within
+        0.5 N of the target for 0.1 s.
 
         Returns
         -------
         bool
-            The force was reached within `max_travel` metres.
+            The force was reached within `max_travel` metres and `timeout` seconds.
         """
         if not (isinstance(force_n, (int, float)) and 0 < force_n <= 100):
             raise ValueError(f"force_n must be in (0, 100] N, got {force_n!r}")
         T = self.ee_pose()
         axis = T[:3, 2]
-        step = 2.5e-4
-        for _ in range(int(max_travel / step)):
-            if -float(self.wrench()[:3] @ axis) >= force_n:
-                return True
+        start = T[:3, 3].copy()
+        t_end = self.world.time + timeout
+        settled = 0
+        while self.world.time < t_end and settled < 6:
+            force = -float(self.wrench()[:3] @ axis)  # pressing reads as a force against axis
+            error = force_n - force
+            settled = settled + 1 if abs(error) < 0.5 else 0
+            # Free space: approach at full step. In contact the arm is stiff (~40 N/mm): a
+            # small gain keeps the loop stable.
+            step = 2.5e-4 if force < 0.1 else float(np.clip(1.5e-5 * error, -2.5e-4, 2.5e-4))
             T[:3, 3] += step * axis
+            if np.linalg.norm(T[:3, 3] - start) > max_travel:
+                return False
             self._command(self._ik(T))
             self.world.step_n(_CONTROL_STEPS)
-        return -float(self.wrench()[:3] @ axis) >= force_n
+        return settled >= 6
 
     def wrench(self) -> NDArray[np.float64]:
         """Contact wrench on the hand and fingers: (force N, torque N m about the tool origin).
@@ -497,10 +569,11 @@ class SimArm:
         for cp in p.getContactPoints(bodyA=self.body_id, physicsClientId=self.client):
             if cp[3] not in links:
                 continue
+            # Same sign convention as the pads (artreg.sim.tactile): friction acts on B.
             f = (
                 cp[9] * np.asarray(cp[7])
-                + cp[10] * np.asarray(cp[11])
-                + cp[12] * np.asarray(cp[13])
+                - cp[10] * np.asarray(cp[11])
+                - cp[12] * np.asarray(cp[13])
             )
             w[:3] += f
             w[3:] += np.cross(np.asarray(cp[5]) - o, f)

@@ -188,7 +188,8 @@ class PairSpec:
     gap : float
         Clearance between the parts' facing ends in the side layout, metres (>= 0).
     joint_friction : float or None
-        Friction of the joint (N m or N); None picks 0.02 N m (hinge) or 0.5 N (slide).
+        Friction of the joint (N m or N); None picks 0.002 N m (hinge) or 0.5 N (slide).
+        A stiffer hinge turns a light base part along with the pushed one.
     """
 
     first: ObjectSpec
@@ -230,7 +231,7 @@ class PairSpec:
         """Joint friction actually used (N m for hinges, N for the slide)."""
         if self.joint_friction is not None:
             return self.joint_friction
-        return 0.5 if self.joint == "prismatic" else 0.02
+        return 0.5 if self.joint == "prismatic" else 0.002
 
     def placement(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Where the second part's centre and the joint origin are, in the first part's frame.

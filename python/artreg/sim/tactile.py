@@ -1,9 +1,11 @@
 """Taxel arrays on the tactile arm's finger pads, driven by pybullet contact points.
 
 Paper Sec. 4.1: XELA (4 x 4) and Contactile (4 x 6 here) arrays on the fingers, each taxel a
-3-axis force. Every contact point pybullet reports on the pad's face is split onto the four
-nearest taxels with bilinear weights, so the total force and its centre of pressure are kept
-exactly while the taxels stay discrete.
+3-axis force. pybullet reports a face contact as a few manifold points, so the taxels a body
+covers are found by a short ray per taxel through the face, and the body's total contact
+force (normal and friction, summed over its contact points on the face) is spread evenly
+over them. A contact that covers no taxel centre (an edge, a corner) is split onto the four
+nearest taxels with bilinear weights instead. Either way the total force is kept exactly.
 """
 
 from __future__ import annotations
@@ -76,8 +78,10 @@ class TactilePad:
     name : str
     """
 
-    #: Contacts further than this from the face plane (m) are on the finger's sides, not the pad.
+    #: Contacts further than this (m) off the face's plane or outside its edges are not on the pad.
     FACE_TOLERANCE = 0.002
+    #: Half-length (m) of the ray each taxel casts through the face to find what covers it.
+    PROBE_DEPTH = 0.0015
 
     def __init__(
         self,
@@ -119,20 +123,33 @@ class TactilePad:
             bodyA=self.body_id, linkIndexA=self.link, physicsClientId=self.client
         )
         if cps:
-            c = np.array([(*cp[5], *cp[7], cp[9], cp[10], *cp[11], cp[12], *cp[13]) for cp in cps])
-            pos, n_b = c[:, 0:3], c[:, 3:6]
-            # Force on the pad (body A): normal along B's normal (B -> A) plus both frictions.
-            f_world = c[:, 6:7] * n_b + c[:, 7:8] * c[:, 8:11] + c[:, 11:12] * c[:, 12:15]
+            c = np.array(
+                [(*cp[5], *cp[7], cp[9], cp[10], *cp[11], cp[12], *cp[13], cp[2]) for cp in cps]
+            )
+            pos, n_b, body = c[:, 0:3], c[:, 3:6], c[:, 15].astype(int)
+            # Force on the pad (body A): the normal force along B's normal (B -> A); pybullet's
+            # friction forces act on B along their directions, so on A against them.
+            f_world = c[:, 6:7] * n_b - c[:, 7:8] * c[:, 8:11] - c[:, 11:12] * c[:, 12:15]
             local = (pos - o) @ R
             f_pad = f_world @ R
             f_pad[:, 0] = -f_pad[:, 0]  # pressing pushes against the outward normal
-            (n1, n2), (s1, s2) = self.geometry.shape, self.geometry.size
+            (s1, s2), tol = self.geometry.size, self.FACE_TOLERANCE
             on_face = (
-                (np.abs(local[:, 0]) <= self.FACE_TOLERANCE)
-                & (np.abs(local[:, 1]) <= s1 / 2)
-                & (np.abs(local[:, 2]) <= s2 / 2)
+                (np.abs(local[:, 0]) <= tol)
+                & (np.abs(local[:, 1]) <= s1 / 2 + tol)
+                & (np.abs(local[:, 2]) <= s2 / 2 + tol)
             )
-            self._splat(forces, local[on_face, 1:], f_pad[on_face], (n1, n2), (s1, s2))
+            if on_face.any():
+                covered_by = self._probe(taxels, R[:, 0])
+                for b in np.unique(body[on_face]):
+                    mine = on_face & (body == b)
+                    covered = covered_by == b
+                    if covered.any():
+                        # pybullet reports a face contact by a few manifold corners; spread
+                        # the body's force evenly over the taxels it actually covers.
+                        forces[covered] += f_pad[mine].sum(axis=0) / covered.sum()
+                    else:  # an edge or a point: split it onto the nearest taxels
+                        self._splat(forces, local[mine, 1:], f_pad[mine])
         return TactileReading(
             timestamp=self._clock(),
             positions=taxels,
@@ -141,15 +158,20 @@ class TactilePad:
             in_contact=bool(forces[:, 0].sum() > self.threshold),
         )
 
-    @staticmethod
+    def _probe(self, taxels: NDArray[np.float64], normal: NDArray[np.float64]) -> NDArray[np.int64]:
+        """Body id touching each taxel (-1 for none): a short ray out of the face per taxel."""
+        start = taxels - self.PROBE_DEPTH * normal
+        end = taxels + self.PROBE_DEPTH * normal
+        hits = p.rayTestBatch(start.tolist(), end.tolist(), physicsClientId=self.client)
+        ids = np.array([h[0] for h in hits], dtype=np.int64)
+        ids[ids == self.body_id] = -1
+        return ids
+
     def _splat(
-        out: NDArray[np.float64],
-        uv: NDArray[np.float64],
-        f: NDArray[np.float64],
-        shape: tuple[int, int],
-        size: tuple[float, float],
+        self, out: NDArray[np.float64], uv: NDArray[np.float64], f: NDArray[np.float64]
     ) -> None:
         """Add forces `f` at face coordinates `uv` onto the taxel grid, bilinearly."""
+        shape, size = self.geometry.shape, self.geometry.size
         idx, frac = [], []
         for k in range(2):
             n = shape[k]

@@ -20,20 +20,23 @@ from artreg.sim.objects import FRICTION, ObjectSpec, PairSpec, part_meshes, writ
 from artreg.sim.png import write_png
 from artreg.sim.tactile import TactilePad
 
-__all__ = ["DEFAULT_VIEW", "TABLE_SIZE", "World"]
+__all__ = ["CAMERA_ARM_BASE", "DEFAULT_VIEW", "TABLE_SIZE", "TACTILE_ARM_BASE", "World"]
 
 #: Table top (x, y) in metres; its surface is the plane z = 0. The paper's workspace,
 #: 1.0 m x 0.55 m, is its centre.
 TABLE_SIZE = (1.2, 0.8)
 _TABLE_THICKNESS = 0.04
-#: Arm bases, just beyond the table's long edges, facing each other across the workspace.
-_CAMERA_ARM_BASE = (0.0, 0.5, 0.0)
-_TACTILE_ARM_BASE = (0.0, -0.5, 0.0)
+#: Arm bases, just beyond the table's long edges, offset along x so that reaching into the
+#: workspace from both sides at once keeps the elbows apart; each faces the table centre.
+CAMERA_ARM_BASE = (-0.3, 0.5, 0.0)
+TACTILE_ARM_BASE = (0.3, -0.5, 0.0)
 #: Where the wrist camera looks from when a World starts: 0.6 m above the table, tilted.
 DEFAULT_VIEW = look_at((0.0, 0.25, 0.62), (0.0, 0.0, 0.0), up=(0.0, -1.0, 0.0))
 
 
-def _yaw_pose(xyz: tuple[float, float, float], yaw: float) -> NDArray[np.float64]:
+def _facing_centre(xyz: tuple[float, float, float]) -> NDArray[np.float64]:
+    """Base pose at `xyz` with its x axis (the Panda's reach) towards the table centre."""
+    yaw = np.arctan2(-xyz[1], -xyz[0])
     T = np.eye(4)
     c, s = np.cos(yaw), np.sin(yaw)
     T[:2, :2] = [[c, -s], [s, c]]
@@ -113,14 +116,14 @@ class World:
                 self,
                 "camera",
                 panda_urdf(self.folder, tactile=False),
-                _yaw_pose(_CAMERA_ARM_BASE, -np.pi / 2),
+                _facing_centre(CAMERA_ARM_BASE),
                 pads=False,
             )
             self.arms["tactile"] = SimArm(
                 self,
                 "tactile",
                 panda_urdf(self.folder, tactile=True),
-                _yaw_pose(_TACTILE_ARM_BASE, np.pi / 2),
+                _facing_centre(TACTILE_ARM_BASE),
                 pads=True,
             )
             self.tactile = list(self.arms["tactile"].pads)
