@@ -1,6 +1,8 @@
 //! artreg-core: the numerical heart of artreg, in pure Rust (no Python).
 //!
 //! * [`lie`], [`so3`], [`se3`]: Lie groups with right plus/minus, Jacobians and adjoints.
+//! * [`ukf`]: the unscented Kalman filter on a manifold (push-through gain, iterated update).
+//! * [`tracker`]: the ArtReg tracker (one part, several parts, models from segments).
 //!
 //! Conventions (one set, everywhere): metres and radians; a pose is `world_T_object`;
 //! tangent vectors are `(v, w)`, translation first; perturbations are on the right,
@@ -11,6 +13,8 @@ pub mod lie;
 pub mod nn;
 pub mod se3;
 pub mod so3;
+pub mod tracker;
+pub mod ukf;
 
 pub use error::{Error, Result};
 pub use lie::LieGroup;

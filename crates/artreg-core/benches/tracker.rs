@@ -1,0 +1,137 @@
+//! criterion benches of the tracker: one update (one iteration) for Q in {500, 2000, 10000}
+//! scene points and models of {2000, 20000} points, with the kd-tree and the exact grid; and
+//! the `13 x Q` nearest-neighbour queries of that update alone (the floor of its cost).
+//!
+//! Data: a 12 x 8 x 5 cm box, model points uniform on its surface, scene = the three faces a
+//! camera sees, 1 mm noise, the tracker converged on a static object (every call does the same
+//! work: predict, gate, 13 x Q searches, push-through gain). Run:
+//! `cargo bench -p artreg-core --bench tracker -- --warm-up-time 1 --measurement-time 3`.
+
+use artreg_core::lie::LieGroup;
+use artreg_core::nn::{ModelIndex, Nearest, SearchKind};
+use artreg_core::tracker::{diag6, Tracker, TrackerConfig};
+use artreg_core::ukf::{sigma_points, SigmaWeights, UkfParams};
+use artreg_core::SE3;
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use nalgebra::Vector6;
+use std::hint::black_box;
+
+const HALF: [f64; 3] = [0.06, 0.04, 0.025];
+
+/// Deterministic low-discrepancy points on the box surface (area-weighted faces).
+fn surface(n: usize, phase: f64, visible_only: bool) -> Vec<[f64; 3]> {
+    let faces: Vec<(usize, f64)> = if visible_only {
+        vec![(0, 1.0), (1, -1.0), (2, 1.0)]
+    } else {
+        (0..3).flat_map(|a| [(a, 1.0), (a, -1.0)]).collect()
+    };
+    let area = |a: usize| 4.0 * HALF[(a + 1) % 3] * HALF[(a + 2) % 3];
+    let total: f64 = faces.iter().map(|f| area(f.0)).sum();
+    let mut out = Vec::with_capacity(n);
+    let mut i = 0usize;
+    while out.len() < n {
+        let t = (i as f64 + phase) * 0.618_033_988_749_895;
+        let u = t.fract() * total;
+        let mut acc = 0.0;
+        let mut face = faces[0];
+        for f in &faces {
+            acc += area(f.0);
+            if u <= acc {
+                face = *f;
+                break;
+            }
+        }
+        let (a, b, c) = (face.0, (face.0 + 1) % 3, (face.0 + 2) % 3);
+        let mut p = [0.0; 3];
+        p[a] = face.1 * HALF[a];
+        p[b] = HALF[b] * (2.0 * ((i as f64 + phase) * 0.754_877_666).fract() - 1.0);
+        p[c] = HALF[c] * (2.0 * ((i as f64 + phase) * 0.569_840_291).fract() - 1.0);
+        out.push(p);
+        i += 1;
+    }
+    out
+}
+
+fn scene(q: usize, pose: &SE3) -> Vec<[f64; 3]> {
+    let local = surface(q, 0.37, true);
+    let mut out = vec![[0.0; 3]; q];
+    pose.act_many(&local, &mut out);
+    // ~1 mm deterministic noise.
+    for (i, p) in out.iter_mut().enumerate() {
+        p[i % 3] += 0.001 * ((i as f64 * 0.4142).fract() * 2.0 - 1.0);
+    }
+    out
+}
+
+fn kinds() -> [(&'static str, SearchKind); 2] {
+    [
+        ("kdtree", SearchKind::KdTree),
+        ("grid", SearchKind::Grid { cell: 0.002 }),
+    ]
+}
+
+fn bench_update(c: &mut Criterion) {
+    let pose = SE3::exp(&Vector6::new(0.4, 0.1, 0.05, 0.2, -0.1, 0.7));
+    let mut g = c.benchmark_group("tracker_update");
+    for &m in &[2000usize, 20000] {
+        let model = surface(m, 0.0, false);
+        for (name, kind) in kinds() {
+            let cfg = TrackerConfig {
+                iterations: 1,
+                search: kind,
+                ..TrackerConfig::default()
+            };
+            let mut trk = Tracker::new(&model, pose, diag6(0.003, 0.03), cfg).unwrap();
+            for &q in &[500usize, 2000, 10000] {
+                let pts = scene(q, &pose);
+                for _ in 0..5 {
+                    trk.update(&pts, &[], None).unwrap();
+                }
+                g.throughput(Throughput::Elements(q as u64));
+                g.bench_with_input(
+                    BenchmarkId::new(format!("{name}/model{m}"), q),
+                    &pts,
+                    |b, pts| b.iter(|| black_box(trk.update(pts, &[], None).unwrap())),
+                );
+            }
+        }
+    }
+    g.finish();
+}
+
+fn bench_searches(c: &mut Criterion) {
+    let pose = SE3::exp(&Vector6::new(0.4, 0.1, 0.05, 0.2, -0.1, 0.7));
+    let w = SigmaWeights::new(&UkfParams::default(), 6).unwrap();
+    let sp = sigma_points(&pose, &diag6(0.003, 0.03), &w).unwrap();
+    let inverses: Vec<SE3> = sp.points.iter().map(|s| s.inverse()).collect();
+    let mut g = c.benchmark_group("searches_13xQ");
+    for &m in &[2000usize, 20000] {
+        let model = surface(m, 0.0, false);
+        for (name, kind) in kinds() {
+            let index = ModelIndex::build(&model, &kind).unwrap();
+            for &q in &[500usize, 2000, 10000] {
+                let pts = scene(q, &pose);
+                let mut queries = vec![[0.0; 3]; q];
+                let mut out = vec![Nearest::default(); q];
+                g.throughput(Throughput::Elements(13 * q as u64));
+                g.bench_with_input(
+                    BenchmarkId::new(format!("{name}/model{m}"), q),
+                    &pts,
+                    |b, pts| {
+                        b.iter(|| {
+                            for inv in &inverses {
+                                inv.act_many(pts, &mut queries);
+                                index.nearest_many(&queries, &mut out);
+                            }
+                            black_box(out[0].index)
+                        })
+                    },
+                );
+            }
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_update, bench_searches);
+criterion_main!(benches);

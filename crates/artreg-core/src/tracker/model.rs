@@ -1,0 +1,231 @@
+//! The part model from a first-frame segment (ARCHITECTURE.md, "The object model"): model
+//! points in the part frame, whose origin is the segment's centroid and whose axes are its
+//! principal axes (major `Vx`, middle `Vy`, minor `Vz`), made right-handed with `Vz` pointing
+//! away from the support plane; the initial pose is that frame.
+//!
+//! A one-view segment has no back or side faces, so tactile contacts on those faces would find
+//! no correspondence. [`complete_by_extrusion`] extrudes the segment's outline (seen along the
+//! support normal) down to the support plane, which adds the side walls of box-like parts.
+
+use std::collections::HashMap;
+
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+
+use crate::error::{Error, Result};
+use crate::lie::LieGroup;
+use crate::nn::{ModelIndex, SearchKind};
+use crate::se3::SE3;
+use crate::so3::SO3;
+
+/// A model built from a segment.
+#[derive(Debug, Clone)]
+pub struct SegmentModel {
+    /// Model points in the part frame (the segment, then any completion points).
+    pub model_points: Vec<[f64; 3]>,
+    /// The part frame in the world: the initial pose.
+    pub world_T_part: SE3,
+    /// How many of `model_points` were added by completion (they come last).
+    pub completed: usize,
+}
+
+/// How to complete a one-view segment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Completion {
+    /// Use the segment as it is.
+    None,
+    /// Extrude the outline down to the support plane `{p : up . p = support}`; with
+    /// `support = None` the plane passes through the segment's lowest point.
+    Extrude {
+        /// Height of the support plane along `up` (m).
+        support: Option<f64>,
+    },
+}
+
+fn unit_up(up: &[f64; 3]) -> Result<Vector3<f64>> {
+    let u = Vector3::new(up[0], up[1], up[2]);
+    if u.iter().any(|v| !v.is_finite()) {
+        return Err(Error::NonFinite { arg: "up" });
+    }
+    let n = u.norm();
+    if n < 1e-12 {
+        return Err(Error::ZeroNorm { arg: "up", norm: n });
+    }
+    Ok(u / n)
+}
+
+/// The part frame of a segment: centroid and principal axes, right-handed, `Vz . up >= 0`.
+pub fn part_frame(points: &[[f64; 3]], up: &[f64; 3]) -> Result<SE3> {
+    if points.len() < 3 {
+        return Err(Error::Invalid {
+            arg: "points",
+            message: format!("a segment needs at least 3 points (got {})", points.len()),
+        });
+    }
+    if points.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(Error::NonFinite { arg: "points" });
+    }
+    let up = unit_up(up)?;
+    let n = points.len() as f64;
+    let c = points.iter().fold(Vector3::zeros(), |acc, p| {
+        acc + Vector3::new(p[0], p[1], p[2])
+    }) / n;
+    let mut cov = Matrix3::zeros();
+    for p in points {
+        let d = Vector3::new(p[0], p[1], p[2]) - c;
+        cov += d * d.transpose();
+    }
+    let eig = SymmetricEigen::new(cov / n);
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let mut vx: Vector3<f64> = eig.eigenvectors.column(order[0]).into_owned();
+    let mut vz: Vector3<f64> = eig.eigenvectors.column(order[2]).into_owned();
+    if vz.dot(&up) < 0.0 {
+        vz = -vz;
+    }
+    // The sign of Vx is free; fix it so the frame is a deterministic function of the segment.
+    let k = vx.iamax();
+    if vx[k] < 0.0 {
+        vx = -vx;
+    }
+    let vy = vz.cross(&vx);
+    let r = Matrix3::from_columns(&[vx, vy, vz]);
+    Ok(SE3::new(SO3::from_matrix_unchecked(r), c))
+}
+
+/// Points that extrude the segment's outline (as seen along `up`) down to the support plane
+/// `up . p = support`, in the segment's (world) frame, at the segment's mean spacing `s`.
+///
+/// The outline is read off a 2-D occupancy grid of cell `3 s` in the plane: an occupied cell
+/// next to an empty cell that connects to the outside is on the outline, and a vertical line of
+/// points at spacing `s` runs from its outermost segment point down to the plane.
+pub fn complete_by_extrusion(
+    points: &[[f64; 3]],
+    up: &[f64; 3],
+    support: f64,
+) -> Result<Vec<[f64; 3]>> {
+    let up = unit_up(up)?;
+    let index = ModelIndex::build(points, &SearchKind::KdTree)?;
+    let s = index.mean_spacing();
+    if s <= 0.0 {
+        return Ok(Vec::new());
+    }
+    let helper = if up.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let e1 = up.cross(&helper).normalize();
+    let e2 = up.cross(&e1);
+    let cell = 3.0 * s;
+    let key_of = |v: &Vector3<f64>| {
+        (
+            (v.dot(&e1) / cell).floor() as i64,
+            (v.dot(&e2) / cell).floor() as i64,
+        )
+    };
+    let mut cells: HashMap<(i64, i64), Vec<Vector3<f64>>> = HashMap::new();
+    for p in points {
+        let v = Vector3::new(p[0], p[1], p[2]);
+        cells.entry(key_of(&v)).or_default().push(v);
+    }
+    // Cells outside the footprint: flood the empty cells from a one-cell frame around it
+    // (4-connected), so holes inside the footprint (empty by chance) are not mistaken for outline.
+    let (mut i0, mut j0, mut i1, mut j1) = (i64::MAX, i64::MAX, i64::MIN, i64::MIN);
+    for &(i, j) in cells.keys() {
+        (i0, j0, i1, j1) = (i0.min(i), j0.min(j), i1.max(i), j1.max(j));
+    }
+    let (i0, j0, i1, j1) = (i0 - 1, j0 - 1, i1 + 1, j1 + 1);
+    let (w, hgt) = ((i1 - i0 + 1) as usize, (j1 - j0 + 1) as usize);
+    let mut outside = vec![false; w * hgt];
+    let at = |i: i64, j: i64| (i - i0) as usize * hgt + (j - j0) as usize;
+    let mut stack = vec![(i0, j0)];
+    outside[at(i0, j0)] = true;
+    while let Some((i, j)) = stack.pop() {
+        for (di, dj) in [(1, 0), (-1, 0), (0, 1), (0, -1)] {
+            let (a, b) = (i + di, j + dj);
+            if a < i0
+                || a > i1
+                || b < j0
+                || b > j1
+                || outside[at(a, b)]
+                || cells.contains_key(&(a, b))
+            {
+                continue;
+            }
+            outside[at(a, b)] = true;
+            stack.push((a, b));
+        }
+    }
+    let mut keys: Vec<_> = cells.keys().copied().collect();
+    keys.sort_unstable();
+    let mut out = Vec::new();
+    for (i, j) in keys {
+        // Towards the outside neighbours; the cell's outermost point lies on the outline.
+        let (mut di_sum, mut dj_sum) = (0.0, 0.0);
+        for (di, dj) in [(1, 0), (-1, 0), (0, 1), (0, -1)] {
+            if outside[at(i + di, j + dj)] {
+                di_sum += di as f64;
+                dj_sum += dj as f64;
+            }
+        }
+        if di_sum == 0.0 && dj_sum == 0.0 {
+            // Not on the outline, or outside on two opposite sides (a one-cell-thin strip).
+            if ![(1, 0), (-1, 0), (0, 1), (0, -1)]
+                .iter()
+                .any(|(a, b)| outside[at(i + a, j + b)])
+            {
+                continue;
+            }
+        }
+        let dir = e1 * di_sum + e2 * dj_sum;
+        let v = *cells[&(i, j)]
+            .iter()
+            .max_by(|a, b| {
+                a.dot(&dir)
+                    .total_cmp(&b.dot(&dir))
+                    .then(b.dot(&up).total_cmp(&a.dot(&up)))
+            })
+            .expect("cells are non-empty");
+        let h = v.dot(&up);
+        let mut k = 1.0;
+        while h - k * s > support + 0.25 * s {
+            let q = v - up * (k * s);
+            out.push([q.x, q.y, q.z]);
+            k += 1.0;
+        }
+    }
+    Ok(out)
+}
+
+/// The model and initial pose from a first-frame segment (world frame), completed as asked.
+pub fn model_from_segment(
+    points: &[[f64; 3]],
+    up: &[f64; 3],
+    completion: Completion,
+) -> Result<SegmentModel> {
+    let frame = part_frame(points, up)?;
+    let mut world: Vec<[f64; 3]> = points.to_vec();
+    let mut completed = 0;
+    if let Completion::Extrude { support } = completion {
+        let u = unit_up(up)?;
+        let support = match support {
+            Some(h) if !h.is_finite() => return Err(Error::NonFinite { arg: "support" }),
+            Some(h) => h,
+            None => points
+                .iter()
+                .map(|p| u.dot(&Vector3::new(p[0], p[1], p[2])))
+                .fold(f64::INFINITY, f64::min),
+        };
+        let extra = complete_by_extrusion(points, up, support)?;
+        completed = extra.len();
+        world.extend(extra);
+    }
+    let inv = frame.inverse();
+    let mut model = vec![[0.0; 3]; world.len()];
+    inv.act_many(&world, &mut model);
+    Ok(SegmentModel {
+        model_points: model,
+        world_T_part: frame,
+        completed,
+    })
+}
