@@ -33,6 +33,10 @@ Ground truth and conventions others rely on:
   pads of the tactile arm (left 4 x 4, right 4 x 6 taxels). ``world.point_camera(T)`` moves
   the wrist camera; ``world.free_camera(T, intrinsics, noise)`` makes a fixed camera.
 - ``World(arms=False)``: no arms; ``world.camera`` is then a free camera at DEFAULT_VIEW.
+- ``artreg.sim.scenes``: ``random_scene(seed, n_parts=None, pairs=True, arm_touching=False,
+  **world_kw) -> Scene`` (``scene.world``, ``.specs``, ``.objects``, ``.parts`` as (body id,
+  link) pairs matching the masks, ``.touched``); ``random_layout`` gives the same specs and
+  poses without a world; ``build_scene(name, seed)`` builds the named ``SCENES``.
 """
 
 from artreg.sim.bodies import JointInfo, SimObject
