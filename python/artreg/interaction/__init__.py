@@ -1,0 +1,34 @@
+"""Interactive perception: push and hold-pull to tell how parts are joined (paper Sec. 3.4).
+
+:mod:`~artreg.interaction.joints` estimates a joint (type, axis, pivot, range, URDF) from
+tracked relative motion; :mod:`~artreg.interaction.actions` plans and runs push and
+hold-pull actions from part geometry through the ``artreg.robots`` Protocols;
+:mod:`~artreg.interaction.belief` keeps the kinematic belief across iterations and
+:mod:`~artreg.interaction.policy` picks the next action greedily;
+:mod:`~artreg.interaction.explore` runs whole trials in the simulator (``artreg explore``).
+Nothing here imports ``artreg.sim`` except ``explore`` (inside its functions).
+"""
+
+from artreg.interaction.joints import (
+    JOINT_TYPES,
+    JointEstimate,
+    JointThresholds,
+    axis_angle_error,
+    estimate_joint,
+    line_distance,
+    point_line_distance,
+    relative_poses,
+    to_urdf,
+)
+
+__all__ = [
+    "JOINT_TYPES",
+    "JointEstimate",
+    "JointThresholds",
+    "axis_angle_error",
+    "estimate_joint",
+    "line_distance",
+    "point_line_distance",
+    "relative_poses",
+    "to_urdf",
+]

@@ -1,0 +1,430 @@
+"""Joint estimation from tracked relative motion: type, axis, pivot, range, URDF.
+
+Beyond the paper (Sec. 3.4 only names the joint type): from the poses of part 2 in part 1's
+frame over a sequence of frames, tell rigid / revolute / prismatic apart and estimate the
+joint itself. With ``rel_k = part1_T_part2`` at frame k, the motion of part 2 seen from
+part 1 is ``D_k = rel_k rel_0^-1`` (a transform of part 1's frame):
+
+* rigid: ``D_k = I``;
+* revolute about the unit axis ``a`` through the point ``c``: ``D_k = (R_k, (I - R_k) c)``
+  with ``R_k = Exp(theta_k a)``;
+* prismatic along ``a``: ``D_k = (I, s_k a)``.
+
+The revolute axis is the principal direction of the rotation vectors ``theta_k a_k`` and the
+pivot the least-squares solution of the stacked ``(I - R_k) c = t_k`` (screw-axis fitting with
+zero pitch); the prismatic axis is the principal direction of the translations. Uncertainties
+come from the residuals of those fits (the tracker's covariance is overconfident by design,
+ARCHITECTURE.md), as covariances in part 1's frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from artreg import se3
+
+__all__ = [
+    "JOINT_TYPES",
+    "JointEstimate",
+    "JointThresholds",
+    "axis_angle_error",
+    "estimate_joint",
+    "line_distance",
+    "point_line_distance",
+    "relative_poses",
+    "to_urdf",
+]
+
+JointType = Literal["rigid", "revolute", "prismatic"]
+JOINT_TYPES: tuple[str, ...] = ("rigid", "revolute", "prismatic")
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class JointThresholds:
+    """When relative motion counts as a joint moving.
+
+    Attributes
+    ----------
+    min_rotation : float
+        Radians: part 2 turning less than this relative to part 1 (over the whole sequence)
+        is not a revolute joint. The default, 5 degrees, is well above the tracker's
+        orientation noise and well below the ~30+ degrees a 10 cm push turns a hinged part.
+    min_translation : float
+        Metres: part 2's origin moving less than this relative to part 1 (with no rotation)
+        is rigid. The default, 1.5 cm, is a third of the 5 cm hold-pull.
+    """
+
+    min_rotation: float = float(np.radians(5.0))
+    min_translation: float = 0.015
+
+    def __post_init__(self) -> None:
+        for name in ("min_rotation", "min_translation"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a positive number, got {v!r}")
+
+
+@dataclass(frozen=True)
+class JointEstimate:
+    """A joint between part 1 (parent) and part 2 (child), in part 1's frame.
+
+    Attributes
+    ----------
+    type : {"rigid", "revolute", "prismatic"}
+    axis : (3,) float64
+        Unit joint axis in part 1's frame (zeros for rigid). Its sign makes the observed
+        motion mostly positive.
+    pivot : (3,) float64
+        Revolute: the point of the axis nearest part 1's origin; prismatic and rigid: part 2's
+        origin at the first frame (where the URDF joint frame goes).
+    range : (float, float)
+        Observed (lowest, highest) joint value relative to the first frame: radians about
+        `axis` (revolute) or metres along it (prismatic); (0, 0) for rigid.
+    axis_covariance : (3, 3) float64
+        Covariance of `axis` (rank 2, tangent to the unit sphere), from the fit's residuals.
+    pivot_covariance : (3, 3) float64
+        Covariance of `pivot` (revolute; rank 2, across the axis), zeros otherwise.
+    max_rotation, max_translation : float
+        Largest relative rotation (rad) and relative displacement of part 2's origin (m) seen.
+    frames : int
+        Number of poses used.
+    """
+
+    type: JointType
+    axis: Array
+    pivot: Array
+    range: tuple[float, float]
+    axis_covariance: Array
+    pivot_covariance: Array
+    max_rotation: float
+    max_translation: float
+    frames: int
+
+    @property
+    def axis_std_deg(self) -> float:
+        """One-sigma angular uncertainty of the axis, degrees (root of the covariance trace)."""
+        return float(np.degrees(np.sqrt(max(np.trace(self.axis_covariance), 0.0))))
+
+    @property
+    def pivot_std(self) -> float:
+        """One-sigma positional uncertainty of the pivot, metres."""
+        return float(np.sqrt(max(np.trace(self.pivot_covariance), 0.0)))
+
+    def in_world(self, world_T_part1: ArrayLike) -> tuple[Array, Array]:
+        """The axis line in the world frame at a pose of part 1: ``(point, direction)``."""
+        T = np.asarray(world_T_part1, dtype=np.float64)
+        if T.shape != (4, 4):
+            raise ValueError(f"world_T_part1 must have shape (4, 4), got {T.shape}")
+        return T[:3, :3] @ self.pivot + T[:3, 3], T[:3, :3] @ self.axis
+
+
+def _poses(value: ArrayLike, name: str) -> Array:
+    T = np.asarray(value, dtype=np.float64)
+    if T.ndim != 3 or T.shape[1:] != (4, 4):
+        raise ValueError(f"{name} must have shape (K, 4, 4), got {T.shape}")
+    if not np.all(np.isfinite(T)):
+        raise ValueError(f"{name} must be finite")
+    return T
+
+
+def relative_poses(world_T_part1: ArrayLike, world_T_part2: ArrayLike) -> Array:
+    """``part1_T_part2`` at every frame, (K, 4, 4), from two tracked pose sequences."""
+    A = _poses(world_T_part1, "world_T_part1")
+    B = _poses(world_T_part2, "world_T_part2")
+    if len(A) != len(B):
+        raise ValueError(
+            f"world_T_part1 and world_T_part2 must have the same length, got {len(A)}, {len(B)}"
+        )
+    return se3.compose(se3.inverse(A), B)
+
+
+def _hinge_fit(R: Array, t: Array) -> tuple[Array, Array]:
+    """Axis and pivot (in part 1's frame) of a hinge from relative poses ``(R_k, t_k)``.
+
+    Every frame is treated alike, so no single frame's noise biases the fit (measuring the
+    motion from the first frame would put that frame's error into every term). The axis is
+    fixed in both parts' frames, ``R_k b = a``: ``b`` is the top right-singular vector of
+    ``sum_k R_k`` and ``a`` its image. A point on the axis is fixed in both frames too,
+    ``R_k e + t_k = c``: one linear least-squares problem in ``(c, e)``, blind only to sliding
+    both along the axis, so ``c`` is moved to the axis point nearest part 1's origin.
+    """
+    S = R.sum(axis=0)
+    _, _, Vt = np.linalg.svd(S)
+    a = S @ Vt[0]
+    a /= np.linalg.norm(a)
+    K = len(R)
+    A = np.concatenate([np.broadcast_to(np.eye(3), (K, 3, 3)), -R], axis=2).reshape(-1, 6)
+    sol, *_ = np.linalg.lstsq(A, t.reshape(-1), rcond=1e-9)
+    c = sol[:3]
+    return a, c - (c @ a) * a
+
+
+def _slide_fit(t: Array) -> tuple[Array, Array]:
+    """Direction and a point of the line part 2's origin moves on (in part 1's frame)."""
+    centre = t.mean(axis=0)
+    _, _, Vt = np.linalg.svd(t - centre)
+    return Vt[0], centre
+
+
+def _groups(k: int, most: int = 16) -> list[NDArray[np.intp]]:
+    """Index sets of a delete-a-group jackknife (each set is left out once)."""
+    return [g for g in np.array_split(np.arange(k), min(k, most)) if len(g)]
+
+
+def _jackknife(samples: Array, across: Array | None = None) -> Array:
+    """Delete-a-group jackknife covariance from the leave-out estimates (rows of `samples`).
+
+    With `across` (a unit axis), only the deviations' parts across it are kept.
+    """
+    g = len(samples)
+    dev = samples - samples.mean(axis=0)
+    if across is not None:
+        dev = dev - (dev @ across)[:, None] * across[None, :]
+    cov = (g - 1) / g * (dev.T @ dev)
+    return 0.5 * (cov + cov.T)
+
+
+def estimate_joint(
+    part1_T_part2: ArrayLike, thresholds: JointThresholds | None = None
+) -> JointEstimate:
+    """Classify and estimate the joint from part 2's poses in part 1's frame.
+
+    Parameters
+    ----------
+    part1_T_part2 : (K, 4, 4) array_like
+        Relative poses over K >= 2 frames (e.g. :func:`relative_poses` of two tracks); the
+        first is the reference configuration.
+    thresholds : JointThresholds, optional
+        Motion thresholds for the classification.
+
+    Returns
+    -------
+    JointEstimate
+
+    Raises
+    ------
+    ValueError
+        If `part1_T_part2` is not a (K, 4, 4) stack of rigid transforms with K >= 2.
+    TypeError
+        If `thresholds` is not a JointThresholds.
+    """
+    rel = _poses(part1_T_part2, "part1_T_part2")
+    if len(rel) < 2:
+        raise ValueError(f"part1_T_part2 needs at least 2 poses, got {len(rel)}")
+    if thresholds is None:
+        thresholds = JointThresholds()
+    if not isinstance(thresholds, JointThresholds):
+        raise TypeError(f"thresholds must be a JointThresholds, got {type(thresholds).__name__}")
+    R, t = rel[:, :3, :3], rel[:, :3, 3]
+    # Motion of part 2 seen from part 1 since the first frame: only for the thresholds and
+    # the observed range (the fits use every frame alike).
+    D = se3.compose(rel[1:], se3.inverse(rel[0]))
+    rotvec = se3.log(D)[:, 3:]  # tangent order (v, w): the rotation half
+    max_rot = float(np.linalg.norm(rotvec, axis=1).max())
+    max_trans = float(np.linalg.norm(t[1:] - t[0], axis=1).max())
+    k = len(rel)
+    # Too few frames to leave any out: the uncertainty is unknown, not zero.
+    nan33 = np.full((3, 3), np.nan)
+    if max_rot >= thresholds.min_rotation:
+        axis, pivot = _hinge_fit(R, t)
+        if rotvec.sum(axis=0) @ axis < 0:  # sign: the observed motion mostly positive
+            axis = -axis
+        values = np.concatenate([[0.0], rotvec @ axis])
+        axis_cov = pivot_cov = nan33
+        if k >= 3:
+            fits = []
+            for g in _groups(k):
+                keep = np.setdiff1d(np.arange(k), g)
+                a_g, c_g = _hinge_fit(R[keep], t[keep])
+                fits.append(np.r_[a_g * np.sign(a_g @ axis), c_g])
+            arr = np.array(fits)
+            axis_cov, pivot_cov = _jackknife(arr[:, :3]), _jackknife(arr[:, 3:], axis)
+        return JointEstimate(
+            "revolute",
+            axis,
+            pivot,
+            (float(values.min()), float(values.max())),
+            axis_cov,
+            pivot_cov,
+            max_rot,
+            max_trans,
+            k,
+        )
+    if max_trans >= thresholds.min_translation:
+        axis, centre = _slide_fit(t)
+        values = (t - t[0]) @ axis
+        if values.sum() < 0:
+            axis, values = -axis, -values
+        axis_cov = nan33
+        if k >= 3:
+            fits = [_slide_fit(np.delete(t, g, axis=0))[0] for g in _groups(k)]
+            axis_cov = _jackknife(np.array([a * np.sign(a @ axis) for a in fits]))
+        return JointEstimate(
+            "prismatic",
+            axis,
+            centre + ((t[0] - centre) @ axis) * axis,  # the reference origin, on the line
+            (float(values.min()), float(values.max())),
+            axis_cov,
+            np.zeros((3, 3)),
+            max_rot,
+            max_trans,
+            k,
+        )
+    zeros3, zeros33 = np.zeros(3), np.zeros((3, 3))
+    return JointEstimate(
+        "rigid", zeros3, t[0].copy(), (0.0, 0.0), zeros33, zeros33, max_rot, max_trans, k
+    )
+
+
+def _unit(v: ArrayLike, name: str) -> Array:
+    a = np.asarray(v, dtype=np.float64)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be a finite 3-vector, got shape {a.shape}")
+    n = float(np.linalg.norm(a))
+    if n < 1e-12:
+        raise ValueError(f"{name} must be non-zero")
+    return a / n
+
+
+def _point(v: ArrayLike, name: str) -> Array:
+    a = np.asarray(v, dtype=np.float64)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be a finite 3-vector, got shape {a.shape}")
+    return a
+
+
+def axis_angle_error(estimated: ArrayLike, true: ArrayLike, signed: bool = False) -> float:
+    """Angle between two axis directions, radians.
+
+    Parameters
+    ----------
+    estimated, true : (3,) array_like
+        Directions (any non-zero length).
+    signed : bool
+        False (default): an axis and its negation are the same axis (a joint's axis has no
+        preferred sign without a convention for positive motion), so the result is in
+        [0, pi/2]. True: the angle between the vectors, in [0, pi].
+    """
+    a, b = _unit(estimated, "estimated"), _unit(true, "true")
+    c = float(a @ b)
+    if not signed:
+        c = abs(c)
+    # atan2 of |a x b| and a.b stays accurate near 0 and pi, unlike arccos.
+    return float(np.arctan2(np.linalg.norm(np.cross(a, b)), c))
+
+
+def point_line_distance(point: ArrayLike, line_point: ArrayLike, line_dir: ArrayLike) -> float:
+    """Distance from a point to the infinite line through `line_point` along `line_dir`."""
+    q = _point(point, "point")
+    p = _point(line_point, "line_point")
+    d = _unit(line_dir, "line_dir")
+    r = q - p
+    return float(np.linalg.norm(r - (r @ d) * d))
+
+
+def line_distance(
+    p1: ArrayLike, d1: ArrayLike, p2: ArrayLike, d2: ArrayLike, parallel_tol: float = 1e-9
+) -> float:
+    """Shortest distance between two infinite lines in 3D.
+
+    Parameters
+    ----------
+    p1, d1 : (3,) array_like
+        A point on line 1 and its direction.
+    p2, d2 : (3,) array_like
+        A point on line 2 and its direction.
+    parallel_tol : float
+        Below this ``|d1 x d2|`` (unit directions) the lines count as parallel and the
+        distance is that of `p2` from line 1 (the skew formula divides by ``|d1 x d2|``).
+
+    Returns
+    -------
+    float
+        ``|(p2 - p1) . (d1 x d2)| / |d1 x d2|`` for skew lines, else the point-line distance.
+    """
+    a, u = _point(p1, "p1"), _unit(d1, "d1")
+    b, v = _point(p2, "p2"), _unit(d2, "d2")
+    n = np.cross(u, v)
+    s = float(np.linalg.norm(n))
+    if s <= parallel_tol:
+        return point_line_distance(b, a, u)
+    return float(abs((b - a) @ n) / s)
+
+
+def _rpy(R: Array) -> Array:
+    """URDF roll-pitch-yaw (R = Rz(yaw) Ry(pitch) Rx(roll))."""
+    pitch = np.arctan2(-R[2, 0], np.hypot(R[0, 0], R[1, 0]))
+    if np.hypot(R[0, 0], R[1, 0]) < 1e-9:  # gimbal lock: put all of the turn in roll
+        return np.array([np.arctan2(-R[1, 2], R[1, 1]), pitch, 0.0])
+    return np.array([np.arctan2(R[2, 1], R[2, 2]), pitch, np.arctan2(R[1, 0], R[0, 0])])
+
+
+def to_urdf(
+    estimate: JointEstimate,
+    part1_T_part2: ArrayLike,
+    parent: str = "part1",
+    child: str = "part2",
+    name: str = "joint",
+    effort: float = 10.0,
+    velocity: float = 1.0,
+) -> str:
+    """A URDF ``<joint>`` element for an estimated joint.
+
+    The joint frame (hence the child link frame) has part 2's orientation at the reference
+    frame; it sits on the axis at the pivot for a revolute joint, at part 2's reference origin
+    otherwise, so a revolute child's geometry is offset by ``pivot -> part 2 origin``. The
+    limits are the observed range (a lower bound on the true one).
+
+    Parameters
+    ----------
+    estimate : JointEstimate
+    part1_T_part2 : (4, 4) array_like
+        Part 2 in part 1's frame at the reference frame (the first pose given to
+        :func:`estimate_joint`).
+    parent, child, name : str
+        URDF link and joint names.
+    effort, velocity : float
+        URDF limit attributes (not observable by pushing; defaults are placeholders).
+
+    Returns
+    -------
+    str
+        One ``<joint>`` element; a rigid estimate gives ``type="fixed"``.
+    """
+    if not isinstance(estimate, JointEstimate):
+        raise TypeError(f"estimate must be a JointEstimate, got {type(estimate).__name__}")
+    ref = np.asarray(part1_T_part2, dtype=np.float64)
+    if ref.shape != (4, 4) or not np.all(np.isfinite(ref)):
+        raise ValueError(f"part1_T_part2 must be a finite (4, 4) pose, got shape {ref.shape}")
+    for label, s in (("parent", parent), ("child", child), ("name", name)):
+        if not isinstance(s, str) or not s or any(c in s for c in "<>&\"'"):
+            raise ValueError(f"{label} must be a non-empty XML-safe string, got {s!r}")
+    R = ref[:3, :3]
+    xyz = estimate.pivot if estimate.type == "revolute" else ref[:3, 3]
+    rpy = _rpy(R)
+    kind = {"rigid": "fixed", "revolute": "revolute", "prismatic": "prismatic"}[estimate.type]
+
+    def f(v: Array) -> str:
+        return " ".join(f"{x:.6g}" for x in v)
+
+    out = [
+        f'<joint name="{name}" type="{kind}">',
+        f'  <parent link="{parent}"/>',
+        f'  <child link="{child}"/>',
+        f'  <origin xyz="{f(xyz)}" rpy="{f(rpy)}"/>',
+    ]
+    if kind != "fixed":
+        lo, hi = estimate.range
+        out.append(f'  <axis xyz="{f(R.T @ estimate.axis)}"/>')  # URDF axes are in the joint frame
+        out.append(
+            f'  <limit lower="{lo:.6g}" upper="{hi:.6g}" effort="{effort:.6g}" '
+            f'velocity="{velocity:.6g}"/>'
+        )
+    out.append("</joint>")
+    return "\n".join(out)

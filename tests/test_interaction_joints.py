@@ -1,0 +1,254 @@
+"""Joint estimation from relative motion, against closed-form synthetic motions (seeded)."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+from artreg import se3
+from artreg.interaction import (
+    JointThresholds,
+    axis_angle_error,
+    estimate_joint,
+    line_distance,
+    point_line_distance,
+    relative_poses,
+    to_urdf,
+)
+
+# Tracker-like noise per pose: 1 mm and 0.5 degree (one sigma per coordinate).
+NOISE = np.r_[np.full(3, 1e-3), np.full(3, np.radians(0.5))]
+# Issue 7's targets: axis direction within 5 degrees, pivot (axis line) within 1 cm.
+AXIS_DEG, PIVOT_M = 5.0, 0.01
+
+
+def _unit(rng):
+    v = rng.normal(size=3)
+    return v / np.linalg.norm(v)
+
+
+def _random_pose(rng, spread=0.3):
+    return se3.exp(np.r_[rng.uniform(-spread, spread, 3), rng.uniform(-np.pi, np.pi, 3) * 0.5])
+
+
+def _rotation_about(axis, pivot, angle):
+    """The closed-form revolute motion: turn by `angle` about the line (pivot, axis)."""
+    R = se3.exp(np.r_[np.zeros(3), angle * np.asarray(axis)])[:3, :3]
+    D = np.eye(4)
+    D[:3, :3] = R
+    D[:3, 3] = (np.eye(3) - R) @ pivot
+    return D
+
+
+def _noisy(rng, T):
+    return se3.plus(T, rng.normal(size=(len(T), 6)) * NOISE)
+
+
+def _tracks(rng, motions, rel0):
+    """Part 1 wandering in the world, part 2 moving relative to it by `motions` (K, 4, 4)."""
+    K = len(motions)
+    base = _random_pose(rng)
+    drift = se3.exp(rng.normal(size=(K, 6)) * np.r_[np.full(3, 0.02), np.full(3, 0.1)])
+    world_T_1 = se3.compose(base, drift)
+    world_T_2 = se3.compose(world_T_1, se3.compose(motions, rel0))
+    return _noisy(rng, world_T_1), _noisy(rng, world_T_2)
+
+
+def _revolute_case(seed, K=12, max_angle=0.8):
+    rng = np.random.default_rng(seed)
+    axis, pivot = _unit(rng), rng.uniform(-0.1, 0.1, 3)
+    angles = np.linspace(0.0, max_angle, K) * rng.choice([-1.0, 1.0])
+    motions = np.stack([_rotation_about(axis, pivot, a) for a in angles])
+    rel0 = se3.exp(np.r_[rng.uniform(-0.15, 0.15, 3), rng.uniform(-1, 1, 3)])
+    w1, w2 = _tracks(rng, motions, rel0)
+    return axis, pivot, angles, relative_poses(w1, w2)
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_revolute_axis_pivot_and_range_from_noisy_tracks(seed):
+    axis, pivot, angles, rel = _revolute_case(seed)
+    est = estimate_joint(rel)
+    assert est.type == "revolute"
+    e_axis = np.degrees(axis_angle_error(est.axis, axis))
+    # Pivot error: the distance between the estimated and the true axis lines.
+    e_pivot = line_distance(est.pivot, est.axis, pivot, axis)
+    assert e_axis < AXIS_DEG and e_pivot < PIVOT_M
+    # ... and within four of the estimate's own standard deviations.
+    assert e_axis < 4 * est.axis_std_deg and e_pivot < 4 * est.pivot_std
+    # The estimate's pivot is the axis point nearest part 1's origin.
+    assert abs(est.pivot @ est.axis) < 1e-9
+    # The observed range, with the axis sign making the motion positive.
+    span = np.ptp(angles)
+    assert est.range[1] - est.range[0] == pytest.approx(span, abs=np.radians(2.0))
+    assert est.range[1] > abs(est.range[0])
+    # The residual-based uncertainty is of the size of the errors (not zero, not huge).
+    assert 0.05 < est.axis_std_deg < AXIS_DEG
+    assert 1e-4 < est.pivot_std < PIVOT_M
+
+
+def test_revolute_uncertainty_is_calibrated_over_seeds():
+    """Over many seeds, squared errors average to about the predicted variances."""
+    ratios_axis, ratios_pivot = [], []
+    for seed in range(100, 160):
+        axis, pivot, _, rel = _revolute_case(seed)
+        est = estimate_joint(rel)
+        e_axis = axis_angle_error(est.axis, axis)
+        e_pivot = line_distance(est.pivot, est.axis, pivot, axis)
+        ratios_axis.append(e_axis**2 / np.trace(est.axis_covariance))
+        ratios_pivot.append(e_pivot**2 / np.trace(est.pivot_covariance))
+    # Within a factor of 3 of calibrated on average (a first-order, residual-based estimate).
+    assert 1 / 3 < np.mean(ratios_axis) < 3
+    assert 1 / 3 < np.mean(ratios_pivot) < 3
+
+
+def test_two_poses_before_and_after_one_push_suffice_for_a_hinge():
+    axis, pivot, _, rel = _revolute_case(7, K=2, max_angle=0.6)
+    est = estimate_joint(rel)
+    assert est.type == "revolute" and est.frames == 2
+    assert np.degrees(axis_angle_error(est.axis, axis)) < AXIS_DEG
+    assert line_distance(est.pivot, est.axis, pivot, axis) < PIVOT_M
+    # Two frames leave nothing out: the uncertainty is unknown, and says so.
+    assert np.isnan(est.axis_std_deg)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_prismatic_axis_and_range(seed):
+    rng = np.random.default_rng(seed)
+    axis = _unit(rng)
+    s = np.linspace(0.0, 0.05, 8)
+    motions = np.stack([np.eye(4)] * len(s))
+    motions[:, :3, 3] = s[:, None] * axis
+    rel0 = _random_pose(rng, 0.1)
+    w1, w2 = _tracks(rng, motions, rel0)
+    est = estimate_joint(relative_poses(w1, w2))
+    assert est.type == "prismatic"
+    e_axis = np.degrees(axis_angle_error(est.axis, axis, signed=True))
+    assert e_axis < AXIS_DEG and e_axis < 4 * est.axis_std_deg
+    assert est.range[1] == pytest.approx(0.05, abs=0.004)
+    np.testing.assert_allclose(est.pivot, rel0[:3, 3], atol=0.005)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_rigid_pairs_stay_rigid_however_part1_moves(seed):
+    rng = np.random.default_rng(seed)
+    motions = np.stack([np.eye(4)] * 10)
+    w1, w2 = _tracks(rng, motions, _random_pose(rng, 0.1))
+    est = estimate_joint(relative_poses(w1, w2))
+    assert est.type == "rigid"
+    assert est.range == (0.0, 0.0) and not est.axis.any()
+
+
+def test_thresholds_decide_what_counts_as_motion():
+    motions = np.stack([np.eye(4), _rotation_about([0, 0, 1.0], np.zeros(3), np.radians(3))])
+    assert estimate_joint(motions).type == "rigid"
+    loose = JointThresholds(min_rotation=np.radians(2.0))
+    assert estimate_joint(motions, loose).type == "revolute"
+
+
+def test_line_distance_closed_forms():
+    x, y, z = np.eye(3)
+    # Skew lines: the x axis and a line along y lifted by 0.3.
+    assert line_distance([0, 0, 0], x, [5.0, -2.0, 0.3], y) == pytest.approx(0.3)
+    # Intersecting lines are at distance zero; the order of the lines does not matter.
+    assert line_distance([1.0, 0, 0], x, [2.0, 0, 0], x + y) == pytest.approx(0.0, abs=1e-15)
+    assert line_distance([0.2, 0.1, 0], y, [0, 0, 0.5], x) == pytest.approx(0.5)
+    assert line_distance([0, 0, 0.5], x, [0.2, 0.1, 0], y) == pytest.approx(0.5)
+    # Parallel lines (both signs), and a line with itself.
+    assert line_distance([0, 0, 0], z, [0.3, 0.4, 7.0], -z) == pytest.approx(0.5)
+    assert line_distance([0, 0, 0], z, [0, 0, 3.0], 2 * z) == 0.0
+    # Nearly parallel: continuous with the parallel answer.
+    tilt = z + 1e-10 * x
+    assert line_distance([0, 0, 0], z, [0.3, 0.4, 0], tilt) == pytest.approx(0.5, rel=1e-6)
+    assert point_line_distance([0, 3.0, 4.0], [7.0, 0, 0], x) == pytest.approx(5.0)
+
+
+def test_line_distance_is_invariant_under_rigid_motion():
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        p1, p2 = rng.normal(size=3), rng.normal(size=3)
+        d1, d2 = _unit(rng), _unit(rng)
+        T = _random_pose(rng)
+        R, t = T[:3, :3], T[:3, 3]
+        before = line_distance(p1, d1, p2, d2)
+        after = line_distance(R @ p1 + t, R @ d1, R @ p2 + t, R @ d2)
+        assert after == pytest.approx(before, rel=1e-9, abs=1e-12)
+        # Brute force: the minimum over a fine grid of points on both lines.
+        s = np.linspace(-20, 20, 4001)
+        a = p1 + s[:, None] * d1
+        # For each point of line 1, the exact distance to line 2; minimised over the grid.
+        r = a - p2
+        dist = np.linalg.norm(r - (r @ d2)[:, None] * d2, axis=1)
+        assert dist.min() >= before - 1e-12
+        assert dist.min() == pytest.approx(before, abs=2e-3)
+
+
+def test_axis_angle_error_ignores_sign_unless_asked():
+    assert axis_angle_error([0, 0, 1.0], [0, 0, -2.0]) == 0.0
+    assert axis_angle_error([0, 0, 1.0], [0, 0, -1.0], signed=True) == pytest.approx(np.pi)
+    assert axis_angle_error([1.0, 0, 0], [1.0, 1e-9, 0]) == pytest.approx(1e-9)
+
+
+def test_urdf_joint_reproduces_the_revolute_motion():
+    axis, pivot, angles, rel = _revolute_case(11)
+    est = estimate_joint(rel)
+    xml = to_urdf(est, rel[0], parent="base", child="lid", name="hinge")
+    j = ET.fromstring(xml)
+    assert j.get("type") == "revolute" and j.get("name") == "hinge"
+    assert j.find("parent").get("link") == "base" and j.find("child").get("link") == "lid"
+    o = j.find("origin")
+    xyz = np.array(o.get("xyz").split(), float)
+    r, p_, y = np.array(o.get("rpy").split(), float)
+    Rx = se3.exp([0, 0, 0, r, 0, 0])[:3, :3]
+    Ry = se3.exp([0, 0, 0, 0, p_, 0])[:3, :3]
+    Rz = se3.exp([0, 0, 0, 0, 0, y])[:3, :3]
+    J = np.eye(4)
+    J[:3, :3], J[:3, 3] = Rz @ Ry @ Rx, xyz
+    a_j = np.array(j.find("axis").get("xyz").split(), float)
+    lim = j.find("limit")
+    lo, hi = float(lim.get("lower")), float(lim.get("upper"))
+    assert (lo, hi) == pytest.approx(est.range, abs=1e-5)
+    # Child geometry sits at J^-1 rel_0 in the joint frame; at joint value q the part is at
+    # J Exp(q a_j) J^-1 rel_0, which must be the true hinge motion about (pivot, axis).
+    C = np.linalg.inv(J) @ rel[0]
+    q = 0.5
+    got = J @ se3.exp(np.r_[np.zeros(3), q * a_j]) @ C
+    sign = np.sign(est.axis @ axis)
+    want = _rotation_about(axis, pivot, sign * q) @ rel[0]
+    np.testing.assert_allclose(got[:3, :3], want[:3, :3], atol=0.03)
+    np.testing.assert_allclose(got[:3, 3], want[:3, 3], atol=0.006)
+
+
+def test_urdf_for_rigid_and_prismatic():
+    rel = np.stack([np.eye(4), np.eye(4)])
+    rel[:, :3, 3] = [0.1, 0, 0]
+    fixed = ET.fromstring(to_urdf(estimate_joint(rel), rel[0]))
+    assert fixed.get("type") == "fixed" and fixed.find("axis") is None
+    rel[1, :3, 3] = [0.1, 0.05, 0]
+    slide = ET.fromstring(to_urdf(estimate_joint(rel), rel[0]))
+    assert slide.get("type") == "prismatic"
+    np.testing.assert_allclose(np.array(slide.find("axis").get("xyz").split(), float), [0, 1, 0])
+    np.testing.assert_allclose(np.array(slide.find("origin").get("xyz").split(), float), [0.1, 0, 0])
+
+
+def test_bad_input_names_the_argument():
+    with pytest.raises(ValueError, match="part1_T_part2"):
+        estimate_joint(np.eye(4))
+    with pytest.raises(ValueError, match="at least 2"):
+        estimate_joint(np.eye(4)[None])
+    with pytest.raises(TypeError, match="thresholds"):
+        estimate_joint(np.stack([np.eye(4)] * 2), thresholds=0.1)
+    with pytest.raises(ValueError, match="min_rotation"):
+        JointThresholds(min_rotation=-1.0)
+    with pytest.raises(ValueError, match="world_T_part1 and world_T_part2"):
+        relative_poses(np.stack([np.eye(4)] * 2), np.stack([np.eye(4)] * 3))
+    with pytest.raises(ValueError, match="d2"):
+        line_distance([0, 0, 0], [1, 0, 0], [0, 0, 0], [0, 0, 0])
+    with pytest.raises(ValueError, match="p1"):
+        line_distance([0, 0], [1, 0, 0], [0, 0, 0], [0, 1, 0])
+    with pytest.raises(TypeError, match="estimate"):
+        to_urdf("revolute", np.eye(4))
+    est = estimate_joint(np.stack([np.eye(4)] * 2))
+    with pytest.raises(ValueError, match="child"):
+        to_urdf(est, np.eye(4), child="a<b")
