@@ -7,6 +7,7 @@ import pybullet as p
 import pytest
 
 from artreg.sim import AZURE_KINECT, ObjectSpec, PairSpec
+from artreg.sim.arms import HOME
 from artreg.sim.scenes import SCENES, build_scene, random_layout, random_scene
 
 SMALL = AZURE_KINECT.scaled(0.5)
@@ -61,18 +62,25 @@ def test_scenes_cover_pairs_same_colours_and_counts():
     assert same >= 3
 
 
-def test_arm_touching_scene_puts_the_pad_on_the_object_in_view():
-    with random_scene(3, 3, arm_touching=True, intrinsics=SMALL) as scene:
+@pytest.mark.parametrize("seed", [3, 4])
+def test_arm_touching_scene_puts_the_pad_on_the_object_in_view(seed):
+    with random_scene(seed, 3, arm_touching=True, intrinsics=SMALL) as scene:
         world, obj = scene.world, scene.touched
         assert isinstance(scene.specs[0], ObjectSpec) and obj is scene.objects[0]
         arm = world.arms["tactile"]
         frame = world.camera.capture()
-        assert (frame.object_ids == arm.body_id).sum() > 200
         gap = _closest(world, arm.body_id, obj.body_id, arm.finger_joints[0])
         assert gap < 2e-3
-        # ... and it touches nothing else.
-        for other in scene.objects[1:]:
+        for other in scene.objects[1:]:  # ... and it touches nothing else
             assert _closest(world, arm.body_id, other.body_id) > 0.005
+        arm.reset_joints(HOME)  # the same view without the arm
+        clear = world.camera.capture()
+    assert (frame.object_ids == arm.body_id).sum() > 500
+    seen, unoccluded = (
+        (frame.object_ids == obj.body_id).sum(),
+        (clear.object_ids == obj.body_id).sum(),
+    )
+    assert unoccluded > 200 and seen > 0.3 * unoccluded
 
 
 def test_scenes_are_seeded():

@@ -18,6 +18,7 @@ from artreg import __version__
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("artreg.demo", "run the main job in simulation and write results into --out"),
     "bench": ("artreg.bench.cli", "benchmarks: PartNet-Mobility ADI and tracking tables"),
+    "sim": ("artreg.sim.cli", "look at the simulated world: artreg sim snapshot --scene NAME"),
 }
 
 

@@ -39,10 +39,28 @@ Ground truth and conventions others rely on:
   poses without a world; ``build_scene(name, seed)`` builds the named ``SCENES``.
 """
 
-from artreg.sim.bodies import JointInfo, SimObject
-from artreg.sim.camera import AZURE_KINECT, DepthNoise, LowLight, SimCamera
-from artreg.sim.objects import COLORS, SHAPES, ObjectSpec, PairSpec
-from artreg.sim.world import DEFAULT_VIEW, TABLE_SIZE, World
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+# Exports load lazily (PEP 562), so `artreg sim --help` and `artreg --help` work without
+# importing pybullet.
+_EXPORTS = {
+    "JointInfo": "bodies",
+    "SimObject": "bodies",
+    "AZURE_KINECT": "camera",
+    "DepthNoise": "camera",
+    "LowLight": "camera",
+    "SimCamera": "camera",
+    "COLORS": "objects",
+    "SHAPES": "objects",
+    "ObjectSpec": "objects",
+    "PairSpec": "objects",
+    "DEFAULT_VIEW": "world",
+    "TABLE_SIZE": "world",
+    "World": "world",
+}
 
 __all__ = [
     "AZURE_KINECT",
@@ -59,3 +77,15 @@ __all__ = [
     "SimObject",
     "World",
 ]
+
+if TYPE_CHECKING:
+    from artreg.sim.bodies import JointInfo, SimObject
+    from artreg.sim.camera import AZURE_KINECT, DepthNoise, LowLight, SimCamera
+    from artreg.sim.objects import COLORS, SHAPES, ObjectSpec, PairSpec
+    from artreg.sim.world import DEFAULT_VIEW, TABLE_SIZE, World
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(f"artreg.sim.{_EXPORTS[name]}"), name)
+    raise AttributeError(f"module 'artreg.sim' has no attribute {name!r}")

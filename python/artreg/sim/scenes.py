@@ -16,9 +16,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from artreg.sim._geometry import look_at
 from artreg.sim.bodies import SimObject
 from artreg.sim.objects import COLORS, JOINTS, SHAPES, ObjectSpec, PairSpec
-from artreg.sim.world import World
+from artreg.sim.world import CAMERA_ARM_BASE, World
 
 __all__ = ["SCENES", "Scene", "build_scene", "random_layout", "random_scene"]
 
@@ -160,8 +161,8 @@ def random_scene(
     pairs : bool
         Allow articulated pairs.
     arm_touching : bool
-        Put the tactile arm's left pad against the side of one single object (the first),
-        in view.
+        Put the tactile arm's left pad against the side of one single object (the first)
+        and aim the wrist camera at it from beside the hand (other parts may leave the view).
     **world_kw
         Passed to ``World`` (background, lighting, depth_noise, intrinsics).
 
@@ -208,9 +209,6 @@ def _place(
 ) -> list[NDArray[np.float64]]:
     """Rejection-sample non-overlapping yawed poses (largest first) inside REGION."""
     circles: list[tuple[NDArray[np.float64], float]] = []
-    if keep_out:
-        # The touching arm's fingers and hand stand on the -y side of the first object.
-        circles.append((np.array([0.0, -0.14]), 0.10))
     poses: list[NDArray[np.float64] | None] = [None] * len(specs)
     order = sorted(range(len(specs)), key=lambda i: -_footprint(specs[i])[1])
     if keep_out:
@@ -236,20 +234,42 @@ def _place(
         base_xy = centre - np.array([[c, -s], [s, c]]) @ offset
         poses[i] = _yaw_pose(base_xy[0], base_xy[1], first.dims[2] / 2, yaw)
         circles.append((centre, radius))
+        if keep_out and i == 0:
+            # The touching gripper straddles the object along its push direction (_touch):
+            # keep the hand's and the far finger's footprint free.
+            d = _push_direction(poses[i])[:2]
+            circles.append((centre + 0.06 * d, 0.12))
     return [T for T in poses if T is not None]
 
 
+def _push_direction(world_T_object: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The object's width axis, signed to point away from the tactile arm (towards +y)."""
+    vy = world_T_object[:3, 1]
+    return vy if vy[1] > 0 else -vy
+
+
 def _touch(world: World, obj: SimObject, spec: ObjectSpec) -> None:
-    """Teleport the tactile arm so its left pad rests on the object's -y-facing side."""
+    """Rest the tactile arm's left pad on the object's side; aim the camera under the hand.
+
+    The open gripper straddles the object, so the hand hides it from above: the wrist
+    camera looks at it from the side of the hand, 50 degrees above the table.
+    """
     arm = world.arms["tactile"]
     arm.reset_joints(arm.joint_positions()[:7].tolist(), gripper=arm.finger_max)
     T = obj.base_pose()
-    vy = T[:3, 1]
-    d = vy if vy[1] > 0 else -vy  # push away from the tactile arm, towards +y
+    d = _push_direction(T)
     _, W, H = spec.dims
     point = T[:3, 3] - d * (W / 2)
     point[2] = max(H / 2, _PAD_HALF + 0.002)
     arm.teleport(arm.pad_pose(point, d))
+    side = np.array([-d[1], d[0], 0.0])
+    if side @ (np.asarray(CAMERA_ARM_BASE) - T[:3, 3]) < 0:
+        side = -side
+    target = T[:3, 3] + 0.04 * d
+    eye = target + 0.5 * (
+        np.cos(np.radians(50)) * side + np.array([0.0, 0.0, np.sin(np.radians(50))])
+    )
+    world.point_camera(look_at(eye, target))
 
 
 def _clutter(seed: int, **kw: Any) -> Scene:
