@@ -191,7 +191,7 @@ def test_axis_angle_error_ignores_sign_unless_asked():
 
 
 def test_urdf_joint_reproduces_the_revolute_motion():
-    axis, pivot, angles, rel = _revolute_case(11)
+    axis, pivot, _, rel = _revolute_case(11)
     est = estimate_joint(rel)
     xml = to_urdf(est, rel[0], parent="base", child="lid", name="hinge")
     j = ET.fromstring(xml)
@@ -228,8 +228,12 @@ def test_urdf_for_rigid_and_prismatic():
     rel[1, :3, 3] = [0.1, 0.05, 0]
     slide = ET.fromstring(to_urdf(estimate_joint(rel), rel[0]))
     assert slide.get("type") == "prismatic"
-    np.testing.assert_allclose(np.array(slide.find("axis").get("xyz").split(), float), [0, 1, 0])
-    np.testing.assert_allclose(np.array(slide.find("origin").get("xyz").split(), float), [0.1, 0, 0])
+
+    def vec(tag):
+        return np.array(slide.find(tag).get("xyz").split(), float)
+
+    np.testing.assert_allclose(vec("axis"), [0, 1, 0])
+    np.testing.assert_allclose(vec("origin"), [0.1, 0, 0])
 
 
 def test_bad_input_names_the_argument():
