@@ -2,8 +2,9 @@
 
 use artreg_core::lie::LieGroup;
 use artreg_core::SE3;
-use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use nalgebra::Vector6;
+use std::hint::black_box;
 
 const SIZES: [usize; 3] = [1, 1_000, 1_000_000];
 
