@@ -17,24 +17,7 @@ import numpy as np
 
 from artreg.bench.partnet import ArticulatedObject
 
-__all__ = ["Capture", "ObjectScene", "look_at"]
-
-
-def look_at(
-    eye: np.ndarray, target: np.ndarray, up: tuple[float, float, float] = (0, 0, 1)
-) -> np.ndarray:
-    """``world_T_camera`` at ``eye`` looking at ``target`` (OpenCV axes: z forward, y down)."""
-    z = np.asarray(target, float) - np.asarray(eye, float)
-    z /= np.linalg.norm(z)
-    x = np.cross(z, np.asarray(up, float))
-    if np.linalg.norm(x) < 1e-9:
-        raise ValueError("eye, target and up must not be collinear")
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    T = np.eye(4)
-    T[:3, :3] = np.column_stack([x, y, z])
-    T[:3, 3] = eye
-    return T
+__all__ = ["Capture", "ObjectScene"]
 
 
 @dataclass(frozen=True)
@@ -143,6 +126,8 @@ class ObjectScene:
                 math.sin(self._elev),
             ]
         )
+        from artreg.sim._geometry import look_at  # the simulator's own camera placement
+
         self.camera = self.world.free_camera(
             look_at(centre + dist * d, centre), intrinsics=self.intrinsics
         )

@@ -1,0 +1,68 @@
+"""Every baseline recovers a known small motion of a partial view, through one interface."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from artreg.bench.methods import METHODS, ModelInput, make_method
+from artreg.bench.metrics import adi
+from artreg.bench.partnet import sample_surface
+
+
+def _box_model(rng: np.random.Generator) -> ModelInput:
+    """An L-shaped solid (no symmetry) as a model cloud with face normals, ~0.4 m across."""
+    corners = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=float)
+    faces = np.array(
+        [[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+         [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]]
+    )  # fmt: skip
+    a = corners * [0.4, 0.1, 0.1]
+    b = corners * [0.1, 0.3, 0.1] + [0.0, 0.1, 0.0]
+    pts, nrm = sample_surface(np.vstack([a, b]), np.vstack([faces, faces + 8]), 4000, rng, "all")
+    return ModelInput(pts - pts.mean(axis=0), nrm)
+
+
+def _motion(rng: np.random.Generator, t: float, deg: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_rotvec(
+        np.radians(deg) * Rotation.random(random_state=rng).as_rotvec() / np.pi
+    ).as_matrix()
+    T[:3, 3] = rng.normal(0.0, t / np.sqrt(3), 3)
+    return T
+
+
+@pytest.mark.parametrize("name", [m for m in METHODS if m != "artreg"])
+def test_baseline_recovers_a_small_motion_of_a_partial_view(name: str) -> None:
+    rng = np.random.default_rng(7)
+    model = _box_model(rng)
+    start = np.eye(4)
+    start[:3, 3] = [0.2, -0.1, 0.5]
+    truth = start @ _motion(rng, 0.03, 8.0)  # ~3 cm and up to 8 degrees away
+    # the camera sees the faces turned towards (1, 1, 1) (a partial view), 1 mm noise
+    world = model.points @ truth[:3, :3].T + truth[:3, 3]
+    facing = (model.normals @ truth[:3, :3].T) @ (np.ones(3) / np.sqrt(3)) > 0.2
+    scene = world[facing][:600] + rng.normal(0.0, 0.001, (min(600, int(facing.sum())), 3))
+    before = adi(model.points, truth, start)
+    est = make_method(name, budget=30, seed=0).track([model], [start], [[scene]])
+    assert len(est) == 1 and len(est[0]) == 1
+    after = adi(model.points, truth, est[0][0])
+    # from > 1 cm ADI to within 2 mm (twice the sensor noise)
+    assert before > 0.01
+    assert after < 0.002, (name, before, after)
+
+
+def test_methods_take_whole_clouds_and_reject_bad_frames() -> None:
+    rng = np.random.default_rng(0)
+    model = _box_model(rng)
+    m = make_method("icp-p2p")
+    whole = model.points[:500] + np.array([0.0, 0.0, 0.01])
+    out = m.track([model, model], [np.eye(4), np.eye(4)], [whole])
+    assert len(out[0]) == 2
+    with pytest.raises(ValueError, match="frames"):
+        m.track([model, model], [np.eye(4), np.eye(4)], [[whole]])
+    with pytest.raises(ValueError, match="init_poses"):
+        m.track([model], [np.eye(4), np.eye(4)], [[whole]])
+    with pytest.raises(ValueError, match="method"):
+        make_method("ancsh")
