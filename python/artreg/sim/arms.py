@@ -54,7 +54,11 @@ def panda_urdf(folder: Path, tactile: bool) -> Path:
     tree = ET.parse(_PANDA / "panda.urdf")
     root = tree.getroot()
     for mesh in root.iter("mesh"):
-        mesh.set("filename", str(_PANDA / mesh.get("filename", "").replace("package://", "")))
+        # Draw the arm with its collision meshes: 3.5k triangles instead of 120k makes a
+        # render with an arm in view ~4x faster, and what the camera sees is then exactly
+        # the geometry ArmState.link_meshes reports for masking the robot out.
+        name = mesh.get("filename", "").replace("package://", "").replace("/visual/", "/collision/")
+        mesh.set("filename", str(_PANDA / Path(name).with_suffix(".obj")))
     if tactile:
         w, t = _FINGER
         length = _FINGER_Z[1] - _FINGER_Z[0]

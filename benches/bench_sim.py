@@ -1,0 +1,120 @@
+"""Simulation costs: time per rendered RGB-D frame and per simulated second of a push.
+
+Run: ``.venv/bin/python benches/bench_sim.py [--repeat 15]``. Prints a Markdown table
+(median and interquartile range of wall time over repeats) for BENCHMARKS.md.
+
+Rows, measured side by side in one run:
+- render: pybullet's tiny renderer alone (``getCameraImage``, segmentation on) against
+  ``SimCamera.capture`` (the same render plus depth linearisation, noise, masks, the frame
+  checks) at 320x240 and 640x480, on a scene of 3 parts with both arms loaded;
+- physics: one simulated second of bare ``stepSimulation`` (240 steps) against one simulated
+  second of a 5 cm/s Cartesian push (IK and motor commands every 4 steps, contacts on).
+pybullet runs single-threaded (DIRECT, one client).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import numpy as np
+import pybullet as p
+
+from artreg.sim import AZURE_KINECT, ObjectSpec, PairSpec, World
+
+
+def _stats(samples: list[float]) -> str:
+    q1, med, q3 = np.percentile(samples, [25, 50, 75]) * 1e3
+    return f"{med:.1f} ms (IQR {q1:.1f}-{q3:.1f})"
+
+
+def _cpu() -> str:
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
+
+
+def _scene(world: World) -> None:
+    world.add_object(ObjectSpec("cube", color="green"), _at((0.0, -0.05, 0.03)))
+    pair = PairSpec(ObjectSpec("cuboid", color="red"), ObjectSpec("sine", color="blue"))
+    world.add_object(pair, _at((-0.2, 0.08, 0.025)))
+    world.settle(0.3)
+
+
+def _at(xyz: tuple[float, float, float]) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = xyz
+    return T
+
+
+def bench_render(repeat: int) -> list[tuple[str, str, str]]:
+    rows = []
+    with World(seed=0) as world:
+        _scene(world)
+        for k in (AZURE_KINECT.scaled(0.5), AZURE_KINECT):
+            cam = world.free_camera(world.camera.world_T_camera, k)
+            cam.noise = world.camera.noise
+            raw, full = [], []
+            for _ in range(repeat):
+                t = time.perf_counter()
+                cam.render()
+                raw.append(time.perf_counter() - t)
+                t = time.perf_counter()
+                cam.capture()
+                full.append(time.perf_counter() - t)
+            size = f"{k.width}x{k.height}"
+            rows.append((f"render {size}", "tiny renderer + conversion", _stats(raw)))
+            rows.append((f"render {size}", "SimCamera.capture (noise, masks)", _stats(full)))
+    return rows
+
+
+def bench_physics(repeat: int) -> list[tuple[str, str, str]]:
+    bare, push = [], []
+    for r in range(repeat):
+        with World(seed=r) as world:
+            _scene(world)
+            t = time.perf_counter()
+            for _ in range(240):
+                p.stepSimulation(physicsClientId=world.client)
+            bare.append(time.perf_counter() - t)
+            arm = world.arms["tactile"]
+            arm.open_gripper()
+            d = np.array([0.0, 1.0, 0.0])
+            start = arm.pad_pose((0.0, -0.095, 0.03), d)
+            arm.teleport(start)
+            end = start.copy()
+            end[:3, 3] += 0.05 * d  # 1 s at 5 cm/s, pushing the cube
+            t = time.perf_counter()
+            result = arm.move_linear(end, speed=0.05)
+            wall = time.perf_counter() - t
+            push.append(wall / result.duration)  # per simulated second
+    return [
+        ("1 s simulated", "bare stepSimulation (240 steps)", _stats(bare)),
+        ("1 s simulated", "push at 5 cm/s (IK every 4 steps)", _stats(push)),
+    ]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=15)
+    args = parser.parse_args()
+    print(
+        f"Machine: {_cpu()}, {os.cpu_count()} cores (shared, noisy); pybullet "
+        f"{p.getAPIVersion()} DIRECT, single-threaded; Python {platform.python_version()}; "
+        f"{args.repeat} repeats"
+    )
+    print("| what | how | wall time, median (IQR) |")
+    print("|---|---|---:|")
+    for row in bench_render(args.repeat) + bench_physics(args.repeat):
+        print("| " + " | ".join(row) + " |")
+
+
+if __name__ == "__main__":
+    main()
