@@ -4,8 +4,8 @@ robots, perception, tracking, interaction and control talk to hardware only thro
 ``artreg.robots`` Protocols, so none of their modules may import ``artreg.sim`` or pybullet,
 anywhere in the file. The places that wire a world to the library may: ``artreg.sim`` itself,
 the benchmark harness ``artreg.bench`` (its protocols run in pybullet, issue 6), the demo,
-and the command-line entry points (``cli.py`` modules), where a real robot's driver would
-be wired in instead.
+the command-line entry points (``cli.py`` modules) and the trial runners listed in RUNNERS:
+there a real robot's driver would be wired in instead.
 """
 
 from __future__ import annotations
@@ -56,13 +56,15 @@ def _hits(names: set[str]) -> set[str]:
 
 
 WIRING = ("sim", "bench")  # packages allowed to drive the simulator
+# Trial runners behind CLI subcommands (they build simulated worlds for their trials).
+RUNNERS = ("interaction/explore.py",)
 
 
 def _library_files() -> list[Path]:
     out = []
     for f in PACKAGE.rglob("*.py"):
         rel = f.relative_to(PACKAGE)
-        if rel.parts[0] in WIRING or f.name in ("cli.py", "demo.py"):
+        if rel.parts[0] in WIRING or f.name in ("cli.py", "demo.py") or rel.as_posix() in RUNNERS:
             continue
         out.append(f)
     return out
