@@ -108,7 +108,7 @@ def main() -> None:
     print(
         f"Machine: {_cpu()}, {os.cpu_count()} cores (shared, noisy); pybullet "
         f"{p.getAPIVersion()} DIRECT, single-threaded; Python {platform.python_version()}; "
-        f"{args.repeat} repeats"
+        f"{args.repeat} repeats; load average {os.getloadavg()[0]:.1f} at start"
     )
     print("| what | how | wall time, median (IQR) |")
     print("|---|---|---:|")
