@@ -7,6 +7,8 @@ Rows, measured side by side in one run:
 - render: pybullet's tiny renderer alone (``getCameraImage``, segmentation on) against
   ``SimCamera.capture`` (the same render plus depth linearisation, noise, masks, the frame
   checks) at 320x240 and 640x480, on a scene of 3 parts with both arms loaded;
+- arm meshes: two Pandas in view, drawn with their collision meshes (as ``artreg.sim``
+  does) against pybullet_data's stock visual meshes;
 - physics: one simulated second of bare ``stepSimulation`` (240 steps) against one simulated
   second of a 5 cm/s Cartesian push (IK and motor commands every 4 steps, contacts on).
 pybullet runs single-threaded (DIRECT, one client).
@@ -23,6 +25,7 @@ import numpy as np
 import pybullet as p
 
 from artreg.sim import AZURE_KINECT, ObjectSpec, PairSpec, World
+from artreg.sim._geometry import look_at
 
 
 def _stats(samples: list[float]) -> str:
@@ -75,6 +78,46 @@ def bench_render(repeat: int) -> list[tuple[str, str, str]]:
     return rows
 
 
+def bench_arm_meshes(repeat: int) -> list[tuple[str, str, str]]:
+    """Render cost of two Pandas drawn with their collision meshes vs pybullet_data's visuals."""
+    import tempfile
+    from pathlib import Path
+
+    import pybullet_data
+
+    from artreg.sim.arms import HOME, panda_urdf
+    from artreg.sim.world import CAMERA_ARM_BASE, TACTILE_ARM_BASE, _facing_centre
+
+    rows = []
+    stock = str(Path(pybullet_data.getDataPath()) / "franka_panda" / "panda.urdf")
+    with tempfile.TemporaryDirectory() as tmp:
+        ours = str(panda_urdf(Path(tmp), tactile=False))
+        for label, urdf in (
+            ("collision meshes (artreg.sim)", ours),
+            ("stock visual meshes", stock),
+        ):
+            with World(seed=0, arms=False) as world:
+                for base in (CAMERA_ARM_BASE, TACTILE_ARM_BASE):
+                    T = _facing_centre(base)
+                    quat = p.getQuaternionFromEuler([0, 0, np.arctan2(T[1, 0], T[0, 0])])
+                    body = p.loadURDF(
+                        urdf, base, quat, useFixedBase=True, physicsClientId=world.client
+                    )
+                    for j, q in enumerate(HOME):
+                        p.resetJointState(body, j, q, physicsClientId=world.client)
+                cam = world.free_camera(
+                    look_at((0.0, 0.0, 1.2), (0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0)),
+                    AZURE_KINECT.scaled(0.5),
+                )
+                times = []
+                for _ in range(repeat):
+                    t = time.perf_counter()
+                    cam.render()
+                    times.append(time.perf_counter() - t)
+            rows.append(("render 320x240, both arms in view", label, _stats(times)))
+    return rows
+
+
 def bench_physics(repeat: int) -> list[tuple[str, str, str]]:
     bare, push = [], []
     for r in range(repeat):
@@ -112,7 +155,8 @@ def main() -> None:
     )
     print("| what | how | wall time, median (IQR) |")
     print("|---|---|---:|")
-    for row in bench_render(args.repeat) + bench_physics(args.repeat):
+    rows = bench_render(args.repeat) + bench_arm_meshes(args.repeat) + bench_physics(args.repeat)
+    for row in rows:
         print("| " + " | ".join(row) + " |")
 
 
