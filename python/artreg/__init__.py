@@ -8,5 +8,13 @@ perception (``artreg[perception]``), simulation (``artreg[sim]``) and benchmarks
 
 from artreg import se3
 from artreg._core import __version__
+from artreg.tracking import MultiTracker, PoseEstimate, Tracker, TrackerConfig
 
-__all__ = ["__version__", "se3"]
+__all__ = [
+    "MultiTracker",
+    "PoseEstimate",
+    "Tracker",
+    "TrackerConfig",
+    "__version__",
+    "se3",
+]

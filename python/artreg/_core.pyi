@@ -24,6 +24,10 @@ __all__ = [
     "se3_transform_points",
     "so3_from_quaternion",
     "so3_to_quaternion",
+    # tracker
+    "Tracker",
+    "tracker_default_config",
+    "tracker_multi_update",
 ]
 
 _F64 = NDArray[np.float64]
@@ -43,3 +47,48 @@ def se3_minus(T1: Any, T2: Any) -> _F64: ...
 def se3_transform_points(T: Any, points: Any) -> _F64: ...
 def so3_from_quaternion(q: Any) -> _F64: ...
 def so3_to_quaternion(R: Any) -> _F64: ...
+
+# --- tracker (crates/artreg-py/src/tracker.rs) -------------------------------------------
+from typing import final  # noqa: E402
+
+_Estimate = tuple[_F64, _F64, float, float, float, bool, int, int, int]
+
+@final
+class Tracker:
+    """One part's tracker (native half of artreg.Tracker)."""
+
+    def __new__(
+        cls, model_points: Any, world_T_part: Any, covariance: Any, config: dict[str, Any]
+    ) -> Tracker: ...
+    @staticmethod
+    def from_segment(
+        points: Any,
+        up: Any,
+        complete: bool,
+        support: float | None,
+        covariance: Any,
+        config: dict[str, Any],
+    ) -> Tracker: ...
+    def update(
+        self, scene_points: Any, tactile_points: Any | None = None, increment: Any | None = None
+    ) -> _Estimate: ...
+    def predict(self, increment: Any | None = None) -> None: ...
+    def reset(self, world_T_part: Any, covariance: Any) -> None: ...
+    @property
+    def world_T_part(self) -> _F64: ...
+    @property
+    def covariance(self) -> _F64: ...
+    @property
+    def lost(self) -> bool: ...
+    @property
+    def model_points(self) -> _F64: ...
+    @property
+    def spacing(self) -> float: ...
+
+def tracker_multi_update(
+    trackers: list[Tracker],
+    segments: list[Any],
+    tactile_points: Any | None = None,
+    increments: list[Any] | None = None,
+) -> tuple[list[_Estimate], tuple[_F64, _F64]]: ...
+def tracker_default_config() -> dict[str, Any]: ...

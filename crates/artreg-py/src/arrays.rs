@@ -108,3 +108,45 @@ pub fn value_error(e: artreg_core::Error, batch: Option<usize>, i: usize) -> PyE
         None => PyValueError::new_err(e.to_string()),
     }
 }
+
+/// Reads an `(N, 3)` float64 array (any strides) into points, checking every value is finite;
+/// `ValueError` names `arg` (and the first bad row). `N = 0` is allowed: callers that need
+/// points say so.
+pub fn points_n3(view: &ArrayViewD<'_, f64>, arg: &str) -> PyResult<Vec<[f64; 3]>> {
+    let shape = view.shape();
+    if shape.len() != 2 || shape[1] != 3 {
+        return Err(PyValueError::new_err(format!(
+            "{arg} must have shape (N, 3), got {}",
+            shape_str(shape)
+        )));
+    }
+    let n = shape[0];
+    let points: Vec<[f64; 3]> = match view.as_slice() {
+        Some(flat) => flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        None => (0..n).map(|i| item::<3>(view, Some(n), i)).collect(),
+    };
+    if let Some(i) = points.iter().position(|p| p.iter().any(|v| !v.is_finite())) {
+        return Err(PyValueError::new_err(format!(
+            "{arg} must be finite (row {i} contains NaN or inf)"
+        )));
+    }
+    Ok(points)
+}
+
+/// Reads a fixed-shape float64 matrix (`R x C`, row-major values), or `ValueError` naming `arg`.
+pub fn matrix<const N: usize>(
+    obj: &Bound<'_, PyAny>,
+    shape: &[usize],
+    arg: &str,
+) -> PyResult<[f64; N]> {
+    let array = f64_array(obj, arg)?;
+    let view = array.as_array();
+    if view.shape() != shape {
+        return Err(PyValueError::new_err(format!(
+            "{arg} must have shape {}, got {}",
+            shape_str(shape),
+            shape_str(view.shape())
+        )));
+    }
+    Ok(item::<N>(&view, None, 0))
+}

@@ -6,6 +6,7 @@
 
 mod arrays;
 mod se3;
+mod tracker;
 
 use pyo3::prelude::*;
 
@@ -14,5 +15,6 @@ use pyo3::prelude::*;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     se3::register(m)?;
+    tracker::register(m)?;
     Ok(())
 }

@@ -52,91 +52,110 @@ impl MultiTracker {
         &mut self.trackers
     }
 
-    /// For each point, the part it goes to at the current (predicted) poses, or `None`.
+    /// Gives the trackers back.
+    pub fn into_trackers(self) -> Vec<Tracker> {
+        self.trackers
+    }
+
+    /// See [`assign`].
     pub fn assign(&self, points: &[[f64; 3]], tactile: bool) -> Vec<Option<usize>> {
-        let inverses: Vec<SE3> = self.trackers.iter().map(|t| t.pose().inverse()).collect();
-        let gates: Vec<f64> = self
-            .trackers
-            .iter()
-            .map(|t| {
-                if tactile {
-                    t.config().tactile_gate
-                } else {
-                    t.config().gate
-                }
-            })
-            .collect();
-        points
-            .par_iter()
-            .with_min_len(256)
-            .map(|p| {
-                let mut best: Option<(usize, f64)> = None;
-                for (k, t) in self.trackers.iter().enumerate() {
-                    if let Some(d) = t.distance_within(&inverses[k], p, gates[k]) {
-                        if best.is_none_or(|(_, bd)| d < bd) {
-                            best = Some((k, d));
-                        }
-                    }
-                }
-                best.map(|(k, _)| k)
-            })
-            .collect()
+        assign(&self.trackers, points, tactile)
     }
 
-    fn split(&self, points: &[[f64; 3]], tactile: bool) -> Assigned {
-        let owner = self.assign(points, tactile);
-        let mut per_part = vec![Vec::new(); self.trackers.len()];
-        let mut unclaimed = Vec::new();
-        for (p, o) in points.iter().zip(owner) {
-            match o {
-                Some(k) => per_part[k].push(*p),
-                None => unclaimed.push(*p),
-            }
-        }
-        (per_part, unclaimed)
-    }
-
-    /// One filter step for every part: predict each (with its known increment, if any), assign
-    /// the points of all `segments` (and the tactile points) at the predicted poses, then update
-    /// every part with its points, in parallel.
+    /// See [`update`].
     pub fn update(
         &mut self,
         segments: &[Vec<[f64; 3]>],
         tactile_points: &[[f64; 3]],
         increments: Option<&[Option<SE3>]>,
     ) -> Result<MultiEstimate> {
-        for s in segments {
-            check_points(s, "segments")?;
-        }
-        check_points(tactile_points, "tactile_points")?;
-        if let Some(inc) = increments {
-            if inc.len() != self.trackers.len() {
-                return Err(Error::Invalid {
-                    arg: "increments",
-                    message: format!(
-                        "one per tracker: expected {}, got {}",
-                        self.trackers.len(),
-                        inc.len()
-                    ),
-                });
-            }
-        }
-        for (k, t) in self.trackers.iter_mut().enumerate() {
-            t.predict(increments.and_then(|inc| inc[k].as_ref()));
-        }
-        let all: Vec<[f64; 3]> = segments.iter().flatten().copied().collect();
-        let (scene, unclaimed) = self.split(&all, false);
-        let (touch, unclaimed_tactile) = self.split(tactile_points, true);
-        let estimates = self
-            .trackers
-            .par_iter_mut()
-            .zip(scene.par_iter().zip(touch.par_iter()))
-            .map(|(t, (s, c))| t.correct(s, c))
-            .collect::<Result<Vec<_>>>()?;
-        Ok(MultiEstimate {
-            estimates,
-            unclaimed,
-            unclaimed_tactile,
-        })
+        update(&mut self.trackers, segments, tactile_points, increments)
     }
+}
+
+/// For each point, the part it goes to at the trackers' current (predicted) poses: the part
+/// whose model is nearest, if within that part's gate (the tactile gate for tactile points).
+pub fn assign(trackers: &[Tracker], points: &[[f64; 3]], tactile: bool) -> Vec<Option<usize>> {
+    let inverses: Vec<SE3> = trackers.iter().map(|t| t.pose().inverse()).collect();
+    let gates: Vec<f64> = trackers
+        .iter()
+        .map(|t| {
+            if tactile {
+                t.config().tactile_gate
+            } else {
+                t.config().gate
+            }
+        })
+        .collect();
+    points
+        .par_iter()
+        .with_min_len(256)
+        .map(|p| {
+            let mut best: Option<(usize, f64)> = None;
+            for (k, t) in trackers.iter().enumerate() {
+                if let Some(d) = t.distance_within(&inverses[k], p, gates[k]) {
+                    if best.is_none_or(|(_, bd)| d < bd) {
+                        best = Some((k, d));
+                    }
+                }
+            }
+            best.map(|(k, _)| k)
+        })
+        .collect()
+}
+
+fn split(trackers: &[Tracker], points: &[[f64; 3]], tactile: bool) -> Assigned {
+    let owner = assign(trackers, points, tactile);
+    let mut per_part = vec![Vec::new(); trackers.len()];
+    let mut unclaimed = Vec::new();
+    for (p, o) in points.iter().zip(owner) {
+        match o {
+            Some(k) => per_part[k].push(*p),
+            None => unclaimed.push(*p),
+        }
+    }
+    (per_part, unclaimed)
+}
+
+/// One filter step for every part: predict each (with its known increment, if any), assign the
+/// points of all `segments` (and the tactile points) at the predicted poses, then update every
+/// part with its points, in parallel.
+pub fn update(
+    trackers: &mut [Tracker],
+    segments: &[Vec<[f64; 3]>],
+    tactile_points: &[[f64; 3]],
+    increments: Option<&[Option<SE3>]>,
+) -> Result<MultiEstimate> {
+    for s in segments {
+        check_points(s, "segments")?;
+    }
+    check_points(tactile_points, "tactile_points")?;
+    if let Some(inc) = increments {
+        if inc.len() != trackers.len() {
+            return Err(Error::Invalid {
+                arg: "increments",
+                message: format!(
+                    "one per tracker: expected {}, got {}",
+                    trackers.len(),
+                    inc.len()
+                ),
+            });
+        }
+    }
+    for (k, t) in trackers.iter_mut().enumerate() {
+        t.predict(increments.and_then(|inc| inc[k].as_ref()));
+    }
+    let all: Vec<[f64; 3]> = segments.iter().flatten().copied().collect();
+    let (scene, unclaimed) = split(trackers, &all, false);
+    let (touch, unclaimed_tactile) = split(trackers, tactile_points, true);
+    let estimates = trackers
+        .par_iter_mut()
+        .zip(scene.par_iter().zip(touch.par_iter()))
+        .map(|(t, (s, c))| t.correct(s, c))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(MultiEstimate {
+        estimates,
+        unclaimed,
+        unclaimed_tactile,
+    })
 }

@@ -1,0 +1,475 @@
+"""Pose tracking of one or several parts: the ArtReg manifold UKF on SE(3) (paper Sec. 3.3).
+
+Each part has its own filter. A frame's update predicts (random walk, plus a known
+world-frame motion when given) and then matches the scene points -- and tactile contact
+points, with their own noise and gate -- to the nearest points of the part's model, for
+every sigma point; the Kalman gain comes from the exact push-through identity, so a frame of
+thousands of points costs about as much as its nearest-neighbour searches. The numerical
+work is Rust (``artreg._core``) and runs with the GIL released.
+
+Conventions: metres, radians, float64 arrays of shape ``(N, 3)``; poses are 4x4
+``world_T_part``; covariances are 6x6 in the right tangent space at the estimate, ordered
+``(v, w)`` (translation first).
+
+Examples
+--------
+>>> import numpy as np
+>>> from artreg import Tracker, TrackerConfig
+>>> rng = np.random.default_rng(0)
+>>> model = rng.uniform(-0.05, 0.05, size=(500, 3))          # part frame
+>>> trk = Tracker(model, np.eye(4), config=TrackerConfig(search="kdtree"))
+>>> est = trk.update(model + [0.002, 0.0, 0.0])              # the part moved 2 mm along x
+>>> bool(abs(est.world_T_part[0, 3] - 0.002) < 1e-3), est.lost
+(True, False)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from artreg import _core
+
+__all__ = ["MultiEstimate", "MultiTracker", "PoseEstimate", "Tracker", "TrackerConfig"]
+
+Array = NDArray[np.float64]
+
+
+def _points(x: Any, name: str) -> Any:
+    """Pass numpy arrays through (dtype and shape are checked in Rust); read sequences."""
+    if isinstance(x, np.ndarray):
+        return x
+    try:
+        arr = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise TypeError(f"{name} must be a float64 array or a sequence of numbers ({e})") from None
+    if arr.ndim == 1 and arr.size == 0:
+        return arr.reshape(0, 3)
+    return arr
+
+
+def _optional(x: Any, name: str) -> Any:
+    return None if x is None else _points(x, name)
+
+
+def _diag6(translation_sigma: float, rotation_sigma: float) -> Array:
+    t, r = translation_sigma**2, rotation_sigma**2
+    return np.diag([t, t, t, r, r, r])
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """Settings of a tracker (metres, radians, per frame).
+
+    Parameters
+    ----------
+    process_sigma_translation, process_sigma_rotation : float
+        Standard deviations of the random-walk process noise per frame; ``Q`` is
+        ``diag(st^2 I3, sr^2 I3)``, added once per frame.
+    process_noise : array_like, optional
+        A full 6x6 ``Q`` (symmetric positive definite); overrides the two sigmas.
+    initial_sigma_translation, initial_sigma_rotation : float
+        Initial covariance ``P0`` when a tracker is made without one.
+    sensor_sigma : float
+        Standard deviation of a camera point per coordinate. The measurement variance of a
+        point is ``sensor_sigma^2 + s^2 / 12`` with ``s`` the model's mean point spacing.
+    gate : float
+        Camera points farther than this from the model at the current iterate are outliers.
+    tactile_sigma, tactile_gate : float
+        The same for tactile contact points.
+    iterations : int
+        Linearisations per frame (re-gating and re-matching; the data are not counted twice).
+    min_inlier_fraction : float
+        A frame with a lower inlier fraction counts towards losing the track.
+    lost_after : int
+        Consecutive low frames after which the track is lost.
+    lost_translation_variance, lost_rotation_variance : float
+        Caps on the variances while the track is lost (m^2, rad^2).
+    alpha, beta, kappa : float
+        Unscented-transform scaling; values that make a covariance weight negative are refused.
+    search : {"grid", "kdtree"}
+        Nearest-neighbour structure: an exact precomputed grid with a kd-tree fallback (fast,
+        costs build time and memory), or a kd-tree only.
+    grid_cell : float
+        Grid cell side (m).
+    """
+
+    process_sigma_translation: float = 0.003
+    process_sigma_rotation: float = 0.03
+    process_noise: ArrayLike | None = field(default=None, compare=False)
+    initial_sigma_translation: float = 0.005
+    initial_sigma_rotation: float = 0.05
+    sensor_sigma: float = 0.001
+    gate: float = 0.02
+    tactile_sigma: float = 0.001
+    tactile_gate: float = 0.01
+    iterations: int = 3
+    min_inlier_fraction: float = 0.3
+    lost_after: int = 3
+    lost_translation_variance: float = 0.05**2
+    lost_rotation_variance: float = 0.5**2
+    alpha: float = 1.0
+    beta: float = 2.0
+    kappa: float = 0.0
+    search: str = "grid"
+    grid_cell: float = 0.002
+
+    def __post_init__(self) -> None:
+        for name in (
+            "process_sigma_translation",
+            "process_sigma_rotation",
+            "initial_sigma_translation",
+            "initial_sigma_rotation",
+        ):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise TypeError(f"{name} must be a number, got {type(v).__name__}")
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be finite and > 0 (got {v})")
+        for name in ("iterations", "lost_after"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise TypeError(f"{name} must be an int, got {type(v).__name__}")
+
+    def process_covariance(self) -> Array:
+        """The per-frame process noise ``Q`` (6x6)."""
+        if self.process_noise is not None:
+            return np.array(self.process_noise, dtype=np.float64)
+        return _diag6(self.process_sigma_translation, self.process_sigma_rotation)
+
+    def initial_covariance(self) -> Array:
+        """The default initial covariance ``P0`` (6x6)."""
+        return _diag6(self.initial_sigma_translation, self.initial_sigma_rotation)
+
+    def _native(self) -> dict[str, Any]:
+        return {
+            "process_noise": self.process_covariance(),
+            "sensor_sigma": self.sensor_sigma,
+            "gate": self.gate,
+            "tactile_sigma": self.tactile_sigma,
+            "tactile_gate": self.tactile_gate,
+            "iterations": self.iterations,
+            "min_inlier_fraction": self.min_inlier_fraction,
+            "lost_after": self.lost_after,
+            "lost_translation_variance": self.lost_translation_variance,
+            "lost_rotation_variance": self.lost_rotation_variance,
+            "alpha": self.alpha,
+            "beta": self.beta,
+            "kappa": self.kappa,
+            "search": self.search,
+            "grid_cell": self.grid_cell,
+        }
+
+
+@dataclass(frozen=True)
+class PoseEstimate:
+    """The filter's answer after one frame.
+
+    Attributes
+    ----------
+    world_T_part : ndarray, shape (4, 4)
+        Posterior pose.
+    covariance : ndarray, shape (6, 6)
+        Posterior covariance (right tangent at the pose, ``(v, w)``). Overconfident by design:
+        the 3Q residuals are treated as independent.
+    inlier_fraction : float
+        Points within their gate (camera and tactile) over all points given, at the last
+        linearisation.
+    mean_residual : float
+        Mean distance of the inliers to their matched model points (m), at the last
+        linearisation.
+    nis : float
+        Normalised innovation squared divided by its dimension ``3Q`` (not a loss test).
+    lost : bool
+        The track is lost: its measurements are ignored until points return near its prediction.
+    inliers, tactile_inliers : int
+        Camera and tactile points used.
+    iterations : int
+        Linearisations run (0 when there was nothing to update with).
+    """
+
+    world_T_part: Array
+    covariance: Array
+    inlier_fraction: float
+    mean_residual: float
+    nis: float
+    lost: bool
+    inliers: int
+    tactile_inliers: int
+    iterations: int
+
+
+class MultiEstimate(NamedTuple):
+    """The answer of :meth:`MultiTracker.update`: one estimate per part and what no part claimed."""
+
+    estimates: list[PoseEstimate]
+    unclaimed: Array
+    unclaimed_tactile: Array
+
+
+class Tracker:
+    """Tracks one part (rigid object or link) with the ArtReg UKF on SE(3).
+
+    Parameters
+    ----------
+    model_points : array_like, shape (N, 3)
+        The part's model in the part frame (copied; never modified).
+    world_T_part : array_like, shape (4, 4)
+        Initial pose.
+    config : TrackerConfig, optional
+        Settings.
+    covariance : array_like, shape (6, 6), optional
+        Initial covariance (symmetric positive definite); default ``config.initial_covariance()``.
+
+    Raises
+    ------
+    TypeError
+        An array is not float64 (lists are read as float64), or a setting has the wrong type.
+    ValueError
+        A wrong shape, NaN/inf, an empty model, a pose that is not a rigid motion, a covariance
+        that is not symmetric positive definite, or a bad setting; the message names it.
+    """
+
+    def __init__(
+        self,
+        model_points: ArrayLike,
+        world_T_part: ArrayLike,
+        config: TrackerConfig = TrackerConfig(),
+        covariance: ArrayLike | None = None,
+    ) -> None:
+        cov = (
+            config.initial_covariance() if covariance is None else _points(covariance, "covariance")
+        )
+        self._config = config
+        self._native = _core.Tracker(
+            _points(model_points, "model_points"),
+            _points(world_T_part, "world_T_part"),
+            cov,
+            config._native(),
+        )
+
+    @classmethod
+    def from_segment(
+        cls,
+        points: ArrayLike,
+        config: TrackerConfig = TrackerConfig(),
+        *,
+        up: ArrayLike = (0.0, 0.0, 1.0),
+        complete: bool = True,
+        support_height: float | None = None,
+        covariance: ArrayLike | None = None,
+    ) -> Tracker:
+        """A tracker whose model is a first-frame segment (world frame).
+
+        The part frame has its origin at the segment's centroid and its axes along the
+        principal axes (major ``Vx``, middle ``Vy``, minor ``Vz``), right-handed, with ``Vz``
+        pointing along ``up`` (away from the support plane); the initial pose is that frame.
+        With ``complete`` the segment's outline, seen along ``up``, is extruded down to the
+        support plane ``up . p = support_height`` (default: through the lowest point), which
+        gives one-view models the side faces tactile contacts touch.
+
+        Parameters
+        ----------
+        points : array_like, shape (N, 3)
+            The segment, N >= 3.
+        config : TrackerConfig, optional
+            Settings.
+        up : array_like, shape (3,)
+            Support-plane normal, towards the camera.
+        complete : bool
+            Extrude the outline to the support plane.
+        support_height : float, optional
+            Height of the support plane along ``up``.
+        covariance : array_like, shape (6, 6), optional
+            Initial covariance.
+
+        Returns
+        -------
+        Tracker
+        """
+        self = cls.__new__(cls)
+        cov = (
+            config.initial_covariance() if covariance is None else _points(covariance, "covariance")
+        )
+        self._config = config
+        self._native = _core.Tracker.from_segment(
+            _points(points, "points"),
+            _points(up, "up"),
+            bool(complete),
+            None if support_height is None else float(support_height),
+            cov,
+            config._native(),
+        )
+        return self
+
+    @property
+    def config(self) -> TrackerConfig:
+        """The settings."""
+        return self._config
+
+    @property
+    def world_T_part(self) -> Array:
+        """The current pose (a copy), shape (4, 4)."""
+        return self._native.world_T_part
+
+    @property
+    def covariance(self) -> Array:
+        """The current covariance (a copy), shape (6, 6)."""
+        return self._native.covariance
+
+    @property
+    def lost(self) -> bool:
+        """Whether the track is lost."""
+        return self._native.lost
+
+    @property
+    def model_points(self) -> Array:
+        """The model points in the part frame (a copy), shape (N, 3)."""
+        return self._native.model_points
+
+    @property
+    def spacing(self) -> float:
+        """Mean nearest-neighbour spacing of the model points (m)."""
+        return self._native.spacing
+
+    def update(
+        self,
+        scene_points: ArrayLike,
+        tactile_points: ArrayLike | None = None,
+        increment: ArrayLike | None = None,
+    ) -> PoseEstimate:
+        """One whole filter step for a new frame.
+
+        Predicts (process noise added once; ``increment``, a known world-frame motion
+        ``world_T_world'`` such as a commanded push, is applied as ``increment @ pose``), then
+        updates with this part's scene points and any tactile contact points.
+
+        Parameters
+        ----------
+        scene_points : array_like, shape (N, 3)
+            Camera points of this part (world frame); may be empty when tactile points are given.
+        tactile_points : array_like, shape (M, 3), optional
+            Tactile contact points (world frame).
+        increment : array_like, shape (4, 4), optional
+            Known world-frame motion since the last frame.
+
+        Returns
+        -------
+        PoseEstimate
+
+        Raises
+        ------
+        ValueError
+            Wrong shapes, NaN/inf, no points at all (use :meth:`predict` for a frame without
+            measurement), or an increment that is not a rigid motion.
+        """
+        scene = _points(scene_points, "scene_points")
+        touch = _optional(tactile_points, "tactile_points")
+        if np.size(scene) == 0 and (touch is None or np.size(touch) == 0):
+            raise ValueError(
+                "scene_points must not be empty when there are no tactile_points "
+                "(call predict() for a frame without measurement)"
+            )
+        return PoseEstimate(*self._native.update(scene, touch, _optional(increment, "increment")))
+
+    def predict(self, increment: ArrayLike | None = None) -> None:
+        """A frame with no measurement (occluded): time passes and the covariance grows.
+
+        Parameters
+        ----------
+        increment : array_like, shape (4, 4), optional
+            Known world-frame motion since the last frame.
+        """
+        self._native.predict(_optional(increment, "increment"))
+
+    def reset(self, world_T_part: ArrayLike, covariance: ArrayLike | None = None) -> None:
+        """Re-initialise the state; the track is found again.
+
+        Parameters
+        ----------
+        world_T_part : array_like, shape (4, 4)
+        covariance : array_like, shape (6, 6), optional
+            Default ``config.initial_covariance()``.
+        """
+        cov = self._config.initial_covariance() if covariance is None else covariance
+        self._native.reset(_points(world_T_part, "world_T_part"), _points(cov, "covariance"))
+
+
+class MultiTracker:
+    """Several parts tracked at once, with a point-level assignment.
+
+    Every scene point goes to the single part whose predicted model is nearest, if within that
+    part's gate; so a segment that merges two touching parts is split between them, the number
+    of segments need not match the number of parts, and points no part claims are returned.
+    The parts are updated in parallel with the GIL released. The trackers are shared, not
+    copied: after an update each ``Tracker`` holds its new state.
+
+    Parameters
+    ----------
+    trackers : sequence of Tracker
+        At least one, each at most once.
+    """
+
+    def __init__(self, trackers: Sequence[Tracker]) -> None:
+        trackers = list(trackers)
+        if not trackers:
+            raise ValueError("trackers must not be empty")
+        for i, t in enumerate(trackers):
+            if not isinstance(t, Tracker):
+                raise TypeError(f"trackers[{i}] must be a Tracker, got {type(t).__name__}")
+        if len({id(t) for t in trackers}) != len(trackers):
+            raise ValueError("trackers must not contain the same Tracker twice")
+        self._trackers = trackers
+
+    @property
+    def trackers(self) -> list[Tracker]:
+        """The trackers, in order (the list is a copy; the trackers are not)."""
+        return list(self._trackers)
+
+    def update(
+        self,
+        segments: Sequence[ArrayLike] | Array,
+        tactile_points: ArrayLike | None = None,
+        increments: Sequence[ArrayLike | None] | None = None,
+    ) -> MultiEstimate:
+        """One filter step for every part.
+
+        Parameters
+        ----------
+        segments : sequence of array_like (N_i, 3), or one array (N, 3)
+            The frame's segmented points, in any order and number.
+        tactile_points : array_like, shape (M, 3), optional
+            Tactile contacts, assigned like the scene points with the tactile gates.
+        increments : sequence of (4, 4) array_like or None, optional
+            Known world-frame motion of each part (one entry per tracker).
+
+        Returns
+        -------
+        MultiEstimate
+            ``(estimates, unclaimed, unclaimed_tactile)``.
+        """
+        if isinstance(segments, np.ndarray):
+            segs = [segments]
+        else:
+            items: Sequence[Any] = segments
+            segs = [_points(s, f"segments[{i}]") for i, s in enumerate(items)]
+        incs = None
+        if increments is not None:
+            incs = [_optional(u, "increments") for u in increments]
+            if len(incs) != len(self._trackers):
+                raise ValueError(
+                    f"increments must have one entry per tracker ({len(self._trackers)}), "
+                    f"got {len(incs)}"
+                )
+        ests, (unclaimed, unclaimed_tactile) = _core.tracker_multi_update(
+            [t._native for t in self._trackers],
+            segs,
+            _optional(tactile_points, "tactile_points"),
+            incs,
+        )
+        return MultiEstimate([PoseEstimate(*e) for e in ests], unclaimed, unclaimed_tactile)
