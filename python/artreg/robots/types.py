@@ -23,6 +23,7 @@ __all__ = [
     "PointCloud",
     "RGBDFrame",
     "TactileReading",
+    "as_pose",
 ]
 
 
@@ -43,8 +44,12 @@ def _array(value: Any, name: str, shape: tuple[int | None, ...], dtype: Any) -> 
     return arr
 
 
-def _pose(value: Any, name: str) -> NDArray[np.float64]:
-    """Check a 4x4 homogeneous rigid transform (rotation orthonormal to 1e-6)."""
+def as_pose(value: Any, name: str) -> NDArray[np.float64]:
+    """A checked float64 copy of a 4x4 rigid transform; errors name the argument `name`.
+
+    Raises ValueError unless the last row is [0, 0, 0, 1] and the rotation block is
+    orthonormal with determinant +1 (tolerance 1e-6).
+    """
     T = _array(value, name, (4, 4), np.float64)
     R = T[:3, :3]
     if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0], atol=1e-9):
@@ -181,7 +186,7 @@ class RGBDFrame:
         if np.any(depth < 0):
             raise ValueError("depth must be >= 0 (0 marks invalid pixels)")
         object.__setattr__(self, "depth", depth)
-        object.__setattr__(self, "world_T_camera", _pose(self.world_T_camera, "world_T_camera"))
+        object.__setattr__(self, "world_T_camera", as_pose(self.world_T_camera, "world_T_camera"))
         object.__setattr__(self, "timestamp", float(self.timestamp))
         for name in ("object_ids", "link_ids"):
             v = getattr(self, name)
@@ -244,7 +249,7 @@ class Mesh:
 
     def transformed(self, T: NDArray[np.float64]) -> Mesh:
         """This mesh with its vertices mapped by the 4x4 transform `T`."""
-        T = _pose(T, "T")
+        T = as_pose(T, "T")
         return Mesh(self.vertices @ T[:3, :3].T + T[:3, 3], self.faces)
 
 

@@ -23,7 +23,7 @@ import pybullet_data
 from numpy.typing import NDArray
 
 from artreg.robots.protocols import STOP_CONDITIONS, StopCondition
-from artreg.robots.types import ArmState, Mesh, MoveResult, _pose
+from artreg.robots.types import ArmState, Mesh, MoveResult, as_pose
 from artreg.sim._geometry import pose_from_pq, pq_from_pose
 from artreg.sim.tactile import PadGeometry, TactilePad
 
@@ -340,7 +340,7 @@ class SimArm:
         self, world_T_target: NDArray[np.float64], link: int | None = None, tol: float = 1e-4
     ) -> bool:
         """Put `link` (default the tool frame) at a pose by iterated IK; True within `tol` m."""
-        T = _pose(world_T_target, "world_T_target")
+        T = as_pose(world_T_target, "world_T_target")
         link = self.ee_link if link is None else link
         for _ in range(30):
             q = self._ik(T, link)
@@ -409,7 +409,7 @@ class SimArm:
         -------
         MoveResult
         """
-        target = _pose(world_T_ee_target, "world_T_ee_target")
+        target = as_pose(world_T_ee_target, "world_T_ee_target")
         if not (isinstance(speed, (int, float)) and 0 < speed <= 1.0):
             raise ValueError(f"speed must be in (0, 1] m/s, got {speed!r}")
         check = self._stop_check(stop)

@@ -9,7 +9,7 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
-from artreg.robots.types import Mesh, _pose
+from artreg.robots.types import Mesh, as_pose
 from artreg.sim._geometry import pose_from_pq, pq_from_pose
 from artreg.sim.objects import ObjectSpec, PairSpec
 
@@ -96,7 +96,7 @@ class SimObject:
 
     def set_pose(self, world_T_base: NDArray[np.float64]) -> None:
         """Teleport the base to `world_T_base` (velocities are zeroed)."""
-        T = _pose(world_T_base, "world_T_base") @ self._base_T_inertial
+        T = as_pose(world_T_base, "world_T_base") @ self._base_T_inertial
         pos, orn = pq_from_pose(T)
         p.resetBasePositionAndOrientation(self.body_id, pos, orn, physicsClientId=self.client)
         p.resetBaseVelocity(self.body_id, [0, 0, 0], [0, 0, 0], physicsClientId=self.client)

@@ -21,7 +21,7 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
-from artreg.robots.types import CameraIntrinsics, RGBDFrame, _pose
+from artreg.robots.types import CameraIntrinsics, RGBDFrame, as_pose
 
 __all__ = ["AZURE_KINECT", "DepthNoise", "LowLight", "SimCamera", "projection_matrix"]
 
@@ -163,7 +163,7 @@ class SimCamera:
 
     def capture(self) -> RGBDFrame:
         """Render one frame with the noise models applied and ground-truth masks attached."""
-        world_T_camera = _pose(self.world_T_camera, "world_T_camera")
+        world_T_camera = as_pose(self.world_T_camera, "world_T_camera")
         rgb, depth, seg = self.render()
         if self.noise is not None:
             valid = depth > 0

@@ -11,7 +11,7 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
-from artreg.robots.types import CameraIntrinsics, _pose
+from artreg.robots.types import CameraIntrinsics, as_pose
 from artreg.sim._geometry import look_at
 from artreg.sim.arms import HAND_T_CAMERA, SimArm, panda_urdf
 from artreg.sim.bodies import SimObject
@@ -189,7 +189,7 @@ class World:
         noise : DepthNoise or None
             Depth noise; exact depth by default.
         """
-        T = _pose(world_T_camera, "world_T_camera").copy()
+        T = as_pose(world_T_camera, "world_T_camera").copy()
         k = intrinsics if intrinsics is not None else AZURE_KINECT
         return self._camera(k, lambda: T, noise)
 
@@ -202,7 +202,7 @@ class World:
         arm = self.arms.get("camera")
         if arm is None:
             raise ValueError("this World has no arms (arms=False): use free_camera")
-        T = _pose(world_T_camera, "world_T_camera") @ np.linalg.inv(HAND_T_CAMERA)
+        T = as_pose(world_T_camera, "world_T_camera") @ np.linalg.inv(HAND_T_CAMERA)
         return arm.teleport(T, link=arm.hand_link)
 
     def add_object(
@@ -218,7 +218,7 @@ class World:
             first = spec if isinstance(spec, ObjectSpec) else spec.first
             pose = np.eye(4)
             pose[2, 3] = first.dims[2] / 2
-        T = _pose(pose, "pose")
+        T = as_pose(pose, "pose")
         name = f"object{len(self.objects)}"
         urdf = write_urdf(spec, self.folder / name, name)
         body = p.loadURDF(
@@ -268,7 +268,7 @@ class World:
             raise FileNotFoundError(f"path: no URDF at {path}")
         if not (isinstance(scale, (int, float)) and scale > 0):
             raise ValueError(f"scale must be positive, got {scale!r}")
-        T = np.eye(4) if pose is None else _pose(pose, "pose")
+        T = np.eye(4) if pose is None else as_pose(pose, "pose")
         try:
             body = p.loadURDF(
                 str(path),
