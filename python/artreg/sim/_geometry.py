@@ -5,10 +5,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 
-def pose_from_pq(pos: Sequence[float], quat: Sequence[float]) -> NDArray[np.float64]:
+def pose_from_pq(pos: ArrayLike, quat: Sequence[float]) -> NDArray[np.float64]:
     """4x4 pose from a position and an (x, y, z, w) unit quaternion."""
     x, y, z, w = (float(q) for q in quat)
     T = np.eye(4)
@@ -48,7 +48,7 @@ def pq_from_pose(T: NDArray[np.float64]) -> tuple[list[float], list[float]]:
 
 
 def look_at(
-    eye: Sequence[float], target: Sequence[float], up: Sequence[float] = (0.0, 0.0, 1.0)
+    eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 0.0, 1.0)
 ) -> NDArray[np.float64]:
     """``world_T_camera`` (OpenCV axes: x right, y down, z forward) at `eye` facing `target`.
 

@@ -99,14 +99,14 @@ class ObjectSpec:
     def __post_init__(self) -> None:
         if self.shape not in SHAPES:
             raise ValueError(f"shape must be one of {SHAPES}, got {self.shape!r}")
-        size = DEFAULT_SIZES[self.shape] if self.size is None else self.size
+        given = DEFAULT_SIZES[self.shape] if self.size is None else self.size
         try:
-            size = tuple(float(s) for s in size)
+            dims = tuple(float(s) for s in given)
         except (TypeError, ValueError):
             raise TypeError(f"size must be three numbers, got {self.size!r}") from None
-        if len(size) != 3 or not all(0.02 <= s <= 0.30 for s in size):
+        if len(dims) != 3 or not all(0.02 <= s <= 0.30 for s in dims):
             raise ValueError(f"size must be three lengths in [0.02, 0.30] m, got {self.size!r}")
-        object.__setattr__(self, "size", size)
+        object.__setattr__(self, "size", dims)
         if isinstance(self.color, str):
             if self.color not in COLORS:
                 raise ValueError(f"color must be one of {tuple(COLORS)} or RGB, got {self.color!r}")

@@ -11,14 +11,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
 from artreg.sim._geometry import look_at
 from artreg.sim.bodies import SimObject
-from artreg.sim.objects import COLORS, JOINTS, SHAPES, ObjectSpec, PairSpec
+from artreg.sim.objects import COLORS, JOINTS, SHAPES, Joint, ObjectSpec, PairSpec, Shape
 from artreg.sim.world import CAMERA_ARM_BASE, World
 
 __all__ = ["SCENES", "Scene", "build_scene", "random_layout", "random_scene"]
@@ -62,7 +62,9 @@ class Scene:
         self.close()
 
 
-def _part(rng: np.random.Generator, scale: float, color: str | None = None) -> ObjectSpec:
+def _part(
+    rng: np.random.Generator, scale: float, color: str | tuple[float, float, float] | None = None
+) -> ObjectSpec:
     shape = str(rng.choice(SHAPES))
     if shape == "cube":
         s = rng.uniform(0.05, 0.07) * scale
@@ -73,8 +75,8 @@ def _part(rng: np.random.Generator, scale: float, color: str | None = None) -> O
             rng.uniform(0.05, 0.08) * scale,
             rng.uniform(0.035, 0.055),
         )
-    size = tuple(float(np.clip(v, 0.02, 0.30)) for v in size)
-    return ObjectSpec(shape, size, color or str(rng.choice(list(COLORS))))
+    x, y, z = (float(np.clip(v, 0.02, 0.30)) for v in size)
+    return ObjectSpec(cast(Shape, shape), (x, y, z), color or str(rng.choice(list(COLORS))))
 
 
 def _pair(rng: np.random.Generator, scale: float) -> PairSpec:
@@ -94,7 +96,7 @@ def _pair(rng: np.random.Generator, scale: float) -> PairSpec:
             second = ObjectSpec(second.shape, (*second.dims[:2], h), second.color)
             if second.shape == "cube":  # keep cubes cubic: make it a cuboid of that height
                 second = ObjectSpec("cuboid", (second.dims[0], second.dims[1], h), second.color)
-    return PairSpec(first, second, joint=joint, gap=gap)  # type: ignore[arg-type]
+    return PairSpec(first, second, joint=cast(Joint, joint), gap=gap)
 
 
 def _footprint(spec: ObjectSpec | PairSpec) -> tuple[NDArray[np.float64], float]:
@@ -232,12 +234,13 @@ def _place(
             raise _NoRoom
         c, s = np.cos(yaw), np.sin(yaw)
         base_xy = centre - np.array([[c, -s], [s, c]]) @ offset
-        poses[i] = _yaw_pose(base_xy[0], base_xy[1], first.dims[2] / 2, yaw)
+        pose = _yaw_pose(base_xy[0], base_xy[1], first.dims[2] / 2, yaw)
+        poses[i] = pose
         circles.append((centre, radius))
         if keep_out and i == 0:
             # The touching gripper straddles the object along its push direction (_touch):
             # keep the hand's and the far finger's footprint free.
-            d = _push_direction(poses[i])[:2]
+            d = _push_direction(pose)[:2]
             circles.append((centre + 0.06 * d, 0.12))
     return [T for T in poses if T is not None]
 
@@ -279,9 +282,8 @@ def _clutter(seed: int, **kw: Any) -> Scene:
 def _pair_scene(joint: str) -> Callable[..., Scene]:
     def build(seed: int, **kw: Any) -> Scene:
         world = World(seed=seed, arms=True, **kw)
-        spec = PairSpec(
-            ObjectSpec("cuboid", color="red"), ObjectSpec("cuboid", color="blue"), joint=joint
-        )  # type: ignore[arg-type]
+        red, blue = ObjectSpec("cuboid", color="red"), ObjectSpec("cuboid", color="blue")
+        spec = PairSpec(red, blue, joint=cast(Joint, joint))
         obj = world.add_object(spec, _yaw_pose(-0.08, 0.0, 0.025, 0.0))
         world.settle(0.3)
         return Scene(world, [spec], [obj], [(obj.body_id, k) for k in obj.link_indices])
