@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pybullet as p
 import pytest
 
 from artreg.robots import Arm, Camera, TactileSensor
@@ -84,3 +85,26 @@ def test_unexpected_contact_stops_a_descent_onto_the_table():
         tip_z = min(arm.link_pose(j)[2, 3] for j in arm.finger_joints)
     assert not result.reached and result.stopped_by == "unexpected_contact"
     assert 0.0 < result.world_T_ee[2, 3] < 0.05 and tip_z > 0.0
+
+
+def test_reachable_asks_without_moving_and_torques_carry_gravity():
+    with World(seed=0) as world:
+        arm = world.arms["tactile"]
+        q = arm.joint_positions()
+        near = np.eye(4)
+        near[:3, :3] = np.diag([1.0, -1.0, -1.0])
+        near[:3, 3] = (0.2, -0.1, 0.1)
+        far = near.copy()
+        far[:3, 3] = (-0.6, 0.3, 0.1)  # 1.1 m from the base: beyond a Panda's 0.855 m reach
+        assert arm.reachable(near) and not arm.reachable(far)
+        np.testing.assert_allclose(arm.joint_positions(), q, atol=1e-9)
+        world.step(0.5)
+        torques = arm.joint_torques()
+        # At rest the motors carry gravity: compare with pybullet's inverse dynamics.
+        q = arm.joint_positions().tolist()
+        gravity = p.calculateInverseDynamics(
+            arm.body_id, q, [0.0] * 9, [0.0] * 9, physicsClientId=world.client
+        )
+    assert torques.shape == (9,)
+    np.testing.assert_allclose(torques[:7], gravity[:7], rtol=0.05, atol=0.05)
+    assert np.abs(gravity[:7]).max() > 1.0  # the comparison is not of near-zeros

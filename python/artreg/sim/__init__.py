@@ -32,6 +32,11 @@ Ground truth and conventions others rely on:
 - ``world.arms`` is ``{"camera": SimArm, "tactile": SimArm}``; ``world.tactile`` the two
   pads of the tactile arm (left 4 x 4, right 4 x 6 taxels). ``world.point_camera(T)`` moves
   the wrist camera; ``world.free_camera(T, intrinsics, noise)`` makes a fixed camera.
+- Reach: with the fingers pointing down at table height, the tactile arm reaches about
+  x >= -0.3 m of the workspace and the camera arm about x <= 0.0 m near y = -0.25 m
+  (``SimArm.reachable(T)`` asks without moving the arm). The tactile arm pushes with the
+  pads on its fingers' inner faces, gripper open so the fingers straddle what it pushes
+  (``SimArm.pad_pose(point, direction)``); pad centres must stay >= 2.6 cm above the table.
 - ``World(arms=False)``: no arms; ``world.camera`` is then a free camera at DEFAULT_VIEW.
 - ``artreg.sim.scenes``: ``random_scene(seed, n_parts=None, pairs=True, arm_touching=False,
   **world_kw) -> Scene`` (``scene.world``, ``.specs``, ``.objects``, ``.parts`` as (body id,

@@ -253,6 +253,13 @@ class SimArm:
         """``world_T_ee``: tool frame between the fingertips (pad centres on the tactile arm)."""
         return self.link_pose(self.ee_link)
 
+    def joint_torques(self) -> NDArray[np.float64]:
+        """Motor torques (N m; N for the fingers) applied in the last step, arm then fingers."""
+        states = p.getJointStates(
+            self.body_id, self.arm_joints + self.finger_joints, physicsClientId=self.client
+        )
+        return np.array([s[3] for s in states])
+
     def state(self) -> ArmState:
         """Joint positions, collision-frame poses and posed collision meshes of every link."""
         poses, meshes = [], []
@@ -388,6 +395,16 @@ class SimArm:
         goal[:3, 3] = pt
         ee_T_pad = np.linalg.inv(self.ee_pose()) @ self.pads[pad].world_T_pad()
         return goal @ np.linalg.inv(ee_T_pad)
+
+    def reachable(self, world_T_ee: NDArray[np.float64], tol: float = 1e-3) -> bool:
+        """Whether IK puts the tool at `world_T_ee` within `tol` m; the arm is left as it was."""
+        q = self.joint_positions()
+        try:
+            return self.teleport(world_T_ee, tol=tol)
+        finally:
+            self.reset_joints(q[:7].tolist())
+            for j, qj in zip(self.finger_joints, q[7:], strict=True):
+                p.resetJointState(self.body_id, j, float(qj), 0.0, physicsClientId=self.client)
 
     def move_linear(
         self,
