@@ -107,3 +107,13 @@ def test_mesh_transformed_moves_vertices():
     T = np.eye(4)
     T[:3, 3] = [1, 2, 3]
     np.testing.assert_array_equal(mesh.transformed(T).vertices, np.eye(3) + np.array([1, 2, 3]))
+
+
+def test_to_open3d_keeps_points_and_colours():
+    o3d = pytest.importorskip("open3d")  # the perception extra
+    rng = np.random.default_rng(1)
+    cloud = PointCloud(rng.normal(size=(50, 3)), rng.uniform(size=(50, 3)), np.zeros((50, 2), int))
+    pcd = cloud.to_open3d()
+    assert isinstance(pcd, o3d.geometry.PointCloud)
+    np.testing.assert_array_equal(np.asarray(pcd.points), cloud.points)
+    np.testing.assert_array_equal(np.asarray(pcd.colors), cloud.colors)
