@@ -52,11 +52,22 @@ def as_pose(value: Any, name: str) -> NDArray[np.float64]:
     """
     T = _array(value, name, (4, 4), np.float64)
     R = T[:3, :3]
-    if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0], atol=1e-9):
+    # Plain max-abs tests: np.allclose costs ~10x more, and arms check poses at 60 Hz.
+    if np.abs(T[3] - _LAST_ROW).max() > 1e-9:
         raise ValueError(f"{name} must have last row [0, 0, 0, 1]")
-    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) <= 0:
+    r = R.tolist()  # the 3x3 determinant by hand: np.cross / np.linalg.det cost ~100 us
+    det = (
+        r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1])
+        - r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0])
+        + r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0])
+    )
+    if np.abs(R.T @ R - _I3).max() > 1e-6 or det <= 0:
         raise ValueError(f"{name} must hold a rotation (orthonormal, det +1, tol 1e-6)")
     return T
+
+
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+_I3 = np.eye(3)
 
 
 @dataclass(frozen=True)
@@ -248,9 +259,13 @@ class Mesh:
         object.__setattr__(self, "faces", f)
 
     def transformed(self, T: NDArray[np.float64]) -> Mesh:
-        """This mesh with its vertices mapped by the 4x4 transform `T`."""
+        """This mesh with its vertices mapped by the 4x4 transform `T` (faces shared)."""
         T = as_pose(T, "T")
-        return Mesh(self.vertices @ T[:3, :3].T + T[:3, 3], self.faces)
+        # Both arrays are already checked: skip re-validating (arms pose ~20k vertices a call).
+        out = object.__new__(Mesh)
+        object.__setattr__(out, "vertices", self.vertices @ T[:3, :3].T + T[:3, 3])
+        object.__setattr__(out, "faces", self.faces)
+        return out
 
 
 @dataclass(frozen=True, eq=False)
