@@ -78,6 +78,12 @@ def test_intrinsics_matrix_and_scaling():
             "object_ids must have shape",
         ),
         (
+            lambda: RGBDFrame(
+                np.zeros((6, 8, 3), np.uint8), np.ones((6, 8)), K, np.diag([1.0, 1, -1, 1])
+            ),
+            "world_T_camera must hold a rotation",
+        ),
+        (
             lambda: PointCloud(np.zeros((3, 2)), np.zeros((3, 3)), np.zeros((3, 2))),
             "points must have shape",
         ),
