@@ -1,0 +1,65 @@
+"""Worlds are independent, seeded and reproducible, in one process and across processes."""
+
+from __future__ import annotations
+
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pytest
+
+from artreg.sim import AZURE_KINECT, ObjectSpec, World
+
+SMALL = AZURE_KINECT.scaled(0.25)
+
+
+def _drop_and_look(seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Drop a cube from 5 cm with a seeded yaw, let it settle, and look at it."""
+    with World(seed=seed, intrinsics=SMALL) as world:
+        yaw = np.random.default_rng(seed).uniform(-np.pi, np.pi)
+        T = np.eye(4)
+        T[:2, :2] = [[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]]
+        T[:3, 3] = (0.0, 0.0, 0.08)
+        cube = world.add_object(ObjectSpec("cube"), T)
+        world.step(1.0)
+        return cube.base_pose(), world.camera.capture().depth
+
+
+def test_two_worlds_in_one_process_do_not_interact():
+    with World(seed=0, arms=False) as a, World(seed=0, arms=False) as b:
+        cube = a.add_object(ObjectSpec("cube"))
+        a.step(0.5)
+        assert a.client != b.client and b.objects == []
+        depth_a, depth_b = a.camera.capture().depth, b.camera.capture().depth
+        assert (depth_a != depth_b).any()  # the cube is only in a
+        b.add_object(ObjectSpec("cube"))
+        b.step(0.5)
+        np.testing.assert_allclose(cube.base_pose(), b.objects[0].base_pose(), atol=1e-12)
+
+
+def test_a_run_repeats_exactly():
+    pose1, depth1 = _drop_and_look(3)
+    pose2, depth2 = _drop_and_look(3)
+    np.testing.assert_array_equal(pose1, pose2)
+    np.testing.assert_array_equal(depth1, depth2)
+    assert pose1[2, 3] == pytest.approx(0.03, abs=2e-3)  # it came to rest on the table
+
+
+def test_worlds_in_a_process_pool_match_serial_runs():
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=2, mp_context=ctx) as pool:
+        parallel = list(pool.map(_drop_and_look, [1, 2]))
+    for seed, (pose, depth) in zip([1, 2], parallel, strict=True):
+        serial_pose, serial_depth = _drop_and_look(seed)
+        np.testing.assert_array_equal(pose, serial_pose)
+        np.testing.assert_array_equal(depth, serial_depth)
+
+
+def test_step_rejects_negative_time_and_close_is_idempotent():
+    world = World(seed=0, arms=False)
+    with pytest.raises(ValueError, match="seconds"):
+        world.step(-1.0)
+    world.close()
+    world.close()
+    with pytest.raises(TypeError, match="seed"):
+        World(seed=1.5)
