@@ -37,6 +37,18 @@ Ground truth and conventions others rely on:
   (``SimArm.reachable(T)`` asks without moving the arm). The tactile arm pushes with the
   pads on its fingers' inner faces, gripper open so the fingers straddle what it pushes
   (``SimArm.pad_pose(point, direction)``); pad centres must stay >= 2.6 cm above the table.
+- Side hinges open one way, like a door hinge between touching parts: the axis is at the
+  corner on the +y side of the pair's frame, so pushing either part at its far end towards
+  +y opens it, while pushing towards -y presses the parts together and moves them as one.
+  The top hinge ("revolute-top") turns both ways; a slide opens by pulling the second part
+  away along the first part's x axis (0-12 cm).
+- Arms: ``move_linear(T, speed, stop)`` with stop "contact_lost" (pads), "unexpected_contact"
+  (any contact of the arm) or a callable(arm) -> bool, checked at 60 Hz; ``open_gripper``,
+  ``close_until_contact(max_force)``, ``hold(force_n)`` (press along the tool z axis),
+  ``wrench()`` (contact forces on hand and fingers, world frame, N and N m about the tool
+  origin; pressing down reads +z), ``joint_torques()``, ``teleport(T)`` (IK, no physics).
+- Depth noise of ``world.camera``: ``DepthNoise()`` (sigma = 0.5 mm + 1 mm/m^2 z^2, along the
+  ray); ``World(depth_noise=None)`` gives exact depth. Depth outside 0.25-2.88 m is 0.
 - ``World(arms=False)``: no arms; ``world.camera`` is then a free camera at DEFAULT_VIEW.
 - ``artreg.sim.scenes``: ``random_scene(seed, n_parts=None, pairs=True, arm_touching=False,
   **world_kw) -> Scene`` (``scene.world``, ``.specs``, ``.objects``, ``.parts`` as (body id,
