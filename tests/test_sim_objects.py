@@ -82,6 +82,20 @@ def test_child_moves_as_the_joint_info_says(joint):
         np.testing.assert_allclose(after, (before - info.origin) @ R.T + info.origin, atol=1e-7)
 
 
+def test_rigid_pairs_and_single_parts_have_no_joint_positions():
+    with World(seed=0, arms=False) as world:
+        rigid = world.add_object(PairSpec(ObjectSpec(), ObjectSpec(), joint="rigid"))
+        single = world.add_object(
+            ObjectSpec("oval"),
+            np.array([[1, 0, 0, 0.3], [0, 1, 0, 0], [0, 0, 1, 0.02], [0, 0, 0, 1.0]]),
+        )
+        assert rigid.joint_positions().shape == (0,) and single.joint_positions().shape == (0,)
+        assert [j.type for j in rigid.joint_info()] == ["fixed"] and single.joint_info() == []
+        rigid.set_joint_positions([])
+        with pytest.raises(ValueError, match="positions"):
+            rigid.set_joint_positions([0.1])
+
+
 def test_a_pair_looks_the_same_whatever_its_joint():
     first, second = ObjectSpec("cuboid", color="green"), ObjectSpec("cube", color="green")
     images = []

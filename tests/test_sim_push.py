@@ -58,8 +58,8 @@ def test_a_10cm_push_moves_a_free_object_10cm():
     assert abs(moved[0]) < 0.005 and abs(_yaw(after) - _yaw(before)) < 3.0
 
 
-def _pushed_pair(joint):
-    """Push the second part of a side-by-side pair at its far end, 8 cm along +y."""
+def _pushed_pair(joint, sign=1.0):
+    """Push the second part of a side-by-side pair at its far end, 8 cm along sign * y."""
     with World(seed=0) as world:
         pair = PairSpec(
             ObjectSpec("cuboid", size=PART, color="red"),
@@ -71,25 +71,35 @@ def _pushed_pair(joint):
         world.settle(0.2)
         before = obj.link_poses()
         far_end_x = -0.08 + PART[0] / 2 + 0.004 + PART[0] - 0.02
-        _push(world, (far_end_x, -PART[1] / 2, 0.028), Y, 0.08)
+        _push(world, (far_end_x, -sign * PART[1] / 2, 0.028), sign * Y, 0.08)
         after = obj.link_poses()
+        angle = obj.joint_positions()
     turn = {k: _yaw(after[k]) - _yaw(before[k]) for k in (-1, 0)}
     shift = {k: np.linalg.norm(after[k][:3, 3] - before[k][:3, 3]) for k in (-1, 0)}
-    return turn, shift
+    return turn, shift, angle
 
 
 def test_pushing_one_part_of_a_revolute_pair_turns_only_that_part():
-    turn, shift = _pushed_pair("revolute")
+    turn, shift, _ = _pushed_pair("revolute")
     assert turn[0] > 30.0  # the pushed part swings about the hinge
     assert abs(turn[-1]) < 5.0 and shift[-1] < 0.01  # the other stays
 
 
 def test_pushing_one_part_of_a_rigid_pair_moves_both():
-    turn, shift = _pushed_pair("rigid")
+    turn, shift, _ = _pushed_pair("rigid")
     # Pushed off-centre, the pair turns as one body: the unpushed part turns just as much.
     assert shift[0] > 0.02 and shift[-1] > 0.005
     assert abs(turn[-1]) > 10.0
     assert turn[-1] == pytest.approx(turn[0], abs=0.5)
+
+
+def test_a_side_hinge_pushed_the_closing_way_moves_as_one():
+    # The hinge sits at the +y corner where the parts meet: pushing towards -y presses the
+    # parts together, as on a real hinge between touching parts.
+    turn, shift, angle = _pushed_pair("revolute", sign=-1.0)
+    assert abs(angle[0]) < 0.02
+    assert shift[0] > 0.02 and shift[-1] > 0.005
+    assert turn[-1] == pytest.approx(turn[0], abs=1.5)
 
 
 def _hold_pull(joint):

@@ -117,6 +117,8 @@ class SimObject:
 
     def joint_positions(self) -> NDArray[np.float64]:
         """Positions of the movable joints, in the order of ``self.movable``."""
+        if not self.movable:  # pybullet answers an empty query with None
+            return np.zeros(0)
         states = p.getJointStates(self.body_id, self.movable, physicsClientId=self.client)
         return np.array([s[0] for s in states], dtype=np.float64)
 
