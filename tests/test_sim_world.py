@@ -63,3 +63,23 @@ def test_step_rejects_negative_time_and_close_is_idempotent():
     world.close()
     with pytest.raises(TypeError, match="seed"):
         World(seed=1.5)
+
+
+def test_bad_world_arguments_are_named(tmp_path):
+    with World(seed=0, arms=False) as world:
+        for call, kind, match in [
+            (lambda: world.step("1"), TypeError, "seconds"),
+            (lambda: world.step(float("nan")), ValueError, "seconds"),
+            (lambda: world.step_n(-1), ValueError, "n must"),
+            (lambda: world.load_urdf(42), TypeError, "path"),
+            (lambda: world.load_urdf(tmp_path), FileNotFoundError, "path"),
+            (lambda: world.load_urdf(tmp_path / "x.urdf", scale=0), FileNotFoundError, "path"),
+            (lambda: world.add_object("cube"), TypeError, "spec"),
+            (lambda: world.add_object(ObjectSpec(), np.eye(3)), ValueError, "pose"),
+            (lambda: world.free_camera(np.eye(4), intrinsics="kinect"), TypeError, "intrinsics"),
+            (lambda: world.point_camera(np.eye(4)), ValueError, "no arms"),
+            (lambda: ObjectSpec(com_slot=True), ValueError, "com_slot"),
+        ]:
+            with pytest.raises(kind, match=match):
+                call()
+        assert world.objects == []  # nothing half-added

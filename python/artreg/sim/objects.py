@@ -115,7 +115,7 @@ class ObjectSpec:
             if len(rgb) != 3 or not all(0.0 <= c <= 1.0 for c in rgb):
                 raise ValueError(f"color must be RGB in [0, 1], got {self.color!r}")
             object.__setattr__(self, "color", rgb)
-        if self.com_slot not in (None, 0, 1, 2):
+        if self.com_slot not in (None, 0, 1, 2) or isinstance(self.com_slot, bool):
             raise ValueError(f"com_slot must be None, 0, 1 or 2, got {self.com_slot!r}")
 
     @property
@@ -214,9 +214,11 @@ class PairSpec:
         if self.joint == "revolute" and layout != "side":
             raise ValueError("joint 'revolute' (side hinge) needs layout 'side'")
         object.__setattr__(self, "layout", layout)
-        if not (np.isfinite(self.gap) and 0.0 <= self.gap <= 0.05):
+        if not isinstance(self.gap, (int, float)) or not (0.0 <= self.gap <= 0.05):
             raise ValueError(f"gap must be in [0, 0.05] m, got {self.gap!r}")
-        if self.joint_friction is not None and not self.joint_friction >= 0:
+        if self.joint_friction is not None and not (
+            isinstance(self.joint_friction, (int, float)) and self.joint_friction >= 0
+        ):
             raise ValueError(f"joint_friction must be >= 0, got {self.joint_friction!r}")
         limits = {
             "rigid": (0.0, 0.0),

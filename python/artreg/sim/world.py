@@ -261,6 +261,8 @@ class World:
         joint_friction : float
             Friction on every movable joint (N m or N); 0 leaves them free.
         """
+        if not isinstance(path, (str, Path)):
+            raise TypeError(f"path must be a str or Path, got {type(path).__name__}")
         path = Path(path)
         if path.is_dir():
             path = path / "mobility.urdf"
@@ -312,12 +314,16 @@ class World:
 
     def step_n(self, n: int) -> None:
         """Advance the physics by `n` steps."""
+        if not isinstance(n, (int, np.integer)) or n < 0:
+            raise ValueError(f"n must be a non-negative int, got {n!r}")
         for _ in range(n):
             p.stepSimulation(physicsClientId=self.client)
         self.time += n * self.time_step
 
     def step(self, seconds: float) -> None:
         """Advance the physics by `seconds` (rounded to whole steps)."""
+        if not isinstance(seconds, (int, float, np.integer, np.floating)):
+            raise TypeError(f"seconds must be a number, got {type(seconds).__name__}")
         if not (np.isfinite(seconds) and seconds >= 0):
             raise ValueError(f"seconds must be >= 0, got {seconds!r}")
         self.step_n(round(seconds / self.time_step))
