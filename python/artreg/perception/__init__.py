@@ -11,7 +11,7 @@ Needs the ``perception`` extra (scipy; open3d for the robot-body distance querie
 """
 
 from artreg.perception.colour import colour_distance
-from artreg.perception.downsample import group_means, voxel_groups
+from artreg.perception.downsample import group_means, voxel_groups, voxel_index
 from artreg.perception.frames import PartFrame, part_frame
 from artreg.perception.normals import estimate_normals
 from artreg.perception.outliers import statistical_inliers
@@ -47,4 +47,5 @@ __all__ = [
     "segment_frame",
     "statistical_inliers",
     "voxel_groups",
+    "voxel_index",
 ]

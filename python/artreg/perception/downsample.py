@@ -38,10 +38,7 @@ def voxel_groups(points: ArrayLike, voxel_size: float) -> tuple[NDArray[np.intp]
     size = positive("voxel_size", voxel_size)
     if pts.shape[0] == 0:
         return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-    keys = np.floor((pts - pts.min(axis=0)) / size).astype(np.int64)
-    # One integer key per voxel (21 bits per axis covers 2 km at 1 mm voxels).
-    key = (keys[:, 0] << 42) | (keys[:, 1] << 21) | keys[:, 2]
-    _, inverse = np.unique(key, return_inverse=True)
+    inverse = voxel_index(pts, size)
     centroids = group_means(pts, inverse)
     d2 = ((pts - centroids[inverse]) ** 2).sum(axis=1)
     # Sort by (voxel, distance): the first row of each voxel is its representative.
@@ -64,3 +61,16 @@ def group_means(values: ArrayLike, group: ArrayLike) -> NDArray[np.float64]:
     counts = np.maximum(np.bincount(g, minlength=n), 1).astype(np.float64)
     sums = np.stack([np.bincount(g, weights=v[:, c], minlength=n) for c in range(v.shape[1])], 1)
     return sums / counts[:, None]
+
+
+def voxel_index(points: ArrayLike, voxel_size: float) -> NDArray[np.intp]:
+    """Voxel index (0..M-1, in key order) of every point of ``points`` (N, 3)."""
+    pts = as_points("points", points, allow_empty=True)
+    size = positive("voxel_size", voxel_size)
+    if pts.shape[0] == 0:
+        return np.zeros(0, dtype=np.intp)
+    keys = np.floor((pts - pts.min(axis=0)) / size).astype(np.int64)
+    # One integer key per voxel (21 bits per axis covers 2 km at 1 mm voxels).
+    key = (keys[:, 0] << 42) | (keys[:, 1] << 21) | keys[:, 2]
+    _, inverse = np.unique(key, return_inverse=True)
+    return inverse.astype(np.intp)

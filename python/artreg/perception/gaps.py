@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from artreg.perception._checks import as_transform, positive
+from artreg.perception._checks import as_transform, positive, positive_int
 
 
 def crosses_gap(
@@ -88,12 +88,22 @@ def boundary_pixels(
     cx: float,
     cy: float,
     *,
-    jump_factor: float = 2.5,
+    jump_factor: float = 5.0,
+    valley_depth: float = 0.003,
+    valley_stencil: int = 4,
 ) -> NDArray[np.bool_]:
-    """Kept pixels on a silhouette or a depth discontinuity.
+    """Kept pixels on a silhouette, a depth discontinuity or a depth valley.
 
     A kept pixel is a boundary pixel when one of its 4-neighbours is not kept (table, robot,
     invalid) or lies farther from it in 3D than ``jump_factor`` pixel footprints (z / f).
+    A valley is a pixel deeper than the mean of the two pixels ``valley_stencil`` away along a
+    row or a column by more than ``valley_depth``: a narrow gap between two parts (seen
+    obliquely, a 3 mm gap is one pixel of the far part's wall, ~4 mm deeper) or the concave
+    crease where a part meets a taller one (the wide stencil turns the kink into a step of
+    ~4 mm at 0.6 m; the per-pixel noise of this difference is 1.2 sigma ~ 1 mm). A planar ramp,
+    even a steep one seen edge-on, has no valley, so unlike a tighter jump threshold this
+    does not eat side faces. The valley pixel and its two neighbours are marked, which leaves
+    a band of >= 3 pixels between the parts' remaining points.
     Leaving these pixels and their 4-neighbours out of region growing erodes every part by
     two pixels, which widens each gap between parts by at least two pixels (a 3 mm gap at
     0.7 m becomes >= 6 mm), so that the voxel neighbour graph has no edge across it.
@@ -118,6 +128,8 @@ def boundary_pixels(
     if d.ndim != 2 or k.shape != d.shape:
         raise ValueError(f"depth and keep must be (h, w) images of one shape: {d.shape}, {k.shape}")
     factor = positive("jump_factor", jump_factor)
+    valley = positive("valley_depth", valley_depth)
+    st = positive_int("valley_stencil", valley_stencil)
     h, w = d.shape
     rx = (np.arange(w) - cx) / fx
     ry = (np.arange(h) - cy) / fy
@@ -137,4 +149,15 @@ def boundary_pixels(
     interior[:, :-1] &= ok_x
     interior[1:, :] &= ok_y
     interior[:-1, :] &= ok_y
+    # Second differences along rows and columns (all three pixels kept).
+    if w > 2 * st:
+        mid, lo, hi = slice(st, w - st), slice(None, w - 2 * st), slice(2 * st, None)
+        vx = k[:, mid] & k[:, lo] & k[:, hi] & (d[:, mid] - 0.5 * (d[:, lo] + d[:, hi]) > valley)
+        for shift in (-1, 0, 1):
+            interior[:, st + shift : w - st + shift] &= ~vx
+    if h > 2 * st:
+        mid, lo, hi = slice(st, h - st), slice(None, h - 2 * st), slice(2 * st, None)
+        vy = k[mid, :] & k[lo, :] & k[hi, :] & (d[mid, :] - 0.5 * (d[lo, :] + d[hi, :]) > valley)
+        for shift in (-1, 0, 1):
+            interior[st + shift : h - st + shift, :] &= ~vy
     return k & ~interior

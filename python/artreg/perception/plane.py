@@ -117,8 +117,10 @@ def fit_plane(
             break
         q = pts[inl]
         c = q.mean(axis=0)
-        _, _, vt = np.linalg.svd(q - c, full_matrices=False)
-        normal = vt[2]
+        # Smallest eigenvector of the 3x3 scatter: the least-squares normal, at a fraction of
+        # the cost of an SVD of the (N, 3) inlier matrix.
+        _, vecs = np.linalg.eigh((q - c).T @ (q - c))
+        normal = vecs[:, 0]
         d = -float(normal @ c)
     inliers = np.abs(pts @ normal + d) < thr
 

@@ -12,7 +12,8 @@ Geometry test of an edge (i, j), with unit offset x = (p_j - p_i) / |p_j - p_i|:
   (|n . x| small), which cuts steps between parallel faces; or
 - convex: (n_i - n_j) . (p_i - p_j) > 0 by a margin (the LCCP criterion, Stein et al. 2014):
   the faces of one box meet at convex edges, while two touching parts meet in a concave
-  crease, which is what keeps touching parts of one colour apart.
+  crease, which is what keeps touching parts of one colour apart; so a smooth edge that
+  turns concave by more than a tolerance is cut too.
 """
 
 from __future__ import annotations
@@ -22,13 +23,18 @@ from numpy.typing import NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from artreg.perception.colour import feature_distance
+from artreg.perception.colour import colour_features, feature_distance
+from artreg.perception.downsample import group_means
 
 
 def knn_edges(
     neighbours: NDArray[np.intp], distances: NDArray[np.float64], max_distance: float
 ) -> NDArray[np.intp]:
-    """Undirected edges (i < j, unique) of a k-nearest-neighbour graph, capped in length.
+    """Undirected edges (i < j) of a k-nearest-neighbour graph, capped in length.
+
+    Each pair is kept from the list of its lower-indexed point only, which makes the edges
+    unique without a sort; a pair where only the higher-indexed point lists the other is
+    dropped (rare on a surface sampled evenly, and harmless to connectivity).
 
     Parameters
     ----------
@@ -44,11 +50,8 @@ def knn_edges(
     n, k = neighbours.shape
     src = np.repeat(np.arange(n), k)
     dst = neighbours.ravel()
-    ok = (distances.ravel() <= max_distance) & (dst != src) & (dst < n)
-    a, b = src[ok], dst[ok]
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    key = np.unique(lo.astype(np.int64) * n + hi)
-    return np.stack([key // n, key % n], axis=1).astype(np.intp)
+    ok = (distances.ravel() <= max_distance) & (dst > src) & (dst < n)
+    return np.stack([src[ok], dst[ok]], axis=1).astype(np.intp)
 
 
 def geometry_test(
@@ -59,7 +62,8 @@ def geometry_test(
     max_normal_angle: float,
     max_tangent_offset: float,
     convex_margin: float,
-) -> NDArray[np.bool_]:
+    concave_tolerance: float,
+) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
     """Edges passing the smoothness-or-convexity test (see the module docstring).
 
     Parameters
@@ -72,6 +76,16 @@ def geometry_test(
         Largest |n . x| (sine of the edge's elevation off the tangent plane) for a smooth edge.
     convex_margin : float
         Least (n_i - n_j) . x_ij for a convex edge, with x_ij the unit offset i - j.
+    concave_tolerance : float
+        Edges with (n_i - n_j) . x_ij below minus this are cut even when smooth: where a
+        part meets a taller one, estimated normals turn gradually across the crease, each
+        step small enough to look smooth, but every step turns the concave way.
+
+    Returns
+    -------
+    passed : ndarray of bool, shape (E,)
+    convexity : ndarray, shape (E,)
+        (n_i - n_j) . x_ij per edge (> 0 convex, < 0 concave).
     """
     i, j = edges[:, 0], edges[:, 1]
     ni, nj = normals[i], normals[j]
@@ -83,8 +97,8 @@ def geometry_test(
     smooth = (cos >= np.cos(max_normal_angle)) & (
         np.abs(np.einsum("ij,ij->i", navg, x)) <= max_tangent_offset
     )
-    convex = np.einsum("ij,ij->i", ni - nj, x) > convex_margin
-    return smooth | convex
+    c = np.einsum("ij,ij->i", ni - nj, x)
+    return (smooth & (c >= -concave_tolerance)) | (c > convex_margin), c
 
 
 def colour_test(
@@ -123,30 +137,38 @@ def compact(labels: NDArray[np.intp]) -> NDArray[np.intp]:
     return out
 
 
-def _region_pairs(labels, edges, mask):
-    """Distinct region pairs (a < b) joined by the masked edges, with their edge counts."""
+def _region_pairs(labels, edges, mask, weights=None):
+    """Distinct region pairs (a < b) joined by the masked edges, with their (weighted) counts."""
     la, lb = labels[edges[mask, 0]], labels[edges[mask, 1]]
     ok = (la != lb) & (la >= 0) & (lb >= 0)
     lo, hi = np.minimum(la[ok], lb[ok]), np.maximum(la[ok], lb[ok])
     n = int(labels.max()) + 1
-    key, counts = np.unique(lo.astype(np.int64) * n + hi, return_counts=True)
-    return key // n, key % n, counts
+    key, inverse = np.unique(lo.astype(np.int64) * n + hi, return_inverse=True)
+    w = None if weights is None else weights[mask][ok]
+    return key // n, key % n, np.bincount(inverse, weights=w, minlength=key.size)
 
 
 def merge_similar_colour(
     labels: NDArray[np.intp],
     edges: NDArray[np.intp],
     candidates: NDArray[np.bool_],
-    features: NDArray[np.float64],
+    colors: NDArray[np.float64],
     *,
     threshold: float,
     brightness_weight: float,
+    min_fraction: float = 0.2,
+    min_edges: int = 5,
 ) -> NDArray[np.intp]:
     """Merge adjacent regions whose mean colours are within ``threshold``.
 
-    Per-edge colour tests are noisy in low light; a region's mean colour is not. Only regions
-    joined by ``candidates`` edges (those that passed geometry and free space but failed the
-    per-edge colour test) are merged, so a concave crease or a gap still separates parts.
+    Per-edge colour tests are noisy in low light; a region's mean colour (RGB averaged over
+    hundreds of pixels) is not, so it is compared without the dark floor the per-point
+    features need, which would otherwise pull a dark side face's hue towards grey. Only
+    regions joined by ``candidates`` edges (those that passed geometry and free space but
+    failed the per-edge colour test) are merged, and only when these make at least
+    ``min_fraction`` of all the edges between the two, and at least ``min_edges``: a
+    colour-noise split is crossed by edges that pass geometry, a crease or a gap between two
+    parts by a few stray ones.
 
     Returns
     -------
@@ -156,20 +178,17 @@ def merge_similar_colour(
     labels = compact(labels)
     if labels.max() < 1:
         return labels
-    a, b, _ = _region_pairs(labels, edges, candidates)
+    a, b, n_cand = _region_pairs(labels, edges, candidates)
     if a.size == 0:
         return labels
     r = int(labels.max()) + 1
+    a_all, b_all, n_all = _region_pairs(labels, edges, np.ones(len(edges), dtype=bool))
+    total = n_all[np.searchsorted(a_all * r + b_all, a * r + b)]
     valid = labels >= 0
-    counts = np.bincount(labels[valid], minlength=r).astype(np.float64)
-    mean = (
-        np.stack(
-            [np.bincount(labels[valid], weights=features[valid, c], minlength=r) for c in range(4)],
-            axis=1,
-        )
-        / counts[:, None]
+    mean = colour_features(group_means(colors[valid], labels[valid]), floor=1e-3)
+    close = (feature_distance(mean[a], mean[b], brightness_weight) <= threshold) & (
+        n_cand >= np.maximum(min_fraction * total, min_edges)
     )
-    close = feature_distance(mean[a], mean[b], brightness_weight) <= threshold
     graph = coo_matrix((np.ones(int(close.sum())), (a[close], b[close])), shape=(r, r))
     _, group = connected_components(graph, directed=False)
     out = labels.copy()
@@ -180,46 +199,69 @@ def merge_similar_colour(
 def absorb_small(
     labels: NDArray[np.intp],
     edges: NDArray[np.intp],
-    allowed: NDArray[np.bool_],
+    convexity: NDArray[np.float64],
     min_size: int,
     *,
     rounds: int = 3,
 ) -> NDArray[np.intp]:
-    """Give each region under ``min_size`` nodes to the big neighbour it shares most edges with.
+    """Give each region under ``min_size`` nodes to the neighbour it meets most convexly.
 
-    Small regions are mostly slivers where normals blend along an edge of one part (PCL's
-    region growing RGB does the same). A small region with no ``allowed`` edge to a big one
-    (an isolated speck) is dropped (-1).
+    Small regions are slivers where normals blend along an edge of a part and specks that
+    colour noise broke off (PCL's region growing RGB absorbs them too). The neighbour is
+    chosen by the edges joining the two, whatever the tests said, a convex edge counting 100
+    times a plain one, so a sliver goes to the part it folds over and not to the one it meets
+    in a concave crease. A small region with no big neighbour is dropped (-1).
     """
     labels = compact(labels)
+    weight = np.where(convexity > 0.0, 100.0, 1.0)
     for _ in range(rounds):
         if labels.max() < 0:
-            break
-        size = np.bincount(labels[labels >= 0])
-        small = size < min_size
+            return labels
+        valid = labels >= 0
+        small = np.bincount(labels[valid]) < min_size
         if not small.any():
             break
-        a, b, cnt = _region_pairs(labels, edges, allowed)
-        # Both directions: small region -> big neighbour, keep the best-connected one.
+        a, b, score = _region_pairs(labels, edges, np.ones(len(edges), dtype=bool), weight)
         src = np.concatenate([a, b])
         dst = np.concatenate([b, a])
-        cnt = np.concatenate([cnt, cnt])
+        score = np.concatenate([score, score])
         ok = small[src] & ~small[dst]
         if not ok.any():
             break
-        src, dst, cnt = src[ok], dst[ok], cnt[ok]
-        order = np.lexsort((dst, -cnt, src))
+        src, dst, score = src[ok], dst[ok], score[ok]
+        order = np.lexsort((dst, -score, src))
         first = np.ones(order.size, dtype=bool)
         first[1:] = src[order[1:]] != src[order[:-1]]
-        mapping = np.arange(size.size)
+        mapping = np.arange(small.size)
         mapping[src[order[first]]] = dst[order[first]]
-        valid = labels >= 0
         labels = labels.copy()
         labels[valid] = mapping[labels[valid]]
         labels = compact(labels)
     if labels.max() < 0:
         return labels
-    size = np.bincount(labels[labels >= 0])
+    valid = labels >= 0
+    small = np.bincount(labels[valid]) < min_size
     labels = labels.copy()
-    labels[(labels >= 0) & (size[np.maximum(labels, 0)] < min_size)] = -1
+    labels[valid & small[np.maximum(labels, 0)]] = -1
     return compact(labels)
+
+
+def propagate(
+    labels: NDArray[np.intp], edges: NDArray[np.intp], allowed: NDArray[np.bool_], steps: int
+) -> NDArray[np.intp]:
+    """Spread labels into unlabelled nodes along ``allowed`` edges, one hop per step.
+
+    Every step is one vectorised pass over the edges (a breadth-first front from all labelled
+    nodes at once); where two fronts meet, the first to arrive keeps the node.
+    """
+    out = labels.copy()
+    e = edges[allowed]
+    for _ in range(steps):
+        li, lj = out[e[:, 0]], out[e[:, 1]]
+        to_j = (li >= 0) & (lj < 0)
+        to_i = (lj >= 0) & (li < 0)
+        if not (to_i.any() or to_j.any()):
+            break
+        out[e[to_j, 1]] = li[to_j]
+        out[e[to_i, 0]] = lj[to_i]
+    return out

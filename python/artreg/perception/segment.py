@@ -19,7 +19,7 @@ from scipy.spatial import cKDTree
 from artreg.perception import regions
 from artreg.perception._checks import as_matching, as_points, as_vector3
 from artreg.perception.colour import colour_features
-from artreg.perception.downsample import group_means, voxel_groups
+from artreg.perception.downsample import group_means, voxel_index
 from artreg.perception.frames import part_frame
 from artreg.perception.gaps import boundary_pixels, crosses_gap
 from artreg.perception.normals import estimate_normals
@@ -47,6 +47,11 @@ class SegmentationConfig:
         Points nearer a robot link mesh are the robot's.
     jump_factor : float
         Depth discontinuity between neighbour pixels, in pixel footprints (z / f).
+    valley_depth : float
+        A pixel this much deeper than the mean of the pixels ``valley_stencil`` away (along a
+        row or column) is in a gap or a concave crease.
+    valley_stencil : int
+        Stencil half-width of the valley test, pixels.
     voxel_size : float
         Downsampling voxel edge (region growing runs on one point per voxel).
     neighbours : int
@@ -61,16 +66,26 @@ class SegmentationConfig:
         Smoothness test: largest sine of an edge's elevation off the tangent plane.
     convex_margin : float
         Convexity test margin (see :mod:`artreg.perception.regions`).
+    concave_tolerance : float
+        Smooth edges turning concave by more than this are cut (see ``regions``).
     colour_threshold : float
         Per-edge colour distance limit (:mod:`artreg.perception.colour`).
     merge_colour_threshold : float
         Mean-colour distance under which adjacent regions are merged.
     brightness_weight : float
         Weight of log-brightness against chromaticity in colour distances.
+    merge_brightness_weight : float
+        Weight of log-brightness in the region-mean colour distance (faces of one part differ
+        in shading by up to ~2x).
     gap_tolerance : float
         Free-space test: how far behind an edge the seen surface must be.
     min_region_points : int
         Regions with fewer voxels are absorbed by a neighbour (or dropped).
+    min_facing : float
+        Voxels whose |cos(normal, line of sight)| is lower (faces seen edge-on) do not grow
+        regions; labels spread into them from the regions afterwards.
+    propagation_steps : int
+        How many voxel hops labels spread into the faces seen edge-on.
     fill_distance : float
         Unlabelled points (boundaries, dropped slivers) within this distance of a labelled
         voxel take its label.
@@ -88,18 +103,24 @@ class SegmentationConfig:
     max_height: float = 0.6
     robot_margin: float = 0.008
     jump_factor: float = 5.0
+    valley_depth: float = 0.003
+    valley_stencil: int = 4
     voxel_size: float = 0.003
-    neighbours: int = 10
+    neighbours: int = 8
     max_edge_length: float = 1.5
     outlier_std_ratio: float = 3.0
     max_normal_angle: float = np.deg2rad(20.0)
     max_tangent_offset: float = 0.35
     convex_margin: float = 0.05
+    concave_tolerance: float = 0.15
     colour_threshold: float = 0.12
     merge_colour_threshold: float = 0.08
     brightness_weight: float = 0.2
+    merge_brightness_weight: float = 0.05
     gap_tolerance: float = 0.0015
     min_region_points: int = 50
+    min_facing: float = 0.6
+    propagation_steps: int = 20
     fill_distance: float = 0.01
     min_part_points: int = 30
     seed: int = 0
@@ -200,19 +221,27 @@ def label_regions(
     t0 = time.perf_counter()
     edges = regions.knn_edges(nbr, dist, config.max_edge_length * config.voxel_size)
     edges = edges[keep[edges[:, 0]] & keep[edges[:, 1]]]
-    geometric = regions.geometry_test(
+    geometric, convexity = regions.geometry_test(
         pts,
         normals,
         edges,
         max_normal_angle=config.max_normal_angle,
         max_tangent_offset=config.max_tangent_offset,
         convex_margin=config.convex_margin,
+        concave_tolerance=config.concave_tolerance,
     )
+    feats = colour_features(cols)
+    coloured = regions.colour_test(
+        feats, edges, threshold=config.colour_threshold, brightness_weight=config.brightness_weight
+    )
+    free = np.ones(len(edges), dtype=bool)
     if depth_view is not None:
+        # Only edges that every other test lets through can still join two parts.
         depth, fx, fy, cx, cy, cam_T_world = depth_view
-        free = ~crosses_gap(
-            pts[edges[:, 0]],
-            pts[edges[:, 1]],
+        test = np.flatnonzero(geometric)
+        free[test] = ~crosses_gap(
+            pts[edges[test, 0]],
+            pts[edges[test, 1]],
             depth,
             fx,
             fy,
@@ -221,25 +250,30 @@ def label_regions(
             cam_T_world,
             tolerance=config.gap_tolerance,
         )
-    else:
-        free = np.ones(len(edges), dtype=bool)
-    feats = colour_features(cols)
-    coloured = regions.colour_test(
-        feats, edges, threshold=config.colour_threshold, brightness_weight=config.brightness_weight
-    )
-    labels = regions.components(n, edges, geometric & free & coloured)
-    labels[~keep] = -1
+    # Faces seen edge-on (|cos(normal, line of sight)| < min_facing) do not grow regions:
+    # sparse and noisy, they are also where two parts' flush side walls meet, which would join
+    # parts that their top faces show apart. They take their labels afterwards, spreading
+    # from the faces that do grow. Every part resting on the table shows the camera a face.
+    sight = view - pts
+    facing = np.abs(np.einsum("ij,ij->i", normals, sight)) / np.linalg.norm(sight, axis=1)
+    grows = keep & (facing >= config.min_facing)
+    joined = geometric & free & coloured & grows[edges[:, 0]] & grows[edges[:, 1]]
+    labels = regions.components(n, edges, joined)
+    labels[~grows] = -1
+    # Low-light colour noise shatters a part into specks; absorbing them first leaves the
+    # colour merge regions whose mean colours are worth comparing.
+    labels = regions.absorb_small(labels, edges, convexity, config.min_region_points)
     labels = regions.merge_similar_colour(
         labels,
         edges,
         geometric & free & ~coloured,
-        feats,
+        cols,
         threshold=config.merge_colour_threshold,
-        brightness_weight=config.brightness_weight,
+        brightness_weight=config.merge_brightness_weight,
     )
-    labels = regions.absorb_small(
-        labels, edges, np.ones(len(edges), dtype=bool), config.min_region_points
-    )
+    labels = regions.absorb_small(labels, edges, convexity, config.min_region_points)
+    labels = regions.propagate(labels, edges, geometric & free, config.propagation_steps)
+    labels[~keep] = -1
     sizes = np.bincount(labels[labels >= 0]) if labels.max() >= 0 else np.zeros(0, np.intp)
     labels[(labels >= 0) & (sizes[np.maximum(labels, 0)] < config.min_part_points)] = -1
     t["regions"] = time.perf_counter() - t0
@@ -352,14 +386,28 @@ def segment_frame(
         return Segmentation([], labels_img, plane, table, timings)
 
     t0 = time.perf_counter()
+    # Image work from here on is cropped to the kept pixels' bounding box (+1 pixel), a
+    # fraction of the frame; the principal point moves with the crop.
+    r0, c0 = max(int(pix[:, 0].min()) - 1, 0), max(int(pix[:, 1].min()) - 1, 0)
+    r1, c1 = int(pix[:, 0].max()) + 2, int(pix[:, 1].max()) + 2
+    crop_depth = depth[r0:r1, c0:c1]
+    ccx, ccy = intr.cx - c0, intr.cy - r0
     rim = boundary_pixels(
-        depth, keep_img, intr.fx, intr.fy, intr.cx, intr.cy, jump_factor=config.jump_factor
-    )[pix[:, 0], pix[:, 1]]
+        crop_depth,
+        keep_img[r0:r1, c0:c1],
+        intr.fx,
+        intr.fy,
+        ccx,
+        ccy,
+        jump_factor=config.jump_factor,
+        valley_depth=config.valley_depth,
+        valley_stencil=config.valley_stencil,
+    )[pix[:, 0] - r0, pix[:, 1] - c0]
     inner = np.flatnonzero(~rim)
     timings["boundaries"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    _, group = voxel_groups(pts[inner], config.voxel_size)
+    group = voxel_index(pts[inner], config.voxel_size)
     # Voxel means: averaging a voxel's pixels divides the depth noise and the low-light colour
     # noise by the square root of their number before any normal or colour is compared.
     vox_pts = group_means(pts[inner], group)
@@ -368,15 +416,9 @@ def segment_frame(
 
     # The free-space test reads a 3x3 box-filtered depth: it divides the per-pixel noise by
     # three while a 2-pixel-wide gap keeps two thirds of its depth step.
-    smooth_depth = uniform_filter(depth, size=3, mode="nearest")
-    depth_view = (
-        smooth_depth,
-        intr.fx,
-        intr.fy,
-        intr.cx,
-        intr.cy,
-        np.linalg.inv(world_T_camera),
-    )
+    smooth_depth = uniform_filter(crop_depth, size=3, mode="nearest")
+    cam_T_world = np.linalg.inv(world_T_camera)
+    depth_view = (smooth_depth, intr.fx, intr.fy, ccx, ccy, cam_T_world)
     vox_labels = label_regions(
         vox_pts, vox_cols, trans, config, depth_view=depth_view, timings=timings
     )
