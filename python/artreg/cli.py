@@ -19,6 +19,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("artreg.demo", "run the main job in simulation and write results into --out"),
     "bench": ("artreg.bench.cli", "benchmarks: PartNet-Mobility ADI and tracking tables"),
     "sim": ("artreg.sim.cli", "look at the simulated world: artreg sim snapshot --scene NAME"),
+    "explore": ("artreg.interaction.cli", "push and hold-pull pairs to tell how they are joined"),
 }
 
 

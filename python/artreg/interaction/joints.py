@@ -191,7 +191,9 @@ def _jackknife(samples: Array, across: Array | None = None) -> Array:
 
 
 def estimate_joint(
-    part1_T_part2: ArrayLike, thresholds: JointThresholds | None = None
+    part1_T_part2: ArrayLike,
+    thresholds: JointThresholds | None = None,
+    kind: str | None = None,
 ) -> JointEstimate:
     """Classify and estimate the joint from part 2's poses in part 1's frame.
 
@@ -202,6 +204,8 @@ def estimate_joint(
         first is the reference configuration.
     thresholds : JointThresholds, optional
         Motion thresholds for the classification.
+    kind : {"rigid", "revolute", "prismatic"}, optional
+        Fit this joint type instead of classifying (e.g. the type an exploration decided).
 
     Returns
     -------
@@ -210,7 +214,8 @@ def estimate_joint(
     Raises
     ------
     ValueError
-        If `part1_T_part2` is not a (K, 4, 4) stack of rigid transforms with K >= 2.
+        If `part1_T_part2` is not a (K, 4, 4) stack of rigid transforms with K >= 2, or
+        `kind` is not a joint type.
     TypeError
         If `thresholds` is not a JointThresholds.
     """
@@ -221,6 +226,8 @@ def estimate_joint(
         thresholds = JointThresholds()
     if not isinstance(thresholds, JointThresholds):
         raise TypeError(f"thresholds must be a JointThresholds, got {type(thresholds).__name__}")
+    if kind is not None and kind not in JOINT_TYPES:
+        raise ValueError(f"kind must be one of {JOINT_TYPES} or None, got {kind!r}")
     R, t = rel[:, :3, :3], rel[:, :3, 3]
     # Motion of part 2 seen from part 1 since the first frame: only for the thresholds and
     # the observed range (the fits use every frame alike).
@@ -231,7 +238,15 @@ def estimate_joint(
     k = len(rel)
     # Too few frames to leave any out: the uncertainty is unknown, not zero.
     nan33 = np.full((3, 3), np.nan)
-    if max_rot >= thresholds.min_rotation:
+    if kind is None:
+        kind = (
+            "revolute"
+            if max_rot >= thresholds.min_rotation
+            else "prismatic"
+            if max_trans >= thresholds.min_translation
+            else "rigid"
+        )
+    if kind == "revolute":
         axis, pivot = _hinge_fit(R, t)
         if rotvec.sum(axis=0) @ axis < 0:  # sign: the observed motion mostly positive
             axis = -axis
@@ -256,7 +271,7 @@ def estimate_joint(
             max_trans,
             k,
         )
-    if max_trans >= thresholds.min_translation:
+    if kind == "prismatic":
         axis, centre = _slide_fit(t)
         values = (t - t[0]) @ axis
         if values.sum() < 0:

@@ -1,0 +1,351 @@
+"""Exploration trials in the simulated world: random pairs, explored, scored against the truth.
+
+The trial runner behind ``artreg explore`` (it builds simulated worlds, so it may import
+``artreg.sim``; see tests/test_import_layers.py). Each trial draws a random pair of parts (the
+paper's shapes, random sizes, two colours), a random placement and yaw, and the requested
+joint; it segments the first frame, then runs :func:`~artreg.interaction.session.explore_pair`
+with the simulated arms and pads, and scores the result against the simulator's joint:
+type, axis direction error and pivot error (distance between the estimated and true axis
+lines, revolute joints).
+
+Two observers give the parts' poses: ``"tracker"`` (segmentation and the ArtReg tracker on
+the wrist camera's frames, the real pipeline) and ``"groundtruth"`` (the simulator's link
+poses with tracker-like noise added: a stand-in that isolates the policy and the joint fit
+from tracking errors).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from artreg import se3
+from artreg.interaction.actions import PartBox
+from artreg.interaction.joints import axis_angle_error, line_distance
+from artreg.interaction.session import ExplorationResult, explore_pair
+
+__all__ = ["TRUE_TYPES", "GroundTruthObserver", "TrackerObserver", "run_trial", "run_trials"]
+
+Array = NDArray[np.float64]
+#: The sim's joint names and the joint type each one is.
+TRUE_TYPES = {
+    "rigid": "rigid",
+    "revolute": "revolute",
+    "revolute-top": "revolute",
+    "prismatic": "prismatic",
+}
+_SHAPES = ("cube", "cuboid", "oval", "butter", "sine", "triangle")
+_COLOURS = ("red", "green", "blue", "yellow", "orange", "purple")
+#: Stand-in tracking noise (one sigma per coordinate): 1 mm, 0.5 degree.
+GT_NOISE = np.r_[np.full(3, 1e-3), np.full(3, np.radians(0.5))]
+
+
+def _random_part(rng: np.random.Generator, colour: str) -> Any:
+    from artreg.sim import ObjectSpec
+
+    shape = str(rng.choice(_SHAPES))
+    if shape == "cube":
+        s = float(rng.uniform(0.05, 0.07))
+        return ObjectSpec("cube", (s, s, s), colour)
+    size = (
+        float(rng.uniform(0.10, 0.16)),
+        float(rng.uniform(0.05, 0.08)),
+        float(rng.uniform(0.04, 0.055)),
+    )
+    return ObjectSpec(shape, size, colour)  # type: ignore[arg-type]
+
+
+def random_pair(rng: np.random.Generator, joint: str) -> tuple[Any, Array]:
+    """A random pair spec with `joint` and a random base pose on the table."""
+    from artreg.sim import PairSpec
+
+    c1, c2 = rng.choice(len(_COLOURS), size=2, replace=False)
+    first = _random_part(rng, _COLOURS[c1])
+    second = _random_part(rng, _COLOURS[c2])
+    gap = 0.0 if joint == "revolute-top" else float(rng.uniform(0.0, 0.006))
+    spec = PairSpec(first, second, joint=joint, gap=gap)  # type: ignore[arg-type]
+    yaw = float(rng.uniform(-np.pi, np.pi))
+    centre, _ = spec.placement()
+    # Put the pair's middle near the table centre, whatever its yaw.
+    mid = np.array([centre[0] / 2, 0.0])
+    c, s = np.cos(yaw), np.sin(yaw)
+    Rz = np.array([[c, -s], [s, c]])
+    xy = rng.uniform(-0.05, 0.05, 2) - Rz @ mid
+    T = np.eye(4)
+    T[:2, :2] = Rz
+    T[:2, 3] = xy
+    T[2, 3] = first.dims[2] / 2
+    return spec, T
+
+
+def _segment_two(world: Any) -> tuple[list[Any], Any]:
+    from artreg.perception import segment
+
+    frame = world.camera.capture()
+    parts = segment(frame, [a.state() for a in world.arms.values()])
+    if len(parts) < 2:
+        raise RuntimeError(f"segmentation found {len(parts)} part(s), not 2")
+    return parts[:2], frame
+
+
+class GroundTruthObserver:
+    """Stand-in observer: the simulator's link poses with tracker-like noise.
+
+    The parts and their boxes still come from segmenting the first frame; each part's frame
+    is then carried by its link's true motion, plus Gaussian noise (`noise`, per coordinate,
+    right-perturbation) per frame.
+    """
+
+    def __init__(self, world: Any, obj: Any, rng: np.random.Generator, noise: Array = GT_NOISE):
+        self.world, self.obj, self.rng, self.noise = world, obj, rng, noise
+        self.links: list[int] = []
+        self.link_T_part: list[Array] = []
+
+    def start(self) -> list[PartBox]:
+        parts, frame = _segment_two(self.world)
+        poses = self.obj.link_poses()
+        self.links = [_majority_link(frame, p) for p in parts]
+        self.link_T_part = [
+            se3.inverse(poses[k]) @ p.world_T_part for k, p in zip(self.links, parts, strict=True)
+        ]
+        return [PartBox.from_part(p) for p in parts]
+
+    def track(self, motions: Sequence[Array] = ()) -> list[Array]:
+        poses = self.obj.link_poses()
+        out = []
+        for k, T in zip(self.links, self.link_T_part, strict=True):
+            P = poses[k] @ T
+            U, _, Vt = np.linalg.svd(P[:3, :3])  # pybullet's rotations are orthonormal to 1e-6
+            P[:3, :3] = U @ Vt
+            out.append(se3.plus(P, self.rng.normal(size=6) * self.noise))
+        return out
+
+
+def _majority_link(frame: Any, part: Any) -> int:
+    ids = frame.link_ids[part.pixels[:, 0], part.pixels[:, 1]]
+    return int(np.bincount(ids + 1).argmax()) - 1
+
+
+class TrackerObserver:
+    """The real pipeline: segment each wrist-camera frame, track every part with ArtReg.
+
+    Each frame's segments (robot bodies removed) go to a MultiTracker, with the tactile
+    contact points. Before the update, every part tries each candidate motion besides
+    standing still (a pull or a push step can outrun the gate); the candidate whose update
+    claims the most inlier points wins.
+    """
+
+    def __init__(self, world: Any, obj: Any, sensors: Sequence[Any] = ()) -> None:
+        self.world, self.obj, self.sensors = world, obj, list(sensors)
+        self.trackers: list[Any] = []
+        self.links: list[int] = []
+
+    def start(self) -> list[PartBox]:
+        from artreg import Tracker
+
+        parts, frame = _segment_two(self.world)
+        self.links = [_majority_link(frame, p) for p in parts]
+        self.trackers = [Tracker.from_segment(p.points, support_height=0.0) for p in parts]
+        return [PartBox.from_part(p) for p in parts]
+
+    def _scene(self) -> tuple[list[Array], Array | None]:
+        from artreg.perception import segment
+
+        frame = self.world.camera.capture()
+        parts = segment(frame, [a.state() for a in self.world.arms.values()])
+        touch = [s.read().contact_points() for s in self.sensors]
+        pts = np.concatenate(touch) if touch else np.zeros((0, 3))
+        return [p.points[::2] for p in parts], (pts if len(pts) else None)
+
+    def track(self, motions: Sequence[Array] = ()) -> list[Array]:
+        from artreg import MultiTracker
+
+        segs, touch = self._scene()
+        if not segs:
+            for t in self.trackers:
+                t.predict()
+            return [t.world_T_part for t in self.trackers]
+        states = [(t.world_T_part, t.covariance) for t in self.trackers]
+        candidates = [np.eye(4), *motions]
+        best = []
+        for i, t in enumerate(self.trackers):
+            scores = []
+            for M in candidates:
+                t.reset(M @ states[i][0], t.config.initial_covariance())
+                est = t.update(np.concatenate(segs))
+                scores.append(est.inliers)
+            best.append(candidates[int(np.argmax(scores))])
+        for (P, C), t, M in zip(states, self.trackers, best, strict=True):
+            t.reset(M @ P, C if M is candidates[0] else t.config.initial_covariance())
+        ests = MultiTracker(self.trackers).update(segs, touch).estimates
+        return [e.world_T_part for e in ests]
+
+
+@dataclass(frozen=True)
+class TrialOutcome:
+    """One scored trial (the row written to results.json, see :meth:`row`)."""
+
+    row: dict[str, Any]
+    result: ExplorationResult | None
+
+
+def _score(joint: str, obj: Any, res: ExplorationResult) -> dict[str, Any]:
+    true_type = TRUE_TYPES[joint]
+    out: dict[str, Any] = {"axis_error_deg": None, "pivot_error_m": None}
+    info = obj.joint_info()[0]
+    if res.joint_type == true_type and true_type != "rigid":
+        point, axis = res.estimate.in_world(res.poses[-1, 0])
+        out["axis_error_deg"] = float(np.degrees(axis_angle_error(axis, info.axis)))
+        if true_type == "revolute":
+            out["pivot_error_m"] = float(line_distance(point, axis, info.origin, info.axis))
+    return out
+
+
+def run_trial(
+    joint: str,
+    seed: int,
+    observer: str = "tracker",
+    report: Callable[[str], None] | None = None,
+    consistent: int = 3,
+    max_actions: int = 8,
+) -> TrialOutcome:
+    """Build a random pair with `joint`, explore it, score it against the simulator.
+
+    Parameters
+    ----------
+    joint : {"rigid", "revolute", "revolute-top", "prismatic"}
+    seed : int
+        Seeds the object, its placement and the world.
+    observer : {"tracker", "groundtruth"}
+    report : callable(str), optional
+        Receives the belief after every action.
+    consistent, max_actions : int
+        Passed to :func:`explore_pair`.
+    """
+    from artreg.sim import World
+
+    if joint not in TRUE_TYPES:
+        raise ValueError(f"joint must be one of {tuple(TRUE_TYPES)}, got {joint!r}")
+    if observer not in ("tracker", "groundtruth"):
+        raise ValueError(f"observer must be 'tracker' or 'groundtruth', got {observer!r}")
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 7]))
+    spec, pose = random_pair(rng, joint)
+    row: dict[str, Any] = {
+        "seed": int(seed),
+        "true_joint": TRUE_TYPES[joint],
+        "sim_joint": joint,
+        "observer": observer,
+        "shapes": [spec.first.shape, spec.second.shape],
+    }
+    with World(seed=int(seed)) as world:
+        obj = world.add_object(spec, pose)
+        world.settle()
+        if observer == "tracker":
+            obs: Any = TrackerObserver(world, obj, world.tactile)
+        else:
+            obs = GroundTruthObserver(world, obj, rng)
+        try:
+            res = explore_pair(
+                obs,
+                world.arms["tactile"],
+                world.tactile,
+                world.arms["camera"],
+                consistent=consistent,
+                max_actions=max_actions,
+                report=report,
+            )
+        except RuntimeError as exc:  # segmentation did not find the two parts
+            row.update(inferred_joint=None, final=False, actions=0, error=str(exc))
+            row.update(axis_error_deg=None, pivot_error_m=None)
+            return TrialOutcome(row, None)
+        row.update(
+            inferred_joint=res.joint_type,
+            final=res.final,
+            actions=res.actions,
+            action_kinds=[s.decision.kind for s in res.steps],
+            verdicts=[s.verdict for s in res.steps],
+            range=list(res.estimate.range),
+        )
+        row.update(_score(joint, obj, res))
+    return TrialOutcome(row, res)
+
+
+def plot_trial(outcome: TrialOutcome, path: Path) -> None:
+    """PNG of the tracked parts: box outlines at the start and end, the origins' paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    res = outcome.result
+    fig, ax = plt.subplots(figsize=(5, 5))
+    if res is not None:
+        for i, colour in enumerate(("tab:red", "tab:blue")):
+            track = res.poses[:, i, :3, 3]
+            ax.plot(track[:, 0], track[:, 1], ".-", color=colour, ms=3, label=f"part {i}")
+            box = res.boxes[i]
+            for T, style in ((res.poses[0, i], "-"), (res.poses[-1, i], "--")):
+                moved = box.moved(T @ se3.inverse(res.poses[0, i]))
+                c = moved.corners()[[0, 2, 6, 4, 0]]  # the bottom face, in order
+                ax.plot(c[:, 0], c[:, 1], style, color=colour, lw=1)
+        if res.joint_type == "revolute":
+            p, _ = res.estimate.in_world(res.poses[-1, 0])
+            ax.plot(p[0], p[1], "k*", ms=10, label="estimated pivot")
+    row = outcome.row
+    ax.set_title(
+        f"seed {row['seed']}: true {row['true_joint']}, inferred {row.get('inferred_joint')}"
+    )
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.legend(fontsize=7)
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def run_trials(
+    joint: str,
+    trials: int,
+    seed: int,
+    out: Path,
+    observer: str = "tracker",
+    echo: Callable[[str], None] = print,
+) -> dict[str, Any]:
+    """Run `trials` seeded trials, write ``results.json`` and one PNG per trial into `out`."""
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for i in range(trials):
+        s = seed + i
+        echo(f"trial {i} (seed {s}, {joint})")
+        outcome = run_trial(joint, s, observer, report=lambda line: echo("  " + line))
+        rows.append(outcome.row)
+        plot_trial(outcome, out / f"trial_{i:03d}.png")
+        echo(f"  -> inferred {outcome.row['inferred_joint']} in {outcome.row['actions']} actions")
+    summary = summarise(rows)
+    (out / "results.json").write_text(json.dumps({"summary": summary, "trials": rows}, indent=1))
+    return summary
+
+
+def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Accuracy, mean actions and the joint errors over trial rows."""
+    right = [r["inferred_joint"] == r["true_joint"] for r in rows]
+    axis = [r["axis_error_deg"] for r in rows if r.get("axis_error_deg") is not None]
+    pivot = [r["pivot_error_m"] for r in rows if r.get("pivot_error_m") is not None]
+
+    def stats(v: list[float]) -> dict[str, float] | None:
+        return {"mean": float(np.mean(v)), "max": float(np.max(v))} if v else None
+
+    return {
+        "trials": len(rows),
+        "accuracy": float(np.mean(right)) if rows else 0.0,
+        "mean_actions": float(np.mean([r["actions"] for r in rows])) if rows else 0.0,
+        "final": int(sum(bool(r.get("final")) for r in rows)),
+        "axis_error_deg": stats(axis),
+        "pivot_error_m": stats(pivot),
+    }

@@ -1,0 +1,228 @@
+"""One exploration of a two-part object: observe, decide, act, observe, update the belief.
+
+Robot-agnostic: the arms and pads come in as ``artreg.robots`` Protocols and the parts'
+poses from a :class:`PartObserver` (segmentation plus the tracker on a real robot or in the
+simulator). The camera rides on the holding arm (paper Sec. 4.1), so the observer is asked
+for frames while a push runs (that arm stands still) but not during a hold-pull: the
+iteration then has one frame before and one after, taken once both arms are home.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from artreg import se3
+from artreg.interaction.actions import ActionConfig, PartBox, plan_hold_pull, plan_push
+from artreg.interaction.belief import KinematicBelief
+from artreg.interaction.execution import ActionResult, execute_hold_pull, execute_push
+from artreg.interaction.joints import JointEstimate, estimate_joint, relative_poses
+from artreg.interaction.policy import Decision, GreedyPolicy
+from artreg.robots.protocols import Arm, TactileSensor
+
+__all__ = ["ExplorationResult", "PartObserver", "StepRecord", "explore_pair"]
+
+Array = NDArray[np.float64]
+
+
+class PartObserver(Protocol):
+    """Where the parts are: segmentation once, then one tracked frame per call."""
+
+    def start(self) -> list[PartBox]:
+        """Segment the scene; return the two parts' boxes and start tracking them."""
+        ...
+
+    def track(self, motions: Sequence[Array] = ()) -> list[Array]:
+        """Take a frame; return each part's ``world_T_part``.
+
+        `motions` are candidate world-frame motions of any part since the last frame (the
+        commanded push or pull): a tracker whose part jumped tries them besides standing
+        still, since a 5 cm pull outruns its gate.
+        """
+        ...
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One action of an exploration.
+
+    Attributes
+    ----------
+    decision : Decision
+    result : ActionResult
+    verdict : str
+    belief : str
+        After the action.
+    frames : int
+        Frames observed in the iteration (before, during and after).
+    """
+
+    decision: Decision
+    result: ActionResult
+    verdict: str
+    belief: str
+    frames: int
+
+
+@dataclass
+class ExplorationResult:
+    """What an exploration found.
+
+    Attributes
+    ----------
+    joint_type : {"rigid", "revolute", "prismatic"}
+    final : bool
+        The belief became final within the budget.
+    steps : list of StepRecord
+    estimate : JointEstimate
+        The joint fitted to every tracked frame, of type `joint_type`, in part 0's frame.
+    poses : (K, 2, 4, 4) float64
+        Every tracked ``world_T_part`` of both parts, in frame order.
+    boxes : list of PartBox
+        The parts' boxes at the start.
+    """
+
+    joint_type: str
+    final: bool
+    steps: list[StepRecord]
+    estimate: JointEstimate
+    poses: Array
+    boxes: list[PartBox] = field(default_factory=list)
+
+    @property
+    def actions(self) -> int:
+        """Number of actions run."""
+        return len(self.steps)
+
+
+def _moved(a: Array, b: Array, translation: float, rotation: float) -> bool:
+    xi = se3.minus(b, a)
+    return bool(np.linalg.norm(xi[:3]) >= translation or np.linalg.norm(xi[3:]) >= rotation)
+
+
+def explore_pair(
+    observer: PartObserver,
+    pusher: Arm,
+    pusher_sensors: Sequence[TactileSensor],
+    holder: Arm,
+    *,
+    consistent: int = 3,
+    max_actions: int = 8,
+    config: ActionConfig | None = None,
+    first: int | None = None,
+    heading: Array | None = None,
+    report: Callable[[str], None] | None = None,
+) -> ExplorationResult:
+    """Explore a two-part object until the kinematic belief is final (paper Sec. 3.4).
+
+    Parameters
+    ----------
+    observer : PartObserver
+    pusher : Arm
+        The tactile arm: pushes, and grasps and pulls.
+    pusher_sensors : sequence of TactileSensor
+        Its pads (index 0 pushes).
+    holder : Arm
+        The camera arm: holds during hold-pulls, and must come back to where it started
+        (the view) after each.
+    consistent : int
+        Consistent iterations that make the belief final.
+    max_actions : int
+        Action budget.
+    config : ActionConfig, optional
+    first : int, optional
+        The part pushed first; default the one whose top is higher (a part on top of the
+        other), else the smaller.
+    heading : (3,) float, optional
+        First push heading (world); default away from the pusher's tool, horizontally.
+    report : callable(str), optional
+        Called with a line after every action (the belief so far).
+
+    Returns
+    -------
+    ExplorationResult
+    """
+    config = ActionConfig() if config is None else config
+    boxes = observer.start()
+    if len(boxes) != 2:
+        raise ValueError(f"observer.start() must find 2 parts, found {len(boxes)}")
+    start_boxes = list(boxes)
+    poses = [np.array(observer.track())]
+    if first is None:
+        tops = [b.top for b in boxes]
+        if abs(tops[0] - tops[1]) > 0.01:
+            first = int(np.argmax(tops))
+        else:
+            first = int(np.argmin([b.extents[0] * b.extents[1] for b in boxes]))
+    ee = pusher.state().world_T_ee[:3, 3]
+    if heading is None:
+        mid = (boxes[0].center + boxes[1].center) / 2
+        heading = mid - ee
+    # Pull the part nearer the pulling arm; hold the other (nearer the holder).
+    pull = int(np.argmin([np.linalg.norm((b.center - ee)[:2]) for b in boxes]))
+    policy = GreedyPolicy(first=first, heading=heading, pull=pull, max_actions=max_actions)
+    belief = KinematicBelief(consistent)
+    steps: list[StepRecord] = []
+    thr = belief.thresholds
+    while True:
+        decision = policy.decide(belief)
+        if decision.kind == "stop":
+            if report is not None:
+                report(f"stop: {decision.reason}")
+            break
+        k = decision.part
+        frames = [poses[-1]]
+        if decision.kind == "push":
+            assert decision.heading is not None
+            box = boxes[k]
+            sign = 1.0 if box.axis(1) @ decision.heading >= 0 else -1.0
+            action = plan_push(box, sign, away_from=boxes[1 - k].center, config=config)
+            step = config.push_distance / config.segments
+
+            def on_progress(
+                _: float, d: Array = action.direction, s: float = step, out: list = frames
+            ) -> None:
+                shift = np.eye(4)
+                shift[:3, 3] = s * d
+                out.append(np.array(observer.track([shift])))
+
+            result = execute_push(pusher, pusher_sensors, action, config, on_progress)
+            shift = np.eye(4)
+            shift[:3, 3] = step * action.direction
+            frames.append(np.array(observer.track([shift])))
+        else:
+            action = plan_hold_pull(boxes[1 - k], boxes[k], config)
+            result = execute_hold_pull(holder, pusher, pusher_sensors, action, config)
+            shift = np.eye(4)
+            shift[:3, 3] = result.travelled * action.pull_direction
+            frames.append(np.array(observer.track([shift])))
+        stack = np.array(frames)
+        # A push is informative when the tracked parts moved, whichever surface of the hand
+        # touched (the verdict rests on the observed motion; the pads guard the action). A
+        # hold-pull is informative once the grasp held: nothing moving is then an answer.
+        moved = any(
+            _moved(stack[0, i], stack[-1, i], thr.min_translation / 3, thr.min_rotation / 3)
+            for i in range(2)
+        ) or (decision.kind == "hold-pull" and result.contact)
+        rel = relative_poses(stack[:, 0], stack[:, 1])
+        b = belief.update(decision.kind, k, rel, moved)
+        policy.record(decision)
+        poses.extend(frames[1:])
+        boxes = [boxes[i].moved(stack[-1, i] @ se3.inverse(stack[0, i])) for i in range(2)]
+        it = belief.history[-1]
+        steps.append(StepRecord(decision, result, it.verdict, b, len(frames)))
+        if report is not None:
+            report(
+                f"{len(steps)}: {decision.kind} part {k} ({decision.reason}) -> "
+                f"{it.verdict} (turn {np.degrees(it.rotation):.1f} deg, "
+                f"slide {100 * it.translation:.1f} cm, {result.stopped_by or 'ok'}); "
+                f"belief {b}{' (final)' if belief.final else ''}"
+            )
+    allp = np.array(poses)
+    kind = belief.joint_type()
+    est = estimate_joint(relative_poses(allp[:, 0], allp[:, 1]), thr, kind=kind)
+    return ExplorationResult(kind, belief.final, steps, est, allp, start_boxes)

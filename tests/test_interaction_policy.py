@@ -1,0 +1,347 @@
+"""Exploration logic with a fake robot: the Protocols implemented by a tiny kinematic world.
+
+The fake world moves two box parts as their joint dictates when the fake arm's pad pushes a
+face or its gripper pulls a part (no physics: the truth is the kinematics written here), so
+the whole loop -- action geometry, execution through the Protocols, belief and policy -- is
+tested against a known joint, without the simulator.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from artreg import se3
+from artreg.interaction.actions import PartBox
+from artreg.interaction.belief import KinematicBelief
+from artreg.interaction.policy import Decision, GreedyPolicy
+from artreg.interaction.session import explore_pair
+from artreg.robots import ArmState, MoveResult, TactileReading
+from artreg.robots.protocols import Arm, TactileSensor
+
+L, W, H = 0.12, 0.06, 0.04
+PAD_OFFSET = np.array([0.0, -0.07, 0.0])  # left pad centre in the tool frame, gripper open
+
+
+def _pose(x, y, yaw=0.0, z=H / 2):
+    T = np.eye(4)
+    c, s = np.cos(yaw), np.sin(yaw)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[:3, 3] = (x, y, z)
+    return T
+
+
+def _about(pivot, angle):
+    """Rotation by `angle` about the vertical line through `pivot`."""
+    R = _pose(0, 0, angle, 0)
+    D = R.copy()
+    D[:3, 3] = pivot - R[:3, :3] @ pivot
+    return D
+
+
+class FakeWorld:
+    """Two 12 x 6 x 4 cm parts end to end along world x, joined by `joint`.
+
+    revolute: a vertical hinge at the corner on the `hinge_side` (+1: +y) where they meet,
+    opening (relative angle >= 0) when either part is pushed towards that side.
+    """
+
+    def __init__(self, joint, yaw=0.0, hinge_side=1.0):
+        self.joint, self.hinge_side = joint, hinge_side
+        R = _pose(0, 0, yaw, 0)
+        self.poses = [R @ _pose(-L / 2, 0.0), R @ _pose(L / 2 + 0.002, 0.0)]
+        self.pivot = (R @ np.r_[0.001, hinge_side * W / 2, H / 2, 1.0])[:3]
+        self.slide = R[:3, 0]
+        self.angle = 0.0  # relative hinge angle, >= 0
+        self.held: int | None = None
+        self.grasped: int | None = None
+        self.pad_touch = False
+
+    def inside(self, k, p, margin=1e-3):
+        q = se3.inverse(self.poses[k]) @ np.r_[p, 1.0]
+        return bool(np.all(np.abs(q[:3]) <= np.array([L, W, 2 * H]) / 2 + margin))
+
+    def part_under(self, p):
+        for k in (0, 1):
+            q = se3.inverse(self.poses[k]) @ np.r_[p, 1.0]
+            if np.all(np.abs(q[:2]) <= np.array([L, W]) / 2):
+                return k
+        return None
+
+    def move_both(self, D):
+        self.poses = [D @ T for T in self.poses]
+        self.pivot = (D @ np.r_[self.pivot, 1.0])[:3]
+        self.slide = D[:3, :3] @ self.slide
+
+    def pad_moved(self, old, new):
+        """The pad went from `old` to `new`: push whatever part it is in."""
+        hit = [k for k in (0, 1) if self.inside(k, new)]
+        self.pad_touch = bool(hit)
+        if not hit:
+            return
+        k, delta = hit[0], new - old
+        shift = np.eye(4)
+        shift[:3, 3] = delta
+        if self.joint != "revolute":
+            self.move_both(shift)
+            return
+        r = new - self.pivot
+        r[2] = 0.0
+        dth = float(np.cross(r, delta)[2] / (r @ r))
+        # Relative angle = angle(part 1) - angle(part 0): turning part 1 by +dth opens it.
+        opening = dth if k == 1 else -dth
+        opening *= self.hinge_side
+        if self.angle + opening < 0:  # at the stop: the pair moves as one
+            self.move_both(shift)
+            return
+        self.angle += opening
+        self.poses[k] = _about(self.pivot, dth) @ self.poses[k]
+
+    def hand_moved(self, old, new):
+        """The closed gripper carried part `grasped` from `old` to `new`."""
+        shift = np.eye(4)
+        shift[:3, 3] = new - old
+        if self.joint == "prismatic" and self.held is not None and self.held != self.grasped:
+            shift[:3, 3] = (shift[:3, 3] @ self.slide) * self.slide
+            self.poses[self.grasped] = shift @ self.poses[self.grasped]
+        elif self.held is None:
+            self.move_both(shift)
+        # rigid or hinged and held: nothing gives (the pads slip over the part)
+
+
+class FakePad:
+    """Implements TactileSensor: four taxels round the pad centre."""
+
+    def __init__(self, arm, world, offset):
+        self.arm, self.world, self.offset = arm, world, offset
+
+    def read(self):
+        T = self.arm.ee
+        c = T[:3, :3] @ self.offset + T[:3, 3]
+        n = T[:3, :3] @ np.array([0.0, 1.0, 0.0]) * np.sign(-self.offset[1] or 1.0)
+        pts = c + np.array([[0, 0, 0.01], [0, 0, -0.01], [0.01, 0, 0], [-0.01, 0, 0]])
+        touch = self.world.pad_touch if self is self.arm.pads[0] else False
+        touch = touch or self.world.grasped is not None
+        forces = np.tile([2.0 if touch else 0.0, 0.0, 0.0], (4, 1))
+        return TactileReading(0.0, pts, np.tile(n, (4, 1)), forces, touch)
+
+
+class FakeArm:
+    """Implements Arm over the fake world: straight moves in 5 mm ticks, stops checked."""
+
+    def __init__(self, name, world, ee, pads=False):
+        self.name, self.world, self.ee = name, world, ee.copy()
+        self.open = True
+        self.pads = [FakePad(self, world, PAD_OFFSET), FakePad(self, world, -PAD_OFFSET)]
+        if not pads:
+            self.pads = []
+        self.holding = False
+        self.moves = 0
+
+    def state(self):
+        return ArmState(self.name, np.zeros(9), [], [], self.ee.copy())
+
+    def pad_centre(self):
+        return self.ee[:3, :3] @ PAD_OFFSET + self.ee[:3, 3]
+
+    def move_linear(self, world_T_ee_target, speed=0.05, stop=None):
+        self.moves += 1
+        start = self.ee.copy()
+        n = max(1, int(np.ceil(np.linalg.norm(world_T_ee_target[:3, 3] - start[:3, 3]) / 0.005)))
+        for i in range(1, n + 1):
+            old_pad, old_ee = self.pad_centre(), self.ee[:3, 3].copy()
+            self.ee = world_T_ee_target.copy()
+            self.ee[:3, 3] = start[:3, 3] + i / n * (world_T_ee_target[:3, 3] - start[:3, 3])
+            if self.pads and self.open:
+                self.world.pad_moved(old_pad, self.pad_centre())
+            if self.pads and not self.open and self.world.grasped is not None:
+                self.world.hand_moved(old_ee, self.ee[:3, 3])
+            if stop == "unexpected_contact" and self.world.pad_touch:
+                return MoveResult(False, stop, self.ee.copy(), 0.0, 0.0)
+            if callable(stop) and stop(self):
+                return MoveResult(False, "callable", self.ee.copy(), 0.0, 0.0)
+        return MoveResult(True, None, self.ee.copy(), 0.0, 0.0)
+
+    def open_gripper(self):
+        self.open = True
+        if self.pads:
+            self.world.grasped = None
+
+    def close_until_contact(self, max_force=10.0):
+        self.open = False
+        if not self.pads:
+            return False
+        self.world.grasped = self.world.part_under(self.ee[:3, 3])
+        return self.world.grasped is not None
+
+    def hold(self, force_n):
+        self.world.held = self.world.part_under(self.ee[:3, 3])
+        self.holding = self.world.held is not None
+        return self.holding
+
+    def wrench(self):
+        f = np.zeros(6)
+        if self.holding:
+            f[2] = 8.0
+        if self.pads and self.world.pad_touch:
+            f[1] = 8.0  # the pad's own four 2 N taxels
+        return f
+
+
+class FakeObserver:
+    def __init__(self, world):
+        self.world = world
+        self.frames = 0
+
+    def start(self):
+        return [PartBox(T, [L, W, H], H) for T in self.world.poses]
+
+    def track(self, motions=()):
+        self.frames += 1
+        return [T.copy() for T in self.world.poses]
+
+
+def _rig(joint, yaw=0.0, hinge_side=1.0):
+    world = FakeWorld(joint, yaw, hinge_side)
+    R = _pose(0, 0, yaw, 0)
+    pusher = FakeArm("tactile", world, R @ _pose(0.1, -0.35, 0.0, 0.3), pads=True)
+    holder = FakeArm("camera", world, R @ _pose(-0.1, 0.35, 0.0, 0.4))
+    world.holder = holder
+    return world, pusher, holder
+
+
+def test_the_fakes_implement_the_protocols():
+    _, pusher, holder = _rig("rigid")
+    assert isinstance(pusher, Arm) and isinstance(holder, Arm)
+    assert isinstance(pusher.pads[0], TactileSensor)
+
+
+def _explore(joint, **kw):
+    world, pusher, holder = _rig(joint, **{k: v for k, v in kw.items() if k != "first"})
+    lines = []
+    res = explore_pair(
+        FakeObserver(world), pusher, pusher.pads, holder, report=lines.append, first=kw.get("first")
+    )
+    return world, res, lines
+
+
+@pytest.mark.parametrize("yaw", [0.0, 1.1, -2.5])
+def test_rigid_takes_two_pushes_and_a_hold_pull(yaw):
+    _world, res, lines = _explore("rigid", yaw=yaw)
+    assert res.joint_type == "rigid" and res.final
+    assert [s.decision.kind for s in res.steps] == ["push", "push", "hold-pull"]
+    assert [s.verdict for s in res.steps] == ["none", "none", "none"]
+    # The pushes moved the object (they are informative, not void), in opposite directions.
+    assert res.steps[0].decision.heading @ res.steps[1].decision.heading < 0
+    assert res.steps[0].decision.part != res.steps[1].decision.part
+    assert lines[-1].startswith("stop") and "belief rigid (final)" in lines[-2]
+
+
+@pytest.mark.parametrize("yaw", [0.0, 2.0])
+def test_prismatic_is_found_by_the_hold_pull(yaw):
+    _world, res, _ = _explore("prismatic", yaw=yaw)
+    assert res.joint_type == "prismatic" and res.final
+    assert [s.verdict for s in res.steps] == ["none", "none", "prismatic"]
+    assert res.steps[-1].result.completed
+    # The slide is fitted from the tracked poses: along the parts' line, 5 cm observed.
+    axis0 = res.estimate.axis
+    assert abs(axis0 @ np.array([1.0, 0, 0])) > 0.999  # part 0's x is the slide
+    assert res.estimate.range[1] - res.estimate.range[0] == pytest.approx(0.05, abs=0.002)
+
+
+@pytest.mark.parametrize("yaw", [0.0, 0.7, -1.9])
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_a_side_hinge_opens_from_one_side_and_is_found_either_way(yaw, side):
+    world, res, _ = _explore("revolute", yaw=yaw, hinge_side=side)
+    assert res.joint_type == "revolute" and res.final
+    verdicts = [s.verdict for s in res.steps]
+    assert verdicts.count("revolute") == 3
+    # Pushed the closing way first, the pair moves as one: one more action, no more.
+    assert len(verdicts) in (3, 4)
+    if len(verdicts) == 4:
+        assert verdicts[0] == "none"
+    # The hinge line, from the tracked poses against the fake's pivot.
+    point, axis = res.estimate.in_world(res.poses[-1, 0])
+    assert abs(axis[2]) == pytest.approx(1.0, abs=1e-6)
+    offset = (point - world.pivot)[:2]
+    assert np.linalg.norm(offset) < 1e-6
+    assert world.angle > np.radians(10)
+
+
+def _belief(*its):
+    b = KinematicBelief()
+    for action, part, moved_rel in its:
+        rel = np.stack([_pose(L, 0.0, 0.0), moved_rel])
+        b.update(action, part, rel, moved=True)
+    return b
+
+
+TURN = _pose(L, 0.0, 0.3)
+SLIDE = _pose(L + 0.05, 0.0, 0.0)
+STILL = _pose(L, 0.0, 0.0)
+
+
+def test_belief_rules():
+    b = _belief(("push", 0, STILL))
+    assert b.belief == "undecided" and not b.final
+    b = _belief(("push", 0, STILL), ("push", 1, STILL), ("hold-pull", 1, STILL))
+    assert b.belief == "rigid" and b.final and b.run == 3
+    b = _belief(("push", 0, STILL), ("push", 1, STILL), ("hold-pull", 1, SLIDE))
+    assert b.belief == "prismatic" and b.final
+    # "none" is neutral for a hinge: it neither counts nor breaks the run.
+    b = _belief(("push", 0, TURN), ("push", 1, STILL), ("push", 0, TURN))
+    assert b.belief == "revolute" and b.run == 2 and not b.final
+    b = _belief(("push", 0, TURN), ("push", 1, STILL), ("push", 0, TURN), ("push", 1, TURN))
+    assert b.final
+    # A slide after two turns is inconsistent with the hinge: the run restarts.
+    b = _belief(("push", 0, TURN), ("push", 1, TURN), ("hold-pull", 1, SLIDE))
+    assert b.belief == "revolute" and b.run == 0
+    # The count is a config value.
+    b1 = KinematicBelief(consistent=1)
+    b1.update("push", 0, np.stack([STILL, TURN]))
+    assert b1.final
+
+
+def test_void_iterations_do_not_count_and_vary_the_next_action():
+    b = KinematicBelief()
+    pol = GreedyPolicy(first=1, heading=(0, 1.0, 0), pull=0)
+    d = pol.decide(b)
+    assert (d.kind, d.part) == ("push", 1)
+    seen = []
+    for _ in range(3):
+        b.update("push", d.part, np.stack([STILL, STILL]), moved=False)
+        pol.record(d)
+        d = pol.decide(b)
+        seen.append((d.part, float(d.heading[1])))
+    assert b.belief == "undecided" and b.informative == []
+    # Other part; other side; other part and other side.
+    assert seen == [(0, 1.0), (1, -1.0), (0, -1.0)]
+
+
+def test_policy_stops_when_final_or_out_of_budget():
+    b = _belief(("push", 0, STILL), ("push", 1, STILL), ("hold-pull", 1, STILL))
+    pol = GreedyPolicy(max_actions=3)
+    for _ in range(3):
+        pol.record(Decision("push", 0, np.array([0, 1.0, 0]), ""))
+    assert pol.decide(b).kind == "stop"
+    b2 = _belief(("push", 0, STILL), ("push", 1, STILL))
+    pol2 = GreedyPolicy(max_actions=2)
+    for _ in range(2):
+        pol2.record(Decision("push", 0, np.array([0, 1.0, 0]), ""))
+    d = pol2.decide(b2)
+    assert d.kind == "stop" and "budget" in d.reason
+
+
+def test_bad_input_is_named():
+    with pytest.raises(ValueError, match="consistent"):
+        KinematicBelief(consistent=0)
+    with pytest.raises(ValueError, match="action"):
+        KinematicBelief().update("poke", 0, np.stack([STILL, STILL]))
+    with pytest.raises(ValueError, match="first"):
+        GreedyPolicy(first=2)
+    with pytest.raises(ValueError, match="heading"):
+        GreedyPolicy(heading=(0, 0, 1.0))
+    with pytest.raises(TypeError, match="belief"):
+        GreedyPolicy().decide("revolute")
+    with pytest.raises(ValueError, match="recorded"):
+        GreedyPolicy().decide(_belief(("push", 0, STILL)))
