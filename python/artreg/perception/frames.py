@@ -26,7 +26,7 @@ class PartFrame:
     axes : ndarray, shape (3, 3)
         Columns Vx (major), Vy (middle), Vz (minor), right-handed.
     eigenvalues : ndarray, shape (3,)
-        Point variances along Vx, Vy, Vz (decreasing).
+        Point variances along Vx, Vy, Vz.
     world_T_part : ndarray, shape (4, 4)
         Rotation ``axes``, translation ``centroid``.
     obb_center : ndarray, shape (3,)
@@ -43,7 +43,7 @@ class PartFrame:
     obb_extents: NDArray[np.float64]
 
 
-def part_frame(points: ArrayLike, up: ArrayLike) -> PartFrame:
+def part_frame(points: ArrayLike, up: ArrayLike, *, rest_angle: float = 30.0) -> PartFrame:
     """Principal axes, pose and oriented bounding box of ``points``.
 
     Parameters
@@ -53,6 +53,12 @@ def part_frame(points: ArrayLike, up: ArrayLike) -> PartFrame:
     up : array_like, shape (3,)
         Direction away from the support plane (its normal towards the camera); Vz is made
         to have a non-negative component along it.
+    rest_angle : float
+        Degrees. When the minor axis is within this angle of ``up`` (a part resting on the
+        table), Vz is ``up`` itself and Vx, Vy are the principal axes of the points projected
+        onto the plane: one view sees a top face and one or two side faces, whose points
+        tilt the 3D eigenvectors by up to ~10 degrees (a 16 x 8 x 5 cm cuboid seen from its
+        long side), while the top face's normal is the plane's. 0 disables this.
 
     Returns
     -------
@@ -78,6 +84,16 @@ def part_frame(points: ArrayLike, up: ArrayLike) -> PartFrame:
     vx, vz = v[:, 0], v[:, 2]
     if vz @ up_v < 0:
         vz = -vz
+    if rest_angle > 0 and vz @ up_v >= np.cos(np.radians(rest_angle)):
+        vz = up_v
+        # 2D principal axes in the plane: an orthonormal basis (e1, e2) of it, then eigh.
+        e1 = np.cross(up_v, [1.0, 0.0, 0.0] if abs(up_v[0]) < 0.9 else [0.0, 1.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(up_v, e1)
+        flat = q @ np.stack([e1, e2], axis=1)
+        w2, v2 = np.linalg.eigh(flat.T @ flat / len(pts))
+        vx = np.stack([e1, e2], axis=1) @ v2[:, 1]
+        w = np.array([w2[1], w2[0], float(np.mean((q @ up_v) ** 2))])
     if np.mean((q @ vx) ** 3) < 0:
         vx = -vx
     vy = np.cross(vz, vx)

@@ -101,7 +101,7 @@ class SegmentationConfig:
     plane_iterations: int = 200
     plane_stride: int = 4
     max_height: float = 0.6
-    robot_margin: float = 0.008
+    robot_margin: float = 0.003
     jump_factor: float = 5.0
     valley_depth: float = 0.003
     valley_stencil: int = 4
@@ -377,7 +377,7 @@ def segment_frame(
 
     t0 = time.perf_counter()
     if robot_state is not None and len(pts):
-        on_robot = robot_points_mask(pts, robot_state, margin=config.robot_margin)
+        on_robot = robot_points_mask(pts, robot_state, margin=config.robot_margin, viewpoint=trans)
         keep_img[pix[on_robot, 0], pix[on_robot, 1]] = False
         pts, cols_rgb, pix = pts[~on_robot], cols_rgb[~on_robot], pix[~on_robot]
     timings["robot"] = time.perf_counter() - t0

@@ -1,0 +1,282 @@
+"""Unit tests of the perception stages on synthetic, seeded clouds with known answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from artreg.perception import (
+    PartCountBelief,
+    SegmentationConfig,
+    estimate_normals,
+    fit_plane,
+    label_regions,
+    part_frame,
+    robot_points_mask,
+    segment,
+    statistical_inliers,
+    voxel_groups,
+)
+from artreg.perception.colour import colour_distance
+from artreg.perception.normals import smallest_eigenvectors
+from artreg.robots import Mesh
+
+
+def _rotation(rng) -> np.ndarray:
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    q *= np.sign(np.diag(r))
+    return q * np.sign(np.linalg.det(q))
+
+
+def _box_surface(extents, n, rng, faces=(0, 1, 2, 3, 4, 5)) -> np.ndarray:
+    """Uniform samples on the chosen faces of a centred box (face k: axis k // 2, sign)."""
+    ext = np.asarray(extents, float)
+    areas = np.array([np.prod(np.delete(ext, k // 2)) for k in faces])
+    which = rng.choice(len(faces), size=n, p=areas / areas.sum())
+    pts = (rng.random((n, 3)) - 0.5) * ext
+    for i, k in enumerate(faces):
+        sel = which == i
+        pts[sel, k // 2] = (1 if k % 2 else -1) * ext[k // 2] / 2
+    return pts
+
+
+def _table_scene(rng, noise=0.0005):
+    """A 0.6 x 0.6 m table (z = 0) with a box on it; returns points and the box mask."""
+    table = np.c_[rng.uniform(-0.3, 0.3, (20000, 2)), np.zeros(20000)]
+    box = _box_surface((0.1, 0.06, 0.05), 4000, rng, faces=(1, 3, 5)) + np.array([0, 0, 0.025])
+    pts = np.vstack([table, box]) + rng.normal(0, noise, (24000, 3))
+    return pts, np.r_[np.zeros(20000, bool), np.ones(4000, bool)]
+
+
+# --- plane ------------------------------------------------------------------------------
+
+
+def test_plane_recovers_a_known_plane_facing_the_camera():
+    rng = np.random.default_rng(0)
+    pts, on_box = _table_scene(rng)
+    R = _rotation(rng)
+    world = pts @ R.T + (0.1, -0.2, 0.3)
+    camera = R @ np.array([0.0, 0.3, 0.6]) + (0.1, -0.2, 0.3)
+    plane = fit_plane(world, viewpoint=camera, distance_threshold=0.003, seed=1)
+    true_n = R[:, 2]
+    assert np.degrees(np.arccos(plane.normal @ true_n)) < 0.2
+    assert abs(plane.signed_distance(np.array([[0.1, -0.2, 0.3]]))[0]) < 5e-4
+    assert plane.signed_distance(camera[None])[0] > 0
+    # Table points are inliers; box tops (5 cm up) are not.
+    assert plane.inliers[~on_box].mean() > 0.99
+    assert plane.inliers[on_box].mean() < 0.1
+
+
+def test_plane_is_deterministic_for_a_seed_and_leaves_input_alone():
+    rng = np.random.default_rng(1)
+    pts, _ = _table_scene(rng)
+    before = pts.copy()
+    a, b = fit_plane(pts, seed=7), fit_plane(pts, seed=7)
+    np.testing.assert_array_equal(a.normal, b.normal)
+    np.testing.assert_array_equal(a.inliers, b.inliers)
+    np.testing.assert_array_equal(pts, before)
+
+
+# --- outliers, voxels, normals ----------------------------------------------------------------
+
+
+def test_statistical_outliers_flags_isolated_points_only():
+    rng = np.random.default_rng(2)
+    surface = np.c_[rng.uniform(0, 0.1, (3000, 2)), rng.normal(0, 1e-4, 3000)]
+    far = rng.uniform(-0.5, 0.5, (20, 3)) + np.array([0.0, 0.0, 0.3])
+    keep = statistical_inliers(np.vstack([surface, far]), k=8, std_ratio=2.0)
+    assert keep[:3000].mean() > 0.97
+    assert not keep[3000:].any()
+
+
+def test_voxel_groups_pick_one_real_point_per_voxel():
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(0, 0.05, (5000, 3))
+    reps, group = voxel_groups(pts, 0.01)
+    assert len(reps) == len(np.unique(np.floor((pts - pts.min(0)) / 0.01), axis=0))
+    np.testing.assert_array_equal(group[reps], np.arange(len(reps)))
+    # Every point shares its representative's voxel.
+    cell = np.floor((pts - pts.min(0)) / 0.01)
+    np.testing.assert_array_equal(cell, cell[reps][group])
+
+
+def test_smallest_eigenvectors_match_numpy_eigh():
+    rng = np.random.default_rng(4)
+    a = rng.normal(size=(500, 3, 3))
+    cov = a @ a.transpose(0, 2, 1)
+    lam, vec = smallest_eigenvectors(cov)
+    w, v = np.linalg.eigh(cov)
+    np.testing.assert_allclose(lam, w[:, 0], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(np.abs(np.einsum("ni,ni->n", vec, v[:, :, 0])), 1.0, atol=1e-9)
+
+
+def test_normals_of_a_sphere_are_radial_and_face_the_viewpoint():
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(5)
+    d = rng.normal(size=(4000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    pts = 0.05 * d
+    _, nbr = cKDTree(pts).query(pts, k=10)
+    normals, curv = estimate_normals(pts, nbr, viewpoint=(0.0, 0.0, 0.0))
+    # The viewpoint is the centre: normals point inwards, along -d.
+    assert np.einsum("ij,ij->i", normals, -d).min() > 0.98
+    assert curv.max() < 0.05
+
+
+# --- frames ---------------------------------------------------------------------------------
+
+
+def test_part_frame_of_a_full_cuboid_gives_its_axes_right_handed_and_up():
+    rng = np.random.default_rng(6)
+    extents = np.array([0.16, 0.08, 0.03])
+    for _ in range(5):
+        R = _rotation(rng)
+        pts = _box_surface(extents, 20000, rng) @ R.T + rng.normal(0, 0.1, 3)
+        up = R[:, 2] if rng.random() < 0.5 else -R[:, 2]
+        f = part_frame(pts, up, rest_angle=0.0)
+        for i in range(3):
+            assert np.degrees(np.arccos(min(1.0, abs(f.axes[:, i] @ R[:, i])))) < 2.0
+        assert np.linalg.det(f.axes) == pytest.approx(1.0)
+        assert f.axes[:, 2] @ up > 0
+        np.testing.assert_allclose(f.obb_extents, extents, atol=2e-3)
+        np.testing.assert_allclose(f.world_T_part[:3, 3], pts.mean(0))
+
+
+def test_part_frame_of_one_view_of_a_resting_cuboid_is_not_tilted_by_its_side_face():
+    rng = np.random.default_rng(7)
+    extents = np.array([0.16, 0.08, 0.05])
+    # Top face and the long side facing a camera at +y: the raw eigenvectors tilt by ~10 deg.
+    pts = _box_surface(extents, 20000, rng, faces=(3, 5)) + np.array([0.0, 0.0, 0.025])
+    raw = part_frame(pts, (0.0, 0.0, 1.0), rest_angle=0.0)
+    rest = part_frame(pts, (0.0, 0.0, 1.0))
+    assert np.degrees(np.arccos(raw.axes[2, 2])) > 5.0
+    for i, axis in enumerate(np.eye(3)):
+        assert np.degrees(np.arccos(min(1.0, abs(rest.axes[:, i] @ axis)))) < 0.5
+
+
+# --- regions ----------------------------------------------------------------------------------
+
+
+def _coloured_box(extents, centre, rgb, rng, faces, spacing=0.003):
+    """The faces of a box a camera at +y, +z sees, darker on the sides, ~1 point per 3 mm."""
+    n = int(2 * (extents[0] * extents[1] + extents[2] * (extents[0] + extents[1])) / spacing**2)
+    pts = _box_surface(extents, n, rng, faces=faces) + centre
+    normal_z = np.isclose(pts[:, 2], centre[2] + extents[2] / 2)
+    shade = np.where(normal_z, 1.0, 0.7)  # side faces darker: one part all the same
+    return pts, np.clip(np.asarray(rgb)[None] * shade[:, None], 0, 1)
+
+
+def test_region_growing_splits_touching_parts_of_different_colour_and_keeps_a_shaded_box():
+    rng = np.random.default_rng(8)
+    a, ca = _coloured_box((0.08, 0.06, 0.04), (0.0, 0.0, 0.02), (0.85, 0.1, 0.1), rng, (0, 3, 5))
+    b, cb = _coloured_box((0.08, 0.06, 0.04), (0.08, 0.0, 0.02), (0.1, 0.3, 0.85), rng, (1, 3, 5))
+    labels = label_regions(np.vstack([a, b]), np.vstack([ca, cb]), (0.0, 0.3, 0.6))
+    la, lb = labels[: len(a)], labels[len(a) :]
+    assert len(np.unique(labels[labels >= 0])) == 2
+    assert np.mean(la == np.bincount(la[la >= 0]).argmax()) > 0.95
+    assert np.mean(lb == np.bincount(lb[lb >= 0]).argmax()) > 0.95
+    assert np.bincount(la[la >= 0]).argmax() != np.bincount(lb[lb >= 0]).argmax()
+
+
+def test_region_growing_splits_same_colour_parts_at_a_step():
+    rng = np.random.default_rng(9)
+    green = (0.15, 0.65, 0.2)
+    low, cl = _coloured_box((0.08, 0.06, 0.03), (0.0, 0.0, 0.015), green, rng, (0, 3, 5))
+    # The taller part's face towards the lower one shows above the lower part's top.
+    high, ch = _coloured_box((0.08, 0.06, 0.05), (0.08, 0.0, 0.025), green, rng, (0, 1, 3, 5))
+    seen = (high[:, 0] > 0.0401) | (high[:, 2] > 0.03)
+    high, ch = high[seen], ch[seen]
+    labels = label_regions(np.vstack([low, high]), np.vstack([cl, ch]), (0.0, 0.3, 0.6))
+    assert len(np.unique(labels[labels >= 0])) == 2
+
+
+def test_colour_distance_keeps_colours_apart_and_shading_together_in_the_dark():
+    rgb = np.array([[0.85, 0.12, 0.10], [0.12, 0.30, 0.85], [0.5, 0.5, 0.52]])
+    other = np.array([[0.95, 0.50, 0.08], [0.55, 0.20, 0.70], [0.08, 0.08, 0.08]])
+    threshold = SegmentationConfig().colour_threshold
+    for gain in (1.0, 0.25):  # normal light, and the simulator's low light
+        assert colour_distance(rgb * gain, other * gain).min() > 2 * threshold
+        # A side face in shade (70 %) is the same colour as the top.
+        assert colour_distance(rgb * gain, 0.7 * rgb * gain).max() < threshold
+
+
+# --- belief -----------------------------------------------------------------------------------
+
+
+def test_part_count_belief_follows_the_recent_majority_and_reports_stability():
+    belief = PartCountBelief(window=5, consistent=3)
+    assert belief.count is None and not belief.stable
+    for n in (2, 2, 1):
+        belief.update(n)
+    assert belief.count == 2 and not belief.stable
+    for n in (1, 1):
+        belief.update(n)
+    assert belief.count == 1 and belief.stable
+    assert belief.history == (2, 2, 1, 1, 1)
+
+
+# --- robot ------------------------------------------------------------------------------------
+
+
+def _box_mesh(lo, hi) -> Mesh:
+    c = np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
+    f = [[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+         [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]]  # fmt: skip
+    return Mesh(c, np.array(f))
+
+
+@pytest.mark.parametrize("viewpoint", [None, (0.0, 0.0, 1.0)])
+def test_robot_mask_removes_points_on_the_mesh_and_keeps_those_beside_it(viewpoint):
+    rng = np.random.default_rng(10)
+    link = _box_mesh((-0.05, -0.05, 0.1), (0.05, 0.05, 0.2))
+    on_top = np.c_[rng.uniform(-0.05, 0.05, (500, 2)), np.full(500, 0.2)]
+    beside = np.c_[rng.uniform(0.06, 0.1, (500, 1)), rng.uniform(-0.05, 0.05, (500, 1)),
+                   np.full(500, 0.1)]  # fmt: skip
+    hit = robot_points_mask(np.vstack([on_top, beside]), [link], viewpoint=viewpoint)
+    assert hit[:500].all() and not hit[500:].any()
+
+
+# --- bad input ----------------------------------------------------------------------------
+
+
+_R = np.random.default_rng(11).random((20, 3))
+
+
+@pytest.mark.parametrize(
+    ("call", "error", "name"),
+    [
+        (lambda: fit_plane(np.zeros((10, 2))), ValueError, "points"),
+        (lambda: fit_plane(np.full((10, 3), np.nan)), ValueError, "points"),
+        (lambda: fit_plane(np.zeros((0, 3))), ValueError, "points"),
+        (lambda: fit_plane([["a", "b", "c"]] * 4), TypeError, "points"),
+        (lambda: fit_plane(_R[:10], distance_threshold=-1), ValueError, "distance"),
+        (lambda: fit_plane(_R[:10], viewpoint=(1, 2)), ValueError, "viewpoint"),
+        (lambda: statistical_inliers(np.zeros((5, 4))), ValueError, "points"),
+        (lambda: voxel_groups(_R[:5], 0.0), ValueError, "voxel_size"),
+        (lambda: part_frame(_R[:5], (0, 0, 0)), ValueError, "up"),
+        (lambda: robot_points_mask(_R[:5], 42), TypeError, "robot_state"),
+        (
+            lambda: label_regions(_R, _R[:19], (0, 0, 1)),
+            ValueError,
+            "colors",
+        ),
+        (lambda: segment(np.zeros((4, 4))), TypeError, "frame"),
+        (lambda: PartCountBelief().update(-1), ValueError, "count"),
+    ],
+)
+def test_bad_input_raises_naming_the_argument(call, error, name):
+    with pytest.raises(error, match=name):
+        call()
+
+
+def test_segment_rejects_a_bad_config_and_nan_depth():
+    from artreg.robots import CameraIntrinsics, RGBDFrame
+
+    k = CameraIntrinsics(8, 6, 5.0, 5.0, 3.5, 2.5)
+    frame = RGBDFrame(np.zeros((6, 8, 3), np.uint8), np.ones((6, 8)), k, np.eye(4))
+    with pytest.raises(TypeError, match="config"):
+        segment(frame, config={"voxel_size": 0.1})
+    assert segment(frame, config=SegmentationConfig()) == []
