@@ -183,7 +183,27 @@ def test_contact_lost_stops_a_push_when_the_object_goes():
         further[:3, 3] += 0.05 * Y
         result = arm.move_linear(further, speed=0.05, stop="contact_lost")
     assert not result.reached and result.stopped_by == "contact_lost"
-    assert result.distance < 0.005
+    # It waits CONTACT_LOST_TICKS (0.1 s, 5 mm at 5 cm/s) before it calls contact lost.
+    assert result.distance < 0.008
+
+
+@pytest.mark.parametrize("shape", ["cube", "oval", "triangle"])
+def test_contact_lost_holds_its_fire_through_a_steady_push(shape):
+    spec = ObjectSpec(shape)
+    with World(seed=0) as world:
+        obj = world.add_object(spec, _at((0.0, -0.05, spec.dims[2] / 2)))
+        world.settle(0.2)
+        arm = world.arms["tactile"]
+        arm.open_gripper()
+        touch = arm.pad_pose((0.0, -0.05 - spec.dims[1] / 2 - 5e-4, 0.028), Y)
+        assert arm.teleport(touch)
+        world.step(0.05)
+        end = touch.copy()
+        end[:3, 3] += 0.10 * Y
+        result = arm.move_linear(end, speed=0.05, stop="contact_lost")
+        moved = obj.base_pose()[1, 3] + 0.05
+    assert result.reached and result.stopped_by is None
+    assert moved == pytest.approx(0.10, abs=0.01)
 
 
 def test_bad_move_arguments_are_named():

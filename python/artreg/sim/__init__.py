@@ -42,6 +42,9 @@ Ground truth and conventions others rely on:
   +y opens it, while pushing towards -y presses the parts together and moves them as one.
   The top hinge ("revolute-top") turns both ways; a slide opens by pulling the second part
   away along the first part's x axis (0-12 cm).
+- Sensors average the last 4 physics steps (1/60 s): pybullet's contact forces come as
+  impulses that vary from step to step while an object slides. "contact_lost" waits for
+  0.1 s without pad contact (a pushed light object runs ahead of the pad for a few ticks).
 - Arms: ``move_linear(T, speed, stop)`` with stop "contact_lost" (pads), "unexpected_contact"
   (any contact of the arm) or a callable(arm) -> bool, checked at 60 Hz; ``open_gripper``,
   ``close_until_contact(max_force)``, ``hold(force_n)`` (press along the tool z axis),

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 import xml.etree.ElementTree as ET
+from collections import deque
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -25,7 +26,7 @@ from numpy.typing import NDArray
 from artreg.robots.protocols import STOP_CONDITIONS, StopCondition
 from artreg.robots.types import ArmState, Mesh, MoveResult, as_pose
 from artreg.sim._geometry import pose_from_pq, pq_from_pose
-from artreg.sim.tactile import PadGeometry, TactilePad
+from artreg.sim.tactile import SAMPLE_STEPS, PadGeometry, TactilePad
 
 if TYPE_CHECKING:
     from artreg.sim.world import World
@@ -47,6 +48,8 @@ _FINGER = (0.03, 0.012)
 _FINGER_Z = (0.01, 0.11)
 _PAD_Z = (0.06, 0.11)
 _CONTROL_STEPS = 4  # physics steps per control tick (60 Hz at dt = 1/240)
+#: "contact_lost" fires after this many control ticks without pad contact (0.1 s).
+CONTACT_LOST_TICKS = 6
 
 
 def panda_urdf(folder: Path, tactile: bool) -> Path:
@@ -189,6 +192,7 @@ class SimArm:
             if p.getJointInfo(self.body_id, j, physicsClientId=self.client)[2] != p.JOINT_FIXED
         ]
         self._finger_force = 20.0
+        self._wrenches: deque[NDArray[np.float64]] = deque(maxlen=SAMPLE_STEPS)
         self.pads: list[TactilePad] = []
         if pads:
             self._build_pads()
@@ -475,7 +479,16 @@ class SimArm:
         if stop == "contact_lost":
             if not self.pads:
                 raise ValueError(f"arm {self.name!r} has no tactile pads for 'contact_lost'")
-            return lambda: not any(pad.read().in_contact for pad in self.pads)
+            misses = [0]
+
+            def lost() -> bool:
+                # A pushed object slides ahead of the pad between pybullet's contact impulses
+                # (a light one for up to a few ticks): only a gap of CONTACT_LOST_TICKS counts.
+                touching = any(pad.read().in_contact for pad in self.pads)
+                misses[0] = 0 if touching else misses[0] + 1
+                return misses[0] >= CONTACT_LOST_TICKS
+
+            return lost
         return lambda: bool(self.contacts())
 
     def contacts(self) -> list[tuple[int, int, int]]:
@@ -578,12 +591,22 @@ class SimArm:
             self.world.step_n(_CONTROL_STEPS)
         return settled >= 6
 
+    def sample(self) -> None:
+        """Record the sensors for the step just simulated (``World`` calls this)."""
+        self._wrenches.append(self._wrench_now())
+        for pad in self.pads:
+            pad.sample()
+
     def wrench(self) -> NDArray[np.float64]:
         """Contact wrench on the hand and fingers: (force N, torque N m about the tool origin).
 
         An ideal, gravity-compensated wrist force-torque sensor: the sum of every contact
-        force the environment exerts on the hand and finger links, in the world frame.
+        force the environment exerts on the hand and finger links, in the world frame,
+        averaged over the last ``SAMPLE_STEPS`` physics steps (as the pads are).
         """
+        return np.mean(self._wrenches, axis=0) if self._wrenches else self._wrench_now()
+
+    def _wrench_now(self) -> NDArray[np.float64]:
         links = {self.hand_link, *self.finger_joints}
         o = self.ee_pose()[:3, 3]
         w = np.zeros(6)

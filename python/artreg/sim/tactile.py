@@ -10,6 +10,7 @@ nearest taxels with bilinear weights instead. Either way the total force is kept
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -20,7 +21,11 @@ from numpy.typing import NDArray
 from artreg.robots.types import TactileReading
 from artreg.sim._geometry import pose_from_pq
 
-__all__ = ["PadGeometry", "TactilePad"]
+__all__ = ["SAMPLE_STEPS", "PadGeometry", "TactilePad"]
+
+#: Readings (pads and the wrist wrench) average the last this many physics steps (1/60 s at
+#: the default 240 Hz): a sensor's sampling window.
+SAMPLE_STEPS = 4
 
 
 @dataclass(frozen=True)
@@ -100,6 +105,7 @@ class TactilePad:
         self._clock = clock
         self._link_T_pad = geometry.frame()
         self._coords = geometry.taxel_coords()
+        self._window: deque[NDArray[np.float64]] = deque(maxlen=SAMPLE_STEPS)
 
     @property
     def num_taxels(self) -> int:
@@ -113,9 +119,32 @@ class TactilePad:
         )
         return pose_from_pq(s[4], s[5]) @ self._link_T_pad
 
+    def sample(self) -> None:
+        """Record the taxel forces of the step just simulated (``World`` calls this)."""
+        self._window.append(self._forces_now())
+
     def read(self) -> TactileReading:
-        """Per-taxel 3-axis force (pad frame) and world position, from the current contacts."""
+        """Per-taxel 3-axis force (pad frame) and world position.
+
+        Forces are the mean over the last ``SAMPLE_STEPS`` physics steps: while an object
+        slides, pybullet's contact forces are impulses that come and go from step to step,
+        and a real array integrates over its sampling period too.
+        """
         T = self.world_T_pad()
+        R, o = T[:3, :3], T[:3, 3]
+        taxels = o + (self._coords @ R[:, 1:].T)
+        forces = np.mean(self._window, axis=0) if self._window else self._forces_now(T)
+        return TactileReading(
+            timestamp=self._clock(),
+            positions=taxels,
+            normals=np.tile(R[:, 0], (self.num_taxels, 1)),
+            forces=forces,
+            in_contact=bool(forces[:, 0].sum() > self.threshold),
+        )
+
+    def _forces_now(self, T: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        """Per-taxel forces (pad frame) from the contacts of the last physics step."""
+        T = self.world_T_pad() if T is None else T
         R, o = T[:3, :3], T[:3, 3]
         taxels = o + (self._coords @ R[:, 1:].T)
         forces = np.zeros((self.num_taxels, 3))
@@ -150,13 +179,7 @@ class TactilePad:
                         forces[covered] += f_pad[mine].sum(axis=0) / covered.sum()
                     else:  # an edge or a point: split it onto the nearest taxels
                         self._splat(forces, local[mine, 1:], f_pad[mine])
-        return TactileReading(
-            timestamp=self._clock(),
-            positions=taxels,
-            normals=np.tile(R[:, 0], (self.num_taxels, 1)),
-            forces=forces,
-            in_contact=bool(forces[:, 0].sum() > self.threshold),
-        )
+        return forces
 
     def _probe(self, taxels: NDArray[np.float64], normal: NDArray[np.float64]) -> NDArray[np.int64]:
         """Body id touching each taxel (-1 for none): a short ray out of the face per taxel."""

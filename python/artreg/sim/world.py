@@ -316,8 +316,11 @@ class World:
         """Advance the physics by `n` steps."""
         if not isinstance(n, (int, np.integer)) or n < 0:
             raise ValueError(f"n must be a non-negative int, got {n!r}")
+        sensing = list(self.arms.values())
         for _ in range(n):
             p.stepSimulation(physicsClientId=self.client)
+            for arm in sensing:
+                arm.sample()
         self.time += n * self.time_step
 
     def step(self, seconds: float) -> None:
