@@ -7,7 +7,7 @@ from numpy.typing import NDArray
 
 __version__: str
 # pyo3 fills __all__ with every name the module adds; each section appends its names here.
-__all__ = [
+__all__ = [  # noqa: RUF022 (grouped by section, not sorted)
     "__version__",
     # se3
     "se3_adjoint",
@@ -24,6 +24,8 @@ __all__ = [
     "se3_transform_points",
     "so3_from_quaternion",
     "so3_to_quaternion",
+    # nn
+    "ModelIndex",
     # tracker
     "Tracker",
     "tracker_default_config",
@@ -47,6 +49,26 @@ def se3_minus(T1: Any, T2: Any) -> _F64: ...
 def se3_transform_points(T: Any, points: Any) -> _F64: ...
 def so3_from_quaternion(q: Any) -> _F64: ...
 def so3_to_quaternion(R: Any) -> _F64: ...
+
+# --- nn (crates/artreg-py/src/nn.rs) -----------------------------------------------------
+import typing as _typing  # noqa: E402
+
+@_typing.final
+class ModelIndex:
+    """Exact nearest-neighbour index over a model cloud; ties go to the lowest index."""
+
+    def __new__(cls, points: Any, kind: str = "kdtree", cell: float = 0.002) -> ModelIndex: ...
+    def query(self, queries: Any) -> tuple[NDArray[np.int64], _F64]: ...
+    def mean_spacing(self) -> float: ...
+    @property
+    def points(self) -> _F64: ...
+    @property
+    def kind(self) -> str: ...
+    @property
+    def cell(self) -> float | None: ...
+    @property
+    def nbytes(self) -> int: ...
+    def __len__(self) -> int: ...
 
 # --- tracker (crates/artreg-py/src/tracker.rs) -------------------------------------------
 from typing import final  # noqa: E402

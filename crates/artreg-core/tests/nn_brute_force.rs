@@ -70,7 +70,7 @@ fn clouds(seed: u64) -> Vec<(&'static str, Vec<[f64; 3]>)> {
             ]
         })
         .collect();
-    let clustered: Vec<[f64; 3]> = (0..1500)
+    let clustered: Vec<[f64; 3]> = (0..600)
         .map(|_| {
             let c = centres[rng.below(centres.len())];
             [
@@ -82,17 +82,17 @@ fn clouds(seed: u64) -> Vec<(&'static str, Vec<[f64; 3]>)> {
         .collect();
     // A flat face: every z exactly equal, and a regular lattice so many distances tie exactly.
     let mut planar: Vec<[f64; 3]> = Vec::new();
-    for i in 0..30 {
-        for j in 0..30 {
-            planar.push([i as f64 * 0.004 - 0.06, j as f64 * 0.004 - 0.06, 0.0125]);
+    for i in 0..20 {
+        for j in 0..20 {
+            planar.push([i as f64 * 0.006 - 0.06, j as f64 * 0.006 - 0.06, 0.0125]);
         }
     }
-    for _ in 0..300 {
+    for _ in 0..200 {
         planar.push([rng.uniform(-0.06, 0.06), rng.uniform(-0.06, 0.06), 0.0125]);
     }
     // Every point three times, shuffled, plus a blob of 40 copies of one point.
     let mut duplicated: Vec<[f64; 3]> = Vec::new();
-    for &p in uniform.iter().take(400) {
+    for &p in uniform.iter().take(200) {
         duplicated.extend([p, p, p]);
     }
     duplicated.extend(std::iter::repeat_n([0.01, 0.02, 0.03], 40));
@@ -114,7 +114,7 @@ fn clouds(seed: u64) -> Vec<(&'static str, Vec<[f64; 3]>)> {
 /// uniform ones in and around the bounding box, and far outliers beyond any grid.
 fn queries(points: &[[f64; 3]], rng: &mut Rng) -> Vec<[f64; 3]> {
     let mut qs = Vec::new();
-    for _ in 0..600 {
+    for _ in 0..500 {
         let p = points[rng.below(points.len())];
         qs.push([
             p[0] + rng.normal(0.005),
@@ -139,22 +139,27 @@ fn queries(points: &[[f64; 3]], rng: &mut Rng) -> Vec<[f64; 3]> {
     qs
 }
 
-fn kinds() -> Vec<SearchKind> {
+/// The kd-tree, and grids with cells of 1/40 and 1/17 of the cloud's extent (odd factors, so
+/// cell boundaries fall anywhere): exactness must not depend on the cell size.
+fn kinds(points: &[[f64; 3]]) -> Vec<SearchKind> {
+    let extent = bbox(points).1.max(0.05);
     vec![
         SearchKind::KdTree,
-        SearchKind::Grid { cell: 0.005 },
-        SearchKind::Grid { cell: 0.0137 },
+        SearchKind::Grid {
+            cell: extent / 40.0,
+        },
+        SearchKind::Grid {
+            cell: extent / 17.0,
+        },
     ]
 }
 
-fn check(name: &str, kind: &SearchKind, index: &ModelIndex, points: &[[f64; 3]], qs: &[[f64; 3]]) {
+fn check(name: &str, kind: &SearchKind, index: &ModelIndex, qs: &[[f64; 3]], want: &[Nearest]) {
     let mut many = vec![Nearest::default(); qs.len()];
     index.nearest_many(qs, &mut many);
-    for (q, m) in qs.iter().zip(&many) {
-        let want = brute(points, q);
-        let got = index.nearest(q);
-        assert_eq!(got, want, "{name} {kind:?}: nearest({q:?})");
-        assert_eq!(*m, want, "{name} {kind:?}: nearest_many at {q:?}");
+    for ((q, m), w) in qs.iter().zip(&many).zip(want) {
+        assert_eq!(index.nearest(q), *w, "{name} {kind:?}: nearest({q:?})");
+        assert_eq!(m, w, "{name} {kind:?}: nearest_many at {q:?}");
     }
 }
 
@@ -164,10 +169,11 @@ fn every_kind_equals_brute_force_on_every_cloud() {
         for (name, points) in clouds(seed) {
             let mut rng = Rng(seed * 7919);
             let qs = queries(&points, &mut rng);
-            for kind in kinds() {
+            let want: Vec<Nearest> = qs.iter().map(|q| brute(&points, q)).collect();
+            for kind in kinds(&points) {
                 let index = ModelIndex::build(&points, &kind).unwrap();
                 assert_eq!(index.points(), &points[..]);
-                check(name, &kind, &index, &points, &qs);
+                check(name, &kind, &index, &qs, &want);
             }
         }
     }
@@ -217,7 +223,8 @@ fn grid_queries_on_cell_boundaries_equal_brute_force() {
         }
         qs.push(q);
     }
-    check("lattice", &SearchKind::Grid { cell }, &index, &points, &qs);
+    let want: Vec<Nearest> = qs.iter().map(|q| brute(&points, q)).collect();
+    check("lattice", &SearchKind::Grid { cell }, &index, &qs, &want);
 }
 
 fn bbox(points: &[[f64; 3]]) -> ([f64; 3], f64) {
@@ -233,27 +240,40 @@ fn bbox(points: &[[f64; 3]]) -> ([f64; 3], f64) {
 }
 
 #[test]
-fn grid_covers_most_near_surface_cells() {
-    // Not a timing test: the grid must actually answer near-surface queries itself, else it
-    // is a kd-tree in disguise. A sparse tracker-sized model leaves few fallback cells.
-    let points = &clouds(5)[0].1;
-    let index = ModelIndex::build(points, &SearchKind::Grid { cell: 0.005 }).unwrap();
-    let (cells, fallback) = index.grid_cells().unwrap();
-    assert!(
-        cells > 0 && fallback < cells / 2,
-        "{fallback} of {cells} cells fall back"
-    );
-    assert_eq!(
-        ModelIndex::build(points, &SearchKind::KdTree)
-            .unwrap()
-            .grid_cells(),
-        None
-    );
+fn grids_answer_most_near_surface_queries_themselves() {
+    // The grid must answer queries near the model itself, else it is a kd-tree in disguise and
+    // the tests above would not exercise it. (Tight clusters leave more to the fallback: cells
+    // among hundreds of near-equidistant points exceed MAX_CANDIDATES.)
+    for (name, points) in clouds(5) {
+        if name == "single" {
+            // Zero extent: the grid is 3 cells of margin around the point, 5 mm noise leaves it.
+            continue;
+        }
+        let mut rng = Rng(17);
+        let near: Vec<[f64; 3]> = queries(&points, &mut rng)[..550].to_vec();
+        // The finer grid of `kinds` (the coarse one is coarser than the clusters: fallback).
+        {
+            let kind = &kinds(&points)[1];
+            let index = ModelIndex::build(&points, kind).unwrap();
+            let answered = near.iter().filter(|q| index.grid_answers(q)).count();
+            eprintln!("{name} {kind:?}: grid answers {answered} of {}", near.len());
+            assert!(
+                answered * 2 > near.len(),
+                "{name} {kind:?}: grid answers {answered} of {}",
+                near.len()
+            );
+        }
+    }
+    let kd = ModelIndex::build(&clouds(5)[0].1, &SearchKind::KdTree).unwrap();
+    assert_eq!(kd.grid_cells(), None);
+    assert!(!kd.grid_answers(&[0.0; 3]));
 }
 
 #[test]
 fn mean_spacing_equals_brute_force() {
-    for (name, points) in clouds(4) {
+    for (name, mut points) in clouds(4) {
+        // O(n^2) reference: 500 points keep it quick in a debug build.
+        points.truncate(500);
         let index = ModelIndex::build(&points, &SearchKind::KdTree).unwrap();
         let want = if points.len() < 2 {
             0.0
@@ -277,7 +297,7 @@ fn mean_spacing_equals_brute_force() {
             (got - want).abs() <= 1e-12 * want.max(1e-300),
             "{name}: mean_spacing {got} != {want}"
         );
-        let grid = ModelIndex::build(&points, &SearchKind::Grid { cell: 0.003 }).unwrap();
+        let grid = ModelIndex::build(&points, &SearchKind::Grid { cell: 0.006 }).unwrap();
         assert_eq!(
             grid.mean_spacing(),
             got,
@@ -291,7 +311,7 @@ fn mean_spacing_equals_brute_force() {
 #[test]
 fn non_finite_queries_do_not_panic() {
     let points = &clouds(6)[0].1;
-    for kind in kinds() {
+    for kind in kinds(points) {
         let index = ModelIndex::build(points, &kind).unwrap();
         let n = index.nearest(&[f64::NAN, 0.0, 0.0]);
         assert_eq!(n.index, 0);

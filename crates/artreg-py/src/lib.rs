@@ -5,6 +5,7 @@
 #![allow(non_snake_case)] // argument names follow the maths: T, T1, R.
 
 mod arrays;
+mod nn;
 mod se3;
 mod tracker;
 
@@ -15,6 +16,7 @@ use pyo3::prelude::*;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     se3::register(m)?;
+    nn::register(m)?;
     tracker::register(m)?;
     Ok(())
 }

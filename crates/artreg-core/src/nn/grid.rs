@@ -15,8 +15,10 @@
 //! box by a tiny slack and `U` by a relative `1e-9`: both only add candidates.
 //!
 //! Cells with more than [`MAX_CANDIDATES`] candidates (deep inside a hollow model or far from
-//! a dense one, where many points are almost equidistant) and cells farther from the model than
-//! the margin are marked as fallback: their queries go to the kd-tree, still exact.
+//! a dense one, where many points are almost equidistant; see also [`BLOCK_BUDGET`]) and cells
+//! farther from the model than the margin are marked as fallback: their queries go to the
+//! kd-tree, still exact. The margin is what the grid is for: scene points mapped into the model
+//! frame land within a few noise sigmas of the surface, and points farther out are gated.
 //!
 //! Query. Candidates are sorted by their distance `k` from the cell centre `c` (stored as an
 //! `f32` rounded down). With `r = |x - c|` and the best distance so far `d`, any later
@@ -28,6 +30,13 @@ use crate::error::{Error, Result};
 /// Cells holding more candidates than this answer from the kd-tree instead.
 pub const MAX_CANDIDATES: usize = 48;
 
+/// A block of at most [`SMALL_BLOCK_CELLS`] cells whose candidate list is longer than this is
+/// left to the kd-tree whole: its cells would almost surely exceed [`MAX_CANDIDATES`], and
+/// refining it anyway is what dominates the build (it costs coverage, never exactness).
+pub const BLOCK_BUDGET: usize = 16 * MAX_CANDIDATES;
+/// See [`BLOCK_BUDGET`].
+pub const SMALL_BLOCK_CELLS: usize = 64;
+
 /// Cap on the grid's memory (cell table plus candidate lists), in bytes.
 pub const MEMORY_CAP_BYTES: usize = 1 << 29;
 
@@ -35,7 +44,7 @@ pub const MEMORY_CAP_BYTES: usize = 1 << 29;
 /// `max(MARGIN_CELLS * cell, MARGIN_FRACTION * largest extent)`.
 pub const MARGIN_CELLS: f64 = 3.0;
 /// See [`MARGIN_CELLS`].
-pub const MARGIN_FRACTION: f64 = 0.1;
+pub const MARGIN_FRACTION: f64 = 0.05;
 
 /// Marks a cell whose queries go to the kd-tree.
 const FALLBACK: u32 = u32::MAX;
@@ -111,14 +120,18 @@ impl ExactGrid {
             key: Vec::new(),
             slack: 1e-6 * cell + 1e-12 * scale,
         };
-        let all: Vec<u32> = (0..points.len() as u32).collect();
         let mut builder = Builder {
-            points,
             grid: &mut grid,
             margin_sq: margin * margin,
+            arena: points
+                .iter()
+                .enumerate()
+                .map(|(i, &p)| Cand { p, i: i as u32 })
+                .collect(),
+            min_sq: Vec::new(),
             buf: Vec::new(),
         };
-        builder.refine([0, 0, 0], dims, &all)?;
+        builder.refine([0, 0, 0], dims, 0, points.len())?;
         grid.cand.shrink_to_fit();
         grid.key.shrink_to_fit();
         Ok(grid)
@@ -206,16 +219,28 @@ fn too_large(cell: f64, n_cells: f64, bytes: f64) -> Error {
     }
 }
 
+/// A candidate during the build: its coordinates travel with it, so filtering a list streams
+/// through memory instead of gathering from the model.
+#[derive(Clone, Copy)]
+struct Cand {
+    p: [f64; 3],
+    i: u32,
+}
+
 struct Builder<'a> {
-    points: &'a [[f64; 3]],
     grid: &'a mut ExactGrid,
     margin_sq: f64,
+    /// A stack of candidate lists, one per recursion level: a block's list is
+    /// `arena[start..end]` and its children's are appended above it (no allocation per block).
+    arena: Vec<Cand>,
+    /// Scratch: `mindist^2` from the current block to each entry of its parent's list.
+    min_sq: Vec<f64>,
     buf: Vec<(f32, u32)>,
 }
 
 impl Builder<'_> {
-    /// Refines the block of cells `[lo, hi)` whose candidates lie within `parent`.
-    fn refine(&mut self, lo: [usize; 3], hi: [usize; 3], parent: &[u32]) -> Result<()> {
+    /// Refines the block of cells `[lo, hi)` whose candidates lie within `arena[start..end]`.
+    fn refine(&mut self, lo: [usize; 3], hi: [usize; 3], start: usize, end: usize) -> Result<()> {
         let g = &*self.grid;
         let mut bmin = [0.0; 3];
         let mut bmax = [0.0; 3];
@@ -223,61 +248,72 @@ impl Builder<'_> {
             bmin[d] = g.origin[d] + lo[d] as f64 * g.cell - g.slack;
             bmax[d] = g.origin[d] + hi[d] as f64 * g.cell + g.slack;
         }
-        let u_sq = parent
-            .iter()
-            .map(|&q| max_dist_sq(&bmin, &bmax, &self.points[q as usize]))
-            .fold(f64::INFINITY, f64::min)
-            * (1.0 + U_SLACK);
+        let mut u_sq = f64::INFINITY;
         let mut near_sq = f64::INFINITY;
-        let mine: Vec<u32> = parent
-            .iter()
-            .copied()
-            .filter(|&p| {
-                let m = min_dist_sq(&bmin, &bmax, &self.points[p as usize]);
-                near_sq = near_sq.min(m);
-                m <= u_sq
-            })
-            .collect();
+        self.min_sq.clear();
+        for c in &self.arena[start..end] {
+            let (mn, mx) = box_dist_sq(&bmin, &bmax, &c.p);
+            u_sq = u_sq.min(mx);
+            near_sq = near_sq.min(mn);
+            self.min_sq.push(mn);
+        }
         // The block's distance to the model (its nearest point is a candidate): beyond the
         // margin the tracker has gated the point out anyway, so leave it to the kd-tree.
         if near_sq > self.margin_sq {
             return Ok(());
         }
-        let sizes = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
-        if sizes == [1, 1, 1] {
-            return self.store(lo, &mine);
+        let u_sq = u_sq * (1.0 + U_SLACK);
+        let mine = self.arena.len();
+        for k in start..end {
+            if self.min_sq[k - start] <= u_sq {
+                let c = self.arena[k];
+                self.arena.push(c);
+            }
         }
-        let d = (0..3).max_by_key(|&d| sizes[d]).unwrap_or(0);
-        let mid = lo[d] + sizes[d] / 2;
-        let (mut hi_a, mut lo_b) = (hi, lo);
-        hi_a[d] = mid;
-        lo_b[d] = mid;
-        self.refine(lo, hi_a, &mine)?;
-        self.refine(lo_b, hi, &mine)
+        let sizes = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+        let n_mine = self.arena.len() - mine;
+        let result =
+            if n_mine > BLOCK_BUDGET && sizes.iter().product::<usize>() <= SMALL_BLOCK_CELLS {
+                Ok(())
+            } else if sizes == [1, 1, 1] {
+                self.store(lo, mine)
+            } else {
+                let d = (0..3).max_by_key(|&d| sizes[d]).unwrap_or(0);
+                let mid = lo[d] + sizes[d] / 2;
+                let (mut hi_a, mut lo_b) = (hi, lo);
+                hi_a[d] = mid;
+                lo_b[d] = mid;
+                let end = self.arena.len();
+                self.refine(lo, hi_a, mine, end)
+                    .and_then(|()| self.refine(lo_b, hi, mine, end))
+            };
+        self.arena.truncate(mine);
+        result
     }
 
-    fn store(&mut self, ijk: [usize; 3], mine: &[u32]) -> Result<()> {
-        if mine.len() > MAX_CANDIDATES || mine.is_empty() {
+    /// Stores the candidates `arena[mine..]` of one cell, sorted by distance from its centre.
+    fn store(&mut self, ijk: [usize; 3], mine: usize) -> Result<()> {
+        let n = self.arena.len() - mine;
+        if n > MAX_CANDIDATES || n == 0 {
             return Ok(());
         }
         let g = &mut *self.grid;
         let c = g.centre(ijk);
         self.buf.clear();
-        for &p in mine {
-            let k = dist_sq(&c, &self.points[p as usize]).sqrt() * (1.0 - U_SLACK);
-            self.buf.push((round_down_f32(k), p));
+        for e in &self.arena[mine..] {
+            let k = dist_sq(&c, &e.p).sqrt() * (1.0 - U_SLACK);
+            self.buf.push((round_down_f32(k), e.i));
         }
         self.buf
-            .sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            .sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let start = g.cand.len();
-        let bytes = g.cells.len() * 8 + (start + mine.len()) * 8;
+        let bytes = g.cells.len() * 8 + (start + n) * 8;
         if bytes > MEMORY_CAP_BYTES {
             return Err(too_large(g.cell, g.cells.len() as f64, bytes as f64));
         }
         g.cand.extend(self.buf.iter().map(|e| e.1));
         g.key.extend(self.buf.iter().map(|e| e.0));
-        g.cells[(ijk[0] * g.dims[1] + ijk[1]) * g.dims[2] + ijk[2]] =
-            [start as u32, mine.len() as u32];
+        g.cells[(ijk[0] * g.dims[1] + ijk[1]) * g.dims[2] + ijk[2]] = [start as u32, n as u32];
         Ok(())
     }
 }
@@ -292,22 +328,17 @@ fn round_down_f32(x: f64) -> f32 {
     }
 }
 
-/// Squared distance from `p` to the box: per axis, how far `p` lies outside it.
-fn min_dist_sq(bmin: &[f64; 3], bmax: &[f64; 3], p: &[f64; 3]) -> f64 {
-    let mut s = 0.0;
+/// `(mindist^2, maxdist^2)` from `p` to the box: to its nearest point and its farthest corner.
+#[inline(always)]
+fn box_dist_sq(bmin: &[f64; 3], bmax: &[f64; 3], p: &[f64; 3]) -> (f64, f64) {
+    let (mut mn, mut mx) = (0.0, 0.0);
     for d in 0..3 {
-        let e = (bmin[d] - p[d]).max(p[d] - bmax[d]).max(0.0);
-        s += e * e;
+        let (below, above) = (bmin[d] - p[d], p[d] - bmax[d]);
+        let e = below.max(above).max(0.0);
+        // The farthest face along `d` is the one `p` is not beyond: -below or -above.
+        let f = (-below).max(-above);
+        mn += e * e;
+        mx += f * f;
     }
-    s
-}
-
-/// Squared distance from `p` to the farthest corner of the box.
-fn max_dist_sq(bmin: &[f64; 3], bmax: &[f64; 3], p: &[f64; 3]) -> f64 {
-    let mut s = 0.0;
-    for d in 0..3 {
-        let e = (p[d] - bmin[d]).abs().max((bmax[d] - p[d]).abs());
-        s += e * e;
-    }
-    s
+    (mn, mx)
 }

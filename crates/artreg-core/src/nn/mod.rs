@@ -24,7 +24,10 @@ use crate::error::{Error, Result};
 use grid::{ExactGrid, Lookup};
 use kdtree::KdTree;
 
-pub use grid::{MARGIN_CELLS, MARGIN_FRACTION, MAX_CANDIDATES, MEMORY_CAP_BYTES};
+pub use grid::{
+    BLOCK_BUDGET, MARGIN_CELLS, MARGIN_FRACTION, MAX_CANDIDATES, MEMORY_CAP_BYTES,
+    SMALL_BLOCK_CELLS,
+};
 pub use kdtree::LEAF_SIZE;
 
 /// The nearest model point to a query.
@@ -52,7 +55,7 @@ pub enum SearchKind {
     /// A kd-tree only: cheap to build, ~100-500 ns per query.
     KdTree,
     /// An exact grid of cubic cells of side `cell` (metres) over the model's bounding box plus a
-    /// margin of `max(3 cells, 10% of the largest extent)`; queries outside it, or in cells
+    /// margin of `max(3 cells, 5% of the largest extent)`; queries outside it, or in cells
     /// holding more than [`MAX_CANDIDATES`] candidates, fall back to the kd-tree.
     Grid {
         /// Cell side in metres, `> 0` (0.002 suits a ~2000-point, ~20 cm model).
@@ -186,6 +189,14 @@ impl ModelIndex {
         self.points.capacity() * std::mem::size_of::<[f64; 3]>()
             + self.tree.heap_bytes()
             + self.grid.as_ref().map_or(0, ExactGrid::heap_bytes)
+    }
+
+    /// Whether the grid itself (not its kd-tree fallback) answers `query`; `false` for a
+    /// kd-tree index. For diagnostics and tests: the answer is exact either way.
+    pub fn grid_answers(&self, query: &[f64; 3]) -> bool {
+        self.grid
+            .as_ref()
+            .is_some_and(|g| matches!(g.lookup(&self.points, query), Lookup::Found(..)))
     }
 
     /// `(cells, fallback cells)` of the grid, `None` for a kd-tree index.

@@ -1,0 +1,186 @@
+//! `artreg._core.ModelIndex`: exact nearest-neighbour search in a model cloud.
+//!
+//! A thin wrapper over `artreg_core::nn::ModelIndex`: the arrays are checked here (float64,
+//! shape `(N, 3)`, finite), the build and batched queries run with the GIL released, and every
+//! error is a `ValueError`/`TypeError` naming the argument.
+
+use artreg_core::nn::{ModelIndex, Nearest, SearchKind};
+use numpy::ndarray::ArrayViewD;
+use numpy::{IntoPyArray, PyArray1, PyArray2};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+
+use crate::arrays::{batch_len, f64_array, item, shape_str};
+
+/// Reads an `(N, 3)` float64 array (any strides) into points, checking every value is finite.
+fn read_points(view: &ArrayViewD<'_, f64>, arg: &str) -> PyResult<Vec<[f64; 3]>> {
+    let n = match batch_len(view, &[3], arg) {
+        Ok(Some(n)) => n,
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "{arg} must have shape (N, 3), got {}",
+                shape_str(view.shape())
+            )))
+        }
+    };
+    let points: Vec<[f64; 3]> = match view.as_slice() {
+        Some(flat) => flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+        None => (0..n).map(|i| item::<3>(view, Some(n), i)).collect(),
+    };
+    if let Some(i) = points.iter().position(|p| p.iter().any(|v| !v.is_finite())) {
+        return Err(PyValueError::new_err(format!(
+            "{arg} must be finite (row {i} contains NaN or inf)"
+        )));
+    }
+    Ok(points)
+}
+
+/// `(indices, dist_sq)` as numpy arrays.
+type QueryResult<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>);
+
+fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type()
+        .name()
+        .map_or_else(|_| "an object".to_owned(), |n| n.to_string())
+}
+
+/// Exact nearest-neighbour index over a model cloud (model frame), built once per model.
+///
+/// ``ModelIndex(points, kind="kdtree", cell=0.002)``: ``points`` float64 ``(N, 3)``;
+/// ``kind`` ``"kdtree"`` or ``"grid"`` (an exact precomputed grid of cubic cells of side
+/// ``cell`` metres, kd-tree fallback outside it; ``cell`` is ignored for ``"kdtree"``).
+/// Ties go to the lowest model index. Distances are squared.
+#[pyclass(name = "ModelIndex", module = "artreg._core", frozen)]
+pub struct PyModelIndex {
+    inner: ModelIndex,
+}
+
+#[pymethods]
+impl PyModelIndex {
+    #[new]
+    #[pyo3(
+        signature = (points, kind = None, cell = None),
+        text_signature = "(points, kind='kdtree', cell=0.002)"
+    )]
+    fn new(
+        py: Python<'_>,
+        points: &Bound<'_, PyAny>,
+        kind: Option<&Bound<'_, PyAny>>,
+        cell: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        // Extracted by hand so that a wrong type raises a TypeError that names the argument.
+        let kind: String = match kind {
+            None => "kdtree".to_owned(),
+            Some(k) => k.extract().map_err(|_| {
+                PyTypeError::new_err(format!("kind must be a str, got {}", type_name(k)))
+            })?,
+        };
+        let cell: f64 = match cell {
+            None => 0.002,
+            Some(c) => c.extract().map_err(|_| {
+                PyTypeError::new_err(format!(
+                    "cell must be a float (metres), got {}",
+                    type_name(c)
+                ))
+            })?,
+        };
+        let search = match kind.as_str() {
+            "kdtree" => SearchKind::KdTree,
+            "grid" => SearchKind::Grid { cell },
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "kind must be 'kdtree' or 'grid', got {other:?}"
+                )))
+            }
+        };
+        let array = f64_array(points, "points")?;
+        let view = array.as_array();
+        let pts = read_points(&view, "points")?;
+        let inner = py
+            .detach(|| ModelIndex::build(&pts, &search))
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok(PyModelIndex { inner })
+    }
+
+    /// Nearest model point of each query: ``(indices int64 (N,), dist_sq float64 (N,))``.
+    ///
+    /// ``queries``: float64 ``(N, 3)``, finite. Runs with the GIL released.
+    fn query<'py>(
+        &self,
+        py: Python<'py>,
+        queries: &Bound<'py, PyAny>,
+    ) -> PyResult<QueryResult<'py>> {
+        let array = f64_array(queries, "queries")?;
+        let view = array.as_array();
+        let (indices, dist_sq) = py.detach(|| -> PyResult<(Vec<i64>, Vec<f64>)> {
+            let qs = read_points(&view, "queries")?;
+            let mut out = vec![Nearest::default(); qs.len()];
+            self.inner.nearest_many(&qs, &mut out);
+            Ok(out.iter().map(|n| (n.index as i64, n.dist_sq)).unzip())
+        })?;
+        Ok((indices.into_pyarray(py), dist_sq.into_pyarray(py)))
+    }
+
+    /// Mean distance (not squared) from each model point to its nearest other model point.
+    fn mean_spacing(&self, py: Python<'_>) -> f64 {
+        py.detach(|| self.inner.mean_spacing())
+    }
+
+    /// The model points, a float64 ``(N, 3)`` copy.
+    #[getter]
+    fn points<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let pts = self.inner.points();
+        let flat: Vec<f64> = pts.iter().flatten().copied().collect();
+        numpy::ndarray::Array2::from_shape_vec((pts.len(), 3), flat)
+            .expect("N x 3 values by construction")
+            .into_pyarray(py)
+    }
+
+    /// ``"kdtree"`` or ``"grid"``.
+    #[getter]
+    fn kind(&self) -> &'static str {
+        match self.inner.kind() {
+            SearchKind::KdTree => "kdtree",
+            SearchKind::Grid { .. } => "grid",
+        }
+    }
+
+    /// The grid's cell side in metres, ``None`` for a kd-tree.
+    #[getter]
+    fn cell(&self) -> Option<f64> {
+        match self.inner.kind() {
+            SearchKind::KdTree => None,
+            SearchKind::Grid { cell } => Some(cell),
+        }
+    }
+
+    /// Heap bytes held by the index (points, kd-tree and grid).
+    #[getter]
+    fn nbytes(&self) -> usize {
+        self.inner.heap_bytes()
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.points().len()
+    }
+
+    fn __repr__(&self) -> String {
+        match self.inner.kind() {
+            SearchKind::KdTree => format!(
+                "ModelIndex(<{} points>, kind='kdtree')",
+                self.inner.points().len()
+            ),
+            SearchKind::Grid { cell } => {
+                format!(
+                    "ModelIndex(<{} points>, kind='grid', cell={cell})",
+                    self.inner.points().len()
+                )
+            }
+        }
+    }
+}
+
+/// Adds `ModelIndex` to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyModelIndex>()
+}
