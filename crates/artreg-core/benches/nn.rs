@@ -90,27 +90,25 @@ fn tracker_queries(model: &[[f64; 3]], rng: &mut Rng) -> Vec<[f64; 3]> {
         .collect()
 }
 
-fn kinds(n: usize) -> Vec<(&'static str, SearchKind)> {
-    let mut k = vec![
+fn kinds() -> Vec<(&'static str, SearchKind)> {
+    vec![
         ("artreg_kdtree", SearchKind::KdTree),
         ("artreg_grid_2mm", SearchKind::Grid { cell: 0.002 }),
-    ];
-    // 1 mm pays at 20,000 points; at 200,000 it takes ~250 MB and ~10 s to build (BENCHMARKS.md).
-    if n == 20000 {
-        k.push(("artreg_grid_1mm", SearchKind::Grid { cell: 0.001 }));
-    }
-    k
+        ("artreg_grid_5mm", SearchKind::Grid { cell: 0.005 }),
+    ]
 }
 
 fn bench_query(c: &mut Criterion) {
     let mut group = c.benchmark_group("nn_query");
     group.throughput(Throughput::Elements(N_QUERIES as u64));
     for &n in &SIZES {
+        // A 200,000-point model's kd-tree takes ~0.1-1 s per 26,000 queries here: fewer samples.
+        group.sample_size(if n > 20000 { 10 } else { 50 });
         let mut rng = Rng(n as u64);
         let model = box_surface(n, &mut rng);
         let queries = tracker_queries(&model, &mut rng);
         let mut out = vec![Nearest::default(); N_QUERIES];
-        for (name, kind) in kinds(n) {
+        for (name, kind) in kinds() {
             let index = match ModelIndex::build(&model, &kind) {
                 Ok(index) => index,
                 Err(e) => {
@@ -144,7 +142,7 @@ fn bench_build(c: &mut Criterion) {
         let mut rng = Rng(n as u64);
         let model = box_surface(n, &mut rng);
         group.throughput(Throughput::Elements(n as u64));
-        for (name, kind) in kinds(n) {
+        for (name, kind) in kinds() {
             if ModelIndex::build(&model, &kind).is_err() {
                 continue;
             }

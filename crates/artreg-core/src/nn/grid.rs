@@ -61,8 +61,8 @@ pub struct ExactGrid {
     dims: [usize; 3],
     /// Per cell `[start, len]` into `cand`/`key`; `len == FALLBACK` sends queries to the tree.
     cells: Vec<[u32; 2]>,
-    cand: Vec<u32>,
-    key: Vec<f32>,
+    /// Candidates of all cells, `(model index, key)` side by side so a scan touches one line.
+    cand: Vec<(u32, f32)>,
     /// Slack added to every box on each side, so a query rounded into a cell is inside its box.
     slack: f64,
 }
@@ -117,7 +117,6 @@ impl ExactGrid {
             dims,
             cells: vec![[0, FALLBACK]; n_cells],
             cand: Vec::new(),
-            key: Vec::new(),
             slack: 1e-6 * cell + 1e-12 * scale,
         };
         let mut builder = Builder {
@@ -133,7 +132,6 @@ impl ExactGrid {
         };
         builder.refine([0, 0, 0], dims, 0, points.len())?;
         grid.cand.shrink_to_fit();
-        grid.key.shrink_to_fit();
         Ok(grid)
     }
 
@@ -155,17 +153,18 @@ impl ExactGrid {
         if len == FALLBACK {
             return Lookup::Fallback;
         }
-        let c = self.centre([ix, iy, iz]);
-        let r = dist_sq(q, &c).sqrt();
-        let (start, end) = (start as usize, start as usize + len as usize);
-        let mut best_i = self.cand[start];
+        let cands = &self.cand[start as usize..start as usize + len as usize];
+        let mut best_i = cands[0].0;
         let mut best_d = dist_sq(q, &points[best_i as usize]);
+        if cands.len() == 1 {
+            return Lookup::Found(best_i, best_d);
+        }
+        let r = dist_sq(q, &self.centre([ix, iy, iz])).sqrt();
         let mut stop = (best_d.sqrt() + r) * (1.0 + U_SLACK);
-        for k in start + 1..end {
-            if self.key[k] as f64 > stop {
+        for &(i, key) in &cands[1..] {
+            if key as f64 > stop {
                 break;
             }
-            let i = self.cand[k];
             let d = dist_sq(q, &points[i as usize]);
             if better(d, i, best_d, best_i) {
                 best_i = i;
@@ -202,8 +201,7 @@ impl ExactGrid {
     /// Heap bytes held by the grid.
     pub fn heap_bytes(&self) -> usize {
         self.cells.capacity() * std::mem::size_of::<[u32; 2]>()
-            + self.cand.capacity() * std::mem::size_of::<u32>()
-            + self.key.capacity() * std::mem::size_of::<f32>()
+            + self.cand.capacity() * std::mem::size_of::<(u32, f32)>()
     }
 }
 
@@ -311,8 +309,7 @@ impl Builder<'_> {
         if bytes > MEMORY_CAP_BYTES {
             return Err(too_large(g.cell, g.cells.len() as f64, bytes as f64));
         }
-        g.cand.extend(self.buf.iter().map(|e| e.1));
-        g.key.extend(self.buf.iter().map(|e| e.0));
+        g.cand.extend(self.buf.iter().map(|e| (e.1, e.0)));
         g.cells[(ijk[0] * g.dims[1] + ijk[1]) * g.dims[2] + ijk[2]] = [start as u32, n as u32];
         Ok(())
     }

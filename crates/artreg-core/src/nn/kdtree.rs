@@ -3,13 +3,18 @@
 //! Built once per model (a median split on the widest axis, buckets of [`LEAF_SIZE`] points
 //! stored contiguously so a leaf scan walks one cache-friendly run of memory).
 //!
-//! Exactness. The lower bound for a subtree is the squared distance from the query to the
-//! subtree's box, kept per axis (`off`) and summed fresh in the same order as a point distance
-//! (`dx*dx + dy*dy + dz*dz`). Every term is a correctly rounded `|q - s|` with `s` the split,
-//! which cannot exceed the rounded `|q - p|` of any point on the far side, so the bound never
-//! exceeds the distance of a point it guards, bit for bit. Subtrees are pruned only when the
-//! bound is *strictly* larger than the best distance, so ties are seen and settled by the
-//! lowest model index: results equal a brute-force scan exactly, index included.
+//! Every node keeps the tight bounding box of its points (as a BVH does): on a surface model a
+//! subtree's points lie on a thin patch, and the distance to that patch's box prunes far more
+//! than the distance to the slab between splitting planes (2x fewer leaves for queries far from
+//! the surface, see BENCHMARKS.md).
+//!
+//! Exactness. The lower bound for a subtree is the squared distance from the query to its box,
+//! summed in the same order as a point distance (`dx*dx + dy*dy + dz*dz`). Every term is a
+//! correctly rounded `lo - q` or `q - hi` with `lo`/`hi` coordinates of points in the box, which
+//! cannot exceed the rounded `|q - p|` of any point inside, so the bound never exceeds the
+//! distance of a point it guards, bit for bit. Subtrees are pruned only when the bound is
+//! *strictly* larger than the best distance, so ties are seen and settled by the lowest model
+//! index: results equal a brute-force scan exactly, index included.
 
 /// Points per leaf bucket (16: the measured sweet spot, see BENCHMARKS.md).
 pub const LEAF_SIZE: usize = 16;
@@ -32,13 +37,26 @@ pub(crate) fn better(d: f64, i: u32, best_d: f64, best_i: u32) -> bool {
 
 /// Node of the tree. Internal: `dim` in 0..3, children at `a` (low side, coordinates
 /// <= `split`) and `b` (high side, coordinates >= `split`). Leaf: `dim == LEAF`, points
-/// `a..b` of the bucket arrays.
+/// `a..b` of the bucket arrays. `lo`/`hi`: the tight bounding box of the node's points.
 #[derive(Debug, Clone, Copy)]
 struct Node {
+    lo: [f64; 3],
+    hi: [f64; 3],
     split: f64,
     a: u32,
     b: u32,
     dim: u8,
+}
+
+impl Node {
+    /// Squared distance from `q` to the node's box (0 inside), a lower bound for its points.
+    #[inline(always)]
+    fn box_dist_sq(&self, q: &[f64; 3]) -> f64 {
+        let e0 = (self.lo[0] - q[0]).max(q[0] - self.hi[0]).max(0.0);
+        let e1 = (self.lo[1] - q[1]).max(q[1] - self.hi[1]).max(0.0);
+        let e2 = (self.lo[2] - q[2]).max(q[2] - self.hi[2]).max(0.0);
+        e0 * e0 + e1 * e1 + e2 * e2
+    }
 }
 
 const LEAF: u8 = 3;
@@ -77,8 +95,7 @@ impl KdTree {
     pub fn nearest(&self, q: &[f64; 3]) -> (u32, f64) {
         // Seed with model point 0 so that NaN/inf queries end with a defined answer.
         let mut best = (self.idx[self.seed], dist_sq(q, &self.pts[self.seed]));
-        let mut off = [0.0; 3];
-        self.search(0, q, &mut off, &mut best, u32::MAX);
+        self.search(0, q, &mut best, u32::MAX);
         best
     }
 
@@ -86,13 +103,12 @@ impl KdTree {
     /// `None` when the tree holds only `skip`.
     pub fn nearest_excluding(&self, q: &[f64; 3], skip: u32) -> Option<(u32, f64)> {
         let mut best = (u32::MAX, f64::INFINITY);
-        let mut off = [0.0; 3];
-        self.search(0, q, &mut off, &mut best, skip);
+        self.search(0, q, &mut best, skip);
         (best.0 != u32::MAX).then_some(best)
     }
 
-    fn search(&self, n: usize, q: &[f64; 3], off: &mut [f64; 3], best: &mut (u32, f64), skip: u32) {
-        let node = self.nodes[n];
+    fn search(&self, n: usize, q: &[f64; 3], best: &mut (u32, f64), skip: u32) {
+        let node = &self.nodes[n];
         if node.dim == LEAF {
             for k in node.a as usize..node.b as usize {
                 let i = self.idx[k];
@@ -103,22 +119,18 @@ impl KdTree {
             }
             return;
         }
-        let dim = node.dim as usize;
-        let diff = q[dim] - node.split;
-        let (near, far) = if diff < 0.0 {
+        let (near, far) = if q[node.dim as usize] < node.split {
             (node.a, node.b)
         } else {
             (node.b, node.a)
         };
-        self.search(near as usize, q, off, best, skip);
-        let old = off[dim];
-        off[dim] = diff.abs();
-        let rd = off[0] * off[0] + off[1] * off[1] + off[2] * off[2];
         // `<=`: a subtree whose box is exactly as far as the best may hold a lower-index tie.
-        if rd <= best.1 {
-            self.search(far as usize, q, off, best, skip);
+        if self.nodes[near as usize].box_dist_sq(q) <= best.1 {
+            self.search(near as usize, q, best, skip);
         }
-        off[dim] = old;
+        if self.nodes[far as usize].box_dist_sq(q) <= best.1 {
+            self.search(far as usize, q, best, skip);
+        }
     }
 
     /// Heap bytes held by the tree.
@@ -133,17 +145,6 @@ impl KdTree {
 /// returns its node index.
 fn build_node(points: &[[f64; 3]], order: &mut [u32], start: usize, nodes: &mut Vec<Node>) -> u32 {
     let me = nodes.len() as u32;
-    if order.len() <= LEAF_SIZE {
-        nodes.push(Node {
-            split: 0.0,
-            a: start as u32,
-            b: (start + order.len()) as u32,
-            dim: LEAF,
-        });
-        return me;
-    }
-    // Split the widest axis of the bounding box: it keeps boxes close to cubes, which is what
-    // makes the box-distance bound tight.
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
     for &i in order.iter() {
@@ -153,17 +154,21 @@ fn build_node(points: &[[f64; 3]], order: &mut [u32], start: usize, nodes: &mut 
             hi[d] = hi[d].max(p[d]);
         }
     }
+    let leaf = Node {
+        lo,
+        hi,
+        split: 0.0,
+        a: start as u32,
+        b: (start + order.len()) as u32,
+        dim: LEAF,
+    };
+    // Split the widest axis of the bounding box: it keeps boxes close to cubes.
     let dim = (0..3)
         .max_by(|&x, &y| (hi[x] - lo[x]).total_cmp(&(hi[y] - lo[y])))
         .unwrap_or(0);
-    if hi[dim] <= lo[dim] {
-        // All points coincide: splitting cannot separate them, keep one (large) leaf.
-        nodes.push(Node {
-            split: 0.0,
-            a: start as u32,
-            b: (start + order.len()) as u32,
-            dim: LEAF,
-        });
+    if order.len() <= LEAF_SIZE || hi[dim] <= lo[dim] {
+        // Small enough, or all points coincide (no split can separate them): one leaf.
+        nodes.push(leaf);
         return me;
     }
     let mid = order.len() / 2;
@@ -174,9 +179,8 @@ fn build_node(points: &[[f64; 3]], order: &mut [u32], start: usize, nodes: &mut 
     let split = points[order[mid] as usize][dim];
     nodes.push(Node {
         split,
-        a: 0,
-        b: 0,
         dim: dim as u8,
+        ..leaf
     });
     let (left, right) = order.split_at_mut(mid);
     let a = build_node(points, left, start, nodes);
