@@ -14,9 +14,9 @@ from __future__ import annotations
 import functools
 import xml.etree.ElementTree as ET
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pybullet as p
@@ -48,6 +48,7 @@ _FINGER = (0.03, 0.012)
 _FINGER_Z = (0.01, 0.11)
 _PAD_Z = (0.06, 0.11)
 _CONTROL_STEPS = 4  # physics steps per control tick (60 Hz at dt = 1/240)
+_NO_WRENCH = np.zeros(6)
 #: "contact_lost" fires after this many control ticks without pad contact (0.1 s).
 CONTACT_LOST_TICKS = 6
 
@@ -593,9 +594,12 @@ class SimArm:
 
     def sample(self) -> None:
         """Record the sensors for the step just simulated (``World`` calls this)."""
-        self._wrenches.append(self._wrench_now())
+        # One contact query per step serves the wrist sensor and both pads; most steps of a
+        # free move have no contacts at all and cost just this query.
+        cps = p.getContactPoints(bodyA=self.body_id, physicsClientId=self.client)
+        self._wrenches.append(self._wrench_now(cps) if cps else _NO_WRENCH)
         for pad in self.pads:
-            pad.sample()
+            pad.sample(cps)
 
     def wrench(self) -> NDArray[np.float64]:
         """Contact wrench on the hand and fingers: (force N, torque N m about the tool origin).
@@ -606,19 +610,19 @@ class SimArm:
         """
         return np.mean(self._wrenches, axis=0) if self._wrenches else self._wrench_now()
 
-    def _wrench_now(self) -> NDArray[np.float64]:
+    def _wrench_now(self, cps: Sequence[tuple[Any, ...]] | None = None) -> NDArray[np.float64]:
+        if cps is None:
+            cps = p.getContactPoints(bodyA=self.body_id, physicsClientId=self.client)
         links = {self.hand_link, *self.finger_joints}
-        o = self.ee_pose()[:3, 3]
-        w = np.zeros(6)
-        for cp in p.getContactPoints(bodyA=self.body_id, physicsClientId=self.client):
-            if cp[3] not in links:
-                continue
-            # Same sign convention as the pads (artreg.sim.tactile): friction acts on B.
-            f = (
-                cp[9] * np.asarray(cp[7])
-                - cp[10] * np.asarray(cp[11])
-                - cp[12] * np.asarray(cp[13])
-            )
-            w[:3] += f
-            w[3:] += np.cross(np.asarray(cp[5]) - o, f)
-        return w
+        mine = [
+            (*cp[5], *cp[7], cp[9], cp[10], *cp[11], cp[12], *cp[13])
+            for cp in cps
+            if cp[3] in links
+        ]
+        if not mine:
+            return _NO_WRENCH
+        c = np.array(mine)
+        # Same sign convention as the pads (artreg.sim.tactile): friction acts on B.
+        f = c[:, 6:7] * c[:, 3:6] - c[:, 7:8] * c[:, 8:11] - c[:, 11:12] * c[:, 12:15]
+        arm = c[:, 0:3] - self.ee_pose()[:3, 3]
+        return np.concatenate([f.sum(axis=0), np.cross(arm, f).sum(axis=0)])

@@ -11,8 +11,9 @@ nearest taxels with bilinear weights instead. Either way the total force is kept
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pybullet as p
@@ -106,6 +107,7 @@ class TactilePad:
         self._link_T_pad = geometry.frame()
         self._coords = geometry.taxel_coords()
         self._window: deque[NDArray[np.float64]] = deque(maxlen=SAMPLE_STEPS)
+        self._zeros = np.zeros((self.num_taxels, 3))
 
     @property
     def num_taxels(self) -> int:
@@ -119,9 +121,16 @@ class TactilePad:
         )
         return pose_from_pq(s[4], s[5]) @ self._link_T_pad
 
-    def sample(self) -> None:
-        """Record the taxel forces of the step just simulated (``World`` calls this)."""
-        self._window.append(self._forces_now())
+    def sample(self, contacts: Sequence[tuple[Any, ...]] | None = None) -> None:
+        """Record the taxel forces of the step just simulated (``World`` calls this).
+
+        `contacts` are the arm's contact points of that step, if already queried.
+        """
+        mine = None if contacts is None else [cp for cp in contacts if cp[3] == self.link]
+        if mine is not None and not mine:
+            self._window.append(self._zeros)
+        else:
+            self._window.append(self._forces_now(cps=mine))
 
     def read(self) -> TactileReading:
         """Per-taxel 3-axis force (pad frame) and world position.
@@ -142,15 +151,20 @@ class TactilePad:
             in_contact=bool(forces[:, 0].sum() > self.threshold),
         )
 
-    def _forces_now(self, T: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+    def _forces_now(
+        self,
+        T: NDArray[np.float64] | None = None,
+        cps: Sequence[tuple[Any, ...]] | None = None,
+    ) -> NDArray[np.float64]:
         """Per-taxel forces (pad frame) from the contacts of the last physics step."""
         T = self.world_T_pad() if T is None else T
         R, o = T[:3, :3], T[:3, 3]
         taxels = o + (self._coords @ R[:, 1:].T)
         forces = np.zeros((self.num_taxels, 3))
-        cps = p.getContactPoints(
-            bodyA=self.body_id, linkIndexA=self.link, physicsClientId=self.client
-        )
+        if cps is None:
+            cps = p.getContactPoints(
+                bodyA=self.body_id, linkIndexA=self.link, physicsClientId=self.client
+            )
         if cps:
             c = np.array(
                 [(*cp[5], *cp[7], cp[9], cp[10], *cp[11], cp[12], *cp[13], cp[2]) for cp in cps]
