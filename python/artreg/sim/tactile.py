@@ -108,6 +108,8 @@ class TactilePad:
         self._coords = geometry.taxel_coords()
         self._window: deque[NDArray[np.float64]] = deque(maxlen=SAMPLE_STEPS)
         self._zeros = np.zeros((self.num_taxels, 3))
+        self._covered_by: NDArray[np.int64] | None = None
+        self._probe_age = 0
 
     @property
     def num_taxels(self) -> int:
@@ -129,6 +131,7 @@ class TactilePad:
         mine = None if contacts is None else [cp for cp in contacts if cp[3] == self.link]
         if mine is not None and not mine:
             self._window.append(self._zeros)
+            self._covered_by = None  # re-probe as soon as something touches again
         else:
             self._window.append(self._forces_now(cps=mine))
 
@@ -142,7 +145,11 @@ class TactilePad:
         T = self.world_T_pad()
         R, o = T[:3, :3], T[:3, 3]
         taxels = o + (self._coords @ R[:, 1:].T)
-        forces = np.mean(self._window, axis=0) if self._window else self._forces_now(T)
+        if self._window:
+            forces = np.mean(self._window, axis=0)
+        else:  # nothing simulated yet (e.g. after a teleport): read the contacts as they are
+            self._covered_by = None
+            forces = self._forces_now(T)
         return TactileReading(
             timestamp=self._clock(),
             positions=taxels,
@@ -183,7 +190,12 @@ class TactilePad:
                 & (np.abs(local[:, 2]) <= s2 / 2 + tol)
             )
             if on_face.any():
-                covered_by = self._probe(taxels, R[:, 0])
+                # What covers which taxel changes slowly: ray-probe once per sampling window.
+                if self._probe_age >= SAMPLE_STEPS or self._covered_by is None:
+                    self._covered_by = self._probe(taxels, R[:, 0])
+                    self._probe_age = 0
+                self._probe_age += 1
+                covered_by = self._covered_by
                 for b in np.unique(body[on_face]):
                     mine = on_face & (body == b)
                     covered = covered_by == b
