@@ -1,7 +1,8 @@
 """Simulation costs: time per rendered RGB-D frame and per simulated second of a push.
 
 Run: ``.venv/bin/python benches/bench_sim.py [--repeat 15]``. Prints a Markdown table
-(median and interquartile range of wall time over repeats) for BENCHMARKS.md.
+(median and interquartile range over repeats of wall time and of this process's CPU time:
+on a shared machine CPU time is the cost, wall time adds the wait for a core) for BENCHMARKS.md.
 
 Rows, measured side by side in one run:
 - render: pybullet's tiny renderer alone (``getCameraImage``, segmentation on) against
@@ -28,9 +29,25 @@ from artreg.sim import AZURE_KINECT, ObjectSpec, PairSpec, World
 from artreg.sim._geometry import look_at
 
 
-def _stats(samples: list[float]) -> str:
-    q1, med, q3 = np.percentile(samples, [25, 50, 75]) * 1e3
-    return f"{med:.1f} ms (IQR {q1:.1f}-{q3:.1f})"
+class _Clock:
+    """Wall and CPU time of a block; CPU time is what the block itself costs on a shared box."""
+
+    def __enter__(self) -> _Clock:
+        self.wall, self.cpu = time.perf_counter(), time.process_time()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.wall = time.perf_counter() - self.wall
+        self.cpu = time.process_time() - self.cpu
+
+
+def _stats(samples: list[tuple[float, float]]) -> tuple[str, str]:
+    """(wall, CPU) medians with interquartile ranges, in ms."""
+    out = []
+    for k in range(2):
+        q1, med, q3 = np.percentile([s[k] for s in samples], [25, 50, 75]) * 1e3
+        out.append(f"{med:.1f} ms ({q1:.1f}-{q3:.1f})")
+    return out[0], out[1]
 
 
 def _cpu() -> str:
@@ -57,7 +74,7 @@ def _at(xyz: tuple[float, float, float]) -> np.ndarray:
     return T
 
 
-def bench_render(repeat: int) -> list[tuple[str, str, str]]:
+def bench_render(repeat: int) -> list[tuple[str, ...]]:
     rows = []
     with World(seed=0) as world:
         _scene(world)
@@ -66,19 +83,19 @@ def bench_render(repeat: int) -> list[tuple[str, str, str]]:
             cam.noise = world.camera.noise
             raw, full = [], []
             for _ in range(repeat):
-                t = time.perf_counter()
-                cam.render()
-                raw.append(time.perf_counter() - t)
-                t = time.perf_counter()
-                cam.capture()
-                full.append(time.perf_counter() - t)
+                with _Clock() as c:
+                    cam.render()
+                raw.append((c.wall, c.cpu))
+                with _Clock() as c:
+                    cam.capture()
+                full.append((c.wall, c.cpu))
             size = f"{k.width}x{k.height}"
-            rows.append((f"render {size}", "tiny renderer + conversion", _stats(raw)))
-            rows.append((f"render {size}", "SimCamera.capture (noise, masks)", _stats(full)))
+            rows.append((f"render {size}", "tiny renderer + conversion", *_stats(raw)))
+            rows.append((f"render {size}", "SimCamera.capture (noise, masks)", *_stats(full)))
     return rows
 
 
-def bench_arm_meshes(repeat: int) -> list[tuple[str, str, str]]:
+def bench_arm_meshes(repeat: int) -> list[tuple[str, ...]]:
     """Render cost of two Pandas drawn with their collision meshes vs pybullet_data's visuals."""
     import tempfile
     from pathlib import Path
@@ -111,22 +128,22 @@ def bench_arm_meshes(repeat: int) -> list[tuple[str, str, str]]:
                 )
                 times = []
                 for _ in range(repeat):
-                    t = time.perf_counter()
-                    cam.render()
-                    times.append(time.perf_counter() - t)
-            rows.append(("render 320x240, both arms in view", label, _stats(times)))
+                    with _Clock() as c:
+                        cam.render()
+                    times.append((c.wall, c.cpu))
+            rows.append(("render 320x240, both arms in view", label, *_stats(times)))
     return rows
 
 
-def bench_physics(repeat: int) -> list[tuple[str, str, str]]:
+def bench_physics(repeat: int) -> list[tuple[str, ...]]:
     bare, push = [], []
     for r in range(repeat):
         with World(seed=r) as world:
             _scene(world)
-            t = time.perf_counter()
-            for _ in range(240):
-                p.stepSimulation(physicsClientId=world.client)
-            bare.append(time.perf_counter() - t)
+            with _Clock() as c:
+                for _ in range(240):
+                    p.stepSimulation(physicsClientId=world.client)
+            bare.append((c.wall, c.cpu))
             arm = world.arms["tactile"]
             arm.open_gripper()
             d = np.array([0.0, 1.0, 0.0])
@@ -134,13 +151,12 @@ def bench_physics(repeat: int) -> list[tuple[str, str, str]]:
             arm.teleport(start)
             end = start.copy()
             end[:3, 3] += 0.05 * d  # 1 s at 5 cm/s, pushing the cube
-            t = time.perf_counter()
-            result = arm.move_linear(end, speed=0.05)
-            wall = time.perf_counter() - t
-            push.append(wall / result.duration)  # per simulated second
+            with _Clock() as c:
+                result = arm.move_linear(end, speed=0.05)
+            push.append((c.wall / result.duration, c.cpu / result.duration))  # per sim. second
     return [
-        ("1 s simulated", "bare stepSimulation (240 steps)", _stats(bare)),
-        ("1 s simulated", "push at 5 cm/s (IK every 4 steps)", _stats(push)),
+        ("1 s simulated", "bare stepSimulation (240 steps, at rest)", *_stats(bare)),
+        ("1 s simulated", "push at 5 cm/s (IK at 60 Hz, sensors every step)", *_stats(push)),
     ]
 
 
@@ -153,8 +169,8 @@ def main() -> None:
         f"{p.getAPIVersion()} DIRECT, single-threaded; Python {platform.python_version()}; "
         f"{args.repeat} repeats; load average {os.getloadavg()[0]:.1f} at start"
     )
-    print("| what | how | wall time, median (IQR) |")
-    print("|---|---|---:|")
+    print("| what | how | wall time, median (IQR) | CPU time, median (IQR) |")
+    print("|---|---|---:|---:|")
     rows = bench_render(args.repeat) + bench_arm_meshes(args.repeat) + bench_physics(args.repeat)
     for row in rows:
         print("| " + " | ".join(row) + " |")
