@@ -1,0 +1,290 @@
+"""The ArtReg tracker against a NumPy/SciPy reference, Open3D ICP and probreg FilterReg.
+
+Usage: .venv/bin/python benches/bench_tracker.py [--seeds 8] [--frames 40]
+       [--part all|accuracy|speed|multi] [--repeat 200]
+
+Prints markdown tables (pasted into BENCHMARKS.md, section "Tracker"):
+
+* accuracy: every method on identical seeded frames (tests/support/scenes.py: box, cylinder and
+  L-shaped prism; one view with hidden-point removal, 1000 points, 1 mm noise along the ray,
+  10% outliers within 10 cm, 2 mm and ~0.015 rad of motion per frame); mean and final ADI and
+  translation error against ground truth, and the median CPU time per frame (this thread;
+  every library is held to one thread);
+* speed: artreg's update time against Q (one iteration, model of 2000 points, grid and
+  kd-tree), the Python call overhead, and the NumPy reference at Q = 2000;
+* multi: 7 parts x 2000 points with MultiTracker on 1 and 2 threads (separate processes, since
+  rayon's pool size is fixed at start-up).
+
+Baseline settings (tuned on these frames, same gate as artreg):
+* Open3D point-to-plane ICP: source = scene points, target = model points (model frame,
+  normals from 20 nearest neighbours computed once), initial guess the previous estimate,
+  max correspondence distance 2 cm, at most 30 iterations, relative fitness/RMSE 1e-6.
+* probreg FilterReg (rigid, point-to-point): source = scene mapped into the model frame by
+  the previous estimate, target = model, sigma2 = (1 cm)^2 updated each EM step (min
+  (1 mm)^2), outlier weight w = 0.1, at most 50 iterations, tol 1e-4 (chosen over 22 settings
+  and both directions on one seeded box run: 0.5 mm ADI against 1-14 mm for the others).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+# One thread for every library, so that per-thread CPU time is each method's whole cost.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+
+from artreg import MultiTracker, Tracker, TrackerConfig  # noqa: E402
+from support import reference_ukf as ref  # noqa: E402
+from support import scenes  # noqa: E402
+
+SHAPES = ["box", "cylinder", "l_shape"]
+
+
+def init_pose(sc: scenes.Scene, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(10_000 + seed)
+    return sc.poses[0] @ ref.exp(rng.normal(0, [0.003] * 3 + [0.02] * 3))
+
+
+Step = Callable[[np.ndarray], np.ndarray]
+
+
+def artreg_method(iterations: int) -> Callable[[scenes.Scene, np.ndarray], Step]:
+    def make(sc: scenes.Scene, T0: np.ndarray) -> Step:
+        trk = Tracker(sc.model, T0, TrackerConfig(iterations=iterations))
+        return lambda cloud: trk.update(cloud).world_T_part
+
+    return make
+
+
+def reference_method(iterations: int) -> Callable[[scenes.Scene, np.ndarray], Step]:
+    def make(sc: scenes.Scene, T0: np.ndarray) -> Step:
+        cfg = TrackerConfig()
+        rt = ref.ReferenceTracker(
+            sc.model, T0, cfg.initial_covariance(), cfg.process_covariance(), iterations=iterations
+        )
+        return lambda cloud: rt.update(cloud)[0]
+
+    return make
+
+
+def icp_method(sc: scenes.Scene, T0: np.ndarray) -> Step:
+    import open3d as o3d
+
+    target = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(sc.model))
+    target.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(20))
+    target.orient_normals_towards_camera_location(np.zeros(3) + 10.0)
+    est = o3d.pipelines.registration.TransformationEstimationPointToPlane()
+    crit = o3d.pipelines.registration.ICPConvergenceCriteria(1e-6, 1e-6, 30)
+    state = {"T": T0}
+
+    def step(cloud: np.ndarray) -> np.ndarray:
+        source = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cloud))
+        res = o3d.pipelines.registration.registration_icp(
+            source, target, 0.02, ref.inv(state["T"]), est, crit
+        )
+        state["T"] = ref.inv(np.asarray(res.transformation))
+        return state["T"]
+
+    return step
+
+
+def filterreg_method(sc: scenes.Scene, T0: np.ndarray) -> Step:
+    from probreg import filterreg
+
+    state = {"T": T0}
+
+    def step(cloud: np.ndarray) -> np.ndarray:
+        # Scene into the model frame at the previous estimate, registered onto the model (the
+        # other direction, model onto a partial scene, was 10x less accurate here).
+        src = scenes.transform(ref.inv(state["T"]), cloud)
+        res = filterreg.registration_filterreg(
+            src,
+            sc.model,
+            sigma2=1e-4,
+            update_sigma2=True,
+            w=0.1,
+            maxiter=50,
+            tol=1e-4,
+            min_sigma2=1e-6,
+        )
+        D = np.eye(4)
+        D[:3, :3] = res.transformation.rot
+        D[:3, 3] = res.transformation.t
+        state["T"] = state["T"] @ ref.inv(D)
+        return state["T"]
+
+    return step
+
+
+METHODS: dict[str, Callable[[scenes.Scene, np.ndarray], Step]] = {
+    "artreg (3 iterations)": artreg_method(3),
+    "artreg (1 iteration)": artreg_method(1),
+    "NumPy reference (3 iterations)": reference_method(3),
+    "Open3D ICP point-to-plane": icp_method,
+    "probreg FilterReg": filterreg_method,
+}
+
+
+def accuracy(seeds: int, frames: int) -> None:
+    rows: dict[str, dict[str, list[float]]] = {
+        m: {"adi": [], "final": [], "terr": [], "time": []} for m in METHODS
+    }
+    for shape in SHAPES:
+        for seed in range(seeds):
+            sc = scenes.make_scene(seed, shape, frames=frames)
+            clouds = [sc.view(k) for k in range(frames)]
+            T0 = init_pose(sc, seed)
+            for name, make in METHODS.items():
+                step = make(sc, T0)
+                adis = []
+                for k in range(1, frames):
+                    t = time.thread_time()
+                    T = step(clouds[k])
+                    rows[name]["time"].append(time.thread_time() - t)
+                    adis.append(scenes.adi(sc.model, sc.poses[k], T))
+                    rows[name]["terr"].append(scenes.translation_error(sc.poses[k], T))
+                rows[name]["adi"].append(float(np.mean(adis)))
+                rows[name]["final"].append(adis[-1])
+    print(f"\n### Accuracy: {len(SHAPES)} shapes x {seeds} seeds x {frames - 1} frames\n")
+    print(
+        "| method | mean ADI (mm) | final ADI, median / worst (mm) | mean transl. error (mm) "
+        "| time per frame, median (ms) |"
+    )
+    print("|---|---:|---:|---:|---:|")
+    for name, r in rows.items():
+        print(
+            f"| {name} | {1e3 * np.mean(r['adi']):.2f} | "
+            f"{1e3 * np.median(r['final']):.2f} / {1e3 * np.max(r['final']):.2f} | "
+            f"{1e3 * np.mean(r['terr']):.2f} | {1e3 * statistics.median(r['time']):.2f} |"
+        )
+
+
+def timed(
+    fn: Callable[[], object], repeat: int, clock: Callable[[], float] = time.thread_time
+) -> float:
+    """Median time of a call, by default this thread's CPU time.
+
+    The machine is shared (load ~5 per core), so wall time would measure the other jobs;
+    artreg's single-part update runs in the calling thread (the GIL is released, no thread is
+    spawned), so its CPU time is its cost."""
+    fn()
+    ts = []
+    for _ in range(repeat):
+        t = clock()
+        fn()
+        ts.append(clock() - t)
+    return statistics.median(ts)
+
+
+def speed(repeat: int) -> None:
+    sc = scenes.make_scene(0, "box", frames=2, model_points=2000)
+    big = np.vstack([sc.view(0, n=1000, outliers=0.0) for _ in range(12)])
+    print("\n### One update (one iteration), model of 2000 points, static box\n")
+    print("| Q | grid (ms) | kd-tree (ms) | grid, per point (us) |")
+    print("|---:|---:|---:|---:|")
+    for q in [500, 1000, 2000, 5000, 10000]:
+        cloud = big[:q]
+        out = []
+        for search in ["grid", "kdtree"]:
+            trk = Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=1, search=search))
+            out.append(timed(lambda trk=trk, cloud=cloud: trk.update(cloud), repeat))
+        print(f"| {q} | {1e3 * out[0]:.3f} | {1e3 * out[1]:.3f} | {1e6 * out[0] / q:.3f} |")
+    cloud = big[:2000]
+    trk = Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=1))
+    t_update = timed(lambda: trk.update(cloud), repeat)
+    trk3 = Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=3))
+    t3 = timed(lambda: trk3.update(cloud), repeat)
+    # The overhead of the Python layer, bounded from above by a call whose core work is nearly
+    # nil: a lost track whose points are all far from its model (the core only runs a bounding
+    # box test per point), with the same Q = 2000 arrays in and the same estimate out.
+    lost = Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=1, lost_after=1))
+    far = cloud + 10.0
+    lost.update(far)
+    assert lost.lost
+    t_lost = timed(lambda: lost.update(far), repeat)
+    rt = ref.ReferenceTracker(
+        sc.model,
+        sc.poses[0],
+        TrackerConfig().initial_covariance(),
+        TrackerConfig().process_covariance(),
+        iterations=1,
+    )
+    t_ref = timed(lambda: rt.update(cloud), max(3, repeat // 10))
+    print(
+        f"\nQ = |O| = 2000: artreg update {1e3 * t_update:.3f} ms (1 iteration), "
+        f"{1e3 * t3:.3f} ms (3 iterations); NumPy reference {1e3 * t_ref:.2f} ms "
+        f"(1 iteration, {t_ref / t_update:.0f}x slower)."
+    )
+    print(
+        f"Python layer (upper bound, a lost-track call with the same arrays): "
+        f"{1e6 * t_lost:.1f} us = {100 * t_lost / t_update:.1f}% of the update."
+    )
+
+
+def multi_worker(threads: int, repeat: int) -> float:
+    env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
+    code = (
+        f"import sys; sys.path.insert(0, {str(Path(__file__).resolve().parent)!r}); "
+        f"import bench_tracker as b; print(b.multi_time({repeat}))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+    )
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def multi_time(repeat: int) -> float:
+    parts = []
+    clouds = []
+    for i in range(7):
+        start = scenes.pose([0.0, 0.0, 0.3 * i], [0.25 * i, 0.0, 0.5])
+        sc = scenes.make_scene(i, "box", frames=2, model_points=2000, start=start)
+        parts.append(Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=1)))
+        clouds.append(np.vstack([sc.view(0, n=1000, outliers=0.0) for _ in range(2)])[:2000])
+    mt = MultiTracker(parts)
+    # Wall time: the point is the parallel speed-up; run it on a quiet machine to read it.
+    return timed(lambda: mt.update(clouds), repeat, clock=time.perf_counter)
+
+
+def multi(repeat: int) -> None:
+    one, two = multi_worker(1, repeat), multi_worker(2, repeat)
+    print("\n### MultiTracker: 7 parts x 2000 points, one iteration\n")
+    print("| threads | time per frame (ms) | rate (Hz) |")
+    print("|---:|---:|---:|")
+    for n, t in [(1, one), (2, two)]:
+        print(f"| {n} | {1e3 * t:.2f} | {1 / t:.0f} |")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seeds", type=int, default=8)
+    ap.add_argument("--frames", type=int, default=40)
+    ap.add_argument("--repeat", type=int, default=200)
+    ap.add_argument("--part", choices=["all", "accuracy", "speed", "multi"], default="all")
+    args = ap.parse_args()
+    print(
+        f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"NumPy {np.__version__}"
+    )
+    if args.part in ("all", "speed"):
+        speed(args.repeat)
+    if args.part in ("all", "multi"):
+        multi(args.repeat)
+    if args.part in ("all", "accuracy"):
+        accuracy(args.seeds, args.frames)
+
+
+if __name__ == "__main__":
+    main()

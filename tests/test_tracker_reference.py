@@ -1,0 +1,66 @@
+"""The Rust tracker against an independent NumPy/SciPy reference of the same algorithm, and the
+reference's push-through gain against the naive 3Q x 3Q solve."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from artreg import Tracker, TrackerConfig
+from support import reference_ukf as ref
+from support import scenes
+
+
+@pytest.mark.parametrize("q", [1, 20, 200])
+def test_reference_push_through_equals_the_naive_solve(q: int) -> None:
+    rng = np.random.default_rng(q)
+    lam, wm, wc = ref.weights()
+    A = rng.normal(size=(6, 6))
+    P = (A @ A.T + 0.1 * np.eye(6)) * 1e-4
+    L = np.linalg.cholesky((6 + lam) * P)
+    xi = np.vstack([np.zeros(6), L.T, -L.T])
+    T = ref.exp(rng.normal(0, 0.3, 6))
+    model = rng.uniform(-0.1, 0.1, size=(q, 3))
+    h = np.stack([ref.act(T @ ref.exp(v), model).ravel() for v in xi], axis=1)
+    y = ref.act(T @ ref.exp(rng.normal(0, 0.01, 6)), model).ravel() + rng.normal(0, 1e-3, 3 * q)
+    r = rng.uniform(0.5e-6, 4e-6, 3 * q)
+    k_nu, p_post, nis = ref.push_through(xi, wm, wc, h, y, r, np.zeros(13))
+    k_nu_n, p_post_n, nis_n = ref.naive_gain(xi, wm, wc, h, y, r)
+    np.testing.assert_allclose(k_nu, k_nu_n, rtol=1e-9, atol=0)
+    assert np.abs(p_post - p_post_n).max() <= 1e-9 * np.abs(P).max()
+    assert abs(nis - nis_n) <= 1e-9 * nis_n
+
+
+CASES = [
+    (seed, shape, iterations, tactile, increment)
+    for seed, shape in enumerate(["box", "cylinder", "l_shape"])
+    for iterations, tactile, increment in [(1, False, False), (3, True, True)]
+]
+
+
+@pytest.mark.parametrize(("seed", "shape", "iterations", "tactile", "increment"), CASES)
+@pytest.mark.parametrize("search", ["kdtree", "grid"])
+def test_rust_tracker_equals_the_numpy_reference(
+    seed: int, shape: str, iterations: int, tactile: bool, increment: bool, search: str
+) -> None:
+    sc = scenes.make_scene(seed, shape, frames=6)
+    rng = np.random.default_rng(seed)
+    cfg = TrackerConfig(search=search, iterations=iterations)
+    T0 = sc.poses[0] @ ref.exp(rng.normal(0, [0.003] * 3 + [0.02] * 3))
+    trk = Tracker(sc.model, T0, cfg)
+    rt = ref.ReferenceTracker(
+        sc.model, T0, cfg.initial_covariance(), cfg.process_covariance(), iterations=iterations
+    )
+    for k in range(1, 6):
+        cloud = sc.view(k, n=600)
+        touch = scenes.transform(sc.poses[k], sc.model[:8]) if tactile else None
+        inc = sc.poses[k] @ ref.inv(sc.poses[k - 1]) if increment else None
+        est = trk.update(cloud, touch, inc)
+        T_ref, P_ref = rt.update(cloud, touch, inc)
+        np.testing.assert_allclose(est.world_T_part, T_ref, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(
+            est.covariance, P_ref, rtol=1e-8, atol=1e-8 * np.abs(P_ref).max()
+        )
+        assert est.nis == pytest.approx(
+            rt.nis / (3 * (est.inliers + est.tactile_inliers)), rel=1e-8
+        )
