@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any, cast
 
 import numpy as np
+import pybullet as p
 from numpy.typing import NDArray
 
 from artreg.sim._geometry import look_at
@@ -260,11 +261,16 @@ def _touch(world: World, obj: SimObject, spec: ObjectSpec) -> None:
     arm = world.arms["tactile"]
     arm.reset_joints(arm.joint_positions()[:7].tolist(), gripper=arm.finger_max)
     T = obj.base_pose()
-    d = _push_direction(T)
     _, W, H = spec.dims
-    point = T[:3, 3] - d * (W / 2)
-    point[2] = max(H / 2, _PAD_HALF + 0.002)
-    arm.teleport(arm.pad_pose(point, d))
+    for d in (_push_direction(T), -_push_direction(T)):  # the other side if IK fails
+        point = T[:3, 3] - d * (W / 2)
+        point[2] = max(H / 2, _PAD_HALF + 0.002)
+        goal = arm.pad_pose(point, d)
+        above = goal.copy()
+        above[2, 3] += 0.1
+        arm.teleport(above)  # come from above: IK continues from a nearby solution
+        if arm.teleport(goal, tol=5e-4) and not _touches_others(world, arm.body_id, obj):
+            break
     side = np.array([-d[1], d[0], 0.0])
     if side @ (np.asarray(CAMERA_ARM_BASE) - T[:3, 3]) < 0:
         side = -side
@@ -273,6 +279,14 @@ def _touch(world: World, obj: SimObject, spec: ObjectSpec) -> None:
         np.cos(np.radians(50)) * side + np.array([0.0, 0.0, np.sin(np.radians(50))])
     )
     world.point_camera(look_at(eye, target))
+
+
+def _touches_others(world: World, body: int, obj: SimObject) -> bool:
+    """Whether `body` is within 5 mm of any object but `obj`."""
+    others = [o for o in world.objects if o is not obj]
+    return any(
+        p.getClosestPoints(body, o.body_id, 0.005, physicsClientId=world.client) for o in others
+    )
 
 
 def _clutter(seed: int, **kw: Any) -> Scene:
