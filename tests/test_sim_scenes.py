@@ -34,6 +34,7 @@ def test_random_scenes_keep_their_promises(seed):
             zip(frame.object_ids.ravel().tolist(), frame.link_ids.ravel().tolist(), strict=True)
         )
         assert all(part in seen for part in scene.parts)  # every part is in view
+        assert not np.isin(frame.object_ids, list(world.arm_body_ids.values())).any()  # no arm
         for i, a in enumerate(scene.objects):
             for b in scene.objects[i + 1 :]:
                 assert _closest(world, a.body_id, b.body_id) > 0.005  # separate objects apart
