@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from artreg import se3
-from artreg.interaction.actions import PartBox
+from artreg.interaction.actions import ActionConfig, PartBox
 from artreg.interaction.joints import axis_angle_error, line_distance
 from artreg.interaction.session import ExplorationResult, explore_pair
 
@@ -42,6 +42,8 @@ TRUE_TYPES = {
 }
 _SHAPES = ("cube", "cuboid", "oval", "butter", "sine", "triangle")
 _COLOURS = ("red", "green", "blue", "yellow", "orange", "purple")
+#: Tracked frames per 10 cm push: ~1.7 cm of motion between frames, within the gate.
+PUSH_SEGMENTS = 6
 #: Stand-in tracking noise (one sigma per coordinate): 1 mm, 0.5 degree.
 GT_NOISE = np.r_[np.full(3, 1e-3), np.full(3, np.radians(0.5))]
 
@@ -136,15 +138,22 @@ class TrackerObserver:
     """The real pipeline: segment each wrist-camera frame, track every part with ArtReg.
 
     Each frame's segments (robot bodies removed) go to a MultiTracker, with the tactile
-    contact points. Before the update, every part tries each candidate motion besides
-    standing still (a pull or a push step can outrun the gate); the candidate whose update
-    claims the most inlier points wins.
+    contact points. Before the update every part tries candidate starts besides its last
+    pose: the commanded motion (a pull or a push step outruns the 2 cm gate) and small turns
+    and shifts about its centre (a pushed part turns; at rest, more and larger ones, to
+    climb out of a local minimum the push left it in); the start whose trial update fits
+    best (inlier fraction, then mean residual) wins.
     """
+
+    #: Turns (deg) and shifts (m) tried about a part's centre, while moving and at rest.
+    MOVING = ((0.0, -8.0, 8.0), (0.0,))
+    AT_REST = ((0.0, -4.0, 4.0, -10.0, 10.0, -20.0, 20.0), (0.0, -0.01, 0.01))
 
     def __init__(self, world: Any, obj: Any, sensors: Sequence[Any] = ()) -> None:
         self.world, self.obj, self.sensors = world, obj, list(sensors)
         self.trackers: list[Any] = []
         self.links: list[int] = []
+        self.failed_frames = 0  # frames the segmentation raised on (counted, then predicted)
 
     def start(self) -> list[PartBox]:
         from artreg import Tracker
@@ -158,10 +167,31 @@ class TrackerObserver:
         from artreg.perception import segment
 
         frame = self.world.camera.capture()
-        parts = segment(frame, [a.state() for a in self.world.arms.values()])
+        try:
+            parts = segment(frame, [a.state() for a in self.world.arms.values()])
+        except (IndexError, ValueError):
+            # Seen while perception was being revised; a frame lost is a frame predicted.
+            self.failed_frames += 1
+            return [], None
         touch = [s.read().contact_points() for s in self.sensors]
         pts = np.concatenate(touch) if touch else np.zeros((0, 3))
         return [p.points[::2] for p in parts], (pts if len(pts) else None)
+
+    @staticmethod
+    def _local(P: Array, turns: Sequence[float], shifts: Sequence[float]) -> list[Array]:
+        """World-frame motions turning about P's vertical through its origin and shifting."""
+        out = []
+        for deg in turns:
+            R = se3.exp(np.r_[0.0, 0.0, 0.0, 0.0, 0.0, np.radians(deg)])
+            M = np.eye(4)
+            M[:3, :3] = R[:3, :3]
+            M[:3, 3] = P[:3, 3] - R[:3, :3] @ P[:3, 3]
+            for dx in shifts:
+                for dy in shifts if dx == 0 else (0.0,):
+                    S = np.eye(4)
+                    S[:2, 3] = dx, dy
+                    out.append(S @ M)
+        return out
 
     def track(self, motions: Sequence[Array] = ()) -> list[Array]:
         from artreg import MultiTracker
@@ -171,18 +201,24 @@ class TrackerObserver:
             for t in self.trackers:
                 t.predict()
             return [t.world_T_part for t in self.trackers]
+        points = np.concatenate(segs)
+        turns, shifts = self.AT_REST if not motions else self.MOVING
         states = [(t.world_T_part, t.covariance) for t in self.trackers]
-        candidates = [np.eye(4), *motions]
-        best = []
-        for i, t in enumerate(self.trackers):
-            scores = []
-            for M in candidates:
-                t.reset(M @ states[i][0], t.config.initial_covariance())
-                est = t.update(np.concatenate(segs))
-                scores.append(est.inliers)
-            best.append(candidates[int(np.argmax(scores))])
-        for (P, C), t, M in zip(states, self.trackers, best, strict=True):
-            t.reset(M @ P, C if M is candidates[0] else t.config.initial_covariance())
+        starts = []
+        for t, (P, _) in zip(self.trackers, states, strict=True):
+            best, best_score = P, -np.inf
+            for M in [np.eye(4), *motions]:
+                for L in self._local(M @ P, turns, shifts):
+                    start = L @ M @ P
+                    t.reset(start, t.config.initial_covariance())
+                    t.update(points)
+                    est = t.update(points)
+                    score = est.inlier_fraction - est.mean_residual / t.config.gate
+                    if score > best_score + 1e-9:
+                        best, best_score = start, score
+            starts.append(best)
+        for t, (P, C), start in zip(self.trackers, states, starts, strict=True):
+            t.reset(start, C if np.allclose(start, P) else t.config.initial_covariance())
         ests = MultiTracker(self.trackers).update(segs, touch).estimates
         return [e.world_T_part for e in ests]
 
@@ -228,7 +264,7 @@ def run_trial(
     consistent, max_actions : int
         Passed to :func:`explore_pair`.
     """
-    from artreg.sim import World
+    from artreg.sim import AZURE_KINECT, World
 
     if joint not in TRUE_TYPES:
         raise ValueError(f"joint must be one of {tuple(TRUE_TYPES)}, got {joint!r}")
@@ -243,7 +279,9 @@ def run_trial(
         "observer": observer,
         "shapes": [spec.first.shape, spec.second.shape],
     }
-    with World(seed=int(seed)) as world:
+    # Half the wrist camera's resolution: a 6 cm part still spans ~30 pixels, at a quarter
+    # of the rendering and segmentation time.
+    with World(seed=int(seed), intrinsics=AZURE_KINECT.scaled(0.5)) as world:
         obj = world.add_object(spec, pose)
         world.settle()
         if observer == "tracker":
@@ -259,6 +297,8 @@ def run_trial(
                 consistent=consistent,
                 max_actions=max_actions,
                 report=report,
+                config=ActionConfig(segments=PUSH_SEGMENTS),
+                settle_frames=2,
             )
         except RuntimeError as exc:  # segmentation did not find the two parts
             row.update(inferred_joint=None, final=False, actions=0, error=str(exc))

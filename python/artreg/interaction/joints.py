@@ -144,25 +144,54 @@ def relative_poses(world_T_part1: ArrayLike, world_T_part2: ArrayLike) -> Array:
     return se3.compose(se3.inverse(A), B)
 
 
-def _hinge_fit(R: Array, t: Array) -> tuple[Array, Array]:
+def _hinge_fit(R: Array, t: Array, pivot: str = "pose") -> tuple[Array, Array]:
     """Axis and pivot (in part 1's frame) of a hinge from relative poses ``(R_k, t_k)``.
 
     Every frame is treated alike, so no single frame's noise biases the fit (measuring the
     motion from the first frame would put that frame's error into every term). The axis is
     fixed in both parts' frames, ``R_k b = a``: ``b`` is the top right-singular vector of
-    ``sum_k R_k`` and ``a`` its image. A point on the axis is fixed in both frames too,
-    ``R_k e + t_k = c``: one linear least-squares problem in ``(c, e)``, blind only to sliding
-    both along the axis, so ``c`` is moved to the axis point nearest part 1's origin.
+    ``sum_k R_k`` and ``a`` its image. The pivot is the centre of the circle part 2's origin
+    runs on about the axis, when its positions span an arc (they depend only on where part
+    2 is, not on how it is turned, so a symmetric part whose orientation is ambiguous, such
+    as a cube, still gives the right pivot) and ``pivot="circle"``; otherwise the point
+    fixed in both frames, ``R_k e + t_k = c``, by linear least squares in ``(c, e)``, which
+    is the default (``pivot="pose"``: more accurate when orientations are tracked well).
+    Either way the pivot returned is the axis point nearest part 1's origin.
     """
     S = R.sum(axis=0)
     _, _, Vt = np.linalg.svd(S)
     a = S @ Vt[0]
     a /= np.linalg.norm(a)
-    K = len(R)
-    A = np.concatenate([np.broadcast_to(np.eye(3), (K, 3, 3)), -R], axis=2).reshape(-1, 6)
-    sol, *_ = np.linalg.lstsq(A, t.reshape(-1), rcond=1e-9)
-    c = sol[:3]
+    if pivot == "circle":
+        c = _circle_centre(t, a)
+    if pivot == "pose" or c is None:
+        K = len(R)
+        A = np.concatenate([np.broadcast_to(np.eye(3), (K, 3, 3)), -R], axis=2).reshape(-1, 6)
+        sol, *_ = np.linalg.lstsq(A, t.reshape(-1), rcond=1e-9)
+        c = sol[:3]
     return a, c - (c @ a) * a
+
+
+#: An arc whose points spread across the chord by less than this fraction of it is too
+#: flat for a circle fit (a 30 degree arc: about 6%).
+MIN_ARC_SPREAD = 0.05
+
+
+def _circle_centre(t: Array, a: Array) -> Array | None:
+    """Centre of the circle through points `t` seen along axis `a` (algebraic fit), or None."""
+    if len(t) < 3:
+        return None
+    e1 = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(a, e1)
+    u = np.column_stack([t @ e1, t @ e2])
+    sv = np.linalg.svd(u - u.mean(axis=0), compute_uv=False)
+    if sv[0] <= 0 or sv[1] < MIN_ARC_SPREAD * sv[0]:
+        return None
+    # |u - c|^2 = r^2 is linear in (c, r^2 - |c|^2): the Kasa fit.
+    A = np.column_stack([2 * u, np.ones(len(u))])
+    sol, *_ = np.linalg.lstsq(A, (u * u).sum(axis=1), rcond=None)
+    return sol[0] * e1 + sol[1] * e2
 
 
 def _slide_fit(t: Array) -> tuple[Array, Array]:

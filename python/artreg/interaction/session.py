@@ -79,7 +79,8 @@ class ExplorationResult:
         The belief became final within the budget.
     steps : list of StepRecord
     estimate : JointEstimate
-        The joint fitted to every tracked frame, of type `joint_type`, in part 0's frame.
+        The joint of type `joint_type` fitted to the views at rest (before the first action
+        and after each), in part 0's frame.
     poses : (K, 2, 4, 4) float64
         Every tracked ``world_T_part`` of both parts, in frame order.
     boxes : list of PartBox
@@ -116,6 +117,7 @@ def explore_pair(
     first: int | None = None,
     heading: Array | None = None,
     report: Callable[[str], None] | None = None,
+    settle_frames: int = 3,
 ) -> ExplorationResult:
     """Explore a two-part object until the kinematic belief is final (paper Sec. 3.4).
 
@@ -141,17 +143,25 @@ def explore_pair(
         First push heading (world); default away from the pusher's tool, horizontally.
     report : callable(str), optional
         Called with a line after every action (the belief so far).
+    settle_frames : int
+        Frames taken at rest after each action (and at the start); the last is the
+        iteration's "after" view, from which the verdict and the joint fit are made.
 
     Returns
     -------
     ExplorationResult
     """
     config = ActionConfig() if config is None else config
+    if isinstance(settle_frames, bool) or not isinstance(settle_frames, int) or settle_frames < 1:
+        raise ValueError(f"settle_frames must be an int >= 1, got {settle_frames!r}")
     boxes = observer.start()
     if len(boxes) != 2:
         raise ValueError(f"observer.start() must find 2 parts, found {len(boxes)}")
     start_boxes = list(boxes)
     poses = [np.array(observer.track())]
+    for _ in range(settle_frames - 1):
+        poses.append(np.array(observer.track()))
+    static = [poses[-1]]  # at rest, arms home: one per iteration boundary
     if first is None:
         tops = [b.top for b in boxes]
         if abs(tops[0] - tops[1]) > 0.01:
@@ -200,6 +210,10 @@ def explore_pair(
             shift = np.eye(4)
             shift[:3, 3] = result.travelled * action.pull_direction
             frames.append(np.array(observer.track([shift])))
+        # Frames at rest with both arms home: the tracker converges on a clear view.
+        for _ in range(settle_frames - 1):
+            frames.append(np.array(observer.track()))
+        static.append(frames[-1])
         stack = np.array(frames)
         # A push is informative when the tracked parts moved, whichever surface of the hand
         # touched (the verdict rests on the observed motion; the pads guard the action). A
@@ -208,8 +222,10 @@ def explore_pair(
             _moved(stack[0, i], stack[-1, i], thr.min_translation / 3, thr.min_rotation / 3)
             for i in range(2)
         ) or (decision.kind == "hold-pull" and result.contact)
-        rel = relative_poses(stack[:, 0], stack[:, 1])
-        b = belief.update(decision.kind, k, rel, moved)
+        # The verdict compares the views at rest before and after: frames during a push see
+        # the hand and the parts moving, and track them less well.
+        rest = np.array(static[-2:])
+        b = belief.update(decision.kind, k, relative_poses(rest[:, 0], rest[:, 1]), moved)
         policy.record(decision)
         poses.extend(frames[1:])
         boxes = [boxes[i].moved(stack[-1, i] @ se3.inverse(stack[0, i])) for i in range(2)]
@@ -222,7 +238,7 @@ def explore_pair(
                 f"slide {100 * it.translation:.1f} cm, {result.stopped_by or 'ok'}); "
                 f"belief {b}{' (final)' if belief.final else ''}"
             )
-    allp = np.array(poses)
+    allp, rest = np.array(poses), np.array(static)
     kind = belief.joint_type()
-    est = estimate_joint(relative_poses(allp[:, 0], allp[:, 1]), thr, kind=kind)
+    est = estimate_joint(relative_poses(rest[:, 0], rest[:, 1]), thr, kind=kind)
     return ExplorationResult(kind, belief.final, steps, est, allp, start_boxes)
