@@ -1,9 +1,14 @@
 """From one RGB-D frame to parts with frames (paper Sec. 3.4.1, the whole pipeline).
 
-Stages: support plane (RANSAC) -> robot bodies -> voxel downsampling -> statistical
-outliers -> normals -> region growing (geometry, free-space and colour tests on kd-tree
-neighbour edges) -> colour merging -> small-region absorption -> labels carried back to
-every full-resolution pixel through its voxel -> one :class:`Part` per region.
+Stages: support plane (RANSAC on a pixel sample, applied to every pixel) -> robot bodies
+(ray cast against the posed link meshes) -> boundary pixels (silhouettes, depth jumps and
+depth valleys, i.e. narrow gaps and concave creases, left out of growing) -> voxel
+downsampling (3 mm; voxel means) -> kd-tree neighbours -> statistical outliers -> normals ->
+region growing (connected components of the edges passing the geometry, free-space and
+colour tests; faces seen edge-on do not grow) -> small-region absorption -> colour merging
+-> labels spread into the edge-on faces -> labels carried back to every full-resolution
+pixel through its voxel, boundary pixels to the nearest labelled voxel -> one
+:class:`Part` per region.
 """
 
 from __future__ import annotations
@@ -98,7 +103,7 @@ class SegmentationConfig:
     """
 
     plane_distance: float = 0.006
-    plane_iterations: int = 200
+    plane_iterations: int = 100
     plane_stride: int = 4
     max_height: float = 0.6
     robot_margin: float = 0.003

@@ -1,0 +1,179 @@
+"""The perception pipeline on 640 x 480 simulated frames: per-stage time, and accuracy.
+
+Usage::
+
+    .venv/bin/python benches/bench_perception.py [--repeat 15]      # timing (markdown)
+    .venv/bin/python benches/bench_perception.py --accuracy [--scenes 100]
+
+Timing: ``segment_frame`` on one frame of a fixed 7-part scene (``tests/test_perception_scenes``
+generator, seed 50003, plain light), median wall and process-CPU time per stage over
+``--repeat`` runs after one warm-up; and the robot-body removal on a frame with the tactile
+arm in view (``artreg.sim.scenes.random_scene(1, arm_touching=True)``), ray cast (the
+default) against the point-to-mesh distance query, both Open3D ``RaycastingScene``.
+
+Accuracy: count rate and mean per-part IoU (Hungarian matching, full-resolution masks) over
+``--scenes`` scenes per condition, with the tests' generator and with ``artreg.sim.scenes``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from artreg.perception import robot_points_mask, segment_frame
+from test_perception_scenes import CONDITIONS, render_scene, run_condition, score
+
+
+def _machine() -> str:
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return (
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores (shared; "
+        f"1-min load {load:.1f} at start), Python {platform.python_version()}, numpy "
+        f"{np.__version__}; kd-tree queries single-threaded (workers=1)"
+    )
+
+
+class _CpuClock:
+    """Stands in for ``time`` in the segment module: its stage timings become CPU seconds.
+
+    On a shared machine wall time measures the neighbours' load as much as the code; the
+    process CPU time of each stage is what the stage costs.
+    """
+
+    perf_counter = staticmethod(time.process_time)
+
+
+def _stage_times(frame, repeat: int, cpu: bool, robot_state=None) -> dict[str, list[float]]:
+    module = sys.modules["artreg.perception.segment"]
+    saved = module.time
+    module.time = _CpuClock if cpu else saved
+    try:
+        out: dict[str, list[float]] = {}
+        for _ in range(repeat):
+            for k, v in segment_frame(frame, robot_state).timings.items():
+                out.setdefault(k, []).append(v)
+        return out
+    finally:
+        module.time = saved
+
+
+def timing(repeat: int) -> None:
+    frame = render_scene("plain", "normal", 50003)
+    seg = segment_frame(frame)  # warm-up (imports, Open3D initialisation)
+    walls = _stage_times(frame, repeat, cpu=False)
+    cpus = _stage_times(frame, repeat, cpu=True)
+    kept = int((seg.labels >= 0).sum())
+    print(f"Machine: {_machine()}\n")
+    print(
+        f"Scene: 640 x 480, {len(seg.parts)} parts, {int((frame.depth > 0).sum())} valid "
+        f"pixels, {kept} pixels labelled; {repeat} runs, median\n"
+    )
+    print("| stage | CPU ms | wall ms |\n|---|---:|---:|")
+    for k, v in walls.items():
+        cpu = 1000 * statistics.median(cpus[k])
+        print(f"| {k} | {cpu:.1f} | {1000 * statistics.median(v):.1f} |")
+    print()
+
+    from artreg.sim.scenes import random_scene
+
+    scene = random_scene(1, arm_touching=True)
+    frame = scene.world.camera.capture()
+    states = [a.state() for a in scene.world.arms.values()]
+    scene.close()
+    cloud = frame.to_point_cloud()
+    pts = cloud.points[cloud.points[:, 2] > 0.006]
+    view = frame.world_T_camera[:3, 3]
+    tris = sum(len(m.faces) for s in states for m in s.link_meshes)
+    print(f"Robot removal: {len(pts)} points above the table, 2 arms, {tris} triangles\n")
+    print("| method | wall ms (median) |\n|---|---:|")
+    for name, kw in (("ray cast from the camera", {"viewpoint": view}), ("distance", {})):
+        robot_points_mask(pts, states, **kw)
+        t = []
+        for _ in range(max(3, repeat // 3)):
+            t0 = time.perf_counter()
+            robot_points_mask(pts, states, **kw)
+            t.append(time.perf_counter() - t0)
+        print(f"| {name} | {1000 * statistics.median(t):.1f} |")
+    segment_frame(frame, states)
+    n = max(3, repeat // 3)
+    walls = _stage_times(frame, n, cpu=False, robot_state=states)
+    cpus = _stage_times(frame, n, cpu=True, robot_state=states)
+    med = {k: 1000 * statistics.median(v) for k, v in walls.items()}
+    cmed = {k: 1000 * statistics.median(v) for k, v in cpus.items()}
+    print(
+        f"\nWhole pipeline with the arm in view: {cmed['total']:.1f} ms CPU, "
+        f"{med['total']:.1f} ms wall (robot stage {cmed['robot']:.1f} ms CPU, "
+        f"{med['robot']:.1f} ms wall)"
+    )
+
+
+def accuracy(n_scenes: int) -> None:
+    import pybullet
+
+    from artreg.sim.scenes import random_scene
+
+    print(f"Machine: {_machine()}\n")
+    print("| generator | condition | scenes | parts | count right | mean part IoU |")
+    print("|---|---|---:|---:|---:|---:|")
+    for i, (background, lighting) in enumerate(CONDITIONS):
+        r = run_condition(background, lighting, n_scenes, seed=70 + i)
+        print(
+            f"| tests | {background}, {lighting} light | {n_scenes} | {r['parts']} | "
+            f"{100 * r['count_rate']:.1f} % | {r['mean_iou']:.3f} |",
+            flush=True,
+        )
+    for i, (background, lighting) in enumerate(CONDITIONS):
+        ok, ious, failed = [], [], 0
+        for k in range(n_scenes):
+            try:
+                scene = random_scene((80 + i) * 1000 + k, background=background, lighting=lighting)
+            except pybullet.error:  # see the report: some sine-shape URDFs fail to load
+                failed += 1
+                continue
+            frame = scene.world.camera.capture()
+            states = [a.state() for a in scene.world.arms.values()]
+            truth = frame.object_ids * 1000 + frame.link_ids + 1
+            keep = np.isin(truth, [b * 1000 + link + 1 for b, link in scene.parts])
+            masked = type(frame)(
+                frame.rgb,
+                frame.depth,
+                frame.intrinsics,
+                frame.world_T_camera,
+                object_ids=np.where(keep, frame.object_ids, -1),
+                link_ids=np.where(keep, frame.link_ids, -1),
+            )
+            scene.close()
+            n_true, n_found, per_part = score(masked, segment_frame(frame, states).labels)
+            ok.append(n_true == n_found)
+            ious.extend(per_part)
+        print(
+            f"| artreg.sim.scenes | {background}, {lighting} light | {len(ok)} "
+            f"(+{failed} failed to load) | {len(ious)} | {100 * np.mean(ok):.1f} % | "
+            f"{np.mean(ious):.3f} |",
+            flush=True,
+        )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--repeat", type=int, default=15)
+    ap.add_argument("--accuracy", action="store_true")
+    ap.add_argument("--scenes", type=int, default=100)
+    args = ap.parse_args()
+    if args.accuracy:
+        accuracy(args.scenes)
+    else:
+        timing(args.repeat)
+
+
+if __name__ == "__main__":
+    main()
