@@ -7,7 +7,7 @@ use artreg_core::nn::SearchKind;
 use artreg_core::tracker::multi::MultiTracker;
 use artreg_core::tracker::{diag6, Tracker, TrackerConfig};
 use artreg_core::SE3;
-use nalgebra::{Vector3, Vector6};
+use nalgebra::Vector3;
 use tracker_support::{pose_error, BoxScene, Rng};
 
 /// Four boxes in a row, the first two touching (their views arrive as one merged segment), the
