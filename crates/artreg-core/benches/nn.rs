@@ -10,7 +10,8 @@
 //!
 //!     cargo bench -p artreg-core --bench nn [--features bench-compare]
 //!
-//! Build times are benched too; the grid's memory is printed once per model.
+//! Build times and the gated query (`nearest_within`, 1 cm) are benched too; the grid's memory
+//! is printed once per model.
 
 use std::hint::black_box;
 
@@ -135,6 +136,48 @@ fn bench_query(c: &mut Criterion) {
     group.finish();
 }
 
+/// The tracker's gated form: nearest within d_max = 1 cm (`nearest_within`), next to the
+/// ungated query on the same data, so the ratio shows what gating saves on the outliers.
+fn bench_gated(c: &mut Criterion) {
+    let mut group = c.benchmark_group("nn_query_gated");
+    group.throughput(Throughput::Elements(N_QUERIES as u64));
+    let gate_sq = 0.01 * 0.01;
+    for &n in &SIZES[..2] {
+        let mut rng = Rng(n as u64);
+        let model = box_surface(n, &mut rng);
+        let queries = tracker_queries(&model, &mut rng);
+        for (name, kind) in kinds() {
+            let Ok(index) = ModelIndex::build(&model, &kind) else {
+                continue;
+            };
+            group.bench_with_input(
+                BenchmarkId::new(format!("{name}_ungated"), n),
+                &queries,
+                |b, qs| {
+                    b.iter(|| {
+                        qs.iter()
+                            .map(|q| index.nearest(black_box(q)).index)
+                            .sum::<usize>()
+                    })
+                },
+            );
+            group.bench_with_input(
+                BenchmarkId::new(format!("{name}_gated_1cm"), n),
+                &queries,
+                |b, qs| {
+                    b.iter(|| {
+                        qs.iter()
+                            .filter_map(|q| index.nearest_within(black_box(q), gate_sq))
+                            .map(|m| m.index)
+                            .sum::<usize>()
+                    })
+                },
+            );
+        }
+    }
+    group.finish();
+}
+
 fn bench_build(c: &mut Criterion) {
     let mut group = c.benchmark_group("nn_build");
     group.sample_size(10);
@@ -253,5 +296,5 @@ mod compare {
     }
 }
 
-criterion_group!(benches, bench_query, bench_build);
+criterion_group!(benches, bench_query, bench_gated, bench_build);
 criterion_main!(benches);

@@ -160,6 +160,20 @@ fn check(name: &str, kind: &SearchKind, index: &ModelIndex, qs: &[[f64; 3]], wan
     for ((q, m), w) in qs.iter().zip(&many).zip(want) {
         assert_eq!(index.nearest(q), *w, "{name} {kind:?}: nearest({q:?})");
         assert_eq!(m, w, "{name} {kind:?}: nearest_many at {q:?}");
+        // Gated: a bound above, exactly at and just below the nearest distance, and a tracker gate.
+        for bound in [
+            w.dist_sq * 1.5,
+            w.dist_sq,
+            w.dist_sq * (1.0 - 1e-9),
+            0.01 * 0.01,
+        ] {
+            let expect = (w.dist_sq <= bound).then_some(*w);
+            assert_eq!(
+                index.nearest_within(q, bound),
+                expect,
+                "{name} {kind:?}: within {bound} at {q:?}"
+            );
+        }
     }
 }
 
@@ -326,6 +340,14 @@ fn non_finite_queries_do_not_panic() {
         );
         let n = index.nearest(&[0.0, 0.0, -1e200]);
         assert_eq!(n, brute(points, &[0.0, 0.0, -1e200]));
+        assert_eq!(index.nearest_within(&[f64::NAN, 0.0, 0.0], 1.0), None);
+        assert_eq!(index.nearest_within(&[0.0; 3], f64::NAN), None);
+        assert_eq!(
+            index
+                .nearest_within(&[0.0, 0.0, 1e300], f64::INFINITY)
+                .map(|n| n.index),
+            Some(0)
+        );
     }
 }
 

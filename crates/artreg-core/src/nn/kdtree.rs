@@ -99,6 +99,16 @@ impl KdTree {
         best
     }
 
+    /// Nearest point to `q` with `dist_sq <= max_dist_sq`, `None` when there is none. The bound
+    /// prunes from the start, so a query far from the model costs a few box tests.
+    pub fn nearest_within(&self, q: &[f64; 3], max_dist_sq: f64) -> Option<(u32, f64)> {
+        let mut best = (u32::MAX, max_dist_sq);
+        if self.nodes[0].box_dist_sq(q) <= max_dist_sq {
+            self.search(0, q, &mut best, u32::MAX);
+        }
+        (best.0 != u32::MAX).then_some(best)
+    }
+
     /// Nearest point to `q` other than model index `skip` (used for the model's own spacing).
     /// `None` when the tree holds only `skip`.
     pub fn nearest_excluding(&self, q: &[f64; 3], skip: u32) -> Option<(u32, f64)> {

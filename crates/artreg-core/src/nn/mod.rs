@@ -134,6 +134,28 @@ impl ModelIndex {
         }
     }
 
+    /// The exact nearest model point to `query` if it lies within `max_dist_sq` (squared,
+    /// inclusive), else `None`: the gated query of the tracker's correspondence step. Queries
+    /// farther than the bound from the model, which would otherwise fall back to a full
+    /// kd-tree search, stop after a few box tests. `None` also for a NaN query or bound.
+    #[inline]
+    pub fn nearest_within(&self, query: &[f64; 3], max_dist_sq: f64) -> Option<Nearest> {
+        if let Some(grid) = &self.grid {
+            if let Lookup::Found(i, d) = grid.lookup(&self.points, query) {
+                return (d <= max_dist_sq).then_some(Nearest {
+                    index: i as usize,
+                    dist_sq: d,
+                });
+            }
+        }
+        self.tree
+            .nearest_within(query, max_dist_sq)
+            .map(|(i, d)| Nearest {
+                index: i as usize,
+                dist_sq: d,
+            })
+    }
+
     /// [`ModelIndex::nearest`] for each query, written to `out`.
     ///
     /// # Panics
