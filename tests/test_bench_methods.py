@@ -1,4 +1,4 @@
-"""Every baseline recovers a known small motion of a partial view, through one interface."""
+"""Every method recovers a known small motion of a partial view, through one interface."""
 
 from __future__ import annotations
 
@@ -33,8 +33,8 @@ def _motion(rng: np.random.Generator, t: float, deg: float) -> np.ndarray:
     return T
 
 
-@pytest.mark.parametrize("name", [m for m in METHODS if m != "artreg"])
-def test_baseline_recovers_a_small_motion_of_a_partial_view(name: str) -> None:
+@pytest.mark.parametrize("name", METHODS)
+def test_method_recovers_a_small_motion_of_a_partial_view(name: str) -> None:
     rng = np.random.default_rng(7)
     model = _box_model(rng)
     start = np.eye(4)

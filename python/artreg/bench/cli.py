@@ -9,6 +9,7 @@ Table-1-like tracking tables (single, multiple and articulated objects in the si
 from __future__ import annotations
 
 import argparse
+import json
 import os
 from pathlib import Path
 
@@ -115,12 +116,19 @@ def _run_partnet(args: argparse.Namespace) -> int:
         print(f"artreg bench partnet: {exc}")
         return 2
     workers = args.workers or min(len(specs), os.cpu_count() or 1)
+    args.out.mkdir(parents=True, exist_ok=True)
     executor, close = make_executor(args.executor, max_workers=workers)
+    records: list[dict] = []
+    # Each finished trial is appended here, so a long run that is stopped keeps its trials.
+    partial = args.out / "results.partial.jsonl"
     try:
-        records = [r for recs in run_trials(specs, executor, progress=True) for r in recs]
+        with partial.open("w") as f:
+            for recs in run_trials(specs, executor, progress=True):
+                records += recs
+                f.writelines(json.dumps(r) + "\n" for r in recs)
+                f.flush()
     finally:
         close()
-    args.out.mkdir(parents=True, exist_ok=True)
     settings = {
         "objects": args.objects,
         "methods": methods,
@@ -140,6 +148,7 @@ def _run_partnet(args: argparse.Namespace) -> int:
     report.write_report(args.out / "report.md", doc, NOT_RUN)
     report.write_plots(args.out, doc)
     _print_summary(report.summarise(records))
+    partial.unlink()
     print(f"wrote {path}, {args.out / 'report.md'} and plots")
     return 0
 

@@ -18,8 +18,9 @@ of correspondence search over the frame's points followed by one estimate update
                   sigma^2 from (0.02 extent)^2 learned from the data, w = 0.05 outliers,
                   ``maxiter = budget``.
 ``pf``            Particle filter on SE(3): 200 particles, ``budget`` rounds of
-                  perturb-weigh-resample with annealed noise, truncated Gaussian likelihood of
-                  nearest-model-point distances (model kd-tree), 300 scene points a round.
+                  perturb-weigh-resample with noise annealed from 2 % of the extent and 0.1 rad
+                  to 0.2 % and 0.01 rad, truncated Gaussian likelihood of nearest-model-point
+                  distances (model kd-tree), 300 scene points a round.
 ================  ==========================================================================
 
 Distances in the settings are fractions of the object's size ``extent`` (the largest
@@ -279,9 +280,12 @@ class ParticleFilterMethod(_PerLink):
     budget: int = 50
     n_particles: int = 200
     n_scene: int = 300
-    sigma_t: tuple[float, float] = (0.05, 0.002)
-    sigma_r: tuple[float, float] = (0.25, 0.01)
-    sigma_obs: tuple[float, float] = (0.05, 0.004)
+    # Tuned on the generated objects (3 poses each, mean / median ADI): these 1.20 / 1.06 cm;
+    # (0.05, 0.002), (0.25, 0.01), (0.05, 0.004) 2.48 / 1.54; wider or sharper schedules
+    # and 100 particles x 200 points were worse (1.86-2.72 cm mean).
+    sigma_t: tuple[float, float] = (0.02, 0.002)
+    sigma_r: tuple[float, float] = (0.1, 0.01)
+    sigma_obs: tuple[float, float] = (0.02, 0.004)
     seed: int = 0
     name: str = field(default="pf", init=False)
 
@@ -334,26 +338,36 @@ class ParticleFilterMethod(_PerLink):
 class ArtRegMethod:
     """ArtReg: one manifold UKF on SE(3) per link (:class:`artreg.Tracker`).
 
-    With per-link segments each link's tracker gets its segment; with the whole cloud a
+    With per-link segments each link's tracker gets its segment; with the whole cloud an
     :class:`artreg.MultiTracker` assigns the points to the links. Each frame is given to
-    the filters ``budget`` times (a static frame is a sequence of identical measurements,
-    which is how the filter converges from a far initial pose).
+    the filters ``budget`` times: a static frame is a sequence of identical measurements.
 
-    ``config`` holds the :class:`artreg.TrackerConfig` fields the benchmark sets; distances
-    among them (keys ending in ``_m``) are fractions of the object's extent, scaled at run
-    time, so one setting serves every object size.
+    The random-walk process noise is what lets the filter keep moving towards a far pose on
+    repeated measurements, and also what limits its final precision; so the rounds of a
+    frame run in ``stages`` whose process-noise sigmas fall geometrically by ``anneal`` in
+    all (a new :class:`artreg.Tracker` per stage, started from the previous stage's
+    estimate and covariance). This uses the tracker's public API only.
+
+    ``relative`` holds :class:`artreg.TrackerConfig` lengths as fractions of the object's
+    extent (so one setting serves a 10 cm and a 2 m object), ``absolute`` the other fields.
     """
 
     budget: int = 50
-    config: dict[str, Any] = field(default_factory=dict)
+    relative: dict[str, float] = field(default_factory=dict)
+    absolute: dict[str, Any] = field(default_factory=dict)
+    stages: int = 10
+    anneal: float = 0.02
     name: str = field(default="artreg", init=False)
 
-    def _tracker_config(self, extent: float) -> Any:
+    def tracker_config(self, extent: float, factor: float = 1.0) -> Any:
+        """The :class:`artreg.TrackerConfig` on an object of size ``extent`` (m), with the
+        process-noise sigmas times ``factor``."""
         from artreg import TrackerConfig
 
-        kw = {}
-        for key, value in self.config.items():
-            kw[key] = value * extent if key.endswith("_m") else value
+        kw = {k: v * extent for k, v in self.relative.items()}
+        kw.update(self.absolute)
+        for key in ("process_sigma_translation", "process_sigma_rotation"):
+            kw[key] = kw.get(key, getattr(TrackerConfig, key)) * factor
         return TrackerConfig(**kw)
 
     def track(
@@ -366,34 +380,57 @@ class ArtRegMethod:
         from artreg import MultiTracker, Tracker
 
         poses = _check_inputs(models, init_poses)
-        cfg = self._tracker_config(_extent(models))
-        trackers = [Tracker(m.points, T, config=cfg) for m, T in zip(models, poses, strict=True)]
-        multi = None
+        extent = _extent(models)
+        stages = max(1, min(self.stages, self.budget))
+        factors = [self.anneal ** (s / max(stages - 1, 1)) for s in range(stages)]
+        rounds = np.diff(np.linspace(0, self.budget, stages + 1).round()).astype(int)
+        configs = [self.tracker_config(extent, f) for f in factors]
+        covs: list[np.ndarray | None] = [None] * len(models)
         out = []
         for frame in frames:
-            for _ in range(self.budget):
+            for cfg, n in zip(configs, rounds, strict=True):
+                trackers = [
+                    Tracker(m.points, T, config=cfg, covariance=P)
+                    for m, T, P in zip(models, poses, covs, strict=True)
+                ]
+                ests: list[Any] = [None] * len(models)
                 if isinstance(frame, np.ndarray):
-                    multi = multi or MultiTracker(trackers)
-                    estimates = multi.update(frame)
-                    poses = [np.asarray(e.world_T_part) for e in _estimates(estimates)]
+                    multi = MultiTracker(trackers)
+                    for _ in range(n):
+                        ests = list(multi.update(frame).estimates)
                 else:
-                    segs = _segments(frame, len(models))
-                    for k, (trk, seg) in enumerate(zip(trackers, segs, strict=True)):
-                        if len(seg) >= 3:
-                            poses[k] = np.asarray(trk.update(seg).world_T_part)
+                    for k, (trk, seg) in enumerate(
+                        zip(trackers, _segments(frame, len(models)), strict=True)
+                    ):
+                        for _ in range(n):
+                            # too few points: time passes without a measurement
+                            ests[k] = trk.update(seg) if len(seg) >= 3 else None
+                            if ests[k] is None:
+                                trk.predict()
+                for k, e in enumerate(ests):
+                    if e is not None:
+                        poses[k], covs[k] = np.asarray(e.world_T_part), np.asarray(e.covariance)
             out.append([T.copy() for T in poses])
         return out
 
 
-def _estimates(result: Any) -> list[Any]:
-    """The per-tracker PoseEstimates of a MultiTracker update (list, or an object holding one)."""
-    if isinstance(result, list | tuple):
-        return list(result)
-    return list(result.estimates)
-
-
-# The TrackerConfig the benchmark uses (see BENCHMARKS.md for how it was chosen).
-ARTREG_CONFIG: dict[str, Any] = {}
+# The TrackerConfig the benchmark uses (lengths as fractions of the object's extent), chosen
+# on the generated objects with 40000-point models, 4 poses each (mean / median ADI, cm):
+# this 0.65 / 0.21; 5 stages x 0.05 anneal 0.77 / 0.28; rotation noise 0.2 rad, P0 0.5 rad,
+# anneal 0.01: 0.89 / 0.32; 3 iterations per update 1.26 / 0.54 (and 3x the cost); a 2 cm
+# gate (the tracker's default) loses doors opened beyond ~25 degrees.
+ARTREG_RELATIVE: dict[str, float] = {
+    "initial_sigma_translation": 0.05,
+    "process_sigma_translation": 0.005,
+    "gate": 0.2,
+}
+ARTREG_ABSOLUTE: dict[str, Any] = {
+    "initial_sigma_rotation": 0.3,
+    "process_sigma_rotation": 0.15,
+    "sensor_sigma": 0.001,
+    "iterations": 1,
+    "search": "kdtree",
+}
 
 METHODS: tuple[str, ...] = ("artreg", "filterreg", "icp-p2p", "icp-p2l", "pf")
 
@@ -401,7 +438,9 @@ METHODS: tuple[str, ...] = ("artreg", "filterreg", "icp-p2p", "icp-p2l", "pf")
 def make_method(name: str, budget: int = 50, seed: int = 0) -> Method:
     """Build a method by its benchmark name (see :data:`METHODS`)."""
     if name == "artreg":
-        return ArtRegMethod(budget=budget, config=dict(ARTREG_CONFIG))
+        return ArtRegMethod(
+            budget=budget, relative=dict(ARTREG_RELATIVE), absolute=dict(ARTREG_ABSOLUTE)
+        )
     if name == "icp-p2p":
         return IcpMethod(plane=False, budget=budget)
     if name == "icp-p2l":
