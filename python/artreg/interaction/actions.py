@@ -92,7 +92,10 @@ class ActionConfig:
     approach_height : float
         Moves to and from an action go through this height above its point.
     speed : float
-        Speed of pushes and pulls; approach moves go twice as fast.
+        Speed of pushes and pulls.
+    travel_speed : float
+        Speed of moves through free space to and from an action (descents and lifts near
+        the parts go at most 0.1 m/s).
     segments : int
         A push is split into this many equal moves, with a progress call after each, so the
         camera (on the other arm) can track the parts during the push.
@@ -110,6 +113,7 @@ class ActionConfig:
     pre_contact: float = 0.015
     approach_height: float = 0.12
     speed: float = 0.05
+    travel_speed: float = 0.2
     segments: int = 4
 
     def __post_init__(self) -> None:
@@ -122,6 +126,7 @@ class ActionConfig:
             "pre_contact",
             "approach_height",
             "speed",
+            "travel_speed",
         ):
             _positive(getattr(self, name), name)
         for name in ("zeta", "push_depth", "table_clearance"):
@@ -272,13 +277,18 @@ def _check_box(box: object, name: str) -> PartBox:
     return box
 
 
+def _point3(value: ArrayLike, name: str) -> Array:
+    q = np.asarray(value, dtype=np.float64)
+    if q.shape != (3,) or not np.all(np.isfinite(q)):
+        raise ValueError(f"{name} must be a finite 3-vector, got shape {q.shape}")
+    return q
+
+
 def _edge_sign(axis_h: Array, centre: Array, toward: ArrayLike | None, name: str) -> float:
     """+1 or -1 along `axis_h` towards `toward` (0 when no point is given)."""
     if toward is None:
         return 0.0
-    q = np.asarray(toward, dtype=np.float64)
-    if q.shape != (3,) or not np.all(np.isfinite(q)):
-        raise ValueError(f"{name} must be a finite 3-vector, got shape {q.shape}")
+    q = _point3(toward, name)
     s = float(axis_h @ (q - centre))
     return 1.0 if s >= 0 else -1.0
 
@@ -328,6 +338,7 @@ def plan_push(
     vx, vy = _horizontal(box.axis(0), "box Vx"), _horizontal(box.axis(1), "box Vy")
     ex, ey = box.extents[0], box.extents[1]
     if away_from is not None:
+        away_from = _point3(away_from, "away_from")
         # Vy lies across the line to the other part for the paper's end-to-end and stacked
         # pairs; a near-square top (a cube: 8 x 6 cm seen from one view) has arbitrary Vx,
         # Vy, so take the axis across that line: the lever about a joint between the parts

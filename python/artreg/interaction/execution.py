@@ -177,7 +177,8 @@ def _shifted(T: Array, offset: Array) -> Array:
 
 
 def _travel_to(arm: Arm, target: Array, height: float, speed: float) -> bool:
-    """Up to `height` above the target, across, then down onto it; False if blocked."""
+    """Up to `height` above the target, across at `speed`, then down onto it (at most
+    0.1 m/s, watching for contact); False if blocked."""
     here = arm.state().world_T_ee
     safe = max(here[2, 3], target[2, 3] + height)
     up = here.copy()
@@ -185,20 +186,20 @@ def _travel_to(arm: Arm, target: Array, height: float, speed: float) -> bool:
     above = target.copy()
     above[2, 3] = safe
     for T in (up, above):
-        if not arm.move_linear(T, speed=2 * speed).reached:
+        if not arm.move_linear(T, speed=speed).reached:
             return False
-    return arm.move_linear(target, speed=2 * speed, stop="unexpected_contact").reached
+    return arm.move_linear(target, speed=min(speed, 0.1), stop="unexpected_contact").reached
 
 
 def _retreat(arm: Arm, home: Array, height: float, speed: float) -> None:
     """Back up vertically by `height`, then go to `home` through the same safe height."""
     here = arm.state().world_T_ee
     up = _shifted(here, np.array([0.0, 0.0, height]))
-    arm.move_linear(up, speed=2 * speed)
+    arm.move_linear(up, speed=min(speed, 0.1))
     above_home = home.copy()
     above_home[2, 3] = max(home[2, 3], up[2, 3])
-    arm.move_linear(above_home, speed=2 * speed)
-    arm.move_linear(home, speed=2 * speed)
+    arm.move_linear(above_home, speed=speed)
+    arm.move_linear(home, speed=speed)
 
 
 def execute_push(
@@ -243,8 +244,8 @@ def execute_push(
     d = action.direction
     contact_T = pad_tool_pose(arm, sensors[pad], action.point, d)
     start = _shifted(contact_T, -config.pre_contact * d)
-    if not _travel_to(arm, start, config.approach_height, config.speed):
-        _retreat(arm, home, config.approach_height, config.speed)
+    if not _travel_to(arm, start, config.approach_height, config.travel_speed):
+        _retreat(arm, home, config.approach_height, config.travel_speed)
         return ActionResult("push", False, False, 0.0, "approach_blocked")
     # Contact must come before the pad reaches the part's middle (plus 1 cm of slack).
     reach = config.pre_contact + action.depth / 2 + 0.01
@@ -266,7 +267,7 @@ def execute_push(
         travelled = float(max((end - watch.contact_ee) @ d, 0.0))
     # Back off along the push line before lifting, so the pad does not drag the part.
     arm.move_linear(_shifted(arm.state().world_T_ee, -0.02 * d), speed=config.speed)
-    _retreat(arm, home, config.approach_height, config.speed)
+    _retreat(arm, home, config.approach_height, config.travel_speed)
     completed = stopped is None and watch.touched
     return ActionResult("push", completed, watch.touched, travelled, stopped)
 
@@ -316,7 +317,7 @@ def execute_hold_pull(
     sensors = list(puller_sensors)
     h_home = holder.state().world_T_ee.copy()
     p_home = puller.state().world_T_ee.copy()
-    height, speed = config.approach_height, config.speed
+    height, speed = config.approach_height, config.travel_speed
 
     def finish(stopped: str | None, travelled: float, force: float, contact: bool) -> ActionResult:
         puller.open_gripper()
