@@ -7,10 +7,15 @@
 //! the grid and a brute-force scan return identical results, index included.
 //!
 //! Two structures, chosen by a config value ([`SearchKind`]):
-//! * [`SearchKind::KdTree`]: a std-only kd-tree (leaf buckets of 16), ~O(log n) per query.
+//! * [`SearchKind::KdTree`]: a std-only kd-tree (leaf buckets of 16, tight node boxes),
+//!   ~O(log n) per query, built in milliseconds.
 //! * [`SearchKind::Grid`]: an exact precomputed grid (see `grid.rs` for the argument) that
-//!   answers a query near the model in a few nanoseconds, with the kd-tree as fallback outside
-//!   the grid and in the few cells it does not cover. Costs build time and memory.
+//!   answers a query near the model by scanning a few candidates, with the kd-tree as fallback
+//!   outside the grid and in the cells it does not cover. Costs build time (~0.1 s for 2000
+//!   points) and memory (MiB); pays with a cell near the model's point spacing.
+//!
+//! [`ModelIndex::nearest_within`] is the gated form the tracker wants: far queries (outliers)
+//! stop after a few box tests instead of a full search.
 //!
 //! The kd-tree was chosen over `kiddo` and `parry3d` by the criterion bench `benches/nn.rs`;
 //! the figures are in BENCHMARKS.md ("Nearest-neighbour search").
@@ -52,13 +57,14 @@ impl Default for Nearest {
 /// Which search structure a [`ModelIndex`] uses. Both are exact.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SearchKind {
-    /// A kd-tree only: cheap to build, ~100-500 ns per query.
+    /// A kd-tree only: cheap to build; ~0.2-1 us per query on this machine (BENCHMARKS.md).
     KdTree,
     /// An exact grid of cubic cells of side `cell` (metres) over the model's bounding box plus a
     /// margin of `max(3 cells, 5% of the largest extent)`; queries outside it, or in cells
     /// holding more than [`MAX_CANDIDATES`] candidates, fall back to the kd-tree.
     Grid {
-        /// Cell side in metres, `> 0` (0.002 suits a ~2000-point, ~20 cm model).
+        /// Cell side in metres, `> 0`. Near the point spacing: 0.005 was fastest for a
+        /// 2000-point, 20 cm model (BENCHMARKS.md); much smaller cells cost memory and cache.
         cell: f64,
     },
 }
