@@ -144,7 +144,8 @@ def plan_trials(
                     **kwargs,
                 )
             )
-    return specs
+    # Pose-major order: a run stopped early has covered every object with fewer poses.
+    return sorted(specs, key=lambda s: s.pose_index)
 
 
 def _frames(

@@ -126,10 +126,21 @@ class ObjectScene:
                 math.sin(self._elev),
             ]
         )
+        from artreg.sim import SimCamera
         from artreg.sim._geometry import look_at  # the simulator's own camera placement
 
-        self.camera = self.world.free_camera(
-            look_at(centre + dist * d, centre), intrinsics=self.intrinsics
+        T = look_at(centre + dist * d, centre)
+        # The dataset's objects are 1-2 m across, so the camera stands 2-5 m away: beyond the
+        # wrist camera's 2.88 m range that World.free_camera uses. Exact depth, no noise, as
+        # in the paper's protocol.
+        self.camera = SimCamera(
+            self.world.client,
+            self.intrinsics,
+            lambda: T,
+            rng=np.random.default_rng(0),
+            noise=None,
+            hidden_ids=(self.world.table_id,),
+            depth_range=(0.05, dist + 2.0 * radius),
         )
 
     def capture(self, max_points: int, rng: np.random.Generator) -> Capture:
