@@ -5,8 +5,8 @@
 //!
 //! Every node keeps the tight bounding box of its points (as a BVH does): on a surface model a
 //! subtree's points lie on a thin patch, and the distance to that patch's box prunes far more
-//! than the distance to the slab between splitting planes (2x fewer leaves for queries far from
-//! the surface, see BENCHMARKS.md).
+//! than the distance to the slab between splitting planes, most of all for queries far from the
+//! surface (what puts it ahead of kiddo and parry on surface models: BENCHMARKS.md).
 //!
 //! Exactness. The lower bound for a subtree is the squared distance from the query to its box,
 //! summed in the same order as a point distance (`dx*dx + dy*dy + dz*dz`). Every term is a
