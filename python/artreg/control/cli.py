@@ -1,0 +1,41 @@
+"""Drive simulated objects to goal poses by pushing and hold-pulling (paper Sec. 4.3).
+
+Each trial captures the object in a goal configuration, moves it to a start pose and runs the
+closed loop (segmentation, the ArtReg tracker, the push controller or hold-pull) until every
+part is within 2 cm of its goal or the step budget is spent. Writes results.json (per trial:
+final per-part XY and yaw error from the simulator's ground truth, steps, success) and a PNG
+of each trial's trajectory into --out.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+OBJECTS = ("single", "revolute", "prismatic")
+CONDITIONS = ("standard", "com", "background", "lowlight")
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    """Add the ``artreg control`` options."""
+    parser.add_argument("--object", choices=OBJECTS, default="single", help="object type")
+    parser.add_argument("--condition", choices=CONDITIONS, default="standard")
+    parser.add_argument("--trials", type=int, default=1, help="number of seeded trials")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the first trial")
+    parser.add_argument("--out", type=Path, default=Path("control_out"), help="output folder")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the trials; print a summary line; 0 when every trial reached its goal."""
+    from artreg.control.trials import run_trials
+
+    if args.trials < 1:
+        raise SystemExit("--trials must be >= 1")
+    s = run_trials(args.object, args.condition, args.trials, args.seed, args.out)
+    mean = s["mean_xy_error_m"]
+    print(
+        f"{args.object} / {args.condition}: {s['success_rate']:.0%} of {s['trials']} trials "
+        f"reached the goal; mean final XY error "
+        f"{'n/a' if mean is None else f'{100 * mean:.2f} cm'}; results in {args.out}"
+    )
+    return 0 if s["success_rate"] == 1.0 else 1

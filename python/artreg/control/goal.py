@@ -1,0 +1,170 @@
+"""Goal capture: each part's goal pose from one frame of the object in its goal configuration.
+
+Paper Sec. 4.3: "A single RGB-D image is captured at the goal position and the part
+segmentation is performed to record the number of parts to track and the pose is recorded as
+the target pose." The goal frame's part frames (principal axes) are ambiguous in sign and, for
+near-square parts, in order, so a goal pose is not the goal segment's frame: it is the pose
+that registers the part's tracker model (built at the start) onto its goal segment, tried from
+the segment's frame turned by 0, 90, 180 and 270 deg about its Vz; the best fit wins.
+
+Which goal segment belongs to which tracked part is an explicit mapping (goal index ->
+current index), given by the caller or matched here by colour and size.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from artreg import se3
+from artreg.tracking import Tracker
+
+__all__ = ["GoalFit", "goal_poses", "match_parts", "register_goal"]
+
+Array = NDArray[np.float64]
+#: Updates per candidate start: enough for the few-millimetre offsets between a one-view
+#: model's centroid and the goal view's.
+_ITERATIONS = 6
+
+
+@dataclass(frozen=True)
+class GoalFit:
+    """A part's goal pose and how well its model fit the goal segment.
+
+    Attributes
+    ----------
+    world_T_part : (4, 4) float64
+        Goal pose of the part frame (the tracker's model frame).
+    inlier_fraction : float
+    mean_residual : float
+        Metres.
+    """
+
+    world_T_part: Array
+    inlier_fraction: float
+    mean_residual: float
+
+
+def _turn(T: Array, degrees: float) -> Array:
+    R = np.eye(4)
+    R[:3, :3] = se3.exp(np.r_[0.0, 0.0, 0.0, 0.0, 0.0, np.radians(degrees)])[:3, :3]
+    return T @ R
+
+
+def register_goal(tracker: Tracker, goal_points: Array, goal_T_segment: Array) -> GoalFit:
+    """Register `tracker`'s model onto a goal segment; the tracker's own state is kept.
+
+    Parameters
+    ----------
+    tracker : Tracker
+        The part's tracker (its model is the part's first-frame segment).
+    goal_points : (N, 3) array_like
+        The goal segment, world frame.
+    goal_T_segment : (4, 4) array_like
+        The goal segment's part frame (``Part.world_T_part``): the starting guess.
+
+    Returns
+    -------
+    GoalFit
+    """
+    if not isinstance(tracker, Tracker):
+        raise TypeError(f"tracker must be a Tracker, got {type(tracker).__name__}")
+    pts = np.ascontiguousarray(goal_points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 3:
+        raise ValueError(f"goal_points must have shape (N >= 3, 3), got {pts.shape}")
+    G = np.asarray(goal_T_segment, dtype=np.float64)
+    if G.shape != (4, 4):
+        raise ValueError(f"goal_T_segment must be a (4, 4) pose, got shape {G.shape}")
+    saved = (tracker.world_T_part, tracker.covariance)
+    best: GoalFit | None = None
+    best_score = -np.inf
+    try:
+        for deg in (0.0, 90.0, 180.0, 270.0):
+            tracker.reset(_turn(G, deg), tracker.config.initial_covariance())
+            for _ in range(_ITERATIONS):
+                est = tracker.update(pts)
+            score = est.inlier_fraction - est.mean_residual / tracker.config.gate
+            if score > best_score:
+                best_score = score
+                best = GoalFit(est.world_T_part, est.inlier_fraction, est.mean_residual)
+    finally:
+        tracker.reset(*saved)
+    assert best is not None
+    return best
+
+
+def match_parts(goal_parts: Sequence[object], current_parts: Sequence[object]) -> dict[int, int]:
+    """Goal index -> current index, pairing parts of like colour and size (Hungarian).
+
+    The cost is the distance between mean colours (RGB in [0, 1]) plus the relative
+    difference of the sorted horizontal OBB extents: a part keeps its colour and size when
+    it moves, and the paper's pairs are two colours.
+
+    Parameters
+    ----------
+    goal_parts, current_parts : sequence of artreg.perception.Part
+        Equal lengths.
+
+    Returns
+    -------
+    dict
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    if len(goal_parts) != len(current_parts):
+        raise ValueError(
+            f"goal_parts and current_parts must have equal lengths, got "
+            f"{len(goal_parts)} and {len(current_parts)}"
+        )
+
+    def features(parts: Sequence[object], name: str) -> tuple[Array, Array]:
+        try:
+            colour = np.array([p.mean_color for p in parts], dtype=np.float64)  # type: ignore[attr-defined]
+            size = np.array([np.sort(p.obb_extents[:2]) for p in parts], dtype=np.float64)  # type: ignore[attr-defined]
+        except AttributeError:
+            raise TypeError(f"{name} must hold perception Parts") from None
+        return colour.reshape(len(parts), 3), size.reshape(len(parts), 2)
+
+    cg, sg = features(goal_parts, "goal_parts")
+    cc, sc = features(current_parts, "current_parts")
+    cost = np.linalg.norm(cg[:, None] - cc[None], axis=2) + np.abs(
+        (sg[:, None] - sc[None]) / np.maximum(sg[:, None], 1e-3)
+    ).sum(axis=2)
+    rows, cols = linear_sum_assignment(cost)
+    return {int(r): int(c) for r, c in zip(rows, cols, strict=True)}
+
+
+def goal_poses(
+    trackers: Sequence[Tracker], goal_parts: Sequence[object], mapping: Mapping[int, int]
+) -> list[GoalFit]:
+    """Each tracked part's goal pose, registered onto its goal segment.
+
+    Parameters
+    ----------
+    trackers : sequence of Tracker
+        One per current part, in the current parts' order.
+    goal_parts : sequence of artreg.perception.Part
+        The goal frame's segments.
+    mapping : mapping of int to int
+        Goal index -> current index; every current part must be mapped exactly once.
+
+    Returns
+    -------
+    list of GoalFit
+        Indexed like `trackers`.
+    """
+    if sorted(mapping.values()) != list(range(len(trackers))):
+        raise ValueError(
+            f"mapping must send goal parts onto every one of the {len(trackers)} current "
+            f"parts once, got {dict(mapping)}"
+        )
+    if any(not 0 <= g < len(goal_parts) for g in mapping):
+        raise ValueError(f"mapping keys must index goal_parts (0..{len(goal_parts) - 1})")
+    out: list[GoalFit | None] = [None] * len(trackers)
+    for g, c in mapping.items():
+        part = goal_parts[g]
+        out[c] = register_goal(trackers[c], part.points, part.world_T_part)  # type: ignore[attr-defined]
+    return [f for f in out if f is not None]

@@ -1,0 +1,316 @@
+"""The goal-driven push controller (paper Sec. 3.5; ARCHITECTURE.md "Interaction and control").
+
+One push step: from the part's oriented bounding box and its goal position, choose the push
+direction ``d`` among +-Vx, +-Vy (the one most nearly towards the goal), measure the signed
+bearing ``theta = atan2(d x (T - O), d . (T - O))`` between ``d`` and the goal, let a PID on
+``theta`` (kp 0.05, ki 0, kd 0.03, derivative per push step, output clipped to +-3 cm) shift
+the push point along the face the pad meets, and push ``min(3 cm, distance to goal)``.
+
+The paper measures theta from the slopes m and -1/m of two lines, which is unsigned and
+singular when the O-P line is vertical; the signed atan2 form is the same angle with its sign
+and no singularity. The push direction is kept along a box axis so the tactile pad meets the
+face flat (the paper: "to ensure the maximum area of the tactile sensor array is in contact").
+
+Geometry and PID are pure (testable without a robot); :func:`execute_goal_push` runs one step
+through the ``artreg.robots`` Protocols with the interaction package's push execution, whose
+contact watch stops a push on loss of tactile contact (the caller re-plans from a fresh view)
+or on unexpected contact (the arm halts and backs off before going home).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from artreg.interaction.actions import ActionConfig, PartBox, PushAction, plan_push
+from artreg.interaction.execution import ActionResult, execute_push
+from artreg.robots.protocols import Arm, TactileSensor
+
+__all__ = [
+    "BearingPID",
+    "PushControlConfig",
+    "bearing",
+    "choose_direction",
+    "execute_goal_push",
+    "plan_goal_push",
+    "step_length",
+]
+
+Array = NDArray[np.float64]
+_UP = np.array([0.0, 0.0, 1.0])
+
+
+def _number(value: object, name: str, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise TypeError(f"{name} must be a number, got {type(value).__name__}")
+    v = float(value)
+    if not np.isfinite(v) or v < 0 or (positive and v == 0):
+        raise ValueError(f"{name} must be {'> 0' if positive else '>= 0'}, got {value!r}")
+    return v
+
+
+def _xy(value: ArrayLike, name: str) -> Array:
+    """The horizontal (x, y) part of a 2- or 3-vector."""
+    v = np.asarray(value, dtype=np.float64)
+    if v.shape not in ((2,), (3,)) or not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} must be a finite 2- or 3-vector, got shape {v.shape}")
+    return v[:2].copy()
+
+
+@dataclass(frozen=True)
+class PushControlConfig:
+    """Gains and limits of the push controller (paper Sec. 3.5).
+
+    Attributes
+    ----------
+    kp, ki, kd : float
+        PID gains on the bearing theta, metres of push-point shift per radian (paper:
+        0.05, 0.0, 0.03, tuned empirically).
+    max_shift : float
+        The PID output is clipped to +-this (3 cm).
+    step : float
+        Push distance per step (3 cm); a step never pushes past the goal.
+    tolerance : float
+        A part within this XY distance of its goal is done (2 cm).
+    """
+
+    kp: float = 0.05
+    ki: float = 0.0
+    kd: float = 0.03
+    max_shift: float = 0.03
+    step: float = 0.03
+    tolerance: float = 0.02
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "ki", "kd", "max_shift"):
+            _number(getattr(self, name), name)
+        for name in ("step", "tolerance"):
+            _number(getattr(self, name), name, positive=True)
+
+
+def bearing(direction: ArrayLike, origin: ArrayLike, target: ArrayLike) -> float:
+    """Signed bearing ``theta = atan2(d x (T - O), d . (T - O))`` in the table plane.
+
+    Parameters
+    ----------
+    direction : array_like, shape (2,) or (3,)
+        Push direction d (only its horizontal part counts; need not be unit length).
+    origin : array_like, shape (2,) or (3,)
+        The box centre O.
+    target : array_like, shape (2,) or (3,)
+        The goal position T.
+
+    Returns
+    -------
+    float
+        Radians in (-pi, pi]; positive when the goal lies to the left of d (counter-clockwise
+        seen from above); 0 when T = O.
+    """
+    d = _xy(direction, "direction")
+    if np.linalg.norm(d) < 1e-12:
+        raise ValueError("direction has no horizontal part")
+    g = _xy(target, "target") - _xy(origin, "origin")
+    return float(np.arctan2(d[0] * g[1] - d[1] * g[0], d @ g))
+
+
+def choose_direction(box: PartBox, target: ArrayLike) -> list[tuple[int, float]]:
+    """Push directions along the box axes, best first: the largest ``d . (T - O)`` leads.
+
+    Parameters
+    ----------
+    box : PartBox
+    target : array_like, shape (2,) or (3,)
+        Goal position.
+
+    Returns
+    -------
+    list of (axis, sign)
+        All four of +-Vx (axis 0), +-Vy (axis 1), sorted by ``d . (T - O)``, descending, so a
+        caller whose best push is out of reach takes the next.
+    """
+    if not isinstance(box, PartBox):
+        raise TypeError(f"box must be a PartBox, got {type(box).__name__}")
+    g = _xy(target, "target") - box.center[:2]
+    options = []
+    for axis in (0, 1):
+        a = box.axis(axis)[:2]
+        a = a / max(np.linalg.norm(a), 1e-12)
+        for sign in (1.0, -1.0):
+            options.append((axis, sign, float(sign * a @ g)))
+    options.sort(key=lambda o: -o[2])
+    return [(a, s) for a, s, _ in options]
+
+
+class BearingPID:
+    """PID on the bearing theta (paper Eq. 12); the output is the push point's shift, metres.
+
+    The derivative and integral are per push step (not per second): a step is the unit the
+    controller acts in, and the time a push takes varies with the arm's approach.
+
+    Parameters
+    ----------
+    config : PushControlConfig, optional
+    """
+
+    def __init__(self, config: PushControlConfig | None = None) -> None:
+        self.config = PushControlConfig() if config is None else config
+        if not isinstance(self.config, PushControlConfig):
+            raise TypeError(f"config must be a PushControlConfig, got {type(config).__name__}")
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the history (a new part or a new push direction)."""
+        self._previous: float | None = None
+        self._integral = 0.0
+        self._direction: Array | None = None
+
+    def __call__(self, theta: float, direction: ArrayLike | None = None) -> float:
+        """The clipped output ``kp e + ki sum(e) + kd (e - e_prev)`` for ``e = theta - 0``.
+
+        With `direction` (the push direction theta was measured against), a direction more
+        than 45 deg from the last one resets the history first: bearings against different
+        directions do not difference into a rate.
+        """
+        e = _finite(theta, "theta")
+        if direction is not None:
+            d = _xy(direction, "direction")
+            d = d / max(float(np.linalg.norm(d)), 1e-12)
+            if self._direction is not None and float(d @ self._direction) < np.cos(np.pi / 4):
+                self.reset()
+            self._direction = d
+        de = 0.0 if self._previous is None else e - self._previous
+        self._previous = e
+        self._integral += e
+        c = self.config
+        u = c.kp * e + c.ki * self._integral + c.kd * de
+        return float(np.clip(u, -c.max_shift, c.max_shift))
+
+
+def _finite(value: object, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise TypeError(f"{name} must be a number, got {type(value).__name__}")
+    v = float(value)
+    if not np.isfinite(v):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return v
+
+
+def step_length(distance: float, config: PushControlConfig | None = None) -> float:
+    """Push distance for a part `distance` from its goal: ``min(step, distance)``."""
+    config = PushControlConfig() if config is None else config
+    return min(config.step, _number(distance, "distance"))
+
+
+def _turned(box: PartBox, axis: int) -> PartBox:
+    """The same box with axis `axis` as its Vy, so :func:`plan_push` pushes along it."""
+    if axis == 1:
+        return box
+    T = box.world_T_box.copy()
+    # (-Vy, Vx, Vz) is the box frame turned by -90 deg about Vz: right-handed, Vy' = Vx.
+    T[:3, 0], T[:3, 1] = -box.world_T_box[:3, 1], box.world_T_box[:3, 0]
+    e = box.extents[[1, 0, 2]]
+    return PartBox(T, e, box.top_z)
+
+
+def plan_goal_push(
+    box: PartBox,
+    target: ArrayLike,
+    pid: BearingPID,
+    axis: int,
+    sign: float,
+    action_config: ActionConfig | None = None,
+) -> tuple[PushAction, float, float]:
+    """One controller push: along ``sign * V[axis]``, point shifted by the PID on theta.
+
+    A push at a point offset to the left of the centre (along ``z x d``) turns the part
+    clockwise and bends its path to the right (the friction force at the table resists the
+    off-centre load), so a goal to the left (theta > 0) moves the push point to the right:
+    the shift is ``-u`` along ``z x d`` for PID output ``u``.
+
+    Parameters
+    ----------
+    box : PartBox
+        The part, as tracked now.
+    target : array_like, shape (2,) or (3,)
+        Its goal position.
+    pid : BearingPID
+        Updated with this step's theta.
+    axis : {0, 1}
+        Push along Vx (0) or Vy (1), e.g. from :func:`choose_direction`.
+    sign : {+1, -1}
+    action_config : ActionConfig, optional
+        Push geometry; its ``push_distance`` is replaced by the step length.
+
+    Returns
+    -------
+    action : PushAction
+    theta : float
+        The bearing, radians.
+    shift : float
+        The push point's offset along ``z x d`` from the face centre, metres (before
+        :func:`plan_push` clips it to ``zeta`` inside the face's edge).
+    """
+    if not isinstance(pid, BearingPID):
+        raise TypeError(f"pid must be a BearingPID, got {type(pid).__name__}")
+    if axis not in (0, 1):
+        raise ValueError(f"axis must be 0 (Vx) or 1 (Vy), got {axis!r}")
+    if sign not in (1, -1, 1.0, -1.0):
+        raise ValueError(f"sign must be +1 or -1, got {sign!r}")
+    action_config = ActionConfig() if action_config is None else action_config
+    turned = _turned(box, axis)
+    d = float(sign) * turned.axis(1)
+    theta = bearing(d, turned.center, target)
+    distance = float(np.linalg.norm(_xy(target, "target") - turned.center[:2]))
+    shift = -pid(theta, d)
+    n = np.cross(_UP, d)
+    vx = turned.axis(0)
+    along = shift * float(n @ vx) / max(float(np.linalg.norm(n) * np.linalg.norm(vx)), 1e-12)
+    step = step_length(distance, pid.config)
+    config = replace(action_config, push_distance=max(step, 1e-3))
+    return plan_push(turned, sign, config=config, offset=along), theta, shift
+
+
+def execute_goal_push(
+    arm: Arm,
+    sensors: Sequence[TactileSensor],
+    box: PartBox,
+    target: ArrayLike,
+    pid: BearingPID,
+    action_config: ActionConfig | None = None,
+    on_progress: Callable[[float], None] | None = None,
+) -> tuple[ActionResult, PushAction | None, float]:
+    """Plan and run one push step; take the next direction when the arm cannot reach one.
+
+    Parameters
+    ----------
+    arm, sensors : Arm, sequence of TactileSensor
+        The tactile arm and its pads (pad 0 pushes).
+    box : PartBox
+    target : array_like
+        Goal position of the part.
+    pid : BearingPID
+        One per part; it resets itself when the push direction turns.
+    action_config : ActionConfig, optional
+    on_progress : callable(float), optional
+        Called during the push (the caller tracks the parts).
+
+    Returns
+    -------
+    result : ActionResult
+        Of the last push tried. ``stopped_by`` "contact_lost" asks the caller to re-plan from
+        a fresh view; "unexpected_contact" means the arm halted and backed off.
+    action : PushAction or None
+        The push that ran (None when no direction could be reached).
+    theta : float
+        Its bearing.
+    """
+    result = ActionResult("push", False, False, 0.0, "approach_blocked")
+    for axis, sign in choose_direction(box, target)[:2]:
+        action, theta, _ = plan_goal_push(box, target, pid, axis, sign, action_config)
+        result = execute_push(arm, sensors, action, action_config, on_progress=on_progress)
+        if result.stopped_by != "approach_blocked":
+            return result, action, theta
+    return result, None, 0.0

@@ -1,0 +1,360 @@
+"""Goal-driven control trials in the simulated world, scored against its ground truth.
+
+The trial runner behind ``artreg control`` (it builds simulated worlds, so it may import
+``artreg.sim``; see RUNNERS in tests/test_import_layers.py). Paper Sec. 4.3: the object is put
+in its goal configuration and one frame is captured and segmented; then it is moved to a
+start pose, and the loop (segmentation + the ArtReg tracker on the wrist camera's frames,
+pushes or hold-pulls with the tactile arm) drives it back. Each part's final XY and yaw error
+is measured from the simulator's link poses, not the tracker: a part's frame is carried by
+its link's true motion from the start, and compared with where the same link-fixed frame
+sits in the goal configuration.
+
+Objects: ``single`` (one of the paper's shapes), ``revolute`` (a side-hinged pair, moved as a
+whole to its goal), ``prismatic`` (a slide, opened to its goal by hold-pull). Conditions:
+``standard``, ``com`` (centre of mass shifted to a third of a part's length), ``background``
+(the challenging textured table), ``lowlight``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from artreg import se3
+from artreg.control.goal import goal_poses, match_parts
+from artreg.control.loop import ControlResult, run_to_goal
+from artreg.control.push import PushControlConfig
+from artreg.interaction.actions import ActionConfig, PartBox
+from artreg.interaction.explore import TrackerObserver
+
+__all__ = ["CONDITIONS", "OBJECTS", "run_trial", "run_trials", "summarise"]
+
+Array = NDArray[np.float64]
+OBJECTS = ("single", "revolute", "prismatic")
+CONDITIONS = ("standard", "com", "background", "lowlight")
+_SHAPES = ("cube", "cuboid", "oval", "butter", "sine", "triangle")
+_COLOURS = ("red", "green", "blue", "yellow", "orange", "purple")
+#: Tracked frames during a 3 cm push: 1.5 cm of motion between frames, inside the 2 cm gate.
+PUSH_SEGMENTS = 2
+MAX_STEPS = {"single": 25, "revolute": 40, "prismatic": 4}
+
+
+def _part_spec(rng: np.random.Generator, colour: str, com: bool) -> Any:
+    from artreg.sim import ObjectSpec
+
+    shape = str(rng.choice(_SHAPES))
+    slot = int(rng.choice([0, 2])) if com else None
+    if shape == "cube":
+        s = float(rng.uniform(0.05, 0.07))
+        return ObjectSpec("cube", (s, s, s), colour, com_slot=slot)
+    size = (
+        float(rng.uniform(0.10, 0.14)),
+        float(rng.uniform(0.05, 0.07)),
+        float(rng.uniform(0.04, 0.05)),
+    )
+    return ObjectSpec(shape, size, colour, com_slot=slot)  # type: ignore[arg-type]
+
+
+def _pose(xy: Array, yaw: float, z: float) -> Array:
+    T = np.eye(4)
+    c, s = np.cos(yaw), np.sin(yaw)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[:2, 3] = xy
+    T[2, 3] = z
+    return T
+
+
+def _layout(rng: np.random.Generator, kind: str, com: bool) -> dict[str, Any]:
+    """Spec, goal and start poses (and joint positions) of one trial."""
+    from artreg.sim import PairSpec
+
+    c1, c2 = rng.choice(len(_COLOURS), size=2, replace=False)
+    first = _part_spec(rng, _COLOURS[c1], com)
+    if kind == "single":
+        spec, mid = first, np.zeros(2)
+    else:
+        second = _part_spec(rng, _COLOURS[c2], False)
+        spec = PairSpec(first, second, joint=kind, gap=float(rng.uniform(0.0, 0.004)))  # type: ignore[arg-type]
+        centre, _ = spec.placement()
+        mid = np.array([centre[0] / 2, 0.0])  # the pair's middle, in its base frame
+    yaw = float(rng.uniform(-np.pi, np.pi))
+    R = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
+    z = first.dims[2] / 2
+    # Goal in the middle of the tactile arm's reach; the start 10-15 cm away from it in a
+    # random direction (prismatic: the same place, the slide closed further).
+    goal_mid = rng.uniform([-0.05, -0.1], [0.1, 0.0])
+    if kind == "prismatic":
+        start_mid, start_yaw = goal_mid, yaw
+        q_goal, q_start = float(rng.uniform(0.05, 0.09)), float(rng.uniform(0.0, 0.02))
+    else:
+        heading = float(rng.uniform(-np.pi, np.pi))
+        start_mid = goal_mid + rng.uniform(0.10, 0.15) * np.array(
+            [np.cos(heading), np.sin(heading)]
+        )
+        start_yaw = yaw + float(rng.uniform(-0.25, 0.25))
+        q_goal = q_start = 0.0
+    Rs = np.array([[np.cos(start_yaw), -np.sin(start_yaw)], [np.sin(start_yaw), np.cos(start_yaw)]])
+    return {
+        "spec": spec,
+        "goal": _pose(goal_mid - R @ mid, yaw, z),
+        "start": _pose(start_mid - Rs @ mid, start_yaw, z),
+        "q_goal": q_goal,
+        "q_start": q_start,
+    }
+
+
+def _majority_link(frame: Any, part: Any) -> int:
+    ids = frame.link_ids[part.pixels[:, 0], part.pixels[:, 1]]
+    return int(np.bincount(ids + 1).argmax()) - 1
+
+
+def _largest(parts: Sequence[Any], n: int) -> list[Any]:
+    if len(parts) < n:
+        raise RuntimeError(f"segmentation found {len(parts)} part(s), not {n}")
+    return sorted(parts, key=len, reverse=True)[:n]
+
+
+class _Observer(TrackerObserver):
+    """The interaction package's tracker observer, started on `n` parts (1 or 2)."""
+
+    def __init__(self, world: Any, obj: Any, sensors: Sequence[Any], n: int) -> None:
+        super().__init__(world, obj, sensors)
+        self.n = n
+        self.parts: list[Any] = []
+        self.frame: Any = None
+
+    def start(self) -> list[PartBox]:
+        from artreg import Tracker
+        from artreg.perception import segment
+
+        self.frame = self.world.camera.capture()
+        states = [a.state() for a in self.world.arms.values()]
+        self.parts = _largest(segment(self.frame, states), self.n)
+        self.links = [_majority_link(self.frame, p) for p in self.parts]
+        self.trackers = [Tracker.from_segment(p.points, support_height=0.0) for p in self.parts]
+        return [PartBox.from_part(p) for p in self.parts]
+
+
+def _carried(truth: dict[int, Array], links: Sequence[int], link_T_part: Sequence[Array]) -> Array:
+    """Each part frame where its link's true pose `truth` puts it."""
+    return np.array([truth[k] @ L for k, L in zip(links, link_T_part, strict=True)])
+
+
+def _yaw(T: Array) -> float:
+    return float(np.arctan2(T[1, 0], T[0, 0]))
+
+
+def _errors(final: Array, goal: Array) -> tuple[float, float]:
+    xy = float(np.linalg.norm(final[:2, 3] - goal[:2, 3]))
+    dyaw = (_yaw(final) - _yaw(goal) + np.pi) % (2 * np.pi) - np.pi
+    return xy, float(np.degrees(abs(dyaw)))
+
+
+def run_trial(
+    object_kind: str,
+    condition: str,
+    seed: int,
+    out_dir: str | Path | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """One seeded goal-driven trial in simulation, scored against the simulator's truth.
+
+    Parameters
+    ----------
+    object_kind : {"single", "revolute", "prismatic"}
+    condition : {"standard", "com", "background", "lowlight"}
+    seed : int
+        Seeds the object, its goal and start poses and the world.
+    out_dir : str or Path, optional
+        Writes ``trial_<kind>_<condition>_<seed>.png`` (start, path, goal) there.
+    progress : callable(str), optional
+        A line per stage and per action.
+
+    Returns
+    -------
+    dict
+        The results.json row: ``seed``, ``object``, ``condition``, ``shapes``, ``steps``,
+        ``success`` (every part within 2 cm of its goal, ground truth), per part
+        ``xy_error_m`` and ``yaw_error_deg`` (ground truth), ``start_error_m``,
+        ``tracked_error_m`` (what the tracker believed), ``stopped_by`` per step, and
+        ``error`` when the trial could not run (e.g. segmentation missed a part).
+    """
+    from artreg.perception import segment
+    from artreg.sim import AZURE_KINECT, World
+
+    if object_kind not in OBJECTS:
+        raise ValueError(f"object_kind must be one of {OBJECTS}, got {object_kind!r}")
+    if condition not in CONDITIONS:
+        raise ValueError(f"condition must be one of {CONDITIONS}, got {condition!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"seed must be an int, got {type(seed).__name__}")
+    say = progress or (lambda line: None)
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 8]))
+    lay = _layout(rng, object_kind, condition == "com")
+    spec = lay["spec"]
+    n = 1 if object_kind == "single" else 2
+    row: dict[str, Any] = {
+        "seed": int(seed),
+        "object": object_kind,
+        "condition": condition,
+        "shapes": [spec.shape] if n == 1 else [spec.first.shape, spec.second.shape],
+    }
+    world_kw: dict[str, Any] = {
+        "background": "challenging" if condition == "background" else "plain",
+        "lighting": "low" if condition == "lowlight" else "normal",
+    }
+    # Half the wrist camera's resolution, as the exploration trials: a 6 cm part still spans
+    # ~30 pixels, at a quarter of the rendering and segmentation time.
+    with World(seed=int(seed), intrinsics=AZURE_KINECT.scaled(0.5), **world_kw) as world:
+        obj = world.add_object(spec, lay["goal"])
+        if n == 2:
+            obj.set_joint_positions({0: lay["q_goal"]})
+        world.settle()
+        states = [a.state() for a in world.arms.values()]
+        goal_frame = world.camera.capture()
+        truth_goal = obj.link_poses()
+        obj.set_pose(lay["start"])
+        if n == 2:
+            obj.set_joint_positions({0: lay["q_start"]})
+        world.settle()
+        truth_start = obj.link_poses()
+        observer = _Observer(world, obj, world.tactile, n)
+        try:
+            goal_parts = _largest(segment(goal_frame, states), n)
+            boxes = observer.start()
+        except RuntimeError as exc:
+            row.update(success=False, steps=0, error=str(exc))
+            return row
+        say(f"segmented {n} part(s) at the goal and at the start")
+        mapping = match_parts(goal_parts, observer.parts)
+        fits = goal_poses(observer.trackers, goal_parts, mapping)
+        goal_T = np.array([f.world_T_part for f in fits])
+        # Ground truth of each tracked part frame, carried by its link.
+        link_T_part = [
+            se3.inverse(truth_start[k]) @ p.world_T_part
+            for k, p in zip(observer.links, observer.parts, strict=True)
+        ]
+        gt_goal = np.array(
+            [truth_goal[k] @ L for k, L in zip(observer.links, link_T_part, strict=True)]
+        )
+        gt_start = np.array(
+            [truth_start[k] @ L for k, L in zip(observer.links, link_T_part, strict=True)]
+        )
+        res = run_to_goal(
+            observer,
+            boxes,
+            goal_T,
+            world.arms["tactile"],
+            world.tactile,
+            holder=world.arms["camera"],
+            joint={"single": "rigid"}.get(object_kind, object_kind),
+            config=PushControlConfig(),
+            action_config=ActionConfig(segments=PUSH_SEGMENTS),
+            max_steps=MAX_STEPS[object_kind],
+            progress=say,
+        )
+        truth_end = obj.link_poses()
+        gt_end = np.array(
+            [truth_end[k] @ L for k, L in zip(observer.links, link_T_part, strict=True)]
+        )
+    errs = [_errors(e, g) for e, g in zip(gt_end, gt_goal, strict=True)]
+    row.update(
+        steps=len(res.steps),
+        success=bool(all(e[0] <= 0.02 for e in errs)),
+        xy_error_m=[e[0] for e in errs],
+        yaw_error_deg=[e[1] for e in errs],
+        start_error_m=[
+            float(np.linalg.norm(s[:2, 3] - g[:2, 3]))
+            for s, g in zip(gt_start, gt_goal, strict=True)
+        ],
+        goal_registration_error_m=[
+            float(np.linalg.norm(t[:2, 3] - g[:2, 3])) for t, g in zip(goal_T, gt_goal, strict=True)
+        ],
+        tracked_error_m=[float(x) for x in res.distances],
+        tracked_reached=res.reached,
+        stopped_by=[s.stopped_by for s in res.steps],
+        failed_frames=observer.failed_frames,
+    )
+    if out_dir is not None:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        plot_trial(
+            row, res, gt_start, gt_goal, gt_end, out / f"trial_{object_kind}_{condition}_{seed}.png"
+        )
+    say(
+        f"{'reached' if row['success'] else 'missed'} the goal: "
+        + ", ".join(f"{100 * e:.1f} cm" for e in row["xy_error_m"])
+        + f" in {row['steps']} steps"
+    )
+    return row
+
+
+def plot_trial(
+    row: dict[str, Any], res: ControlResult, start: Array, goal: Array, end: Array, path: Path
+) -> None:
+    """PNG of one trial: tracked paths of the part origins; true start, goal and end."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 5))
+    for i, colour in enumerate(("tab:red", "tab:blue")[: len(goal)]):
+        track = res.poses[:, i, :3, 3]
+        ax.plot(track[:, 0], track[:, 1], ".-", color=colour, ms=3, lw=1, label=f"part {i} tracked")
+        ax.plot(*start[i, :2, 3], "o", color=colour, mfc="none", ms=9, label=f"part {i} start")
+        ax.plot(*goal[i, :2, 3], "*", color=colour, ms=14, label=f"part {i} goal")
+        ax.plot(*end[i, :2, 3], "x", color="k", ms=8)
+        circle = plt.Circle(tuple(goal[i, :2, 3]), 0.02, color=colour, fill=False, ls="--")
+        ax.add_patch(circle)
+    ax.set_title(
+        f"{row['object']} / {row['condition']} seed {row['seed']}: "
+        f"{'success' if row['success'] else 'miss'}, {row['steps']} steps"
+    )
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.legend(fontsize=6)
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Success rate and mean / max final XY error (every part of every trial that ran)."""
+    ran = [r for r in rows if "xy_error_m" in r]
+    errs = [e for r in ran for e in r["xy_error_m"]]
+    return {
+        "trials": len(rows),
+        "ran": len(ran),
+        "success_rate": float(np.mean([bool(r.get("success")) for r in rows])) if rows else 0.0,
+        "mean_xy_error_m": float(np.mean(errs)) if errs else None,
+        "max_xy_error_m": float(np.max(errs)) if errs else None,
+        "mean_steps": float(np.mean([r["steps"] for r in ran])) if ran else None,
+    }
+
+
+def run_trials(
+    object_kind: str,
+    condition: str,
+    trials: int,
+    seed: int,
+    out: str | Path,
+    echo: Callable[[str], None] = print,
+) -> dict[str, Any]:
+    """Run `trials` seeded trials; write ``results.json`` and one PNG per trial into `out`."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for i in range(trials):
+        echo(f"trial {i} (seed {seed + i}, {object_kind}, {condition})")
+        rows.append(run_trial(object_kind, condition, seed + i, out, lambda s: echo("  " + s)))
+        summary = summarise(rows)
+        (out / "results.json").write_text(
+            json.dumps({"summary": summary, "trials": rows}, indent=1)
+        )
+    return summarise(rows)

@@ -1,0 +1,26 @@
+"""Seeded goal-driven trials in the simulator reach the goal, judged by its ground truth."""
+
+from __future__ import annotations
+
+import pytest
+
+from artreg.control.trials import run_trial
+
+
+def test_a_single_object_is_pushed_to_its_goal():
+    # Perception and the tracker in the loop; success and errors from the sim's link poses.
+    row = run_trial("single", "standard", 100)
+    assert row["start_error_m"][0] > 0.10  # it really had somewhere to go
+    assert row["goal_registration_error_m"][0] < 0.005
+    assert row["success"]
+    assert row["xy_error_m"][0] <= 0.02
+    assert row["steps"] <= 8
+
+
+def test_bad_arguments_name_themselves():
+    with pytest.raises(ValueError, match="object_kind"):
+        run_trial("ball", "standard", 0)
+    with pytest.raises(ValueError, match="condition"):
+        run_trial("single", "dark", 0)
+    with pytest.raises(TypeError, match="seed"):
+        run_trial("single", "standard", 1.5)  # type: ignore[arg-type]
