@@ -222,6 +222,24 @@ def speed(repeat: int) -> None:
         iterations=1,
     )
     t_ref = timed(lambda: rt.update(cloud), max(3, repeat // 10))
+    # The 13 x Q nearest-neighbour queries of that update alone, at the same sigma points (the
+    # state and P- of the tracker above), through the ModelIndex binding.
+    from artreg._core import ModelIndex
+
+    lam, _, _ = ref.weights()
+    L = np.linalg.cholesky((6 + lam) * (trk.covariance + TrackerConfig().process_covariance()))
+    sigmas = [trk.world_T_part @ ref.exp(v) for v in np.vstack([np.zeros(6), L.T, -L.T])]
+    queries = [scenes.transform(ref.inv(S), cloud) for S in sigmas]
+    t_search = {}
+    for kind in ("grid", "kdtree"):
+        index = ModelIndex(sc.model, kind, 0.002)
+        t_search[kind] = timed(lambda index=index: [index.query(q) for q in queries], repeat)
+    print(
+        f"\n13 x Q = 26000 queries alone at those sigma points: grid "
+        f"{1e3 * t_search['grid']:.3f} ms ({1e9 * t_search['grid'] / 26000:.0f} ns/query), "
+        f"kd-tree {1e3 * t_search['kdtree']:.3f} ms "
+        f"({1e9 * t_search['kdtree'] / 26000:.0f} ns/query)."
+    )
     print(
         f"\nQ = |O| = 2000: artreg update {1e3 * t_update:.3f} ms (1 iteration), "
         f"{1e3 * t3:.3f} ms (3 iterations); NumPy reference {1e3 * t_ref:.2f} ms "

@@ -289,8 +289,9 @@ impl Tracker {
         if !self.near_box(&q, gate) {
             return None;
         }
-        let d = self.index.nearest(&q).dist_sq.sqrt();
-        (d <= gate).then_some(d)
+        self.index
+            .nearest_within(&q, gate * gate)
+            .map(|nn| nn.dist_sq.sqrt())
     }
 
     /// A frame with no measurement (occluded): time passes, `P` grows (paper eqs. 3-6).
@@ -480,9 +481,9 @@ impl Tracker {
                         if !self.near_box(&q, gate) {
                             continue;
                         }
-                        let nn = self.index.nearest(&q);
-                        let d = nn.dist_sq.sqrt();
-                        if d <= gate {
+                        // The gated query stops early on outliers (no exact distance needed).
+                        if let Some(nn) = self.index.nearest_within(&q, gate * gate) {
+                            let d = nn.dist_sq.sqrt();
                             points.push(*p);
                             variances.push(r);
                             matched0.push(nn.index);
