@@ -8,6 +8,8 @@ tested against a known joint, without the simulator.
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
+
 import numpy as np
 import pytest
 
@@ -247,6 +249,10 @@ def test_prismatic_is_found_by_the_hold_pull(yaw):
     axis0 = res.estimate.axis
     assert abs(axis0 @ np.array([1.0, 0, 0])) > 0.999  # part 0's x is the slide
     assert res.estimate.range[1] - res.estimate.range[0] == pytest.approx(0.05, abs=0.002)
+    joint = ET.fromstring(res.urdf())
+    assert joint.get("type") == "prismatic"
+    urdf_axis = np.array(joint.find("axis").get("xyz").split(), float)
+    assert abs(urdf_axis[0]) == pytest.approx(1.0, abs=1e-6)  # along the slide, either sign
 
 
 @pytest.mark.parametrize("yaw", [0.0, 0.7, -1.9])

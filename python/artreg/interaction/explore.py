@@ -337,6 +337,7 @@ def run_trial(
             action_kinds=[s.decision.kind for s in res.steps],
             verdicts=[s.verdict for s in res.steps],
             range=list(res.estimate.range),
+            urdf=res.urdf(),
         )
         row.update(_score(joint, obj, res))
     return TrialOutcome(row, res)

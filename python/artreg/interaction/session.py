@@ -20,7 +20,7 @@ from artreg import se3
 from artreg.interaction.actions import ActionConfig, PartBox, plan_hold_pull, plan_push
 from artreg.interaction.belief import KinematicBelief
 from artreg.interaction.execution import ActionResult, execute_hold_pull, execute_push
-from artreg.interaction.joints import JointEstimate, estimate_joint, relative_poses
+from artreg.interaction.joints import JointEstimate, estimate_joint, relative_poses, to_urdf
 from artreg.interaction.policy import Decision, GreedyPolicy
 from artreg.robots.protocols import Arm, TactileSensor
 
@@ -85,6 +85,8 @@ class ExplorationResult:
         Every tracked ``world_T_part`` of both parts, in frame order.
     boxes : list of PartBox
         The parts' boxes at the start.
+    rest_poses : (I + 1, 2, 4, 4) float64
+        The views at rest the estimate is fitted to: before the first action, after each.
     """
 
     joint_type: str
@@ -93,6 +95,13 @@ class ExplorationResult:
     estimate: JointEstimate
     poses: Array
     boxes: list[PartBox] = field(default_factory=list)
+    rest_poses: Array | None = None
+
+    def urdf(self, parent: str = "part0", child: str = "part1", name: str = "joint") -> str:
+        """The estimated joint as a URDF ``<joint>`` (part 0 the parent, at the first view)."""
+        rest = self.poses[:1] if self.rest_poses is None else self.rest_poses[:1]
+        ref = relative_poses(rest[:, 0], rest[:, 1])[0]
+        return to_urdf(self.estimate, ref, parent=parent, child=child, name=name)
 
     @property
     def actions(self) -> int:
@@ -241,4 +250,4 @@ def explore_pair(
     allp, rest = np.array(poses), np.array(static)
     kind = belief.joint_type()
     est = estimate_joint(relative_poses(rest[:, 0], rest[:, 1]), thr, kind=kind)
-    return ExplorationResult(kind, belief.final, steps, est, allp, start_boxes)
+    return ExplorationResult(kind, belief.final, steps, est, allp, start_boxes, rest)
