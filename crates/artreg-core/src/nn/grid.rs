@@ -49,6 +49,12 @@ pub const MARGIN_FRACTION: f64 = 0.05;
 /// Marks a cell whose queries go to the kd-tree.
 const FALLBACK: u32 = u32::MAX;
 
+/// Bits of a cell record that hold the count of its further candidates (< 64 > MAX_CANDIDATES);
+/// the other 26 address `cand`, enough for the memory cap (2^29 B / 8 B per entry = 2^26).
+const LEN_BITS: u32 = 6;
+const _: () = assert!(MAX_CANDIDATES <= 1 << LEN_BITS);
+const _: () = assert!(MEMORY_CAP_BYTES / 8 <= 1 << (32 - LEN_BITS));
+
 /// Relative inflation of `U^2`; rounding errors are ~1e-16, so this is a wide safety factor.
 const U_SLACK: f64 = 1e-9;
 
@@ -59,7 +65,9 @@ pub struct ExactGrid {
     cell: f64,
     inv_cell: f64,
     dims: [usize; 3],
-    /// Per cell `[start, len]` into `cand`/`key`; `len == FALLBACK` sends queries to the tree.
+    /// Per cell `[first, start << LEN_BITS | len]`: the nearest-to-centre candidate inline (so
+    /// a one-candidate cell costs one memory access), then the other `len` candidates at
+    /// `cand[start..]`. `first == FALLBACK` sends queries to the tree.
     cells: Vec<[u32; 2]>,
     /// Candidates of all cells, `(model index, key)` side by side so a scan touches one line.
     cand: Vec<(u32, f32)>,
@@ -115,7 +123,7 @@ impl ExactGrid {
             cell,
             inv_cell: 1.0 / cell,
             dims,
-            cells: vec![[0, FALLBACK]; n_cells],
+            cells: vec![[FALLBACK, 0]; n_cells],
             cand: Vec::new(),
             slack: 1e-6 * cell + 1e-12 * scale,
         };
@@ -149,19 +157,23 @@ impl ExactGrid {
         if ix >= self.dims[0] || iy >= self.dims[1] || iz >= self.dims[2] {
             return Lookup::Fallback;
         }
-        let [start, len] = self.cells[(ix * self.dims[1] + iy) * self.dims[2] + iz];
-        if len == FALLBACK {
+        let [first, packed] = self.cells[(ix * self.dims[1] + iy) * self.dims[2] + iz];
+        if first == FALLBACK {
             return Lookup::Fallback;
         }
-        let cands = &self.cand[start as usize..start as usize + len as usize];
-        let mut best_i = cands[0].0;
+        let mut best_i = first;
         let mut best_d = dist_sq(q, &points[best_i as usize]);
-        if cands.len() == 1 {
+        let (start, len) = (
+            (packed >> LEN_BITS) as usize,
+            (packed & ((1 << LEN_BITS) - 1)) as usize,
+        );
+        if len == 0 {
             return Lookup::Found(best_i, best_d);
         }
+        let cands = &self.cand[start..start + len];
         let r = dist_sq(q, &self.centre([ix, iy, iz])).sqrt();
         let mut stop = (best_d.sqrt() + r) * (1.0 + U_SLACK);
-        for &(i, key) in &cands[1..] {
+        for &(i, key) in cands {
             if key as f64 > stop {
                 break;
             }
@@ -195,7 +207,7 @@ impl ExactGrid {
 
     /// Number of cells answered by the kd-tree instead.
     pub fn n_fallback_cells(&self) -> usize {
-        self.cells.iter().filter(|c| c[1] == FALLBACK).count()
+        self.cells.iter().filter(|c| c[0] == FALLBACK).count()
     }
 
     /// Heap bytes held by the grid.
@@ -305,12 +317,13 @@ impl Builder<'_> {
         self.buf
             .sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let start = g.cand.len();
-        let bytes = g.cells.len() * 8 + (start + n) * 8;
+        let bytes = g.cells.len() * 8 + (start + n - 1) * 8;
         if bytes > MEMORY_CAP_BYTES {
             return Err(too_large(g.cell, g.cells.len() as f64, bytes as f64));
         }
-        g.cand.extend(self.buf.iter().map(|e| (e.1, e.0)));
-        g.cells[(ijk[0] * g.dims[1] + ijk[1]) * g.dims[2] + ijk[2]] = [start as u32, n as u32];
+        g.cand.extend(self.buf[1..].iter().map(|e| (e.1, e.0)));
+        let packed = ((start as u32) << LEN_BITS) | (n as u32 - 1);
+        g.cells[(ijk[0] * g.dims[1] + ijk[1]) * g.dims[2] + ijk[2]] = [self.buf[0].1, packed];
         Ok(())
     }
 }
