@@ -141,15 +141,19 @@ class TrackerObserver:
     contact points. Before the update every part tries candidate starts besides its last
     pose: the commanded motion (a pull or a push step outruns the 2 cm gate) and small turns
     and shifts about its centre (a pushed part turns; at rest, more and larger ones, to
-    climb out of a local minimum the push left it in); the start whose trial update fits
-    best (inlier fraction, then mean residual) wins.
+    climb out of a local minimum the push left it in); a start replaces the last pose only
+    when its trial update fits clearly better (inlier fraction minus mean residual over the
+    gate, by `MARGIN`). Wider searches at rest (up to +-90 degrees about the segment's
+    centroid) were tried and made things worse: one-view models of near-symmetric parts fit
+    wrong turns about as well as the right one.
     """
 
     #: Turns (deg) and shifts (m) tried about a part's centre, while moving and at rest.
     MOVING = ((0.0, -8.0, 8.0), (0.0,))
     AT_REST = ((0.0, -4.0, 4.0, -10.0, 10.0, -20.0, 20.0), (0.0, -0.01, 0.01))
-    #: Turns (deg) tried about the nearest segment's centroid at rest.
-    RECENTRED_TURNS = tuple(float(a) for a in range(-40, 41, 5))
+    #: How much better (inlier fraction minus residual over gate) a start must fit than the
+    #: last pose (tried first) to replace it: near-ties keep the track where it was.
+    MARGIN = 0.01
 
     def __init__(self, world: Any, obj: Any, sensors: Sequence[Any] = ()) -> None:
         self.world, self.obj, self.sensors = world, obj, list(sensors)
@@ -195,26 +199,6 @@ class TrackerObserver:
                     out.append(S @ M)
         return out
 
-    def _recentred(self, t: Any, P: Array, segs: list[Array]) -> list[Array]:
-        """Starts that put the model's centroid on the nearest segment's, turned about it.
-
-        At rest the arms are out of view and the parts are segmented cleanly, so a track
-        that a push left off by more than the gate is found again (paper: decide from the
-        frames before and after the action).
-        """
-        c_model = P[:3, :3] @ t.model_points.mean(axis=0) + P[:3, 3]
-        cents = np.array([g.mean(axis=0) for g in segs])
-        c_seg = cents[int(np.argmin(np.linalg.norm((cents - c_model)[:, :2], axis=1)))]
-        S = np.eye(4)
-        S[:2, 3] = (c_seg - c_model)[:2]
-        out = []
-        for deg in self.RECENTRED_TURNS:
-            M = np.eye(4)
-            M[:3, :3] = se3.exp(np.r_[0.0, 0.0, 0.0, 0.0, 0.0, np.radians(deg)])[:3, :3]
-            M[:3, 3] = c_seg - M[:3, :3] @ c_seg
-            out.append(M @ S @ P)
-        return out
-
     def track(self, motions: Sequence[Array] = ()) -> list[Array]:
         from artreg import MultiTracker
 
@@ -224,23 +208,20 @@ class TrackerObserver:
                 t.predict()
             return [t.world_T_part for t in self.trackers]
         points = np.concatenate(segs)
-        at_rest = not motions
-        turns, shifts = self.AT_REST if at_rest else self.MOVING
+        turns, shifts = self.AT_REST if not motions else self.MOVING
         states = [(t.world_T_part, t.covariance) for t in self.trackers]
         starts = []
         for t, (P, _) in zip(self.trackers, states, strict=True):
             candidates = [
                 L @ M @ P for M in [np.eye(4), *motions] for L in self._local(M @ P, turns, shifts)
             ]
-            if at_rest:
-                candidates += self._recentred(t, P, segs)
             best, best_score = P, -np.inf
             for start in candidates:
                 t.reset(start, t.config.initial_covariance())
                 t.update(points)
                 est = t.update(points)
                 score = est.inlier_fraction - est.mean_residual / t.config.gate
-                if score > best_score + 1e-9:
+                if score > best_score + (self.MARGIN if best_score > -np.inf else 0.0):
                     best, best_score = start, score
             starts.append(best)
         for t, (P, C), start in zip(self.trackers, states, starts, strict=True):

@@ -127,6 +127,7 @@ def explore_pair(
     heading: Array | None = None,
     report: Callable[[str], None] | None = None,
     settle_frames: int = 3,
+    track_during_push: bool = True,
 ) -> ExplorationResult:
     """Explore a two-part object until the kinematic belief is final (paper Sec. 3.4).
 
@@ -155,6 +156,10 @@ def explore_pair(
     settle_frames : int
         Frames taken at rest after each action (and at the start); the last is the
         iteration's "after" view, from which the verdict and the joint fit are made.
+    track_during_push : bool
+        Track the parts while a push runs (``config.segments`` frames); False observes only
+        before and after, as for hold-pulls (the observer then gets the whole push as a
+        candidate motion).
 
     Returns
     -------
@@ -209,9 +214,10 @@ def explore_pair(
                 shift[:3, 3] = s * d
                 out.append(np.array(observer.track([shift])))
 
-            result = execute_push(pusher, pusher_sensors, action, config, on_progress)
+            progress = on_progress if track_during_push else None
+            result = execute_push(pusher, pusher_sensors, action, config, progress)
             shift = np.eye(4)
-            shift[:3, 3] = step * action.direction
+            shift[:3, 3] = (step if track_during_push else result.travelled) * action.direction
             frames.append(np.array(observer.track([shift])))
         else:
             action = plan_hold_pull(boxes[1 - k], boxes[k], config)
