@@ -57,7 +57,7 @@ def _hits(names: set[str]) -> set[str]:
 
 WIRING = ("sim", "bench")  # packages allowed to drive the simulator
 # Trial runners behind CLI subcommands (they build simulated worlds for their trials).
-RUNNERS = ("interaction/explore.py",)
+RUNNERS = ("interaction/explore.py", "control/trials.py")
 
 
 def _library_files() -> list[Path]:
