@@ -317,6 +317,7 @@ def run_trial(
             actions=res.actions,
             action_kinds=[s.decision.kind for s in res.steps],
             verdicts=[s.verdict for s in res.steps],
+            stopped_by=[s.result.stopped_by for s in res.steps],
             range=list(res.estimate.range),
             urdf=res.urdf(),
         )

@@ -186,8 +186,10 @@ def explore_pair(
     if heading is None:
         mid = (boxes[0].center + boxes[1].center) / 2
         heading = mid - ee
-    # Pull the part nearer the pulling arm; hold the other (nearer the holder).
-    pull = int(np.argmin([np.linalg.norm((b.center - ee)[:2]) for b in boxes]))
+    # Pull the part whose grasp point (its edge away from the other) is nearer the pulling
+    # arm; the other arm holds the other part, so the arms stay on their own sides.
+    grasps = [plan_hold_pull(boxes[1 - i], boxes[i], config).grasp_point for i in (0, 1)]
+    pull = int(np.argmin([np.linalg.norm((g - ee)[:2]) for g in grasps]))
     policy = GreedyPolicy(first=first, heading=heading, pull=pull, max_actions=max_actions)
     belief = KinematicBelief(consistent)
     steps: list[StepRecord] = []
