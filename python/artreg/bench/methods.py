@@ -17,10 +17,10 @@ of correspondence search over the frame's points followed by one estimate update
 ``filterreg``     probreg FilterReg, scene onto model (3000 model points), point-to-point,
                   sigma^2 from (0.02 extent)^2 learned from the data, w = 0.05 outliers,
                   ``maxiter = budget``.
-``pf``            Particle filter on SE(3): 200 particles, ``budget`` rounds of
+``pf``            Particle filter on SE(3): 100 particles, ``budget`` rounds of
                   perturb-weigh-resample with noise annealed from 2 % of the extent and 0.1 rad
                   to 0.2 % and 0.01 rad, truncated Gaussian likelihood of nearest-model-point
-                  distances (model kd-tree), 300 scene points a round.
+                  distances (model kd-tree), 150 scene points a round.
 ================  ==========================================================================
 
 Distances in the settings are fractions of the object's size ``extent`` (the largest
@@ -278,11 +278,13 @@ class ParticleFilterMethod(_PerLink):
     """
 
     budget: int = 50
-    n_particles: int = 200
-    n_scene: int = 300
-    # Tuned on the generated objects (3 poses each, mean / median ADI): these 1.20 / 1.06 cm;
-    # (0.05, 0.002), (0.25, 0.01), (0.05, 0.004) 2.48 / 1.54; wider or sharper schedules
-    # and 100 particles x 200 points were worse (1.86-2.72 cm mean).
+    # 200 particles x 300 points cost ~100 s a trial on the dataset's 40000-point models
+    # (vs ~12 s for artreg): capped so the PF costs about what the others do.
+    n_particles: int = 100
+    n_scene: int = 150
+    # Tuned on the generated objects (3 poses each, mean / median ADI) with 200 particles x
+    # 300 points: these 1.20 / 1.06 cm; (0.05, 0.002), (0.25, 0.01), (0.05, 0.004) 2.48 /
+    # 1.54; wider or sharper schedules 1.86-2.10; 100 x 200 with the latter 2.72 / 1.84.
     sigma_t: tuple[float, float] = (0.02, 0.002)
     sigma_r: tuple[float, float] = (0.1, 0.01)
     sigma_obs: tuple[float, float] = (0.02, 0.004)
