@@ -6,9 +6,10 @@ import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+import pybullet as p
 import pytest
 
-from artreg.sim import AZURE_KINECT, ObjectSpec, World
+from artreg.sim import AZURE_KINECT, ObjectSpec, PairSpec, World
 
 SMALL = AZURE_KINECT.scaled(0.25)
 
@@ -83,3 +84,36 @@ def test_bad_world_arguments_are_named(tmp_path):
             with pytest.raises(kind, match=match):
                 call()
         assert world.objects == []  # nothing half-added
+
+
+def test_an_object_added_after_a_removal_is_itself_and_the_removed_one_is_gone():
+    # pybullet hands the removed body's id to the next body loaded and caches mesh files by
+    # path (the new object used to reuse the removed one's filenames, so it loaded its
+    # shapes): the frames must be those of a World that never held the removed object.
+    pair = PairSpec(ObjectSpec("cuboid", color="red"), ObjectSpec("cube", color="green"))
+    cuboid = ObjectSpec("cuboid", size=(0.12, 0.05, 0.03), color="blue")
+    T = np.eye(4)
+    T[:3, 3] = (0.1, -0.05, 0.015)
+    kw = {"seed": 0, "arms": False, "depth_noise": None, "intrinsics": SMALL}
+    with World(**kw) as world:
+        removed = world.add_object(pair)
+        old_id = removed.body_id
+        world.remove_object(removed)
+        empty = world.camera.capture()
+        new = world.add_object(cuboid, T)
+        assert new.body_id == old_id  # the case that went wrong
+        after = world.camera.capture()
+        aabb = p.getAABB(new.body_id, physicsClientId=world.client)
+    with World(**kw) as fresh:
+        truth_empty = fresh.camera.capture()
+        alone = fresh.add_object(cuboid, T)
+        truth = fresh.camera.capture()
+        truth_aabb = p.getAABB(alone.body_id, physicsClientId=fresh.client)
+    assert (empty.object_ids == -1).all() and (empty.link_ids == -1).all()
+    for when, got, want in (("removed", empty, truth_empty), ("re-added", after, truth)):
+        for field in ("rgb", "depth", "object_ids", "link_ids"):
+            a, b = getattr(got, field), getattr(want, field)
+            np.testing.assert_array_equal(a, b, err_msg=f"{when}: {field}")
+    assert set(np.unique(after.link_ids[after.object_ids == new.body_id])) == {-1}
+    assert (after.object_ids == new.body_id).sum() > 100
+    np.testing.assert_array_equal(aabb, truth_aabb)  # the collision shape is the new one too

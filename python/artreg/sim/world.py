@@ -108,6 +108,7 @@ class World:
         p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=self.client)
         self.table_id = self._make_table()
         self.objects: list[SimObject] = []
+        self._added = 0  # objects added so far, removed ones included (names add_object's)
         self.arms: dict[str, SimArm] = {}
         self.tactile: list[TactilePad] = []
         self._low_light = LowLight() if lighting == "low" else None
@@ -219,7 +220,11 @@ class World:
             pose = np.eye(4)
             pose[2, 3] = first.dims[2] / 2
         T = as_pose(pose, "pose")
-        name = f"object{len(self.objects)}"
+        # A fresh name (and folder) for every object, even after removals: pybullet caches
+        # mesh files by path for the whole process, so writing new meshes under a removed
+        # object's filenames would load the removed object's shapes, visual and collision.
+        name = f"object{self._added}"
+        self._added += 1
         urdf = write_urdf(spec, self.folder / name, name)
         body = p.loadURDF(
             str(urdf), flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=self.client
@@ -285,6 +290,7 @@ class World:
         obj.set_pose(T)
         self._free_joints(obj, joint_friction)
         self.objects.append(obj)
+        self._added += 1
         return obj
 
     def _free_joints(self, obj: SimObject, friction: float) -> None:
@@ -301,7 +307,11 @@ class World:
             )
 
     def remove_object(self, obj: SimObject) -> None:
-        """Take an object out of the world."""
+        """Take an object out of the world.
+
+        pybullet gives the next body loaded the removed body's id, so `obj` must not be used
+        afterwards: its ``body_id`` may then name another object.
+        """
         self.objects.remove(obj)
         p.removeBody(obj.body_id, physicsClientId=self.client)
 
