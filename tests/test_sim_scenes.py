@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
 import numpy as np
 import pybullet as p
 import pytest
 
 from artreg.sim import AZURE_KINECT, ObjectSpec, PairSpec
 from artreg.sim.arms import HOME
+from artreg.sim.objects import write_urdf
 from artreg.sim.scenes import SCENES, build_scene, random_layout, random_scene
 
 SMALL = AZURE_KINECT.scaled(0.5)
@@ -101,3 +105,53 @@ def test_named_scenes_build():
         build_scene("kitchen")
     with pytest.raises(ValueError, match="n_parts"):
         random_scene(0, 9)
+
+
+def test_scene_with_a_sine_sine_pair_builds():
+    specs, _ = random_layout(1004)
+    sines = [
+        s for s in specs if isinstance(s, PairSpec) and s.first.shape == s.second.shape == "sine"
+    ]
+    assert sines  # the seed whose URDF pybullet could not load
+    with random_scene(1004, intrinsics=SMALL) as scene:
+        assert [len(o.link_indices) for o in scene.objects] == [
+            2 if isinstance(s, PairSpec) else 1 for s in specs
+        ]
+
+
+def test_every_layouts_urdfs_name_existing_meshes_and_load_whole(tmp_path):
+    # pybullet reads URDFs in pieces of 8191 characters, which used to cut a filename of a
+    # long one-line URDF in two; pytest's tmp_path is longer than a World's folder, so this
+    # sweep is the harder case.
+    client = p.connect(p.DIRECT)
+    try:
+        for seed in [*range(60), 1004]:
+            specs, _ = random_layout(seed)
+            for i, spec in enumerate(specs):
+                urdf = write_urdf(spec, tmp_path / f"s{seed}" / f"object{i}", f"object{i}")
+                links = ET.parse(urdf).getroot().findall("link")
+                meshes = [m.get("filename") for link in links for m in link.iter("mesh")]
+                assert all(Path(m).is_file() for m in meshes), (seed, i)
+                body = p.loadURDF(str(urdf), physicsClientId=client)
+                # Every <collision> piece made it into the body (none was dropped).
+                for k, link in enumerate(links):
+                    shapes = p.getCollisionShapeData(body, k - 1, physicsClientId=client)
+                    assert len(shapes) == len(link.findall("collision")), (seed, i, k)
+                p.removeBody(body, physicsClientId=client)
+    finally:
+        p.disconnect(physicsClientId=client)
+
+
+def test_same_colour_side_by_side_pairs_have_a_step_or_a_gap():
+    checked = 0
+    for seed in [*range(400), 82024]:
+        specs, _ = random_layout(seed)
+        for s in specs:
+            if not (isinstance(s, PairSpec) and s.first.color == s.second.color):
+                continue
+            if s.layout == "top":  # one part on top of the other: a step by construction
+                continue
+            step = abs(s.first.dims[2] - s.second.dims[2])
+            assert step >= 0.01 or s.gap >= 0.003, (seed, s)
+            checked += 1
+    assert checked >= 50

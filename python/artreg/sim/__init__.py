@@ -56,7 +56,9 @@ Ground truth and conventions others rely on:
 - ``artreg.sim.scenes``: ``random_scene(seed, n_parts=None, pairs=True, arm_touching=False,
   **world_kw) -> Scene`` (``scene.world``, ``.specs``, ``.objects``, ``.parts`` as (body id,
   link) pairs matching the masks, ``.touched``); ``random_layout`` gives the same specs and
-  poses without a world; ``build_scene(name, seed)`` builds the named ``SCENES``.
+  poses without a world; ``build_scene(name, seed)`` builds the named ``SCENES``. A pair
+  whose parts share a colour has one part on top, or a height step >= 1 cm
+  (``scenes.MIN_STEP``), or a gap >= 3 mm (``scenes.MIN_GAP``) between the parts.
 """
 
 from __future__ import annotations

@@ -360,11 +360,19 @@ def _link(name: str, spec: ObjectSpec, offset: NDArray[np.float64], folder: Path
             f'<collision><origin {xyz}/><geometry><mesh filename="{path}"/></geometry></collision>'
         )
     parts.append("</link>")
-    return "".join(parts)
+    # One element per line: pybullet reads a URDF in pieces of at most 8191 characters and
+    # joins them with newlines, so a longer line is cut wherever it reaches the limit (a
+    # mesh filename cut in two is "not found"; a pair of two sine parts, 50 meshes, made an
+    # 8.3k-character line). An element line is a path (< 4096) plus ~200 characters.
+    return "\n".join(parts)
 
 
 def write_urdf(spec: ObjectSpec | PairSpec, folder: Path, name: str = "object") -> Path:
-    """Write `spec` as a URDF (plus its meshes) into `folder`; return the URDF path."""
+    """Write `spec` as a URDF (plus its meshes) into `folder`; return the URDF path.
+
+    One XML element per line (pybullet cuts lines longer than 8191 characters); mesh
+    filenames are absolute, so the URDF text can be copied elsewhere and still load.
+    """
     folder.mkdir(parents=True, exist_ok=True)
     zero = np.zeros(3)
     if isinstance(spec, ObjectSpec):
@@ -374,19 +382,21 @@ def write_urdf(spec: ObjectSpec | PairSpec, folder: Path, name: str = "object") 
         kind = {"rigid": "fixed", "prismatic": "prismatic"}.get(spec.joint, "revolute")
         axis = "1 0 0" if spec.joint == "prismatic" else "0 0 1"
         lower, upper = spec.limits
-        body = (
-            _link(f"{name}_part0", spec.first, zero, folder)
-            + _link(f"{name}_part1", spec.second, centre - origin, folder)
-            + f'<joint name="{name}_joint" type="{kind}"><parent link="{name}_part0"/>'
-            f'<child link="{name}_part1"/>'
-            f'<origin xyz="{origin[0]:.9g} {origin[1]:.9g} {origin[2]:.9g}"/>'
-            f'<axis xyz="{axis}"/><limit lower="{lower:.9g}" upper="{upper:.9g}" '
-            f'effort="100" velocity="10"/><dynamics friction="{spec.friction:.9g}"/></joint>'
+        body = "\n".join(
+            [
+                _link(f"{name}_part0", spec.first, zero, folder),
+                _link(f"{name}_part1", spec.second, centre - origin, folder),
+                f'<joint name="{name}_joint" type="{kind}"><parent link="{name}_part0"/>'
+                f'<child link="{name}_part1"/>'
+                f'<origin xyz="{origin[0]:.9g} {origin[1]:.9g} {origin[2]:.9g}"/>'
+                f'<axis xyz="{axis}"/><limit lower="{lower:.9g}" upper="{upper:.9g}" '
+                f'effort="100" velocity="10"/><dynamics friction="{spec.friction:.9g}"/></joint>',
+            ]
         )
     else:
         raise TypeError(f"spec must be an ObjectSpec or PairSpec, got {type(spec).__name__}")
     path = folder / f"{name}.urdf"
-    path.write_text(f'<?xml version="1.0"?><robot name="{name}">{body}</robot>\n')
+    path.write_text(f'<?xml version="1.0"?>\n<robot name="{name}">\n{body}\n</robot>\n')
     return path
 
 

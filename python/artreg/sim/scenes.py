@@ -2,9 +2,10 @@
 
 A scene holds 1-7 parts: single shapes and articulated pairs (whose two parts touch), with
 random shapes, sizes, colours and yaw, placed apart on the table in the wrist camera's view.
-A pair whose parts share a colour is told apart by a visible step (different heights, or
-one part on top) or a gap of at least 3 mm, as perception needs. Optionally the tactile
-arm's pad touches one single object's side, so the arm is in view.
+A pair whose parts share a colour is told apart as perception needs: one part on top of
+the other, or side by side with a visible step (heights differing by at least ``MIN_STEP``,
+1 cm; the generator makes 1.5 cm) or a gap of at least ``MIN_GAP``, 3 mm (it makes 4-8 mm).
+Optionally the tactile arm's pad touches one single object's side, so the arm is in view.
 """
 
 from __future__ import annotations
@@ -22,11 +23,16 @@ from artreg.sim.bodies import SimObject
 from artreg.sim.objects import COLORS, JOINTS, SHAPES, Joint, ObjectSpec, PairSpec, Shape
 from artreg.sim.world import CAMERA_ARM_BASE, World
 
-__all__ = ["SCENES", "Scene", "build_scene", "random_layout", "random_scene"]
+__all__ = ["MIN_GAP", "MIN_STEP", "SCENES", "Scene", "build_scene", "random_layout", "random_scene"]
 
 #: Where scene objects go (x, y half-extents around the table centre), inside the view.
 REGION = (0.30, 0.19)
 _CLEARANCE = 0.015  # between separate objects' footprint circles
+#: A same-colour pair side by side differs in height by at least this much (metres) ...
+MIN_STEP = 0.01
+#: ... or has at least this gap between its parts' facing ends (metres).
+MIN_GAP = 0.003
+_STEP = 0.015  # the height step _pair makes (over MIN_STEP)
 _PAD_HALF = 0.025  # the tactile pad reaches 2.5 cm below its centre
 
 
@@ -89,11 +95,14 @@ def _pair(rng: np.random.Generator, scale: float) -> PairSpec:
         second = _part(rng, scale)
     gap = 0.0
     if same and joint != "revolute-top":
-        # Same colour side by side: a >= 3 mm gap, or a >= 1.5 cm step in height.
+        # Same colour side by side: a gap or a step, each with margin over MIN_GAP / MIN_STEP.
         if rng.random() < 0.5:
             gap = float(rng.uniform(0.004, 0.008))
         else:
-            h = second.dims[2] + 0.015 if second.dims[2] + 0.015 <= 0.07 else second.dims[2] - 0.015
+            # The step is between the two parts, so it is measured from the first part's
+            # height (the second's own height says nothing about how the pair looks).
+            h0 = first.dims[2]
+            h = h0 + _STEP if h0 + _STEP <= 0.07 else h0 - _STEP
             second = ObjectSpec(second.shape, (*second.dims[:2], h), second.color)
             if second.shape == "cube":  # keep cubes cubic: make it a cuboid of that height
                 second = ObjectSpec("cuboid", (second.dims[0], second.dims[1], h), second.color)
