@@ -191,6 +191,11 @@ def run_to_goal(
             motion = _translation(act.pull_direction * (result.travelled if result.contact else 0))
         if result.stopped_by == "approach_blocked":
             blocked.append(i)
+            if set(blocked) >= {j for j in range(len(boxes)) if dist[j] > config.tolerance}:
+                # Every part still off its goal is out of the arm's reach from here: nothing
+                # the arm does will change that, so stop instead of spending the budget.
+                steps.append(ControlStep(plan.kind, i, dist, result.stopped_by, theta))
+                break
         elif i in blocked:
             blocked.remove(i)
         # Two frames at rest after the action: the first with the commanded motion as a

@@ -60,10 +60,13 @@ def _part_spec(rng: np.random.Generator, colour: str, com: bool) -> Any:
     return ObjectSpec(shape, size, colour, com_slot=slot)  # type: ignore[arg-type]
 
 
+def _rot(yaw: float) -> Array:
+    return np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
+
+
 def _pose(xy: Array, yaw: float, z: float) -> Array:
     T = np.eye(4)
-    c, s = np.cos(yaw), np.sin(yaw)
-    T[:2, :2] = [[c, -s], [s, c]]
+    T[:2, :2] = _rot(yaw)
     T[:2, 3] = xy
     T[2, 3] = z
     return T
@@ -83,12 +86,15 @@ def _layout(rng: np.random.Generator, kind: str, com: bool) -> dict[str, Any]:
         centre, _ = spec.placement()
         mid = np.array([centre[0] / 2, 0.0])  # the pair's middle, in its base frame
     yaw = float(rng.uniform(-np.pi, np.pi))
-    R = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
     z = first.dims[2] / 2
     # Goal in the middle of the tactile arm's reach; the start 10-15 cm away from it in a
     # random direction (prismatic: the same place, the slide closed further).
     goal_mid = rng.uniform([-0.05, -0.1], [0.1, 0.0])
     if kind == "prismatic":
+        # The held first part where the camera arm reaches (x <= 0, sim docs), the slide
+        # opening towards +x, where the tactile arm grasps and pulls.
+        yaw = float(rng.uniform(-np.pi / 3, np.pi / 3))
+        goal_mid = rng.uniform([-0.12, -0.08], [-0.06, 0.02]) + _rot(yaw) @ mid
         start_mid, start_yaw = goal_mid, yaw
         q_goal, q_start = float(rng.uniform(0.05, 0.09)), float(rng.uniform(0.0, 0.02))
     else:
@@ -98,11 +104,10 @@ def _layout(rng: np.random.Generator, kind: str, com: bool) -> dict[str, Any]:
         )
         start_yaw = yaw + float(rng.uniform(-0.25, 0.25))
         q_goal = q_start = 0.0
-    Rs = np.array([[np.cos(start_yaw), -np.sin(start_yaw)], [np.sin(start_yaw), np.cos(start_yaw)]])
     return {
         "spec": spec,
-        "goal": _pose(goal_mid - R @ mid, yaw, z),
-        "start": _pose(start_mid - Rs @ mid, start_yaw, z),
+        "goal": _pose(goal_mid - _rot(yaw) @ mid, yaw, z),
+        "start": _pose(start_mid - _rot(start_yaw) @ mid, start_yaw, z),
         "q_goal": q_goal,
         "q_start": q_start,
     }
