@@ -1,7 +1,7 @@
 """The ArtReg tracker against a NumPy/SciPy reference, Open3D ICP and probreg FilterReg.
 
 Usage: .venv/bin/python benches/bench_tracker.py [--seeds 8] [--frames 40]
-       [--part all|accuracy|speed|multi] [--repeat 200]
+       [--part all|accuracy|speed|multi] [--scenario default|hard] [--repeat 200]
 
 Prints markdown tables (pasted into BENCHMARKS.md, section "Tracker"):
 
@@ -137,14 +137,22 @@ METHODS: dict[str, Callable[[scenes.Scene, np.ndarray], Step]] = {
 }
 
 
-def accuracy(seeds: int, frames: int) -> None:
+SCENARIOS = {
+    # name: (step m/frame, turn rad/frame, outlier fraction)
+    "default": (0.002, 0.015, 0.1),
+    "hard": (0.005, 0.04, 0.3),
+}
+
+
+def accuracy(seeds: int, frames: int, scenario: str = "default") -> None:
+    speed_m, turn, outliers = SCENARIOS[scenario]
     rows: dict[str, dict[str, list[float]]] = {
         m: {"adi": [], "final": [], "terr": [], "time": []} for m in METHODS
     }
     for shape in SHAPES:
         for seed in range(seeds):
-            sc = scenes.make_scene(seed, shape, frames=frames)
-            clouds = [sc.view(k) for k in range(frames)]
+            sc = scenes.make_scene(seed, shape, frames=frames, step=speed_m, turn=turn)
+            clouds = [sc.view(k, outliers=outliers) for k in range(frames)]
             T0 = init_pose(sc, seed)
             for name, make in METHODS.items():
                 step = make(sc, T0)
@@ -157,7 +165,10 @@ def accuracy(seeds: int, frames: int) -> None:
                     rows[name]["terr"].append(scenes.translation_error(sc.poses[k], T))
                 rows[name]["adi"].append(float(np.mean(adis)))
                 rows[name]["final"].append(adis[-1])
-    print(f"\n### Accuracy: {len(SHAPES)} shapes x {seeds} seeds x {frames - 1} frames\n")
+    print(
+        f"\n### Accuracy ({scenario}: {speed_m * 1e3:g} mm and {turn:g} rad per frame, "
+        f"{outliers:.0%} outliers): {len(SHAPES)} shapes x {seeds} seeds x {frames - 1} frames\n"
+    )
     print(
         "| method | mean ADI (mm) | final ADI, median / worst (mm) | mean transl. error (mm) "
         "| time per frame, median (ms) |"
@@ -291,6 +302,7 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=40)
     ap.add_argument("--repeat", type=int, default=200)
     ap.add_argument("--part", choices=["all", "accuracy", "speed", "multi"], default="all")
+    ap.add_argument("--scenario", choices=sorted(SCENARIOS), default="default")
     args = ap.parse_args()
     print(
         f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
@@ -301,7 +313,7 @@ def main() -> None:
     if args.part in ("all", "multi"):
         multi(args.repeat)
     if args.part in ("all", "accuracy"):
-        accuracy(args.seeds, args.frames)
+        accuracy(args.seeds, args.frames, args.scenario)
 
 
 if __name__ == "__main__":
