@@ -17,6 +17,15 @@ def test_a_single_object_is_pushed_to_its_goal():
     assert row["steps"] <= 8
 
 
+def test_a_prismatic_pair_is_pulled_open_to_its_goal():
+    # Hold-pull along the slide by the tracked (goal - current) distance.
+    row = run_trial("prismatic", "standard", 1)
+    assert max(row["start_error_m"]) > 0.05
+    assert row["success"]
+    assert max(row["xy_error_m"]) <= 0.02
+    assert row["steps"] <= 2
+
+
 def test_bad_arguments_name_themselves():
     with pytest.raises(ValueError, match="object_kind"):
         run_trial("ball", "standard", 0)
