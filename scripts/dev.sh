@@ -63,6 +63,7 @@ heavy = {"open3d", "pybullet", "scipy", "matplotlib"} & set(sys.modules)
 assert not heavy, f"importing artreg pulled in {heavy}"
 print(f"artreg {artreg.__version__} imports in a fresh venv with numpy only")
 PY
+  "$fresh/bin/artreg" --help >/dev/null  # the CLI lists its commands without the extras
   rm -rf "$fresh"
   step "pytest (against the installed wheel)"
   (cd "$ROOT" && "$VENV/bin/pytest" -q --durations=15)
