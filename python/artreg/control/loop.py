@@ -170,6 +170,7 @@ def run_to_goal(
                 pids[i],
                 action_config,
                 _Frames(observer, frames, push),
+                [b for k, b in enumerate(box) if k != i],
             )
             if action is not None:
                 push = action.direction * action.distance

@@ -273,6 +273,12 @@ def plan_goal_push(
     return plan_push(turned, sign, config=config, offset=along), theta, shift
 
 
+def _inside(box: PartBox, point: Array, margin: float) -> bool:
+    """Whether `point` lies within `box` grown by `margin` in the table plane."""
+    local = box.world_T_box[:3, :3].T @ (np.asarray(point, dtype=np.float64) - box.center)
+    return bool(np.all(np.abs(local[:2]) <= box.extents[:2] / 2 + margin))
+
+
 def execute_goal_push(
     arm: Arm,
     sensors: Sequence[TactileSensor],
@@ -281,6 +287,7 @@ def execute_goal_push(
     pid: BearingPID,
     action_config: ActionConfig | None = None,
     on_progress: Callable[[float], None] | None = None,
+    obstacles: Sequence[PartBox] = (),
 ) -> tuple[ActionResult, PushAction | None, float]:
     """Plan and run one push step; take the next direction when the arm cannot reach one.
 
@@ -296,6 +303,8 @@ def execute_goal_push(
     action_config : ActionConfig, optional
     on_progress : callable(float), optional
         Called during the push (the caller tracks the parts).
+    obstacles : sequence of PartBox
+        The other parts: a push whose pad would start inside one of them is skipped.
 
     Returns
     -------
@@ -308,8 +317,14 @@ def execute_goal_push(
         Its bearing.
     """
     result = ActionResult("push", False, False, 0.0, "approach_blocked")
+    config = ActionConfig() if action_config is None else action_config
     for axis, sign in choose_direction(box, target)[:2]:
         action, theta, _ = plan_goal_push(box, target, pid, axis, sign, action_config)
+        start = action.point - config.pre_contact * action.direction
+        if any(_inside(o, start, margin=0.015) for o in obstacles):
+            # The pad would start inside another part (the far side of a joint between
+            # touching parts): that push cannot be made; take the next direction.
+            continue
         result = execute_push(arm, sensors, action, action_config, on_progress=on_progress)
         if result.stopped_by != "approach_blocked":
             return result, action, theta
