@@ -6,7 +6,11 @@ import pytest
 
 from artreg.control.trials import run_trial
 
+# Each trial is ~10 s of CPU (two arms, rendering, segmentation and the tracker per frame).
+slow = pytest.mark.slow
 
+
+@slow
 def test_a_single_object_is_pushed_to_its_goal():
     # Perception and the tracker in the loop; success and errors from the sim's link poses.
     row = run_trial("single", "standard", 100)
@@ -17,6 +21,7 @@ def test_a_single_object_is_pushed_to_its_goal():
     assert row["steps"] <= 8
 
 
+@slow
 def test_a_prismatic_pair_is_pulled_open_to_its_goal():
     # Hold-pull along the slide by the tracked (goal - current) distance.
     row = run_trial("prismatic", "standard", 1)
