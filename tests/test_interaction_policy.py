@@ -324,6 +324,23 @@ def test_void_iterations_do_not_count_and_vary_the_next_action():
     assert seen == [(0, 1.0), (1, -1.0), (0, -1.0)]
 
 
+def test_a_void_run_of_pulls_and_pushes_varies_the_pushes():
+    b = KinematicBelief()
+    pol = GreedyPolicy(first=0, heading=(0, 1.0, 0), pull=1)
+    moves = [
+        Decision("push", 0, np.array([0, 1.0, 0]), ""),
+        Decision("push", 1, np.array([0, -1.0, 0]), ""),
+        Decision("hold-pull", 1, None, ""),
+        Decision("hold-pull", 0, None, ""),
+        Decision("push", 0, np.array([0, 1.0, 0]), ""),
+    ]
+    for d, informative in zip(moves, [True, True, False, False, False], strict=True):
+        b.update(d.kind, d.part, np.stack([STILL, STILL]), moved=informative)
+        pol.record(d)
+    d = pol.decide(b)  # the void push after two void pulls: vary that push
+    assert (d.kind, d.part, float(d.heading[1])) == ("push", 1, 1.0)
+
+
 def test_policy_stops_when_final_or_out_of_budget():
     b = _belief(("push", 0, STILL), ("push", 1, STILL), ("hold-pull", 1, STILL))
     pol = GreedyPolicy(max_actions=3)

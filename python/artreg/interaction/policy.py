@@ -147,17 +147,20 @@ class GreedyPolicy:
 
     def _after_void(self, pairs: list) -> Decision:
         """The last action told nothing (missed, blocked): vary it, cycling through the options."""
-        n = 0
-        for it, _ in reversed(pairs):
+        trailing = []
+        for it, hh in reversed(pairs):
             if it.verdict != "void":
                 break
-            n += 1
-        last, _h = pairs[-1]
+            trailing.append((it, hh))
+        last, _ = pairs[-1]
         if last.action == "hold-pull":
-            if n % 2 == 1:
+            if len(trailing) % 2 == 1:
                 return Decision("hold-pull", 1 - last.part, None, "pull failed: swap the parts")
             return Decision("push", self.first, self.heading, "pulls failed: push")
-        first_void, h0 = pairs[-n]
+        # Vary the pushes of the trailing void run (pulls in it have no heading).
+        void_pushes = [(it, hh) for it, hh in trailing if it.action == "push"]
+        n = len(void_pushes)
+        first_void, h0 = void_pushes[-1]
         assert h0 is not None
         options = [
             (1 - first_void.part, h0, "try the other part"),

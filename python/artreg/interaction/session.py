@@ -234,11 +234,15 @@ def explore_pair(
         stack = np.array(frames)
         # A push is informative when the tracked parts moved, whichever surface of the hand
         # touched (the verdict rests on the observed motion; the pads guard the action). A
-        # hold-pull is informative once the grasp held: nothing moving is then an answer.
-        moved = any(
-            _moved(stack[0, i], stack[-1, i], thr.min_translation / 3, thr.min_rotation / 3)
-            for i in range(2)
-        ) or (decision.kind == "hold-pull" and result.contact)
+        # hold-pull is informative exactly when the grasp held: nothing moving is then an
+        # answer, and parts bumped by an approach that never grasped are not.
+        if decision.kind == "hold-pull":
+            moved = result.contact
+        else:
+            moved = any(
+                _moved(stack[0, i], stack[-1, i], thr.min_translation / 3, thr.min_rotation / 3)
+                for i in range(2)
+            )
         # The verdict compares the views at rest before and after: frames during a push see
         # the hand and the parts moving, and track them less well.
         rest = np.array(static[-2:])
