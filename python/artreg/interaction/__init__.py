@@ -9,6 +9,22 @@ hold-pull actions from part geometry through the ``artreg.robots`` Protocols;
 Nothing here imports ``artreg.sim`` except ``explore`` (inside its functions).
 """
 
+from artreg.interaction.actions import (
+    ActionConfig,
+    HoldPullAction,
+    PartBox,
+    PushAction,
+    plan_hold_pull,
+    plan_push,
+)
+from artreg.interaction.belief import Iteration, KinematicBelief
+from artreg.interaction.execution import (
+    ActionResult,
+    ContactWatch,
+    execute_hold_pull,
+    execute_push,
+    pad_tool_pose,
+)
 from artreg.interaction.joints import (
     JOINT_TYPES,
     JointEstimate,
@@ -20,14 +36,34 @@ from artreg.interaction.joints import (
     relative_poses,
     to_urdf,
 )
+from artreg.interaction.policy import Decision, GreedyPolicy
+from artreg.interaction.session import ExplorationResult, PartObserver, explore_pair
 
 __all__ = [
     "JOINT_TYPES",
+    "ActionConfig",
+    "ActionResult",
+    "ContactWatch",
+    "Decision",
+    "ExplorationResult",
+    "GreedyPolicy",
+    "HoldPullAction",
+    "Iteration",
     "JointEstimate",
     "JointThresholds",
+    "KinematicBelief",
+    "PartBox",
+    "PartObserver",
+    "PushAction",
     "axis_angle_error",
     "estimate_joint",
+    "execute_hold_pull",
+    "execute_push",
+    "explore_pair",
     "line_distance",
+    "pad_tool_pose",
+    "plan_hold_pull",
+    "plan_push",
     "point_line_distance",
     "relative_poses",
     "to_urdf",
