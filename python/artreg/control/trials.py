@@ -233,8 +233,10 @@ def run_trial(
         try:
             goal_parts = _largest(segment(goal_frame, states), n)
             boxes = observer.start()
-        except RuntimeError as exc:
-            row.update(success=False, steps=0, error=str(exc))
+        except (RuntimeError, IndexError, ValueError) as exc:
+            # Segmentation missed a part or raised on the frame (seen in low light): the
+            # trial counts as a failure, with the reason in the row.
+            row.update(success=False, steps=0, error=f"{type(exc).__name__}: {exc}")
             return row
         say(f"segmented {n} part(s) at the goal and at the start")
         mapping = match_parts(goal_parts, observer.parts)
