@@ -280,3 +280,16 @@ def test_segment_rejects_a_bad_config_and_nan_depth():
     with pytest.raises(TypeError, match="config"):
         segment(frame, config={"voxel_size": 0.1})
     assert segment(frame, config=SegmentationConfig()) == []
+
+
+def test_a_cloud_where_no_region_grows_is_all_dropped():
+    """Regression: only faces seen edge-on (nothing seeds a region) gave an IndexError."""
+    from artreg.perception import label_regions
+
+    rng = np.random.default_rng(0)
+    # A thin vertical wall right under the camera: every normal is across the line of sight.
+    wall = np.column_stack(
+        [np.zeros(400), rng.uniform(-0.05, 0.05, 400), rng.uniform(0.0, 0.05, 400)]
+    )
+    labels = label_regions(wall, np.full((400, 3), 0.5), np.array([0.0, 0.0, 1.0]))
+    assert labels.shape == (400,) and (labels == -1).all()

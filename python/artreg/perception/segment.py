@@ -279,8 +279,12 @@ def label_regions(
     labels = regions.absorb_small(labels, edges, convexity, config.min_region_points)
     labels = regions.propagate(labels, edges, geometric & free, config.propagation_steps)
     labels[~keep] = -1
-    sizes = np.bincount(labels[labels >= 0]) if labels.max() >= 0 else np.zeros(0, np.intp)
-    labels[(labels >= 0) & (sizes[np.maximum(labels, 0)] < config.min_part_points)] = -1
+    # Drop parts too small to track; a frame may have none left (e.g. everything in the dark).
+    labelled = labels >= 0
+    sizes = np.bincount(labels[labelled])
+    small = np.zeros_like(labelled)
+    small[labelled] = sizes[labels[labelled]] < config.min_part_points
+    labels[small] = -1
     t["regions"] = time.perf_counter() - t0
     return regions.compact(labels)
 
