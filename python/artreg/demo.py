@@ -32,7 +32,7 @@ CONTROL_OBJECT = {"revolute": "revolute", "prismatic": "prismatic", "rigid": "si
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the demo's options to its subcommand parser."""
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder")
-    parser.add_argument("--seed", type=int, default=0, help="random seed of both stages")
+    parser.add_argument("--seed", type=int, default=1, help="random seed of both stages")
     parser.add_argument(
         "--joint", choices=JOINTS, default="revolute", help="the simulated pair's true joint"
     )
