@@ -20,12 +20,11 @@ names the argument (and the batch item).
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from artreg import _core
+from artreg._inputs import as_core_array as _arg
 
 __all__ = [
     "adjoint",
@@ -45,16 +44,6 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
-
-
-def _arg(x: Any, name: str) -> Any:
-    """Pass numpy arrays through untouched (dtype is checked in Rust); read sequences as float64."""
-    if isinstance(x, np.ndarray):
-        return x
-    try:
-        return np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError) as e:
-        raise TypeError(f"{name} must be a float64 array or a sequence of numbers ({e})") from None
 
 
 def exp(xi: ArrayLike) -> Array:

@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from artreg import _core
+from artreg._inputs import as_core_array
 
 __all__ = ["MultiEstimate", "MultiTracker", "PoseEstimate", "Tracker", "TrackerConfig"]
 
@@ -41,14 +42,9 @@ Array = NDArray[np.float64]
 
 
 def _points(x: Any, name: str) -> Any:
-    """Pass numpy arrays through (dtype and shape are checked in Rust); read sequences."""
-    if isinstance(x, np.ndarray):
-        return x
-    try:
-        arr = np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError) as e:
-        raise TypeError(f"{name} must be a float64 array or a sequence of numbers ({e})") from None
-    if arr.ndim == 1 and arr.size == 0:
+    """:func:`as_core_array`, with an empty sequence read as zero points ``(0, 3)``."""
+    arr = as_core_array(x, name)
+    if not isinstance(x, np.ndarray) and arr.ndim == 1 and arr.size == 0:
         return arr.reshape(0, 3)
     return arr
 
