@@ -126,8 +126,7 @@ class ObjectScene:
                 math.sin(self._elev),
             ]
         )
-        from artreg.sim import SimCamera
-        from artreg.sim._geometry import look_at  # the simulator's own camera placement
+        from artreg.sim import SimCamera, look_at
 
         T = look_at(centre + dist * d, centre)
         # The dataset's objects are 1-2 m across, so the camera stands 2-5 m away: beyond the

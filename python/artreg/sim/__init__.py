@@ -82,6 +82,7 @@ _EXPORTS = {
     "DEFAULT_VIEW": "world",
     "TABLE_SIZE": "world",
     "World": "world",
+    "look_at": "_geometry",
 }
 
 __all__ = [
@@ -98,9 +99,11 @@ __all__ = [
     "SimCamera",
     "SimObject",
     "World",
+    "look_at",
 ]
 
 if TYPE_CHECKING:
+    from artreg.sim._geometry import look_at
     from artreg.sim.bodies import JointInfo, SimObject
     from artreg.sim.camera import AZURE_KINECT, DepthNoise, LowLight, SimCamera
     from artreg.sim.objects import COLORS, SHAPES, ObjectSpec, PairSpec
