@@ -21,6 +21,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "sim": ("artreg.sim.cli", "look at the simulated world: artreg sim snapshot --scene NAME"),
     "explore": ("artreg.interaction.cli", "push and hold-pull pairs to tell how they are joined"),
     "control": ("artreg.control.cli", "push and hold-pull objects to goal poses in simulation"),
+    "track": ("artreg.track.cli", "segment and track a recording folder or a ROS bag"),
 }
 
 

@@ -1,0 +1,621 @@
+"""ROS 1 and ROS 2 bags in and out, through the pure-Python ``rosbags`` library (no ROS).
+
+Reading (:class:`BagSource`) turns a bag into :class:`~artreg.recording.RecordedFrame` s, one
+per depth image (or per PointCloud2 when the bag has no depth image), with the colour image of
+the same header stamp (nearest within ``sync`` seconds), the camera intrinsics (CameraInfo),
+``world_T_camera`` from TF, the latest joint states and tactile pads at or before the stamp,
+and, in bags the simulator wrote, the ground truth. Topics get a role each:
+
+=========== =========================== ==================================================
+role        message type                found by default as
+=========== =========================== ==================================================
+depth       sensor_msgs/Image           an Image topic with "depth" in its name
+color       sensor_msgs/Image           another Image topic (not depth, not ground truth)
+cloud       sensor_msgs/PointCloud2     a PointCloud2 topic not under /artreg/tactile
+info        sensor_msgs/CameraInfo      the CameraInfo topic (the depth topic's sibling)
+joints      sensor_msgs/JointState      every JointState topic
+tactile     sensor_msgs/PointCloud2     topics under /artreg/tactile/ (see artreg.ros.state)
+tf          tf2_msgs/TFMessage          /tf and /tf_static
+object_ids  sensor_msgs/Image (32SC1)   /artreg/ground_truth/object_ids (simulator truth)
+link_ids    sensor_msgs/Image (32SC1)   /artreg/ground_truth/link_ids
+=========== =========================== ==================================================
+
+Ground-truth link poses travel as TF frames ``gt/<body id>:<link index>`` under the world.
+Writing (:class:`BagWriter`) stores frames under these default topics; the depth image as
+``64FC1`` by default, so a replayed bag gives bit-identical depth.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from artreg.recording.frame import RecordedFrame
+from artreg.recording.reader import SkippedFrame
+from artreg.ros.image import (
+    camera_info_from_intrinsics,
+    depth_from_image,
+    image_from_depth,
+    image_from_labels,
+    image_from_rgb,
+    intrinsics_from_camera_info,
+    labels_from_image,
+    rgb_from_image,
+)
+from artreg.ros.messages import MessageFactory, stamp_ns
+from artreg.ros.pointcloud import pointcloud2_from_arrays, pointcloud2_to_arrays
+from artreg.ros.state import (
+    joint_state_from_arrays,
+    joint_state_to_arrays,
+    tactile_from_pointcloud2,
+    tactile_to_pointcloud2,
+)
+from artreg.ros.transforms import TransformBuffer, transform_stamped
+
+__all__ = ["ROLES", "TOPICS", "BagSource", "BagWriter", "TopicError", "is_bag"]
+
+#: Default topic of each role (what BagWriter writes; tactile pads go under its prefix).
+TOPICS = {
+    "color": "/camera/color/image_raw",
+    "depth": "/camera/depth/image_raw",
+    "info": "/camera/depth/camera_info",
+    "cloud": "/camera/depth/points",
+    "joints": "/joint_states",
+    "tf": "/tf",
+    "tactile": "/artreg/tactile/",
+    "object_ids": "/artreg/ground_truth/object_ids",
+    "link_ids": "/artreg/ground_truth/link_ids",
+}
+WORLD_FRAME = "world"
+CAMERA_FRAME = "camera_optical_frame"
+GT_PREFIX = "gt/"
+
+IMAGE = "sensor_msgs/msg/Image"
+INFO = "sensor_msgs/msg/CameraInfo"
+CLOUD = "sensor_msgs/msg/PointCloud2"
+JOINTS = "sensor_msgs/msg/JointState"
+TF = "tf2_msgs/msg/TFMessage"
+#: role -> message type it needs
+ROLES = {
+    "depth": IMAGE,
+    "color": IMAGE,
+    "cloud": CLOUD,
+    "info": INFO,
+    "joints": JOINTS,
+    "tactile": CLOUD,
+    "tf": TF,
+    "object_ids": IMAGE,
+    "link_ids": IMAGE,
+}
+_MULTI = ("joints", "tactile", "tf")  # roles that may have several topics
+
+
+class TopicError(ValueError):
+    """A requested topic is missing or of the wrong type, or a needed role has no topic."""
+
+
+def is_bag(path: str | Path) -> bool:
+    """True for a ROS 1 ``.bag`` file or a ROS 2 bag folder (``metadata.yaml`` inside)."""
+    p = Path(path)
+    return (p.is_file() and p.suffix == ".bag") or (p.is_dir() and (p / "metadata.yaml").exists())
+
+
+def _listing(topics: dict[str, str]) -> str:
+    return "; ".join(f"{t} ({m})" for t, m in sorted(topics.items())) or "no topics"
+
+
+def _infer_role(topic: str, msgtype: str) -> str | None:
+    if msgtype == TF:
+        return "tf"
+    if msgtype == INFO:
+        return "info"
+    if msgtype == JOINTS:
+        return "joints"
+    if msgtype == CLOUD:
+        return "tactile" if topic.startswith(TOPICS["tactile"]) else "cloud"
+    if msgtype == IMAGE:
+        for role in ("object_ids", "link_ids"):
+            if topic == TOPICS[role]:
+                return role
+        return "depth" if "depth" in topic else "color"
+    return None
+
+
+def select_topics(
+    available: dict[str, str], requested: Sequence[str] | None
+) -> dict[str, list[str]]:
+    """Topics per role, from the bag's ``{topic: msgtype}`` and ``--topics`` entries.
+
+    Each entry is ``role=topic`` or a bare topic (role from its type and name). Without
+    entries every topic gets its default role. TF topics are always used.
+
+    Raises
+    ------
+    TopicError
+        A requested topic is not in the bag or has the wrong type for its role, a single-topic
+        role got several topics, or there is no depth image or cloud (or no CameraInfo); the
+        message lists what the bag has.
+    """
+    roles: dict[str, list[str]] = defaultdict(list)
+    if requested:
+        for entry in requested:
+            role, _, topic = entry.rpartition("=")
+            if topic not in available:
+                raise TopicError(
+                    f"--topics: {topic!r} is not in the bag; it has: {_listing(available)}"
+                )
+            role = role or _infer_role(topic, available[topic]) or ""
+            if role not in ROLES:
+                raise TopicError(
+                    f"--topics: {entry!r}: unknown role {role!r} (roles: {', '.join(ROLES)})"
+                )
+            if available[topic] != ROLES[role]:
+                raise TopicError(
+                    f"--topics: {topic!r} is a {available[topic]}, role {role!r} needs a "
+                    f"{ROLES[role]}"
+                )
+            roles[role].append(topic)
+        for topic, msgtype in available.items():
+            if msgtype == TF and topic not in roles["tf"]:
+                roles["tf"].append(topic)
+        if "info" not in roles:
+            infos = [t for t, m in available.items() if m == INFO]
+            if len(infos) == 1:
+                roles["info"] = infos
+    else:
+        for topic, msgtype in sorted(available.items()):
+            role = _infer_role(topic, msgtype)
+            if role is not None:
+                roles[role].append(topic)
+    for role, topics in roles.items():
+        if role not in _MULTI and len(topics) > 1:
+            raise TopicError(
+                f"several {role} topics ({', '.join(topics)}): choose one with "
+                f"--topics {role}=TOPIC; the bag has: {_listing(available)}"
+            )
+    if not roles.get("depth") and not roles.get("cloud"):
+        raise TopicError(
+            f"no depth image (sensor_msgs/Image) or PointCloud2 topic to track; "
+            f"the bag has: {_listing(available)}"
+        )
+    if not roles.get("info"):
+        raise TopicError(
+            f"no sensor_msgs/CameraInfo topic (intrinsics are needed; give one with "
+            f"--topics info=TOPIC); the bag has: {_listing(available)}"
+        )
+    if roles.get("depth"):
+        roles.pop("cloud", None)  # a depth image is the primary when both are there
+    return dict(roles)
+
+
+class _Latest:
+    """Stamped values of one topic, looked up as the latest at or before a time."""
+
+    def __init__(self) -> None:
+        self.stamps: list[int] = []
+        self.values: list[Any] = []
+
+    def add(self, stamp: int, value: Any) -> None:
+        self.stamps.append(stamp)
+        self.values.append(value)
+
+    def sort(self) -> None:
+        order = np.argsort(self.stamps, kind="stable")
+        self.stamps = [self.stamps[i] for i in order]
+        self.values = [self.values[i] for i in order]
+
+    def at(self, stamp: int, max_age: int | None = None) -> Any:
+        i = int(np.searchsorted(self.stamps, stamp, side="right")) - 1
+        if i < 0 or (max_age is not None and stamp - self.stamps[i] > max_age):
+            return None
+        return self.values[i]
+
+
+class BagSource:
+    """A ROS 1 or ROS 2 bag read as :class:`RecordedFrame` s (see the module docstring).
+
+    Iterating reads the bag twice (small topics and image stamps first, then the images),
+    keeping in memory only the images waiting for their partner. A frame whose messages do
+    not decode or convert is skipped, appended to :attr:`skipped` and passed to `on_skip`.
+
+    Parameters
+    ----------
+    path : str or Path
+        A ``.bag`` file (ROS 1) or a ROS 2 bag folder.
+    topics : sequence of str, optional
+        ``role=topic`` or bare topic entries (see :func:`select_topics`).
+    world_frame : str, optional
+        TF frame the poses are in; default: the root of the camera's TF tree.
+    sync : float
+        Colour and ground-truth images pair with a depth image within this many seconds;
+        joint states and tactile pads are used up to this old.
+    on_skip : callable(SkippedFrame), optional
+
+    Raises
+    ------
+    FileNotFoundError
+        No bag at `path`.
+    TopicError
+        See :func:`select_topics`.
+    ValueError
+        The bag cannot be opened.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        topics: Sequence[str] | None = None,
+        *,
+        world_frame: str | None = None,
+        sync: float = 0.02,
+        on_skip: Callable[[SkippedFrame], None] | None = None,
+    ) -> None:
+        try:
+            from rosbags.highlevel import AnyReader
+        except ImportError:
+            raise ImportError(
+                "reading ROS bags needs the 'ros' extra: pip install 'artreg[ros]' (or rosbags)"
+            ) from None
+        self.path = Path(path)
+        if not self.path.exists():
+            raise FileNotFoundError(f"path: no bag at {self.path}")
+        if not sync >= 0:
+            raise ValueError(f"sync must be >= 0 seconds, got {sync!r}")
+        self._AnyReader = AnyReader
+        self.world_frame = world_frame
+        self.sync_ns = round(sync * 1e9)
+        self.skipped: list[SkippedFrame] = []
+        self.notes: list[str] = []  # things worth saying once (e.g. no TF for the camera)
+        self._on_skip = on_skip
+        with self._open() as reader:
+            self.available = {t: info.msgtype or "" for t, info in reader.topics.items()}
+            self.counts = {t: info.msgcount for t, info in reader.topics.items()}
+        self.roles = select_topics(self.available, topics)
+        self.primary = "depth" if "depth" in self.roles else "cloud"
+
+    def _open(self) -> Any:
+        try:
+            return self._AnyReader([self.path])
+        except Exception as exc:  # rosbags raises its own error types per format
+            raise ValueError(f"path: cannot open {self.path} as a ROS bag: {exc}") from None
+
+    def __len__(self) -> int:
+        """Messages on the primary topic (frames, before any is skipped)."""
+        return int(self.counts[self.roles[self.primary][0]])
+
+    def _skip(self, index: int, stamp: int | None, reason: str) -> None:
+        s = SkippedFrame(index, None if stamp is None else stamp * 1e-9, reason)
+        self.skipped.append(s)
+        if self._on_skip is not None:
+            self._on_skip(s)
+
+    def _first_pass(self, reader: Any) -> dict[str, Any]:
+        """Small topics in full, and the stamps of every image/cloud message."""
+        state: dict[str, Any] = {
+            "tf": TransformBuffer(),
+            "info": _Latest(),
+            "joints": defaultdict(_Latest),
+            "tactile": defaultdict(_Latest),
+            "stamps": defaultdict(list),
+        }
+        small = {t for r in ("tf", "info", "joints", "tactile") for t in self.roles.get(r, [])}
+        images = {
+            t
+            for r in ("depth", "color", "cloud", "object_ids", "link_ids")
+            for t in self.roles.get(r, [])
+        }
+        conns = [c for c in reader.connections if c.topic in small | images]
+        for conn, _, raw in reader.messages(connections=conns):
+            topic = conn.topic
+            try:
+                msg = reader.deserialize(raw, conn.msgtype)
+                if topic in images:
+                    state["stamps"][topic].append(stamp_ns(msg.header))
+                elif topic in self.roles.get("tf", []):
+                    state["tf"].add_message(msg, static=topic.endswith("static"))
+                elif topic in self.roles.get("info", []):
+                    state["info"].add(stamp_ns(msg.header), intrinsics_from_camera_info(msg))
+                elif topic in self.roles.get("joints", []):
+                    state["joints"][topic].add(stamp_ns(msg.header), joint_state_to_arrays(msg))
+                else:
+                    name = (
+                        topic[len(TOPICS["tactile"]) :]
+                        if topic.startswith(TOPICS["tactile"])
+                        else topic
+                    )
+                    state["tactile"][name].add(stamp_ns(msg.header), tactile_from_pointcloud2(msg))
+            except Exception as exc:  # a corrupt small message: noted, the frames go on
+                self.notes.append(f"{topic}: a message could not be read ({exc})")
+                if topic in images:
+                    state["stamps"][topic].append(None)
+        for lat in [state["info"], *state["joints"].values(), *state["tactile"].values()]:
+            lat.sort()
+        return state
+
+    def _partners(self, stamps: dict[str, list[int | None]]) -> dict[tuple[str, int], list[int]]:
+        """For each secondary image message (topic, its index), the primary indices it serves."""
+        primary = self.roles[self.primary][0]
+        wanted: dict[tuple[str, int], list[int]] = defaultdict(list)
+        self._needs: dict[int, set[tuple[str, int]]] = {}
+        cands = {
+            topic: np.array([-1 if x is None else x for x in stamps.get(topic, [])], np.int64)
+            for role in ("color", "object_ids", "link_ids")
+            for topic in self.roles.get(role, [])
+        }
+        for i, s in enumerate(stamps.get(primary, [])):
+            self._needs[i] = set()
+            if s is None:
+                continue
+            for topic, cand in cands.items():
+                if cand.size == 0:
+                    continue
+                j = int(np.argmin(np.abs(cand - s)))
+                if cand[j] >= 0 and abs(int(cand[j]) - s) <= self.sync_ns:
+                    wanted[(topic, j)].append(i)
+                    self._needs[i].add((topic, j))
+        return wanted
+
+    def __iter__(self) -> Iterator[RecordedFrame]:
+        with self._open() as reader:
+            state = self._first_pass(reader)
+            wanted = self._partners(state["stamps"])
+            primary = self.roles[self.primary][0]
+            secondary = {
+                t: r for r in ("color", "object_ids", "link_ids") for t in self.roles.get(r, [])
+            }
+            conns = [c for c in reader.connections if c.topic == primary or c.topic in secondary]
+            counters: dict[str, int] = defaultdict(int)
+            held: dict[tuple[str, int], Any] = {}
+            pending: dict[int, Any] = {}
+            for conn, _, raw in reader.messages(connections=conns):
+                topic = conn.topic
+                k = counters[topic]
+                counters[topic] += 1
+                if topic == primary:
+                    pending[k] = (raw, conn.msgtype)
+                elif (topic, k) in wanted:
+                    held[(topic, k)] = (raw, conn.msgtype)
+                else:
+                    continue
+                ready = [
+                    i for i in sorted(pending) if all(n in held for n in self._needs.get(i, ()))
+                ]
+                for i in ready:
+                    frame = self._assemble(reader, state, i, pending.pop(i), held, secondary)
+                    for key in self._needs.get(i, set()):
+                        users = wanted[key]
+                        users.remove(i)
+                        if not users:
+                            held.pop(key, None)
+                    if frame is not None:
+                        yield frame
+            for i in sorted(pending):  # partners announced but never read back
+                self._skip(i, None, f"{primary}[{i}]: its colour / ground-truth image is missing")
+
+    def _assemble(
+        self,
+        reader: Any,
+        state: dict[str, Any],
+        i: int,
+        item: tuple[bytes, str],
+        held: dict[tuple[str, int], Any],
+        secondary: dict[str, str],
+    ) -> RecordedFrame | None:
+        primary = self.roles[self.primary][0]
+        stamp = None
+        try:
+            msg = reader.deserialize(*item)
+            stamp = stamp_ns(msg.header)
+            images: dict[str, Any] = {}
+            for topic, j in self._needs.get(i, set()):
+                images[secondary[topic]] = reader.deserialize(*held[(topic, j)])
+            k = state["info"].at(stamp) or (
+                state["info"].values[0] if state["info"].values else None
+            )
+            if k is None:
+                raise ValueError("no CameraInfo message")
+            cam_frame = msg.header.frame_id.lstrip("/")
+            world_T_camera = self._pose(state["tf"], cam_frame, stamp)
+            kw: dict[str, Any] = {"timestamp": stamp * 1e-9, "intrinsics": k, "index": i}
+            if self.primary == "depth":
+                kw["depth"] = depth_from_image(msg)
+                if "color" in images:
+                    kw["rgb"] = rgb_from_image(images["color"])
+                else:
+                    kw["rgb"] = np.full((*kw["depth"].shape, 3), 128, np.uint8)
+            else:
+                pts, cols = pointcloud2_to_arrays(msg)
+                if pts.ndim == 3 and pts.shape[:2] == (k.height, k.width):
+                    z = pts[..., 2]
+                    kw["depth"] = np.where(np.isfinite(z) & (z > 0), z, 0.0)
+                    kw["rgb"] = (
+                        np.full((k.height, k.width, 3), 128, np.uint8)
+                        if cols is None
+                        else np.clip(np.rint(np.nan_to_num(cols) * 255), 0, 255).astype(np.uint8)
+                    )
+                else:
+                    flat = pts.reshape(-1, 3)
+                    ok = np.isfinite(flat).all(axis=1)
+                    kw["points"] = flat[ok]
+                    if cols is not None:
+                        kw["point_colors"] = cols.reshape(-1, 3)[ok]
+            for role in ("object_ids", "link_ids"):
+                if role in images:
+                    kw[role] = labels_from_image(images[role])
+            kw["world_T_camera"] = world_T_camera
+            age = self.sync_ns
+            names, positions = [], []
+            for lat in state["joints"].values():
+                v = lat.at(stamp, age)
+                if v is not None:
+                    names += v[0]
+                    positions.append(v[1])
+            if names:
+                kw["joint_names"] = tuple(names)
+                kw["joint_positions"] = np.concatenate(positions)
+            pads = [(n, lat.at(stamp, age)) for n, lat in sorted(state["tactile"].items())]
+            pads = [(n, r) for n, r in pads if r is not None]
+            if pads:
+                kw["tactile_names"] = tuple(n for n, _ in pads)
+                kw["tactile"] = tuple(r for _, r in pads)
+            kw["ground_truth"] = self._ground_truth(state["tf"], stamp)
+            return RecordedFrame(**kw)
+        except Exception as exc:  # any bad message: this frame is skipped, the rest go on
+            self._skip(i, stamp, f"{primary}[{i}]: {type(exc).__name__}: {exc}")
+            return None
+
+    def _pose(self, tf: TransformBuffer, frame: str, stamp: int) -> NDArray[np.float64]:
+        if frame not in tf.frames:
+            note = f"no TF for the camera frame {frame!r}: poses are in the camera frame"
+            if note not in self.notes:
+                self.notes.append(note)
+            return np.eye(4)
+        world = self.world_frame or tf.root(frame)
+        return tf.lookup(world, frame, stamp)
+
+    def _ground_truth(self, tf: TransformBuffer, stamp: int) -> dict[str, NDArray[np.float64]]:
+        out = {}
+        for f in sorted(tf.frames):
+            if f.startswith(GT_PREFIX):
+                try:
+                    out[f[len(GT_PREFIX) :]] = tf.lookup(self.world_frame or tf.root(f), f, stamp)
+                except LookupError:
+                    pass
+        return out
+
+
+class BagWriter:
+    """Writes :class:`RecordedFrame` s as a ROS 1 (``.bag``) or ROS 2 (folder) bag.
+
+    Per frame: ``/tf`` (world -> camera, and the ground-truth links), the colour and depth
+    images, CameraInfo, optionally an organised coloured PointCloud2 of the depth, joint
+    states, one tactile cloud per pad and the ground-truth label images, all stamped with
+    the frame's time.
+
+    Parameters
+    ----------
+    path : str or Path
+        Must not exist. ``*.bag`` writes ROS 1, anything else a ROS 2 bag folder.
+    depth_encoding : {"64FC1", "32FC1", "16UC1"}
+        ``64FC1`` (default) keeps the depth exact.
+    cloud : bool
+        Also write ``/camera/depth/points`` (float32 x, y, z, packed rgb).
+    """
+
+    def __init__(
+        self, path: str | Path, *, depth_encoding: str = "64FC1", cloud: bool = False
+    ) -> None:
+        try:
+            from rosbags.rosbag1 import Writer as Writer1
+            from rosbags.rosbag2 import Writer as Writer2
+        except ImportError:
+            raise ImportError(
+                "writing ROS bags needs the 'ros' extra: pip install 'artreg[ros]' (or rosbags)"
+            ) from None
+        self.path = Path(path)
+        if self.path.exists():
+            raise FileExistsError(f"path: {self.path} exists already")
+        if depth_encoding not in ("64FC1", "32FC1", "16UC1"):
+            raise ValueError(
+                f"depth_encoding must be 64FC1, 32FC1 or 16UC1, got {depth_encoding!r}"
+            )
+        self.ros_version = 1 if self.path.suffix == ".bag" else 2
+        self.factory = MessageFactory(self.ros_version)
+        self.depth_encoding, self.cloud = depth_encoding, bool(cloud)
+        self._writer = (
+            Writer1(self.path) if self.ros_version == 1 else Writer2(self.path, version=9)
+        )
+        self._writer.open()
+        self._conns: dict[str, Any] = {}
+        self.frames = 0
+
+    def _put(self, topic: str, msg: Any, stamp: int) -> None:
+        if topic not in self._conns:
+            self._conns[topic] = self._writer.add_connection(
+                topic, msg.__msgtype__, typestore=self.factory.store
+            )
+        self._writer.write(self._conns[topic], stamp, self.factory.serialize(msg))
+
+    def write(self, frame: RecordedFrame) -> None:
+        """Write one frame's messages."""
+        if not isinstance(frame, RecordedFrame):
+            raise TypeError(f"frame must be a RecordedFrame, got {type(frame).__name__}")
+        f, t = self.factory, round(frame.timestamp * 1e9)
+        tfs = [transform_stamped(WORLD_FRAME, CAMERA_FRAME, frame.world_T_camera, t, f)]
+        tfs += [
+            transform_stamped(WORLD_FRAME, GT_PREFIX + k, T, t, f)
+            for k, T in frame.ground_truth.items()
+        ]
+        self._put(TOPICS["tf"], f.make(TF, transforms=tfs), t)
+        if frame.intrinsics is not None:
+            info = camera_info_from_intrinsics(
+                frame.intrinsics, frame_id=CAMERA_FRAME, stamp_ns=t, factory=f
+            )
+            self._put(TOPICS["info"], info, t)
+        if frame.has_image:
+            rgb, depth = frame.rgb, frame.depth
+        elif frame.intrinsics is not None:
+            rgbd = frame.to_rgbd()
+            rgb, depth = rgbd.rgb, rgbd.depth
+        else:
+            raise ValueError("frame: a cloud-only frame needs intrinsics to be written as images")
+        assert rgb is not None and depth is not None
+        self._put(
+            TOPICS["color"], image_from_rgb(rgb, frame_id=CAMERA_FRAME, stamp_ns=t, factory=f), t
+        )
+        msg = image_from_depth(
+            depth, frame_id=CAMERA_FRAME, stamp_ns=t, encoding=self.depth_encoding, factory=f
+        )
+        self._put(TOPICS["depth"], msg, t)
+        if self.cloud and frame.intrinsics is not None:
+            self._put(TOPICS["cloud"], _organised_cloud(depth, rgb, frame.intrinsics, t, f), t)
+        if frame.joint_names:
+            js = joint_state_from_arrays(
+                frame.joint_names, frame.joint_positions, stamp_ns=t, factory=f
+            )
+            self._put(TOPICS["joints"], js, t)
+        for name, reading in zip(frame.tactile_names, frame.tactile, strict=True):
+            pad = tactile_to_pointcloud2(reading, frame_id=WORLD_FRAME, stamp_ns=t, factory=f)
+            self._put(TOPICS["tactile"] + name, pad, t)
+        for role in ("object_ids", "link_ids"):
+            labels = getattr(frame, role)
+            if labels is not None:
+                self._put(
+                    TOPICS[role],
+                    image_from_labels(labels, frame_id=CAMERA_FRAME, stamp_ns=t, factory=f),
+                    t,
+                )
+        self.frames += 1
+
+    def close(self) -> None:
+        """Finish the bag (writes its index / metadata)."""
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
+def _organised_cloud(depth: Any, rgb: Any, k: Any, stamp: int, f: MessageFactory) -> Any:
+    """The depth image as an organised camera-frame cloud (NaN where depth is invalid)."""
+    v, u = np.mgrid[0 : k.height, 0 : k.width].astype(np.float64)
+    z = np.where(depth > 0, depth, np.nan)
+    pts = np.stack([(u - k.cx) / k.fx * z, (v - k.cy) / k.fy * z, z], axis=-1)
+    return pointcloud2_from_arrays(
+        pts, rgb / 255.0, frame_id=CAMERA_FRAME, stamp_ns=stamp, factory=f
+    )

@@ -1,0 +1,97 @@
+"""Record the simulation: frames with the arms' joints, the pads and the ground truth.
+
+:class:`SimRecorder` captures a :class:`~artreg.recording.RecordedFrame` from a ``World``
+(the camera frame, every arm's joint positions, every tactile pad, the simulator's link poses
+and masks) and hands it to its sinks: a :class:`~artreg.recording.RecordingWriter` folder
+and / or an :class:`artreg.ros.BagWriter` bag. The frame is also returned, so a caller can
+track it live and compare with a replay of the same frames.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, Protocol
+
+import numpy as np
+
+from artreg.recording.frame import RecordedFrame
+
+__all__ = ["FrameSink", "SimRecorder"]
+
+
+class FrameSink(Protocol):
+    """Anything frames can be written to (``RecordingWriter``, ``BagWriter``)."""
+
+    def write(self, frame: RecordedFrame) -> Any: ...
+
+
+class SimRecorder:
+    """Captures recorded frames from a simulated world.
+
+    Parameters
+    ----------
+    world : artreg.sim.World
+    sinks : sequence of FrameSink
+        Each captured frame is written to every sink.
+    camera : SimCamera, optional
+        Default ``world.camera``.
+    ground_truth : bool
+        Store the simulator's link poses (``"<body id>:<link>"``) and masks with each frame.
+    """
+
+    def __init__(
+        self,
+        world: Any,
+        sinks: Sequence[FrameSink] = (),
+        camera: Any = None,
+        ground_truth: bool = True,
+    ) -> None:
+        self.world = world
+        self.camera = camera if camera is not None else world.camera
+        self.sinks = list(sinks)
+        for i, s in enumerate(self.sinks):
+            if not callable(getattr(s, "write", None)):
+                raise TypeError(f"sinks[{i}] has no write(frame) method")
+        self.ground_truth = bool(ground_truth)
+        self.frames = 0
+
+    def capture(self) -> RecordedFrame:
+        """Capture one frame, write it to every sink and return it."""
+        img = self.camera.capture()
+        names: list[str] = []
+        positions = []
+        for arm_name, arm in self.world.arms.items():
+            q = np.asarray(arm.joint_positions(), dtype=np.float64)
+            joints = [f"panda_joint{k}" for k in range(1, 8)]
+            joints += [f"panda_finger_joint{k}" for k in range(1, len(q) - 6)]
+            names += [f"{arm_name}/{j}" for j in joints[: len(q)]]
+            positions.append(q)
+        gt = {}
+        if self.ground_truth:
+            for obj in self.world.objects:
+                for link, T in obj.link_poses().items():
+                    # pybullet's rotations are orthonormal to ~1e-7: re-orthonormalise.
+                    U, _, Vt = np.linalg.svd(T[:3, :3])
+                    P = np.array(T, dtype=np.float64)
+                    P[:3, :3] = U @ Vt
+                    gt[f"{obj.body_id}:{link}"] = P
+        pads = list(self.world.tactile)
+        frame = RecordedFrame(
+            timestamp=img.timestamp,
+            world_T_camera=img.world_T_camera,
+            intrinsics=img.intrinsics,
+            rgb=img.rgb,
+            depth=img.depth,
+            tactile=tuple(pad.read() for pad in pads),
+            tactile_names=tuple(getattr(pad, "name", f"pad{i}") for i, pad in enumerate(pads)),
+            joint_names=tuple(names),
+            joint_positions=np.concatenate(positions) if positions else np.zeros(0),
+            ground_truth=gt,
+            object_ids=img.object_ids if self.ground_truth else None,
+            link_ids=img.link_ids if self.ground_truth else None,
+            index=self.frames,
+        )
+        for sink in self.sinks:
+            sink.write(frame)
+        self.frames += 1
+        return frame
