@@ -66,3 +66,33 @@ def test_methods_take_whole_clouds_and_reject_bad_frames() -> None:
         m.track([model], [np.eye(4), np.eye(4)], [[whole]])
     with pytest.raises(ValueError, match="method"):
         make_method("ancsh")
+
+
+def test_artreg_tracks_a_turning_one_view_model_frame_to_frame() -> None:
+    # The tracking tables' setting: the model is the first frame's view of the object, and
+    # as the object turns the camera sees faces that model lacks. A persistent filter keeps
+    # the motion it has seen; point-to-plane ICP, restarted from the last pose, drifts.
+    rng = np.random.default_rng(11)
+    full = _box_model(rng)
+    view = np.ones(3) / np.sqrt(3)
+    first = full.normals @ view > 0.2
+    model = ModelInput(full.points[first], full.normals[first])
+    start = np.eye(4)
+    start[:3, 3] = [0.2, -0.1, 0.5]
+    step = _motion(rng, 0.006, 6.0)  # ~6 mm and up to 6 degrees a frame, 12 frames
+    truths, frames, T = [], [], start
+    for _ in range(12):
+        T = T @ step
+        world = full.points @ T[:3, :3].T + T[:3, 3]
+        facing = (full.normals @ T[:3, :3].T) @ view > 0.2
+        idx = rng.choice(np.flatnonzero(facing), 600, replace=False)
+        truths.append(T)
+        frames.append([world[idx] + rng.normal(0.0, 0.001, (600, 3))])
+    assert adi(full.points, truths[-1], start) > 0.05  # it travels far
+    worst = {}
+    for name in ("artreg", "icp-p2l"):
+        est = make_method(name, budget=5, seed=0).track([model], [start], frames)
+        assert len(est) == len(frames)
+        worst[name] = max(adi(full.points, t, e[0]) for t, e in zip(truths, est, strict=True))
+    assert worst["artreg"] < 0.0015, worst  # 1.5 sensor sigmas at every frame
+    assert worst["artreg"] < worst["icp-p2l"], worst

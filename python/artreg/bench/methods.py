@@ -29,6 +29,7 @@ model-cloud bounding-box diagonal), so the same settings serve a 10 cm and a 2 m
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -350,8 +351,15 @@ class ArtRegMethod:
     all (a new :class:`artreg.Tracker` per stage, started from the previous stage's
     estimate and covariance). This uses the tracker's public API only.
 
+    A sequence of several frames is tracked the way a robot's loop uses the filter: one
+    persistent filter per link and one filter step per frame, the ``budget`` spent as
+    iterations of that step's measurement update (re-linearisations that do not count the
+    frame twice), with the ``sequence`` settings. Restarting the annealed fit on every frame
+    instead would throw away what the filter knows about the motion.
+
     ``relative`` holds :class:`artreg.TrackerConfig` lengths as fractions of the object's
-    extent (so one setting serves a 10 cm and a 2 m object), ``absolute`` the other fields.
+    extent (so one setting serves a 10 cm and a 2 m object), ``absolute`` the other fields;
+    ``sequence_relative`` / ``sequence_absolute`` are the same for sequences.
     """
 
     budget: int = 50
@@ -359,15 +367,18 @@ class ArtRegMethod:
     absolute: dict[str, Any] = field(default_factory=dict)
     stages: int = 10
     anneal: float = 0.02
+    sequence_relative: dict[str, float] = field(default_factory=dict)
+    sequence_absolute: dict[str, Any] = field(default_factory=dict)
     name: str = field(default="artreg", init=False)
 
-    def tracker_config(self, extent: float, factor: float = 1.0) -> Any:
+    def tracker_config(self, extent: float, factor: float = 1.0, sequence: bool = False) -> Any:
         """The :class:`artreg.TrackerConfig` on an object of size ``extent`` (m), with the
-        process-noise sigmas times ``factor``."""
+        process-noise sigmas times ``factor``; the sequence settings with ``sequence``."""
         from artreg import TrackerConfig
 
-        kw = {k: v * extent for k, v in self.relative.items()}
-        kw.update(self.absolute)
+        relative = self.sequence_relative if sequence else self.relative
+        kw = {k: v * extent for k, v in relative.items()}
+        kw.update(self.sequence_absolute if sequence else self.absolute)
         for key in ("process_sigma_translation", "process_sigma_rotation"):
             kw[key] = kw.get(key, getattr(TrackerConfig, key)) * factor
         return TrackerConfig(**kw)
@@ -383,6 +394,9 @@ class ArtRegMethod:
 
         poses = _check_inputs(models, init_poses)
         extent = _extent(models)
+        frames = list(frames)
+        if len(frames) > 1:
+            return self._track_sequence(models, poses, frames, extent)
         stages = max(1, min(self.stages, self.budget))
         factors = [self.anneal ** (s / max(stages - 1, 1)) for s in range(stages)]
         rounds = np.diff(np.linspace(0, self.budget, stages + 1).round()).astype(int)
@@ -415,6 +429,34 @@ class ArtRegMethod:
             out.append([T.copy() for T in poses])
         return out
 
+    def _track_sequence(
+        self,
+        models: Sequence[ModelInput],
+        poses: list[np.ndarray],
+        frames: list[Frame],
+        extent: float,
+    ) -> list[list[np.ndarray]]:
+        """One persistent filter per link, one filter step per frame (see the class doc)."""
+        from artreg import MultiTracker, Tracker
+
+        cfg = dataclasses.replace(
+            self.tracker_config(extent, sequence=True), iterations=max(1, self.budget)
+        )
+        trackers = [Tracker(m.points, T, config=cfg) for m, T in zip(models, poses, strict=True)]
+        multi = MultiTracker(trackers)
+        out = []
+        for frame in frames:
+            if isinstance(frame, np.ndarray):
+                multi.update(frame)
+            else:
+                for trk, seg in zip(trackers, _segments(frame, len(models)), strict=True):
+                    if len(seg) >= 3:
+                        trk.update(seg)
+                    else:  # too few points: time passes without a measurement
+                        trk.predict()
+            out.append([np.array(t.world_T_part) for t in trackers])
+        return out
+
 
 # The TrackerConfig the benchmark uses (lengths as fractions of the object's extent), chosen
 # on the generated objects with 40000-point models, 4 poses each (mean / median ADI, cm):
@@ -434,6 +476,22 @@ ARTREG_ABSOLUTE: dict[str, Any] = {
     "search": "kdtree",
 }
 
+# Sequences (tracking frame to frame, one filter step a frame, the budget as iterations),
+# chosen on the simulated tracking tables (`artreg bench tracking --seed 1 --trials 3`, mean
+# XY error cm single / multiple / articulated, 5 iterations a frame): the tracker's defaults
+# 0.12 / 0.06 / 0.17; these (the defaults on a 10 cm object, extent ~0.17 m, with twice the
+# process noise) 0.10 / 0.06 / 0.14; the static schedule above restarted on every frame
+# 1.58 / 1.35 / 2.47. BENCHMARKS.md quotes other seeds.
+ARTREG_SEQUENCE_RELATIVE: dict[str, float] = {
+    "initial_sigma_translation": 0.03,
+    "process_sigma_translation": 0.035,
+    "gate": 0.12,
+}
+ARTREG_SEQUENCE_ABSOLUTE: dict[str, Any] = {
+    "process_sigma_rotation": 0.06,
+    "sensor_sigma": 0.001,
+}
+
 METHODS: tuple[str, ...] = ("artreg", "filterreg", "icp-p2p", "icp-p2l", "pf")
 
 
@@ -441,7 +499,11 @@ def make_method(name: str, budget: int = 50, seed: int = 0) -> Method:
     """Build a method by its benchmark name (see :data:`METHODS`)."""
     if name == "artreg":
         return ArtRegMethod(
-            budget=budget, relative=dict(ARTREG_RELATIVE), absolute=dict(ARTREG_ABSOLUTE)
+            budget=budget,
+            relative=dict(ARTREG_RELATIVE),
+            absolute=dict(ARTREG_ABSOLUTE),
+            sequence_relative=dict(ARTREG_SEQUENCE_RELATIVE),
+            sequence_absolute=dict(ARTREG_SEQUENCE_ABSOLUTE),
         )
     if name == "icp-p2p":
         return IcpMethod(plane=False, budget=budget)

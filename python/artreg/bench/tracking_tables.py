@@ -218,7 +218,7 @@ def run_tables(
     out: Path,
     seed: int = 0,
     trials: int = 5,
-    methods: Sequence[str] = ("artreg", "icp-p2p", "icp-p2l", "pf"),
+    methods: Sequence[str] = ("artreg", "filterreg", "icp-p2p", "icp-p2l", "pf"),
     rounds: int = 5,
 ) -> int:
     """Run every scenario ``trials`` times, write ``tracking.json`` and ``tracking.md``."""
