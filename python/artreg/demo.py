@@ -23,6 +23,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from artreg.viz import add_viz_argument, session
+
 DEFAULT_OUT = Path("artreg-out/demo")
 JOINTS = ("revolute", "revolute-top", "prismatic", "rigid")
 #: The control task that drives a pair of each inferred joint type.
@@ -36,6 +38,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--joint", choices=JOINTS, default="revolute", help="the simulated pair's true joint"
     )
+    add_viz_argument(parser)
 
 
 def _stage(title: str) -> float:
@@ -44,13 +47,18 @@ def _stage(title: str) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run both stages and write ``results.json`` into ``args.out``."""
+    """Run both stages and write ``results.json`` (and ``demo.rrd`` with --viz rerun)."""
+    args.out.mkdir(parents=True, exist_ok=True)
+    with session(args.viz, args.out / "demo.rrd"):
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     from artreg import __version__
     from artreg.control.trials import run_trial as control_trial
     from artreg.interaction.explore import plot_trial
     from artreg.interaction.explore import run_trial as explore_trial
 
-    args.out.mkdir(parents=True, exist_ok=True)
     results: dict[str, Any] = {"artreg_version": __version__, "seed": args.seed}
 
     start = _stage(f"1/2 interactive perception: what joins the two parts? (true: {args.joint})")

@@ -12,6 +12,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from artreg.viz import add_viz_argument, session
+
 OBJECTS = ("single", "revolute", "prismatic")
 CONDITIONS = ("standard", "com", "background", "lowlight")
 
@@ -23,6 +25,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trials", type=int, default=1, help="number of seeded trials")
     parser.add_argument("--seed", type=int, default=0, help="seed of the first trial")
     parser.add_argument("--out", type=Path, default=Path("control_out"), help="output folder")
+    add_viz_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -31,7 +34,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.trials < 1:
         raise SystemExit("--trials must be >= 1")
-    s = run_trials(args.object, args.condition, args.trials, args.seed, args.out)
+    with session(args.viz, Path(args.out) / "control.rrd"):
+        s = run_trials(args.object, args.condition, args.trials, args.seed, args.out)
     mean = s["mean_xy_error_m"]
     print(
         f"{args.object} / {args.condition}: {s['success_rate']:.0%} of {s['trials']} trials "

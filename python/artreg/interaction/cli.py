@@ -11,6 +11,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from artreg.viz import add_viz_argument, session
+
 JOINTS = ("rigid", "revolute", "revolute-top", "prismatic")
 
 
@@ -27,6 +29,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="part poses from segmentation + the ArtReg tracker (default), or the "
         "simulator's poses with tracker-like noise (a stand-in that isolates the policy)",
     )
+    add_viz_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -36,7 +39,8 @@ def run(args: argparse.Namespace) -> int:
     if args.trials < 1:
         print("--trials must be >= 1")
         return 2
-    summary = run_trials(args.joint, args.trials, args.seed, args.out, args.observer)
+    with session(args.viz, args.out / "explore.rrd"):
+        summary = run_trials(args.joint, args.trials, args.seed, args.out, args.observer)
     print(
         f"{args.joint}: {summary['accuracy']:.0%} right over {summary['trials']} trials, "
         f"{summary['mean_actions']:.2f} actions on average, {summary['final']} final; "
