@@ -150,6 +150,23 @@ class RecordedFrame:
                     raise ValueError(f"{name} needs intrinsics")
                 k = self.intrinsics
                 s(self, name, _copy(v, name, (k.height, k.width), np.int32))
+        # Frozen all the way down: what a frame hands out (to writers, trackers) cannot
+        # change it.
+        for name in (
+            "world_T_camera",
+            "rgb",
+            "depth",
+            "points",
+            "point_colors",
+            "joint_positions",
+            "object_ids",
+            "link_ids",
+        ):
+            v = getattr(self, name)
+            if v is not None:
+                v.flags.writeable = False
+        for v in self.ground_truth.values():
+            v.flags.writeable = False
 
     @property
     def has_image(self) -> bool:

@@ -290,7 +290,7 @@ class BagSource:
         return int(self.counts[self.roles[self.primary][0]])
 
     def _skip(self, index: int, stamp: int | None, reason: str) -> None:
-        s = SkippedFrame(index, None if stamp is None else stamp * 1e-9, reason)
+        s = SkippedFrame(index, None if stamp is None else stamp / 1e9, reason)
         self.skipped.append(s)
         if self._on_skip is not None:
             self._on_skip(s)
@@ -422,7 +422,7 @@ class BagSource:
                 raise ValueError("no CameraInfo message")
             cam_frame = msg.header.frame_id.lstrip("/")
             world_T_camera = self._pose(state["tf"], cam_frame, stamp)
-            kw: dict[str, Any] = {"timestamp": stamp * 1e-9, "intrinsics": k, "index": i}
+            kw: dict[str, Any] = {"timestamp": stamp / 1e9, "intrinsics": k, "index": i}
             if self.primary == "depth":
                 kw["depth"] = depth_from_image(msg)
                 if "color" in images:

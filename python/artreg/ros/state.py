@@ -104,7 +104,7 @@ def tactile_from_pointcloud2(msg: Any) -> TactileReading:
 
     contact = rec["in_contact"]
     return TactileReading(
-        timestamp=stamp_ns(msg.header) * 1e-9,
+        timestamp=stamp_ns(msg.header) / 1e9,
         positions=cols("x", "y", "z"),
         normals=cols("normal_x", "normal_y", "normal_z"),
         forces=cols("force_normal", "force_shear1", "force_shear2"),
