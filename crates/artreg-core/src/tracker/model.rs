@@ -17,6 +17,14 @@ use crate::nn::{ModelIndex, SearchKind};
 use crate::se3::SE3;
 use crate::so3::SO3;
 
+/// Most points [`complete_by_extrusion`] may add: a support plane far below the segment
+/// (at its spacing) is refused rather than filling memory.
+pub const MAX_COMPLETION_POINTS: usize = 1 << 20;
+
+/// Largest outline grid [`complete_by_extrusion`] may use (cells): a segment spread over a huge
+/// area at a fine spacing is refused rather than allocating it.
+pub const MAX_OUTLINE_CELLS: f64 = (1u64 << 24) as f64;
+
 /// A model built from a segment.
 #[derive(Debug, Clone)]
 pub struct SegmentModel {
@@ -74,7 +82,16 @@ pub fn part_frame(points: &[[f64; 3]], up: &[f64; 3]) -> Result<SE3> {
         let d = Vector3::new(p[0], p[1], p[2]) - c;
         cov += d * d.transpose();
     }
-    let eig = SymmetricEigen::new(cov / n);
+    let cov = cov / n;
+    if cov.iter().any(|v| !v.is_finite()) {
+        // Coordinates near f64::MAX overflow the moments (and would stall the eigen solver).
+        return Err(Error::Invalid {
+            arg: "points",
+            message: "coordinates are too large for a principal-axes frame (moments overflow)"
+                .into(),
+        });
+    }
+    let eig = SymmetricEigen::new(cov);
     let mut order = [0usize, 1, 2];
     order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
     let mut vx: Vector3<f64> = eig.eigenvectors.column(order[0]).into_owned();
@@ -117,10 +134,29 @@ pub fn complete_by_extrusion(
     let e1 = up.cross(&helper).normalize();
     let e2 = up.cross(&e1);
     let cell = 3.0 * s;
+    // Cell keys count from the footprint's corner, so they stay small whatever the coordinates;
+    // a footprint too large for the grid is an error (it would not fit in memory).
+    let (mut a0, mut b0, mut a1, mut b1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+    for p in points {
+        let v = Vector3::new(p[0], p[1], p[2]);
+        let (a, b) = (v.dot(&e1) / cell, v.dot(&e2) / cell);
+        (a0, b0, a1, b1) = (a0.min(a), b0.min(b), a1.max(a), b1.max(b));
+    }
+    let cells_needed = (a1 - a0 + 3.0) * (b1 - b0 + 3.0);
+    if cells_needed.is_nan() || cells_needed > MAX_OUTLINE_CELLS {
+        return Err(Error::Invalid {
+            arg: "points",
+            message: format!(
+                "the segment's footprint spans {cells_needed:.3e} outline cells of {cell:.3e} m \
+                 (at most {MAX_OUTLINE_CELLS:.0e}): too spread out for completion"
+            ),
+        });
+    }
+    let (a0, b0) = (a0.floor(), b0.floor());
     let key_of = |v: &Vector3<f64>| {
         (
-            (v.dot(&e1) / cell).floor() as i64,
-            (v.dot(&e2) / cell).floor() as i64,
+            (v.dot(&e1) / cell - a0).floor() as i64,
+            (v.dot(&e2) / cell - b0).floor() as i64,
         )
     };
     let mut cells: HashMap<(i64, i64), Vec<Vector3<f64>>> = HashMap::new();
@@ -189,6 +225,16 @@ pub fn complete_by_extrusion(
         let h = v.dot(&up);
         let mut k = 1.0;
         while h - k * s > support + 0.25 * s {
+            if out.len() >= MAX_COMPLETION_POINTS {
+                return Err(Error::Invalid {
+                    arg: "support",
+                    message: format!(
+                        "the support plane is {:.3e} m below the segment: completion would add \
+                         more than {MAX_COMPLETION_POINTS} points",
+                        h - support
+                    ),
+                });
+            }
             let q = v - up * (k * s);
             out.push([q.x, q.y, q.z]);
             k += 1.0;
