@@ -15,14 +15,17 @@ makes ``rosbags`` messages of ROS 1 or ROS 2 through a :class:`MessageFactory`):
   :func:`covariance_to_ros`;
 - tactile pads as PointCloud2 (:mod:`artreg.ros.state`).
 
-Bags: :class:`BagSource` reads ROS 1 / ROS 2 bags as :class:`~artreg.recording.RecordedFrame`
-s, :class:`BagWriter` writes them (see :mod:`artreg.ros.bag` for topics and roles).
+:func:`frame_from_messages` makes one instant's messages an artreg frame (bag replay and a
+live node share it). Bags: :class:`BagSource` reads ROS 1 / ROS 2 bags as
+:class:`~artreg.recording.RecordedFrame` s, :class:`BagWriter` writes them (see
+:mod:`artreg.ros.bag` for topics and roles).
 
 The conversion modules need numpy only; bags and message builders need the ``ros`` extra
 (``pip install 'artreg[ros]'``).
 """
 
 from artreg.ros.bag import ROLES, TOPICS, BagSource, BagWriter, TopicError, is_bag, select_topics
+from artreg.ros.frames import frame_from_messages
 from artreg.ros.image import (
     camera_info_from_intrinsics,
     depth_from_image,
@@ -69,6 +72,7 @@ __all__ = [
     "cloud_dtype",
     "covariance_to_ros",
     "depth_from_image",
+    "frame_from_messages",
     "image_from_depth",
     "image_from_labels",
     "image_from_rgb",

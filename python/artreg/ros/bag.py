@@ -38,18 +38,16 @@ from numpy.typing import NDArray
 
 from artreg.recording.frame import RecordedFrame
 from artreg.recording.reader import SkippedFrame
+from artreg.ros.frames import frame_from_messages
 from artreg.ros.image import (
     camera_info_from_intrinsics,
-    depth_from_image,
     image_from_depth,
     image_from_labels,
     image_from_rgb,
     intrinsics_from_camera_info,
-    labels_from_image,
-    rgb_from_image,
 )
 from artreg.ros.messages import MessageFactory, stamp_ns
-from artreg.ros.pointcloud import pointcloud2_from_arrays, pointcloud2_to_arrays
+from artreg.ros.pointcloud import pointcloud2_from_arrays
 from artreg.ros.state import (
     joint_state_from_arrays,
     joint_state_to_arrays,
@@ -420,52 +418,21 @@ class BagSource:
             )
             if k is None:
                 raise ValueError("no CameraInfo message")
-            cam_frame = msg.header.frame_id.lstrip("/")
-            world_T_camera = self._pose(state["tf"], cam_frame, stamp)
-            kw: dict[str, Any] = {"timestamp": stamp / 1e9, "intrinsics": k, "index": i}
-            if self.primary == "depth":
-                kw["depth"] = depth_from_image(msg)
-                if "color" in images:
-                    kw["rgb"] = rgb_from_image(images["color"])
-                else:
-                    kw["rgb"] = np.full((*kw["depth"].shape, 3), 128, np.uint8)
-            else:
-                pts, cols = pointcloud2_to_arrays(msg)
-                if pts.ndim == 3 and pts.shape[:2] == (k.height, k.width):
-                    z = pts[..., 2]
-                    kw["depth"] = np.where(np.isfinite(z) & (z > 0), z, 0.0)
-                    kw["rgb"] = (
-                        np.full((k.height, k.width, 3), 128, np.uint8)
-                        if cols is None
-                        else np.clip(np.rint(np.nan_to_num(cols) * 255), 0, 255).astype(np.uint8)
-                    )
-                else:
-                    flat = pts.reshape(-1, 3)
-                    ok = np.isfinite(flat).all(axis=1)
-                    kw["points"] = flat[ok]
-                    if cols is not None:
-                        kw["point_colors"] = cols.reshape(-1, 3)[ok]
-            for role in ("object_ids", "link_ids"):
-                if role in images:
-                    kw[role] = labels_from_image(images[role])
-            kw["world_T_camera"] = world_T_camera
             age = self.sync_ns
-            names, positions = [], []
-            for lat in state["joints"].values():
-                v = lat.at(stamp, age)
-                if v is not None:
-                    names += v[0]
-                    positions.append(v[1])
-            if names:
-                kw["joint_names"] = tuple(names)
-                kw["joint_positions"] = np.concatenate(positions)
-            pads = [(n, lat.at(stamp, age)) for n, lat in sorted(state["tactile"].items())]
-            pads = [(n, r) for n, r in pads if r is not None]
-            if pads:
-                kw["tactile_names"] = tuple(n for n, _ in pads)
-                kw["tactile"] = tuple(r for _, r in pads)
-            kw["ground_truth"] = self._ground_truth(state["tf"], stamp)
-            return RecordedFrame(**kw)
+            joints = [v for v in (lat.at(stamp, age) for lat in state["joints"].values()) if v]
+            pads = {n: lat.at(stamp, age) for n, lat in state["tactile"].items()}
+            return frame_from_messages(
+                msg,
+                k,
+                color=images.get("color"),
+                world_T_camera=self._pose(state["tf"], msg.header.frame_id.lstrip("/"), stamp),
+                joints=joints,
+                tactile={n: r for n, r in pads.items() if r is not None},
+                ground_truth=self._ground_truth(state["tf"], stamp),
+                object_ids=images.get("object_ids"),
+                link_ids=images.get("link_ids"),
+                index=i,
+            )
         except Exception as exc:  # any bad message: this frame is skipped, the rest go on
             self._skip(i, stamp, f"{primary}[{i}]: {type(exc).__name__}: {exc}")
             return None
