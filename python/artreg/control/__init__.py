@@ -4,36 +4,61 @@ planner and the closed loop, through the ``artreg.robots`` Protocols.
 The simulated trials behind ``artreg control`` are in :mod:`artreg.control.trials`.
 """
 
-from artreg.control.goal import GoalFit, goal_poses, match_parts, register_goal
-from artreg.control.loop import ControlResult, ControlStep, run_to_goal
-from artreg.control.planner import Plan, distances_to_goal, next_action, pull_distance
+from artreg.control.goal import (
+    GoalFit,
+    consistent_goals,
+    goal_poses,
+    match_parts,
+    register_goal,
+)
+from artreg.control.loop import ControlObserver, ControlResult, ControlStep, run_to_goal
+from artreg.control.observer import SegmentTracker
+from artreg.control.planner import (
+    Plan,
+    distances_to_goal,
+    fold_choice,
+    hinge_point,
+    next_action,
+    pull_distance,
+    relative_yaw_error,
+)
 from artreg.control.push import (
     BearingPID,
     PushControlConfig,
     bearing,
     choose_direction,
     execute_goal_push,
+    plan_fold_push,
     plan_goal_push,
     step_length,
+    try_push,
 )
 
 __all__ = [
     "BearingPID",
+    "ControlObserver",
     "ControlResult",
     "ControlStep",
     "GoalFit",
     "Plan",
     "PushControlConfig",
+    "SegmentTracker",
     "bearing",
     "choose_direction",
+    "consistent_goals",
     "distances_to_goal",
     "execute_goal_push",
+    "fold_choice",
     "goal_poses",
+    "hinge_point",
     "match_parts",
     "next_action",
+    "plan_fold_push",
     "plan_goal_push",
     "pull_distance",
     "register_goal",
+    "relative_yaw_error",
     "run_to_goal",
     "step_length",
+    "try_push",
 ]

@@ -22,12 +22,15 @@ from numpy.typing import NDArray
 from artreg import se3
 from artreg.tracking import Tracker
 
-__all__ = ["GoalFit", "goal_poses", "match_parts", "register_goal"]
+__all__ = ["GoalFit", "consistent_goals", "goal_poses", "match_parts", "register_goal"]
 
 Array = NDArray[np.float64]
 #: Updates per candidate start: enough for the few-millimetre offsets between a one-view
 #: model's centroid and the goal view's.
 _ITERATIONS = 6
+#: Turns whose fit scores within this of the best are equally good explanations of the goal
+#: segment (a symmetric part: a cube fits four ways, a cuboid or an oval two).
+_TIE = 0.05
 
 
 @dataclass(frozen=True)
@@ -41,11 +44,14 @@ class GoalFit:
     inlier_fraction : float
     mean_residual : float
         Metres.
+    alternatives : tuple of (4, 4) float64
+        Every pose that fit as well (the best first): the part's symmetric equivalents.
     """
 
     world_T_part: Array
     inlier_fraction: float
     mean_residual: float
+    alternatives: tuple[Array, ...] = ()
 
 
 def _turn(T: Array, degrees: float) -> Array:
@@ -79,21 +85,20 @@ def register_goal(tracker: Tracker, goal_points: Array, goal_T_segment: Array) -
     if G.shape != (4, 4):
         raise ValueError(f"goal_T_segment must be a (4, 4) pose, got shape {G.shape}")
     saved = (tracker.world_T_part, tracker.covariance)
-    best: GoalFit | None = None
-    best_score = -np.inf
+    fits: list[tuple[float, GoalFit]] = []
     try:
         for deg in (0.0, 90.0, 180.0, 270.0):
             tracker.reset(_turn(G, deg), tracker.config.initial_covariance())
             for _ in range(_ITERATIONS):
                 est = tracker.update(pts)
             score = est.inlier_fraction - est.mean_residual / tracker.config.gate
-            if score > best_score:
-                best_score = score
-                best = GoalFit(est.world_T_part, est.inlier_fraction, est.mean_residual)
+            fits.append((score, GoalFit(est.world_T_part, est.inlier_fraction, est.mean_residual)))
     finally:
         tracker.reset(*saved)
-    assert best is not None
-    return best
+    fits.sort(key=lambda f: -f[0])
+    best = fits[0][1]
+    ties = tuple(f.world_T_part for score, f in fits if score >= fits[0][0] - _TIE)
+    return GoalFit(best.world_T_part, best.inlier_fraction, best.mean_residual, ties)
 
 
 def match_parts(goal_parts: Sequence[object], current_parts: Sequence[object]) -> dict[int, int]:
@@ -168,3 +173,43 @@ def goal_poses(
         part = goal_parts[g]
         out[c] = register_goal(trackers[c], part.points, part.world_T_part)  # type: ignore[attr-defined]
     return [f for f in out if f is not None]
+
+
+def consistent_goals(fits: Sequence[GoalFit], world_T_parts: Array) -> Array:
+    """Goal poses, each part's symmetric equivalent chosen to keep the pair's relative yaw.
+
+    A symmetric part's goal orientation is ambiguous (:attr:`GoalFit.alternatives`), which
+    does not move its goal position but does change the angle between a pair's parts that
+    the hinge is driven to. Of all combinations, the one whose relative yaw between parts
+    is nearest the parts' relative yaw now (`world_T_parts`, the tracked start) is taken:
+    symmetric equivalents differ by 90 deg or more, more than a hinge is expected to turn
+    between the start and the goal. A single part keeps its best fit.
+
+    Parameters
+    ----------
+    fits : sequence of GoalFit
+    world_T_parts : (n, 4, 4) array_like
+        The parts now, in the order of `fits`.
+
+    Returns
+    -------
+    (n, 4, 4) float64
+    """
+    P = np.asarray(world_T_parts, dtype=np.float64)
+    best = np.array([f.world_T_part for f in fits])
+    if len(fits) != 2 or P.shape != (2, 4, 4):
+        return best
+
+    def rel_yaw(A: Array, B: Array) -> float:
+        M = np.linalg.solve(A, B)
+        return float(np.arctan2(M[1, 0], M[0, 0]))
+
+    now = rel_yaw(P[0], P[1])
+    options = [f.alternatives or (f.world_T_part,) for f in fits]
+    score, pick = np.inf, best
+    for A in options[0]:
+        for B in options[1]:
+            e = abs((rel_yaw(A, B) - now + np.pi) % (2 * np.pi) - np.pi)
+            if e < score - 1e-9:
+                score, pick = e, np.array([A, B])
+    return pick

@@ -1,7 +1,7 @@
 """The closed loop: track -> choose a push -> push one step -> repeat (paper Sec. 3.5, Fig. 2c).
 
 Robot-agnostic: the parts' poses come from a
-:class:`~artreg.interaction.session.PartObserver` (segmentation and the ArtReg tracker, on a
+:class:`ControlObserver` (segmentation and the ArtReg tracker, on a
 real robot or in the simulator), the actions run on ``artreg.robots`` arms and pads. The loop
 ends when every part is within tolerance of its goal, as the tracker sees it, or when the step
 budget is spent; whether the goal was really reached is for the caller to judge (in the
@@ -10,23 +10,45 @@ simulator, from its ground truth).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from artreg import se3
-from artreg.control.planner import distances_to_goal, next_action, pull_distance
-from artreg.control.push import BearingPID, PushControlConfig, execute_goal_push
+from artreg.control.planner import (
+    distances_to_goal,
+    fold_choice,
+    hinge_point,
+    next_action,
+    pull_distance,
+)
+from artreg.control.push import (
+    BearingPID,
+    PushControlConfig,
+    execute_goal_push,
+    plan_fold_push,
+    try_push,
+)
 from artreg.interaction.actions import ActionConfig, PartBox, plan_hold_pull
-from artreg.interaction.execution import execute_hold_pull
-from artreg.interaction.session import PartObserver
+from artreg.interaction.execution import ActionResult, execute_hold_pull
 from artreg.robots.protocols import Arm, TactileSensor
 
-__all__ = ["ControlResult", "ControlStep", "run_to_goal"]
+__all__ = ["ControlObserver", "ControlResult", "ControlStep", "run_to_goal"]
 
 Array = NDArray[np.float64]
+
+
+class ControlObserver(Protocol):
+    """Where the parts are, one tracked frame per call (e.g.
+    :class:`~artreg.control.observer.SegmentTracker`)."""
+
+    def track(self, motions: Sequence[Array] | Mapping[int, Sequence[Array]] = ()) -> list[Array]:
+        """Take a frame; each part's ``world_T_part``. `motions`: candidate world-frame
+        motions since the last frame, for every part or per part."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -35,7 +57,7 @@ class ControlStep:
 
     Attributes
     ----------
-    kind : {"push", "hold-pull"}
+    kind : {"push", "fold", "hold-pull"}
     part : int
     distances : (n,) float64
         Tracked distances to goal before the action.
@@ -79,23 +101,117 @@ def _translation(v: Array) -> Array:
     return T
 
 
-class _Frames:
-    """Progress callback of a push: track a frame, the commanded push so far as candidate.
+def _turn_about(point: Array, angle: float) -> Array:
+    """World-frame motion turning by `angle` about the vertical through `point`."""
+    T = np.eye(4)
+    c, s = np.cos(angle), np.sin(angle)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[:2, 3] = point[:2] - T[:2, :2] @ point[:2]
+    return T
 
-    The push is towards the goal within 45 deg (:func:`choose_direction`), so the straight
+
+class _Frames:
+    """Progress callback of a push: track a frame, the commanded motion so far as candidate.
+
+    A goal push is towards the goal within 45 deg (:func:`choose_direction`), so the straight
     line to the goal, `push`, is the candidate motion the tracker tries besides standing
-    still (a 1.5 cm step nears the 2 cm gate).
+    still (a 1.5 cm step nears the 2 cm gate); a fold turns the part about the hinge
+    (`pivot`, `angle`). With a hinge, the other part may swing about it: `swing` adds turns
+    about the hinge by these angles as candidates.
     """
 
-    def __init__(self, observer: PartObserver, frames: list[Array], push: Array) -> None:
+    def __init__(
+        self,
+        observer: ControlObserver,
+        frames: list[Array],
+        push: Array,
+        part: int,
+        parts: int,
+        pivot: Array | None = None,
+        angle: float = 0.0,
+        swing: Sequence[float] = (),
+    ) -> None:
         self.observer, self.frames, self.push = observer, frames, push
+        self.part, self.parts = part, parts
+        self.pivot, self.angle, self.swing = pivot, angle, tuple(swing)
+
+    def motions(self, fraction: float) -> dict[int, list[Array]]:
+        """Candidates per part: the acted part's motion; the others' swings about the hinge."""
+        mine = [_translation(self.push * fraction)] if np.any(self.push) else []
+        others: list[Array] = []
+        if self.pivot is not None:
+            if self.angle:
+                mine.append(_turn_about(self.pivot, self.angle * fraction))
+            others = [_turn_about(self.pivot, a * fraction) for a in self.swing]
+        return {k: (mine if self.part in (k, -1) else others) for k in range(self.parts)}
 
     def __call__(self, fraction: float) -> None:
-        self.frames.append(np.array(self.observer.track([_translation(self.push * fraction)])))
+        self.frames.append(np.array(self.observer.track(self.motions(fraction))))
+
+
+def _far_as_pair(box: Sequence[PartBox], G: Array, now: Array, config: PushControlConfig) -> bool:
+    """Whether the pair's middle is more than one push step from its goal's."""
+    goal = [(G[k] @ se3.inverse(now[k]) @ np.r_[box[k].center, 1.0])[:2] for k in (0, 1)]
+    mid = (box[0].center + box[1].center)[:2] / 2
+    return bool(np.linalg.norm((goal[0] + goal[1]) / 2 - mid) > config.step)
+
+
+def _pair_box(boxes: Sequence[PartBox]) -> PartBox:
+    """One box around both parts of a pair: principal axes of their corners in the plane."""
+    corners = np.vstack([b.corners() for b in boxes])
+    xy = corners[:, :2] - corners[:, :2].mean(axis=0)
+    _, vecs = np.linalg.eigh(xy.T @ xy)
+    vx = np.r_[vecs[:, 1], 0.0]
+    vy = np.r_[-vx[1], vx[0], 0.0]
+    R = np.column_stack([vx, vy, [0.0, 0.0, 1.0]])
+    local = (corners - corners.mean(axis=0)) @ R
+    lo, hi = local.min(axis=0), local.max(axis=0)
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = corners.mean(axis=0) + R @ ((lo + hi) / 2)
+    return PartBox(T, hi - lo, max(b.top for b in boxes))
+
+
+def _junction(boxes: Sequence[PartBox]) -> Array:
+    """Between a pair's parts: the middle of the facing ends (a side hinge's neighbourhood)."""
+    a, b = boxes[0].center, boxes[1].center
+    ends = []
+    for box, other in ((boxes[0], b), (boxes[1], a)):
+        line = other - box.center
+        k = int(np.argmax([abs(box.axis(j)[:2] @ line[:2]) for j in (0, 1)]))
+        axis = box.axis(k) * (1.0 if box.axis(k) @ line >= 0 else -1.0)
+        ends.append(box.center + box.extents[k] / 2 * axis)
+    return (ends[0] + ends[1]) / 2
+
+
+def _fold(
+    observer: ControlObserver,
+    frames: list[Array],
+    box: Sequence[PartBox],
+    G: Array,
+    pivot: Array,
+    arm: Arm,
+    sensors: Sequence[TactileSensor],
+    config: PushControlConfig,
+    action_config: ActionConfig,
+) -> tuple[ActionResult, int, Array]:
+    """Turn one part of a hinged pair about `pivot`, the other if that one is out of reach."""
+    part, angle = fold_choice(frames[-1], G, pivot)
+    result = ActionResult("push", False, False, 0.0, "approach_blocked")
+    for k, a in ((part, angle), (1 - part, -angle)):
+        action = plan_fold_push(box[k], pivot, a, config, action_config)
+        r = float(np.linalg.norm((action.point - pivot)[:2]))
+        turn = float(np.sign(a) * action.distance / max(r, 1e-3))
+        track = _Frames(observer, frames, np.zeros(3), k, 2, pivot, turn, (turn,))
+        result = try_push(arm, sensors, action, box, config, action_config, track)
+        if result.stopped_by != "approach_blocked":
+            done = turn * (result.travelled / max(action.distance, 1e-9) if result.contact else 0)
+            return result, k, _turn_about(pivot, done)
+    return result, part, np.eye(4)
 
 
 def run_to_goal(
-    observer: PartObserver,
+    observer: ControlObserver,
     boxes: Sequence[PartBox],
     goal_T_parts: ArrayLike,
     arm: Arm,
@@ -111,7 +227,7 @@ def run_to_goal(
 
     Parameters
     ----------
-    observer : PartObserver
+    observer : ControlObserver
         Already started (its ``start()`` returned `boxes`); ``track()`` gives the poses.
     boxes : sequence of PartBox
         Each part's box at the start, carried along by the tracked motion.
@@ -146,22 +262,67 @@ def run_to_goal(
     frames = [np.array(observer.track())]
     start = frames[0].copy()
     pids = [BearingPID(config) for _ in boxes]
+    pair_pid = BearingPID(config)
     steps: list[ControlStep] = []
     blocked: list[int] = []
     for _ in range(max_steps):
         now = frames[-1]
         dist = distances_to_goal(now, G)
-        plan = next_action(dist, config.tolerance, joint, blocked)
+        box = [b.moved(now[k] @ se3.inverse(start[k])) for k, b in enumerate(boxes)]
+        fold = pivot = None
+        if joint == "revolute":
+            pivot = hinge_point(now, G, _junction(box))
+            fold = fold_choice(now, G, pivot)
+        plan = next_action(dist, config.tolerance, joint, blocked, fold)
         if plan.kind == "done":
             break
         i = plan.part
-        box = [b.moved(now[k] @ se3.inverse(start[k])) for k, b in enumerate(boxes)]
         # The goal of the box centre: where the part's goal pose carries it.
         target = (G[i] @ se3.inverse(now[i]) @ np.r_[box[i].center, 1.0])[:3]
-        if plan.kind == "push":
+        if plan.kind == "fold":
+            assert pivot is not None
+            result, i, motion = _fold(
+                observer, frames, box, G, pivot, arm, sensors, config, action_config
+            )
+            theta = 0.0
+        elif (
+            plan.kind == "push"
+            and joint == "revolute"
+            and -1 not in blocked
+            and _far_as_pair(box, G, now, config)
+        ):
+            # Far from the goal, a hinged pair is pushed as one body, across its length
+            # through its middle (a push on one part's end opens the hinge).
+            pair = _pair_box(box)
+            goal_mid = np.mean(
+                [(G[k] @ se3.inverse(now[k]) @ np.r_[box[k].center, 1.0])[:3] for k in (0, 1)],
+                axis=0,
+            )
+            toward = goal_mid - pair.center
+            toward[2] = 0.0
+            push = toward / max(np.linalg.norm(toward), 1e-9) * config.step
+            result, action, theta = execute_goal_push(
+                arm,
+                sensors,
+                pair,
+                goal_mid,
+                pair_pid,
+                action_config,
+                _Frames(
+                    observer, frames, push, -1, 2, pivot, 0.0, (np.radians(-10), np.radians(10))
+                ),
+                box,
+            )
+            if action is not None:
+                push = action.direction * action.distance
+            motion = _translation(push if result.contact else np.zeros(3))
+            i = -1
+        elif plan.kind == "push":
             toward = target - box[i].center
             toward[2] = 0.0
             push = toward / max(np.linalg.norm(toward), 1e-9) * min(config.step, dist[i])
+            # A hinged pair's other part may swing about the hinge while this one is pushed.
+            swing = (np.radians(-10.0), np.radians(10.0)) if pivot is not None else ()
             result, action, theta = execute_goal_push(
                 arm,
                 sensors,
@@ -169,7 +330,7 @@ def run_to_goal(
                 target,
                 pids[i],
                 action_config,
-                _Frames(observer, frames, push),
+                _Frames(observer, frames, push, i, len(boxes), pivot, 0.0, swing),
                 [b for k, b in enumerate(box) if k != i],
             )
             if action is not None:
@@ -197,11 +358,13 @@ def run_to_goal(
                 # the arm does will change that, so stop instead of spending the budget.
                 steps.append(ControlStep(plan.kind, i, dist, result.stopped_by, theta))
                 break
-        elif i in blocked:
-            blocked.remove(i)
+        else:
+            blocked.clear()  # something moved: what was out of reach may not be now
         # Two frames at rest after the action: the first with the commanded motion as a
         # candidate start (a push or pull can outrun the tracker's gate), the second settles.
-        frames.append(np.array(observer.track([motion])))
+        frames.append(
+            np.array(observer.track({k: [motion] for k in range(len(boxes)) if i in (k, -1)}))
+        )
         frames.append(np.array(observer.track()))
         steps.append(ControlStep(plan.kind, i, dist, result.stopped_by, theta))
         if progress is not None:

@@ -15,7 +15,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["Plan", "distances_to_goal", "next_action", "pull_distance"]
+__all__ = [
+    "Plan",
+    "distances_to_goal",
+    "fold_choice",
+    "hinge_point",
+    "next_action",
+    "pull_distance",
+    "relative_yaw_error",
+]
 
 Array = NDArray[np.float64]
 
@@ -26,7 +34,9 @@ class Plan:
 
     Attributes
     ----------
-    kind : {"push", "hold-pull", "done"}
+    kind : {"push", "fold", "hold-pull", "done"}
+        "fold" turns one part of a hinged pair about the hinge, back to the goal's angle
+        between the parts (:func:`relative_yaw_error`).
     part : int
         The part to push or pull (-1 when done).
     hold : int
@@ -54,8 +64,107 @@ def distances_to_goal(world_T_parts: ArrayLike, goal_T_parts: ArrayLike) -> Arra
     return np.linalg.norm(P[:, :2, 3] - G[:, :2, 3], axis=1)
 
 
+def _yaw(T: Array) -> float:
+    return float(np.arctan2(T[1, 0], T[0, 0]))
+
+
+def _wrap(a: float) -> float:
+    return float((a + np.pi) % (2 * np.pi) - np.pi)
+
+
+def relative_yaw_error(world_T_parts: ArrayLike, goal_T_parts: ArrayLike) -> float:
+    """How far a pair's hinge is from its goal angle: yaw of ``P0^-1 P1`` minus the goal's.
+
+    Radians in (-pi, pi]; positive when part 1 has turned counter-clockwise (seen from
+    above) relative to part 0, compared with the goal configuration.
+    """
+    P = _poses(world_T_parts, "world_T_parts")
+    G = _poses(goal_T_parts, "goal_T_parts")
+    if P.shape != (2, 4, 4) or G.shape != (2, 4, 4):
+        raise ValueError(f"a pair needs (2, 4, 4) poses, got {P.shape} and {G.shape}")
+    now = np.linalg.solve(P[0], P[1])
+    goal = np.linalg.solve(G[0], G[1])
+    return _wrap(_yaw(now) - _yaw(goal))
+
+
+def hinge_point(
+    world_T_parts: ArrayLike, goal_T_parts: ArrayLike, fallback: ArrayLike, reach: float = 0.05
+) -> Array:
+    """The hinge of a pair, world frame: the fixed point of its relative motion since the goal.
+
+    A vertical hinge is the one point that part 0 and part 1 both carry: in part 0's frame
+    it is the fixed point of the planar motion ``M = (P0^-1 P1) (G0^-1 G1)^-1``, which turns
+    part 1 from its goal place relative to part 0 to where it is now. For turns under 3 deg
+    (or a fixed point farther than `reach` from `fallback`, tracking noise) `fallback` is
+    returned (e.g. the point between the parts, or an exploration's pivot).
+
+    Parameters
+    ----------
+    world_T_parts, goal_T_parts : (2, 4, 4) array_like
+    fallback : (3,) array_like
+    reach : float
+        Metres.
+
+    Returns
+    -------
+    (3,) float64
+    """
+    P = _poses(world_T_parts, "world_T_parts")
+    G = _poses(goal_T_parts, "goal_T_parts")
+    f = np.asarray(fallback, dtype=np.float64)
+    if f.shape != (3,) or not np.all(np.isfinite(f)):
+        raise ValueError(f"fallback must be a finite 3-vector, got {fallback!r}")
+    M = np.linalg.solve(P[0], P[1]) @ np.linalg.inv(np.linalg.solve(G[0], G[1]))
+    angle = np.arctan2(M[1, 0], M[0, 0])
+    if abs(angle) < np.radians(3.0):
+        return f.copy()
+    # Fixed point of x -> R x + t in the plane: (I - R) x = t.
+    local = np.linalg.solve(np.eye(2) - M[:2, :2], M[:2, 3])
+    point = (P[0] @ np.r_[local, 0.0, 1.0])[:3]
+    point[2] = f[2]
+    if np.linalg.norm(point[:2] - f[:2]) > reach:
+        return f.copy()
+    return point
+
+
+def fold_choice(
+    world_T_parts: ArrayLike, goal_T_parts: ArrayLike, pivot: ArrayLike
+) -> tuple[int, float]:
+    """Which part of a hinged pair to turn about `pivot`, and by how much, to close the hinge.
+
+    Turning part 1 by ``-e`` or part 0 by ``+e`` (``e`` the :func:`relative_yaw_error`) both
+    restore the goal's angle between the parts; the one whose turned pose lands nearer its
+    goal (XY) is chosen, so the fold also brings the pair towards its goal.
+
+    Returns
+    -------
+    part : int
+    angle : float
+        Signed turn of that part about the vertical through `pivot`, radians.
+    """
+    P = _poses(world_T_parts, "world_T_parts")
+    G = _poses(goal_T_parts, "goal_T_parts")
+    e = relative_yaw_error(P, G)
+    c = np.asarray(pivot, dtype=np.float64)[:2]
+    best: tuple[float, int, float] | None = None
+    for k, angle in ((1, -e), (0, e)):
+        R = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+        moved = R @ (P[k][:2, 3] - c) + c
+        before = np.linalg.norm(P[k][:2, 3] - G[k][:2, 3])
+        gain = float(np.linalg.norm(moved - G[k][:2, 3]) - before)
+        if best is None or gain < best[0]:
+            best = (gain, k, angle)
+    assert best is not None
+    return best[1], best[2]
+
+
 def next_action(
-    distances: ArrayLike, tolerance: float, joint: str = "rigid", blocked: Sequence[int] = ()
+    distances: ArrayLike,
+    tolerance: float,
+    joint: str = "rigid",
+    blocked: Sequence[int] = (),
+    fold: tuple[int, float] | None = None,
+    fold_tolerance: float = np.radians(10.0),
 ) -> Plan:
     """The part to act on: the one farthest from its goal, among those not `blocked`.
 
@@ -70,6 +179,12 @@ def next_action(
     blocked : sequence of int
         Parts whose last action could not be run (out of reach): skipped while another
         part still needs work.
+    fold : (part, angle), optional
+        Hinged pairs (``joint="revolute"``): :func:`fold_choice`'s part and turn. A turn
+        larger than `fold_tolerance` is made first ("fold"): with the hinge off its goal
+        angle, no push of one part brings both to their goals.
+    fold_tolerance : float
+        Radians.
 
     Returns
     -------
@@ -86,6 +201,9 @@ def next_action(
     if not todo:
         return Plan("done", -1)
     free = [i for i in todo if i not in set(blocked)] or todo
+    if joint == "revolute" and fold is not None and abs(fold[1]) > fold_tolerance:
+        if fold[0] not in set(blocked) or len(free) == len(todo):
+            return Plan("fold", int(fold[0]))
     i = int(free[0])
     if joint == "prismatic":
         return Plan("hold-pull", i, 1 - i)

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from artreg.interaction.actions import ActionConfig, PartBox, PushAction, plan_push
-from artreg.interaction.execution import ActionResult, execute_push
+from artreg.interaction.execution import ActionResult, execute_push, pad_tool_pose
 from artreg.robots.protocols import Arm, TactileSensor
 
 __all__ = [
@@ -35,8 +35,10 @@ __all__ = [
     "bearing",
     "choose_direction",
     "execute_goal_push",
+    "plan_fold_push",
     "plan_goal_push",
     "step_length",
+    "try_push",
 ]
 
 Array = NDArray[np.float64]
@@ -75,6 +77,9 @@ class PushControlConfig:
         Push distance per step (3 cm); a step never pushes past the goal.
     tolerance : float
         A part within this XY distance of its goal is done (2 cm).
+    opening : float
+        Inner width of the open gripper (the 2F-140's 14 cm stroke): the pads sit on the
+        fingers' inner faces, so the far finger comes down this far beyond the pushing pad.
     """
 
     kp: float = 0.05
@@ -83,11 +88,12 @@ class PushControlConfig:
     max_shift: float = 0.03
     step: float = 0.03
     tolerance: float = 0.02
+    opening: float = 0.14
 
     def __post_init__(self) -> None:
         for name in ("kp", "ki", "kd", "max_shift"):
             _number(getattr(self, name), name)
-        for name in ("step", "tolerance"):
+        for name in ("step", "tolerance", "opening"):
             _number(getattr(self, name), name, positive=True)
 
 
@@ -273,10 +279,96 @@ def plan_goal_push(
     return plan_push(turned, sign, config=config, offset=along), theta, shift
 
 
+def plan_fold_push(
+    box: PartBox,
+    pivot: ArrayLike,
+    angle: float,
+    config: PushControlConfig | None = None,
+    action_config: ActionConfig | None = None,
+) -> PushAction:
+    """A push that turns a hinged part by `angle` about the vertical through `pivot`.
+
+    The pad meets the part at its far end (``zeta`` inside the edge farthest from the
+    pivot: the longest lever), on the face across the lever, and pushes along the far end's
+    path, ``|angle| * r`` for lever length ``r`` (at most one step, at least 5 mm).
+
+    Parameters
+    ----------
+    box : PartBox
+        The part to turn.
+    pivot : (3,) array_like
+        A point on the hinge axis, world frame.
+    angle : float
+        Signed turn, radians (counter-clockwise seen from above is positive).
+    config : PushControlConfig, optional
+        Its ``step`` caps the push.
+    action_config : ActionConfig, optional
+
+    Returns
+    -------
+    PushAction
+    """
+    if not isinstance(box, PartBox):
+        raise TypeError(f"box must be a PartBox, got {type(box).__name__}")
+    config = PushControlConfig() if config is None else config
+    action_config = ActionConfig() if action_config is None else action_config
+    c = _xy(pivot, "pivot")
+    a = _finite(angle, "angle")
+    lever = box.center[:2] - c
+    # The lever runs along the box axis most nearly away from the pivot; push across it.
+    along = [abs(float(box.axis(k)[:2] @ lever)) for k in (0, 1)]
+    push_axis = 0 if along[1] >= along[0] else 1
+    turned = _turned(box, push_axis)
+    vx, vy = turned.axis(0)[:2], turned.axis(1)[:2]
+    far = 1.0 if float(vx @ lever) >= 0 else -1.0
+    swing = np.sign(a) * np.array([-lever[1], lever[0]])  # z x lever, turned with the angle
+    sign = 1.0 if float(vy @ swing) >= 0 else -1.0
+    reach = max(turned.extents[0] / 2 - action_config.zeta, 0.0)
+    action = plan_push(turned, sign, config=action_config, offset=far * reach)
+    # The far end's arc length for the turn, measured at the point the pad meets.
+    r = float(np.linalg.norm(action.point[:2] - c))
+    distance = float(np.clip(abs(a) * r, 0.005, config.step))
+    return replace(action, distance=distance)
+
+
 def _inside(box: PartBox, point: Array, margin: float) -> bool:
     """Whether `point` lies within `box` grown by `margin` in the table plane."""
     local = box.world_T_box[:3, :3].T @ (np.asarray(point, dtype=np.float64) - box.center)
     return bool(np.all(np.abs(local[:2]) <= box.extents[:2] / 2 + margin))
+
+
+def try_push(
+    arm: Arm,
+    sensors: Sequence[TactileSensor],
+    action: PushAction,
+    boxes: Sequence[PartBox],
+    config: PushControlConfig,
+    action_config: ActionConfig,
+    on_progress: Callable[[float], None] | None = None,
+) -> ActionResult:
+    """Run `action` with whichever pad can make it; "approach_blocked" when none can.
+
+    Checked before the arm moves: neither finger may come down inside a part (the pushing
+    pad starts ``pre_contact`` before the face, the far finger `opening` beyond it); and,
+    when the arm answers ``reachable(world_T_ee)`` (an IK query, as the simulated arm
+    does), the start pose must be reachable. Pad 0 is tried first, then pad 1 (the hand
+    turned half a turn about the vertical: the wrist's other side of its range).
+    """
+    start = action.point - action_config.pre_contact * action.direction
+    far = start + config.opening * action.direction
+    if any(_inside(b, p, 0.01) for b in boxes for p in (start, far)):
+        return ActionResult("push", False, False, 0.0, "approach_blocked")
+    reachable = getattr(arm, "reachable", None)
+    result = ActionResult("push", False, False, 0.0, "approach_blocked")
+    for pad in range(min(2, len(sensors))):
+        if reachable is not None:
+            T = pad_tool_pose(arm, sensors[pad], start, action.direction)
+            if not reachable(T):
+                continue
+        result = execute_push(arm, sensors, action, action_config, on_progress, pad=pad)
+        if result.stopped_by != "approach_blocked":
+            break
+    return result
 
 
 def execute_goal_push(
@@ -318,14 +410,12 @@ def execute_goal_push(
     """
     result = ActionResult("push", False, False, 0.0, "approach_blocked")
     config = ActionConfig() if action_config is None else action_config
-    for axis, sign in choose_direction(box, target)[:2]:
+    g = _xy(target, "target") - box.center[:2]
+    for axis, sign in choose_direction(box, target)[:3]:
+        if float(sign * box.axis(axis)[:2] @ g) <= 0.0:
+            break  # pushing away from the goal
         action, theta, _ = plan_goal_push(box, target, pid, axis, sign, action_config)
-        start = action.point - config.pre_contact * action.direction
-        if any(_inside(o, start, margin=0.015) for o in obstacles):
-            # The pad would start inside another part (the far side of a joint between
-            # touching parts): that push cannot be made; take the next direction.
-            continue
-        result = execute_push(arm, sensors, action, action_config, on_progress=on_progress)
+        result = try_push(arm, sensors, action, [box, *obstacles], pid.config, config, on_progress)
         if result.stopped_by != "approach_blocked":
             return result, action, theta
     return result, None, 0.0

@@ -26,13 +26,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from artreg import se3
-from artreg.control.goal import goal_poses, match_parts
+from artreg.control.goal import consistent_goals, goal_poses, match_parts
 from artreg.control.loop import ControlResult, run_to_goal
+from artreg.control.observer import SegmentTracker
 from artreg.control.push import PushControlConfig
-from artreg.interaction.actions import ActionConfig, PartBox
-from artreg.interaction.explore import TrackerObserver
+from artreg.interaction.actions import ActionConfig
 
-__all__ = ["CONDITIONS", "OBJECTS", "run_trial", "run_trials", "summarise"]
+__all__ = ["CONDITIONS", "OBJECTS", "drive", "run_trial", "run_trials", "summarise"]
 
 Array = NDArray[np.float64]
 OBJECTS = ("single", "revolute", "prismatic")
@@ -42,6 +42,10 @@ _COLOURS = ("red", "green", "blue", "yellow", "orange", "purple")
 #: Tracked frames during a 3 cm push: 1.5 cm of motion between frames, inside the 2 cm gate.
 PUSH_SEGMENTS = 2
 MAX_STEPS = {"single": 25, "revolute": 40, "prismatic": 4}
+#: Success is every part within 2 cm of its goal (ground truth); the loop drives the tracked
+#: parts to within 1 cm, so the tracker's error and a last push's slide still land inside.
+SUCCESS_TOLERANCE = 0.02
+LOOP_TOLERANCE = 0.01
 
 
 def _part_spec(rng: np.random.Generator, colour: str, com: bool) -> Any:
@@ -119,38 +123,6 @@ def _majority_link(frame: Any, part: Any) -> int:
     return int(np.bincount(ids + 1).argmax()) - 1
 
 
-def _largest(parts: Sequence[Any], n: int) -> list[Any]:
-    if len(parts) < n:
-        raise RuntimeError(f"segmentation found {len(parts)} part(s), not {n}")
-    return sorted(parts, key=len, reverse=True)[:n]
-
-
-class _Observer(TrackerObserver):
-    """The interaction package's tracker observer, started on `n` parts (1 or 2)."""
-
-    def __init__(self, world: Any, obj: Any, sensors: Sequence[Any], n: int) -> None:
-        super().__init__(world, obj, sensors)
-        self.n = n
-        self.parts: list[Any] = []
-        self.frame: Any = None
-
-    def start(self) -> list[PartBox]:
-        from artreg import Tracker
-        from artreg.perception import segment
-
-        self.frame = self.world.camera.capture()
-        states = [a.state() for a in self.world.arms.values()]
-        self.parts = _largest(segment(self.frame, states), self.n)
-        self.links = [_majority_link(self.frame, p) for p in self.parts]
-        self.trackers = [Tracker.from_segment(p.points, support_height=0.0) for p in self.parts]
-        return [PartBox.from_part(p) for p in self.parts]
-
-
-def _carried(truth: dict[int, Array], links: Sequence[int], link_T_part: Sequence[Array]) -> Array:
-    """Each part frame where its link's true pose `truth` puts it."""
-    return np.array([truth[k] @ L for k, L in zip(links, link_T_part, strict=True)])
-
-
 def _yaw(T: Array) -> float:
     return float(np.arctan2(T[1, 0], T[0, 0]))
 
@@ -159,6 +131,31 @@ def _errors(final: Array, goal: Array) -> tuple[float, float]:
     xy = float(np.linalg.norm(final[:2, 3] - goal[:2, 3]))
     dyaw = (_yaw(final) - _yaw(goal) + np.pi) % (2 * np.pi) - np.pi
     return xy, float(np.degrees(abs(dyaw)))
+
+
+def drive(
+    world: Any,
+    observer: SegmentTracker,
+    boxes: Sequence[Any],
+    goal_T: Array,
+    joint: str,
+    max_steps: int,
+    progress: Callable[[str], None] | None = None,
+) -> ControlResult:
+    """The closed loop with the simulated world's arms, at this runner's settings."""
+    return run_to_goal(
+        observer,
+        boxes,
+        goal_T,
+        world.arms["tactile"],
+        world.tactile,
+        holder=world.arms["camera"],
+        joint=joint,
+        config=PushControlConfig(tolerance=LOOP_TOLERANCE),
+        action_config=ActionConfig(segments=PUSH_SEGMENTS),
+        max_steps=max_steps,
+        progress=progress,
+    )
 
 
 def run_trial(
@@ -229,10 +226,16 @@ def run_trial(
             obj.set_joint_positions({0: lay["q_start"]})
         world.settle()
         truth_start = obj.link_poses()
-        observer = _Observer(world, obj, world.tactile, n)
+        observer = SegmentTracker(
+            world.camera, lambda: [a.state() for a in world.arms.values()], world.tactile, n
+        )
         try:
-            goal_parts = _largest(segment(goal_frame, states), n)
+            found = segment(goal_frame, states)
+            if len(found) < n:
+                raise RuntimeError(f"segmentation found {len(found)} part(s) at the goal, not {n}")
+            goal_parts = sorted(found, key=len, reverse=True)[:n]
             boxes = observer.start()
+            links = [_majority_link(observer.frame, p) for p in observer.parts]
         except (RuntimeError, IndexError, ValueError) as exc:
             # Segmentation missed a part or raised on the frame (seen in low light): the
             # trial counts as a failure, with the reason in the row.
@@ -241,39 +244,42 @@ def run_trial(
         say(f"segmented {n} part(s) at the goal and at the start")
         mapping = match_parts(goal_parts, observer.parts)
         fits = goal_poses(observer.trackers, goal_parts, mapping)
-        goal_T = np.array([f.world_T_part for f in fits])
+        goal_T = consistent_goals(fits, [t.world_T_part for t in observer.trackers])
         # Ground truth of each tracked part frame, carried by its link.
         link_T_part = [
             se3.inverse(truth_start[k]) @ p.world_T_part
-            for k, p in zip(observer.links, observer.parts, strict=True)
+            for k, p in zip(links, observer.parts, strict=True)
         ]
-        gt_goal = np.array(
-            [truth_goal[k] @ L for k, L in zip(observer.links, link_T_part, strict=True)]
-        )
-        gt_start = np.array(
-            [truth_start[k] @ L for k, L in zip(observer.links, link_T_part, strict=True)]
-        )
-        res = run_to_goal(
+        gt_goal = np.array([truth_goal[k] @ L for k, L in zip(links, link_T_part, strict=True)])
+        gt_start = np.array([truth_start[k] @ L for k, L in zip(links, link_T_part, strict=True)])
+        true_distances: list[list[float]] = []
+
+        def step_done(line: str) -> None:
+            # The truth after each action, for the row (the loop itself never sees it).
+            poses = obj.link_poses()
+            now = [poses[k] @ L for k, L in zip(links, link_T_part, strict=True)]
+            d = [
+                float(np.linalg.norm(a[:2, 3] - g[:2, 3]))
+                for a, g in zip(now, gt_goal, strict=True)
+            ]
+            true_distances.append(d)
+            say(line + " [truth " + ", ".join(f"{100 * x:.1f}" for x in d) + " cm]")
+
+        res = drive(
+            world,
             observer,
             boxes,
             goal_T,
-            world.arms["tactile"],
-            world.tactile,
-            holder=world.arms["camera"],
-            joint={"single": "rigid"}.get(object_kind, object_kind),
-            config=PushControlConfig(),
-            action_config=ActionConfig(segments=PUSH_SEGMENTS),
-            max_steps=MAX_STEPS[object_kind],
-            progress=say,
+            {"single": "rigid"}.get(object_kind, object_kind),
+            MAX_STEPS[object_kind],
+            step_done,
         )
         truth_end = obj.link_poses()
-        gt_end = np.array(
-            [truth_end[k] @ L for k, L in zip(observer.links, link_T_part, strict=True)]
-        )
+        gt_end = np.array([truth_end[k] @ L for k, L in zip(links, link_T_part, strict=True)])
     errs = [_errors(e, g) for e, g in zip(gt_end, gt_goal, strict=True)]
     row.update(
         steps=len(res.steps),
-        success=bool(all(e[0] <= 0.02 for e in errs)),
+        success=bool(all(e[0] <= SUCCESS_TOLERANCE for e in errs)),
         xy_error_m=[e[0] for e in errs],
         yaw_error_deg=[e[1] for e in errs],
         start_error_m=[
@@ -286,6 +292,8 @@ def run_trial(
         tracked_error_m=[float(x) for x in res.distances],
         tracked_reached=res.reached,
         stopped_by=[s.stopped_by for s in res.steps],
+        actions=[s.kind for s in res.steps],
+        true_distances_m=true_distances,
         failed_frames=observer.failed_frames,
     )
     if out_dir is not None:

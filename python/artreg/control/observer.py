@@ -1,0 +1,142 @@
+"""The control loop's eyes: segment every frame, track each part with ArtReg.
+
+Robot-agnostic (a camera, the arms' states for masking the robot out, the tactile pads):
+:class:`SegmentTracker` implements the
+:class:`~artreg.interaction.session.PartObserver` protocol for any number of parts. Before each
+update every part tries candidate starts besides its last pose: the motions the caller
+commanded (a push step, a turn about a hinge) and small turns and shifts about the part's
+own centre; a start replaces the last pose only when a trial update fits clearly better
+(inlier fraction minus mean residual over the gate, by `margin`), so near-ties keep the track.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from artreg.interaction.actions import PartBox
+
+__all__ = ["SegmentTracker"]
+
+Array = NDArray[np.float64]
+#: Turns (deg) and shifts (m) tried about a part's centre while the arm moves and at rest.
+MOVING = ((0.0, -8.0, 8.0), (0.0,))
+AT_REST = ((0.0, -4.0, 4.0, -10.0, 10.0), (0.0, -0.01, 0.01))
+
+
+def _about(P: Array, turns: Sequence[float], shifts: Sequence[float]) -> list[Array]:
+    """World-frame motions: turns about the vertical through P's origin, then small shifts."""
+    out = []
+    for deg in turns:
+        a = np.radians(deg)
+        M = np.eye(4)
+        M[:2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
+        M[:2, 3] = P[:2, 3] - M[:2, :2] @ P[:2, 3]
+        nonzero = [s for s in shifts if s]
+        for dx, dy in [(0.0, 0.0), *((s, 0.0) for s in nonzero), *((0.0, s) for s in nonzero)]:
+            S = np.eye(4)
+            S[:2, 3] = dx, dy
+            out.append(S @ M)
+    return out
+
+
+class SegmentTracker:
+    """Segmentation and one ArtReg tracker per part, on every frame of a camera.
+
+    Parameters
+    ----------
+    camera : artreg.robots.Camera
+    arm_states : callable() -> sequence of ArmState
+        The arms now (their bodies are masked out of each frame).
+    sensors : sequence of TactileSensor
+        Pads whose contact points join each update.
+    parts : int
+        How many parts to track: the largest segments of the first frame.
+    margin : float
+        How much better a candidate start must fit than the last pose to replace it.
+    """
+
+    def __init__(
+        self,
+        camera: Any,
+        arm_states: Callable[[], Sequence[Any]],
+        sensors: Sequence[Any] = (),
+        parts: int = 1,
+        margin: float = 0.01,
+    ) -> None:
+        if isinstance(parts, bool) or not isinstance(parts, int) or parts < 1:
+            raise ValueError(f"parts must be an int >= 1, got {parts!r}")
+        self.camera, self.arm_states, self.sensors = camera, arm_states, list(sensors)
+        self.n, self.margin = parts, float(margin)
+        self.parts: list[Any] = []
+        self.frame: Any = None
+        self.trackers: list[Any] = []
+        self.failed_frames = 0  # frames whose segmentation raised (the parts are predicted)
+
+    def segment(self) -> tuple[Any, list[Any]]:
+        """One frame and its `parts` largest segments, largest first."""
+        from artreg.perception import segment
+
+        frame = self.camera.capture()
+        found = segment(frame, list(self.arm_states()))
+        if len(found) < self.n:
+            raise RuntimeError(f"segmentation found {len(found)} part(s), not {self.n}")
+        return frame, sorted(found, key=len, reverse=True)[: self.n]
+
+    def start(self) -> list[PartBox]:
+        """Segment the first frame, start a tracker on each part; their boxes."""
+        from artreg import Tracker
+
+        self.frame, self.parts = self.segment()
+        self.trackers = [Tracker.from_segment(p.points, support_height=0.0) for p in self.parts]
+        return [PartBox.from_part(p) for p in self.parts]
+
+    def _scene(self) -> tuple[list[Array], Array | None]:
+        from artreg.perception import segment
+
+        frame = self.camera.capture()
+        try:
+            found = segment(frame, list(self.arm_states()))
+        except (IndexError, ValueError):
+            self.failed_frames += 1
+            return [], None
+        touch = [s.read().contact_points() for s in self.sensors]
+        pts = np.concatenate(touch) if touch else np.zeros((0, 3))
+        return [p.points[::2] for p in found], (pts if len(pts) else None)
+
+    def track(self, motions: Sequence[Array] | Mapping[int, Sequence[Array]] = ()) -> list[Array]:
+        """Take a frame; each part's ``world_T_part``.
+
+        `motions` are candidate world-frame motions since the last frame: one list for every
+        part, or a mapping part -> list (a push moves the pushed part; trying its motion on
+        a neighbour lets that neighbour's track jump onto the pushed part's points).
+        """
+        from artreg import MultiTracker
+
+        segs, touch = self._scene()
+        if not segs:
+            for t in self.trackers:
+                t.predict()
+            return [t.world_T_part for t in self.trackers]
+        points = np.concatenate(segs)
+        turns, shifts = MOVING if motions else AT_REST
+        for i, t in enumerate(self.trackers):
+            mine = motions.get(i, ()) if isinstance(motions, Mapping) else motions
+            P, C = t.world_T_part, t.covariance
+            best, best_score = P, -np.inf
+            for M in [np.eye(4), *mine]:
+                for L in _about(M @ P, turns, shifts):
+                    start = L @ M @ P
+                    t.reset(start, t.config.initial_covariance())
+                    t.update(points)
+                    est = t.update(points)
+                    score = est.inlier_fraction - est.mean_residual / t.config.gate
+                    if score > best_score + (self.margin if np.isfinite(best_score) else 0.0):
+                        best, best_score = start, score
+            same = np.allclose(best, P)
+            t.reset(best if not same else P, C if same else t.config.initial_covariance())
+        ests = MultiTracker(self.trackers).update(segs, touch).estimates
+        return [e.world_T_part for e in ests]
