@@ -41,7 +41,7 @@ def encode_frame(frame: RecordedFrame) -> dict[str, NDArray[Any]]:
     Strings are stored as numpy unicode arrays, so files load with ``allow_pickle=False``.
     """
     out: dict[str, NDArray[Any]] = {
-        "timestamp": np.float64(frame.timestamp),
+        "timestamp": np.array(frame.timestamp, dtype=np.float64),
         "world_T_camera": frame.world_T_camera,
     }
     k = frame.intrinsics

@@ -190,7 +190,7 @@ class RecordedFrame:
         ValueError
             A cloud-only frame without intrinsics.
         """
-        if self.has_image:
+        if self.depth is not None and self.rgb is not None:
             rgb, depth = self.rgb, self.depth
         else:
             if self.intrinsics is None:
@@ -199,6 +199,7 @@ class RecordedFrame:
                 )
             assert self.points is not None
             rgb, depth = project_points(self.points, self.point_colors, self.intrinsics)
+        assert self.intrinsics is not None  # checked with the image, or above
         return RGBDFrame(
             rgb=rgb,
             depth=depth,

@@ -168,9 +168,9 @@ def select_topics(
                 roles["info"] = infos
     else:
         for topic, msgtype in sorted(available.items()):
-            role = _infer_role(topic, msgtype)
-            if role is not None:
-                roles[role].append(topic)
+            inferred = _infer_role(topic, msgtype)
+            if inferred is not None:
+                roles[inferred].append(topic)
     for role, topics in roles.items():
         if role not in _MULTI and len(topics) > 1:
             raise TopicError(
@@ -495,7 +495,7 @@ class BagWriter:
         self.ros_version = 1 if self.path.suffix == ".bag" else 2
         self.factory = MessageFactory(self.ros_version)
         self.depth_encoding, self.cloud = depth_encoding, bool(cloud)
-        self._writer = (
+        self._writer: Any = (
             Writer1(self.path) if self.ros_version == 1 else Writer2(self.path, version=9)
         )
         self._writer.open()

@@ -242,7 +242,7 @@ def pointcloud2_from_arrays(
         {
             "names": names,
             "formats": formats,
-            "offsets": [packed.fields[n][1] for n in names],
+            "offsets": [packed.fields[n][1] for n in names],  # type: ignore[index]
             "itemsize": packed.itemsize + padding,
         }
     )

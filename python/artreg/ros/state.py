@@ -80,7 +80,7 @@ def tactile_to_pointcloud2(
         raise TypeError(f"reading must be a TactileReading, got {type(reading).__name__}")
     n = len(reading.positions)
     cols = np.column_stack([reading.normals, reading.forces, np.full(n, float(reading.in_contact))])
-    extra = {name: cols[:, i] for i, name in enumerate(TACTILE_FIELDS)}
+    extra: dict[str, ArrayLike] = {name: cols[:, i] for i, name in enumerate(TACTILE_FIELDS)}
     return pointcloud2_from_arrays(
         reading.positions,
         frame_id=frame_id,

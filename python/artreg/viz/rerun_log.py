@@ -192,10 +192,9 @@ class RerunLog(NullLog):
                 )
                 sigma = float(np.sqrt(max(np.trace(C), 0.0)))
                 self._rec.log(f"plots/parts/{i}/sigma_mm", rr.Scalars(1000.0 * sigma))
-            if gt_errors is not None and i < len(gt_errors) and gt_errors[i] is not None:
-                self._rec.log(
-                    f"plots/parts/{i}/gt_error_mm", rr.Scalars(1000.0 * float(gt_errors[i]))
-                )
+            err = gt_errors[i] if gt_errors is not None and i < len(gt_errors) else None
+            if err is not None:
+                self._rec.log(f"plots/parts/{i}/gt_error_mm", rr.Scalars(1000.0 * float(err)))
 
     def tactile(self, readings: Sequence[Any], names: Sequence[str] = ()) -> None:
         """Log each pad's pressed taxels as force arrows and its total normal force."""
