@@ -90,9 +90,10 @@ class TrackerConfig:
         Unscented-transform scaling; values that make a covariance weight negative are refused.
     search : {"grid", "kdtree"}
         Nearest-neighbour structure: an exact precomputed grid with a kd-tree fallback (fast,
-        costs build time and memory), or a kd-tree only.
+        costs build time and memory), or a kd-tree only. Both give the same matches.
     grid_cell : float
-        Grid cell side (m).
+        Grid cell side (m); the grid reaches one gate beyond the model. 5 mm was fastest for
+        models of ~2000 points, 2-3 mm for ~20,000 (BENCHMARKS.md, "Tracker").
     """
 
     process_sigma_translation: float = 0.003
@@ -113,7 +114,7 @@ class TrackerConfig:
     beta: float = 2.0
     kappa: float = 0.0
     search: str = "grid"
-    grid_cell: float = 0.002
+    grid_cell: float = 0.005
 
     def __post_init__(self) -> None:
         for name in (

@@ -22,27 +22,9 @@ const SIZES: [usize; 3] = [2000, 20000, 200000];
 const N_QUERIES: usize = 26_000;
 const HALF: [f64; 3] = [0.10, 0.075, 0.05];
 
-/// SplitMix64, seeded: the same clouds on every run.
-struct Rng(u64);
-
-impl Rng {
-    fn f64(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.f64()
-    }
-    /// Standard normal (Box-Muller).
-    fn normal(&mut self) -> f64 {
-        let u = self.f64().max(1e-300);
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * self.f64()).cos()
-    }
-}
+#[path = "../tests/common/rng.rs"]
+mod rng;
+use rng::Rng;
 
 /// `n` points uniform on the surface of the box of half-extents `HALF`.
 fn box_surface(n: usize, rng: &mut Rng) -> Vec<[f64; 3]> {
@@ -60,7 +42,7 @@ fn box_surface(n: usize, rng: &mut Rng) -> Vec<[f64; 3]> {
             for (d, v) in p.iter_mut().enumerate() {
                 *v = rng.uniform(-HALF[d], HALF[d]);
             }
-            p[axis] = if rng.f64() < 0.5 {
+            p[axis] = if rng.next_f64() < 0.5 {
                 -HALF[axis]
             } else {
                 HALF[axis]
@@ -73,8 +55,8 @@ fn box_surface(n: usize, rng: &mut Rng) -> Vec<[f64; 3]> {
 fn tracker_queries(model: &[[f64; 3]], rng: &mut Rng) -> Vec<[f64; 3]> {
     (0..N_QUERIES)
         .map(|_| {
-            if rng.f64() < 0.9 {
-                let p = model[(rng.f64() * model.len() as f64) as usize % model.len()];
+            if rng.next_f64() < 0.9 {
+                let p = model[(rng.next_f64() * model.len() as f64) as usize % model.len()];
                 [
                     p[0] + 0.005 * rng.normal(),
                     p[1] + 0.005 * rng.normal(),

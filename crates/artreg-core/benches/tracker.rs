@@ -1,5 +1,6 @@
 //! criterion benches of the tracker: one update (one iteration) for Q in {500, 2000, 10000}
-//! scene points and models of {2000, 20000} points, with the kd-tree and the exact grid; and
+//! scene points and models of {2000, 20000} points, with the kd-tree and the exact grid (5 mm
+//! cells, the default); and
 //! the `13 x Q` nearest-neighbour queries of that update alone (the floor of its cost).
 //!
 //! Data: a 12 x 8 x 5 cm box, model points uniform on its surface, scene = the three faces a
@@ -66,7 +67,7 @@ fn scene(q: usize, pose: &SE3) -> Vec<[f64; 3]> {
 fn kinds() -> [(&'static str, SearchKind); 2] {
     [
         ("kdtree", SearchKind::KdTree),
-        ("grid", SearchKind::Grid { cell: 0.002 }),
+        ("grid", SearchKind::Grid { cell: 0.005 }),
     ]
 }
 
@@ -108,7 +109,9 @@ fn bench_searches(c: &mut Criterion) {
     for &m in &[2000usize, 20000] {
         let model = surface(m, 0.0, false);
         for (name, kind) in kinds() {
-            let index = ModelIndex::build(&model, &kind).unwrap();
+            // The tracker's index: the grid reaches one gate beyond the model.
+            let gate = TrackerConfig::default().gate;
+            let index = ModelIndex::build_with_margin(&model, &kind, gate).unwrap();
             for &q in &[500usize, 2000, 10000] {
                 let pts = scene(q, &pose);
                 let mut queries = vec![[0.0; 3]; q];

@@ -273,8 +273,70 @@ pub struct Gain<const D: usize> {
     pub posterior: SMatrix<f64, D, D>,
     /// Normalised innovation squared `nu^T P_yy^-1 nu`.
     pub nis: f64,
-    /// The predicted measurement `y_hat` (length n).
+    /// The predicted measurement `y_hat` (length n; empty when the gain came from
+    /// [`Innovation`] sums by [`gain_from_innovation`], which never form it).
     pub y_hat: DVector<f64>,
+}
+
+/// Everything the push-through identity needs from one linearisation, as sums over the
+/// measurement (ARCHITECTURE.md, "Never form the 3Q x 3Q matrix"): with `Z = [h_i - y_hat]`
+/// (n x S), `R = diag(r)` and `nu = y - y_hat`,
+/// `G = Z^T R^-1 Z` (S x S), `g = Z^T R^-1 nu` (S) and `nu^T R^-1 nu`.
+///
+/// Each is a sum over the rows of `Z`, so a caller can accumulate them point by point without
+/// ever storing the n x S matrix (the tracker does: [`crate::tracker`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Innovation {
+    /// `G = Z^T R^-1 Z`.
+    pub gram: DMatrix<f64>,
+    /// `g = Z^T R^-1 nu`.
+    pub proj: DVector<f64>,
+    /// `nu^T R^-1 nu`.
+    pub nu_r_nu: f64,
+    /// The length n of the measurement (for NIS / n).
+    pub dim: usize,
+}
+
+/// The [`Innovation`] sums of a measurement given as the matrix `h` (one column `h(sigma_i)`
+/// per sigma point, consumed: it becomes the whitened `Z`), the observation `y` and the
+/// per-entry variances `r`; also returns `y_hat`.
+pub fn innovation_from_matrix(
+    weights: &SigmaWeights,
+    mut h: DMatrix<f64>,
+    y: &[f64],
+    r: &[f64],
+) -> (Innovation, DVector<f64>) {
+    let (n, s) = h.shape();
+    debug_assert_eq!(y.len(), n);
+    debug_assert_eq!(r.len(), n);
+    debug_assert_eq!(s, weights.wm.len());
+    let y_hat = &h * DVector::from_column_slice(&weights.wm);
+    let inv_sd: Vec<f64> = r.iter().map(|v| 1.0 / v.sqrt()).collect();
+    let mut nu_w = DVector::<f64>::zeros(n);
+    let mut nu_r_nu = 0.0;
+    for row in 0..n {
+        let nu = (y[row] - y_hat[row]) * inv_sd[row];
+        nu_w[row] = nu;
+        nu_r_nu += nu * nu;
+    }
+    // Whiten in place: Zw = R^-1/2 (h - y_hat 1^T), so G = Zw^T Zw and g = Zw^T R^-1/2 nu.
+    for col in 0..s {
+        let mut c = h.column_mut(col);
+        for row in 0..n {
+            c[row] = (c[row] - y_hat[row]) * inv_sd[row];
+        }
+    }
+    let gram = h.tr_mul(&h);
+    let proj = h.tr_mul(&nu_w);
+    (
+        Innovation {
+            gram,
+            proj,
+            nu_r_nu,
+            dim: n,
+        },
+        y_hat,
+    )
 }
 
 /// Kalman gain terms without the `n x n` matrix `P_yy` (ARCHITECTURE.md, "Never form the 3Q x
@@ -293,39 +355,37 @@ pub struct Gain<const D: usize> {
 /// `h` holds one column per sigma point (`h_i`, length n) and is consumed (it becomes `Z`).
 /// `shift = m` (length S) replaces the innovation by `nu + Z m`; [`iterated_update`] uses it
 /// for the iterated-EKF term `H_j (X_j (-) X-) = Z W Xi^T (P-)^-1 (X_j (-) X-)`.
+/// [`innovation_from_matrix`] then [`gain_from_innovation`].
 pub fn push_through_gain<const D: usize>(
     xi: &[SVector<f64, D>],
     weights: &SigmaWeights,
-    mut h: DMatrix<f64>,
+    h: DMatrix<f64>,
     y: &[f64],
     r: &[f64],
     shift: Option<&DVector<f64>>,
 ) -> Result<Gain<D>> {
-    let (n, s) = h.shape();
-    debug_assert_eq!(s, xi.len());
-    debug_assert_eq!(y.len(), n);
-    debug_assert_eq!(r.len(), n);
-    let y_hat = &h * DVector::from_column_slice(&weights.wm);
-    let mut nu_w = DVector::<f64>::zeros(n);
-    let mut nu_r_nu = 0.0;
-    for row in 0..n {
-        let inv_sd = 1.0 / r[row].sqrt();
-        let nu = (y[row] - y_hat[row]) * inv_sd;
-        nu_w[row] = nu;
-        nu_r_nu += nu * nu;
-    }
-    // Whiten in place: Zw = R^-1/2 (h - y_hat 1^T), so G = Zw^T Zw and g = Zw^T R^-1/2 nu.
-    for col in 0..s {
-        let mut c = h.column_mut(col);
-        for row in 0..n {
-            c[row] = (c[row] - y_hat[row]) / r[row].sqrt();
-        }
-    }
-    let g_mat = h.tr_mul(&h);
-    let mut g_vec = h.tr_mul(&nu_w);
+    debug_assert_eq!(h.ncols(), xi.len());
+    let (terms, y_hat) = innovation_from_matrix(weights, h, y, r);
+    let mut gain = gain_from_innovation(xi, weights, &terms, shift)?;
+    gain.y_hat = y_hat;
+    Ok(gain)
+}
+
+/// The second half of [`push_through_gain`]: the gain terms from the [`Innovation`] sums.
+pub fn gain_from_innovation<const D: usize>(
+    xi: &[SVector<f64, D>],
+    weights: &SigmaWeights,
+    terms: &Innovation,
+    shift: Option<&DVector<f64>>,
+) -> Result<Gain<D>> {
+    let s = xi.len();
+    debug_assert_eq!(terms.gram.shape(), (s, s));
+    let g_mat = &terms.gram;
+    let mut g_vec = terms.proj.clone();
+    let mut nu_r_nu = terms.nu_r_nu;
     if let Some(m) = shift {
         // nu_eff = nu + Z m: nu^T R^-1 nu grows by 2 g^T m + m^T G m, and g by G m.
-        let gm = &g_mat * m;
+        let gm = g_mat * m;
         nu_r_nu += 2.0 * g_vec.dot(m) + m.dot(&gm);
         g_vec += gm;
     }
@@ -379,7 +439,7 @@ pub fn push_through_gain<const D: usize>(
         reduction,
         posterior,
         nis,
-        y_hat,
+        y_hat: DVector::zeros(0),
     })
 }
 
@@ -393,6 +453,24 @@ pub struct Measurement {
     pub y: Vec<f64>,
     /// Per-entry variance, length n, all `> 0`.
     pub r: Vec<f64>,
+}
+
+/// What [`iterated_update`] accepts as the measurement of one linearisation.
+pub trait Linearisation {
+    /// The [`Innovation`] sums.
+    fn into_innovation(self, weights: &SigmaWeights) -> Innovation;
+}
+
+impl Linearisation for Innovation {
+    fn into_innovation(self, _: &SigmaWeights) -> Innovation {
+        self
+    }
+}
+
+impl Linearisation for Measurement {
+    fn into_innovation(self, weights: &SigmaWeights) -> Innovation {
+        innovation_from_matrix(weights, self.h, &self.y, &self.r).0
+    }
 }
 
 /// Result of an (iterated) update.
@@ -425,7 +503,10 @@ pub struct UpdateOutcome<X, const D: usize> {
 /// last iteration. On a linear model every iteration returns the one-step answer, so the data
 /// are not counted twice. `measure` returns `None` when nothing is observed at an iterate:
 /// the update then stops with what it has (the prior if that happens at once).
-pub fn iterated_update<X, F, const D: usize>(
+///
+/// A measurement is either a [`Measurement`] (the matrix of the `h_i`) or its [`Innovation`]
+/// sums (what the tracker accumulates point by point, never forming the n x S matrix).
+pub fn iterated_update<X, M, F, const D: usize>(
     x_prior: &X,
     p_prior: &SMatrix<f64, D, D>,
     weights: &SigmaWeights,
@@ -434,7 +515,8 @@ pub fn iterated_update<X, F, const D: usize>(
 ) -> Result<UpdateOutcome<X, D>>
 where
     X: Retraction<D>,
-    F: FnMut(&SigmaPoints<X, D>) -> Result<Option<Measurement>>,
+    M: Linearisation,
+    F: FnMut(&SigmaPoints<X, D>) -> Result<Option<M>>,
 {
     let l = regularised_cholesky(p_prior, 1.0)?;
     // (P-)^-1 v through the factor L L^T = P-.
@@ -455,7 +537,8 @@ where
     for _ in 0..iterations.max(1) {
         let sp = sigma_points(&x, p_prior, weights)?;
         let Some(m) = measure(&sp)? else { break };
-        let n = m.y.len();
+        let terms = m.into_innovation(weights);
+        let n = terms.dim;
         // K_j H_j delta enters as the innovation shift m = W Xi^T (P-)^-1 delta, so the
         // correction and the NIS both use nu + H_j delta (exactly the one-step innovation on a
         // linear model).
@@ -467,7 +550,7 @@ where
                 .zip(&weights.wc)
                 .map(|(v, w)| w * v.dot(&delta)),
         );
-        let gain = push_through_gain(&sp.xi, weights, m.h, &m.y, &m.r, Some(&shift))?;
+        let gain = gain_from_innovation(&sp.xi, weights, &terms, Some(&shift))?;
         x = x_prior.retract(&gain.correction);
         outcome = UpdateOutcome {
             x: x.clone(),

@@ -6,29 +6,9 @@
 
 use artreg_core::nn::{ModelIndex, Nearest, SearchKind};
 
-/// SplitMix64: a tiny seeded generator, so the tests need no RNG crate.
-struct Rng(u64);
-
-impl Rng {
-    fn next_f64(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next_f64()
-    }
-    fn below(&mut self, n: usize) -> usize {
-        ((self.next_f64() * n as f64) as usize).min(n - 1)
-    }
-    /// Roughly normal (sum of uniforms), standard deviation `s`.
-    fn normal(&mut self, s: f64) -> f64 {
-        (0..4).map(|_| self.uniform(-1.0, 1.0)).sum::<f64>() * s * (3.0f64 / 4.0).sqrt()
-    }
-}
+#[path = "common/rng.rs"]
+mod rng;
+use rng::Rng;
 
 fn brute(points: &[[f64; 3]], q: &[f64; 3]) -> Nearest {
     let mut best = Nearest {
@@ -74,9 +54,9 @@ fn clouds(seed: u64) -> Vec<(&'static str, Vec<[f64; 3]>)> {
         .map(|_| {
             let c = centres[rng.below(centres.len())];
             [
-                c[0] + rng.normal(0.004),
-                c[1] + rng.normal(0.004),
-                c[2] + rng.normal(0.004),
+                c[0] + 0.004 * rng.normal(),
+                c[1] + 0.004 * rng.normal(),
+                c[2] + 0.004 * rng.normal(),
             ]
         })
         .collect();
@@ -117,9 +97,9 @@ fn queries(points: &[[f64; 3]], rng: &mut Rng) -> Vec<[f64; 3]> {
     for _ in 0..500 {
         let p = points[rng.below(points.len())];
         qs.push([
-            p[0] + rng.normal(0.005),
-            p[1] + rng.normal(0.005),
-            p[2] + rng.normal(0.005),
+            p[0] + 0.005 * rng.normal(),
+            p[1] + 0.005 * rng.normal(),
+            p[2] + 0.005 * rng.normal(),
         ]);
     }
     for _ in 0..50 {
@@ -357,4 +337,57 @@ fn model_index_is_send_sync_clone() {
     assert_send_sync::<ModelIndex>();
     assert_send_sync::<SearchKind>();
     assert_send_sync::<Nearest>();
+}
+
+/// The tracker's grid: a margin of one gate (here 3 cm) around a hollow box surface, queried
+/// where sigma points put scene points (up to 3 cm off every face, inside and outside): every
+/// answer equals brute force, and the grid, not its kd-tree fallback, gives nearly all of them
+/// (the bisector pruning keeps far cells short).
+#[test]
+fn gate_margin_grid_equals_brute_force_off_the_surface() {
+    let mut rng = Rng(23);
+    let h = [0.06, 0.04, 0.025];
+    let mut points = Vec::new();
+    while points.len() < 2000 {
+        let mut p = [0.0; 3];
+        for (d, v) in p.iter_mut().enumerate() {
+            *v = rng.uniform(-h[d], h[d]);
+        }
+        let axis = rng.below(3);
+        p[axis] = if rng.next_f64() < 0.5 {
+            -h[axis]
+        } else {
+            h[axis]
+        };
+        points.push(p);
+    }
+    let mut qs = Vec::new();
+    for _ in 0..3000 {
+        let p = points[rng.below(points.len())];
+        let off = rng.uniform(-0.03, 0.03);
+        let mut q = p;
+        for (d, v) in q.iter_mut().enumerate() {
+            *v += 0.003 * rng.normal()
+                + if p[d].abs() == h[d] {
+                    off * p[d].signum()
+                } else {
+                    0.0
+                };
+        }
+        qs.push(q);
+    }
+    let want: Vec<Nearest> = qs.iter().map(|q| brute(&points, q)).collect();
+    for cell in [0.005, 0.0037] {
+        let kind = SearchKind::Grid { cell };
+        let index = ModelIndex::build_with_margin(&points, &kind, 0.03).unwrap();
+        check("box, 3 cm margin", &kind, &index, &qs, &want);
+        let answered = qs.iter().filter(|q| index.grid_answers(q)).count();
+        assert!(
+            answered * 100 >= qs.len() * 95,
+            "cell {cell}: grid answers {answered} of {}",
+            qs.len()
+        );
+    }
+    assert!(ModelIndex::build_with_margin(&points, &SearchKind::KdTree, f64::NAN).is_err());
+    assert!(ModelIndex::build_with_margin(&points, &SearchKind::KdTree, -1.0).is_err());
 }

@@ -6,21 +6,11 @@ use artreg_core::lie::LieGroup;
 use artreg_core::{se3, so3, SE3, SO3};
 use nalgebra::{Matrix3, Matrix4, Matrix6, Vector3, Vector6};
 
-/// SplitMix64: a tiny seeded generator, so the tests need no RNG crate.
-struct Rng(u64);
+#[path = "common/rng.rs"]
+mod rng;
+use rng::Rng;
 
 impl Rng {
-    fn next_f64(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next_f64()
-    }
     /// A tangent vector with translation in [-s, s]^3 and rotation angle below `max_angle`.
     fn tangent(&mut self, s: f64, max_angle: f64) -> Vector6<f64> {
         let v = Vector3::new(

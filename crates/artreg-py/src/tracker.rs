@@ -417,7 +417,7 @@ fn tracker_default_config<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> 
     d.set_item("beta", c.ukf.beta)?;
     d.set_item("kappa", c.ukf.kappa)?;
     let (search, cell) = match c.search {
-        SearchKind::KdTree => ("kdtree", 0.002),
+        SearchKind::KdTree => ("kdtree", 0.005),
         SearchKind::Grid { cell } => ("grid", cell),
     };
     d.set_item("search", search)?;

@@ -117,6 +117,57 @@ impl KdTree {
         (best.0 != u32::MAX).then_some(best)
     }
 
+    /// Up to `k` nearest points to `q` other than model index `skip`, nearest first, written to
+    /// `out` as `(squared distance, model index)` (the grid's bisector pruning uses a point's
+    /// nearest neighbours; which of several tied points is kept does not matter there).
+    pub fn k_nearest_excluding(
+        &self,
+        q: &[f64; 3],
+        skip: u32,
+        k: usize,
+        out: &mut Vec<(f64, u32)>,
+    ) {
+        out.clear();
+        if k > 0 {
+            self.knn(0, q, skip, k, out);
+        }
+    }
+
+    fn knn(&self, n: usize, q: &[f64; 3], skip: u32, k: usize, out: &mut Vec<(f64, u32)>) {
+        let worst = |out: &Vec<(f64, u32)>| {
+            if out.len() < k {
+                f64::INFINITY
+            } else {
+                out[k - 1].0
+            }
+        };
+        let node = &self.nodes[n];
+        if node.dim == LEAF {
+            for j in node.a as usize..node.b as usize {
+                let i = self.idx[j];
+                let d = dist_sq(q, &self.pts[j]);
+                if i == skip || d >= worst(out) {
+                    continue;
+                }
+                let at = out.partition_point(|e| e.0 <= d);
+                out.insert(at, (d, i));
+                out.truncate(k);
+            }
+            return;
+        }
+        let (near, far) = if q[node.dim as usize] < node.split {
+            (node.a, node.b)
+        } else {
+            (node.b, node.a)
+        };
+        if self.nodes[near as usize].box_dist_sq(q) < worst(out) {
+            self.knn(near as usize, q, skip, k, out);
+        }
+        if self.nodes[far as usize].box_dist_sq(q) < worst(out) {
+            self.knn(far as usize, q, skip, k, out);
+        }
+    }
+
     fn search(&self, n: usize, q: &[f64; 3], best: &mut (u32, f64), skip: u32) {
         let node = &self.nodes[n];
         if node.dim == LEAF {

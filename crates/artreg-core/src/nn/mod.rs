@@ -31,7 +31,7 @@ use kdtree::KdTree;
 
 pub use grid::{
     BLOCK_BUDGET, MARGIN_CELLS, MARGIN_FRACTION, MAX_CANDIDATES, MEMORY_CAP_BYTES,
-    SMALL_BLOCK_CELLS,
+    PRUNE_NEIGHBOURS, SMALL_BLOCK_CELLS,
 };
 pub use kdtree::LEAF_SIZE;
 
@@ -85,6 +85,25 @@ impl ModelIndex {
     /// holding `u32::MAX` points or more; for a grid, `cell` not finite or `<= 0`, or so small
     /// that the grid would exceed [`MEMORY_CAP_BYTES`] (all [`Error::Invalid`] naming the argument).
     pub fn build(points: &[[f64; 3]], kind: &SearchKind) -> Result<ModelIndex> {
+        Self::build_with_margin(points, kind, 0.0)
+    }
+
+    /// [`ModelIndex::build`] with a grid that reaches at least `margin` (m) beyond the model's
+    /// bounding box (ignored for a kd-tree). The tracker passes its gate: every query it makes
+    /// at a sigma point is an inlier of the mean, so it lies within about a gate of the model,
+    /// and a grid that covers the gate answers (nearly) all of them without the kd-tree.
+    /// `margin` must be finite and `>= 0`.
+    pub fn build_with_margin(
+        points: &[[f64; 3]],
+        kind: &SearchKind,
+        margin: f64,
+    ) -> Result<ModelIndex> {
+        if !(margin.is_finite() && margin >= 0.0) {
+            return Err(Error::Invalid {
+                arg: "margin",
+                message: format!("must be finite and >= 0 (got {margin})"),
+            });
+        }
         if points.is_empty() {
             return Err(Error::Empty { arg: "points" });
         }
@@ -101,6 +120,7 @@ impl ModelIndex {
                 ),
             });
         }
+        let tree = KdTree::build(points);
         let grid = match *kind {
             SearchKind::KdTree => None,
             SearchKind::Grid { cell } => {
@@ -110,12 +130,12 @@ impl ModelIndex {
                         message: format!("must be finite and > 0 (got {cell})"),
                     });
                 }
-                Some(ExactGrid::build(points, cell)?)
+                Some(ExactGrid::build(points, cell, margin, &tree)?)
             }
         };
         Ok(ModelIndex {
             points: points.to_vec(),
-            tree: KdTree::build(points),
+            tree,
             grid,
             spacing: OnceLock::new(),
         })
@@ -225,6 +245,12 @@ impl ModelIndex {
         self.grid
             .as_ref()
             .is_some_and(|g| matches!(g.lookup(&self.points, query), Lookup::Found(..)))
+    }
+
+    /// How many candidates the grid keeps for the cell of `query` (`None` for a kd-tree index,
+    /// outside the grid or in a fallback cell): what a grid query scans at most.
+    pub fn grid_candidates(&self, query: &[f64; 3]) -> Option<usize> {
+        self.grid.as_ref().and_then(|g| g.candidates_at(query))
     }
 
     /// `(cells, fallback cells)` of the grid, `None` for a kd-tree index.

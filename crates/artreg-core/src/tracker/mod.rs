@@ -17,13 +17,13 @@
 pub mod model;
 pub mod multi;
 
-use nalgebra::{DMatrix, Matrix6, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix6, Vector3};
 
 use crate::error::{Error, Result};
 use crate::lie::LieGroup;
-use crate::nn::{ModelIndex, Nearest, SearchKind};
+use crate::nn::{ModelIndex, SearchKind};
 use crate::se3::SE3;
-use crate::ukf::{self, iterated_update, Measurement, SigmaPoints, SigmaWeights, UkfParams};
+use crate::ukf::{self, iterated_update, SigmaPoints, SigmaWeights, UkfParams};
 
 /// Settings of a tracker. Units: metres, radians, per frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -57,7 +57,8 @@ pub struct TrackerConfig {
 impl Default for TrackerConfig {
     /// Tuned on the seeded partial-cloud benchmark (BENCHMARKS.md, "Tracker"): `Q` of 3 mm and
     /// 0.03 rad per frame, 1 mm sensor noise, 2 cm gate, tactile 1 mm / 1 cm, 3 iterations
-    /// (on moving partial clouds 3 iterations cut the rotation error ~5x against 1).
+    /// (on moving partial clouds 3 iterations cut the rotation error ~5x against 1), an exact
+    /// grid of 5 mm cells (fastest for models of ~2000 points; 2-3 mm for ~20,000).
     fn default() -> Self {
         Self {
             ukf: UkfParams::default(),
@@ -71,7 +72,7 @@ impl Default for TrackerConfig {
             lost_after: 3,
             lost_translation_variance: 0.05 * 0.05,
             lost_rotation_variance: 0.5 * 0.5,
-            search: SearchKind::Grid { cell: 0.002 },
+            search: SearchKind::Grid { cell: 0.005 },
         }
     }
 }
@@ -203,16 +204,20 @@ impl Tracker {
                 arg: "model_points",
             });
         }
-        let index = ModelIndex::build(model_points, &config.search).map_err(|e| match e {
-            Error::Invalid {
-                arg: "points",
-                message,
-            } => Error::Invalid {
-                arg: "model_points",
-                message,
+        // The grid reaches a gate beyond the model, where the sigma points' queries land.
+        let margin = config.gate.max(config.tactile_gate);
+        let index = ModelIndex::build_with_margin(model_points, &config.search, margin).map_err(
+            |e| match e {
+                Error::Invalid {
+                    arg: "points",
+                    message,
+                } => Error::Invalid {
+                    arg: "model_points",
+                    message,
+                },
+                other => other,
             },
-            other => other,
-        })?;
+        )?;
         let mut lo = Vector3::repeat(f64::INFINITY);
         let mut hi = Vector3::repeat(f64::NEG_INFINITY);
         for p in model_points {
@@ -453,84 +458,205 @@ impl Tracker {
     ) -> Result<ukf::UpdateOutcome<SE3, 6>> {
         let r_camera = point_variance(self.config.sensor_sigma, self.spacing);
         let r_tactile = point_variance(self.config.tactile_sigma, self.spacing);
-        let mut points: Vec<[f64; 3]> =
-            Vec::with_capacity(scene_points.len() + tactile_points.len());
-        let mut variances: Vec<f64> = Vec::with_capacity(points.capacity());
-        let mut queries: Vec<[f64; 3]> = Vec::new();
-        let mut found: Vec<Nearest> = Vec::new();
+        let mut inliers = Inliers::default();
         iterated_update(
             &self.pose,
             &self.covariance,
             &self.weights,
             self.config.iterations,
             |sp: &SigmaPoints<SE3, 6>| {
-                // Gate once at sigma_0 (the current iterate): every sigma point then matches the
-                // same points, so all h_i have the same length.
-                points.clear();
-                variances.clear();
-                *stats = GateStats::default();
-                let inv0 = sp.points[0].inverse();
-                let mut matched0: Vec<usize> = Vec::new();
-                for (set, gate, r, is_tactile) in [
-                    (scene_points, self.config.gate, r_camera, false),
-                    (tactile_points, self.config.tactile_gate, r_tactile, true),
-                ] {
-                    for p in set {
-                        let q = inv0.act(&Vector3::new(p[0], p[1], p[2]));
-                        let q = [q.x, q.y, q.z];
-                        if !self.near_box(&q, gate) {
-                            continue;
-                        }
-                        // The gated query stops early on outliers (no exact distance needed).
-                        if let Some(nn) = self.index.nearest_within(&q, gate * gate) {
-                            let d = nn.dist_sq.sqrt();
-                            points.push(*p);
-                            variances.push(r);
-                            matched0.push(nn.index);
-                            stats.residual_sum += d;
-                            if is_tactile {
-                                stats.tactile += 1;
-                            } else {
-                                stats.camera += 1;
-                            }
-                        }
-                    }
-                }
-                let n = points.len();
-                if n == 0 {
+                *stats = self.gate(
+                    sp,
+                    scene_points,
+                    tactile_points,
+                    [r_camera, r_tactile],
+                    &mut inliers,
+                );
+                if inliers.points.is_empty() {
                     return Ok(None);
                 }
-                let model = self.index.points();
-                let mut h = DMatrix::<f64>::zeros(3 * n, sp.points.len());
-                queries.resize(n, [0.0; 3]);
-                found.resize(n, Nearest::default());
-                for (col, sigma) in sp.points.iter().enumerate() {
-                    if col > 0 {
-                        sigma.inverse().act_many(&points, &mut queries);
-                        self.index.nearest_many(&queries, &mut found);
-                    }
-                    let r = sigma.rotation().matrix();
-                    let t = sigma.translation();
-                    let mut c = h.column_mut(col);
-                    for j in 0..n {
-                        let k = if col == 0 {
-                            matched0[j]
-                        } else {
-                            found[j].index
-                        };
-                        let m = model[k];
-                        let w = r * Vector3::new(m[0], m[1], m[2]) + t;
-                        c[3 * j] = w.x;
-                        c[3 * j + 1] = w.y;
-                        c[3 * j + 2] = w.z;
-                    }
-                }
-                let y: Vec<f64> = points.iter().flatten().copied().collect();
-                let r: Vec<f64> = variances.iter().flat_map(|&v| [v, v, v]).collect();
-                Ok(Some(Measurement { h, y, r }))
+                Ok(Some(self.innovation(sp, &inliers)))
             },
         )
     }
+
+    /// The inlier set at one iterate, fixed from `sigma_0` (its current value): every sigma
+    /// point then matches the same points, so all `h_i` have the same length.
+    fn gate(
+        &self,
+        sp: &SigmaPoints<SE3, 6>,
+        scene_points: &[[f64; 3]],
+        tactile_points: &[[f64; 3]],
+        variances: [f64; 2],
+        out: &mut Inliers,
+    ) -> GateStats {
+        out.clear();
+        let mut stats = GateStats::default();
+        let inv0 = sp.points[0].inverse();
+        for (set, gate, r, is_tactile) in [
+            (scene_points, self.config.gate, variances[0], false),
+            (tactile_points, self.config.tactile_gate, variances[1], true),
+        ] {
+            for p in set {
+                let q = inv0.act(&Vector3::new(p[0], p[1], p[2]));
+                let q = [q.x, q.y, q.z];
+                if !self.near_box(&q, gate) {
+                    continue;
+                }
+                // The gated query stops early on outliers (no exact distance needed).
+                if let Some(nn) = self.index.nearest_within(&q, gate * gate) {
+                    stats.residual_sum += nn.dist_sq.sqrt();
+                    out.points.push(*p);
+                    out.inv_sd.push(1.0 / r.sqrt());
+                    out.matched0.push(nn.index);
+                    if is_tactile {
+                        stats.tactile += 1;
+                    } else {
+                        stats.camera += 1;
+                    }
+                }
+            }
+        }
+        stats
+    }
+
+    /// The [`ukf::Innovation`] sums of the correspondence measurement (paper eq. 12) at the
+    /// sigma points, accumulated point by point: for each inlier its 13 matches (the one of
+    /// `sigma_0` from the gating, 12 searches), its 3 x 13 block of `Z` and that block's share
+    /// of `G`, `g` and `nu^T R^-1 nu`. No 3Q x 13 matrix is formed, and the 13 queries of a
+    /// point, a few millimetres apart, hit the same grid cells while they are in cache.
+    ///
+    /// The block is centred on the scene point (`d_i = h_i - s`, millimetres) before the
+    /// weighted mean is removed, so no world-scale coordinate is subtracted from another.
+    fn innovation(&self, sp: &SigmaPoints<SE3, 6>, inliers: &Inliers) -> ukf::Innovation {
+        const S: usize = 13;
+        let model = self.index.points();
+        let wm = &self.weights.wm;
+        // Each sigma point as (R, t) and its inverse (R^T, -R^T t), row-major arrays.
+        let fwd: Vec<([[f64; 3]; 3], [f64; 3])> = sp.points.iter().map(rigid).collect();
+        let inv: Vec<([[f64; 3]; 3], [f64; 3])> =
+            sp.points.iter().map(|x| rigid(&x.inverse())).collect();
+        let mut gram = [[0.0f64; S]; S];
+        let mut proj = [0.0f64; S];
+        let mut nu_r_nu = 0.0;
+        // A block of whitened rows, column-major by sigma point (`R^-1/2 Z`, `R^-1/2 nu`): `G`
+        // and `g` gain the block's dot products, contiguous and cheap, once it is full.
+        let mut zb = [[0.0f64; BLOCK_ROWS]; S];
+        let mut nb = [0.0f64; BLOCK_ROWS];
+        let mut rows = 0;
+        let mut flush = |zb: &[[f64; BLOCK_ROWS]; S], nb: &[f64; BLOCK_ROWS], rows: usize| {
+            for a in 0..S {
+                let za = &zb[a][..rows];
+                for b in 0..=a {
+                    gram[a][b] += dot(za, &zb[b][..rows]);
+                }
+                proj[a] += dot(za, &nb[..rows]);
+            }
+        };
+        let mut d = [[0.0f64; 3]; S];
+        for ((s, &w), &c0) in inliers
+            .points
+            .iter()
+            .zip(&inliers.inv_sd)
+            .zip(&inliers.matched0)
+        {
+            let mut mean = [0.0f64; 3];
+            for (i, di) in d.iter_mut().enumerate() {
+                let c = if i == 0 {
+                    c0
+                } else {
+                    self.index.nearest(&apply(&inv[i], s)).index
+                };
+                let h = apply(&fwd[i], &model[c]);
+                for k in 0..3 {
+                    di[k] = h[k] - s[k];
+                    mean[k] += wm[i] * di[k];
+                }
+            }
+            // nu = s - y_hat = -mean; the rows of Z are d_i - mean.
+            for k in 0..3 {
+                let nu = -mean[k] * w;
+                nb[rows + k] = nu;
+                nu_r_nu += nu * nu;
+                for i in 0..S {
+                    zb[i][rows + k] = (d[i][k] - mean[k]) * w;
+                }
+            }
+            rows += 3;
+            if rows == BLOCK_ROWS {
+                flush(&zb, &nb, rows);
+                rows = 0;
+            }
+        }
+        if rows > 0 {
+            flush(&zb, &nb, rows);
+        }
+        ukf::Innovation {
+            // The lower triangle was accumulated; G is symmetric.
+            gram: DMatrix::from_fn(S, S, |a, b| gram[a.max(b)][a.min(b)]),
+            proj: DVector::from_column_slice(&proj),
+            nu_r_nu,
+            dim: 3 * inliers.points.len(),
+        }
+    }
+}
+
+/// Rows of `Z` per block of [`Tracker::innovation`] (32 points: 10 KiB, in L1).
+const BLOCK_ROWS: usize = 96;
+
+/// `a . b` with four partial sums (so the compiler can keep two SIMD lanes busy).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// The inliers of one iterate: world points, `r^-1/2` and their match at `sigma_0`.
+#[derive(Debug, Default)]
+struct Inliers {
+    points: Vec<[f64; 3]>,
+    inv_sd: Vec<f64>,
+    matched0: Vec<usize>,
+}
+
+impl Inliers {
+    fn clear(&mut self) {
+        self.points.clear();
+        self.inv_sd.clear();
+        self.matched0.clear();
+    }
+}
+
+/// A pose as a row-major rotation and a translation.
+fn rigid(x: &SE3) -> ([[f64; 3]; 3], [f64; 3]) {
+    let r = x.rotation().matrix();
+    let t = x.translation();
+    (
+        [
+            [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
+            [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
+            [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+        ],
+        [t.x, t.y, t.z],
+    )
+}
+
+#[inline(always)]
+fn apply((r, t): &([[f64; 3]; 3], [f64; 3]), p: &[f64; 3]) -> [f64; 3] {
+    let f = |k: usize| r[k][0] * p[0] + r[k][1] * p[1] + r[k][2] * p[2] + t[k];
+    [f(0), f(1), f(2)]
 }
 
 /// Rejects non-finite coordinates (an empty cloud is a valid, empty frame).
@@ -539,4 +665,80 @@ pub fn check_points(points: &[[f64; 3]], arg: &'static str) -> Result<()> {
         return Err(Error::NonFinite { arg });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ukf::{innovation_from_matrix, sigma_points};
+    use nalgebra::Vector6;
+
+    /// The sums accumulated point by point ([`Tracker::innovation`]) equal those of the 3Q x 13
+    /// matrix of the measurement model built column by column (`h_i = sigma_i p_c`, matches by
+    /// `nearest_many`), as the tracker formed it before, for both search structures.
+    #[test]
+    fn innovation_sums_equal_the_matrix_form() {
+        // A 12 x 8 x 5 cm box surface (lattice), the scene its points moved and jittered.
+        let mut model = Vec::new();
+        for i in 0..=24 {
+            for j in 0..=16 {
+                let (x, y) = (-0.06 + 0.005 * i as f64, -0.04 + 0.005 * j as f64);
+                model.push([x, y, 0.025]);
+                model.push([x, y, -0.025]);
+            }
+        }
+        let pose = SE3::exp(&Vector6::new(0.3, -0.1, 0.5, 0.2, 0.1, -0.4));
+        let scene: Vec<[f64; 3]> = model
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let e = 0.002 * ((k as f64 * 0.618).fract() - 0.5);
+                let w = pose.act(&Vector3::new(p[0] + e, p[1] - e, p[2] + 0.5 * e));
+                [w.x, w.y, w.z]
+            })
+            .chain([[9.0, 9.0, 9.0]])
+            .collect();
+        for search in [SearchKind::KdTree, SearchKind::Grid { cell: 0.005 }] {
+            let cfg = TrackerConfig {
+                search,
+                ..TrackerConfig::default()
+            };
+            let trk = Tracker::new(&model, pose, diag6(0.004, 0.04), cfg).unwrap();
+            let sp = sigma_points(&pose, &diag6(0.004, 0.04), &trk.weights).unwrap();
+            let mut inl = Inliers::default();
+            let stats = trk.gate(&sp, &scene, &[], [1e-6, 1e-6], &mut inl);
+            assert_eq!(stats.camera, scene.len() - 1);
+            let fused = trk.innovation(&sp, &inl);
+
+            let n = inl.points.len();
+            let mut h = DMatrix::<f64>::zeros(3 * n, 13);
+            let mut queries = vec![[0.0; 3]; n];
+            let mut found = vec![crate::nn::Nearest::default(); n];
+            for (col, sigma) in sp.points.iter().enumerate() {
+                sigma.inverse().act_many(&inl.points, &mut queries);
+                trk.index.nearest_many(&queries, &mut found);
+                for (j, f) in found.iter().enumerate() {
+                    let m = trk.index.points()[f.index];
+                    let w = sigma.act(&Vector3::new(m[0], m[1], m[2]));
+                    h[(3 * j, col)] = w.x;
+                    h[(3 * j + 1, col)] = w.y;
+                    h[(3 * j + 2, col)] = w.z;
+                }
+            }
+            let y: Vec<f64> = inl.points.iter().flatten().copied().collect();
+            let r = vec![1e-6; 3 * n];
+            let (want, _) = innovation_from_matrix(&trk.weights, h, &y, &r);
+            assert_eq!(fused.dim, want.dim);
+            let rel = |a: f64, b: f64, scale: f64| (a - b).abs() / scale;
+            let gs = want.gram.amax();
+            for (a, b) in fused.gram.iter().zip(want.gram.iter()) {
+                assert!(rel(*a, *b, gs) < 1e-9, "{search:?}: G {a} vs {b}");
+            }
+            let ps = want.proj.amax();
+            for (a, b) in fused.proj.iter().zip(want.proj.iter()) {
+                assert!(rel(*a, *b, ps) < 1e-9, "{search:?}: g {a} vs {b}");
+            }
+            assert!(rel(fused.nu_r_nu, want.nu_r_nu, want.nu_r_nu) < 1e-9);
+        }
+    }
 }

@@ -5,26 +5,11 @@ use artreg_core::lie::LieGroup;
 use artreg_core::SE3;
 use nalgebra::{Vector3, Vector6};
 
-/// SplitMix64 with Box-Muller normals: seeded, so the tests need no RNG crate.
-pub struct Rng(pub u64);
+#[path = "../common/rng.rs"]
+mod rng;
+pub use rng::Rng;
 
 impl Rng {
-    pub fn next_f64(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next_f64()
-    }
-    pub fn normal(&mut self) -> f64 {
-        let u1 = self.next_f64().max(1e-300);
-        let u2 = self.next_f64();
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-    }
     /// A tangent vector with normal entries: translation std `st`, rotation std `sr`.
     pub fn tangent(&mut self, st: f64, sr: f64) -> Vector6<f64> {
         Vector6::new(
