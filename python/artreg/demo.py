@@ -28,6 +28,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from artreg.viz import add_viz_argument, session
+
 DEFAULT_OUT = Path("artreg-out/demo")
 JOINTS = ("revolute", "revolute-top", "prismatic", "rigid")
 #: The control loop's joint for each inferred joint type.
@@ -44,6 +46,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--joint", choices=JOINTS, default="revolute", help="the simulated pair's true joint"
     )
+    add_viz_argument(parser)
 
 
 def _stage(title: str) -> float:
@@ -52,7 +55,14 @@ def _stage(title: str) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the three stages in one world; write ``results.json`` and PNGs into ``args.out``."""
+    """Run the three stages in one world; write ``results.json`` and PNGs into ``args.out``
+    (and ``demo.rrd`` with ``--viz rerun``)."""
+    args.out.mkdir(parents=True, exist_ok=True)
+    with session(args.viz, args.out / "demo.rrd"):
+        return _stages(args)
+
+
+def _stages(args: argparse.Namespace) -> int:
     import numpy as np
 
     from artreg import __version__, se3
