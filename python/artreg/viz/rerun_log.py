@@ -136,8 +136,10 @@ class RerunLog(NullLog):
         frame : RGBDFrame or RecordedFrame
             Anything with ``to_point_cloud`` (RGBDFrame) or ``to_rgbd``, and ``timestamp``.
         segments : sequence of Part
-        tactile : sequence of TactileReading
+        tactile : sequence of TactileReading, or of sensors (anything with ``read()``)
+            Sensors are read here (a runner passes its pads as they are).
         tactile_names : sequence of str
+            Default: each sensor's ``name``, else ``pad<i>``.
         """
         rr = self._rr
         self._time(getattr(frame, "timestamp", None))
@@ -197,10 +199,14 @@ class RerunLog(NullLog):
                 self._rec.log(f"plots/parts/{i}/gt_error_mm", rr.Scalars(1000.0 * float(err)))
 
     def tactile(self, readings: Sequence[Any], names: Sequence[str] = ()) -> None:
-        """Log each pad's pressed taxels as force arrows and its total normal force."""
+        """Log each pad's pressed taxels as force arrows and its total normal force.
+
+        `readings` are TactileReadings or sensors with ``read()`` (and ``name``).
+        """
         rr = self._rr
-        for i, r in enumerate(readings):
-            name = names[i] if i < len(names) else f"pad{i}"
+        for i, item in enumerate(readings):
+            r = item.read() if hasattr(item, "read") else item
+            name = names[i] if i < len(names) else getattr(item, "name", f"pad{i}")
             fn = np.asarray(r.forces)[:, 0]
             on = fn > 0
             # Arrows point into what the pad touches, 1 cm per newton.
