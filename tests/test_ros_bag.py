@@ -142,3 +142,26 @@ def test_writer_refuses_an_existing_path(tmp_path):
     with pytest.raises(FileExistsError, match="path"):
         BagWriter(tmp_path / "x")
     assert MessageFactory(1).ros_version == 1
+
+
+def test_colour_pairs_with_the_nearest_depth_within_sync(tmp_path):
+    from artreg.ros import camera_info_from_intrinsics, image_from_rgb, transform_stamped
+
+    rng = np.random.default_rng(9)
+    colours = [rng.integers(0, 256, (12, 16, 3), dtype=np.uint8) for _ in range(3)]
+    with BagWriter(tmp_path / "s") as w:
+        f = w.factory
+        for i, (t_depth, t_colour) in enumerate([(0, 5), (100, 90), (200, 260)]):
+            td, tc = t_depth * 1_000_000, t_colour * 1_000_000
+            tf = transform_stamped("world", "cam", np.eye(4), td, f)
+            w._put("/tf", f.make("tf2_msgs/msg/TFMessage", transforms=[tf]), td)
+            info = camera_info_from_intrinsics(K, frame_id="cam", stamp_ns=td, factory=f)
+            w._put(TOPICS["info"], info, td)
+            depth = image_from_depth(np.full((12, 16), 0.5 + i), frame_id="cam", stamp_ns=td)
+            w._put(TOPICS["depth"], depth, td)
+            w._put(TOPICS["color"], image_from_rgb(colours[i], frame_id="cam", stamp_ns=tc), tc)
+    frames = list(BagSource(tmp_path / "s", sync=0.02))
+    np.testing.assert_array_equal(frames[0].rgb, colours[0])  # 5 ms apart
+    np.testing.assert_array_equal(frames[1].rgb, colours[1])  # 10 ms apart
+    assert (frames[2].rgb == 128).all()  # 60 ms apart: no partner, grey
+    assert [f.depth[0, 0] for f in frames] == [0.5, 1.5, 2.5]

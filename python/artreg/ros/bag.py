@@ -337,26 +337,31 @@ class BagSource:
         return state
 
     def _partners(self, stamps: dict[str, list[int | None]]) -> dict[tuple[str, int], list[int]]:
-        """For each secondary image message (topic, its index), the primary indices it serves."""
+        """For each secondary image message (topic, its index), the primary indices it serves.
+
+        Each primary takes, per secondary topic, the message with the nearest stamp if within
+        ``sync`` (one sorted search for all primaries, not a scan per primary).
+        """
         primary = self.roles[self.primary][0]
         wanted: dict[tuple[str, int], list[int]] = defaultdict(list)
-        self._needs: dict[int, set[tuple[str, int]]] = {}
-        cands = {
-            topic: np.array([-1 if x is None else x for x in stamps.get(topic, [])], np.int64)
-            for role in ("color", "object_ids", "link_ids")
-            for topic in self.roles.get(role, [])
-        }
-        for i, s in enumerate(stamps.get(primary, [])):
-            self._needs[i] = set()
-            if s is None:
-                continue
-            for topic, cand in cands.items():
-                if cand.size == 0:
+        p = np.array([-1 if x is None else x for x in stamps.get(primary, [])], np.int64)
+        self._needs: dict[int, set[tuple[str, int]]] = {i: set() for i in range(len(p))}
+        for role in ("color", "object_ids", "link_ids"):
+            for topic in self.roles.get(role, []):
+                c = np.array([-1 if x is None else x for x in stamps.get(topic, [])], np.int64)
+                ok = np.flatnonzero(c >= 0)
+                if ok.size == 0 or p.size == 0:
                     continue
-                j = int(np.argmin(np.abs(cand - s)))
-                if cand[j] >= 0 and abs(int(cand[j]) - s) <= self.sync_ns:
-                    wanted[(topic, j)].append(i)
-                    self._needs[i].add((topic, j))
+                order = ok[np.argsort(c[ok], kind="stable")]
+                sc = c[order]
+                hi = np.clip(np.searchsorted(sc, p), 0, sc.size - 1)
+                lo = np.clip(hi - 1, 0, sc.size - 1)
+                near = np.where(np.abs(sc[lo] - p) <= np.abs(sc[hi] - p), lo, hi)
+                match = (p >= 0) & (np.abs(sc[near] - p) <= self.sync_ns)
+                for i in np.flatnonzero(match):
+                    key = (topic, int(order[near[i]]))
+                    wanted[key].append(int(i))
+                    self._needs[int(i)].add(key)
         return wanted
 
     def __iter__(self) -> Iterator[RecordedFrame]:
