@@ -12,6 +12,11 @@ def as_core_array(x: Any, name: str) -> Any:
     sequences such as lists as float64, or raise ``TypeError`` naming the argument."""
     if isinstance(x, np.ndarray):
         return x
+    if x is None or isinstance(x, str | bytes | dict):
+        # numpy reads None as NaN and a str as a 0-d array: neither is an array of numbers.
+        raise TypeError(
+            f"{name} must be a float64 array or a sequence of numbers, got {type(x).__name__}"
+        )
     try:
         return np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError) as e:

@@ -109,9 +109,16 @@ pub fn value_error(e: artreg_core::Error, batch: Option<usize>, i: usize) -> PyE
     }
 }
 
-/// Reads an `(N, 3)` float64 array (any strides) into points, checking every value is finite;
-/// `ValueError` names `arg` (and the first bad row). `N = 0` is allowed: callers that need
-/// points say so.
+/// Largest coordinate magnitude (m) accepted in a point cloud or a tracker pose's translation.
+///
+/// A tabletop tracker has no use for points a thousand kilometres away, and beyond ~1e154 the
+/// squared distances of the correspondence search overflow to infinity; refusing them here
+/// names the argument instead of returning a silently meaningless estimate.
+pub const MAX_COORDINATE: f64 = 1e6;
+
+/// Reads an `(N, 3)` float64 array (any strides) into points, checking every value is finite
+/// and within [`MAX_COORDINATE`]; `ValueError` names `arg` (and the first bad row). `N = 0` is
+/// allowed: callers that need points say so.
 pub fn points_n3(view: &ArrayViewD<'_, f64>, arg: &str) -> PyResult<Vec<[f64; 3]>> {
     let shape = view.shape();
     if shape.len() != 2 || shape[1] != 3 {
@@ -130,7 +137,27 @@ pub fn points_n3(view: &ArrayViewD<'_, f64>, arg: &str) -> PyResult<Vec<[f64; 3]
             "{arg} must be finite (row {i} contains NaN or inf)"
         )));
     }
+    if let Some(i) = points
+        .iter()
+        .position(|p| p.iter().any(|v| v.abs() > MAX_COORDINATE))
+    {
+        return Err(PyValueError::new_err(format!(
+            "{arg} must lie within +-{MAX_COORDINATE:.0e} m (row {i} is {:?})",
+            points[i]
+        )));
+    }
     Ok(points)
+}
+
+/// Checks that a pose's translation (row-major 4x4 values) is within [`MAX_COORDINATE`].
+pub fn translation_within(m: &[f64; 16], arg: &str) -> PyResult<()> {
+    let t = [m[3], m[7], m[11]];
+    if t.iter().any(|v| v.abs() > MAX_COORDINATE) {
+        return Err(PyValueError::new_err(format!(
+            "{arg} must have its translation within +-{MAX_COORDINATE:.0e} m (got {t:?})"
+        )));
+    }
+    Ok(())
 }
 
 /// Reads a fixed-shape float64 matrix (`R x C`, row-major values), or `ValueError` naming `arg`.

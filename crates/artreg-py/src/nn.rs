@@ -1,39 +1,16 @@
 //! `artreg._core.ModelIndex`: exact nearest-neighbour search in a model cloud.
 //!
 //! A thin wrapper over `artreg_core::nn::ModelIndex`: the arrays are checked here (float64,
-//! shape `(N, 3)`, finite), the build and batched queries run with the GIL released, and every
-//! error is a `ValueError`/`TypeError` naming the argument.
+//! shape `(N, 3)`, finite, within `arrays::MAX_COORDINATE`), the build and batched queries run
+//! with the GIL released, and every error is a `ValueError`/`TypeError` naming the argument.
 
 use artreg_core::nn::{ModelIndex, Nearest, SearchKind};
-use numpy::ndarray::ArrayViewD;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::PyBool;
 
-use crate::arrays::{batch_len, f64_array, item, shape_str};
-
-/// Reads an `(N, 3)` float64 array (any strides) into points, checking every value is finite.
-fn read_points(view: &ArrayViewD<'_, f64>, arg: &str) -> PyResult<Vec<[f64; 3]>> {
-    let n = match batch_len(view, &[3], arg) {
-        Ok(Some(n)) => n,
-        _ => {
-            return Err(PyValueError::new_err(format!(
-                "{arg} must have shape (N, 3), got {}",
-                shape_str(view.shape())
-            )))
-        }
-    };
-    let points: Vec<[f64; 3]> = match view.as_slice() {
-        Some(flat) => flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
-        None => (0..n).map(|i| item::<3>(view, Some(n), i)).collect(),
-    };
-    if let Some(i) = points.iter().position(|p| p.iter().any(|v| !v.is_finite())) {
-        return Err(PyValueError::new_err(format!(
-            "{arg} must be finite (row {i} contains NaN or inf)"
-        )));
-    }
-    Ok(points)
-}
+use crate::arrays::{f64_array, points_n3};
 
 /// `(indices, dist_sq)` as numpy arrays.
 type QueryResult<'py> = (Bound<'py, PyArray1<i64>>, Bound<'py, PyArray1<f64>>);
@@ -77,6 +54,12 @@ impl PyModelIndex {
         };
         let cell: f64 = match cell {
             None => 0.002,
+            // A bool is an int to Python, but never a cell size.
+            Some(c) if c.is_instance_of::<PyBool>() => {
+                return Err(PyTypeError::new_err(
+                    "cell must be a float (metres), got bool",
+                ))
+            }
             Some(c) => c.extract().map_err(|_| {
                 PyTypeError::new_err(format!(
                     "cell must be a float (metres), got {}",
@@ -95,7 +78,7 @@ impl PyModelIndex {
         };
         let array = f64_array(points, "points")?;
         let view = array.as_array();
-        let pts = read_points(&view, "points")?;
+        let pts = points_n3(&view, "points")?;
         let inner = py
             .detach(|| ModelIndex::build(&pts, &search))
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
@@ -113,7 +96,7 @@ impl PyModelIndex {
         let array = f64_array(queries, "queries")?;
         let view = array.as_array();
         let (indices, dist_sq) = py.detach(|| -> PyResult<(Vec<i64>, Vec<f64>)> {
-            let qs = read_points(&view, "queries")?;
+            let qs = points_n3(&view, "queries")?;
             let mut out = vec![Nearest::default(); qs.len()];
             self.inner.nearest_many(&qs, &mut out);
             Ok(out.iter().map(|n| (n.index as i64, n.dist_sq)).unzip())

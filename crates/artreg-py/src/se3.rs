@@ -9,6 +9,7 @@ use artreg_core::{se3, Error, SE3, SO3};
 use nalgebra::{Matrix3, Matrix4, Matrix6, Vector3, Vector6};
 use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArrayDyn};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 use crate::arrays::{batch_len, broadcast, f64_array, item, value_error};
@@ -81,6 +82,35 @@ fn into_numpy<'py>(
         .into_pyarray(py)
 }
 
+/// A finite input whose result is not finite: values so large that the maths overflows
+/// float64 (e.g. `|w| ~ 1e300`), or a singular point (`|w| = 2 pi` for the inverse Jacobians).
+fn overflow(args: &str, batch: Option<usize>, i: usize) -> PyErr {
+    let at = match batch {
+        Some(_) => format!(" (item {i} of the batch)"),
+        None => String::new(),
+    };
+    PyValueError::new_err(format!(
+        "{args}: the result is not finite{at}: values too large for float64, or a singular \
+         point such as |w| = 2 pi for the inverse Jacobians"
+    ))
+}
+
+/// Appends `r` to `out`, or says which input made it non-finite.
+fn push_finite<const M: usize>(
+    out: &mut Vec<f64>,
+    r: [f64; M],
+    args: &str,
+    batch: Option<usize>,
+    i: usize,
+) -> PyResult<()> {
+    if r.iter().all(|v| v.is_finite()) {
+        out.extend_from_slice(&r);
+        Ok(())
+    } else {
+        Err(overflow(args, batch, i))
+    }
+}
+
 /// Apply `f` to each item of one argument.
 fn map1<'py, const K: usize, A, const M: usize>(
     py: Python<'py>,
@@ -99,7 +129,7 @@ fn map1<'py, const K: usize, A, const M: usize>(
         let mut out = Vec::with_capacity(n * M);
         for i in 0..n {
             let a = read(item::<K>(&view, batch, i), arg).map_err(|e| value_error(e, batch, i))?;
-            out.extend_from_slice(&f(&a));
+            push_finite(&mut out, f(&a), arg, batch, i)?;
         }
         Ok(out)
     };
@@ -126,6 +156,7 @@ fn map2<'py, const K: usize, A, const L: usize, B, const M: usize>(
     let a_batch = batch_len(&a_view, a_shape, a_arg)?;
     let b_batch = batch_len(&b_view, b_shape, b_arg)?;
     let batch = broadcast(a_batch, a_arg, b_batch, b_arg)?;
+    let both = format!("{a_arg}, {b_arg}");
     let run = || -> PyResult<Vec<f64>> {
         let n = batch.unwrap_or(1);
         // A single item is read (and checked) once, then reused for the whole batch.
@@ -161,7 +192,7 @@ fn map2<'py, const K: usize, A, const L: usize, B, const M: usize>(
                     &b_item
                 }
             };
-            out.extend_from_slice(&f(a, b));
+            push_finite(&mut out, f(a, b), &both, batch, i)?;
         }
         Ok(out)
     };
