@@ -53,6 +53,11 @@ def _optional(x: Any, name: str) -> Any:
     return None if x is None else _points(x, name)
 
 
+def _check_config(config: Any) -> None:
+    if not isinstance(config, TrackerConfig):
+        raise TypeError(f"config must be a TrackerConfig, got {type(config).__name__}")
+
+
 def _diag6(translation_sigma: float, rotation_sigma: float) -> Array:
     t, r = translation_sigma**2, rotation_sigma**2
     return np.diag([t, t, t, r, r, r])
@@ -132,11 +137,15 @@ class TrackerConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int):
                 raise TypeError(f"{name} must be an int, got {type(v).__name__}")
+            if v < 1:
+                raise ValueError(f"{name} must be >= 1 (got {v})")
+        if self.process_noise is not None:
+            as_core_array(self.process_noise, "process_noise")  # TypeError naming it
 
     def process_covariance(self) -> Array:
         """The per-frame process noise ``Q`` (6x6)."""
         if self.process_noise is not None:
-            return np.array(self.process_noise, dtype=np.float64)
+            return np.array(as_core_array(self.process_noise, "process_noise"), dtype=np.float64)
         return _diag6(self.process_sigma_translation, self.process_sigma_rotation)
 
     def initial_covariance(self) -> Array:
@@ -239,6 +248,7 @@ class Tracker:
         config: TrackerConfig = TrackerConfig(),
         covariance: ArrayLike | None = None,
     ) -> None:
+        _check_config(config)
         cov = (
             config.initial_covariance() if covariance is None else _points(covariance, "covariance")
         )
@@ -289,6 +299,13 @@ class Tracker:
         -------
         Tracker
         """
+        _check_config(config)
+        if not isinstance(complete, bool | np.bool_):
+            raise TypeError(f"complete must be a bool, got {type(complete).__name__}")
+        if support_height is not None and (
+            isinstance(support_height, bool) or not isinstance(support_height, int | float)
+        ):
+            raise TypeError(f"support_height must be a number, got {type(support_height).__name__}")
         self = cls.__new__(cls)
         cov = (
             config.initial_covariance() if covariance is None else _points(covariance, "covariance")
@@ -413,6 +430,10 @@ class MultiTracker:
     """
 
     def __init__(self, trackers: Sequence[Tracker]) -> None:
+        if not isinstance(trackers, Sequence):
+            raise TypeError(
+                f"trackers must be a sequence of Tracker, got {type(trackers).__name__}"
+            )
         trackers = list(trackers)
         if not trackers:
             raise ValueError("trackers must not be empty")
@@ -452,12 +473,22 @@ class MultiTracker:
         """
         if isinstance(segments, np.ndarray):
             segs = [segments]
+        elif not isinstance(segments, Sequence) or isinstance(segments, str | bytes):
+            raise TypeError(
+                f"segments must be a sequence of (N, 3) arrays or one array, "
+                f"got {type(segments).__name__}"
+            )
         else:
             items: Sequence[Any] = segments
             segs = [_points(s, f"segments[{i}]") for i, s in enumerate(items)]
         incs = None
         if increments is not None:
-            incs = [_optional(u, "increments") for u in increments]
+            if not isinstance(increments, Sequence):
+                raise TypeError(
+                    f"increments must be a sequence of (4, 4) arrays or None, "
+                    f"got {type(increments).__name__}"
+                )
+            incs = [_optional(u, f"increments[{i}]") for i, u in enumerate(increments)]
             if len(incs) != len(self._trackers):
                 raise ValueError(
                     f"increments must have one entry per tracker ({len(self._trackers)}), "

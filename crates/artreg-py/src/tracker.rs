@@ -18,7 +18,7 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::arrays::{f64_array, matrix, points_n3};
+use crate::arrays::{f64_array, matrix, points_n3, translation_within};
 
 /// A core error as `ValueError`; the index's `cell` is the config's `grid_cell` here.
 fn value_error(e: Error) -> PyErr {
@@ -46,7 +46,9 @@ fn optional_points(obj: Option<&Bound<'_, PyAny>>, arg: &str) -> PyResult<Vec<[f
 
 fn pose(obj: &Bound<'_, PyAny>, arg: &'static str) -> PyResult<SE3> {
     let m = matrix::<16>(obj, &[4, 4], arg)?;
-    SE3::from_matrix(&Matrix4::from_row_slice(&m), arg).map_err(value_error)
+    let t = SE3::from_matrix(&Matrix4::from_row_slice(&m), arg).map_err(value_error)?;
+    translation_within(&m, arg)?;
+    Ok(t)
 }
 
 fn optional_pose(obj: Option<&Bound<'_, PyAny>>, arg: &'static str) -> PyResult<Option<SE3>> {
