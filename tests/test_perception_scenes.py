@@ -98,11 +98,21 @@ def random_scene(rng: np.random.Generator) -> list[tuple[object, np.ndarray]]:
     return out
 
 
+#: A part counts when the camera sees at least this many of its pixels (~1.7 cm^2 at 0.7 m,
+#: under the smallest part segmentation reports): the lower part of a stacked pair can hide
+#: under the upper one but for a sliver of a few dozen pixels.
+MIN_VISIBLE_PIXELS = 100
+
+
 def score(frame, labels: np.ndarray) -> tuple[int, int, np.ndarray]:
-    """(true part count, found part count, IoU per true part after Hungarian matching)."""
+    """(true part count, found part count, IoU per true part after Hungarian matching).
+
+    True parts are those with at least ``MIN_VISIBLE_PIXELS`` valid pixels.
+    """
     valid = frame.depth > 0
     truth = np.where(frame.object_ids >= 0, frame.object_ids * 1000 + frame.link_ids + 1, -1)
-    ids = np.unique(truth[valid & (truth >= 0)])
+    ids, seen = np.unique(truth[valid & (truth >= 0)], return_counts=True)
+    ids = ids[seen >= MIN_VISIBLE_PIXELS]
     found = int(labels.max()) + 1
     iou = np.zeros((len(ids), max(found, 1)))
     for a, g in enumerate(ids):

@@ -282,14 +282,17 @@ def test_segment_rejects_a_bad_config_and_nan_depth():
     assert segment(frame, config=SegmentationConfig()) == []
 
 
-def test_a_cloud_where_no_region_grows_is_all_dropped():
-    """Regression: only faces seen edge-on (nothing seeds a region) gave an IndexError."""
+def test_a_part_seen_only_edge_on_is_a_region_of_its_own():
+    """Only faces seen edge-on (nothing seeds a region): once an IndexError, then all
+    dropped; an isolated wall seen edge-on is one part (the lower part of a stacked pair
+    seen from its side shows nothing else)."""
     from artreg.perception import label_regions
 
     rng = np.random.default_rng(0)
     # A thin vertical wall right under the camera: every normal is across the line of sight.
     wall = np.column_stack(
-        [np.zeros(400), rng.uniform(-0.05, 0.05, 400), rng.uniform(0.0, 0.05, 400)]
-    )
-    labels = label_regions(wall, np.full((400, 3), 0.5), np.array([0.0, 0.0, 1.0]))
-    assert labels.shape == (400,) and (labels == -1).all()
+        [np.zeros(1500), rng.uniform(-0.05, 0.05, 1500), rng.uniform(0.0, 0.05, 1500)]
+    )  # ~1.8 mm spacing: as densely sampled as the 3 mm voxels of a real wall
+    labels = label_regions(wall, np.full((1500, 3), 0.5), np.array([0.0, 0.0, 1.0]))
+    assert labels.shape == (1500,) and set(np.unique(labels)) <= {-1, 0}
+    assert (labels == 0).mean() > 0.9

@@ -246,6 +246,133 @@ def absorb_small(
     return compact(labels)
 
 
+def adopt_edge_on(
+    labels: NDArray[np.intp],
+    edges: NDArray[np.intp],
+    side: NDArray[np.bool_],
+    joined: NDArray[np.bool_],
+    allowed: NDArray[np.bool_],
+    convexity: NDArray[np.float64],
+    colors: NDArray[np.float64],
+    *,
+    min_size: int,
+    min_alone: int,
+    attach_ratio: float,
+    convex_margin: float,
+    threshold: float,
+    brightness_weight: float,
+    rounds: int = 3,
+) -> NDArray[np.intp]:
+    """Regions for the faces seen edge-on: a part's side face, or a part of its own.
+
+    Faces seen edge-on (``side``) do not grow regions with the faces seen face-on, but grow
+    among themselves over the ``joined`` edges. An edge-on component of ``min_size`` nodes
+    or more is then:
+
+    - a side face of the one region it meets over at least ``attach_ratio * sqrt(size)``
+      convex ``allowed`` edges (a box's convex edge between its top and a side face runs
+      along the whole face, so the count grows as the face's side, the square root of its
+      node count) with a similar mean colour: it joins that region. Rounds repeat this, so
+      a second side face joins through the first (a box's vertical edge);
+    - a part of its own when it meets no region so and has ``min_alone`` nodes: a part whose
+      faces are all seen edge-on (the lower part of a stacked pair seen from its side, a
+      pair that toppled) meets the other part in a concave crease, over a few stray edges;
+    - otherwise (several regions: flush side walls of two parts, one plane to every local
+      test; or too small to stand alone) left -1, for :func:`propagate` to split.
+
+    Returns
+    -------
+    ndarray of intp
+        Labels; new regions numbered after the existing ones (not compacted).
+    """
+    out = labels.copy()
+    i, j = edges[:, 0], edges[:, 1]
+    comp = components(len(labels), edges, joined & side[i] & side[j])
+    comp[~side | (labels >= 0)] = -1
+    on = comp >= 0
+    if not on.any():
+        return out
+    # Low-light colour noise breaks an edge-on face into pieces: merge pieces of one colour
+    # first (as for the regions), so that a face is judged whole.
+    comp = merge_similar_colour(
+        comp,
+        edges,
+        allowed & ~joined,
+        colors,
+        threshold=threshold,
+        brightness_weight=brightness_weight,
+    )
+    on = comp >= 0
+    sizes = np.bincount(comp[on])
+    comp[on] = np.where(sizes[comp[on]] >= min_size, comp[on], -1)
+    on = comp >= 0
+    if not on.any():
+        return out
+    _, comp[on] = np.unique(comp[on], return_inverse=True)
+    n_comp = int(comp.max()) + 1
+    sizes = np.bincount(comp[on])
+    need = np.maximum(attach_ratio * np.sqrt(sizes), 1.0)
+    comp_mean = colour_features(group_means(colors[on], comp[on]), floor=1e-3)
+    convex = allowed & (convexity > convex_margin)
+    ec = np.concatenate([comp[i[convex]], comp[j[convex]]])
+    other = np.concatenate([j[convex], i[convex]])
+    mine = ec >= 0
+    ec, other = ec[mine], other[mine]
+    done = np.zeros(n_comp, dtype=bool)
+    for _ in range(rounds):
+        lab = out >= 0
+        if not lab.any():
+            break
+        n_reg = int(out.max()) + 1
+        ra = out[other]
+        ok = (ra >= 0) & ~done[ec]
+        counts = np.bincount(ec[ok] * n_reg + ra[ok], minlength=n_comp * n_reg)
+        attached = counts.reshape(n_comp, n_reg) >= need[:, None]
+        ci, ri = np.nonzero(attached)
+        if ci.size == 0:
+            break
+        reg_mean = colour_features(group_means(colors[lab], out[lab]), floor=1e-3)
+        far = feature_distance(comp_mean[ci], reg_mean[ri], brightness_weight) > threshold
+        attached[ci[far], ri[far]] = False
+        adopt = np.flatnonzero((attached.sum(axis=1) == 1) & ~done)
+        if adopt.size == 0:
+            break
+        target = np.argmax(attached[adopt], axis=1)
+        mapping = np.full(n_comp, -1, dtype=np.intp)
+        mapping[adopt] = target
+        take = on & (mapping[np.maximum(comp, 0)] >= 0)
+        out[take] = mapping[comp[take]]
+        done[adopt] = True
+        # A component meeting several regions is settled too: propagation splits it.
+        done |= attached.sum(axis=1) > 1
+    # A part of its own is isolated: the whole edge-on area around it (the component and
+    # every edge-on node still unlabelled that allowed edges reach, such as the pieces that
+    # low-light colour noise broke a face into) meets no region over enough convex edges.
+    free_side = side & (out < 0)
+    area = components(len(labels), edges, allowed & free_side[i] & free_side[j])
+    area[~free_side] = -1
+    lab = out >= 0
+    n_reg = int(out.max()) + 1 if lab.any() else 0
+    width = max(n_reg, 1)
+    n_area = int(area.max()) + 1
+    ea = np.concatenate([area[i[convex]], area[j[convex]]])
+    ra = np.concatenate([out[j[convex]], out[i[convex]]])
+    ok = (ea >= 0) & (ra >= 0)
+    met = np.bincount(ea[ok] * width + ra[ok], minlength=n_area * width).reshape(n_area, width)
+    area_size = np.bincount(area[area >= 0], minlength=n_area)
+    met_any = (met >= np.maximum(attach_ratio * np.sqrt(area_size), 1.0)[:, None]).any(axis=1)
+    # The area of each component (its nodes are all in one area).
+    first = np.full(n_comp, -1, dtype=np.intp)
+    first[comp[on]] = np.flatnonzero(on)
+    comp_area = area[first]
+    alone = np.flatnonzero(~done & ~met_any[comp_area] & (sizes >= min_alone))
+    mapping = np.full(n_comp, -1, dtype=np.intp)
+    mapping[alone] = n_reg + np.arange(alone.size)
+    take = on & (mapping[np.maximum(comp, 0)] >= 0)
+    out[take] = mapping[comp[take]]
+    return out
+
+
 def propagate(
     labels: NDArray[np.intp], edges: NDArray[np.intp], allowed: NDArray[np.bool_], steps: int
 ) -> NDArray[np.intp]:

@@ -41,7 +41,15 @@ class SegmentationConfig:
     Attributes
     ----------
     plane_distance : float
-        RANSAC inlier distance; points nearer the table than this are the table.
+        RANSAC inlier distance; points nearer the table than this are the table's in the
+        returned ``table`` mask, and it caps the band below.
+    table_sigmas : float
+        Points are kept from this many standard deviations of the table's own noise above
+        the plane (measured per frame, robustly, on the plane's inliers; a band of at most
+        ``plane_distance``): 4.5 sigma leaves ~1e-5 of the table's points, while a fixed
+        6 mm band cut a 6 mm strip off the foot of every part.
+    min_table_band : float
+        The band is at least this (metres), for noise-free depth.
     plane_iterations : int
         RANSAC hypotheses.
     plane_stride : int
@@ -103,6 +111,8 @@ class SegmentationConfig:
     """
 
     plane_distance: float = 0.006
+    table_sigmas: float = 3.5
+    min_table_band: float = 0.001
     plane_iterations: int = 100
     plane_stride: int = 4
     max_height: float = 0.6
@@ -125,8 +135,10 @@ class SegmentationConfig:
     gap_tolerance: float = 0.0015
     min_region_points: int = 50
     min_facing: float = 0.6
+    min_alone: int = 130
+    attach_ratio: float = 0.4
     propagation_steps: int = 20
-    fill_distance: float = 0.01
+    fill_distance: float = 0.02
     min_part_points: int = 30
     seed: int = 0
     workers: int = 1
@@ -277,6 +289,21 @@ def label_regions(
         brightness_weight=config.merge_brightness_weight,
     )
     labels = regions.absorb_small(labels, edges, convexity, config.min_region_points)
+    labels = regions.adopt_edge_on(
+        labels,
+        edges,
+        keep & ~grows,
+        geometric & free & coloured,
+        geometric & free,
+        convexity,
+        cols,
+        min_size=config.min_region_points,
+        min_alone=config.min_alone,
+        attach_ratio=config.attach_ratio,
+        convex_margin=config.convex_margin,
+        threshold=config.merge_colour_threshold,
+        brightness_weight=config.merge_brightness_weight,
+    )
     labels = regions.propagate(labels, edges, geometric & free, config.propagation_steps)
     labels[~keep] = -1
     # Drop parts too small to track; a frame may have none left (e.g. everything in the dark).
@@ -377,7 +404,13 @@ def segment_frame(
     height = depth * (n_c[0] * ray_x[None, :] + n_c[1] * ray_y[:, None] + n_c[2]) + d_c
     valid = depth > 0
     table = valid & (np.abs(height) < config.plane_distance)
-    keep_img = valid & (height > config.plane_distance) & (height < config.max_height)
+    # The table's noise along the normal, from the sample's inliers (median absolute
+    # deviation / 0.6745: the standard deviation of a Gaussian, robust to the few object
+    # points inside the inlier distance).
+    resid = np.abs(sample[plane.inliers] @ plane.normal + plane.d)
+    sigma = float(np.median(resid)) / 0.6745 if resid.size else config.plane_distance
+    band = min(max(config.table_sigmas * sigma, config.min_table_band), config.plane_distance)
+    keep_img = valid & (height > band) & (height < config.max_height)
     rows, cols = np.nonzero(keep_img)
     pts = _back_project(depth, intr, rows, cols) @ rot.T + trans
     cols_rgb = rgb[rows, cols].astype(np.float64) / 255.0
