@@ -18,12 +18,14 @@ use crate::se3::SE3;
 use crate::so3::SO3;
 
 /// Most points [`complete_by_extrusion`] may add: a support plane far below the segment
-/// (at its spacing) is refused rather than filling memory.
-pub const MAX_COMPLETION_POINTS: usize = 1 << 20;
+/// (at its spacing) is refused rather than filling memory. A 2000-point tabletop segment
+/// adds a few thousand.
+pub const MAX_COMPLETION_POINTS: usize = 1 << 18;
 
-/// Largest outline grid [`complete_by_extrusion`] may use (cells): a segment spread over a huge
-/// area at a fine spacing is refused rather than allocating it.
-pub const MAX_OUTLINE_CELLS: f64 = (1u64 << 24) as f64;
+/// Largest outline grid [`complete_by_extrusion`] may use (cells of three spacings): a
+/// segment spread over a huge area at a fine spacing is refused rather than flooding it (a
+/// 1 m x 1 m footprint at 1 mm spacing needs ~1.1e5).
+pub const MAX_OUTLINE_CELLS: f64 = (1u64 << 20) as f64;
 
 /// A model built from a segment.
 #[derive(Debug, Clone)]
