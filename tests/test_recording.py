@@ -57,6 +57,7 @@ def _frame(seed: int, index: int = -1) -> RecordedFrame:
         ground_truth={"3:-1": _pose(rng), "3:0": _pose(rng)},
         object_ids=rng.integers(-1, 5, (24, 32)).astype(np.int32),
         link_ids=rng.integers(-1, 2, (24, 32)).astype(np.int32),
+        robot_mask=rng.uniform(size=(24, 32)) < 0.1,
         index=index,
     )
 
@@ -65,7 +66,7 @@ def _assert_same(a: RecordedFrame, b: RecordedFrame) -> None:
     assert a.timestamp == b.timestamp and a.intrinsics == b.intrinsics
     for name in ("world_T_camera", "rgb", "depth", "points", "point_colors", "joint_positions"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
-    for name in ("object_ids", "link_ids"):
+    for name in ("object_ids", "link_ids", "robot_mask"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
     assert a.tactile_names == b.tactile_names and a.joint_names == b.joint_names
     for ra, rb in zip(a.tactile, b.tactile, strict=True):
@@ -211,3 +212,16 @@ def test_projection_keeps_the_nearest_point_per_pixel_like_a_brute_force_z_buffe
     # A cloud-only frame segments through the same projection.
     f = RecordedFrame(0.0, np.eye(4), K, points=pts[pts[:, 2] > 0], point_colors=None)
     np.testing.assert_array_equal(f.to_rgbd().depth, want)
+
+
+def test_robot_pixels_are_left_out_of_the_image_segmentation_reads():
+    rng = np.random.default_rng(4)
+    depth = rng.uniform(0.5, 1.0, (24, 32))
+    mask = np.zeros((24, 32), bool)
+    mask[5:9, 10:20] = True
+    f = RecordedFrame(0.0, np.eye(4), K, np.zeros((24, 32, 3), np.uint8), depth, robot_mask=mask)
+    rgbd = f.to_rgbd()
+    assert (rgbd.depth[mask] == 0).all()
+    np.testing.assert_array_equal(rgbd.depth[~mask], depth[~mask])
+    with pytest.raises(TypeError, match="robot_mask must be bool"):
+        RecordedFrame(0.0, np.eye(4), K, f.rgb, depth, robot_mask=mask.astype(int))

@@ -42,6 +42,7 @@ def _frame(i: int) -> RecordedFrame:
         ground_truth={"3:-1": se3.exp(rng.normal(size=6))},
         object_ids=rng.integers(-1, 4, (12, 16)).astype(np.int32),
         link_ids=rng.integers(-1, 1, (12, 16)).astype(np.int32),
+        robot_mask=rng.uniform(size=(12, 16)) < 0.2,
     )
 
 
@@ -66,6 +67,7 @@ def test_frames_round_trip_through_ros1_and_ros2_bags(tmp_path, name):
         np.testing.assert_allclose(a.ground_truth["3:-1"], b.ground_truth["3:-1"], atol=1e-14)
         np.testing.assert_array_equal(a.object_ids, b.object_ids)
         np.testing.assert_array_equal(a.link_ids, b.link_ids)
+        np.testing.assert_array_equal(a.robot_mask, b.robot_mask)
 
 
 def test_an_organised_cloud_bag_gives_the_depth_back(tmp_path):

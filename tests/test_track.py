@@ -1,6 +1,7 @@
-"""``artreg track`` on a simulated run: recorded to a folder, a ROS 2 bag and a ROS 1 bag,
-replayed through the command line, it gives the live run's trajectories and ground-truth
-errors; the live run itself is scored against the simulator's link poses."""
+"""``artreg track`` on a simulated push: recorded to a folder, a ROS 2 bag and a ROS 1 bag
+(camera, arms' joints, tactile pads, robot mask, ground truth), replayed through the command
+line, it gives the live run's trajectories and ground-truth errors; the live run itself is
+scored against the simulator's link poses."""
 
 from __future__ import annotations
 
@@ -25,6 +26,7 @@ FRAMES = 6
 
 
 def _pose(x: float, y: float, yaw: float, z: float) -> np.ndarray:
+    """A pose at (x, y, z) turned by `yaw` about z."""
     T = np.eye(4)
     c, s = np.cos(yaw), np.sin(yaw)
     T[:2, :2] = [[c, -s], [s, c]]
@@ -34,36 +36,54 @@ def _pose(x: float, y: float, yaw: float, z: float) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    """A seeded scene: a red cuboid moved 8 mm and 3 degrees a frame beside a still blue
-    cube, seen by a fixed half-resolution camera; recorded three ways and tracked live."""
+    """A seeded scene: the tactile arm pushes a red cuboid 1.2 cm a frame near one end (it
+    slides and turns) beside a still blue cube, seen by the wrist camera at half resolution
+    (the arm in view, masked by the recorder); recorded three ways and tracked live."""
     from artreg.sim import AZURE_KINECT, ObjectSpec, World
     from artreg.sim.recorder import SimRecorder
 
     out = tmp_path_factory.mktemp("track")
-    live, truth = [], []
+    live, truth, contacts = [], [], 0
+    y = np.array([0.0, 1.0, 0.0])
     with (
-        World(seed=0, arms=False, intrinsics=AZURE_KINECT.scaled(0.5)) as world,
+        World(seed=0, intrinsics=AZURE_KINECT.scaled(0.5)) as world,
         RecordingWriter(out / "rec") as folder,
         BagWriter(out / "bag2") as bag2,
         BagWriter(out / "run.bag") as bag1,
     ):
         box = world.add_object(
-            ObjectSpec("cuboid", (0.12, 0.07, 0.05), "red"), _pose(-0.05, 0.0, 0.3, 0.025)
+            ObjectSpec("cuboid", (0.12, 0.07, 0.05), "red"), _pose(0.0, -0.05, 0.0, 0.025)
         )
         cube = world.add_object(
-            ObjectSpec("cube", (0.06, 0.06, 0.06), "blue"), _pose(0.1, 0.05, 0.0, 0.03)
+            ObjectSpec("cube", (0.06, 0.06, 0.06), "blue"), _pose(0.12, 0.08, 0.0, 0.03)
         )
-        world.settle(0.3)
+        world.settle(0.2)
+        arm = world.arms["tactile"]
+        arm.open_gripper()
+        start = arm.pad_pose(np.array([-0.045, -0.1, 0.03]), y)
+        above = start.copy()
+        above[2, 3] += 0.12
+        assert arm.teleport(above)
+        assert arm.move_linear(start, speed=0.1, stop="unexpected_contact").reached
         recorder = SimRecorder(world, [folder, bag2, bag1])
         tracker = FrameTracker()
         for k in range(FRAMES):
             if k:
-                box.set_pose(_pose(-0.05 + 0.008 * k, 0.003 * k, 0.3 + np.radians(3) * k, 0.025))
-                world.settle(0.05)
+                end = start.copy()
+                end[:3, 3] += 0.012 * k * y
+                arm.move_linear(end, speed=0.05)
             frame = recorder.capture()
+            contacts += len(frame.contact_points()) > 0
             live.append(tracker.step(frame))
             truth.append({o.body_id: o.link_poses()[-1] for o in (box, cube)})
-    return {"out": out, "live": live, "truth": truth, "links": tracker.links}
+    return {
+        "out": out,
+        "live": live,
+        "truth": truth,
+        "links": tracker.links,
+        "contacts": contacts,
+        "box": box.body_id,
+    }
 
 
 def _replay(src: Path, out: Path, *extra: str) -> dict:
@@ -85,9 +105,12 @@ def test_the_live_run_tracks_both_objects_against_the_simulators_truth(run):
             for r, t in zip(live, truth, strict=True)
         ]
         np.testing.assert_allclose([r.parts[i].gt_error for r in live], errs, atol=1e-9)
-        assert max(errs) < 0.003  # within 3 mm throughout
-    moved = live[-1].parts[0].world_T_part[:3, 3] - live[0].parts[0].world_T_part[:3, 3]
-    assert np.linalg.norm(moved) > 0.03  # the cuboid (largest part) did move ~4 cm
+        # Measured: the pushed cuboid within 4.2 mm, the still cube within 0.3 mm.
+        assert max(errs) < (0.01 if body == run["box"] else 0.002)
+    pushed = run["links"].index(f"{run['box']}:-1")
+    moved = live[-1].parts[pushed].world_T_part[:3, 3] - live[0].parts[pushed].world_T_part[:3, 3]
+    assert np.linalg.norm(moved) > 0.03  # the cuboid did move (~4.5 cm)
+    assert run["contacts"] >= 3  # and the pads touched it: tactile points were fused
 
 
 @pytest.mark.parametrize("source", ["rec", "bag2", "run.bag"])
@@ -156,6 +179,8 @@ def test_viz_rerun_writes_an_rrd_with_the_logged_entities(run, tmp_path):
         "/world/parts/0/covariance",
         "/plots/parts/0/sigma_mm",
         "/plots/parts/1/gt_error_mm",
+        "/world/tactile/left",
+        "/plots/tactile/right",
     ):
         assert want in paths, want
 

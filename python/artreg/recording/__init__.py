@@ -40,6 +40,7 @@ gt_names           (K,) str       simulator truth "<body id>:<link index>" (opti
 gt_poses           (K, 4, 4)      world_T_link of each
 object_ids         (H, W) int32   simulator masks: body id, -1 = none (optional)
 link_ids           (H, W) int32   link index, -1 = base (optional)
+robot_mask         (H, W) bool    pixels on the robot, left out of segmentation (optional)
 ================== ============== =========================================================
 
 Readers refuse a manifest whose ``format`` is not ``"artreg-recording"`` or whose

@@ -67,7 +67,7 @@ def encode_frame(frame: RecordedFrame) -> dict[str, NDArray[Any]]:
     if frame.ground_truth:
         out["gt_names"] = np.array(list(frame.ground_truth), dtype=np.str_)
         out["gt_poses"] = np.array(list(frame.ground_truth.values()))
-    for name in ("object_ids", "link_ids"):
+    for name in ("object_ids", "link_ids", "robot_mask"):
         if getattr(frame, name) is not None:
             out[name] = getattr(frame, name)
     return out
@@ -149,6 +149,8 @@ def decode_frame(arrays: Any, file: str, index: int = -1) -> RecordedFrame:
         for name in ("object_ids", "link_ids"):
             if name in keys:
                 kw[name] = _get(arrays, name, file, "iu")
+        if "robot_mask" in keys:
+            kw["robot_mask"] = _get(arrays, "robot_mask", file, "b")
         return RecordedFrame(**kw)
     except CorruptFrameError:
         raise

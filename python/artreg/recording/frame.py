@@ -69,6 +69,10 @@ class RecordedFrame:
         Simulator truth, ``"<body id>:<link index>"`` -> ``world_T_link``; empty on a robot.
     object_ids, link_ids : (H, W) int32 or None
         Simulator ground-truth masks (see ``RGBDFrame``).
+    robot_mask : (H, W) bool or None
+        Pixels on the robot, as the recorder knew them (the simulator from its body ids; a
+        robot from its posed link meshes, e.g. ``artreg.perception.robot_points_mask``);
+        :meth:`to_rgbd` leaves them out (depth 0), so replay needs no robot model.
     index : int
         Position in its recording (set by readers; -1 for a frame not read from one).
     """
@@ -87,6 +91,7 @@ class RecordedFrame:
     ground_truth: Mapping[str, Array] = field(default_factory=dict)
     object_ids: NDArray[np.int32] | None = None
     link_ids: NDArray[np.int32] | None = None
+    robot_mask: NDArray[np.bool_] | None = None
     index: int = -1
 
     def __post_init__(self) -> None:
@@ -143,13 +148,15 @@ class RecordedFrame:
             str(k): as_pose(v, f"ground_truth[{k!r}]") for k, v in dict(self.ground_truth).items()
         }
         s(self, "ground_truth", gt)
-        for name in ("object_ids", "link_ids"):
+        for name, dtype in (("object_ids", np.int32), ("link_ids", np.int32), ("robot_mask", bool)):
             v = getattr(self, name)
             if v is not None:
                 if self.intrinsics is None:
                     raise ValueError(f"{name} needs intrinsics")
                 k = self.intrinsics
-                s(self, name, _copy(v, name, (k.height, k.width), np.int32))
+                if name == "robot_mask" and np.asarray(v).dtype != np.bool_:
+                    raise TypeError(f"robot_mask must be bool, got {np.asarray(v).dtype}")
+                s(self, name, _copy(v, name, (k.height, k.width), dtype))
         # Frozen all the way down: what a frame hands out (to writers, trackers) cannot
         # change it.
         for name in (
@@ -161,6 +168,7 @@ class RecordedFrame:
             "joint_positions",
             "object_ids",
             "link_ids",
+            "robot_mask",
         ):
             v = getattr(self, name)
             if v is not None:
@@ -183,7 +191,8 @@ class RecordedFrame:
         """The frame as an :class:`~artreg.robots.RGBDFrame` (what segmentation reads).
 
         A cloud-only frame is projected through ``intrinsics`` (nearest point per pixel,
-        grey where it has no colours); the ground-truth masks come along when present.
+        grey where it has no colours); the ground-truth masks come along when present, and
+        the pixels of ``robot_mask`` get depth 0 (invalid: not segmented).
 
         Raises
         ------
@@ -199,6 +208,8 @@ class RecordedFrame:
                 )
             assert self.points is not None
             rgb, depth = project_points(self.points, self.point_colors, self.intrinsics)
+        if self.robot_mask is not None:
+            depth = np.where(self.robot_mask, 0.0, depth)
         assert self.intrinsics is not None  # checked with the image, or above
         return RGBDFrame(
             rgb=rgb,

@@ -18,6 +18,7 @@ tactile     sensor_msgs/PointCloud2     topics under /artreg/tactile/ (see artre
 tf          tf2_msgs/TFMessage          /tf and /tf_static
 object_ids  sensor_msgs/Image (32SC1)   /artreg/ground_truth/object_ids (simulator truth)
 link_ids    sensor_msgs/Image (32SC1)   /artreg/ground_truth/link_ids
+robot_mask  sensor_msgs/Image (mono8)   /artreg/robot_mask (pixels on the robot)
 =========== =========================== ==================================================
 
 Ground-truth link poses travel as TF frames ``gt/<body id>:<link index>`` under the world.
@@ -69,6 +70,7 @@ TOPICS = {
     "tactile": "/artreg/tactile/",
     "object_ids": "/artreg/ground_truth/object_ids",
     "link_ids": "/artreg/ground_truth/link_ids",
+    "robot_mask": "/artreg/robot_mask",
 }
 WORLD_FRAME = "world"
 CAMERA_FRAME = "camera_optical_frame"
@@ -90,6 +92,7 @@ ROLES = {
     "tf": TF,
     "object_ids": IMAGE,
     "link_ids": IMAGE,
+    "robot_mask": IMAGE,
 }
 _MULTI = ("joints", "tactile", "tf")  # roles that may have several topics
 
@@ -118,7 +121,7 @@ def _infer_role(topic: str, msgtype: str) -> str | None:
     if msgtype == CLOUD:
         return "tactile" if topic.startswith(TOPICS["tactile"]) else "cloud"
     if msgtype == IMAGE:
-        for role in ("object_ids", "link_ids"):
+        for role in ("object_ids", "link_ids", "robot_mask"):
             if topic == TOPICS[role]:
                 return role
         return "depth" if "depth" in topic else "color"
@@ -305,7 +308,7 @@ class BagSource:
         small = {t for r in ("tf", "info", "joints", "tactile") for t in self.roles.get(r, [])}
         images = {
             t
-            for r in ("depth", "color", "cloud", "object_ids", "link_ids")
+            for r in ("depth", "color", "cloud", "object_ids", "link_ids", "robot_mask")
             for t in self.roles.get(r, [])
         }
         conns = [c for c in reader.connections if c.topic in small | images]
@@ -346,7 +349,7 @@ class BagSource:
         wanted: dict[tuple[str, int], list[int]] = defaultdict(list)
         p = np.array([-1 if x is None else x for x in stamps.get(primary, [])], np.int64)
         self._needs: dict[int, set[tuple[str, int]]] = {i: set() for i in range(len(p))}
-        for role in ("color", "object_ids", "link_ids"):
+        for role in ("color", "object_ids", "link_ids", "robot_mask"):
             for topic in self.roles.get(role, []):
                 c = np.array([-1 if x is None else x for x in stamps.get(topic, [])], np.int64)
                 ok = np.flatnonzero(c >= 0)
@@ -370,7 +373,9 @@ class BagSource:
             wanted = self._partners(state["stamps"])
             primary = self.roles[self.primary][0]
             secondary = {
-                t: r for r in ("color", "object_ids", "link_ids") for t in self.roles.get(r, [])
+                t: r
+                for r in ("color", "object_ids", "link_ids", "robot_mask")
+                for t in self.roles.get(r, [])
             }
             conns = [c for c in reader.connections if c.topic == primary or c.topic in secondary]
             counters: dict[str, int] = defaultdict(int)
@@ -436,6 +441,7 @@ class BagSource:
                 ground_truth=self._ground_truth(state["tf"], stamp),
                 object_ids=images.get("object_ids"),
                 link_ids=images.get("link_ids"),
+                robot_mask=images.get("robot_mask"),
                 index=i,
             )
         except Exception as exc:  # any bad message: this frame is skipped, the rest go on
@@ -555,6 +561,10 @@ class BagWriter:
         for name, reading in zip(frame.tactile_names, frame.tactile, strict=True):
             pad = tactile_to_pointcloud2(reading, frame_id=WORLD_FRAME, stamp_ns=t, factory=f)
             self._put(TOPICS["tactile"] + name, pad, t)
+        if frame.robot_mask is not None:
+            mask = frame.robot_mask.astype(np.uint8) * 255
+            img = _mono8(mask, CAMERA_FRAME, t, f)
+            self._put(TOPICS["robot_mask"], img, t)
         for role in ("object_ids", "link_ids"):
             labels = getattr(frame, role)
             if labels is not None:
@@ -581,6 +591,20 @@ class BagWriter:
         tb: TracebackType | None,
     ) -> None:
         self.close()
+
+
+def _mono8(px: Any, frame_id: str, stamp: int, f: MessageFactory) -> Any:
+    h, w = px.shape
+    return f.make(
+        IMAGE,
+        header=f.header(stamp, frame_id),
+        height=h,
+        width=w,
+        encoding="mono8",
+        is_bigendian=0,
+        step=w,
+        data=np.ascontiguousarray(px, np.uint8).reshape(-1).copy(),
+    )
 
 
 def _organised_cloud(depth: Any, rgb: Any, k: Any, stamp: int, f: MessageFactory) -> Any:

@@ -17,6 +17,7 @@ from artreg.recording.frame import RecordedFrame
 from artreg.robots.types import CameraIntrinsics, TactileReading
 from artreg.ros.image import (
     depth_from_image,
+    image_pixels,
     intrinsics_from_camera_info,
     labels_from_image,
     rgb_from_image,
@@ -40,6 +41,7 @@ def frame_from_messages(
     ground_truth: Mapping[str, ArrayLike] | None = None,
     object_ids: Any = None,
     link_ids: Any = None,
+    robot_mask: Any = None,
     index: int = -1,
 ) -> RecordedFrame:
     """Build a frame from one instant's messages.
@@ -59,6 +61,7 @@ def frame_from_messages(
     tactile : mapping of pad name to TactileReading, optional
     ground_truth : mapping of "<body>:<link>" to (4, 4), optional
     object_ids, link_ids : sensor_msgs/Image (32SC1), optional
+    robot_mask : sensor_msgs/Image (mono8, non-zero on the robot), optional
     index : int
 
     Returns
@@ -104,6 +107,10 @@ def frame_from_messages(
     for name, msg in (("object_ids", object_ids), ("link_ids", link_ids)):
         if msg is not None:
             kw[name] = labels_from_image(msg)
+    if robot_mask is not None:
+        if str(robot_mask.encoding) != "mono8":
+            raise ValueError(f"robot_mask: encoding {robot_mask.encoding!r} is not mono8")
+        kw["robot_mask"] = image_pixels(robot_mask) > 0
     names: list[str] = []
     positions = []
     for n, q in joints:

@@ -19,6 +19,20 @@ from artreg.recording.frame import RecordedFrame
 __all__ = ["FrameSink", "SimRecorder"]
 
 
+def _orthonormal(T: Any) -> Any:
+    """`T` with its rotation made exactly orthonormal.
+
+    pybullet's rotations (link poses, the wrist camera) are orthonormal to ~1e-7 only; a bag
+    stores rotations as quaternions, which would make them orthonormal on replay and move
+    every back-projected point by ~1e-7 m. Recording the orthonormal pose keeps the live run
+    and every replay on the same numbers.
+    """
+    U, _, Vt = np.linalg.svd(T[:3, :3])
+    P = np.array(T, dtype=np.float64)
+    P[:3, :3] = U @ Vt
+    return P
+
+
 class FrameSink(Protocol):
     """Anything frames can be written to (``RecordingWriter``, ``BagWriter``)."""
 
@@ -37,6 +51,10 @@ class SimRecorder:
         Default ``world.camera``.
     ground_truth : bool
         Store the simulator's link poses (``"<body id>:<link>"``) and masks with each frame.
+    robot_mask : bool
+        Store the arms' pixels (from the simulator's body ids) as ``robot_mask``, so that
+        tracking, live or on replay, leaves the arms out. A robot's recorder would take them
+        from its posed link meshes (``artreg.perception.robot_points_mask``).
     """
 
     def __init__(
@@ -45,6 +63,7 @@ class SimRecorder:
         sinks: Sequence[FrameSink] = (),
         camera: Any = None,
         ground_truth: bool = True,
+        robot_mask: bool = True,
     ) -> None:
         self.world = world
         self.camera = camera if camera is not None else world.camera
@@ -53,6 +72,7 @@ class SimRecorder:
             if not callable(getattr(s, "write", None)):
                 raise TypeError(f"sinks[{i}] has no write(frame) method")
         self.ground_truth = bool(ground_truth)
+        self.robot_mask = bool(robot_mask)
         self.frames = 0
 
     def capture(self) -> RecordedFrame:
@@ -70,15 +90,13 @@ class SimRecorder:
         if self.ground_truth:
             for obj in self.world.objects:
                 for link, T in obj.link_poses().items():
-                    # pybullet's rotations are orthonormal to ~1e-7: re-orthonormalise.
-                    U, _, Vt = np.linalg.svd(T[:3, :3])
-                    P = np.array(T, dtype=np.float64)
-                    P[:3, :3] = U @ Vt
-                    gt[f"{obj.body_id}:{link}"] = P
+                    gt[f"{obj.body_id}:{link}"] = _orthonormal(T)
         pads = list(self.world.tactile)
+        arms = list(self.world.arm_body_ids.values())
+        on_robot = np.isin(img.object_ids, arms) if self.robot_mask and arms else None
         frame = RecordedFrame(
             timestamp=img.timestamp,
-            world_T_camera=img.world_T_camera,
+            world_T_camera=_orthonormal(img.world_T_camera),
             intrinsics=img.intrinsics,
             rgb=img.rgb,
             depth=img.depth,
@@ -89,6 +107,7 @@ class SimRecorder:
             ground_truth=gt,
             object_ids=img.object_ids if self.ground_truth else None,
             link_ids=img.link_ids if self.ground_truth else None,
+            robot_mask=on_robot,
             index=self.frames,
         )
         for sink in self.sinks:
