@@ -7,9 +7,9 @@ Per frame: :func:`artreg.perception.segment_frame` on the frame's RGB-D image; o
 frame with parts, one :class:`~artreg.Tracker` per part from its segment (model completed
 down to the fitted support plane); afterwards a :class:`~artreg.MultiTracker` update with
 every segment's points and the tactile contact points. A frame without parts, or one the
-segmentation raises on, is a predict-only frame. The robot's body is not removed (a
-recording has joint positions, not the robot's meshes): keep the arms out of view, or mask
-them before recording.
+segmentation raises on, is a predict-only frame. The robot's body is removed through the
+frame's ``robot_mask`` (a recording has joint positions, not the robot's meshes, so the
+recorder masks the robot's pixels); frames without one are segmented whole.
 
 With simulator ground truth in the frames (link poses and masks), each part is tied on its
 first frame to the link most of its pixels show, and every later frame is scored as
