@@ -176,48 +176,34 @@ def load_object(folder: str | Path, scale: float = 1.0) -> ArticulatedObject:
 
     Raises
     ------
+    FileNotFoundError
+        If ``folder`` does not exist.
     ValueError
-        If ``folder`` holds no URDF, a mesh it names is missing, or ``scale`` is not positive.
+        If ``folder`` holds no URDF, the URDF is not well-formed XML or lacks a joint's
+        parent or child, a number in it does not parse, a mesh it names is missing, or
+        ``scale`` is not positive; the message names the file.
     """
     folder = Path(folder)
     if not (math.isfinite(scale) and scale > 0):
         raise ValueError(f"scale must be a positive finite number, got {scale!r}")
+    if not folder.is_dir():
+        raise FileNotFoundError(f"folder: no object folder at {folder}")
     urdf = folder / "mobility.urdf"
     if not urdf.is_file():
         candidates = sorted(folder.glob("*.urdf"))
         if len(candidates) != 1:
             raise ValueError(f"folder must hold mobility.urdf or exactly one *.urdf: {folder}")
         urdf = candidates[0]
-    root = ET.parse(urdf).getroot()
-    links = []
-    for link in root.findall("link"):
-        visuals = []
-        for vis in link.findall("visual"):
-            mesh = vis.find("geometry/mesh")
-            if mesh is None:
-                continue  # primitive shapes are not used by PartNet-Mobility
-            path = (urdf.parent / mesh.get("filename", "")).resolve()
-            if not path.is_file():
-                raise ValueError(f"folder: mesh {path} named by {urdf} does not exist")
-            mesh_scale = np.array(mesh.get("scale", "1 1 1").split(), dtype=float)
-            visuals.append(Visual(path, _origin(vis.find("origin")), mesh_scale))
-        links.append(Link(link.get("name", ""), tuple(visuals)))
-    joints = []
-    for j in root.findall("joint"):
-        limit = j.find("limit")
-        axis = j.find("axis")
-        joints.append(
-            Joint(
-                name=j.get("name", ""),
-                type=j.get("type", "fixed"),
-                parent=j.find("parent").get("link", ""),  # type: ignore[union-attr]
-                child=j.find("child").get("link", ""),  # type: ignore[union-attr]
-                parent_T_joint=_origin(j.find("origin")),
-                axis=np.array((axis.get("xyz") if axis is not None else "1 0 0").split(), float),
-                lower=float(limit.get("lower", 0.0)) if limit is not None else 0.0,
-                upper=float(limit.get("upper", 0.0)) if limit is not None else 0.0,
-            )
-        )
+    try:
+        root = ET.parse(urdf).getroot()
+    except ET.ParseError as exc:
+        raise ValueError(f"folder: {urdf} is not well-formed XML ({exc})") from None
+    try:
+        links, joints = _links_and_joints(root, urdf)
+    except _UrdfError:
+        raise
+    except (ValueError, TypeError) as exc:  # numbers that do not parse ("1 0 x", "abc")
+        raise ValueError(f"folder: {urdf} has a bad value ({exc})") from None
     meta: dict = {}
     if (folder / "meta.json").is_file():
         meta = json.loads((folder / "meta.json").read_text())
@@ -227,15 +213,62 @@ def load_object(folder: str | Path, scale: float = 1.0) -> ArticulatedObject:
     )
 
 
+class _UrdfError(ValueError):
+    """A URDF problem whose message already names the file."""
+
+
+def _links_and_joints(root: ET.Element, urdf: Path) -> tuple[list[Link], list[Joint]]:
+    """The links and joints of a parsed URDF, in file order."""
+    links = []
+    for link in root.findall("link"):
+        visuals = []
+        for vis in link.findall("visual"):
+            mesh = vis.find("geometry/mesh")
+            if mesh is None:
+                continue  # primitive shapes are not used by PartNet-Mobility
+            path = (urdf.parent / mesh.get("filename", "")).resolve()
+            if not path.is_file():
+                raise _UrdfError(f"folder: mesh {path} named by {urdf} does not exist")
+            mesh_scale = np.array(mesh.get("scale", "1 1 1").split(), dtype=float)
+            visuals.append(Visual(path, _origin(vis.find("origin")), mesh_scale))
+        links.append(Link(link.get("name", ""), tuple(visuals)))
+    joints = []
+    for j in root.findall("joint"):
+        limit = j.find("limit")
+        axis = j.find("axis")
+        parent, child = j.find("parent"), j.find("child")
+        if parent is None or child is None:
+            raise _UrdfError(
+                f"folder: {urdf}: joint {j.get('name', '')!r} needs a <parent> and a <child>"
+            )
+        joints.append(
+            Joint(
+                name=j.get("name", ""),
+                type=j.get("type", "fixed"),
+                parent=parent.get("link", ""),
+                child=child.get("link", ""),
+                parent_T_joint=_origin(j.find("origin")),
+                axis=np.array((axis.get("xyz") if axis is not None else "1 0 0").split(), float),
+                lower=float(limit.get("lower", 0.0)) if limit is not None else 0.0,
+                upper=float(limit.get("upper", 0.0)) if limit is not None else 0.0,
+            )
+        )
+    return links, joints
+
+
 def find_objects(path: str | Path) -> list[Path]:
     """The object folders under ``path``: itself if it is one, else its sorted sub-folders.
 
     Raises
     ------
+    FileNotFoundError
+        If ``path`` does not exist.
     ValueError
         If ``path`` is not a folder or holds no object folder.
     """
     path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"path: {path} does not exist")
     if not path.is_dir():
         raise ValueError(f"path is not a folder: {path}")
     if (path / "mobility.urdf").is_file():
