@@ -104,8 +104,12 @@ def fit_plane(
     normals, offsets, ok = _plane_from_triplets(sub[idx[:, 0]], sub[idx[:, 1]], sub[idx[:, 2]])
     if not ok.any():
         raise ValueError("points are degenerate (collinear or coincident): no plane fits")
-    # (iterations, sample) distances: 200 x 4000 doubles = 6.4 MB, scored in one product.
-    counts = (np.abs(sub @ normals.T + offsets) < thr).sum(axis=0)
+    # (sample, iterations) distances: 4000 x 200 doubles = 6.4 MB, scored at once. Written
+    # out per coordinate: a (n, 3) @ (3, m) BLAS product costs ~3x more (threaded for an
+    # inner dimension of 3, on a shared machine).
+    dist = sub[:, 0:1] * normals[:, 0] + sub[:, 1:2] * normals[:, 1]
+    dist += sub[:, 2:3] * normals[:, 2] + offsets
+    counts = (np.abs(dist) < thr).sum(axis=0)
     counts[~ok] = -1
     best = int(np.argmax(counts))
     normal, d = normals[best], offsets[best]
