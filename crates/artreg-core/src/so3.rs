@@ -105,11 +105,20 @@ impl SO3 {
         if q.iter().any(|x| !x.is_finite()) {
             return Err(Error::NonFinite { arg });
         }
-        let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+        // Scaled by the largest entry first, so the squares cannot overflow (1e200) or
+        // underflow: the normalised quaternion is right for any finite input.
+        let big = q.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        // r = |q| / big is in [1, 2]; |q| itself may overflow, and is only compared.
+        let r = if big > 0.0 {
+            q.iter().map(|x| (x / big) * (x / big)).sum::<f64>().sqrt()
+        } else {
+            1.0
+        };
+        let norm = big * r;
         if norm < 1e-12 {
             return Err(Error::ZeroNorm { arg, norm });
         }
-        let [x, y, z, w] = q.map(|c| c / norm);
+        let [x, y, z, w] = q.map(|c| c / big / r);
         let m = Matrix3::new(
             1.0 - 2.0 * (y * y + z * z),
             2.0 * (x * y - z * w),

@@ -81,3 +81,20 @@ fn coordinates_near_f64_max_are_refused_without_panicking() {
         assert_eq!(arg_of(&e), "points", "{e}");
     }
 }
+
+#[test]
+fn quaternions_of_any_finite_size_give_the_same_rotation() {
+    // |q|^2 overflowed for entries ~1e200 and made every such quaternion the identity.
+    use artreg_core::SO3;
+    let unit = SO3::from_quaternion([0.5, 0.5, 0.5, 0.5], "q").expect("unit");
+    for s in [1e-6, 1.0, 1e200, 1e300, 1.7e308] {
+        let r = SO3::from_quaternion([s, s, s, s], "q").expect("finite, non-zero");
+        assert!(
+            (r.matrix() - unit.matrix()).amax() < 1e-15,
+            "scale {s}: {}",
+            r.matrix()
+        );
+    }
+    let tiny = SO3::from_quaternion([1e-13, 0.0, 0.0, 0.0], "q").expect_err("near zero");
+    assert_eq!(arg_of(&tiny), "q");
+}
