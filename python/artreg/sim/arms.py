@@ -403,13 +403,85 @@ class SimArm:
 
     def reachable(self, world_T_ee: NDArray[np.float64], tol: float = 1e-3) -> bool:
         """Whether IK puts the tool at `world_T_ee` within `tol` m; the arm is left as it was."""
+        return self._ik_solution(world_T_ee, tol) is not None
+
+    def _ik_solution(self, world_T_ee: NDArray[np.float64], tol: float) -> NDArray | None:
+        """Arm joints putting the tool at `world_T_ee` within `tol` m (iterated IK), or None;
+        the arm is left as it was."""
         q = self.joint_positions()
         try:
-            return self.teleport(world_T_ee, tol=tol)
+            return self.joint_positions()[:7] if self.teleport(world_T_ee, tol=tol) else None
         finally:
             self.reset_joints(q[:7].tolist())
             for j, qj in zip(self.finger_joints, q[7:], strict=True):
                 p.resetJointState(self.body_id, j, float(qj), 0.0, physicsClientId=self.client)
+
+    def move_free(
+        self, world_T_ee_target: NDArray[np.float64], speed: float = 0.6, tol: float = 2e-3
+    ) -> MoveResult:
+        """A free-space move: joint-space interpolation to an IK solution of the target.
+
+        For travel to and from actions, where a straight tool line from a far pose (the
+        camera arm's view) runs at the edge of the reach or through a reconfiguration the
+        per-tick IK of :meth:`move_linear` cannot follow. Stops at any contact of the arm.
+
+        Parameters
+        ----------
+        world_T_ee_target : (4, 4) float
+        speed : float
+            Largest joint speed, rad/s.
+        tol : float
+            The IK solution must put the tool within this many metres of the target, or the
+            arm does not move (``stopped_by="unreachable"``).
+
+        Returns
+        -------
+        MoveResult
+        """
+        target = as_pose(world_T_ee_target, "world_T_ee_target")
+        if not (isinstance(speed, (int, float)) and 0 < speed <= 2.0):
+            raise ValueError(f"speed must be in (0, 2] rad/s, got {speed!r}")
+        start, t0 = self.ee_pose(), self.world.time
+        q = self.joint_positions()[:7]
+        goal = self._ik_solution(target, tol)
+        if goal is None:
+            return MoveResult(False, "unreachable", start, 0.0, 0.0)
+        stopped = None
+        dt = _CONTROL_STEPS * self.world.time_step
+        n = max(1, int(np.ceil(np.max(np.abs(goal - q)) / speed / dt)))
+        for k in range(1, n + 1):
+            self._command(list(q + (goal - q) * k / n))
+            self.world.step_n(_CONTROL_STEPS)
+            if self.contacts():
+                stopped = "unexpected_contact"
+                break
+        return self._end_move(target, start, t0, stopped, tol)
+
+    def _end_move(
+        self,
+        target: NDArray[np.float64],
+        start: NDArray[np.float64],
+        t0: float,
+        stopped: str | None,
+        tol: float = 2e-3,
+    ) -> MoveResult:
+        """Settle on the target (or hold where a stop left the arm); the move's result."""
+        if stopped is None:
+            for _ in range(60):  # settle on the final target
+                if np.linalg.norm(self.ee_pose()[:3, 3] - target[:3, 3]) < 5e-4:
+                    break
+                self.world.step_n(_CONTROL_STEPS)
+        else:
+            self._command(self.joint_positions()[:7].tolist())
+        end = self.ee_pose()
+        reached = stopped is None and bool(np.linalg.norm(end[:3, 3] - target[:3, 3]) < tol)
+        return MoveResult(
+            reached=reached,
+            stopped_by=stopped,
+            world_T_ee=end,
+            distance=float(np.linalg.norm(end[:3, 3] - start[:3, 3])),
+            duration=self.world.time - t0,
+        )
 
     def move_linear(
         self,
@@ -453,22 +525,7 @@ class SimArm:
             if check is not None and check():
                 stopped = stop if isinstance(stop, str) else getattr(stop, "__name__", "callable")
                 break
-        if stopped is None:
-            for _ in range(60):  # settle on the final target
-                if np.linalg.norm(self.ee_pose()[:3, 3] - target[:3, 3]) < 5e-4:
-                    break
-                self.world.step_n(_CONTROL_STEPS)
-        else:
-            self._command(self.joint_positions()[:7].tolist())
-        end = self.ee_pose()
-        reached = stopped is None and bool(np.linalg.norm(end[:3, 3] - target[:3, 3]) < 2e-3)
-        return MoveResult(
-            reached=reached,
-            stopped_by=stopped,
-            world_T_ee=end,
-            distance=float(np.linalg.norm(end[:3, 3] - start[:3, 3])),
-            duration=self.world.time - t0,
-        )
+        return self._end_move(target, start, t0, stopped)
 
     def _stop_check(self, stop: StopCondition | None) -> Callable[[], bool] | None:
         if stop is None:
