@@ -1,19 +1,23 @@
 """Interactive perception in simulation: joint type accuracy, actions, axis and pivot errors.
 
 Runs ``artreg explore`` trials (seeds ``--seed`` .. ``--seed + --trials - 1``) for every joint
-class with one observer and prints the BENCHMARKS.md table; per-class ``results.json`` and
-PNGs go into ``--out/<joint>``.
+class with one observer and prints the BENCHMARKS.md table. The classes are interleaved by
+seed (seed s of every class, then seed s + 1), so a run cut short still has as many trials
+of each class; per-class ``results.json`` (rewritten after every trial, with each trial's CPU
+seconds) and PNGs go into ``--out/<joint>``.
 
-    .venv/bin/python benches/bench_interaction.py --trials 20 --observer groundtruth
     .venv/bin/python benches/bench_interaction.py --trials 20 --observer tracker
+    .venv/bin/python benches/bench_interaction.py --trials 20 --observer groundtruth
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import time
 from pathlib import Path
 
-from artreg.interaction.explore import run_trials
+from artreg.interaction.explore import plot_trial, run_trial, summarise
 
 JOINTS = ("rigid", "revolute", "revolute-top", "prismatic")
 
@@ -31,16 +35,33 @@ def main() -> None:
     ap.add_argument("--observer", choices=("tracker", "groundtruth"), default="tracker")
     ap.add_argument("--out", type=Path, default=Path("bench-out/interaction"))
     args = ap.parse_args()
-    rows = []
-    for joint in JOINTS:
-        s = run_trials(joint, args.trials, args.seed, args.out / joint, args.observer, echo=print)
-        rows.append((joint, s))
+    rows: dict[str, list[dict]] = {j: [] for j in JOINTS}
+    for i in range(args.trials):
+        for joint in JOINTS:
+            s = args.seed + i
+            t0 = time.process_time()
+            outcome = run_trial(joint, s, args.observer, report=lambda line: print("  " + line))
+            outcome.row["cpu_s"] = time.process_time() - t0
+            r = outcome.row
+            print(
+                f"{joint} seed {s}: inferred {r['inferred_joint']} in {r['actions']} actions, "
+                f"axis {r['axis_error_deg']}, pivot {r['pivot_error_m']}, "
+                f"{r['cpu_s']:.1f} s CPU",
+                flush=True,
+            )
+            rows[joint].append(r)
+            out = args.out / joint
+            out.mkdir(parents=True, exist_ok=True)
+            plot_trial(outcome, out / f"trial_{i:03d}.png")
+            doc = {"summary": summarise(rows[joint]), "trials": rows[joint]}
+            (out / "results.json").write_text(json.dumps(doc, indent=1))
     print(
         "| joint | trials | type right | final | mean actions | axis error mean / max |"
         " pivot error mean / max |"
     )
     print("|---|---:|---:|---:|---:|---:|---:|")
-    for joint, s in rows:
+    for joint in JOINTS:
+        s = summarise(rows[joint])
         print(
             f"| {joint} | {s['trials']} | {s['accuracy']:.0%} | {s['final']} | "
             f"{s['mean_actions']:.2f} | {_fmt(s['axis_error_deg'], 1.0, 'deg')} | "

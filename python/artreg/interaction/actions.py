@@ -99,6 +99,9 @@ class ActionConfig:
     segments : int
         A push is split into this many equal moves, with a progress call after each, so the
         camera (on the other arm) can track the parts during the push.
+    free_travel : bool
+        Travel to and from actions by free-space (joint-space) moves where the arm offers
+        them (``move_free``), falling back to straight tool lines; False: straight lines only.
     """
 
     zeta: float = 0.02
@@ -115,6 +118,7 @@ class ActionConfig:
     speed: float = 0.05
     travel_speed: float = 0.2
     segments: int = 4
+    free_travel: bool = False
 
     def __post_init__(self) -> None:
         for name in (

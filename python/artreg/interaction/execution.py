@@ -176,26 +176,46 @@ def _shifted(T: Array, offset: Array) -> Array:
     return out
 
 
-def _travel_to(arm: Arm, target: Array, height: float, speed: float) -> bool:
-    """Up to `height` above the target, across at `speed`, then down onto it (at most
-    0.1 m/s, watching for contact); False if blocked."""
-    here = arm.state().world_T_ee
-    safe = max(here[2, 3], target[2, 3] + height)
-    up = here.copy()
-    up[2, 3] = safe
-    above = target.copy()
-    above[2, 3] = safe
-    for T in (up, above):
-        if not arm.move_linear(T, speed=speed).reached:
-            return False
+def _free_move(arm: Arm, target: Array) -> bool | None:
+    """A joint-space move where the arm offers one (``move_free``); None if it does not."""
+    move = getattr(arm, "move_free", None)
+    return None if move is None else bool(move(target).reached)
+
+
+def _travel_to(arm: Arm, target: Array, height: float, speed: float, free: bool = False) -> bool:
+    """Up to `height` above the target, across, then down onto it; False if blocked.
+
+    The descent goes at most 0.1 m/s, watching for contact. With `free`, the arm first
+    tries a free-space (joint-space) move to `height` above the target: from a far start,
+    such as the camera arm's view, a straight tool line runs at the edge of the reach or
+    through a reconfiguration per-tick IK cannot follow. Otherwise, or when that is blocked,
+    the tool crosses in straight lines at the higher of the start and `height` above the
+    target.
+    """
+    here = arm.state().world_T_ee.copy()
+    low = target.copy()
+    low[2, 3] = target[2, 3] + height
+    ok = _free_move(arm, low) if free else None
+    if ok is False:  # blocked on the way: back to the start, then the straight route
+        _retreat(arm, here, height, speed, free=True)
+    if not ok:
+        safe = max(here[2, 3], low[2, 3])
+        up, high = here.copy(), target.copy()
+        up[2, 3] = high[2, 3] = safe
+        for T in (up, high):
+            if not arm.move_linear(T, speed=speed).reached:
+                return False
     return arm.move_linear(target, speed=min(speed, 0.1), stop="unexpected_contact").reached
 
 
-def _retreat(arm: Arm, home: Array, height: float, speed: float) -> None:
-    """Back up vertically by `height`, then go to `home` through the same safe height."""
+def _retreat(arm: Arm, home: Array, height: float, speed: float, free: bool = False) -> None:
+    """Back up vertically by `height`, then go to `home` (with `free`, by a free-space
+    move where the arm offers one; else through the same safe height)."""
     here = arm.state().world_T_ee
     up = _shifted(here, np.array([0.0, 0.0, height]))
     arm.move_linear(up, speed=min(speed, 0.1))
+    if free and _free_move(arm, home):
+        return
     above_home = home.copy()
     above_home[2, 3] = max(home[2, 3], up[2, 3])
     arm.move_linear(above_home, speed=speed)
@@ -240,12 +260,13 @@ def execute_push(
     if not 0 <= pad < len(sensors):
         raise ValueError(f"pad must index into sensors, got {pad}")
     home = arm.state().world_T_ee.copy()
+    free = config.free_travel
     arm.open_gripper()
     d = action.direction
     contact_T = pad_tool_pose(arm, sensors[pad], action.point, d)
     start = _shifted(contact_T, -config.pre_contact * d)
-    if not _travel_to(arm, start, config.approach_height, config.travel_speed):
-        _retreat(arm, home, config.approach_height, config.travel_speed)
+    if not _travel_to(arm, start, config.approach_height, config.travel_speed, free):
+        _retreat(arm, home, config.approach_height, config.travel_speed, free)
         return ActionResult("push", False, False, 0.0, "approach_blocked")
     # Contact must come before the pad reaches the part's middle (plus 1 cm of slack).
     reach = config.pre_contact + action.depth / 2 + 0.01
@@ -267,7 +288,7 @@ def execute_push(
         travelled = float(max((end - watch.contact_ee) @ d, 0.0))
     # Back off along the push line before lifting, so the pad does not drag the part.
     arm.move_linear(_shifted(arm.state().world_T_ee, -0.02 * d), speed=config.speed)
-    _retreat(arm, home, config.approach_height, config.travel_speed)
+    _retreat(arm, home, config.approach_height, config.travel_speed, free)
     completed = stopped is None and watch.touched
     return ActionResult("push", completed, watch.touched, travelled, stopped)
 
@@ -318,18 +339,19 @@ def execute_hold_pull(
     h_home = holder.state().world_T_ee.copy()
     p_home = puller.state().world_T_ee.copy()
     height, speed = config.approach_height, config.travel_speed
+    free = config.free_travel
 
     def finish(stopped: str | None, travelled: float, force: float, contact: bool) -> ActionResult:
         puller.open_gripper()
-        _retreat(puller, p_home, height, speed)
-        _retreat(holder, h_home, height, speed)
+        _retreat(puller, p_home, height, speed, free)
+        _retreat(holder, h_home, height, speed, free)
         done = stopped is None and travelled >= 0.9 * action.pull_distance
         return ActionResult("hold-pull", done, contact, travelled, stopped, force)
 
     # Hold: closed fingers, tool along the pressing direction, starting 1.5 cm above.
     holder.close_until_contact(max_force=20.0)  # nothing between the fingers: they close
     hold_T = _grasp_pose(action.hold_point - 0.015 * action.hold_direction, _hold_closing(action))
-    if not _travel_to(holder, hold_T, height, speed):
+    if not _travel_to(holder, hold_T, height, speed, free):
         return finish("approach_blocked", 0.0, 0.0, False)
     if not holder.hold(action.hold_force):
         return finish("hold_failed", 0.0, 0.0, False)
@@ -337,9 +359,9 @@ def execute_hold_pull(
     # Grasp from above with the gripper wide open, then close until both pads touch.
     puller.open_gripper()
     grasp = _grasp_pose(action.grasp_point, action.grasp_closing)
-    if not _travel_to(puller, grasp, height, speed):
+    if not _travel_to(puller, grasp, height, speed, free):
         grasp = _grasp_pose(action.grasp_point, -action.grasp_closing)  # the other wrist turn
-        if not _travel_to(puller, grasp, height, speed):
+        if not _travel_to(puller, grasp, height, speed, free):
             return finish("approach_blocked", 0.0, force, False)
     if not puller.close_until_contact(max_force=config.grip_force):
         return finish("grasp_failed", 0.0, force, False)

@@ -129,6 +129,18 @@ class GroundTruthObserver:
         return out
 
 
+def _fractions(motion: Array, step: float) -> list[Array]:
+    """`motion` and, if it is longer than `step`, the shorter motions along it every `step`."""
+    xi = se3.log(motion)
+    n = int(np.ceil(np.linalg.norm(xi[:3]) / step))
+    return [se3.exp(xi * k / n) for k in range(1, n)] + [motion] if n > 1 else [motion]
+
+
+def _relative(poses: Sequence[Array]) -> Array:
+    """``part1_T_part2`` from the two parts' poses."""
+    return se3.inverse(poses[0]) @ poses[1]
+
+
 def _majority_link(frame: Any, part: Any) -> int:
     ids = frame.link_ids[part.pixels[:, 0], part.pixels[:, 1]]
     return int(np.bincount(ids + 1).argmax()) - 1
@@ -137,15 +149,20 @@ def _majority_link(frame: Any, part: Any) -> int:
 class TrackerObserver:
     """The real pipeline: segment each wrist-camera frame, track every part with ArtReg.
 
-    Each frame's segments (robot bodies removed) go to a MultiTracker, with the tactile
-    contact points. Before the update every part tries candidate starts besides its last
-    pose: the commanded motion (a pull or a push step outruns the 2 cm gate) and small turns
-    and shifts about its centre (a pushed part turns; at rest, more and larger ones, to
-    climb out of a local minimum the push left it in); a start replaces the last pose only
-    when its trial update fits clearly better (inlier fraction minus mean residual over the
-    gate, by `MARGIN`). Wider searches at rest (up to +-90 degrees about the segment's
-    centroid) were tried and made things worse: one-view models of near-symmetric parts fit
-    wrong turns about as well as the right one.
+    The two parts have different colours (so do the paper's pairs), and each frame's
+    segmented points (robot bodies removed) are given to the part whose colour they are
+    nearer in chromaticity, point by point -- so a segment that merges the two parts is split
+    between them, and a tracker never latches onto its neighbour. Each part's tracker is then
+    updated with its own points, plus the tactile contact points nearest its model.
+
+    Before the update every part tries candidate starts besides its last pose: the commanded
+    motion in 1 cm steps (a pull or a push step outruns the 2 cm gate, and may have carried
+    the part only part of the way), the shift of its points' centroid since the last frame
+    (however the part moved), and small turns and shifts about its centre (a pushed part
+    turns; at rest, more and larger ones, to climb out of a local minimum the push left it
+    in); a start replaces the last pose only when its trial update fits clearly better
+    (inlier fraction minus mean residual over the gate, by `MARGIN`). Views at rest then get
+    the simplest explanation that fits as well (:meth:`_simplest`).
     """
 
     #: Turns (deg) and shifts (m) tried about a part's centre, while moving and at rest.
@@ -154,22 +171,40 @@ class TrackerObserver:
     #: How much better (inlier fraction minus residual over gate) a start must fit than the
     #: last pose (tried first) to replace it: near-ties keep the track where it was.
     MARGIN = 0.01
+    #: A simpler hypothesis of a view at rest is kept when its fit (mean truncated distance)
+    #: is at most this fraction worse than the tracked poses' (see :meth:`_simplest`).
+    FIT_MARGIN = 0.1
+    #: Fewer points than this give a part no update (it is predicted).
+    MIN_POINTS = 20
 
     def __init__(self, world: Any, obj: Any, sensors: Sequence[Any] = ()) -> None:
         self.world, self.obj, self.sensors = world, obj, list(sensors)
         self.trackers: list[Any] = []
         self.links: list[int] = []
         self.failed_frames = 0  # frames the segmentation raised on (counted, then predicted)
+        self._refs: list[Array] = []  # relative poses at the start and before the last action
+        self._rest: list[Array] = []  # the poses at the last view at rest
+        self._moving = False
+        self._moving_frames = 0  # frames in motion in the last action
+        self._centroids: list[Array | None] = []
+        self.fits: list[dict[str, Any]] = []  # per view at rest: the hypotheses' fits
 
     def start(self) -> list[PartBox]:
+        from scipy.spatial import cKDTree
+
         from artreg import Tracker
 
         parts, frame = _segment_two(self.world)
         self.links = [_majority_link(frame, p) for p in parts]
         self.trackers = [Tracker.from_segment(p.points, support_height=0.0) for p in parts]
+        self._models = [t.model_points for t in self.trackers]
+        self._trees = [cKDTree(m) for m in self._models]
+        self._colours = np.array([np.median(_chroma(p.colors), axis=0) for p in parts])
+        self._centroids = [p.points.mean(axis=0) for p in parts]
         return [PartBox.from_part(p) for p in parts]
 
     def _scene(self) -> tuple[list[Array], Array | None]:
+        """Each part's points of a new frame (by colour), and the tactile contact points."""
         from artreg.perception import segment
 
         frame = self.world.camera.capture()
@@ -181,7 +216,13 @@ class TrackerObserver:
             return [], None
         touch = [s.read().contact_points() for s in self.sensors]
         pts = np.concatenate(touch) if touch else np.zeros((0, 3))
-        return [p.points[::2] for p in parts], (pts if len(pts) else None)
+        if not parts:
+            return [], (pts if len(pts) else None)
+        points = np.concatenate([p.points[::2] for p in parts])
+        chroma = _chroma(np.concatenate([p.colors[::2] for p in parts]))
+        d = np.linalg.norm(chroma[:, None, :] - self._colours[None, :, :], axis=2)
+        owner = d.argmin(axis=1)
+        return [points[owner == i] for i in range(len(self.trackers))], (pts if len(pts) else None)
 
     @staticmethod
     def _local(P: Array, turns: Sequence[float], shifts: Sequence[float]) -> list[Array]:
@@ -199,35 +240,147 @@ class TrackerObserver:
                     out.append(S @ M)
         return out
 
-    def track(self, motions: Sequence[Array] = ()) -> list[Array]:
-        from artreg import MultiTracker
+    def _touch(self, touch: Array | None, i: int) -> Array | None:
+        """The tactile points nearer part `i`'s model (at its current pose) than the other's."""
+        if touch is None:
+            return None
+        d = [
+            tree.query((touch - T[:3, 3]) @ T[:3, :3])[0]
+            for tree, T in zip(self._trees, (t.world_T_part for t in self.trackers), strict=True)
+        ]
+        mine = touch[d[i] <= d[1 - i]]
+        return mine if len(mine) else None
 
+    def track(self, motions: Sequence[Array] = ()) -> list[Array]:
         segs, touch = self._scene()
-        if not segs:
-            for t in self.trackers:
-                t.predict()
-            return [t.world_T_part for t in self.trackers]
-        points = np.concatenate(segs)
         turns, shifts = self.AT_REST if not motions else self.MOVING
-        states = [(t.world_T_part, t.covariance) for t in self.trackers]
-        starts = []
-        for t, (P, _) in zip(self.trackers, states, strict=True):
-            candidates = [
-                L @ M @ P for M in [np.eye(4), *motions] for L in self._local(M @ P, turns, shifts)
-            ]
+        # A motion longer than the gate (a 5 cm pull) may have carried a part only part of
+        # the way (a dragged pair, a slipping grasp): try it in 1 cm steps.
+        gate = self.trackers[0].config.gate
+        steps = [f for M in motions for f in _fractions(M, gate / 2)]
+        out = []
+        for i, t in enumerate(self.trackers):
+            own = segs[i] if segs else np.zeros((0, 3))
+            if len(own) < self.MIN_POINTS:
+                t.predict()
+                out.append(t.world_T_part)
+                continue
+            P, C = t.world_T_part, t.covariance
+            moves = [np.eye(4), *steps]
+            last = self._centroids[i]
+            centre = own.mean(axis=0)
+            if last is not None:
+                shift = np.eye(4)
+                shift[:2, 3] = (centre - last)[:2]
+                if np.linalg.norm(shift[:2, 3]) > gate / 4:
+                    moves.append(shift)
+            self._centroids[i] = centre
             best, best_score = P, -np.inf
-            for start in candidates:
-                t.reset(start, t.config.initial_covariance())
-                t.update(points)
-                est = t.update(points)
-                score = est.inlier_fraction - est.mean_residual / t.config.gate
-                if score > best_score + (self.MARGIN if best_score > -np.inf else 0.0):
-                    best, best_score = start, score
-            starts.append(best)
-        for t, (P, C), start in zip(self.trackers, states, starts, strict=True):
-            t.reset(start, C if np.allclose(start, P) else t.config.initial_covariance())
-        ests = MultiTracker(self.trackers).update(segs, touch).estimates
-        return [e.world_T_part for e in ests]
+            for M in moves:
+                for L in self._local(M @ P, turns, shifts):
+                    start = L @ M @ P
+                    t.reset(start, t.config.initial_covariance())
+                    t.update(own)
+                    est = t.update(own)
+                    score = est.inlier_fraction - est.mean_residual / gate
+                    if score > best_score + (self.MARGIN if best_score > -np.inf else 0.0):
+                        best, best_score = start, score
+            t.reset(best, C if best is P else t.config.initial_covariance())
+            out.append(t.update(own, self._touch(touch, i)).world_T_part)
+        if motions:
+            if not self._moving:  # an action starts: the last view at rest is its "before"
+                self._moving = True
+                self._refs = [self._refs[0], _relative(self._rest)]
+                self._moving_frames = 0
+            self._moving_frames += 1
+            return out
+        self._moving = False
+        if not self._refs:
+            self._refs = [_relative(out)]
+        elif segs:
+            # One frame in motion: a hold-pull (the camera rides on the holding arm, so
+            # nothing is seen during it), the action that slides a prismatic pair; a push
+            # (seen throughout) moves such a pair as one, across its slide.
+            chosen = self._simplest(out, segs, slide=self._moving_frames <= 1)
+            if chosen is not out:
+                for t, T in zip(self.trackers, chosen, strict=True):
+                    t.reset(T, t.covariance)
+                out = chosen
+        self._rest = out
+        return out
+
+    def _fit(self, poses: Sequence[Array], segs: Sequence[Array]) -> float:
+        """Mean distance of each part's points to its model, truncated at the gate."""
+        gate = self.trackers[0].config.gate
+        d = [
+            np.minimum(tree.query((pts - T[:3, 3]) @ T[:3, :3], distance_upper_bound=gate)[0], gate)
+            for tree, T, pts in zip(self._trees, poses, segs, strict=True)
+        ]
+        return float(np.concatenate(d).mean())
+
+    def _shift_fit(self, poses: list[Array], i: int, own: Array, steps: int = 3) -> list[Array]:
+        """Part `i`'s translation refined with its rotation held (point-to-point steps)."""
+        gate = self.trackers[0].config.gate
+        T = poses[i].copy()
+        model = self._models[i]
+        for _ in range(steps):
+            d, idx = self._trees[i].query((own - T[:3, 3]) @ T[:3, :3], distance_upper_bound=gate)
+            ok = d < gate
+            if ok.sum() < self.MIN_POINTS:
+                return poses
+            T[:3, 3] += (own[ok] - (model[idx[ok]] @ T[:3, :3].T + T[:3, 3])).mean(axis=0)
+        out = list(poses)
+        out[i] = T
+        return out
+
+    def _simplest(
+        self, poses: list[Array], segs: Sequence[Array], slide: bool = True
+    ) -> list[Array]:
+        """The simplest explanation of a view at rest that fits as well as the tracked poses.
+
+        One-view models of near-symmetric parts fit a wrong turn about as well as the right
+        one, so after an action a part's tracked orientation can be off by 5-20 degrees --
+        a relative turn that is not there. So the hypotheses "the pair kept its relative
+        pose" (rigid: one part carried by the other's tracked pose, each way round) and "the
+        pair kept its relative orientation" (a slide: one part's rotation from the other's,
+        its translation refitted) are scored against the tracked poses on this frame's points
+        (:meth:`_fit`), and the simplest whose fit is within `FIT_MARGIN` of the tracked
+        poses' is kept. The references are the relative poses at the start and before the
+        last action. Without `slide` only the rigid hypotheses are tried (after a push: a
+        symmetric part, such as a cube on a pin, that turned and slid fits "kept its
+        orientation" as well as the turn).
+        """
+        tracked = self._fit(poses, segs)
+        limit = tracked * (1.0 + self.FIT_MARGIN)
+        T1, T2 = poses
+        rigid, turned = [], []
+        for ref in self._refs:
+            rigid += [[T1, T1 @ ref], [T2 @ se3.inverse(ref), T2]]
+            if slide:
+                R2, R1 = T2.copy(), T1.copy()
+                R2[:3, :3] = T1[:3, :3] @ ref[:3, :3]
+                R1[:3, :3] = T2[:3, :3] @ ref[:3, :3].T
+                turned += [
+                    self._shift_fit([T1, R2], 1, segs[1]),
+                    self._shift_fit([R1, T2], 0, segs[0]),
+                ]
+        self.fits.append({"tracked": tracked})
+        for name, group in (("rigid", rigid), ("slide", turned)):
+            if not group:
+                break
+            scores = [self._fit(h, segs) for h in group]
+            k = int(np.argmin(scores))
+            self.fits[-1][name] = scores[k]
+            if scores[k] <= limit:
+                self.fits[-1]["chosen"] = name
+                return [np.asarray(T) for T in group[k]]
+        self.fits[-1]["chosen"] = "tracked"
+        return poses
+
+
+def _chroma(rgb: Array) -> Array:
+    """Chromaticity ``rgb / (r + g + b)``: a part's colour, nearly free of its shading."""
+    return rgb / np.maximum(rgb.sum(axis=1, keepdims=True), 1e-6)
 
 
 @dataclass(frozen=True)
@@ -304,7 +457,7 @@ def run_trial(
                 consistent=consistent,
                 max_actions=max_actions,
                 report=report,
-                config=ActionConfig(segments=PUSH_SEGMENTS),
+                config=ActionConfig(segments=PUSH_SEGMENTS, free_travel=True),
                 settle_frames=2,
             )
         except RuntimeError as exc:  # segmentation did not find the two parts
