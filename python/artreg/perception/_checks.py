@@ -26,8 +26,13 @@ def _as_array(name: str, value: ArrayLike) -> np.ndarray:
     return arr
 
 
+#: Largest coordinate magnitude (m) of a point: the same rule as the tracker's
+#: (``artreg._core``); beyond it, squared distances lose all precision or overflow.
+MAX_COORDINATE = 1e6
+
+
 def as_points(name: str, value: ArrayLike, *, allow_empty: bool = False) -> NDArray[np.float64]:
-    """Return ``value`` as a new finite float64 (N, 3) array.
+    """Return ``value`` as a new finite float64 (N, 3) array, within ``MAX_COORDINATE``.
 
     Parameters
     ----------
@@ -43,7 +48,8 @@ def as_points(name: str, value: ArrayLike, *, allow_empty: bool = False) -> NDAr
     TypeError
         If ``value`` is not numeric.
     ValueError
-        If the shape is not (N, 3), N = 0 (unless allowed) or a value is not finite.
+        If the shape is not (N, 3), N = 0 (unless allowed), a value is not finite or is
+        larger than ``MAX_COORDINATE``.
     """
     arr = _as_array(name, value)
     if arr.ndim != 2 or arr.shape[1] != 3:
@@ -53,6 +59,8 @@ def as_points(name: str, value: ArrayLike, *, allow_empty: bool = False) -> NDAr
     out = np.array(arr, dtype=np.float64, order="C", copy=True)
     if not np.isfinite(out).all():
         raise ValueError(f"{name} contains NaN or infinite values")
+    if out.size and np.abs(out).max() > MAX_COORDINATE:
+        raise ValueError(f"{name} must lie within +-{MAX_COORDINATE:.0e} m")
     return out
 
 

@@ -25,7 +25,8 @@ def _meshes_of(robot_state) -> list:
         return list(robot_state.link_meshes)
     if hasattr(robot_state, "vertices") and hasattr(robot_state, "faces"):
         return [robot_state]
-    if isinstance(robot_state, Iterable):
+    if isinstance(robot_state, Iterable) and not isinstance(robot_state, str | bytes):
+        # (A str is iterable, and each of its characters is a str again.)
         out = []
         for item in robot_state:
             out.extend(_meshes_of(item))
