@@ -11,7 +11,9 @@ Prints markdown tables (pasted into BENCHMARKS.md, section "Tracker"):
   translation error against ground truth, and the median CPU time per frame (this thread;
   every library is held to one thread);
 * speed: artreg's update time against Q (one iteration, model of 2000 points, grid and
-  kd-tree), the Python call overhead, and the NumPy reference at Q = 2000;
+  kd-tree), the Python call overhead, and the NumPy reference, Open3D ICP and FilterReg on
+  the same Q = 2000 cloud (the 13 x Q searches alone are timed in Rust:
+  ``cargo bench -p artreg-core --bench tracker_cpu``);
 * multi: 7 parts x 2000 points with MultiTracker on 1 and 2 threads (separate processes, since
   rayon's pool size is fixed at start-up).
 
@@ -233,28 +235,20 @@ def speed(repeat: int) -> None:
         iterations=1,
     )
     t_ref = timed(lambda: rt.update(cloud), max(3, repeat // 10))
-    # The 13 x Q nearest-neighbour queries of that update alone, at the same sigma points (the
-    # state and P- of the tracker above), through the ModelIndex binding.
-    from artreg._core import ModelIndex
-
-    lam, _, _ = ref.weights()
-    L = np.linalg.cholesky((6 + lam) * (trk.covariance + TrackerConfig().process_covariance()))
-    sigmas = [trk.world_T_part @ ref.exp(v) for v in np.vstack([np.zeros(6), L.T, -L.T])]
-    queries = [scenes.transform(ref.inv(S), cloud) for S in sigmas]
-    t_search = {}
-    for kind in ("grid", "kdtree"):
-        index = ModelIndex(sc.model, kind, 0.002)
-        t_search[kind] = timed(lambda index=index: [index.query(q) for q in queries], repeat)
-    print(
-        f"\n13 x Q = 26000 queries alone at those sigma points: grid "
-        f"{1e3 * t_search['grid']:.3f} ms ({1e9 * t_search['grid'] / 26000:.0f} ns/query), "
-        f"kd-tree {1e3 * t_search['kdtree']:.3f} ms "
-        f"({1e9 * t_search['kdtree'] / 26000:.0f} ns/query)."
-    )
+    # The peers on the same cloud, as in the accuracy table (each iterates to convergence from
+    # the previous estimate; here from the truth, their cheapest case).
+    peers = {}
+    for name, make in (("Open3D ICP", icp_method), ("probreg FilterReg", filterreg_method)):
+        step = make(sc, sc.poses[0])
+        peers[name] = timed(lambda step=step: step(cloud), max(3, repeat // 10))
+    # The 13 x Q searches alone are timed in Rust, with the tracker's own index:
+    # `cargo bench -p artreg-core --bench tracker_cpu`.
     print(
         f"\nQ = |O| = 2000: artreg update {1e3 * t_update:.3f} ms (1 iteration), "
         f"{1e3 * t3:.3f} ms (3 iterations); NumPy reference {1e3 * t_ref:.2f} ms "
-        f"(1 iteration, {t_ref / t_update:.0f}x slower)."
+        f"(1 iteration, {t_ref / t_update:.1f}x the update)"
+        + "".join(f"; {name} {1e3 * t:.2f} ms ({t / t_update:.1f}x)" for name, t in peers.items())
+        + "."
     )
     print(
         f"Python layer (upper bound, a lost-track call with the same arrays): "
