@@ -318,8 +318,9 @@ class TrackerObserver:
         ]
         return float(np.concatenate(d).mean())
 
-    def _shift_fit(self, poses: list[Array], i: int, own: Array, steps: int = 3) -> list[Array]:
-        """Part `i`'s translation refined with its rotation held (point-to-point steps)."""
+    def _shift_fit(self, poses: list[Array], i: int, own: Array, steps: int = 20) -> list[Array]:
+        """Part `i`'s translation refined with its rotation held (point-to-point steps, until
+        a step moves it less than 0.1 mm: nearest-point matches slide slowly along faces)."""
         gate = self.trackers[0].config.gate
         T = poses[i].copy()
         model = self._models[i]
@@ -328,7 +329,10 @@ class TrackerObserver:
             ok = d < gate
             if ok.sum() < self.MIN_POINTS:
                 return poses
-            T[:3, 3] += (own[ok] - (model[idx[ok]] @ T[:3, :3].T + T[:3, 3])).mean(axis=0)
+            step = (own[ok] - (model[idx[ok]] @ T[:3, :3].T + T[:3, 3])).mean(axis=0)
+            T[:3, 3] += step
+            if np.linalg.norm(step) < 1e-4:
+                break
         out = list(poses)
         out[i] = T
         return out
