@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from artreg import viz
 from artreg.interaction.actions import PartBox
 
 __all__ = ["SegmentTracker"]
@@ -103,6 +104,7 @@ class SegmentTracker:
         except (IndexError, ValueError):
             self.failed_frames += 1
             return [], None
+        viz.active().frame(frame, found, self.sensors)  # a no-op unless --viz rerun
         touch = [s.read().contact_points() for s in self.sensors]
         pts = np.concatenate(touch) if touch else np.zeros((0, 3))
         return [p.points[::2] for p in found], (pts if len(pts) else None)
@@ -139,4 +141,5 @@ class SegmentTracker:
             same = np.allclose(best, P)
             t.reset(best if not same else P, C if same else t.config.initial_covariance())
         ests = MultiTracker(self.trackers).update(segs, touch).estimates
+        viz.active().parts([e.world_T_part for e in ests], [e.covariance for e in ests])
         return [e.world_T_part for e in ests]

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from artreg import se3
+from artreg import se3, viz
 from artreg.interaction.actions import ActionConfig, PartBox
 from artreg.interaction.joints import axis_angle_error, line_distance
 from artreg.interaction.session import ExplorationResult, explore_pair
@@ -214,6 +214,7 @@ class TrackerObserver:
             # Seen while perception was being revised; a frame lost is a frame predicted.
             self.failed_frames += 1
             return [], None
+        viz.active().frame(frame, parts, self.sensors)  # a no-op unless --viz rerun
         touch = [s.read().contact_points() for s in self.sensors]
         pts = np.concatenate(touch) if touch else np.zeros((0, 3))
         if not parts:
@@ -287,6 +288,7 @@ class TrackerObserver:
                         best, best_score = start, score
             t.reset(best, C if best is P else t.config.initial_covariance())
             out.append(t.update(own, self._touch(touch, i)).world_T_part)
+        viz.active().parts(out, [t.covariance for t in self.trackers])
         if motions:
             if not self._moving:  # an action starts: the last view at rest is its "before"
                 self._moving = True
