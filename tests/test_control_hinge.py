@@ -96,7 +96,7 @@ def test_fold_push_meets_the_far_end_and_follows_its_arc(angle):
     assert float(action.direction[:2] @ expected) > 0
     assert abs(action.direction[0]) < 1e-12  # across the part's length
     r = np.linalg.norm(lever)
-    assert action.distance == pytest.approx(min(abs(angle) * r, PushControlConfig().step))
+    assert action.distance == pytest.approx(min(abs(angle) * r, 2 * PushControlConfig().step))
 
 
 def test_a_push_whose_far_finger_lands_on_a_part_is_refused_before_the_arm_moves():
@@ -105,7 +105,7 @@ def test_a_push_whose_far_finger_lands_on_a_part_is_refused_before_the_arm_moves
     # Along the 13 cm length: the far finger comes down 14 cm beyond the pad, 1.5 cm before
     # the face: on the part's far end.
     along = PushAction(np.array([-0.065, 0.0, 0.03]), np.array([1.0, 0.0, 0.0]), 0.03, 0.13)
-    result = try_push(object(), [], along, [box], cfg, acfg)  # type: ignore[arg-type]
+    result = try_push(object(), [], along, [], cfg, acfg, pushed=[box])  # type: ignore[arg-type]
     assert result.stopped_by == "approach_blocked" and not result.contact
 
 

@@ -38,3 +38,44 @@ def test_bad_arguments_name_themselves():
         run_trial("single", "dark", 0)
     with pytest.raises(TypeError, match="seed"):
         run_trial("single", "standard", 1.5)  # type: ignore[arg-type]
+
+
+@slow
+def test_an_opened_hinge_is_folded_back_about_its_estimated_axis():
+    # A side-hinged pair captured closed (its goal), then opened by 26 deg in place: the
+    # loop must turn the swung part back about the hinge it finds from the tracked poses.
+    # The hinge angle is read off the simulator's joint, never shown to the loop.
+    import numpy as np
+
+    from artreg.control.goal import consistent_goals, goal_poses, match_parts
+    from artreg.control.observer import SegmentTracker
+    from artreg.control.trials import drive
+    from artreg.perception import segment
+    from artreg.sim import AZURE_KINECT, ObjectSpec, PairSpec, World
+
+    spec = PairSpec(
+        ObjectSpec("cuboid", (0.12, 0.06, 0.045), "red"),
+        ObjectSpec("cuboid", (0.11, 0.06, 0.045), "blue"),
+        joint="revolute",
+    )
+    base = np.eye(4)
+    a = np.radians(-60.0)
+    base[:2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
+    base[:3, 3] = [-0.02, 0.02, 0.0225]
+    with World(seed=5, intrinsics=AZURE_KINECT.scaled(0.5)) as world:
+        obj = world.add_object(spec, base)
+        world.settle()
+        states = [arm.state() for arm in world.arms.values()]
+        goal_parts = sorted(segment(world.camera.capture(), states), key=len, reverse=True)[:2]
+        obj.set_joint_positions({0: np.radians(26.0)})
+        world.settle()
+        observer = SegmentTracker(
+            world.camera, lambda: [arm.state() for arm in world.arms.values()], world.tactile, 2
+        )
+        boxes = observer.start()
+        fits = goal_poses(observer.trackers, goal_parts, match_parts(goal_parts, observer.parts))
+        goal = consistent_goals(fits, [t.world_T_part for t in observer.trackers])
+        res = drive(world, observer, boxes, goal, "revolute", max_steps=2)
+        q = float(np.degrees(obj.joint_positions()[0]))
+    assert res.steps and res.steps[0].kind == "fold"
+    assert q < 10.0, f"hinge still open by {q:.1f} deg"

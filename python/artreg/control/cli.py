@@ -36,10 +36,12 @@ def run(args: argparse.Namespace) -> int:
         raise SystemExit("--trials must be >= 1")
     with session(args.viz, Path(args.out) / "control.rrd"):
         s = run_trials(args.object, args.condition, args.trials, args.seed, args.out)
-    mean = s["mean_xy_error_m"]
+    mean, median = s["mean_xy_error_m"], s["median_xy_error_m"]
     print(
         f"{args.object} / {args.condition}: {s['success_rate']:.0%} of {s['trials']} trials "
-        f"reached the goal; mean final XY error "
-        f"{'n/a' if mean is None else f'{100 * mean:.2f} cm'}; results in {args.out}"
+        f"reached the goal; final XY error mean "
+        f"{'n/a' if mean is None else f'{100 * mean:.2f} cm'}, median "
+        f"{'n/a' if median is None else f'{100 * median:.2f} cm'}; mean steps "
+        f"{s['mean_steps']}; results in {args.out}"
     )
     return 0 if s["success_rate"] == 1.0 else 1

@@ -24,6 +24,7 @@ from artreg.control.planner import (
     hinge_point,
     next_action,
     pull_distance,
+    relative_yaw_error,
 )
 from artreg.control.push import (
     BearingPID,
@@ -32,7 +33,7 @@ from artreg.control.push import (
     plan_fold_push,
     try_push,
 )
-from artreg.interaction.actions import ActionConfig, PartBox, plan_hold_pull
+from artreg.interaction.actions import ActionConfig, PartBox, PushAction, plan_hold_pull
 from artreg.interaction.execution import ActionResult, execute_hold_pull
 from artreg.robots.protocols import Arm, TactileSensor
 
@@ -87,12 +88,16 @@ class ControlResult:
         Tracked part poses, one row per observed frame (start first).
     distances : (n,) float64
         Tracked final distances to goal.
+    blocked : int
+        Planned actions the arm could not make (out of reach, or a finger would have come
+        down on a part); they are not in `steps` and do not count against the budget.
     """
 
     reached: bool
     steps: list[ControlStep] = field(default_factory=list)
     poses: Array = field(default_factory=lambda: np.zeros((0, 0, 4, 4)))
     distances: Array = field(default_factory=lambda: np.zeros(0))
+    blocked: int = 0
 
 
 def _translation(v: Array) -> Array:
@@ -143,17 +148,79 @@ class _Frames:
             if self.angle:
                 mine.append(_turn_about(self.pivot, self.angle * fraction))
             others = [_turn_about(self.pivot, a * fraction) for a in self.swing]
-        return {k: (mine if self.part in (k, -1) else others) for k in range(self.parts)}
+        if self.part == -1:
+            # A pair pushed as one: the part the pad does not touch may lag (half the push)
+            # or swing about the hinge as it follows.
+            move = _translation(self.push * fraction)
+            lag = [_translation(self.push * fraction / 2), *(M @ move for M in others)]
+            return {k: [*mine, *lag] for k in range(self.parts)}
+        return {k: (mine if self.part == k else others) for k in range(self.parts)}
 
     def __call__(self, fraction: float) -> None:
         self.frames.append(np.array(self.observer.track(self.motions(fraction))))
 
 
 def _far_as_pair(box: Sequence[PartBox], G: Array, now: Array, config: PushControlConfig) -> bool:
-    """Whether the pair's middle is more than one push step from its goal's."""
+    """Whether the pair's middle is more than two push steps from its goal's."""
     goal = [(G[k] @ se3.inverse(now[k]) @ np.r_[box[k].center, 1.0])[:2] for k in (0, 1)]
     mid = (box[0].center + box[1].center)[:2] / 2
-    return bool(np.linalg.norm((goal[0] + goal[1]) / 2 - mid) > config.step)
+    return bool(np.linalg.norm((goal[0] + goal[1]) / 2 - mid) > 2 * config.step)
+
+
+def _opens(action: PushAction, boxes: Sequence[PartBox], pivot: Array, opening: float) -> float:
+    """1 when `action` would turn the hinge further the way it is seen to open, else 0.
+
+    The goal angle of a side hinge sits at its stop in the paper's pairs: one way the parts
+    press together and move as one, the other way the hinge opens. `opening` is the sign of
+    :func:`~artreg.control.planner.relative_yaw_error` seen while the hinge was open (0:
+    not seen yet). A push at p along d turns the part it meets about the hinge by the sign
+    of ``((p - c) x d)_z``; turning part 1 changes the relative yaw that way, part 0 the
+    other way.
+    """
+    if not opening:
+        return 0.0
+    near = [float(np.linalg.norm(action.point[:2] - b.center[:2])) for b in boxes]
+    k = int(np.argmin(near))
+    lever = action.point[:2] - pivot[:2]
+    torque = float(lever[0] * action.direction[1] - lever[1] * action.direction[0])
+    change = np.sign(torque) * (1.0 if k == 1 else -1.0)
+    return 1.0 if change == np.sign(opening) else 0.0
+
+
+def _surface(observer: object) -> Array | None:
+    """The tracked parts' points, when the observer offers them (``surface()``)."""
+    get = getattr(observer, "surface", None)
+    return None if get is None else np.asarray(get())
+
+
+def _first_face(point: Array, direction: Array, boxes: Sequence[PartBox]) -> float | None:
+    """How far along `direction` from `point` the line first enters one of `boxes` (plane)."""
+    best = None
+    for b in boxes:
+        R = b.world_T_box[:2, :2]
+        o = R.T @ (point[:2] - b.center[:2])
+        d = R.T @ direction[:2]
+        half = b.extents[:2] / 2
+        lo, hi = -np.inf, np.inf
+        for k in (0, 1):
+            if abs(d[k]) < 1e-12:
+                if abs(o[k]) > half[k]:
+                    lo, hi = np.inf, -np.inf
+                continue
+            a, c = (-half[k] - o[k]) / d[k], (half[k] - o[k]) / d[k]
+            lo, hi = max(lo, min(a, c)), min(hi, max(a, c))
+        if lo <= hi and hi >= 0 and (best is None or max(lo, 0.0) < best):
+            best = max(lo, 0.0)
+    return best
+
+
+def _onto(action: PushAction, boxes: Sequence[PartBox]) -> PushAction | None:
+    """A push planned on a box around several parts, moved onto the part face it meets."""
+    s = _first_face(action.point, action.direction, boxes)
+    if s is None:
+        return None
+    point = action.point + s * action.direction
+    return replace(action, point=point, depth=0.02)  # the face is found, give 1 cm of slack
 
 
 def _pair_box(boxes: Sequence[PartBox]) -> PartBox:
@@ -203,7 +270,17 @@ def _fold(
         r = float(np.linalg.norm((action.point - pivot)[:2]))
         turn = float(np.sign(a) * action.distance / max(r, 1e-3))
         track = _Frames(observer, frames, np.zeros(3), k, 2, pivot, turn, (turn,))
-        result = try_push(arm, sensors, action, box, config, action_config, track)
+        result = try_push(
+            arm,
+            sensors,
+            action,
+            [box[1 - k]],
+            config,
+            action_config,
+            track,
+            _surface(observer),
+            [box[k]],
+        )
         if result.stopped_by != "approach_blocked":
             done = turn * (result.travelled / max(action.distance, 1e-9) if result.contact else 0)
             return result, k, _turn_about(pivot, done)
@@ -241,7 +318,7 @@ def run_to_goal(
     config : PushControlConfig, optional
     action_config : ActionConfig, optional
     max_steps : int
-        Action budget.
+        Action budget (actions that ran; at most three times as many are planned).
     progress : callable(str), optional
         A line per step.
 
@@ -265,14 +342,26 @@ def run_to_goal(
     pair_pid = BearingPID(config)
     steps: list[ControlStep] = []
     blocked: list[int] = []
-    for _ in range(max_steps):
+    attempts = n_blocked = 0
+    opening = 0.0  # the way a hinge is seen to open (sign of the relative yaw error)
+    while len(steps) < max_steps and attempts < 3 * max_steps:
+        attempts += 1
         now = frames[-1]
         dist = distances_to_goal(now, G)
         box = [b.moved(now[k] @ se3.inverse(start[k])) for k, b in enumerate(boxes)]
-        fold = pivot = None
+        fold = pivot = prefer = None
         if joint == "revolute":
             pivot = hinge_point(now, G, _junction(box))
             fold = fold_choice(now, G, pivot)
+            e = relative_yaw_error(now, G)
+            if abs(e) > np.radians(8.0):
+                opening = float(np.sign(e))
+
+            def prefer(
+                a: PushAction, b: list[PartBox] = box, c: Array = pivot, o: float = opening
+            ) -> float:
+                return _opens(a, b, c, o)
+
         plan = next_action(dist, config.tolerance, joint, blocked, fold)
         if plan.kind == "done":
             break
@@ -289,10 +378,11 @@ def run_to_goal(
             plan.kind == "push"
             and joint == "revolute"
             and -1 not in blocked
+            and abs(relative_yaw_error(now, G)) < np.radians(5.0)
             and _far_as_pair(box, G, now, config)
         ):
-            # Far from the goal, a hinged pair is pushed as one body, across its length
-            # through its middle (a push on one part's end opens the hinge).
+            # Far from the goal with the hinge closed, a hinged pair is pushed as one body,
+            # across its length through its middle (a push on one part's end opens the hinge).
             pair = _pair_box(box)
             goal_mid = np.mean(
                 [(G[k] @ se3.inverse(now[k]) @ np.r_[box[k].center, 1.0])[:3] for k in (0, 1)],
@@ -312,6 +402,9 @@ def run_to_goal(
                     observer, frames, push, -1, 2, pivot, 0.0, (np.radians(-10), np.radians(10))
                 ),
                 box,
+                lambda a, parts=box: _onto(a, parts),
+                _surface(observer),
+                prefer,
             )
             if action is not None:
                 push = action.direction * action.distance
@@ -332,6 +425,8 @@ def run_to_goal(
                 action_config,
                 _Frames(observer, frames, push, i, len(boxes), pivot, 0.0, swing),
                 [b for k, b in enumerate(box) if k != i],
+                surface=_surface(observer),
+                prefer=prefer,
             )
             if action is not None:
                 push = action.direction * action.distance
@@ -352,12 +447,15 @@ def run_to_goal(
             theta = 0.0
             motion = _translation(act.pull_direction * (result.travelled if result.contact else 0))
         if result.stopped_by == "approach_blocked":
+            # Nothing was touched (the arm did not reach, or the checks before moving
+            # refused): not a step of the budget; the next plan skips what is blocked.
             blocked.append(i)
+            n_blocked += 1
             if set(blocked) >= {j for j in range(len(boxes)) if dist[j] > config.tolerance}:
                 # Every part still off its goal is out of the arm's reach from here: nothing
                 # the arm does will change that, so stop instead of spending the budget.
-                steps.append(ControlStep(plan.kind, i, dist, result.stopped_by, theta))
                 break
+            continue
         else:
             blocked.clear()  # something moved: what was out of reach may not be now
         # Two frames at rest after the action: the first with the commanded motion as a
@@ -375,4 +473,6 @@ def run_to_goal(
                 + (f" ({result.stopped_by})" if result.stopped_by else "")
             )
     final = distances_to_goal(frames[-1], G)
-    return ControlResult(bool(np.all(final <= config.tolerance)), steps, np.array(frames), final)
+    return ControlResult(
+        bool(np.all(final <= config.tolerance)), steps, np.array(frames), final, n_blocked
+    )

@@ -125,16 +125,21 @@ class SegmentTracker:
             return [t.world_T_part for t in self.trackers]
         points = np.concatenate(segs)
         turns, shifts = MOVING if motions else AT_REST
+        claimed = self._claimed(points)
         for i, t in enumerate(self.trackers):
             mine = motions.get(i, ()) if isinstance(motions, Mapping) else motions
             P, C = t.world_T_part, t.covariance
+            # Candidates are scored on the points no other part holds: a start that slides
+            # this part onto its neighbour's points would otherwise fit "better".
+            own = points[(claimed == i) | (claimed < 0)]
+            own = own if len(own) >= 30 else points
             best, best_score = P, -np.inf
             for M in [np.eye(4), *mine]:
                 for L in _about(M @ P, turns, shifts):
                     start = L @ M @ P
                     t.reset(start, t.config.initial_covariance())
-                    t.update(points)
-                    est = t.update(points)
+                    t.update(own)
+                    est = t.update(own)
                     score = est.inlier_fraction - est.mean_residual / t.config.gate
                     if score > best_score + (self.margin if np.isfinite(best_score) else 0.0):
                         best, best_score = start, score
@@ -143,3 +148,28 @@ class SegmentTracker:
         ests = MultiTracker(self.trackers).update(segs, touch).estimates
         viz.active().parts([e.world_T_part for e in ests], [e.covariance for e in ests])
         return [e.world_T_part for e in ests]
+
+    def _claimed(self, points: Array, reach: float = 0.008) -> NDArray[np.intp]:
+        """Per point, the part whose model (at its last pose) lies within `reach`; -1 none."""
+        from scipy.spatial import cKDTree
+
+        best = np.full(len(points), np.inf)
+        owner = np.full(len(points), -1, dtype=np.intp)
+        if len(self.trackers) < 2:
+            return owner
+        for k, t in enumerate(self.trackers):
+            T = t.world_T_part
+            d, _ = cKDTree(t.model_points).query((points - T[:3, 3]) @ T[:3, :3])
+            take = (d < reach) & (d < best)
+            best[take], owner[take] = d[take], k
+        return owner
+
+    def surface(self) -> Array:
+        """Every part's model points where the tracker has it now, world frame, (M, 3)."""
+        if not self.trackers:
+            return np.zeros((0, 3))
+        out = []
+        for t in self.trackers:
+            T = t.world_T_part
+            out.append(t.model_points @ T[:3, :3].T + T[:3, 3])
+        return np.concatenate(out)

@@ -19,6 +19,7 @@ or on unexpected contact (the arm halts and backs off before going home).
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
@@ -35,6 +36,7 @@ __all__ = [
     "bearing",
     "choose_direction",
     "execute_goal_push",
+    "on_surface",
     "plan_fold_push",
     "plan_goal_push",
     "step_length",
@@ -228,6 +230,7 @@ def plan_goal_push(
     axis: int,
     sign: float,
     action_config: ActionConfig | None = None,
+    turn: bool = False,
 ) -> tuple[PushAction, float, float]:
     """One controller push: along ``sign * V[axis]``, point shifted by the PID on theta.
 
@@ -249,6 +252,10 @@ def plan_goal_push(
     sign : {+1, -1}
     action_config : ActionConfig, optional
         Push geometry; its ``push_distance`` is replaced by the step length.
+    turn : bool
+        Push at the far edge instead (``zeta`` inside it, on the side the PID would shift
+        to): the most turn per push, for when the direction towards the goal cannot be
+        pushed and the part must first turn another axis towards it.
 
     Returns
     -------
@@ -271,6 +278,8 @@ def plan_goal_push(
     theta = bearing(d, turned.center, target)
     distance = float(np.linalg.norm(_xy(target, "target") - turned.center[:2]))
     shift = -pid(theta, d)
+    if turn:
+        shift = -float(np.sign(theta)) * float(turned.extents[0])
     n = np.cross(_UP, d)
     vx = turned.axis(0)
     along = shift * float(n @ vx) / max(float(np.linalg.norm(n) * np.linalg.norm(vx)), 1e-12)
@@ -290,7 +299,8 @@ def plan_fold_push(
 
     The pad meets the part at its far end (``zeta`` inside the edge farthest from the
     pivot: the longest lever), on the face across the lever, and pushes along the far end's
-    path, ``|angle| * r`` for lever length ``r`` (at most one step, at least 5 mm).
+    path, ``|angle| * r`` for lever length ``r`` (at most two steps: a turn moves the far end
+    along its arc, which the tracker follows as a turn about the hinge; at least 5 mm).
 
     Parameters
     ----------
@@ -327,7 +337,7 @@ def plan_fold_push(
     action = plan_push(turned, sign, config=action_config, offset=far * reach)
     # The far end's arc length for the turn, measured at the point the pad meets.
     r = float(np.linalg.norm(action.point[:2] - c))
-    distance = float(np.clip(abs(a) * r, 0.005, config.step))
+    distance = float(np.clip(abs(a) * r, 0.005, 2 * config.step))
     return replace(action, distance=distance)
 
 
@@ -335,6 +345,46 @@ def _inside(box: PartBox, point: Array, margin: float) -> bool:
     """Whether `point` lies within `box` grown by `margin` in the table plane."""
     local = box.world_T_box[:3, :3].T @ (np.asarray(point, dtype=np.float64) - box.center)
     return bool(np.all(np.abs(local[:2]) <= box.extents[:2] / 2 + margin))
+
+
+def on_surface(
+    action: PushAction, surface: ArrayLike | None, half_width: float = 0.015
+) -> PushAction:
+    """`action` with its point moved along the push to where the pad first meets `surface`.
+
+    A box face is not the part's face: a one-view box is off by millimetres, and curved
+    profiles (oval, sine, triangle) lie behind their box; a short push planned on the box
+    then ends before the pad reaches the part. The pad's strip (`half_width` either side of
+    the push line) meets the tracked model points first at the smallest ``(q - p) . d``;
+    the point moves there when that is between 2 cm before and 4 cm beyond the plan (else
+    the plan stands).
+
+    Parameters
+    ----------
+    action : PushAction
+    surface : (M, 3) array_like or None
+        The parts' points, world frame (e.g. ``SegmentTracker.surface()``).
+    half_width : float
+        Half the pad's width, metres.
+    """
+    if surface is None:
+        return action
+    q = np.asarray(surface, dtype=np.float64).reshape(-1, 3)
+    d = action.direction
+    n = np.cross(_UP, d)
+    rel = q - action.point
+    ahead = rel @ d
+    # Points behind the planned face by more than 2 cm are the space the pad comes through
+    # (another part there blocks the push, which try_push checks), not this face.
+    strip = (np.abs(rel @ n) <= half_width) & (ahead >= -0.02)
+    if not np.any(strip):
+        return action
+    s = float(np.min(ahead[strip]))
+    if s > 0.04:
+        return action
+    point = action.point + s * d
+    point[2] = action.point[2]
+    return replace(action, point=point, depth=min(action.depth, 0.02))
 
 
 def try_push(
@@ -345,18 +395,29 @@ def try_push(
     config: PushControlConfig,
     action_config: ActionConfig,
     on_progress: Callable[[float], None] | None = None,
+    surface: ArrayLike | None = None,
+    pushed: Sequence[PartBox] = (),
 ) -> ActionResult:
     """Run `action` with whichever pad can make it; "approach_blocked" when none can.
 
+    With `surface` (the parts' points), the push starts from where the pad meets them
+    (:func:`on_surface`).
+
     Checked before the arm moves: neither finger may come down inside a part (the pushing
-    pad starts ``pre_contact`` before the face, the far finger `opening` beyond it); and,
+    pad starts ``pre_contact`` before the face, the far finger `opening` beyond it): the
+    far finger is checked against `boxes` and `pushed`, the pad against `boxes` (the other
+    parts; the pushed part's own box may overlap the start a little, a one-view box being
+    larger than the part); and,
     when the arm answers ``reachable(world_T_ee)`` (an IK query, as the simulated arm
     does), the start pose must be reachable. Pad 0 is tried first, then pad 1 (the hand
     turned half a turn about the vertical: the wrist's other side of its range).
     """
+    action = on_surface(action, surface)
     start = action.point - action_config.pre_contact * action.direction
     far = start + config.opening * action.direction
-    if any(_inside(b, p, 0.01) for b in boxes for p in (start, far)):
+    if any(_inside(b, start, 0.01) for b in boxes) or any(
+        _inside(b, far, 0.01) for b in (*boxes, *pushed)
+    ):
         return ActionResult("push", False, False, 0.0, "approach_blocked")
     reachable = getattr(arm, "reachable", None)
     result = ActionResult("push", False, False, 0.0, "approach_blocked")
@@ -380,6 +441,9 @@ def execute_goal_push(
     action_config: ActionConfig | None = None,
     on_progress: Callable[[float], None] | None = None,
     obstacles: Sequence[PartBox] = (),
+    onto: Callable[[PushAction], PushAction | None] | None = None,
+    surface: ArrayLike | None = None,
+    prefer: Callable[[PushAction], float] | None = None,
 ) -> tuple[ActionResult, PushAction | None, float]:
     """Plan and run one push step; take the next direction when the arm cannot reach one.
 
@@ -396,7 +460,15 @@ def execute_goal_push(
     on_progress : callable(float), optional
         Called during the push (the caller tracks the parts).
     obstacles : sequence of PartBox
-        The other parts: a push whose pad would start inside one of them is skipped.
+        The other parts: a push whose fingers would come down inside one of them is skipped.
+    onto : callable(PushAction) -> PushAction or None, optional
+        Moves a planned push onto the face the pad really meets (`box` enclosing several
+        parts); None skips that push.
+    surface : (M, 3) array_like, optional
+        The parts' points: each push starts where the pad meets them (:func:`on_surface`).
+    prefer : callable(PushAction) -> float, optional
+        A penalty per planned push (0 is best): pushes are tried by penalty, then by how
+        nearly they point at the goal (a hinged pair prefers pushes that keep it closed).
 
     Returns
     -------
@@ -411,11 +483,31 @@ def execute_goal_push(
     result = ActionResult("push", False, False, 0.0, "approach_blocked")
     config = ActionConfig() if action_config is None else action_config
     g = _xy(target, "target") - box.center[:2]
-    for axis, sign in choose_direction(box, target)[:3]:
+    options = []
+    for rank, (axis, sign) in enumerate(choose_direction(box, target)[:3]):
         if float(sign * box.axis(axis)[:2] @ g) <= 0.0:
             break  # pushing away from the goal
-        action, theta, _ = plan_goal_push(box, target, pid, axis, sign, action_config)
-        result = try_push(arm, sensors, action, [box, *obstacles], pid.config, config, on_progress)
+        # Each option updates its own copy of the PID: only the push that runs counts.
+        trial = copy.deepcopy(pid)
+        action, theta, _ = plan_goal_push(box, target, trial, axis, sign, action_config)
+        if rank > 0 and abs(theta) > np.radians(30.0):
+            # The better direction may be out of reach: this one, far off the goal, turns
+            # the part most when pushed at its edge (its next push may then be the better).
+            action, theta, _ = plan_goal_push(
+                box, target, copy.deepcopy(pid), axis, sign, action_config, turn=True
+            )
+        if onto is not None:
+            moved = onto(action)
+            if moved is None:
+                continue
+            action = moved
+        penalty = 0.0 if prefer is None else float(prefer(action))
+        options.append((penalty, rank, action, theta, trial))
+    for _, _, action, theta, trial in sorted(options, key=lambda o: o[:2]):
+        result = try_push(
+            arm, sensors, action, obstacles, pid.config, config, on_progress, surface, [box]
+        )
         if result.stopped_by != "approach_blocked":
+            pid.__dict__.update(trial.__dict__)
             return result, action, theta
     return result, None, 0.0

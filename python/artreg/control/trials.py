@@ -18,6 +18,7 @@ whole to its goal), ``prismatic`` (a slide, opened to its goal by hold-pull). Co
 from __future__ import annotations
 
 import json
+import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -46,6 +47,9 @@ MAX_STEPS = {"single": 25, "revolute": 40, "prismatic": 4}
 #: parts to within 1 cm, so the tracker's error and a last push's slide still land inside.
 SUCCESS_TOLERANCE = 0.02
 LOOP_TOLERANCE = 0.01
+#: A hinged pair is driven to 1.5 cm: both parts inside 1 cm at once costs many pushes that
+#: trade one part's error for the other's.
+PAIR_LOOP_TOLERANCE = 0.015
 
 
 def _part_spec(rng: np.random.Generator, colour: str, com: bool) -> Any:
@@ -151,7 +155,9 @@ def drive(
         world.tactile,
         holder=world.arms["camera"],
         joint=joint,
-        config=PushControlConfig(tolerance=LOOP_TOLERANCE),
+        config=PushControlConfig(
+            tolerance=PAIR_LOOP_TOLERANCE if joint == "revolute" else LOOP_TOLERANCE
+        ),
         action_config=ActionConfig(segments=PUSH_SEGMENTS),
         max_steps=max_steps,
         progress=progress,
@@ -197,6 +203,7 @@ def run_trial(
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise TypeError(f"seed must be an int, got {type(seed).__name__}")
     say = progress or (lambda line: None)
+    clock = time.process_time()
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 8]))
     lay = _layout(rng, object_kind, condition == "com")
     spec = lay["spec"]
@@ -293,6 +300,8 @@ def run_trial(
         tracked_reached=res.reached,
         stopped_by=[s.stopped_by for s in res.steps],
         actions=[s.kind for s in res.steps],
+        blocked_plans=res.blocked,
+        cpu_seconds=time.process_time() - clock,
         true_distances_m=true_distances,
         failed_frames=observer.failed_frames,
     )
@@ -341,7 +350,8 @@ def plot_trial(
 
 
 def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Success rate and mean / max final XY error (every part of every trial that ran)."""
+    """Success rate and mean / median / max final XY error (every part of every trial that
+    ran), mean steps and CPU seconds per trial."""
     ran = [r for r in rows if "xy_error_m" in r]
     errs = [e for r in ran for e in r["xy_error_m"]]
     return {
@@ -349,8 +359,10 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "ran": len(ran),
         "success_rate": float(np.mean([bool(r.get("success")) for r in rows])) if rows else 0.0,
         "mean_xy_error_m": float(np.mean(errs)) if errs else None,
+        "median_xy_error_m": float(np.median(errs)) if errs else None,
         "max_xy_error_m": float(np.max(errs)) if errs else None,
         "mean_steps": float(np.mean([r["steps"] for r in ran])) if ran else None,
+        "mean_cpu_seconds": float(np.mean([r["cpu_seconds"] for r in ran])) if ran else None,
     }
 
 
