@@ -25,64 +25,33 @@ from artreg.track import FrameTracker
 FRAMES = 6
 
 
-def _pose(x: float, y: float, yaw: float, z: float) -> np.ndarray:
-    """A pose at (x, y, z) turned by `yaw` about z."""
-    T = np.eye(4)
-    c, s = np.cos(yaw), np.sin(yaw)
-    T[:2, :2] = [[c, -s], [s, c]]
-    T[:3, 3] = x, y, z
-    return T
-
-
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    """A seeded scene: the tactile arm pushes a red cuboid 1.2 cm a frame near one end (it
-    slides and turns) beside a still blue cube, seen by the wrist camera at half resolution
-    (the arm in view, masked by the recorder); recorded three ways and tracked live."""
-    from artreg.sim import AZURE_KINECT, ObjectSpec, World
-    from artreg.sim.recorder import SimRecorder
+    """The recorder's push scene (the tactile arm pushes a red cuboid 1.2 cm a frame near one
+    end, beside a still blue cube; the arm in view, masked), recorded three ways and tracked
+    live; the simulator's base poses (as recorded with each frame) kept beside."""
+    from artreg.sim.recorder import push_scene
 
     out = tmp_path_factory.mktemp("track")
     live, truth, contacts = [], [], 0
-    y = np.array([0.0, 1.0, 0.0])
     with (
-        World(seed=0, intrinsics=AZURE_KINECT.scaled(0.5)) as world,
         RecordingWriter(out / "rec") as folder,
         BagWriter(out / "bag2") as bag2,
         BagWriter(out / "run.bag") as bag1,
     ):
-        box = world.add_object(
-            ObjectSpec("cuboid", (0.12, 0.07, 0.05), "red"), _pose(0.0, -0.05, 0.0, 0.025)
-        )
-        cube = world.add_object(
-            ObjectSpec("cube", (0.06, 0.06, 0.06), "blue"), _pose(0.12, 0.08, 0.0, 0.03)
-        )
-        world.settle(0.2)
-        arm = world.arms["tactile"]
-        arm.open_gripper()
-        start = arm.pad_pose(np.array([-0.045, -0.1, 0.03]), y)
-        above = start.copy()
-        above[2, 3] += 0.12
-        assert arm.teleport(above)
-        assert arm.move_linear(start, speed=0.1, stop="unexpected_contact").reached
-        recorder = SimRecorder(world, [folder, bag2, bag1])
         tracker = FrameTracker()
-        for k in range(FRAMES):
-            if k:
-                end = start.copy()
-                end[:3, 3] += 0.012 * k * y
-                arm.move_linear(end, speed=0.05)
-            frame = recorder.capture()
+        for frame, pushed in push_scene([folder, bag2, bag1], frames=FRAMES):
             contacts += len(frame.contact_points()) > 0
             live.append(tracker.step(frame))
-            truth.append({o.body_id: o.link_poses()[-1] for o in (box, cube)})
+            box = pushed
+            truth.append({int(k.split(":")[0]): T for k, T in frame.ground_truth.items()})
     return {
         "out": out,
         "live": live,
         "truth": truth,
         "links": tracker.links,
         "contacts": contacts,
-        "box": box.body_id,
+        "box": box,
     }
 
 

@@ -9,14 +9,14 @@ track it live and compare with a replay of the same frames.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any, Protocol
 
 import numpy as np
 
 from artreg.recording.frame import RecordedFrame
 
-__all__ = ["FrameSink", "SimRecorder"]
+__all__ = ["FrameSink", "SimRecorder", "push_scene"]
 
 
 def _orthonormal(T: Any) -> Any:
@@ -114,3 +114,62 @@ class SimRecorder:
             sink.write(frame)
         self.frames += 1
         return frame
+
+
+def push_scene(
+    sinks: Sequence[FrameSink] = (), frames: int = 6, seed: int = 0, step: float = 0.012
+) -> Iterator[tuple[RecordedFrame, int]]:
+    """A short seeded run to record: the tactile arm pushes a cuboid beside a still cube.
+
+    A red 12 x 7 x 5 cm cuboid is pushed along +y near one end (so it slides and turns),
+    `step` metres a frame, beside a blue 6 cm cube, seen by the wrist camera at half
+    resolution with the pushing arm in view (the recorder masks it). For trying the
+    recording tools (``artreg track``) and for tests.
+
+    Parameters
+    ----------
+    sinks : sequence of FrameSink
+        Every frame is written to each (a RecordingWriter, a BagWriter).
+    frames : int
+    seed : int
+        The world's seed (depth noise).
+    step : float
+        Push per frame, metres.
+
+    Yields
+    ------
+    frame : RecordedFrame
+        As written to the sinks.
+    pushed : int
+        The cuboid's body id (its ground truth is ``frame.ground_truth[f"{pushed}:-1"]``).
+    """
+    from artreg.sim import AZURE_KINECT, ObjectSpec, World
+
+    if isinstance(frames, bool) or not isinstance(frames, int) or frames < 1:
+        raise ValueError(f"frames must be a positive int, got {frames!r}")
+    y = np.array([0.0, 1.0, 0.0])
+
+    def at(x: float, yy: float, z: float) -> Any:
+        T = np.eye(4)
+        T[:3, 3] = x, yy, z
+        return T
+
+    with World(seed=seed, intrinsics=AZURE_KINECT.scaled(0.5)) as world:
+        box = world.add_object(ObjectSpec("cuboid", (0.12, 0.07, 0.05), "red"), at(0, -0.05, 0.025))
+        world.add_object(ObjectSpec("cube", (0.06, 0.06, 0.06), "blue"), at(0.12, 0.08, 0.03))
+        world.settle(0.2)
+        arm = world.arms["tactile"]
+        arm.open_gripper()
+        # The left pad 1.5 cm before the cuboid's near face, 4.5 cm off its middle.
+        start = arm.pad_pose(np.array([-0.045, -0.1, 0.03]), y)
+        above = start.copy()
+        above[2, 3] += 0.12
+        arm.teleport(above)
+        arm.move_linear(start, speed=0.1, stop="unexpected_contact")
+        recorder = SimRecorder(world, sinks)
+        for k in range(frames):
+            if k:
+                end = start.copy()
+                end[:3, 3] += step * k * y
+                arm.move_linear(end, speed=0.05)
+            yield recorder.capture(), box.body_id
