@@ -256,19 +256,21 @@ def speed(repeat: int) -> None:
     )
 
 
-def multi_worker(threads: int, repeat: int) -> float:
+def multi_worker(threads: int, repeat: int) -> tuple[float, float]:
     env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
     code = (
         f"import sys; sys.path.insert(0, {str(Path(__file__).resolve().parent)!r}); "
-        f"import bench_tracker as b; print(b.multi_time({repeat}))"
+        f"import bench_tracker as b; print(*b.multi_time({repeat}))"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
     )
-    return float(out.stdout.strip().splitlines()[-1])
+    wall, cpu = out.stdout.strip().splitlines()[-1].split()
+    return float(wall), float(cpu)
 
 
-def multi_time(repeat: int) -> float:
+def multi_time(repeat: int) -> tuple[float, float]:
+    """Wall time per frame (median) and CPU time per frame of the whole process (all threads)."""
     parts = []
     clouds = []
     for i in range(7):
@@ -278,16 +280,20 @@ def multi_time(repeat: int) -> float:
         clouds.append(np.vstack([sc.view(0, n=1000, outliers=0.0) for _ in range(2)])[:2000])
     mt = MultiTracker(parts)
     # Wall time: the point is the parallel speed-up; run it on a quiet machine to read it.
-    return timed(lambda: mt.update(clouds), repeat, clock=time.perf_counter)
+    wall = timed(lambda: mt.update(clouds), repeat, clock=time.perf_counter)
+    t = time.process_time()
+    for _ in range(repeat):
+        mt.update(clouds)
+    return wall, (time.process_time() - t) / repeat
 
 
 def multi(repeat: int) -> None:
     one, two = multi_worker(1, repeat), multi_worker(2, repeat)
     print("\n### MultiTracker: 7 parts x 2000 points, one iteration\n")
-    print("| threads | time per frame (ms) | rate (Hz) |")
-    print("|---:|---:|---:|")
-    for n, t in [(1, one), (2, two)]:
-        print(f"| {n} | {1e3 * t:.2f} | {1 / t:.0f} |")
+    print("| threads | wall per frame (ms) | rate (Hz) | CPU per frame, all threads (ms) |")
+    print("|---:|---:|---:|---:|")
+    for n, (wall, cpu) in [(1, one), (2, two)]:
+        print(f"| {n} | {1e3 * wall:.2f} | {1 / wall:.0f} | {1e3 * cpu:.2f} |")
 
 
 def main() -> None:
