@@ -1,9 +1,7 @@
 //! Inputs the fuzz targets (`fuzz/`, see fuzz/README.md) found to crash or exhaust memory,
 //! kept as tests: each must now be refused with an error naming the argument.
 
-use artreg_core::tracker::model::{
-    complete_by_extrusion, model_from_segment, Completion, MAX_COMPLETION_POINTS,
-};
+use artreg_core::tracker::model::{complete_by_extrusion, model_from_segment, Completion};
 use artreg_core::Error;
 
 /// A flat 2 x 2 cm square of 5 x 5 points at 5 mm spacing, 1 cm above z = 0.
@@ -28,6 +26,7 @@ fn arg_of(e: &Error) -> &'static str {
 #[test]
 fn a_support_plane_far_below_the_segment_is_refused_not_extruded_forever() {
     // fuzz/tracker found this as a 3 GiB allocation: one point per 5 mm down to -1e6 m.
+    // (25 points: the cap is the floor of 4096 extra points.)
     for support in [-1e6, -1e300] {
         let e = model_from_segment(
             &square(),
@@ -38,10 +37,7 @@ fn a_support_plane_far_below_the_segment_is_refused_not_extruded_forever() {
         )
         .expect_err("refused");
         assert_eq!(arg_of(&e), "support", "{e}");
-        assert!(
-            e.to_string().contains(&MAX_COMPLETION_POINTS.to_string()),
-            "{e}"
-        );
+        assert!(e.to_string().contains("more than 4096 points"), "{e}");
     }
     // A plane 1 cm down (two spacings) still completes: one point per outline column.
     let m = model_from_segment(
@@ -97,4 +93,24 @@ fn quaternions_of_any_finite_size_give_the_same_rotation() {
     }
     let tiny = SO3::from_quaternion([1e-13, 0.0, 0.0, 0.0], "q").expect_err("near zero");
     assert_eq!(arg_of(&tiny), "q");
+}
+
+#[test]
+fn duplicated_points_cannot_inflate_the_completion() {
+    // fuzz/tracker: a segment of near-duplicates has a tiny mean spacing, so a plane 10 cm
+    // down meant ~10^4 points per outline column (a 2^18-point model, 7 s per update).
+    let mut pts = square();
+    for p in square() {
+        pts.push([p[0] + 1e-7, p[1], p[2]]);
+    }
+    let e = model_from_segment(
+        &pts,
+        &[0.0, 0.0, 1.0],
+        Completion::Extrude {
+            support: Some(-0.1),
+        },
+    )
+    .expect_err("refused");
+    // Refused by the column cap or, as here, by the outline grid the tiny spacing needs.
+    assert!(["support", "points"].contains(&arg_of(&e)), "{e}");
 }

@@ -17,9 +17,10 @@ use crate::nn::{ModelIndex, SearchKind};
 use crate::se3::SE3;
 use crate::so3::SO3;
 
-/// Most points [`complete_by_extrusion`] may add: a support plane far below the segment
-/// (at its spacing) is refused rather than filling memory. A 2000-point tabletop segment
-/// adds a few thousand.
+/// Most points [`complete_by_extrusion`] may add, at most 16 per segment point (and never
+/// fewer than 4096): a support plane far below the segment, or a spacing made tiny by
+/// duplicated points, is refused rather than filling memory (and slowing every search). A
+/// 2000-point tabletop segment adds a few thousand.
 pub const MAX_COMPLETION_POINTS: usize = 1 << 18;
 
 /// Largest outline grid [`complete_by_extrusion`] may use (cells of three spacings): a
@@ -196,6 +197,7 @@ pub fn complete_by_extrusion(
     }
     let mut keys: Vec<_> = cells.keys().copied().collect();
     keys.sort_unstable();
+    let cap = MAX_COMPLETION_POINTS.min((16 * points.len()).max(4096));
     let mut out = Vec::new();
     for (i, j) in keys {
         // Towards the outside neighbours; the cell's outermost point lies on the outline.
@@ -227,12 +229,12 @@ pub fn complete_by_extrusion(
         let h = v.dot(&up);
         let mut k = 1.0;
         while h - k * s > support + 0.25 * s {
-            if out.len() >= MAX_COMPLETION_POINTS {
+            if out.len() >= cap {
                 return Err(Error::Invalid {
                     arg: "support",
                     message: format!(
-                        "the support plane is {:.3e} m below the segment: completion would add \
-                         more than {MAX_COMPLETION_POINTS} points",
+                        "the support plane is {:.3e} m below the segment (spacing {s:.3e} m): \
+                         completion would add more than {cap} points",
                         h - support
                     ),
                 });
