@@ -26,7 +26,9 @@ Examples
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -237,8 +239,17 @@ class Tracker:
     TypeError
         An array is not float64 (lists are read as float64), or a setting has the wrong type.
     ValueError
-        A wrong shape, NaN/inf, an empty model, a pose that is not a rigid motion, a covariance
-        that is not symmetric positive definite, or a bad setting; the message names it.
+        A wrong shape, NaN/inf, coordinates beyond 1e6 m, an empty model, a pose that is not
+        a rigid motion, a covariance that is not symmetric positive definite, or a bad
+        setting; the message names it.
+
+    Notes
+    -----
+    Threads: different trackers can be updated from different threads at once (the filter
+    step releases the GIL) and give exactly the results of a serial run. One tracker shared
+    by several threads is safe: a per-tracker lock makes its calls (and a
+    :class:`MultiTracker` update that includes it) take turns, so the frames are applied one
+    at a time, in whatever order the threads arrive.
     """
 
     def __init__(
@@ -253,6 +264,7 @@ class Tracker:
             config.initial_covariance() if covariance is None else _points(covariance, "covariance")
         )
         self._config = config
+        self._lock = threading.Lock()
         self._native = _core.Tracker(
             _points(model_points, "model_points"),
             _points(world_T_part, "world_T_part"),
@@ -311,6 +323,7 @@ class Tracker:
             config.initial_covariance() if covariance is None else _points(covariance, "covariance")
         )
         self._config = config
+        self._lock = threading.Lock()
         self._native = _core.Tracker.from_segment(
             _points(points, "points"),
             _points(up, "up"),
@@ -329,27 +342,32 @@ class Tracker:
     @property
     def world_T_part(self) -> Array:
         """The current pose (a copy), shape (4, 4)."""
-        return self._native.world_T_part
+        with self._lock:
+            return self._native.world_T_part
 
     @property
     def covariance(self) -> Array:
         """The current covariance (a copy), shape (6, 6)."""
-        return self._native.covariance
+        with self._lock:
+            return self._native.covariance
 
     @property
     def lost(self) -> bool:
         """Whether the track is lost."""
-        return self._native.lost
+        with self._lock:
+            return self._native.lost
 
     @property
     def model_points(self) -> Array:
         """The model points in the part frame (a copy), shape (N, 3)."""
-        return self._native.model_points
+        with self._lock:
+            return self._native.model_points
 
     @property
     def spacing(self) -> float:
         """Mean nearest-neighbour spacing of the model points (m)."""
-        return self._native.spacing
+        with self._lock:
+            return self._native.spacing
 
     def update(
         self,
@@ -389,7 +407,9 @@ class Tracker:
                 "scene_points must not be empty when there are no tactile_points "
                 "(call predict() for a frame without measurement)"
             )
-        return PoseEstimate(*self._native.update(scene, touch, _optional(increment, "increment")))
+        inc = _optional(increment, "increment")
+        with self._lock:
+            return PoseEstimate(*self._native.update(scene, touch, inc))
 
     def predict(self, increment: ArrayLike | None = None) -> None:
         """A frame with no measurement (occluded): time passes and the covariance grows.
@@ -399,7 +419,9 @@ class Tracker:
         increment : array_like, shape (4, 4), optional
             Known world-frame motion since the last frame.
         """
-        self._native.predict(_optional(increment, "increment"))
+        inc = _optional(increment, "increment")
+        with self._lock:
+            self._native.predict(inc)
 
     def reset(self, world_T_part: ArrayLike, covariance: ArrayLike | None = None) -> None:
         """Re-initialise the state; the track is found again.
@@ -411,7 +433,9 @@ class Tracker:
             Default ``config.initial_covariance()``.
         """
         cov = self._config.initial_covariance() if covariance is None else covariance
-        self._native.reset(_points(world_T_part, "world_T_part"), _points(cov, "covariance"))
+        pose, cov = _points(world_T_part, "world_T_part"), _points(cov, "covariance")
+        with self._lock:
+            self._native.reset(pose, cov)
 
 
 class MultiTracker:
@@ -494,10 +518,13 @@ class MultiTracker:
                     f"increments must have one entry per tracker ({len(self._trackers)}), "
                     f"got {len(incs)}"
                 )
-        ests, (unclaimed, unclaimed_tactile) = _core.tracker_multi_update(
-            [t._native for t in self._trackers],
-            segs,
-            _optional(tactile_points, "tactile_points"),
-            incs,
-        )
+        touch = _optional(tactile_points, "tactile_points")
+        with ExitStack() as held:
+            # Every part's lock, always in the same order, so two MultiTrackers sharing
+            # trackers cannot deadlock.
+            for t in sorted(self._trackers, key=id):
+                held.enter_context(t._lock)
+            ests, (unclaimed, unclaimed_tactile) = _core.tracker_multi_update(
+                [t._native for t in self._trackers], segs, touch, incs
+            )
         return MultiEstimate([PoseEstimate(*e) for e in ests], unclaimed, unclaimed_tactile)
