@@ -66,7 +66,7 @@ def _stages(args: argparse.Namespace) -> int:
     import numpy as np
 
     from artreg import __version__, se3
-    from artreg.control.goal import consistent_goals, goal_poses
+    from artreg.control.goal import consistent_goals, goal_poses, match_parts, relocate
     from artreg.control.observer import SegmentTracker
     from artreg.control.trials import SUCCESS_TOLERANCE, drive, plot_trial
     from artreg.interaction.actions import ActionConfig
@@ -159,6 +159,17 @@ def _stages(args: argparse.Namespace) -> int:
         observer = SegmentTracker(world.camera, states, world.tactile, 2)
         observer.trackers = explorer.trackers
         goal_T = consistent_goals(goal_poses(observer.trackers, goal_parts, mapping), first)
+        # The exploration's actions can leave a track centimetres off (a hinge swung fast,
+        # a hold-pull with no frames): register each model afresh onto this view's segment
+        # of the same part (paired with the goal's by colour and size) before driving.
+        try:
+            _, current = observer.segment()
+            to_current = match_parts(goal_parts, current)
+            mine = {k: current[to_current[g]] for g, k in mapping.items()}
+            relocate(observer.trackers, [mine[k] for k in (0, 1)])
+            print("tracks re-registered on the current view")
+        except (RuntimeError, ValueError, IndexError) as exc:
+            print(f"kept the exploration's tracks ({exc})")
         now = np.array(observer.track())
         boxes = [b.moved(now[k] @ se3.inverse(first[k])) for k, b in enumerate(res.boxes)]
         links = list(explorer.links)

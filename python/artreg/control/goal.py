@@ -22,7 +22,14 @@ from numpy.typing import NDArray
 from artreg import se3
 from artreg.tracking import Tracker
 
-__all__ = ["GoalFit", "consistent_goals", "goal_poses", "match_parts", "register_goal"]
+__all__ = [
+    "GoalFit",
+    "consistent_goals",
+    "goal_poses",
+    "match_parts",
+    "register_goal",
+    "relocate",
+]
 
 Array = NDArray[np.float64]
 #: Updates per candidate start: enough for the few-millimetre offsets between a one-view
@@ -213,3 +220,33 @@ def consistent_goals(fits: Sequence[GoalFit], world_T_parts: Array) -> Array:
             if e < score - 1e-9:
                 score, pick = e, np.array([A, B])
     return pick
+
+
+def relocate(trackers: Sequence[Tracker], parts: Sequence[object]) -> Array:
+    """Put each tracker back onto its part's segment: its model registered there afresh.
+
+    For a track that has drifted (e.g. through actions whose frames the tracker could not
+    follow): part ``k`` of `parts` (a segmented ``artreg.perception.Part``) is tracker
+    ``k``'s. Of the registration's equally good turns (a symmetric part), the one nearest
+    the tracker's own yaw is kept. Each tracker is reset there, with its initial covariance.
+
+    Returns
+    -------
+    (n, 4, 4) float64
+        The new poses.
+    """
+    if len(trackers) != len(parts):
+        raise ValueError(f"trackers and parts must pair up, got {len(trackers)} and {len(parts)}")
+    out = []
+    for t, part in zip(trackers, parts, strict=True):
+        fit = register_goal(t, part.points, part.world_T_part)  # type: ignore[attr-defined]
+        now = t.world_T_part
+
+        def turn(T: Array, ref: Array = now) -> float:
+            M = np.linalg.solve(ref, T)
+            return abs(float(np.arctan2(M[1, 0], M[0, 0])))
+
+        best = min(fit.alternatives or (fit.world_T_part,), key=turn)
+        t.reset(best, t.config.initial_covariance())
+        out.append(best)
+    return np.array(out)

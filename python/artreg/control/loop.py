@@ -167,6 +167,15 @@ def _far_as_pair(box: Sequence[PartBox], G: Array, now: Array, config: PushContr
     return bool(np.linalg.norm((goal[0] + goal[1]) / 2 - mid) > 2 * config.step)
 
 
+def _fold_gain(now: Array, G: Array, pivot: Array, part: int, angle: float) -> float:
+    """Change of `part`'s distance to its goal if turned by `angle` about `pivot`, metres."""
+    M = _turn_about(pivot, angle)
+    after = (M @ now[part])[:2, 3]
+    return float(
+        np.linalg.norm(after - G[part, :2, 3]) - np.linalg.norm(now[part, :2, 3] - G[part, :2, 3])
+    )
+
+
 def _opens(action: PushAction, boxes: Sequence[PartBox], pivot: Array, opening: float) -> float:
     """1 when `action` would turn the hinge further the way it is seen to open, else 0.
 
@@ -353,6 +362,11 @@ def run_to_goal(
         if joint == "revolute":
             pivot = hinge_point(now, G, _junction(box))
             fold = fold_choice(now, G, pivot)
+            near = dist[fold[0]] < 2 * config.step
+            if near and _fold_gain(now, G, pivot, *fold) > -config.tolerance / 2:
+                # Near its goal, a turn that would not bring the part nearer is not wanted
+                # (a symmetric part's angle is ambiguous by its symmetry): push instead.
+                fold = None
             e = relative_yaw_error(now, G)
             if abs(e) > np.radians(8.0):
                 opening = float(np.sign(e))
