@@ -1,28 +1,31 @@
 """Seeded exploration trials in the simulated world end with the right joint type.
 
-The truth is the simulator's joint (its type, axis and pivot). The part poses come from the
-``"groundtruth"`` observer: the simulator's link poses with tracker-like noise (1 mm, 0.5
-degree per coordinate) -- a stand-in for the tracker, which does not yet track pushed parts
-well enough for these checks (see BENCHMARKS.md, "Interactive perception"). Everything else
-is the real pipeline: segmentation of the first frame, the greedy policy, pushes and
-hold-pulls on the simulated arms with their tactile pads. Seed 1 is the one whose four
-trials run fastest (about 6 s each); seed 0 passes too (measured with ``artreg explore``).
+The truth is the simulator's joint (its type, axis and pivot). The trials run the real
+pipeline: segmentation, the ArtReg tracker on every wrist-camera frame (the ``"tracker"``
+observer), the greedy policy, pushes and hold-pulls on the simulated arms with their tactile
+pads. The observer's choice between tracked poses and simpler explanations of a view at
+rest, and the arms' free-space moves, are checked against constructed truth below.
 """
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
-from artreg.interaction.explore import run_trial
+from artreg import Tracker, se3
+from artreg.interaction.explore import TrackerObserver, run_trial
 
-pytestmark = pytest.mark.slow
 
-
-@pytest.mark.parametrize("joint", ["rigid", "revolute", "revolute-top", "prismatic"])
-def test_a_seeded_trial_ends_with_the_right_type(joint):
-    row = run_trial(joint, 1, observer="groundtruth").row
+# One seed per class, the quickest of seeds 0-1 (5-11 s of CPU each); the benchmark runs 20.
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("joint", "seed"), [("rigid", 1), ("revolute", 0), ("revolute-top", 1), ("prismatic", 1)]
+)
+def test_a_seeded_trial_ends_with_the_right_type(joint, seed):
+    row = run_trial(joint, seed).row
+    assert row["sim_ok"], row
     assert row["inferred_joint"] == row["true_joint"], row
-    assert row["final"] and row["actions"] == 3, row
+    assert row["final"] and row["actions"] <= 5, row
     if row["true_joint"] != "rigid":
         assert row["axis_error_deg"] <= 5.0, row
     if row["true_joint"] == "revolute":
@@ -34,3 +37,104 @@ def test_bad_trial_arguments_are_named():
         run_trial("ball", 0)
     with pytest.raises(ValueError, match="observer"):
         run_trial("rigid", 0, observer="oracle")
+
+
+def _box_surface(ex, ey, ez, step=0.004):
+    """Points on a box's top and four sides (a one-view model completed to the table), centred."""
+    xs = np.linspace(-ex / 2, ex / 2, round(ex / step) + 1)
+    ys = np.linspace(-ey / 2, ey / 2, round(ey / step) + 1)
+    zs = np.linspace(-ez / 2, ez / 2, round(ez / step) + 1)
+    top = np.array([(x, y, ez / 2) for x in xs for y in ys])
+    sides = [(x, s * ey / 2, z) for x in xs for z in zs for s in (-1, 1)]
+    sides += [(s * ex / 2, y, z) for y in ys for z in zs for s in (-1, 1)]
+    return np.concatenate([top, np.array(sides)])
+
+
+def _yaw(angle, about=(0.0, 0.0, 0.0)):
+    """World motion: a turn by `angle` about the vertical through `about`."""
+    T = se3.exp(np.r_[0.0, 0.0, 0.0, 0.0, 0.0, angle])
+    T[:3, 3] = np.asarray(about) - T[:3, :3] @ np.asarray(about)
+    return T
+
+
+def _shift(x, y):
+    T = np.eye(4)
+    T[:2, 3] = x, y
+    return T
+
+
+def _pair_observer(rng):
+    """A TrackerObserver on a constructed pair, no world: a 12 x 6 x 4 cm bar and a square
+    6 x 6 x 4 cm block beside it (whose turns by 90 degrees fit exactly as well)."""
+    models = [_box_surface(0.12, 0.06, 0.04), _box_surface(0.06, 0.06, 0.04)]
+    start = [_shift(-0.06, 0.0), _shift(0.031, 0.0)]
+    for T in start:
+        T[2, 3] = 0.02
+    obs = TrackerObserver(None, None)
+    obs.trackers = [Tracker(m, T) for m, T in zip(models, start, strict=True)]
+    obs._models = models
+    from scipy.spatial import cKDTree
+
+    obs._trees = [cKDTree(m) for m in models]
+    obs._refs = [se3.inverse(start[0]) @ start[1]]
+
+    def scene(poses):
+        return [
+            m @ T[:3, :3].T + T[:3, 3] + rng.normal(scale=5e-4, size=m.shape)
+            for m, T in zip(models, poses, strict=True)
+        ]
+
+    return obs, start, scene
+
+
+def _turn_deg(A, B):
+    return float(np.degrees(np.linalg.norm(se3.minus(A, B)[3:])))
+
+
+def test_a_symmetric_parts_wrong_turn_is_replaced_by_the_rigid_explanation():
+    obs, start, scene = _pair_observer(np.random.default_rng(0))
+    D = _shift(0.05, 0.02) @ _yaw(np.radians(20.0), (0.02, 0.01, 0.0))  # the pair moved as one
+    truth = [D @ T for T in start]
+    # The block's track fits a turn by 90 degrees of it as well as the truth: a false hinge.
+    tracked = [truth[0], truth[1] @ _yaw(np.pi / 2)]
+    chosen = obs._simplest(tracked, scene(truth), slide=False)
+    assert _turn_deg(se3.inverse(chosen[0]) @ chosen[1], obs._refs[0]) < 1e-6
+    assert np.linalg.norm(chosen[1][:3, 3] - truth[1][:3, 3]) < 1e-6
+
+
+def test_a_real_hinge_turn_is_kept():
+    obs, start, scene = _pair_observer(np.random.default_rng(1))
+    truth = [start[0], _yaw(np.radians(30.0), (0.0, 0.03, 0.0)) @ start[1]]  # hinged at a corner
+    chosen = obs._simplest(truth, scene(truth), slide=True)
+    assert chosen[1] is truth[1] and chosen[0] is truth[0]
+
+
+def test_a_slide_keeps_the_relative_orientation_and_refits_the_translation():
+    obs, start, scene = _pair_observer(np.random.default_rng(2))
+    truth = [start[0], _shift(0.05, 0.0) @ start[1]]  # pulled 5 cm along the bar's axis
+    tracked = [truth[0], _shift(0.003, -0.002) @ truth[1] @ _yaw(np.pi / 2)]
+    chosen = obs._simplest(tracked, scene(truth), slide=True)
+    assert _turn_deg(se3.inverse(chosen[0]) @ chosen[1], obs._refs[0]) < 1e-6
+    assert np.linalg.norm(chosen[1][:3, 3] - truth[1][:3, 3]) < 1e-3
+
+
+def test_a_free_move_reaches_a_hold_pose_from_the_camera_view():
+    from artreg.sim import World
+
+    with World(seed=0) as world:
+        arm = world.arms["camera"]
+        start = arm.state().world_T_ee
+        target = np.eye(4)
+        target[:3, :3] = np.diag([1.0, -1.0, -1.0])  # tool pointing down
+        target[:3, 3] = (0.05, -0.1, 0.19)
+        res = arm.move_free(target)
+        assert res.reached and res.stopped_by is None
+        # Ground truth: the tool link's pose in the simulator.
+        assert np.linalg.norm(arm.link_pose(arm.ee_link)[:3, 3] - target[:3, 3]) < 2e-3
+        far = target.copy()
+        far[:3, 3] = (1.5, -1.5, 0.2)  # out of reach: refused, the arm stays
+        here = arm.state().world_T_ee
+        res = arm.move_free(far)
+        assert not res.reached and res.stopped_by == "unreachable"
+        assert np.allclose(arm.state().world_T_ee, here, atol=1e-6)
+        assert not np.allclose(here, start)

@@ -430,7 +430,7 @@ def run_trial(
     consistent, max_actions : int
         Passed to :func:`explore_pair`.
     """
-    from artreg.sim import AZURE_KINECT, World
+    from artreg.sim import AZURE_KINECT, TABLE_SIZE, World
 
     if joint not in TRUE_TYPES:
         raise ValueError(f"joint must be one of {tuple(TRUE_TYPES)}, got {joint!r}")
@@ -481,7 +481,16 @@ def run_trial(
             urdf=res.urdf(),
         )
         row.update(_score(joint, obj, res))
+        row["sim_ok"] = _on_table(obj, TABLE_SIZE)
     return TrialOutcome(row, res)
+
+
+def _on_table(obj: Any, table: Sequence[float]) -> bool:
+    """Every link of the object is still over the table and not below it: False flags a
+    simulation that blew up (pybullet's joint constraints can fling a pushed pair away)."""
+    xyz = np.array([T[:3, 3] for T in obj.link_poses().values()])
+    half = np.asarray(table, dtype=np.float64) / 2
+    return bool(np.all(np.abs(xyz[:, :2]) <= half) and np.all(xyz[:, 2] > -0.05))
 
 
 def plot_trial(outcome: TrialOutcome, path: Path) -> None:
@@ -554,6 +563,8 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "accuracy": float(np.mean(right)) if rows else 0.0,
         "mean_actions": float(np.mean([r["actions"] for r in rows])) if rows else 0.0,
         "final": int(sum(bool(r.get("final")) for r in rows)),
+        # Trials whose simulated pair ended off the table (the simulation blew up).
+        "sim_failed": int(sum(r.get("sim_ok") is False for r in rows)),
         "axis_error_deg": stats(axis),
         "pivot_error_m": stats(pivot),
     }
