@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -91,6 +91,9 @@ class ControlResult:
     blocked : int
         Planned actions the arm could not make (out of reach, or a finger would have come
         down on a part); they are not in `steps` and do not count against the budget.
+    dropped : int
+        Frames that failed to arrive (the observer raised ``OSError`` or ``RuntimeError``, e.g.
+        a camera timeout): the last poses stood in for them and the loop went on.
     """
 
     reached: bool
@@ -98,6 +101,28 @@ class ControlResult:
     poses: Array = field(default_factory=lambda: np.zeros((0, 0, 4, 4)))
     distances: Array = field(default_factory=lambda: np.zeros(0))
     blocked: int = 0
+    dropped: int = 0
+
+
+class _Guarded:
+    """The observer, with a frame that fails to arrive (a sensor driver's OSError or
+    RuntimeError) taken as a dropped frame: the last poses stand and the loop goes on. The
+    first frame has nothing to stand in for it, so its error is the caller's."""
+
+    def __init__(self, observer: Any) -> None:
+        self.observer, self.dropped, self.last = observer, 0, None
+
+    def track(self, motions: Any = ()) -> Any:
+        try:
+            self.last = self.observer.track(motions)
+        except (OSError, RuntimeError):
+            if self.last is None:
+                raise
+            self.dropped += 1
+        return self.last
+
+    def __getattr__(self, name: str) -> Any:  # surface() and the rest, as the observer has them
+        return getattr(self.observer, name)
 
 
 def _translation(v: Array) -> Array:
@@ -345,6 +370,7 @@ def run_to_goal(
         raise ValueError(f"max_steps must be an int >= 0, got {max_steps!r}")
     if joint == "prismatic" and holder is None:
         raise ValueError("holder must be given for a prismatic object (hold-pull)")
+    observer = _Guarded(observer)  # type: ignore[assignment]
     frames = [np.array(observer.track())]
     start = frames[0].copy()
     pids = [BearingPID(config) for _ in boxes]
@@ -488,5 +514,10 @@ def run_to_goal(
             )
     final = distances_to_goal(frames[-1], G)
     return ControlResult(
-        bool(np.all(final <= config.tolerance)), steps, np.array(frames), final, n_blocked
+        bool(np.all(final <= config.tolerance)),
+        steps,
+        np.array(frames),
+        final,
+        n_blocked,
+        observer.dropped,  # type: ignore[attr-defined]
     )
