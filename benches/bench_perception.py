@@ -4,6 +4,7 @@ Usage::
 
     .venv/bin/python benches/bench_perception.py [--repeat 15]      # timing (markdown)
     .venv/bin/python benches/bench_perception.py --accuracy [--scenes 100]
+    .venv/bin/python benches/bench_perception.py --arm --scenes 10   # arm in view, end to end
 
 Timing: ``segment_frame`` on one frame of a fixed 7-part scene (``tests/test_perception_scenes``
 generator, seed 50003, plain light), median wall and process-CPU time per stage over
@@ -12,7 +13,8 @@ arm in view (``artreg.sim.scenes.random_scene(1, arm_touching=True)``), ray cast
 default) against the point-to-mesh distance query, both Open3D ``RaycastingScene``.
 
 Accuracy: count rate and mean per-part IoU (Hungarian matching, full-resolution masks) over
-``--scenes`` scenes per condition, with the tests' generator and with ``artreg.sim.scenes``.
+``--scenes`` scenes per condition, with the tests' generator and with ``artreg.sim.scenes``
+(seeds 90000-92099: the edge-on step was tuned on 80000-82099).
 """
 
 from __future__ import annotations
@@ -30,7 +32,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from artreg.perception import robot_points_mask, segment_frame
-from test_perception_scenes import CONDITIONS, render_scene, run_condition, score
+from test_perception_scenes import CONDITIONS, render_scene, run_condition
+from test_perception_sim import sim_scene_result
 
 
 def _machine() -> str:
@@ -117,10 +120,6 @@ def timing(repeat: int) -> None:
 
 
 def accuracy(n_scenes: int) -> None:
-    import pybullet
-
-    from artreg.sim.scenes import random_scene
-
     print(f"Machine: {_machine()}\n")
     print("| generator | condition | scenes | parts | count right | mean part IoU |")
     print("|---|---|---:|---:|---:|---:|")
@@ -134,25 +133,12 @@ def accuracy(n_scenes: int) -> None:
     for i, (background, lighting) in enumerate(CONDITIONS):
         ok, ious, failed = [], [], 0
         for k in range(n_scenes):
-            try:
-                scene = random_scene((80 + i) * 1000 + k, background=background, lighting=lighting)
-            except pybullet.error:  # see the report: some sine-shape URDFs fail to load
+            # Seeds 80xxx-82xxx were used to tune the edge-on step; these are fresh.
+            r = sim_scene_result((90 + i) * 1000 + k, background, lighting)
+            if r is None:  # see the report: some sine-shape URDFs fail to load
                 failed += 1
                 continue
-            frame = scene.world.camera.capture()
-            states = [a.state() for a in scene.world.arms.values()]
-            truth = frame.object_ids * 1000 + frame.link_ids + 1
-            keep = np.isin(truth, [b * 1000 + link + 1 for b, link in scene.parts])
-            masked = type(frame)(
-                frame.rgb,
-                frame.depth,
-                frame.intrinsics,
-                frame.world_T_camera,
-                object_ids=np.where(keep, frame.object_ids, -1),
-                link_ids=np.where(keep, frame.link_ids, -1),
-            )
-            scene.close()
-            n_true, n_found, per_part = score(masked, segment_frame(frame, states).labels)
+            n_true, n_found, per_part = r
             ok.append(n_true == n_found)
             ious.extend(per_part)
         print(
@@ -163,13 +149,32 @@ def accuracy(n_scenes: int) -> None:
         )
 
 
+def arm_in_view(n_scenes: int) -> None:
+    """End-to-end figures with the tactile arm touching an object (renderer's mask as truth)."""
+    from test_perception_sim import _arm_scene
+
+    print(f"Machine: {_machine()}\n")
+    print("| seed | arm pixels | object kept | arm share of parts | table share of parts |")
+    print("|---:|---:|---:|---:|---:|")
+    for seed in range(n_scenes):
+        r = _arm_scene(seed)
+        print(
+            f"| {seed} | {r['arm_points']} | {100 * r['object_kept']:.2f} % | "
+            f"{100 * r['arm_share_in_parts']:.3f} % | {100 * r['table_share_in_parts']:.3f} % |",
+            flush=True,
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeat", type=int, default=15)
     ap.add_argument("--accuracy", action="store_true")
     ap.add_argument("--scenes", type=int, default=100)
+    ap.add_argument("--arm", action="store_true", help="arm-in-view figures (--scenes seeds)")
     args = ap.parse_args()
-    if args.accuracy:
+    if args.arm:
+        arm_in_view(args.scenes)
+    elif args.accuracy:
         accuracy(args.scenes)
     else:
         timing(args.repeat)

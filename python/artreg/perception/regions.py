@@ -203,6 +203,7 @@ def absorb_small(
     min_size: int,
     *,
     rounds: int = 3,
+    keep: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.intp]:
     """Give each region under ``min_size`` nodes to the neighbour it meets most convexly.
 
@@ -210,7 +211,8 @@ def absorb_small(
     colour noise broke off (PCL's region growing RGB absorbs them too). The neighbour is
     chosen by the edges joining the two, whatever the tests said, a convex edge counting 100
     times a plain one, so a sliver goes to the part it folds over and not to the one it meets
-    in a concave crease. A small region with no big neighbour is dropped (-1).
+    in a concave crease. A small region with no big neighbour is dropped (-1). Nodes marked
+    in ``keep`` (see :func:`distinct_small`) count as big: their regions stay.
     """
     labels = compact(labels)
     weight = np.where(convexity > 0.0, 100.0, 1.0)
@@ -218,7 +220,7 @@ def absorb_small(
         if labels.max() < 0:
             return labels
         valid = labels >= 0
-        small = np.bincount(labels[valid]) < min_size
+        small = _small(labels, valid, min_size, keep)
         if not small.any():
             break
         a, b, score = _region_pairs(labels, edges, np.ones(len(edges), dtype=bool), weight)
@@ -240,10 +242,58 @@ def absorb_small(
     if labels.max() < 0:
         return labels
     valid = labels >= 0
-    small = np.bincount(labels[valid]) < min_size
+    small = _small(labels, valid, min_size, keep)
     labels = labels.copy()
     labels[valid & small[np.maximum(labels, 0)]] = -1
     return compact(labels)
+
+
+def _small(labels, valid, min_size, keep):
+    small = np.bincount(labels[valid]) < min_size
+    if keep is not None:
+        small &= np.bincount(labels[valid], weights=~keep[valid]) > 0
+    return small
+
+
+def distinct_small(
+    labels: NDArray[np.intp],
+    edges: NDArray[np.intp],
+    colors: NDArray[np.float64],
+    *,
+    min_size: int,
+    max_size: int,
+    threshold: float,
+    brightness_weight: float,
+) -> NDArray[np.bool_]:
+    """Nodes of regions of ``min_size`` to ``max_size`` nodes whose mean colour is farther
+    than ``threshold`` from that of every region of ``max_size`` or more they touch.
+
+    A colour-noise speck has its part's colour; a sliver of a part under another one of a
+    different colour (the lower part of a stacked pair, hidden but for a strip) does not, and
+    would otherwise be absorbed into it.
+    """
+    out = np.zeros(len(labels), dtype=bool)
+    valid = labels >= 0
+    if not valid.any():
+        return out
+    sizes = np.bincount(labels[valid])
+    cand = (sizes >= min_size) & (sizes < max_size)
+    if not cand.any():
+        return out
+    a, b, _ = _region_pairs(labels, edges, np.ones(len(edges), dtype=bool))
+    mean = colour_features(group_means(colors[valid], labels[valid]), floor=1e-3)
+    # Only big neighbours count: specks around a sliver are its own part's noise.
+    big = sizes >= max_size
+    near = feature_distance(mean[a], mean[b], brightness_weight) <= threshold
+    close = np.zeros(sizes.size, dtype=bool)
+    close[a[near & big[b]]] = True
+    close[b[near & big[a]]] = True
+    meets = np.zeros(sizes.size, dtype=bool)
+    meets[a[big[b]]] = True
+    meets[b[big[a]]] = True
+    ok = cand & ~close & meets
+    out[valid] = ok[labels[valid]]
+    return out
 
 
 def adopt_edge_on(

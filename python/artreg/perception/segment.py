@@ -1,14 +1,17 @@
 """From one RGB-D frame to parts with frames (paper Sec. 3.4.1, the whole pipeline).
 
-Stages: support plane (RANSAC on a pixel sample, applied to every pixel) -> robot bodies
+Stages: support plane (RANSAC on a pixel sample, applied to every pixel; points kept from
+3.5 sigma of the measured table noise above it) -> robot bodies
 (ray cast against the posed link meshes) -> boundary pixels (silhouettes, depth jumps and
 depth valleys, i.e. narrow gaps and concave creases, left out of growing) -> voxel
 downsampling (3 mm; voxel means) -> kd-tree neighbours -> statistical outliers -> normals ->
 region growing (connected components of the edges passing the geometry, free-space and
-colour tests; faces seen edge-on do not grow) -> small-region absorption -> colour merging
--> labels spread into the edge-on faces -> labels carried back to every full-resolution
-pixel through its voxel, boundary pixels to the nearest labelled voxel -> one
-:class:`Part` per region.
+colour tests; faces seen edge-on do not grow) -> small-region absorption (slivers of their
+own colour kept) -> colour merging -> edge-on faces grown among themselves: a side face
+joins its region, an isolated edge-on area is a part of its own (a stacked or toppled
+pair's lower part) -> labels spread into the rest of the edge-on faces -> labels carried
+back to every full-resolution pixel through its voxel, boundary pixels to the nearest
+labelled voxel -> one :class:`Part` per region.
 """
 
 from __future__ import annotations
@@ -97,6 +100,16 @@ class SegmentationConfig:
     min_facing : float
         Voxels whose |cos(normal, line of sight)| is lower (faces seen edge-on) do not grow
         regions; labels spread into them from the regions afterwards.
+    min_alone : int
+        An edge-on area of this many voxels that meets no region over enough convex edges is
+        a part of its own (see :func:`artreg.perception.regions.adopt_edge_on`).
+    attach_ratio : float
+        An edge-on face joins a region it meets over ``attach_ratio * sqrt(size)`` convex
+        edges.
+    distinct_colour_threshold : float
+        Regions of ``min_part_points`` to ``min_region_points`` voxels whose mean colour is
+        this far from every big neighbour's are not absorbed (see
+        :func:`artreg.perception.regions.distinct_small`).
     propagation_steps : int
         How many voxel hops labels spread into the faces seen edge-on.
     fill_distance : float
@@ -136,6 +149,7 @@ class SegmentationConfig:
     min_region_points: int = 50
     min_facing: float = 0.6
     min_alone: int = 130
+    distinct_colour_threshold: float = 0.2
     attach_ratio: float = 0.4
     propagation_steps: int = 20
     fill_distance: float = 0.02
@@ -277,9 +291,20 @@ def label_regions(
     joined = geometric & free & coloured & grows[edges[:, 0]] & grows[edges[:, 1]]
     labels = regions.components(n, edges, joined)
     labels[~grows] = -1
+    # A small region of its own colour is kept from absorption: a sliver of a
+    # part that another part (of another colour) hides but for a strip.
+    distinct = regions.distinct_small(
+        labels,
+        edges,
+        cols,
+        min_size=config.min_part_points,
+        max_size=config.min_region_points,
+        threshold=config.distinct_colour_threshold,
+        brightness_weight=config.merge_brightness_weight,
+    )
     # Low-light colour noise shatters a part into specks; absorbing them first leaves the
     # colour merge regions whose mean colours are worth comparing.
-    labels = regions.absorb_small(labels, edges, convexity, config.min_region_points)
+    labels = regions.absorb_small(labels, edges, convexity, config.min_region_points, keep=distinct)
     labels = regions.merge_similar_colour(
         labels,
         edges,
@@ -288,7 +313,7 @@ def label_regions(
         threshold=config.merge_colour_threshold,
         brightness_weight=config.merge_brightness_weight,
     )
-    labels = regions.absorb_small(labels, edges, convexity, config.min_region_points)
+    labels = regions.absorb_small(labels, edges, convexity, config.min_region_points, keep=distinct)
     labels = regions.adopt_edge_on(
         labels,
         edges,
