@@ -42,7 +42,7 @@ CONTROL_STEPS = 24
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the demo's options to its subcommand parser."""
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder")
-    parser.add_argument("--seed", type=int, default=1, help="random seed of the scene")
+    parser.add_argument("--seed", type=int, default=5, help="random seed of the scene")
     parser.add_argument(
         "--joint", choices=JOINTS, default="revolute", help="the simulated pair's true joint"
     )
