@@ -5,6 +5,7 @@ Usage::
     .venv/bin/python benches/bench_perception.py [--repeat 15]      # timing (markdown)
     .venv/bin/python benches/bench_perception.py --accuracy [--scenes 100]
     .venv/bin/python benches/bench_perception.py --arm --scenes 10   # arm in view, end to end
+    .venv/bin/python benches/bench_perception.py --table --scenes 20  # table band
 
 Timing: ``segment_frame`` on one frame of a fixed 7-part scene (``tests/test_perception_scenes``
 generator, seed 50003, plain light), median wall and process-CPU time per stage over
@@ -165,14 +166,43 @@ def arm_in_view(n_scenes: int) -> None:
         )
 
 
+def table_noise(n_scenes: int) -> None:
+    """The table's residuals to the fitted plane, and its share of the parts' pixels."""
+    from artreg.sim.scenes import random_scene
+
+    res, share = [], []
+    for k in range(n_scenes):
+        scene = random_scene(90000 + k)
+        frame = scene.world.camera.capture()
+        states = [a.state() for a in scene.world.arms.values()]
+        scene.close()
+        seg = segment_frame(frame, states)
+        cloud = frame.to_point_cloud()
+        on_table = frame.object_ids[cloud.pixels[:, 0], cloud.pixels[:, 1]] < 0
+        h = seg.plane.signed_distance(cloud.points)
+        res.append(h[on_table & (np.abs(h) < 0.02)])
+        labelled = seg.labels >= 0
+        share.append((labelled & (frame.object_ids < 0)).sum() / max(labelled.sum(), 1))
+    r = np.concatenate(res)
+    print(
+        f"{n_scenes} scenes, {r.size} table points: residual std {1000 * r.std():.2f} mm, "
+        f"above 3 mm {(r > 0.003).mean():.1e}, above 4 mm {(r > 0.004).mean():.1e}; table "
+        f"share of the labelled pixels {100 * np.mean(share):.4f} % (worst scene "
+        f"{100 * np.max(share):.4f} %)"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeat", type=int, default=15)
     ap.add_argument("--accuracy", action="store_true")
     ap.add_argument("--scenes", type=int, default=100)
     ap.add_argument("--arm", action="store_true", help="arm-in-view figures (--scenes seeds)")
+    ap.add_argument("--table", action="store_true", help="table noise and contamination")
     args = ap.parse_args()
-    if args.arm:
+    if args.table:
+        table_noise(args.scenes)
+    elif args.arm:
         arm_in_view(args.scenes)
     elif args.accuracy:
         accuracy(args.scenes)
