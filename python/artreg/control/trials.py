@@ -48,8 +48,9 @@ MAX_STEPS = {"single": 25, "revolute": 40, "prismatic": 4}
 SUCCESS_TOLERANCE = 0.02
 LOOP_TOLERANCE = 0.01
 #: A hinged pair is driven to 1.5 cm: both parts inside 1 cm at once costs many pushes that
-#: trade one part's error for the other's.
-PAIR_LOOP_TOLERANCE = 0.015
+#: trade one part's error for the other's. A slide stops at 2 cm: a pull cannot be undone,
+#: and at 1 cm the extra pulls cost trials (seeds 500-519: 17/20 reached, 19/20 at 2 cm).
+PAIR_LOOP_TOLERANCE = {"revolute": 0.015, "prismatic": 0.02}
 
 
 def _part_spec(rng: np.random.Generator, colour: str, com: bool) -> Any:
@@ -155,9 +156,7 @@ def drive(
         world.tactile,
         holder=world.arms["camera"],
         joint=joint,
-        config=PushControlConfig(
-            tolerance=PAIR_LOOP_TOLERANCE if joint == "revolute" else LOOP_TOLERANCE
-        ),
+        config=PushControlConfig(tolerance=PAIR_LOOP_TOLERANCE.get(joint, LOOP_TOLERANCE)),
         action_config=ActionConfig(segments=PUSH_SEGMENTS),
         max_steps=max_steps,
         progress=progress,
