@@ -349,8 +349,12 @@ def plot_trial(
 
 
 def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Success rate and mean / median / max final XY error (every part of every trial that
-    ran), mean steps and CPU seconds per trial."""
+    """Success rate, mean / median / max final XY error and mean yaw error (every part of
+    every trial that ran), mean steps and CPU seconds per trial.
+
+    ``python -c "import json, sys; from artreg.control.trials import summarise;
+    print(summarise(json.load(open(sys.argv[1]))['trials']))" DIR/results.json`` recomputes
+    it from a results file."""
     ran = [r for r in rows if "xy_error_m" in r]
     errs = [e for r in ran for e in r["xy_error_m"]]
     return {
@@ -359,6 +363,9 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "success_rate": float(np.mean([bool(r.get("success")) for r in rows])) if rows else 0.0,
         "mean_xy_error_m": float(np.mean(errs)) if errs else None,
         "median_xy_error_m": float(np.median(errs)) if errs else None,
+        "mean_yaw_error_deg": (
+            float(np.mean([y for r in ran for y in r["yaw_error_deg"]])) if ran else None
+        ),
         "max_xy_error_m": float(np.max(errs)) if errs else None,
         "mean_steps": float(np.mean([r["steps"] for r in ran])) if ran else None,
         "mean_cpu_seconds": float(np.mean([r["cpu_seconds"] for r in ran])) if ran else None,
