@@ -65,6 +65,9 @@ const U_SLACK: f64 = 1e-9;
 /// Nearest neighbours of each model point whose bisectors prune a cell's candidates.
 pub const PRUNE_NEIGHBOURS: usize = 12;
 
+/// Blocks of at most this many cells are pruned by bisectors (larger ones by `U` alone).
+pub const PRUNE_BLOCK_CELLS: usize = 64;
+
 /// The exact grid. Indices refer to the model cloud the grid was built on.
 #[derive(Debug, Clone)]
 pub struct ExactGrid {
@@ -320,15 +323,17 @@ impl Builder<'_> {
         }
         let u_sq = u_sq * (1.0 + U_SLACK);
         let mine = self.arena.len();
+        let sizes = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+        // Bisectors rarely cut a large block; testing them there only slows the build.
+        let prune = sizes.iter().product::<usize>() <= PRUNE_BLOCK_CELLS;
         for k in start..end {
             if self.min_sq[k - start] <= u_sq {
                 let c = self.arena[k];
-                if !self.dominated(&bmin, &bmax, c) {
+                if !(prune && self.dominated(&bmin, &bmax, c)) {
                     self.arena.push(c);
                 }
             }
         }
-        let sizes = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
         let n_mine = self.arena.len() - mine;
         let result =
             if n_mine > BLOCK_BUDGET && sizes.iter().product::<usize>() <= SMALL_BLOCK_CELLS {
