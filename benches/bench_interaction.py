@@ -8,12 +8,14 @@ seconds) and PNGs go into ``--out/<joint>``.
 
     .venv/bin/python benches/bench_interaction.py --trials 20 --observer tracker
     .venv/bin/python benches/bench_interaction.py --trials 20 --observer groundtruth
+    .venv/bin/python benches/bench_interaction.py --out DIR --report   # table from DIR
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import time
 from pathlib import Path
 
@@ -34,8 +36,19 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--observer", choices=("tracker", "groundtruth"), default="tracker")
     ap.add_argument("--out", type=Path, default=Path("bench-out/interaction"))
+    ap.add_argument(
+        "--report",
+        action="store_true",
+        help="run nothing: print the table from the results.json files already in --out",
+    )
     args = ap.parse_args()
     rows: dict[str, list[dict]] = {j: [] for j in JOINTS}
+    if args.report:
+        for joint in JOINTS:
+            doc = json.loads((args.out / joint / "results.json").read_text())
+            rows[joint] = doc["trials"]
+        _table(rows)
+        return
     for i in range(args.trials):
         for joint in JOINTS:
             s = args.seed + i
@@ -55,18 +68,35 @@ def main() -> None:
             plot_trial(outcome, out / f"trial_{i:03d}.png")
             doc = {"summary": summarise(rows[joint]), "trials": rows[joint]}
             (out / "results.json").write_text(json.dumps(doc, indent=1))
+    _table(rows)
+
+
+def _table(rows: dict[str, list[dict]]) -> None:
+    """The BENCHMARKS.md table, then every trial whose type was wrong or error out of target."""
     print(
         "| joint | trials | type right | final | mean actions | axis error mean / max |"
-        " pivot error mean / max |"
+        " pivot error mean / max | median CPU |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for joint in JOINTS:
         s = summarise(rows[joint])
+        right = sum(r["inferred_joint"] == r["true_joint"] for r in rows[joint])
+        cpu = statistics.median(r["cpu_s"] for r in rows[joint]) if rows[joint] else 0.0
         print(
-            f"| {joint} | {s['trials']} | {s['accuracy']:.0%} | {s['final']} | "
-            f"{s['mean_actions']:.2f} | {_fmt(s['axis_error_deg'], 1.0, 'deg')} | "
-            f"{_fmt(s['pivot_error_m'], 1000.0, 'mm')} |"
+            f"| {joint} | {s['trials']} | {right}/{s['trials']} ({s['accuracy']:.0%}) | "
+            f"{s['final']} | {s['mean_actions']:.2f} | {_fmt(s['axis_error_deg'], 1.0, 'deg')} | "
+            f"{_fmt(s['pivot_error_m'], 1000.0, 'mm')} | {cpu:.1f} s |"
         )
+    for joint in JOINTS:
+        for r in rows[joint]:
+            bad = r["inferred_joint"] != r["true_joint"]
+            bad |= (r.get("axis_error_deg") or 0.0) > 5.0 or (r.get("pivot_error_m") or 0.0) > 0.01
+            if bad:
+                print(
+                    f"{joint} seed {r['seed']} {r['shapes']}: inferred {r['inferred_joint']}, "
+                    f"verdicts {r.get('verdicts')}, axis {r.get('axis_error_deg')}, "
+                    f"pivot {r.get('pivot_error_m')}, {r.get('error', '')}"
+                )
 
 
 if __name__ == "__main__":
