@@ -6,6 +6,7 @@ Usage::
     .venv/bin/python benches/bench_perception.py --accuracy [--scenes 100]
     .venv/bin/python benches/bench_perception.py --arm --scenes 10   # arm in view, end to end
     .venv/bin/python benches/bench_perception.py --table --scenes 20  # table band
+    .venv/bin/python benches/bench_perception.py --total [--repeat 15] # whole pipeline, CPU
 
 Timing: ``segment_frame`` on one frame of a fixed 7-part scene (``tests/test_perception_scenes``
 generator, seed 50003, plain light), median wall and process-CPU time per stage over
@@ -150,6 +151,21 @@ def accuracy(n_scenes: int) -> None:
         )
 
 
+def total(repeat: int) -> None:
+    """Median process CPU time of the whole ``segment_frame`` on the timing frame (one line:
+    run it alternately against another checkout's package, via PYTHONPATH, to compare)."""
+    import artreg
+
+    frame = render_scene("plain", "normal", 50003)
+    segment_frame(frame)
+    times = []
+    for _ in range(repeat):
+        t0 = time.process_time()
+        segment_frame(frame)
+        times.append(time.process_time() - t0)
+    print(f"{artreg.__file__}: {1000 * statistics.median(times):.1f} ms CPU (median of {repeat})")
+
+
 def arm_in_view(n_scenes: int) -> None:
     """End-to-end figures with the tactile arm touching an object (renderer's mask as truth)."""
     from test_perception_sim import _arm_scene
@@ -199,8 +215,11 @@ def main() -> None:
     ap.add_argument("--scenes", type=int, default=100)
     ap.add_argument("--arm", action="store_true", help="arm-in-view figures (--scenes seeds)")
     ap.add_argument("--table", action="store_true", help="table noise and contamination")
+    ap.add_argument("--total", action="store_true", help="whole-pipeline CPU time, one line")
     args = ap.parse_args()
-    if args.table:
+    if args.total:
+        total(args.repeat)
+    elif args.table:
         table_noise(args.scenes)
     elif args.arm:
         arm_in_view(args.scenes)
