@@ -1,7 +1,7 @@
 """The ArtReg tracker against a NumPy/SciPy reference, Open3D ICP and probreg FilterReg.
 
 Usage: .venv/bin/python benches/bench_tracker.py [--seeds 8] [--frames 40]
-       [--part all|accuracy|speed|multi] [--scenario default|hard] [--repeat 200]
+       [--part all|accuracy|speed|multi] [--scenario default|hard|fast|clutter] [--repeat 200]
 
 Prints markdown tables (pasted into BENCHMARKS.md, section "Tracker"):
 
@@ -143,6 +143,8 @@ SCENARIOS = {
     # name: (step m/frame, turn rad/frame, outlier fraction)
     "default": (0.002, 0.015, 0.1),
     "hard": (0.005, 0.04, 0.3),
+    "fast": (0.008, 0.06, 0.1),
+    "clutter": (0.002, 0.015, 0.5),
 }
 
 
