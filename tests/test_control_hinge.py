@@ -50,7 +50,7 @@ def test_the_hinge_is_the_fixed_point_of_the_relative_motion(turn, which):
     carry = _pose(-0.07, 0.11, 25.0, 0.0)
     now = carry @ now
     true_pivot = (carry @ np.r_[pivot, 1.0])[:3]
-    found = hinge_point(now, goal, fallback=true_pivot + [0.03, 0.0, 0.0])
+    found = hinge_point(now, goal, fallback=true_pivot + np.array([0.03, 0.0, 0.0]))
     np.testing.assert_allclose(found[:2], true_pivot[:2], atol=1e-9)
     sign = 1.0 if which == 1 else -1.0
     assert np.degrees(relative_yaw_error(now, goal)) == pytest.approx(sign * turn)

@@ -10,6 +10,7 @@ from artreg.control.goal import (
     goal_poses,
     match_parts,
     register_goal,
+    relocate,
 )
 from artreg.control.loop import ControlObserver, ControlResult, ControlStep, run_to_goal
 from artreg.control.observer import SegmentTracker
@@ -58,6 +59,7 @@ __all__ = [
     "pull_distance",
     "register_goal",
     "relative_yaw_error",
+    "relocate",
     "run_to_goal",
     "step_length",
     "try_push",
