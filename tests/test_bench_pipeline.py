@@ -10,7 +10,7 @@ import pytest
 
 from artreg.bench import report
 from artreg.bench.partnet import load_object, model_clouds
-from artreg.bench.runner import _resolve
+from artreg.bench.runner import object_folder, plan_trials, run_trial
 from artreg.cli import main
 
 
@@ -51,8 +51,9 @@ def test_recorded_adi_matches_brute_force(run_dir: Path) -> None:
     doc = json.loads((run_dir / "results.json").read_text())
     for r in doc["records"]:
         spec = r["spec"]
-        obj = load_object(_resolve(spec["source"]))
-        clouds = model_clouds(obj, n_points=spec["n_model_points"], seed=spec["seed"])
+        with object_folder(spec["source"]) as folder:
+            obj = load_object(folder)
+            clouds = model_clouds(obj, n_points=spec["n_model_points"], seed=spec["seed"])
         assert len(clouds) == len(r["adi_m"])
         for c, a, gt, est in zip(
             clouds, r["adi_m"], r["gt_world_T_links"], r["est_world_T_links"], strict=True
@@ -65,3 +66,20 @@ def test_bad_arguments_exit_with_a_message(
 ) -> None:
     assert main(["bench", "partnet", "--methods", "nope", "--out", str(tmp_path)]) == 2
     assert "methods" in capsys.readouterr().out
+
+
+def test_generated_objects_leave_no_folder_behind(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path))  # where the runner's folders go
+    with object_folder("generated:drawer:3") as folder:
+        assert (folder / "mobility.urdf").is_file()
+        assert folder.is_relative_to(tmp_path)
+    assert not folder.exists()
+    specs = plan_trials(
+        ["generated:drawer:3"], ["icp-p2p"], poses=1, n_model_points=400, max_scene_points=100,
+        budget=2,
+    )  # fmt: skip
+    (rec,) = run_trial(specs[0])
+    assert rec["object"] == "Drawer_gen3" and len(rec["adi_m"]) == 2
+    assert list(tmp_path.iterdir()) == []

@@ -16,6 +16,7 @@ Protocols (paper Sec. 4.5):
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
 import tempfile
@@ -34,6 +35,7 @@ __all__ = [
     "SEQUENCE_RATE_HZ",
     "TrialSpec",
     "make_executor",
+    "object_folder",
     "plan_trials",
     "run_trial",
     "run_trials",
@@ -70,28 +72,31 @@ class TrialSpec:
     budget: int = 50
 
 
-@functools.lru_cache(maxsize=8)
-def _generated_folder(category: str, seed: int) -> str:
+@contextlib.contextmanager
+def object_folder(source: str) -> Iterator[Path]:
+    """The folder of a trial's object, for as long as the ``with`` block runs.
+
+    A ``generated:<category>:<seed>`` object is written into a fresh temporary folder that
+    is removed on leaving the block (generation takes milliseconds; a folder kept per
+    worker process was left behind by every pool worker that exited, hundreds per day).
+    """
+    if not source.startswith("generated:"):
+        yield Path(source)
+        return
     from artreg.bench.generated import generate_object
 
-    root = tempfile.mkdtemp(prefix="artreg-bench-gen-")
-    return str(generate_object(category, root, seed))
-
-
-def _resolve(source: str) -> Path:
-    if source.startswith("generated:"):
-        _, category, seed = source.split(":")
-        return Path(_generated_folder(category, int(seed)))
-    return Path(source)
+    _, category, seed = source.split(":")
+    with tempfile.TemporaryDirectory(prefix="artreg-bench-gen-") as root:
+        yield generate_object(category, root, int(seed))
 
 
 @functools.lru_cache(maxsize=4)
-def _load(source: str, scale: float, n_points: int, seed: int) -> tuple[Any, list[Any]]:
-    """The object and its model clouds (cached per worker: every pose of an object reuses them)."""
+def _clouds(source: str, scale: float, n_points: int, seed: int) -> list[Any]:
+    """The model clouds of an object (cached per worker: every pose of an object reuses them)."""
     from artreg.bench.partnet import load_object, model_clouds
 
-    obj = load_object(_resolve(source), scale=scale)
-    return obj, model_clouds(obj, n_points=n_points, seed=seed)
+    with object_folder(source) as folder:
+        return model_clouds(load_object(folder, scale=scale), n_points=n_points, seed=seed)
 
 
 def _name_seed(name: str) -> int:
@@ -128,7 +133,8 @@ def plan_trials(
         raise ValueError(f"methods must be a non-empty subset of {METHODS}, got {list(methods)}")
     specs = []
     for source in sources:
-        obj = load_object(_resolve(source), scale=kwargs.get("scale", 1.0))
+        with object_folder(source) as folder:
+            obj = load_object(folder, scale=kwargs.get("scale", 1.0))
         rng = np.random.default_rng([seed, _name_seed(obj.name)])
         fr = rng.random((poses, len(obj.movable_joints)))
         for k in range(poses):
@@ -171,20 +177,23 @@ def run_trial(spec: TrialSpec) -> list[dict[str, Any]]:
     """Run one trial; return one record per method (see :mod:`artreg.bench.report`)."""
     from artreg.bench.methods import ModelInput, make_method
     from artreg.bench.metrics import adi
+    from artreg.bench.partnet import load_object
     from artreg.bench.scene import ObjectScene
 
-    obj, clouds = _load(spec.source, spec.scale, spec.n_model_points, spec.seed)
+    clouds = _clouds(spec.source, spec.scale, spec.n_model_points, spec.seed)
     models = [ModelInput(c.points, c.normals) for c in clouds]
     extent = max(float(np.linalg.norm(np.ptp(c.points, axis=0))) for c in clouds)
-    trial_seed = [spec.seed, _name_seed(obj.name), spec.pose_index]
-    scene = ObjectScene(obj, seed=int(np.random.SeedSequence(trial_seed).generate_state(1)[0]))
-    try:
-        scene.aim([c.points for c in clouds])  # leaves the joints at 0
-        init = scene.link_poses()
-        frames, truth = _frames(spec, scene, models, np.random.default_rng(trial_seed))
-        values = scene.set_joint_fractions(list(spec.fractions))
-    finally:
-        scene.close()
+    with object_folder(spec.source) as folder:  # the simulator reads the URDF and meshes
+        obj = load_object(folder, scale=spec.scale)
+        trial_seed = [spec.seed, _name_seed(obj.name), spec.pose_index]
+        scene = ObjectScene(obj, seed=int(np.random.SeedSequence(trial_seed).generate_state(1)[0]))
+        try:
+            scene.aim([c.points for c in clouds])  # leaves the joints at 0
+            init = scene.link_poses()
+            frames, truth = _frames(spec, scene, models, np.random.default_rng(trial_seed))
+            values = scene.set_joint_fractions(list(spec.fractions))
+        finally:
+            scene.close()
     rounds = spec.budget if spec.protocol == "static" else max(1, spec.budget // SEQUENCE_FRAMES)
     records = []
     for name in spec.methods:
