@@ -239,3 +239,56 @@ def test_the_control_loop_takes_a_failing_frame_as_dropped_but_not_the_first() -
     second = loop.track()
     assert loop.track() is second and loop.dropped == 1
     np.testing.assert_array_equal(loop.track()[0], np.eye(4) * 4)
+
+
+def test_the_exploration_observer_flags_a_part_gone_and_finds_it_back(scene) -> None:
+    """``TrackerObserver`` (artreg explore's pipeline) searches starts every frame; a part taken
+    out of view must still be flagged lost within 3 frames and found within 5 of its return."""
+    from artreg.interaction.explore import TrackerObserver
+
+    world, a, b = scene
+    obs = TrackerObserver(world, a, world.tactile)
+    obs.start()
+    # Part k of the observer is the object whose base is nearest its tracked origin.
+    objects = [a, b]
+    k = [
+        int(
+            np.argmin(
+                [np.linalg.norm(o.base_pose()[:3, 3] - t.world_T_part[:3, 3]) for o in objects]
+            )
+        )
+        for t in obs.trackers
+    ]
+    assert sorted(k) == [0, 1]
+    cube = k.index(1)
+    object_T_part = [
+        se3.inverse(objects[j].base_pose()) @ t.world_T_part
+        for j, t in zip(k, obs.trackers, strict=True)
+    ]
+
+    def errors() -> list[float]:
+        return [
+            float(np.linalg.norm((objects[j].base_pose() @ T)[:3, 3] - t.world_T_part[:3, 3]))
+            for j, T, t in zip(k, object_T_part, obs.trackers, strict=True)
+        ]
+
+    def frames_until(lost: bool, limit: int) -> int:
+        for n in range(1, limit + 1):
+            obs.track()
+            if obs.lost[cube] == lost:
+                return n
+        return limit + 1
+
+    for _ in range(2):
+        obs.track()
+        assert obs.lost == [False, False]
+    spot = b.base_pose()
+    b.set_pose(spot @ _pose(1.5, 0.0, 0.0))  # knocked out of view
+    assert frames_until(True, LOST_WITHIN) <= LOST_WITHIN
+    obs.track()
+    assert obs.lost[cube] and not obs.lost[1 - cube]  # stays lost while away
+    assert errors()[1 - cube] < 0.01
+    b.set_pose(_pose(0.005, 0.0, 0.0) @ spot)
+    world.settle(0.2)
+    assert frames_until(False, FOUND_WITHIN) <= FOUND_WITHIN
+    assert obs.lost == [False, False] and max(errors()) < 0.01

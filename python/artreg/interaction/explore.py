@@ -163,6 +163,13 @@ class TrackerObserver:
     in); a start replaces the last pose only when its trial update fits clearly better
     (inlier fraction minus mean residual over the gate, by `MARGIN`). Views at rest then get
     the simplest explanation that fits as well (:meth:`_simplest`).
+
+    Lost and found: a frame *explains* a part when the part has at least `MIN_POINTS` points
+    of its own and the best start fits them with an inlier fraction of at least the tracker's
+    ``min_inlier_fraction``. An unexplained frame leaves the part where it was (predicted, the
+    search's trial updates undone); after the tracker's ``lost_after`` unexplained frames in a
+    row the part is flagged in :attr:`lost`, and the first explained frame clears the flag.
+    (The search resets the trackers every frame, so their own ``lost`` flags never trip.)
     """
 
     #: Turns (deg) and shifts (m) tried about a part's centre, while moving and at rest.
@@ -188,6 +195,7 @@ class TrackerObserver:
         self._moving_frames = 0  # frames in motion in the last action
         self._centroids: list[Array | None] = []
         self.fits: list[dict[str, Any]] = []  # per view at rest: the hypotheses' fits
+        self._misses: list[int] = []  # unexplained frames in a row, per part
 
     def start(self) -> list[PartBox]:
         from scipy.spatial import cKDTree
@@ -201,7 +209,13 @@ class TrackerObserver:
         self._trees = [cKDTree(m) for m in self._models]
         self._colours = np.array([np.median(_chroma(p.colors), axis=0) for p in parts])
         self._centroids = [p.points.mean(axis=0) for p in parts]
+        self._misses = [0] * len(parts)
         return [PartBox.from_part(p) for p in parts]
+
+    @property
+    def lost(self) -> list[bool]:
+        """Per part: its last ``lost_after`` frames in a row did not explain it (class doc)."""
+        return [m >= t.config.lost_after for m, t in zip(self._misses, self.trackers, strict=True)]
 
     def _scene(self) -> tuple[list[Array], Array | None]:
         """Each part's points of a new frame (by colour), and the tactile contact points."""
@@ -263,6 +277,7 @@ class TrackerObserver:
         for i, t in enumerate(self.trackers):
             own = segs[i] if segs else np.zeros((0, 3))
             if len(own) < self.MIN_POINTS:
+                self._misses[i] += 1
                 t.predict()
                 out.append(t.world_T_part)
                 continue
@@ -276,7 +291,7 @@ class TrackerObserver:
                 if np.linalg.norm(shift[:2, 3]) > gate / 4:
                     moves.append(shift)
             self._centroids[i] = centre
-            best, best_score = P, -np.inf
+            best, best_score, best_inliers = P, -np.inf, 0.0
             for M in moves:
                 for L in self._local(M @ P, turns, shifts):
                     start = L @ M @ P
@@ -285,7 +300,16 @@ class TrackerObserver:
                     est = t.update(own)
                     score = est.inlier_fraction - est.mean_residual / gate
                     if score > best_score + (self.MARGIN if best_score > -np.inf else 0.0):
-                        best, best_score = start, score
+                        best, best_score, best_inliers = start, score, est.inlier_fraction
+            if best_inliers < t.config.min_inlier_fraction:
+                # No start explains these points (the part is gone, or they are not its
+                # own): stay where it was, as a frame without points would.
+                self._misses[i] += 1
+                t.reset(P, C)
+                t.predict()
+                out.append(t.world_T_part)
+                continue
+            self._misses[i] = 0
             t.reset(best, C if best is P else t.config.initial_covariance())
             out.append(t.update(own, self._touch(touch, i)).world_T_part)
         viz.active().parts(out, [t.covariance for t in self.trackers])
