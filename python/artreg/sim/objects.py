@@ -190,6 +190,10 @@ class PairSpec:
     joint_friction : float or None
         Friction of the joint (N m or N); None picks 0.002 N m (hinge) or 0.5 N (slide).
         A stiffer hinge turns a light base part along with the pushed one.
+    top_offset : float or None
+        Top layout: x of `second`'s centre in `first`'s frame, in [-L/2, L/2] of `first`
+        (the pin stays mid-overlap). None: over `first`'s +x end (L/2), where a heavy second
+        part over a narrow end (a triangle's tip) can tip the pair over.
     """
 
     first: ObjectSpec
@@ -198,6 +202,7 @@ class PairSpec:
     layout: Literal["side", "top"] | None = None
     gap: float = 0.0
     joint_friction: float | None = None
+    top_offset: float | None = None
     limits: tuple[float, float] = field(init=False, default=(0.0, 0.0))
 
     def __post_init__(self) -> None:
@@ -220,6 +225,14 @@ class PairSpec:
             isinstance(self.joint_friction, (int, float)) and self.joint_friction >= 0
         ):
             raise ValueError(f"joint_friction must be >= 0, got {self.joint_friction!r}")
+        if self.top_offset is not None:
+            half = self.first.dims[0] / 2
+            if layout != "top":
+                raise ValueError("top_offset needs layout 'top'")
+            if not isinstance(self.top_offset, (int, float)) or not abs(self.top_offset) <= half:
+                raise ValueError(
+                    f"top_offset must be in [-{half:g}, {half:g}] m, got {self.top_offset!r}"
+                )
         limits = {
             "rigid": (0.0, 0.0),
             "revolute": (0.0, 2.0),
@@ -253,11 +266,13 @@ class PairSpec:
                 pivot = np.array([La / 2 + self.gap / 2, min(Wa, Wb) / 2, centre[2]])
                 return centre, pivot
             return centre, centre
-        # top: second rests on first, its centre above first's +x end, pinned mid-overlap
-        centre = np.array([La / 2, 0.0, Ha / 2 + Hb / 2])
+        # top: second rests on first, its centre above first's +x end (or top_offset),
+        # pinned mid-overlap
+        x = La / 2 if self.top_offset is None else float(self.top_offset)
+        centre = np.array([x, 0.0, Ha / 2 + Hb / 2])
         if self.joint == "revolute-top":
-            overlap_lo = max(-La / 2, La / 2 - Lb / 2)
-            pivot = np.array([(overlap_lo + La / 2) / 2, 0.0, centre[2]])
+            overlap_lo, overlap_hi = max(-La / 2, x - Lb / 2), min(La / 2, x + Lb / 2)
+            pivot = np.array([(overlap_lo + overlap_hi) / 2, 0.0, centre[2]])
             return centre, pivot
         return centre, centre
 
