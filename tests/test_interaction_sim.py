@@ -32,6 +32,43 @@ def test_a_seeded_trial_ends_with_the_right_type(joint, seed):
         assert row["pivot_error_m"] <= 0.01, row
 
 
+def _tilt_after_settling(spec, pose):
+    """Largest tilt (degrees) of the pair's links after the settle the trials start with."""
+    from artreg.sim import World
+
+    with World(seed=0, arms=False) as world:
+        obj = world.add_object(spec, pose)
+        world.settle()
+        return max(
+            np.degrees(np.arccos(np.clip(T[2, 2], -1, 1))) for T in obj.link_poses().values()
+        )
+
+
+# Seeds whose lid, over the base's +x end (the default layout), lies over a triangle's tip.
+@pytest.mark.parametrize("seed", [10, 13])
+def test_a_trials_stacked_pair_rests_level(seed):
+    from dataclasses import replace
+
+    from artreg.interaction.explore import random_pair
+
+    spec, pose = random_pair(
+        np.random.default_rng(np.random.SeedSequence([seed, 7])), "revolute-top"
+    )
+    assert spec.first.shape == "triangle" and spec.top_offset < spec.first.dims[0] / 2
+    assert _tilt_after_settling(spec, pose) < 1.0
+    # The simulator's verdict on the default layout: the same pair tips over.
+    assert _tilt_after_settling(replace(spec, top_offset=None), pose) > 10.0
+
+
+def test_top_offset_is_checked():
+    from artreg.sim import ObjectSpec, PairSpec
+
+    with pytest.raises(ValueError, match="top_offset"):
+        PairSpec(ObjectSpec("cube"), ObjectSpec(), joint="revolute-top", top_offset=0.05)
+    with pytest.raises(ValueError, match="top_offset"):
+        PairSpec(ObjectSpec("cube"), ObjectSpec(), joint="revolute", top_offset=0.0)
+
+
 def test_bad_trial_arguments_are_named():
     with pytest.raises(ValueError, match="joint"):
         run_trial("ball", 0)

@@ -71,7 +71,8 @@ def random_pair(rng: np.random.Generator, joint: str) -> tuple[Any, Array]:
     first = _random_part(rng, _COLOURS[c1])
     second = _random_part(rng, _COLOURS[c2])
     gap = 0.0 if joint == "revolute-top" else float(rng.uniform(0.0, 0.006))
-    spec = PairSpec(first, second, joint=joint, gap=gap)  # type: ignore[arg-type]
+    top = _stable_top_offset(first, second) if joint == "revolute-top" else None
+    spec = PairSpec(first, second, joint=joint, gap=gap, top_offset=top)  # type: ignore[arg-type]
     yaw = float(rng.uniform(-np.pi, np.pi))
     centre, _ = spec.placement()
     # Put the pair's middle near the table centre, whatever its yaw.
@@ -84,6 +85,45 @@ def random_pair(rng: np.random.Generator, joint: str) -> tuple[Any, Array]:
     T[:2, 3] = xy
     T[2, 3] = first.dims[2] / 2
     return spec, T
+
+
+def _footprint_centroid(spec: Any) -> tuple[Array, float]:
+    """Centroid (x, y) of a part's footprint in its frame, and its mass (kg)."""
+    from artreg.sim.objects import DENSITY_KG_M3
+
+    x, lo, hi = spec.profile()
+    area = np.trapezoid(hi - lo, x)
+    cx = np.trapezoid(x * (hi - lo), x) / area
+    cy = np.trapezoid((hi**2 - lo**2) / 2, x) / area
+    return np.array([cx, cy]), DENSITY_KG_M3 * spec.volume()
+
+
+#: A stacked pair's centre of mass stays this far inside the base part's footprint (m).
+STACK_MARGIN = 0.015
+
+
+def _stable_top_offset(first: Any, second: Any, step: float = 0.005) -> float:
+    """Where the top part's centre goes along the base's length: over the base's +x end (the
+    default layout) unless the pair's centre of mass would then be within `STACK_MARGIN` of
+    the base footprint's edge (a heavy lid over a triangle's tip tips the pair over while it
+    settles); then inwards in `step`s until it is not."""
+    x, lo, hi = first.profile()
+    c1, m1 = _footprint_centroid(first)
+    c2, m2 = _footprint_centroid(second)
+    half = first.dims[0] / 2
+    offset = half
+    while offset > -half:
+        com = (m1 * c1 + m2 * (c2 + np.array([offset, 0.0]))) / (m1 + m2)
+        ok = abs(com[0]) <= half - STACK_MARGIN
+        ok &= (
+            np.interp(com[0], x, lo) + STACK_MARGIN
+            <= com[1]
+            <= np.interp(com[0], x, hi) - STACK_MARGIN
+        )
+        if ok:
+            break
+        offset -= step
+    return float(offset)
 
 
 def _segment_two(world: Any) -> tuple[list[Any], Any]:
