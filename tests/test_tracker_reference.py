@@ -39,18 +39,32 @@ CASES = [
 
 
 @pytest.mark.parametrize(("seed", "shape", "iterations", "tactile", "increment"), CASES)
-@pytest.mark.parametrize("search", ["kdtree", "grid"])
+@pytest.mark.parametrize(
+    ("search", "measurement"), [("kdtree", "point"), ("grid", "point"), ("grid", "plane")]
+)
 def test_rust_tracker_equals_the_numpy_reference(
-    seed: int, shape: str, iterations: int, tactile: bool, increment: bool, search: str
+    seed: int,
+    shape: str,
+    iterations: int,
+    tactile: bool,
+    increment: bool,
+    search: str,
+    measurement: str,
 ) -> None:
     sc = scenes.make_scene(seed, shape, frames=6)
     rng = np.random.default_rng(seed)
-    cfg = TrackerConfig(search=search, iterations=iterations)
+    cfg = TrackerConfig(search=search, iterations=iterations, measurement=measurement)
     T0 = sc.poses[0] @ ref.exp(rng.normal(0, [0.003] * 3 + [0.02] * 3))
     trk = Tracker(sc.model, T0, cfg)
     rt = ref.ReferenceTracker(
-        sc.model, T0, cfg.initial_covariance(), cfg.process_covariance(), iterations=iterations
+        sc.model,
+        T0,
+        cfg.initial_covariance(),
+        cfg.process_covariance(),
+        iterations=iterations,
+        measurement=measurement,
     )
+    rows = 3 if measurement == "point" else 1
     for k in range(1, 6):
         cloud = sc.view(k, n=600)
         touch = scenes.transform(sc.poses[k], sc.model[:8]) if tactile else None
@@ -62,5 +76,5 @@ def test_rust_tracker_equals_the_numpy_reference(
             est.covariance, P_ref, rtol=1e-8, atol=1e-8 * np.abs(P_ref).max()
         )
         assert est.nis == pytest.approx(
-            rt.nis / (3 * (est.inliers + est.tactile_inliers)), rel=1e-8
+            rt.nis / (rows * (est.inliers + est.tactile_inliers)), rel=1e-8
         )

@@ -101,6 +101,14 @@ class TrackerConfig:
     grid_cell : float
         Grid cell side (m); the grid reaches one gate beyond the model. 5 mm was fastest for
         models of ~2000 points, 2-3 mm for ~20,000 (BENCHMARKS.md, "Tracker").
+    measurement : {"point", "plane"}
+        What each inlier measures. ``"point"`` (paper eq. 12): its position against the
+        matched model point, 3 rows per point. ``"plane"``: its signed distance from the
+        model's tangent plane at the match (ICP's point-to-plane residual), 1 row per point,
+        with the model normal (PCA of 12 model points, computed once) of the match at the
+        current iterate used for every sigma point. Plane rows are free of the model's
+        sampling along the surface, so they win where the model is coarse against the scene
+        (large flat faces); tactile points get plane rows too.
     """
 
     process_sigma_translation: float = 0.003
@@ -122,6 +130,7 @@ class TrackerConfig:
     kappa: float = 0.0
     search: str = "grid"
     grid_cell: float = 0.005
+    measurement: str = "point"
 
     def __post_init__(self) -> None:
         for name in (
@@ -171,6 +180,7 @@ class TrackerConfig:
             "kappa": self.kappa,
             "search": self.search,
             "grid_cell": self.grid_cell,
+            "measurement": self.measurement,
         }
 
 
@@ -192,7 +202,8 @@ class PoseEstimate:
         Mean distance of the inliers to their matched model points (m), at the last
         linearisation.
     nis : float
-        Normalised innovation squared divided by its dimension ``3Q`` (not a loss test).
+        Normalised innovation squared divided by its dimension (``3Q``, or ``Q`` with
+        ``measurement="plane"``); not a loss test.
     lost : bool
         The track is lost: its measurements are ignored until points return near its prediction.
     inliers, tactile_inliers : int

@@ -4,7 +4,10 @@ Written independently of the Rust core (SE(3) from SciPy rotations, SciPy's kd-t
 uses: the tests check that the Rust tracker computes the same estimates, and the benchmark
 times it as the "plain NumPy" baseline. It implements predict (random walk plus a known
 world-frame increment), gating at sigma_0, per-point noise ``sigma^2 + s^2/12``, the
-push-through gain and the iterated update; it has no lost/found logic.
+push-through gain and the iterated update; it has no lost/found logic. ``measurement="plane"``
+replaces each inlier's 3 rows (paper eq. 12) by the point-to-plane row
+``n_c0 . (m_c - sigma^-1 s)`` with the PCA normal of the model point matched at sigma_0
+(the Rust ``MeasurementKind::Plane``).
 """
 
 from __future__ import annotations
@@ -61,6 +64,16 @@ def weights(alpha: float = 1.0, beta: float = 2.0, kappa: float = 0.0, m: int = 
     return lam, wm, wc
 
 
+def pca_normals(model: Array, k: int = 12) -> Array:
+    """Unit normals of ``model``: the least-spread direction of each point and its ``k - 1``
+    nearest others (sign arbitrary)."""
+    _, idx = cKDTree(model).query(model, k=min(k, len(model)))
+    hood = model[idx]  # (N, k, 3)
+    d = hood - hood.mean(axis=1, keepdims=True)
+    _, vecs = np.linalg.eigh(np.einsum("nki,nkj->nij", d, d))
+    return vecs[:, :, 0]
+
+
 def push_through(xi: Array, wm: Array, wc: Array, h: Array, y: Array, r: Array, shift: Array):
     """Gain terms without the 3Q x 3Q matrix. ``h``: (3Q, 13), ``xi``: (13, 6).
 
@@ -107,6 +120,7 @@ class ReferenceTracker:
         tactile_sigma: float = 0.001,
         tactile_gate: float = 0.01,
         iterations: int = 3,
+        measurement: str = "point",
     ) -> None:
         self.model = np.asarray(model, dtype=np.float64)
         self.tree = cKDTree(self.model)
@@ -118,6 +132,7 @@ class ReferenceTracker:
         self.sensor_sigma, self.gate = sensor_sigma, gate
         self.tactile_sigma, self.tactile_gate = tactile_sigma, tactile_gate
         self.iterations = iterations
+        self.normals = pca_normals(self.model) if measurement == "plane" else None
         self.lam, self.wm, self.wc = weights()
         self.nis = 0.0
 
@@ -144,16 +159,25 @@ class ReferenceTracker:
             if not inl.any():
                 break
             pts = points[inl]
-            h = np.empty((3 * len(pts), 13))
-            for i, S in enumerate(sigmas):
-                idx = idx0[inl] if i == 0 else self.tree.query(act(inv(S), pts))[1]
-                h[:, i] = act(S, self.model[idx]).ravel()
-            r = np.repeat(variances[inl], 3)
+            if self.normals is None:
+                h = np.empty((3 * len(pts), 13))
+                for i, S in enumerate(sigmas):
+                    idx = idx0[inl] if i == 0 else self.tree.query(act(inv(S), pts))[1]
+                    h[:, i] = act(S, self.model[idx]).ravel()
+                r = np.repeat(variances[inl], 3)
+                y = pts.ravel()
+            else:
+                n0 = self.normals[idx0[inl]]
+                h = np.empty((len(pts), 13))
+                for i, S in enumerate(sigmas):
+                    q = act(inv(S), pts)
+                    idx = idx0[inl] if i == 0 else self.tree.query(q)[1]
+                    h[:, i] = np.sum(n0 * (self.model[idx] - q), axis=1)
+                r = variances[inl]
+                y = np.zeros(len(pts))
             delta = np.linalg.solve(P_prior, log(inv(T_prior) @ x))
             shift = self.wc * (xi @ delta)
-            correction, P_post, self.nis = push_through(
-                xi, self.wm, self.wc, h, pts.ravel(), r, shift
-            )
+            correction, P_post, self.nis = push_through(xi, self.wm, self.wc, h, y, r, shift)
             x = T_prior @ exp(correction)
         self.T, self.P = x, P_post
         return self.T, self.P

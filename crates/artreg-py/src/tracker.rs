@@ -8,7 +8,7 @@
 
 use artreg_core::nn::SearchKind;
 use artreg_core::tracker::model::{model_from_segment, Completion};
-use artreg_core::tracker::{multi, PoseEstimate, Tracker, TrackerConfig};
+use artreg_core::tracker::{multi, MeasurementKind, PoseEstimate, Tracker, TrackerConfig};
 use artreg_core::ukf::UkfParams;
 use artreg_core::{Error, SE3};
 use nalgebra::{Matrix4, Matrix6};
@@ -92,7 +92,7 @@ fn config_from(dict: &Bound<'_, PyDict>) -> PyResult<TrackerConfig> {
             .extract::<usize>()
             .map_err(|_| PyValueError::new_err(format!("{key} must be an integer >= 0")))
     };
-    const KEYS: [&str; 15] = [
+    const KEYS: [&str; 16] = [
         "process_noise",
         "sensor_sigma",
         "gate",
@@ -108,6 +108,7 @@ fn config_from(dict: &Bound<'_, PyDict>) -> PyResult<TrackerConfig> {
         "kappa",
         "search",
         "grid_cell",
+        "measurement",
     ];
     for key in dict.keys() {
         let k: String = key.extract()?;
@@ -129,6 +130,18 @@ fn config_from(dict: &Bound<'_, PyDict>) -> PyResult<TrackerConfig> {
             )))
         }
     };
+    let measurement: String = get("measurement")?
+        .extract()
+        .map_err(|_| PyTypeError::new_err("measurement must be a str"))?;
+    let measurement = match measurement.as_str() {
+        "point" => MeasurementKind::Point,
+        "plane" => MeasurementKind::Plane,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "measurement must be 'point' or 'plane', got {other:?}"
+            )))
+        }
+    };
     let cfg = TrackerConfig {
         ukf: UkfParams {
             alpha: f("alpha")?,
@@ -146,6 +159,7 @@ fn config_from(dict: &Bound<'_, PyDict>) -> PyResult<TrackerConfig> {
         lost_translation_variance: f("lost_translation_variance")?,
         lost_rotation_variance: f("lost_rotation_variance")?,
         search,
+        measurement,
     };
     cfg.validate().map_err(value_error)?;
     Ok(cfg)
@@ -424,6 +438,11 @@ fn tracker_default_config<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> 
     };
     d.set_item("search", search)?;
     d.set_item("grid_cell", cell)?;
+    let measurement = match c.measurement {
+        MeasurementKind::Point => "point",
+        MeasurementKind::Plane => "plane",
+    };
+    d.set_item("measurement", measurement)?;
     Ok(d)
 }
 

@@ -35,6 +35,11 @@ pub use grid::{
 };
 pub use kdtree::LEAF_SIZE;
 
+/// Model points (the point itself included) whose principal axes give a model point's normal
+/// ([`ModelIndex::normals`]); Open3D's `estimate_normals` default of 30 smooths more, 12 keeps
+/// the normal of a face up to about one spacing from an edge.
+pub const NORMAL_NEIGHBOURS: usize = 12;
+
 /// The nearest model point to a query.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Nearest {
@@ -76,6 +81,7 @@ pub struct ModelIndex {
     tree: KdTree,
     grid: Option<ExactGrid>,
     spacing: OnceLock<f64>,
+    normals: OnceLock<Vec<[f64; 3]>>,
 }
 
 impl ModelIndex {
@@ -138,6 +144,7 @@ impl ModelIndex {
             tree,
             grid,
             spacing: OnceLock::new(),
+            normals: OnceLock::new(),
         })
     }
 
@@ -224,6 +231,31 @@ impl ModelIndex {
         })
     }
 
+    /// Unit surface normals of the model points, one per point (same order), estimated once
+    /// (on first call, then cached) by PCA: the eigenvector of the smallest eigenvalue of the
+    /// scatter matrix of the point and its `NORMAL_NEIGHBOURS - 1` nearest other model points.
+    ///
+    /// The sign is arbitrary (a one-view cloud has no inside); it is fixed so that the
+    /// largest-magnitude component is positive, which makes the result a deterministic function
+    /// of the points. Where the neighbourhood spans no plane (a model of 1 or 2 points, or
+    /// collinear neighbours) the normal is some unit vector orthogonal to what there is.
+    pub fn normals(&self) -> &[[f64; 3]] {
+        self.normals.get_or_init(|| {
+            let k = NORMAL_NEIGHBOURS.min(self.points.len()) - 1;
+            let mut found = Vec::with_capacity(k);
+            self.points
+                .iter()
+                .enumerate()
+                .map(|(i, p)| {
+                    self.tree.k_nearest_excluding(p, i as u32, k, &mut found);
+                    let hood = std::iter::once(*p)
+                        .chain(found.iter().map(|&(_, j)| self.points[j as usize]));
+                    pca_normal(hood)
+                })
+                .collect()
+        })
+    }
+
     /// The structure in use.
     pub fn kind(&self) -> SearchKind {
         match &self.grid {
@@ -259,4 +291,29 @@ impl ModelIndex {
             .as_ref()
             .map(|g| (g.n_cells(), g.n_fallback_cells()))
     }
+}
+
+/// The direction of least spread of `points` (unit, largest-magnitude component positive).
+fn pca_normal(points: impl Iterator<Item = [f64; 3]> + Clone) -> [f64; 3] {
+    use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+    let (sum, n) = points
+        .clone()
+        .fold((Vector3::zeros(), 0usize), |(s, n), p| {
+            (s + Vector3::from(p), n + 1)
+        });
+    let c = sum / n as f64;
+    let scatter = points.fold(Matrix3::zeros(), |acc, p| {
+        let d = Vector3::from(p) - c;
+        acc + d * d.transpose()
+    });
+    let eig = SymmetricEigen::new(scatter);
+    let k = eig.eigenvalues.imin();
+    let mut v: Vector3<f64> = eig.eigenvectors.column(k).normalize();
+    if !v.iter().all(|x| x.is_finite()) {
+        v = Vector3::z();
+    }
+    if v[v.iamax()] < 0.0 {
+        v = -v;
+    }
+    [v.x, v.y, v.z]
 }

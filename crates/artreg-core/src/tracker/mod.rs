@@ -1,6 +1,6 @@
 //! The ArtReg tracker of one part: a UKF on SE(3) whose measurement model matches scene points
 //! to their nearest model points (paper Sec. 3.3, eq. 12, Algorithm 1; ARCHITECTURE.md, "The
-//! tracker").
+//! tracker"), point to point or point to plane ([`MeasurementKind`]).
 //!
 //! * [`model`]: the part model and frame from a first-frame segment, with completion.
 //! * [`multi`]: several parts at once, points assigned to the nearest predicted part.
@@ -52,6 +52,48 @@ pub struct TrackerConfig {
     pub lost_rotation_variance: f64,
     /// Nearest-neighbour structure for the model.
     pub search: SearchKind,
+    /// What each inlier measures: its position (3 rows, paper eq. 12) or its distance to the
+    /// model's tangent plane (1 row).
+    pub measurement: MeasurementKind,
+}
+
+/// The measurement each inlier contributes to the update.
+///
+/// With `q_i = sigma_i^-1 s` the scene point `s` in the model frame under sigma point `i` and
+/// `m_{c_i}` its nearest model point:
+///
+/// * `Point` (paper eq. 12): `h_i = sigma_i m_{c_i}`, observed as `s`, 3 rows per point. The
+///   matched point is a sample of the surface, so on a face sampled at spacing `s` the
+///   residual carries a quantisation of about `s` in every direction; the filter averages it
+///   out only as far as the scene samples the cells evenly (an error floor when the model is
+///   coarser than the scene).
+/// * `Plane`: the point-to-plane residual of ICP. `h_i = n . (m_{c_i} - q_i)`, observed as 0:
+///   the signed distance of the scene point from the model's tangent plane at its match, 1
+///   row per point. It equals `n . R_i^T (sigma_i m_{c_i} - s)`, eq. 12's residual taken into
+///   the model frame and projected on the normal, so it drops the tangential components,
+///   which on a face measure only where the model was sampled.
+///
+///   The normal `n` is the model normal of `sigma_0`'s match `c_0` (model frame,
+///   [`ModelIndex::normals`]), the same for all 13 sigma points. Taking each sigma point's own
+///   match's normal would mix normals of arbitrary sign (PCA has none) and of neighbouring
+///   faces near an edge, so the spread of the scalar `h_i` would be garbage; one normal per
+///   point keeps `h_i - h_0` the change of the residual along one fixed direction. Attached to
+///   the model (not to the world), the normal turns with each sigma point's hypothesis, as
+///   in ICP's point-to-plane error, so the rotation is observed through the tilt of a face.
+///   The sign of `n` cancels: a row and its innovation flip together, and `G`, `g` and
+///   `nu^T R^-1 nu` are products of the two.
+///
+/// The per-point variance is the same in both (`point_variance`), and tactile contacts get
+/// plane rows too in `Plane` mode (a contact point lies on the surface; where on the surface
+/// the model was sampled says nothing about the pose). Gating, the inlier fraction and the
+/// mean residual use the point distance in both modes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MeasurementKind {
+    /// Point to point: 3 rows per inlier (paper eq. 12).
+    #[default]
+    Point,
+    /// Point to plane: 1 row per inlier, along the model normal.
+    Plane,
 }
 
 impl Default for TrackerConfig {
@@ -73,6 +115,7 @@ impl Default for TrackerConfig {
             lost_translation_variance: 0.05 * 0.05,
             lost_rotation_variance: 0.5 * 0.5,
             search: SearchKind::Grid { cell: 0.005 },
+            measurement: MeasurementKind::Point,
         }
     }
 }
@@ -140,7 +183,8 @@ pub struct PoseEstimate {
     pub inlier_fraction: f64,
     /// Mean distance of the inliers to their matched model points at the last linearisation (m).
     pub mean_residual: f64,
-    /// NIS / 3Q of the last linearisation (overconfident by design: not a loss test).
+    /// NIS over its dimension (3 rows per inlier, 1 in plane mode) at the last linearisation
+    /// (overconfident by design: not a loss test).
     pub nis: f64,
     /// The track is lost (its measurements are ignored until it is re-acquired).
     pub lost: bool,
@@ -226,6 +270,10 @@ impl Tracker {
             hi = hi.sup(&v);
         }
         let spacing = index.mean_spacing();
+        if config.measurement == MeasurementKind::Plane {
+            // Once, here, rather than in the first update.
+            index.normals();
+        }
         let weights = SigmaWeights::new(&config.ukf, 6)?;
         Ok(Self {
             index,
@@ -520,88 +568,153 @@ impl Tracker {
         stats
     }
 
-    /// The [`ukf::Innovation`] sums of the correspondence measurement (paper eq. 12) at the
-    /// sigma points, accumulated point by point: for each inlier its 13 matches (the one of
-    /// `sigma_0` from the gating, 12 searches), its 3 x 13 block of `Z` and that block's share
-    /// of `G`, `g` and `nu^T R^-1 nu`. No 3Q x 13 matrix is formed, and the 13 queries of a
-    /// point, a few millimetres apart, hit the same grid cells while they are in cache.
+    /// The [`ukf::Innovation`] sums of the correspondence measurement at the sigma points,
+    /// accumulated point by point: for each inlier its 13 matches (the one of `sigma_0` from
+    /// the gating, 12 searches), its rows of `Z` and their share of `G`, `g` and
+    /// `nu^T R^-1 nu`. No n x 13 matrix is formed, and the 13 queries of a point, a few
+    /// millimetres apart, hit the same grid cells while they are in cache.
     ///
-    /// The block is centred on the scene point (`d_i = h_i - s`, millimetres) before the
-    /// weighted mean is removed, so no world-scale coordinate is subtracted from another.
+    /// [`MeasurementKind::Point`] (paper eq. 12): 3 rows per point, `d_i = sigma_i m_{c_i} - s`
+    /// (world frame, centred on the scene point so no world-scale coordinate is subtracted from
+    /// another). [`MeasurementKind::Plane`]: 1 row per point, see [`MeasurementKind`].
     fn innovation(&self, sp: &SigmaPoints<SE3, 6>, inliers: &Inliers) -> ukf::Innovation {
-        const S: usize = 13;
         let model = self.index.points();
-        let wm = &self.weights.wm;
         // Each sigma point as (R, t) and its inverse (R^T, -R^T t), row-major arrays.
-        let fwd: Vec<([[f64; 3]; 3], [f64; 3])> = sp.points.iter().map(rigid).collect();
-        let inv: Vec<([[f64; 3]; 3], [f64; 3])> =
-            sp.points.iter().map(|x| rigid(&x.inverse())).collect();
-        let mut gram = [[0.0f64; S]; S];
-        let mut proj = [0.0f64; S];
-        let mut nu_r_nu = 0.0;
-        // A block of whitened rows, column-major by sigma point (`R^-1/2 Z`, `R^-1/2 nu`): `G`
-        // and `g` gain the block's dot products, contiguous and cheap, once it is full.
-        let mut zb = [[0.0f64; BLOCK_ROWS]; S];
-        let mut nb = [0.0f64; BLOCK_ROWS];
-        let mut rows = 0;
-        let mut flush = |zb: &[[f64; BLOCK_ROWS]; S], nb: &[f64; BLOCK_ROWS], rows: usize| {
-            for a in 0..S {
-                let za = &zb[a][..rows];
-                for b in 0..=a {
-                    gram[a][b] += dot(za, &zb[b][..rows]);
-                }
-                proj[a] += dot(za, &nb[..rows]);
-            }
-        };
-        let mut d = [[0.0f64; 3]; S];
-        for ((s, &w), &c0) in inliers
+        let inv: Vec<Rigid> = sp.points.iter().map(|x| rigid(&x.inverse())).collect();
+        let mut acc = Sums::new(&self.weights.wm);
+        let points = inliers
             .points
             .iter()
             .zip(&inliers.inv_sd)
-            .zip(&inliers.matched0)
-        {
-            let mut mean = [0.0f64; 3];
-            for (i, di) in d.iter_mut().enumerate() {
-                let c = if i == 0 {
-                    c0
-                } else {
-                    self.index.nearest(&apply(&inv[i], s)).index
-                };
-                let h = apply(&fwd[i], &model[c]);
-                for k in 0..3 {
-                    di[k] = h[k] - s[k];
-                    mean[k] += wm[i] * di[k];
+            .zip(&inliers.matched0);
+        match self.config.measurement {
+            MeasurementKind::Point => {
+                let fwd: Vec<Rigid> = sp.points.iter().map(rigid).collect();
+                // d[k][i]: coordinate k of d_i.
+                let mut d = [[0.0f64; S]; 3];
+                for ((s, &w), &c0) in points {
+                    for i in 0..S {
+                        let c = if i == 0 {
+                            c0
+                        } else {
+                            self.index.nearest(&apply(&inv[i], s)).index
+                        };
+                        let h = apply(&fwd[i], &model[c]);
+                        for k in 0..3 {
+                            d[k][i] = h[k] - s[k];
+                        }
+                    }
+                    for dk in &d {
+                        acc.push(dk, w);
+                    }
                 }
             }
-            // nu = s - y_hat = -mean; the rows of Z are d_i - mean.
-            for k in 0..3 {
-                let nu = -mean[k] * w;
-                nb[rows + k] = nu;
-                nu_r_nu += nu * nu;
-                for i in 0..S {
-                    zb[i][rows + k] = (d[i][k] - mean[k]) * w;
+            MeasurementKind::Plane => {
+                let normals = self.index.normals();
+                let mut d = [0.0f64; S];
+                for ((s, &w), &c0) in points {
+                    let n = &normals[c0];
+                    for (i, di) in d.iter_mut().enumerate() {
+                        let q = apply(&inv[i], s);
+                        let c = if i == 0 {
+                            c0
+                        } else {
+                            self.index.nearest(&q).index
+                        };
+                        let m = &model[c];
+                        *di = n[0] * (m[0] - q[0]) + n[1] * (m[1] - q[1]) + n[2] * (m[2] - q[2]);
+                    }
+                    acc.push(&d, w);
                 }
             }
-            rows += 3;
-            if rows == BLOCK_ROWS {
-                flush(&zb, &nb, rows);
-                rows = 0;
+        }
+        acc.finish()
+    }
+}
+
+/// Sigma points of the SE(3) tracker (`2M + 1`, `M = 6`).
+const S: usize = 13;
+
+/// A pose as a row-major rotation and a translation.
+type Rigid = ([[f64; 3]; 3], [f64; 3]);
+
+/// The [`ukf::Innovation`] sums, accumulated one row of `Z` at a time.
+///
+/// Rows are whitened (`R^-1/2 Z`, `R^-1/2 nu`) and kept in a block, column-major by sigma
+/// point: `G` and `g` gain the block's dot products, contiguous and cheap, once it is full.
+struct Sums<'a> {
+    wm: &'a [f64],
+    gram: [[f64; S]; S],
+    proj: [f64; S],
+    nu_r_nu: f64,
+    zb: [[f64; BLOCK_ROWS]; S],
+    nb: [f64; BLOCK_ROWS],
+    rows: usize,
+    dim: usize,
+}
+
+impl<'a> Sums<'a> {
+    fn new(wm: &'a [f64]) -> Self {
+        Self {
+            wm,
+            gram: [[0.0; S]; S],
+            proj: [0.0; S],
+            nu_r_nu: 0.0,
+            zb: [[0.0; BLOCK_ROWS]; S],
+            nb: [0.0; BLOCK_ROWS],
+            rows: 0,
+            dim: 0,
+        }
+    }
+
+    /// One measurement row: `d_i = h_i - y` at each sigma point, `w = r^-1/2`. With
+    /// `y_hat = y + sum Wm_i d_i`, the innovation is `nu = -mean` and the row of `Z` is
+    /// `d_i - mean`.
+    #[inline(always)]
+    fn push(&mut self, d: &[f64; S], w: f64) {
+        let mean: f64 = d.iter().zip(self.wm).map(|(a, b)| a * b).sum();
+        let r = self.rows;
+        let nu = -mean * w;
+        self.nb[r] = nu;
+        self.nu_r_nu += nu * nu;
+        for (zi, di) in self.zb.iter_mut().zip(d) {
+            zi[r] = (di - mean) * w;
+        }
+        self.rows += 1;
+        self.dim += 1;
+        if self.rows == BLOCK_ROWS {
+            self.flush();
+        }
+    }
+
+    fn flush(&mut self) {
+        let rows = self.rows;
+        for a in 0..S {
+            let za = &self.zb[a][..rows];
+            for b in 0..=a {
+                self.gram[a][b] += dot(za, &self.zb[b][..rows]);
             }
+            self.proj[a] += dot(za, &self.nb[..rows]);
         }
-        if rows > 0 {
-            flush(&zb, &nb, rows);
+        self.rows = 0;
+    }
+
+    fn finish(mut self) -> ukf::Innovation {
+        if self.rows > 0 {
+            self.flush();
         }
+        let gram = self.gram;
         ukf::Innovation {
             // The lower triangle was accumulated; G is symmetric.
             gram: DMatrix::from_fn(S, S, |a, b| gram[a.max(b)][a.min(b)]),
-            proj: DVector::from_column_slice(&proj),
-            nu_r_nu,
-            dim: 3 * inliers.points.len(),
+            proj: DVector::from_column_slice(&self.proj),
+            nu_r_nu: self.nu_r_nu,
+            dim: self.dim,
         }
     }
 }
 
-/// Rows of `Z` per block of [`Tracker::innovation`] (32 points: 10 KiB, in L1).
+/// Rows of `Z` per block of [`Sums`] (10 KiB, in L1).
 const BLOCK_ROWS: usize = 96;
 
 /// `a . b` with four partial sums (so the compiler can keep two SIMD lanes busy).
@@ -640,7 +753,7 @@ impl Inliers {
 }
 
 /// A pose as a row-major rotation and a translation.
-fn rigid(x: &SE3) -> ([[f64; 3]; 3], [f64; 3]) {
+fn rigid(x: &SE3) -> Rigid {
     let r = x.rotation().matrix();
     let t = x.translation();
     (
@@ -654,7 +767,7 @@ fn rigid(x: &SE3) -> ([[f64; 3]; 3], [f64; 3]) {
 }
 
 #[inline(always)]
-fn apply((r, t): &([[f64; 3]; 3], [f64; 3]), p: &[f64; 3]) -> [f64; 3] {
+fn apply((r, t): &Rigid, p: &[f64; 3]) -> [f64; 3] {
     let f = |k: usize| r[k][0] * p[0] + r[k][1] * p[1] + r[k][2] * p[2] + t[k];
     [f(0), f(1), f(2)]
 }
@@ -672,6 +785,21 @@ mod tests {
     use super::*;
     use crate::ukf::{innovation_from_matrix, sigma_points};
     use nalgebra::Vector6;
+
+    /// `G`, `g` and `nu^T R^-1 nu` agree to 1e-9 relative (to the largest entry).
+    fn assert_sums_equal(fused: &ukf::Innovation, want: &ukf::Innovation, search: SearchKind) {
+        assert_eq!(fused.dim, want.dim);
+        let rel = |a: f64, b: f64, scale: f64| (a - b).abs() / scale;
+        let gs = want.gram.amax();
+        for (a, b) in fused.gram.iter().zip(want.gram.iter()) {
+            assert!(rel(*a, *b, gs) < 1e-9, "{search:?}: G {a} vs {b}");
+        }
+        let ps = want.proj.amax();
+        for (a, b) in fused.proj.iter().zip(want.proj.iter()) {
+            assert!(rel(*a, *b, ps) < 1e-9, "{search:?}: g {a} vs {b}");
+        }
+        assert!(rel(fused.nu_r_nu, want.nu_r_nu, want.nu_r_nu) < 1e-9);
+    }
 
     /// The sums accumulated point by point ([`Tracker::innovation`]) equal those of the 3Q x 13
     /// matrix of the measurement model built column by column (`h_i = sigma_i p_c`, matches by
@@ -728,17 +856,118 @@ mod tests {
             let y: Vec<f64> = inl.points.iter().flatten().copied().collect();
             let r = vec![1e-6; 3 * n];
             let (want, _) = innovation_from_matrix(&trk.weights, h, &y, &r);
-            assert_eq!(fused.dim, want.dim);
+            assert_sums_equal(&fused, &want, search);
+        }
+    }
+
+    /// Plane mode: the sums accumulated point by point equal those of the Q x 13 matrix of
+    /// `h_i = n_c0 . (m_{c_i} - sigma_i^-1 s)` built column by column, and the gain, posterior
+    /// and NIS of the push-through identity equal the naive Q x Q solve
+    /// (`K = P_xy P_yy^-1`, paper eqs. 8-10) to 1e-9 relative.
+    #[test]
+    fn plane_rows_and_gain_equal_the_naive_solve() {
+        use nalgebra::{Matrix6, SVector};
+        // 150 random model points on the two large faces of a 12 x 8 x 5 cm box, the scene 90
+        // other random points of those faces (a different sampling), moved and jittered.
+        let mut state = 7u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut face = |n: usize| -> Vec<[f64; 3]> {
+            (0..n)
+                .map(|k| {
+                    let z = if k % 2 == 0 { 0.025 } else { -0.025 };
+                    [0.12 * next() - 0.06, 0.08 * next() - 0.04, z]
+                })
+                .collect()
+        };
+        let model = face(150);
+        let pose = SE3::exp(&Vector6::new(0.3, -0.1, 0.5, 0.2, 0.1, -0.4));
+        let truth = pose.plus(&Vector6::new(0.002, -0.001, 0.001, 0.01, -0.02, 0.005));
+        let scene: Vec<[f64; 3]> = face(90)
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let e = 0.001 * ((k as f64 * 0.618).fract() - 0.5);
+                let w = truth.act(&Vector3::new(p[0], p[1], p[2] + e));
+                [w.x, w.y, w.z]
+            })
+            .collect();
+        let p_prior = diag6(0.004, 0.04);
+        for search in [SearchKind::KdTree, SearchKind::Grid { cell: 0.005 }] {
+            let cfg = TrackerConfig {
+                search,
+                measurement: MeasurementKind::Plane,
+                ..TrackerConfig::default()
+            };
+            let trk = Tracker::new(&model, pose, p_prior, cfg).unwrap();
+            let sp = sigma_points(&pose, &p_prior, &trk.weights).unwrap();
+            let mut inl = Inliers::default();
+            let r0 = 1.3e-6;
+            let stats = trk.gate(&sp, &scene, &[], [r0, r0], &mut inl);
+            let n = inl.points.len();
+            assert_eq!(stats.camera, n);
+            assert!(n > 80, "{n} inliers");
+            let fused = trk.innovation(&sp, &inl);
+
+            let normals = trk.index.normals();
+            let mut h = DMatrix::<f64>::zeros(n, 13);
+            let mut queries = vec![[0.0; 3]; n];
+            let mut found = vec![crate::nn::Nearest::default(); n];
+            for (col, sigma) in sp.points.iter().enumerate() {
+                sigma.inverse().act_many(&inl.points, &mut queries);
+                trk.index.nearest_many(&queries, &mut found);
+                for j in 0..n {
+                    let nrm = Vector3::from(normals[inl.matched0[j]]);
+                    let m = Vector3::from(trk.index.points()[found[j].index]);
+                    h[(j, col)] = nrm.dot(&(m - Vector3::from(queries[j])));
+                }
+            }
+            let y = vec![0.0; n];
+            let r = vec![r0; n];
+            let (want, _) = innovation_from_matrix(&trk.weights, h.clone(), &y, &r);
+            assert_sums_equal(&fused, &want, search);
             let rel = |a: f64, b: f64, scale: f64| (a - b).abs() / scale;
-            let gs = want.gram.amax();
-            for (a, b) in fused.gram.iter().zip(want.gram.iter()) {
-                assert!(rel(*a, *b, gs) < 1e-9, "{search:?}: G {a} vs {b}");
+
+            // The naive Q x Q solve.
+            let gain = ukf::gain_from_innovation(&sp.xi, &trk.weights, &fused, None).unwrap();
+            let wm = DVector::from_column_slice(&trk.weights.wm);
+            let y_hat = &h * &wm;
+            let mut z = h.clone();
+            for mut c in z.column_iter_mut() {
+                c -= &y_hat;
             }
-            let ps = want.proj.amax();
-            for (a, b) in fused.proj.iter().zip(want.proj.iter()) {
-                assert!(rel(*a, *b, ps) < 1e-9, "{search:?}: g {a} vs {b}");
-            }
-            assert!(rel(fused.nu_r_nu, want.nu_r_nu, want.nu_r_nu) < 1e-9);
+            let wc = DMatrix::from_diagonal(&DVector::from_column_slice(&trk.weights.wc));
+            let p_yy = &z * &wc * z.transpose() + DMatrix::identity(n, n) * r0;
+            let xi = DMatrix::from_fn(6, 13, |i, j| sp.xi[j][i]);
+            let p_xy = &xi * &wc * z.transpose();
+            let p_yy_inv = p_yy.clone().cholesky().unwrap().inverse();
+            let k = &p_xy * &p_yy_inv;
+            let nu = -y_hat;
+            let k_nu: SVector<f64, 6> = SVector::from_iterator((&k * &nu).iter().copied());
+            let kpk = &k * &p_yy * k.transpose();
+            let p_minus = &xi * &wc * xi.transpose();
+            let post = Matrix6::from_fn(|i, j| p_minus[(i, j)] - kpk[(i, j)]);
+            let nis = (nu.transpose() * &p_yy_inv * &nu)[(0, 0)];
+            assert!(
+                (gain.correction - k_nu).norm() < 1e-9 * k_nu.norm(),
+                "{search:?}: K nu"
+            );
+            assert!(
+                (gain.posterior - post).norm() < 1e-9 * p_prior.norm(),
+                "{search:?}: P+ {:e}",
+                (gain.posterior - post).norm() / p_prior.norm()
+            );
+            assert!(
+                rel(gain.nis, nis, nis) < 1e-9,
+                "{search:?}: NIS {} vs {nis}",
+                gain.nis
+            );
+            // The data are informative: the posterior is well inside the prior.
+            assert!(gain.posterior.trace() < 0.5 * p_prior.trace());
         }
     }
 }
