@@ -40,6 +40,8 @@ from artreg.robots.protocols import Arm, TactileSensor
 __all__ = ["ControlObserver", "ControlResult", "ControlStep", "run_to_goal"]
 
 Array = NDArray[np.float64]
+#: Frames at rest the loop waits for a lost part to be found again before it stops.
+LOST_PATIENCE = 5
 
 
 class ControlObserver(Protocol):
@@ -48,7 +50,11 @@ class ControlObserver(Protocol):
 
     def track(self, motions: Sequence[Array] | Mapping[int, Sequence[Array]] = ()) -> list[Array]:
         """Take a frame; each part's ``world_T_part``. `motions`: candidate world-frame
-        motions since the last frame, for every part or per part."""
+        motions since the last frame, for every part or per part.
+
+        An observer may also say which parts it has lost (``lost``, a list of bool, as
+        :class:`~artreg.control.observer.SegmentTracker` does): the loop does not act while
+        one is lost (:func:`run_to_goal`)."""
         ...
 
 
@@ -94,6 +100,11 @@ class ControlResult:
     dropped : int
         Frames that failed to arrive (the observer raised ``OSError`` or ``RuntimeError``, e.g.
         a camera timeout): the last poses stood in for them and the loop went on.
+    waited : int
+        Frames taken at rest, no action, while the observer reported a part lost.
+    halted : str or None
+        "lost" when a part stayed lost for `LOST_PATIENCE` frames at rest: the loop stopped
+        rather than push what it cannot see.
     """
 
     reached: bool
@@ -102,6 +113,8 @@ class ControlResult:
     distances: Array = field(default_factory=lambda: np.zeros(0))
     blocked: int = 0
     dropped: int = 0
+    waited: int = 0
+    halted: str | None = None
 
 
 class _Guarded:
@@ -123,6 +136,12 @@ class _Guarded:
 
     def __getattr__(self, name: str) -> Any:  # surface() and the rest, as the observer has them
         return getattr(self.observer, name)
+
+
+def _lost(observer: object, n: int) -> list[bool]:
+    """Which parts the observer reports lost (none, when it does not say)."""
+    lost = getattr(observer, "lost", None)
+    return [False] * n if lost is None else [bool(x) for x in lost]
 
 
 def _translation(v: Array) -> Array:
@@ -379,8 +398,20 @@ def run_to_goal(
     blocked: list[int] = []
     attempts = n_blocked = 0
     opening = 0.0  # the way a hinge is seen to open (sign of the relative yaw error)
+    waited, halted = 0, None
     while len(steps) < max_steps and attempts < 3 * max_steps:
         attempts += 1
+        if any(_lost(observer, len(boxes))):
+            # A part the observer cannot see is not pushed: wait at rest for it to be found
+            # again (then plan from that view), or stop.
+            for _ in range(LOST_PATIENCE):
+                frames.append(np.array(observer.track()))
+                waited += 1
+                if not any(_lost(observer, len(boxes))):
+                    break
+            else:
+                halted = "lost"
+                break
         now = frames[-1]
         dist = distances_to_goal(now, G)
         box = [b.moved(now[k] @ se3.inverse(start[k])) for k, b in enumerate(boxes)]
@@ -514,10 +545,12 @@ def run_to_goal(
             )
     final = distances_to_goal(frames[-1], G)
     return ControlResult(
-        bool(np.all(final <= config.tolerance)),
+        halted is None and bool(np.all(final <= config.tolerance)),
         steps,
         np.array(frames),
         final,
         n_blocked,
         observer.dropped,  # type: ignore[attr-defined]
+        waited,
+        halted,
     )

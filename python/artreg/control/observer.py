@@ -7,6 +7,15 @@ update every part tries candidate starts besides its last pose: the motions the 
 commanded (a push step, a turn about a hinge) and small turns and shifts about the part's
 own centre; a start replaces the last pose only when a trial update fits clearly better
 (inlier fraction minus mean residual over the gate, by `margin`), so near-ties keep the track.
+
+Lost and found: a frame *explains* a part when, after the update, at least `MIN_POINTS` of
+the frame's points are the part's inliers and they are at least the tracker's
+``min_inlier_fraction`` of the points it was given. After the tracker's ``lost_after``
+unexplained frames in a row (a frame that failed to segment is no evidence either way) the
+part is flagged in :attr:`SegmentTracker.lost` and held at its last explained pose; while
+lost, its search also tries starts at every segment's centre, and the first explained frame
+clears the flag. (The search resets the trackers every frame, so their own ``lost`` flags
+never trip.)
 """
 
 from __future__ import annotations
@@ -26,6 +35,8 @@ Array = NDArray[np.float64]
 #: Turns (deg) and shifts (m) tried about a part's centre while the arm moves and at rest.
 MOVING = ((0.0, -8.0, 8.0), (0.0,))
 AT_REST = ((0.0, -4.0, 4.0, -10.0, 10.0), (0.0, -0.01, 0.01))
+#: Fewest inlier points that explain a part in a frame (every second point of a segment).
+MIN_POINTS = 30
 
 
 def _about(P: Array, turns: Sequence[float], shifts: Sequence[float]) -> list[Array]:
@@ -42,6 +53,13 @@ def _about(P: Array, turns: Sequence[float], shifts: Sequence[float]) -> list[Ar
             S[:2, 3] = dx, dy
             out.append(S @ M)
     return out
+
+
+def _to(P: Array, point: Array) -> Array:
+    """World-frame translation in the plane carrying P's origin over `point`."""
+    M = np.eye(4)
+    M[:2, 3] = point[:2] - P[:2, 3]
+    return M
 
 
 class SegmentTracker:
@@ -76,6 +94,8 @@ class SegmentTracker:
         self.frame: Any = None
         self.trackers: list[Any] = []
         self.failed_frames = 0  # frames whose segmentation raised (the parts are predicted)
+        self._misses: list[int] = []  # unexplained frames in a row, per part
+        self._held: list[Array] = []  # each part's last explained pose
 
     def segment(self) -> tuple[Any, list[Any]]:
         """One frame and its `parts` largest segments, largest first."""
@@ -93,9 +113,18 @@ class SegmentTracker:
 
         self.frame, self.parts = self.segment()
         self.trackers = [Tracker.from_segment(p.points, support_height=0.0) for p in self.parts]
+        self._misses = [0] * self.n
+        self._held = [t.world_T_part for t in self.trackers]
         return [PartBox.from_part(p) for p in self.parts]
 
-    def _scene(self) -> tuple[list[Array], Array | None]:
+    @property
+    def lost(self) -> list[bool]:
+        """Per part: its last ``lost_after`` frames in a row did not explain it (module doc)."""
+        return [m >= t.config.lost_after for m, t in zip(self._misses, self.trackers, strict=True)]
+
+    def _scene(self) -> tuple[list[Array] | None, Array | None]:
+        """The frame's segments (every second point; None when segmentation raised) and the
+        tactile contact points."""
         from artreg.perception import segment
 
         frame = self.camera.capture()
@@ -103,7 +132,7 @@ class SegmentTracker:
             found = segment(frame, list(self.arm_states()))
         except (IndexError, ValueError):
             self.failed_frames += 1
-            return [], None
+            return None, None
         viz.active().frame(frame, found, self.sensors)  # a no-op unless --viz rerun
         touch = [s.read().contact_points() for s in self.sensors]
         pts = np.concatenate(touch) if touch else np.zeros((0, 3))
@@ -120,20 +149,32 @@ class SegmentTracker:
 
         segs, touch = self._scene()
         if not segs:
-            for t in self.trackers:
+            # A frame that failed to segment says nothing; an empty one explains no part.
+            for k, t in enumerate(self.trackers):
                 t.predict()
-            return [t.world_T_part for t in self.trackers]
+                self._misses[k] += segs is not None
+            return self._answer([t.world_T_part for t in self.trackers])
         points = np.concatenate(segs)
-        turns, shifts = MOVING if motions else AT_REST
+        label = np.repeat(np.arange(len(segs)), [len(g) for g in segs])
         claimed = self._claimed(points)
         for i, t in enumerate(self.trackers):
             mine = motions.get(i, ()) if isinstance(motions, Mapping) else motions
+            turns, shifts = MOVING if motions else AT_REST
             P, C = t.world_T_part, t.covariance
             # Candidates are scored on the points no other part holds: a start that slides
             # this part onto its neighbour's points would otherwise fit "better".
-            own = points[(claimed == i) | (claimed < 0)]
-            own = own if len(own) >= 30 else points
+            free = (claimed == i) | (claimed < 0)
+            own = points[free]
             best, best_score = P, -np.inf
+            if self.lost[i]:
+                # Re-acquisition, on points no other part holds (never a neighbour's): the
+                # part may be back anywhere in view, so starts at each segment's free centre.
+                centres = [points[free & (label == k)] for k in range(len(segs))]
+                mine = [*mine, *(_to(P, c.mean(axis=0)) for c in centres if len(c) >= MIN_POINTS)]
+                if len(own) < MIN_POINTS:
+                    continue  # nothing of its own in view: it stays where it was last seen
+            elif len(own) < MIN_POINTS:
+                own = points
             for M in [np.eye(4), *mine]:
                 for L in _about(M @ P, turns, shifts):
                     start = L @ M @ P
@@ -146,8 +187,25 @@ class SegmentTracker:
             same = np.allclose(best, P)
             t.reset(best if not same else P, C if same else t.config.initial_covariance())
         ests = MultiTracker(self.trackers).update(segs, touch).estimates
+        for k, (t, e) in enumerate(zip(self.trackers, ests, strict=True)):
+            if e.inliers >= MIN_POINTS and e.inlier_fraction >= t.config.min_inlier_fraction:
+                self._misses[k] = 0
+            else:
+                self._misses[k] += 1
         viz.active().parts([e.world_T_part for e in ests], [e.covariance for e in ests])
-        return [e.world_T_part for e in ests]
+        return self._answer([e.world_T_part for e in ests])
+
+    def _answer(self, poses: list[Array]) -> list[Array]:
+        """The poses to report: a lost part stays at its last explained pose (its tracker is
+        put back there, so points that are not its own do not drag it away)."""
+        lost = self.lost
+        for k, t in enumerate(self.trackers):
+            if lost[k]:
+                t.reset(self._held[k], t.covariance)
+                poses[k] = self._held[k].copy()
+            elif self._misses[k] == 0:
+                self._held[k] = poses[k].copy()
+        return poses
 
     def _claimed(self, points: Array, reach: float = 0.008) -> NDArray[np.intp]:
         """Per point, the part whose model (at its last pose) lies within `reach`; -1 none."""

@@ -189,7 +189,9 @@ def run_trial(
         The results.json row: ``seed``, ``object``, ``condition``, ``shapes``, ``steps``,
         ``success`` (every part within 2 cm of its goal, ground truth), per part
         ``xy_error_m`` and ``yaw_error_deg`` (ground truth), ``start_error_m``,
-        ``tracked_error_m`` (what the tracker believed), ``stopped_by`` per step, and
+        ``tracked_error_m`` (what the tracker believed), ``stopped_by`` per step,
+        ``waited_frames`` and ``halted`` (frames at rest waiting for a lost part; "lost"
+        when the loop stopped because one stayed lost), and
         ``error`` when the trial could not run (e.g. segmentation missed a part).
     """
     from artreg.perception import segment
@@ -303,6 +305,8 @@ def run_trial(
         cpu_seconds=time.process_time() - clock,
         true_distances_m=true_distances,
         failed_frames=observer.failed_frames,
+        waited_frames=res.waited,
+        halted=res.halted,
     )
     if out_dir is not None:
         out = Path(out_dir)
