@@ -2,6 +2,7 @@
 
 Usage: .venv/bin/python benches/bench_tracker.py [--seeds 8] [--frames 40]
        [--part all|accuracy|speed|multi] [--scenario default|hard|fast|clutter] [--repeat 200]
+       [--methods artreg,ICP] [--model-points 500]
 
 Prints markdown tables (pasted into BENCHMARKS.md, section "Tracker"):
 
@@ -9,13 +10,15 @@ Prints markdown tables (pasted into BENCHMARKS.md, section "Tracker"):
   L-shaped prism; one view with hidden-point removal, 1000 points, 1 mm noise along the ray,
   10% outliers within 10 cm, 2 mm and ~0.015 rad of motion per frame); mean and final ADI and
   translation error against ground truth, and the median CPU time per frame (this thread;
-  every library is held to one thread);
+  every library is held to one thread); artreg with point (paper eq. 12) and plane
+  measurement; ``--methods`` keeps the methods whose names contain one of the words, and
+  ``--model-points`` sets the model size (the scenes' default is 2000);
 * speed: artreg's update time against Q (one iteration, model of 2000 points, grid and
-  kd-tree), the Python call overhead, and the NumPy reference, Open3D ICP and FilterReg on
-  the same Q = 2000 cloud (the 13 x Q searches alone are timed in Rust:
+  kd-tree, point and plane measurement), the Python call overhead, and the NumPy reference,
+  Open3D ICP and FilterReg on the same Q = 2000 cloud (the 13 x Q searches alone are timed in Rust:
   ``cargo bench -p artreg-core --bench tracker_cpu``);
 * multi: 7 parts x 2000 points with MultiTracker on 1 and 2 threads (separate processes, since
-  rayon's pool size is fixed at start-up).
+  rayon's pool size is fixed at start-up), point and plane measurement.
 
 Baseline settings (tuned on these frames, same gate as artreg):
 * Open3D point-to-plane ICP: source = scene points, target = model points (model frame,
@@ -62,9 +65,11 @@ def init_pose(sc: scenes.Scene, seed: int) -> np.ndarray:
 Step = Callable[[np.ndarray], np.ndarray]
 
 
-def artreg_method(iterations: int) -> Callable[[scenes.Scene, np.ndarray], Step]:
+def artreg_method(
+    iterations: int, measurement: str = "point"
+) -> Callable[[scenes.Scene, np.ndarray], Step]:
     def make(sc: scenes.Scene, T0: np.ndarray) -> Step:
-        trk = Tracker(sc.model, T0, TrackerConfig(iterations=iterations))
+        trk = Tracker(sc.model, T0, TrackerConfig(iterations=iterations, measurement=measurement))
         return lambda cloud: trk.update(cloud).world_T_part
 
     return make
@@ -133,6 +138,8 @@ def filterreg_method(sc: scenes.Scene, T0: np.ndarray) -> Step:
 METHODS: dict[str, Callable[[scenes.Scene, np.ndarray], Step]] = {
     "artreg (3 iterations)": artreg_method(3),
     "artreg (1 iteration)": artreg_method(1),
+    "artreg plane (3 iterations)": artreg_method(3, "plane"),
+    "artreg plane (1 iteration)": artreg_method(1, "plane"),
     "NumPy reference (3 iterations)": reference_method(3),
     "Open3D ICP point-to-plane": icp_method,
     "probreg FilterReg": filterreg_method,
@@ -148,17 +155,25 @@ SCENARIOS = {
 }
 
 
-def accuracy(seeds: int, frames: int, scenario: str = "default") -> None:
+def accuracy(
+    seeds: int, frames: int, scenario: str = "default", methods: str = "", model_points: int = 0
+) -> None:
     speed_m, turn, outliers = SCENARIOS[scenario]
-    rows: dict[str, dict[str, list[float]]] = {
-        m: {"adi": [], "final": [], "terr": [], "time": []} for m in METHODS
+    chosen = {
+        m: f
+        for m, f in METHODS.items()
+        if not methods or any(w.strip() in m for w in methods.split(","))
     }
+    rows: dict[str, dict[str, list[float]]] = {
+        m: {"adi": [], "final": [], "terr": [], "time": []} for m in chosen
+    }
+    extra = {"model_points": model_points} if model_points else {}
     for shape in SHAPES:
         for seed in range(seeds):
-            sc = scenes.make_scene(seed, shape, frames=frames, step=speed_m, turn=turn)
+            sc = scenes.make_scene(seed, shape, frames=frames, step=speed_m, turn=turn, **extra)
             clouds = [sc.view(k, outliers=outliers) for k in range(frames)]
             T0 = init_pose(sc, seed)
-            for name, make in METHODS.items():
+            for name, make in chosen.items():
                 step = make(sc, T0)
                 adis = []
                 for k in range(1, frames):
@@ -171,7 +186,8 @@ def accuracy(seeds: int, frames: int, scenario: str = "default") -> None:
                 rows[name]["final"].append(adis[-1])
     print(
         f"\n### Accuracy ({scenario}: {speed_m * 1e3:g} mm and {turn:g} rad per frame, "
-        f"{outliers:.0%} outliers): {len(SHAPES)} shapes x {seeds} seeds x {frames - 1} frames\n"
+        f"{outliers:.0%} outliers): {len(SHAPES)} shapes x {seeds} seeds x {frames - 1} frames"
+        f"{f', models of {model_points} points' if model_points else ''}\n"
     )
     print(
         "| method | mean ADI (mm) | final ADI, median / worst (mm) | mean transl. error (mm) "
@@ -207,20 +223,26 @@ def speed(repeat: int) -> None:
     sc = scenes.make_scene(0, "box", frames=2, model_points=2000)
     big = np.vstack([sc.view(0, n=1000, outliers=0.0) for _ in range(12)])
     print("\n### One update (one iteration), model of 2000 points, static box\n")
-    print("| Q | grid (ms) | kd-tree (ms) | grid, per point (us) |")
-    print("|---:|---:|---:|---:|")
+    print("| Q | grid (ms) | kd-tree (ms) | grid, plane (ms) | grid, per point (us) |")
+    print("|---:|---:|---:|---:|---:|")
     for q in [500, 1000, 2000, 5000, 10000]:
         cloud = big[:q]
         out = []
-        for search in ["grid", "kdtree"]:
-            trk = Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=1, search=search))
+        for search, measurement in [("grid", "point"), ("kdtree", "point"), ("grid", "plane")]:
+            cfg = TrackerConfig(iterations=1, search=search, measurement=measurement)
+            trk = Tracker(sc.model, sc.poses[0], cfg)
             out.append(timed(lambda trk=trk, cloud=cloud: trk.update(cloud), repeat))
-        print(f"| {q} | {1e3 * out[0]:.3f} | {1e3 * out[1]:.3f} | {1e6 * out[0] / q:.3f} |")
+        print(
+            f"| {q} | {1e3 * out[0]:.3f} | {1e3 * out[1]:.3f} | {1e3 * out[2]:.3f} "
+            f"| {1e6 * out[0] / q:.3f} |"
+        )
     cloud = big[:2000]
     trk = Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=1))
     t_update = timed(lambda: trk.update(cloud), repeat)
     trk3 = Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=3))
     t3 = timed(lambda: trk3.update(cloud), repeat)
+    plane = Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=1, measurement="plane"))
+    t_plane = timed(lambda: plane.update(cloud), repeat)
     # The overhead of the Python layer, bounded from above by a call whose core work is nearly
     # nil: a lost track whose points are all far from its model (the core only runs a bounding
     # box test per point), with the same Q = 2000 arrays in and the same estimate out.
@@ -247,7 +269,8 @@ def speed(repeat: int) -> None:
     # `cargo bench -p artreg-core --bench tracker_cpu`.
     print(
         f"\nQ = |O| = 2000: artreg update {1e3 * t_update:.3f} ms (1 iteration), "
-        f"{1e3 * t3:.3f} ms (3 iterations); NumPy reference {1e3 * t_ref:.2f} ms "
+        f"{1e3 * t3:.3f} ms (3 iterations), plane mode {1e3 * t_plane:.3f} ms (1 iteration); "
+        f"NumPy reference {1e3 * t_ref:.2f} ms "
         f"(1 iteration, {t_ref / t_update:.1f}x the update)"
         + "".join(f"; {name} {1e3 * t:.2f} ms ({t / t_update:.1f}x)" for name, t in peers.items())
         + "."
@@ -258,11 +281,11 @@ def speed(repeat: int) -> None:
     )
 
 
-def multi_worker(threads: int, repeat: int) -> tuple[float, float]:
+def multi_worker(threads: int, repeat: int, measurement: str) -> tuple[float, float]:
     env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
     code = (
         f"import sys; sys.path.insert(0, {str(Path(__file__).resolve().parent)!r}); "
-        f"import bench_tracker as b; print(*b.multi_time({repeat}))"
+        f"import bench_tracker as b; print(*b.multi_time({repeat}, {measurement!r}))"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
@@ -271,14 +294,15 @@ def multi_worker(threads: int, repeat: int) -> tuple[float, float]:
     return float(wall), float(cpu)
 
 
-def multi_time(repeat: int) -> tuple[float, float]:
+def multi_time(repeat: int, measurement: str = "point") -> tuple[float, float]:
     """Wall time per frame (median) and CPU time per frame of the whole process (all threads)."""
     parts = []
     clouds = []
     for i in range(7):
         start = scenes.pose([0.0, 0.0, 0.3 * i], [0.25 * i, 0.0, 0.5])
         sc = scenes.make_scene(i, "box", frames=2, model_points=2000, start=start)
-        parts.append(Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=1)))
+        cfg = TrackerConfig(iterations=1, measurement=measurement)
+        parts.append(Tracker(sc.model, sc.poses[0], cfg))
         clouds.append(np.vstack([sc.view(0, n=1000, outliers=0.0) for _ in range(2)])[:2000])
     mt = MultiTracker(parts)
     # Wall time: the point is the parallel speed-up; run it on a quiet machine to read it.
@@ -290,12 +314,16 @@ def multi_time(repeat: int) -> tuple[float, float]:
 
 
 def multi(repeat: int) -> None:
-    one, two = multi_worker(1, repeat), multi_worker(2, repeat)
     print("\n### MultiTracker: 7 parts x 2000 points, one iteration\n")
-    print("| threads | wall per frame (ms) | rate (Hz) | CPU per frame, all threads (ms) |")
-    print("|---:|---:|---:|---:|")
-    for n, (wall, cpu) in [(1, one), (2, two)]:
-        print(f"| {n} | {1e3 * wall:.2f} | {1 / wall:.0f} | {1e3 * cpu:.2f} |")
+    print(
+        "| measurement | threads | wall per frame (ms) | rate (Hz) "
+        "| CPU per frame, all threads (ms) |"
+    )
+    print("|---|---:|---:|---:|---:|")
+    for measurement in ("point", "plane"):
+        for n in (1, 2):
+            wall, cpu = multi_worker(n, repeat, measurement)
+            print(f"| {measurement} | {n} | {1e3 * wall:.2f} | {1 / wall:.0f} | {1e3 * cpu:.2f} |")
 
 
 def main() -> None:
@@ -305,6 +333,12 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=200)
     ap.add_argument("--part", choices=["all", "accuracy", "speed", "multi"], default="all")
     ap.add_argument("--scenario", choices=sorted(SCENARIOS), default="default")
+    ap.add_argument(
+        "--methods", default="", help="comma-separated substrings of method names (default all)"
+    )
+    ap.add_argument(
+        "--model-points", type=int, default=0, help="model size (default: the scene generator's)"
+    )
     args = ap.parse_args()
     print(
         f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
@@ -315,7 +349,7 @@ def main() -> None:
     if args.part in ("all", "multi"):
         multi(args.repeat)
     if args.part in ("all", "accuracy"):
-        accuracy(args.seeds, args.frames, args.scenario)
+        accuracy(args.seeds, args.frames, args.scenario, args.methods, args.model_points)
 
 
 if __name__ == "__main__":
