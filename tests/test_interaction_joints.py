@@ -17,6 +17,7 @@ from artreg.interaction import (
     relative_poses,
     to_urdf,
 )
+from artreg.interaction.joints import resolve_hinge_ambiguities
 
 # Tracker-like noise per pose: 1 mm and 0.5 degree (one sigma per coordinate).
 NOISE = np.r_[np.full(3, 1e-3), np.full(3, np.radians(0.5))]
@@ -111,6 +112,57 @@ def test_two_poses_before_and_after_one_push_suffice_for_a_hinge():
     assert line_distance(est.pivot, est.axis, pivot, axis) < PIVOT_M
     # Two frames leave nothing out: the uncertainty is unknown, and says so.
     assert np.isnan(est.axis_std_deg)
+
+
+def _quarter_turns(centre):
+    """A cube's look-alikes in its part frame: turns by 0, 90, 180, 270 degrees about the
+    part-frame z through `centre` (its top face's centre, not the part origin)."""
+    out = []
+    for k in range(4):
+        S = _rotation_about([0.0, 0.0, 1.0], np.asarray(centre), k * np.pi / 2)
+        out.append(S)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_look_alike_flips_are_undone_by_the_hinge(seed):
+    """Part 2 (a cube) tracked a quarter or half turn off at some views: the views' hinge
+    picks the look-alikes that undo it, and the pivot comes out right again."""
+    rng = np.random.default_rng(seed)
+    pivot = np.r_[rng.uniform(-0.08, 0.08, 2), 0.0]
+    angles = np.radians([0.0, 40.0, 15.0, 60.0, 0.0, -25.0])
+    motions = np.stack([_rotation_about([0.0, 0.0, 1.0], pivot, a) for a in angles])
+    rel0 = se3.exp(np.r_[0.1, 0.0, 0.0, 0.0, 0.0, rng.uniform(-1, 1)])
+    K = len(angles)
+    world_T_1 = se3.compose(_random_pose(rng, 0.0), se3.exp(rng.normal(size=(K, 6)) * 0.02))
+    world_T_1[:, :3, :3] = np.eye(3)  # upright parts on a table, turned only about z
+    turn = se3.exp(np.r_[0.0, 0.0, 0.0, 0.0, 0.0, rng.uniform(-np.pi, np.pi)])
+    world_T_1 = se3.compose(turn, world_T_1)
+    truth2 = se3.compose(world_T_1, se3.compose(motions, rel0))
+    S2 = _quarter_turns([0.004, -0.003, 0.0])
+    S1 = np.array([np.eye(4), _rotation_about([0.0, 0.0, 1.0], np.zeros(3), np.pi)])
+    flips = np.zeros(K, dtype=int)
+    flips[[1, 3]] = rng.choice([1, 2, 3], size=2)  # the views tracked off by a symmetry
+    tracked2 = se3.compose(truth2, S2[flips])
+    w1, w2 = _noisy(rng, world_T_1), _noisy(rng, tracked2)
+    c1, c2 = resolve_hinge_ambiguities(relative_poses(w1, w2), S1, S2)
+    np.testing.assert_array_equal(c1, 0)
+    np.testing.assert_array_equal(c2, (4 - flips) % 4)  # the inverse turn of each flip
+    fixed = se3.compose(w2, S2[c2])
+
+    def pivot_error(w2s):
+        est = estimate_joint(relative_poses(w1, w2s), kind="revolute")
+        p, a = est.in_world(w1[-1])
+        true_point = world_T_1[-1, :3, :3] @ pivot + world_T_1[-1, :3, 3]
+        return line_distance(p, a, true_point, [0.0, 0.0, 1.0])
+
+    def turn_errors(w2s):
+        d = se3.compose(se3.inverse(relative_poses(world_T_1, truth2)), relative_poses(w1, w2s))
+        return np.degrees(np.linalg.norm(se3.log(d)[:, 3:], axis=1))
+
+    assert turn_errors(w2)[[1, 3]].min() > 80.0  # the flipped views' relative turns are off;
+    assert turn_errors(fixed).max() < 3.0  # undone, every view's is right, and so is the pivot
+    assert pivot_error(fixed) < 0.003
 
 
 @pytest.mark.parametrize("seed", range(6))

@@ -69,9 +69,8 @@ def _stages(args: argparse.Namespace) -> int:
     from artreg.control.goal import consistent_goals, goal_poses, match_parts, relocate
     from artreg.control.observer import SegmentTracker
     from artreg.control.trials import SUCCESS_TOLERANCE, drive, plot_trial
-    from artreg.interaction.actions import ActionConfig
     from artreg.interaction.explore import (
-        PUSH_SEGMENTS,
+        EXPLORE_CONFIG,
         TRUE_TYPES,
         TrackerObserver,
         TrialOutcome,
@@ -118,7 +117,7 @@ def _stages(args: argparse.Namespace) -> int:
             world.arms["camera"],
             max_actions=EXPLORE_ACTIONS,
             report=print,
-            config=ActionConfig(segments=PUSH_SEGMENTS),
+            config=EXPLORE_CONFIG,  # as artreg explore's trials
             settle_frames=2,
         )
         inferred = res.joint_type
@@ -131,7 +130,7 @@ def _stages(args: argparse.Namespace) -> int:
         }
         info = obj.joint_info()[0]
         if inferred == true_joint and inferred != "rigid":
-            point, axis = res.estimate.in_world(res.poses[-1, 0])
+            point, axis = res.estimate.in_world(res.final_pose)
             explore_row["axis_error_deg"] = float(np.degrees(axis_angle_error(axis, info.axis)))
             if inferred == "revolute":
                 explore_row["pivot_error_m"] = float(

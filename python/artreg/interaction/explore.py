@@ -44,6 +44,10 @@ _SHAPES = ("cube", "cuboid", "oval", "butter", "sine", "triangle")
 _COLOURS = ("red", "green", "blue", "yellow", "orange", "purple")
 #: Tracked frames per 10 cm push: ~1.7 cm of motion between frames, within the gate.
 PUSH_SEGMENTS = 6
+#: The actions of a trial (and of the demo's exploration stage): tracked pushes, and
+#: free-space travel to and from actions (straight tool lines from the camera arm's high view
+#: fail at the reach limit and blocked hold-pulls).
+EXPLORE_CONFIG = ActionConfig(segments=PUSH_SEGMENTS, free_travel=True)
 #: Stand-in tracking noise (one sigma per coordinate): 1 mm, 0.5 degree.
 GT_NOISE = np.r_[np.full(3, 1e-3), np.full(3, np.radians(0.5))]
 
@@ -223,6 +227,10 @@ class TrackerObserver:
     FIT_MARGIN = 0.1
     #: Fewer points than this give a part no update (it is predicted).
     MIN_POINTS = 20
+    #: Model points this close below the highest are the top face (m), and a top face
+    #: whose sides differ by less than `SQUARE` (m) is square (see :meth:`look_alikes`).
+    TOP_BAND = 0.005
+    SQUARE = 0.01
 
     def __init__(self, world: Any, obj: Any, sensors: Sequence[Any] = ()) -> None:
         self.world, self.obj, self.sensors = world, obj, list(sensors)
@@ -250,7 +258,31 @@ class TrackerObserver:
         self._colours = np.array([np.median(_chroma(p.colors), axis=0) for p in parts])
         self._centroids = [p.points.mean(axis=0) for p in parts]
         self._misses = [0] * len(parts)
+        self._starts = [t.world_T_part for t in self.trackers]
         return [PartBox.from_part(p) for p in parts]
+
+    def look_alikes(self) -> list[Array]:
+        """Per part, the part-frame transforms (identity first) to poses its one-view model
+        fits as well as the true one: turns about the vertical through its top face's centre,
+        by 180 degrees, and by 90 and 270 too when the top face is square (a cube).
+
+        Read off the model at its start pose (its vertical is fixed in the part frame while
+        the part stands on the table); a 1 cm difference in the top face's sides is square.
+        """
+        out = []
+        for model, T in zip(self._models, self._starts, strict=True):
+            world = model @ T[:3, :3].T + T[:3, 3]
+            top = world[world[:, 2] > world[:, 2].max() - self.TOP_BAND]
+            lo, hi = top[:, :2].min(axis=0), top[:, :2].max(axis=0)
+            centre = np.r_[(lo + hi) / 2, 0.0]
+            square = abs((hi - lo)[0] - (hi - lo)[1]) < self.SQUARE
+            alts = [np.eye(4)]
+            for deg in (90.0, 180.0, 270.0) if square else (180.0,):
+                W = se3.exp(np.r_[0.0, 0.0, 0.0, 0.0, 0.0, np.radians(deg)])
+                W[:3, 3] = centre - W[:3, :3] @ centre
+                alts.append(se3.inverse(T) @ W @ T)
+            out.append(np.array(alts))
+        return out
 
     @property
     def lost(self) -> list[bool]:
@@ -466,7 +498,7 @@ def _score(joint: str, obj: Any, res: ExplorationResult) -> dict[str, Any]:
     out: dict[str, Any] = {"axis_error_deg": None, "pivot_error_m": None}
     info = obj.joint_info()[0]
     if res.joint_type == true_type and true_type != "rigid":
-        point, axis = res.estimate.in_world(res.poses[-1, 0])
+        point, axis = res.estimate.in_world(res.final_pose)
         out["axis_error_deg"] = float(np.degrees(axis_angle_error(axis, info.axis)))
         if true_type == "revolute":
             out["pivot_error_m"] = float(line_distance(point, axis, info.origin, info.axis))
@@ -527,7 +559,7 @@ def run_trial(
                 consistent=consistent,
                 max_actions=max_actions,
                 report=report,
-                config=ActionConfig(segments=PUSH_SEGMENTS, free_travel=True),
+                config=EXPLORE_CONFIG,
                 settle_frames=2,
             )
         except RuntimeError as exc:  # segmentation did not find the two parts
@@ -576,7 +608,7 @@ def plot_trial(outcome: TrialOutcome, path: Path) -> None:
                 c = moved.corners()[[0, 2, 6, 4, 0]]  # the bottom face, in order
                 ax.plot(c[:, 0], c[:, 1], style, color=colour, lw=1)
         if res.joint_type == "revolute":
-            p, _ = res.estimate.in_world(res.poses[-1, 0])
+            p, _ = res.estimate.in_world(res.final_pose)
             ax.plot(p[0], p[1], "k*", ms=10, label="estimated pivot")
     row = outcome.row
     ax.set_title(

@@ -36,6 +36,7 @@ __all__ = [
     "line_distance",
     "point_line_distance",
     "relative_poses",
+    "resolve_hinge_ambiguities",
     "to_urdf",
 ]
 
@@ -217,6 +218,93 @@ def _jackknife(samples: Array, across: Array | None = None) -> Array:
         dev = dev - (dev @ across)[:, None] * across[None, :]
     cov = (g - 1) / g * (dev.T @ dev)
     return 0.5 * (cov + cov.T)
+
+
+#: Hinge residuals of one view (m) are truncated here when candidates are compared, so a
+#: view no candidate explains (a track gone wrong otherwise) cannot outvote the others.
+AMBIGUITY_TRUNCATION = 0.03
+#: Metres per radian weighing the axis term of a hinge residual against the pivot term.
+AXIS_WEIGHT = 0.05
+
+
+def _hinge_residuals(rel: Array, a: Array, b: Array, c: Array, e: Array) -> Array:
+    """Per relative pose, how far it is from the hinge (axis `a` = R b, pivot c = R e + t)."""
+    R, t = rel[..., :3, :3], rel[..., :3, 3]
+    pivot = np.linalg.norm(np.einsum("...ij,j->...i", R, e) + t - c, axis=-1)
+    axis = np.linalg.norm(np.einsum("...ij,j->...i", R, b) - a, axis=-1)
+    return pivot + AXIS_WEIGHT * axis
+
+
+def _hinge_model(rel: Array) -> tuple[Array, Array, Array, Array]:
+    """Axis in both frames and the pivot in both frames, from relative poses (pose fit)."""
+    R, t = rel[:, :3, :3], rel[:, :3, 3]
+    S = R.sum(axis=0)
+    _, _, Vt = np.linalg.svd(S)
+    b = Vt[0]
+    a = S @ b
+    a /= np.linalg.norm(a)
+    K = len(R)
+    A = np.concatenate([np.broadcast_to(np.eye(3), (K, 3, 3)), -R], axis=2).reshape(-1, 6)
+    sol, *_ = np.linalg.lstsq(A, t.reshape(-1), rcond=1e-9)
+    return a, b, sol[:3], sol[3:]
+
+
+def resolve_hinge_ambiguities(
+    part1_T_part2: ArrayLike, alternatives1: ArrayLike, alternatives2: ArrayLike
+) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Per view, which look-alike pose of each part makes the views one hinge.
+
+    A one-view model of a part with a symmetric outline (a cube's four sides, a cuboid's two
+    ends) fits a pose turned by the symmetry as well as the true one, so a tracked part's
+    orientation can be off by 90 or 180 degrees at some views: a relative turn that is not
+    there, and a pivot centimetres off. Every view's look-alikes, ``part1_T_part2`` replaced
+    by ``S1^-1 part1_T_part2 S2`` with ``S1``, ``S2`` from the alternatives, are scored
+    against hinges fitted to the first view and one look-alike of another (every such pair
+    in turn: a RANSAC over the discrete choices); each view takes its best-fitting
+    look-alike under the hinge that explains all views best (residuals truncated at
+    `AMBIGUITY_TRUNCATION`). The first view is the reference and keeps its poses.
+
+    Parameters
+    ----------
+    part1_T_part2 : (K, 4, 4) array_like
+        Relative poses of the views, K >= 2.
+    alternatives1, alternatives2 : (M, 4, 4) array_like
+        Part-frame transforms ``S`` under which each part looks alike (``world_T_part S``
+        fits its view as well); the identity first.
+
+    Returns
+    -------
+    choice1, choice2 : (K,) intp
+        Per view, the index of the chosen alternative of each part (0 for the first view).
+    """
+    rel = _poses(part1_T_part2, "part1_T_part2")
+    S1 = _poses(alternatives1, "alternatives1")
+    S2 = _poses(alternatives2, "alternatives2")
+    if len(rel) < 2:
+        raise ValueError(f"part1_T_part2 needs at least 2 poses, got {len(rel)}")
+    for name, S in (("alternatives1", S1), ("alternatives2", S2)):
+        if len(S) < 1 or not np.allclose(S[0], np.eye(4)):
+            raise ValueError(f"{name} must start with the identity")
+    k = len(rel)
+    # cand[k, i, j] = S1[i]^-1 rel[k] S2[j]
+    cand = np.einsum("iab,kbc,jcd->kijad", se3.inverse(S1), rel, S2)
+    flat = cand.reshape(k, -1, 4, 4)
+    best, best_score = np.zeros(k, dtype=np.intp), np.inf
+    for view in range(1, k):
+        for m in range(flat.shape[1]):
+            a, b, c, e = _hinge_model(np.stack([rel[0], flat[view, m]]))
+            r = np.minimum(_hinge_residuals(flat, a, b, c, e), AMBIGUITY_TRUNCATION)
+            r[0, 1:] = np.inf  # the reference view keeps its poses
+            pick = r.argmin(axis=1)
+            score = float(r[np.arange(k), pick].sum())
+            if score < best_score - 1e-12:
+                best, best_score = pick, score
+    # One refinement: the hinge of all chosen views, then each view's best look-alike again.
+    a, b, c, e = _hinge_model(flat[np.arange(k), best])
+    r = np.minimum(_hinge_residuals(flat, a, b, c, e), AMBIGUITY_TRUNCATION)
+    r[0, 1:] = np.inf
+    best = r.argmin(axis=1)
+    return np.unravel_index(best, (len(S1), len(S2)))  # type: ignore[return-value]
 
 
 def estimate_joint(

@@ -20,7 +20,13 @@ from artreg import se3
 from artreg.interaction.actions import ActionConfig, PartBox, plan_hold_pull, plan_push
 from artreg.interaction.belief import KinematicBelief
 from artreg.interaction.execution import ActionResult, execute_hold_pull, execute_push
-from artreg.interaction.joints import JointEstimate, estimate_joint, relative_poses, to_urdf
+from artreg.interaction.joints import (
+    JointEstimate,
+    estimate_joint,
+    relative_poses,
+    resolve_hinge_ambiguities,
+    to_urdf,
+)
 from artreg.interaction.policy import Decision, GreedyPolicy
 from artreg.robots.protocols import Arm, TactileSensor
 
@@ -35,6 +41,11 @@ class PartObserver(Protocol):
     def start(self) -> list[PartBox]:
         """Segment the scene; return the two parts' boxes and start tracking them."""
         ...
+
+    # Optional: ``look_alikes() -> [alternatives of part 0, of part 1]``, each (M, 4, 4)
+    # part-frame transforms (identity first) to poses the part's view fits as well, such as
+    # a cube's quarter turns; a revolute estimate then picks, per view, the look-alikes that
+    # make the views one hinge (:func:`~artreg.interaction.joints.resolve_hinge_ambiguities`).
 
     def track(self, motions: Sequence[Array] = ()) -> list[Array]:
         """Take a frame; return each part's ``world_T_part``.
@@ -86,7 +97,9 @@ class ExplorationResult:
     boxes : list of PartBox
         The parts' boxes at the start.
     rest_poses : (I + 1, 2, 4, 4) float64
-        The views at rest the estimate is fitted to: before the first action, after each.
+        The views at rest the estimate is fitted to: before the first action, after each
+        (for a revolute estimate, with each part's look-alike pose the fit chose, if the
+        observer offers ``look_alikes``).
     """
 
     joint_type: str
@@ -102,6 +115,12 @@ class ExplorationResult:
         rest = self.poses[:1] if self.rest_poses is None else self.rest_poses[:1]
         ref = relative_poses(rest[:, 0], rest[:, 1])[0]
         return to_urdf(self.estimate, ref, parent=parent, child=child, name=name)
+
+    @property
+    def final_pose(self) -> Array:
+        """Part 0's ``world_T_part`` at the last view at rest: where the estimate's axis is
+        put into the world (:meth:`JointEstimate.in_world`)."""
+        return self.poses[-1, 0] if self.rest_poses is None else self.rest_poses[-1, 0]
 
     @property
     def actions(self) -> int:
@@ -261,5 +280,10 @@ def explore_pair(
             )
     allp, rest = np.array(poses), np.array(static)
     kind = belief.joint_type()
+    look_alikes = getattr(observer, "look_alikes", None)
+    if kind == "revolute" and callable(look_alikes) and len(rest) >= 3:
+        alts = look_alikes()
+        c0, c1 = resolve_hinge_ambiguities(relative_poses(rest[:, 0], rest[:, 1]), *alts)
+        rest = np.stack([rest[:, 0] @ alts[0][c0], rest[:, 1] @ alts[1][c1]], axis=1)
     est = estimate_joint(relative_poses(rest[:, 0], rest[:, 1]), thr, kind=kind)
     return ExplorationResult(kind, belief.final, steps, est, allp, start_boxes, rest)
