@@ -10,7 +10,7 @@ iteration then has one frame before and one after, taken once both arms are home
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Protocol
 
 import numpy as np
@@ -226,6 +226,7 @@ def explore_pair(
             box = boxes[k]
             sign = 1.0 if box.axis(1) @ decision.heading >= 0 else -1.0
             action = plan_push(box, sign, away_from=boxes[1 - k].center, config=config)
+            done = replace(decision, heading=action.direction)
             step = config.push_distance / config.segments
 
             def on_progress(
@@ -241,10 +242,11 @@ def explore_pair(
             shift[:3, 3] = (step if track_during_push else result.travelled) * action.direction
             frames.append(np.array(observer.track([shift])))
         else:
-            action = plan_hold_pull(boxes[1 - k], boxes[k], config)
-            result = execute_hold_pull(holder, pusher, pusher_sensors, action, config)
+            hold = plan_hold_pull(boxes[1 - k], boxes[k], config)
+            done = decision
+            result = execute_hold_pull(holder, pusher, pusher_sensors, hold, config)
             shift = np.eye(4)
-            shift[:3, 3] = result.travelled * action.pull_direction
+            shift[:3, 3] = result.travelled * hold.pull_direction
             frames.append(np.array(observer.track([shift])))
         # Frames at rest with both arms home: the tracker converges on a clear view.
         for _ in range(settle_frames - 1):
@@ -266,7 +268,10 @@ def explore_pair(
         # the hand and the parts moving, and track them less well.
         rest = np.array(static[-2:])
         b = belief.update(decision.kind, k, relative_poses(rest[:, 0], rest[:, 1]), moved)
-        policy.record(decision)
+        # The policy's "the other way" and "the same way" mean the push as it went: the
+        # heading asked for only picks the sign of the part's Vy, and once the pair has turned
+        # (a push turns it) the heading's negation can give that sign again.
+        policy.record(done)
         poses.extend(frames[1:])
         boxes = [boxes[i].moved(stack[-1, i] @ se3.inverse(stack[0, i])) for i in range(2)]
         it = belief.history[-1]
