@@ -48,8 +48,8 @@ class FakeWorld:
     opening (relative angle >= 0) when either part is pushed towards that side.
     """
 
-    def __init__(self, joint, yaw=0.0, hinge_side=1.0):
-        self.joint, self.hinge_side = joint, hinge_side
+    def __init__(self, joint, yaw=0.0, hinge_side=1.0, stuck_turn=0.0):
+        self.joint, self.hinge_side, self.stuck_turn = joint, hinge_side, stuck_turn
         R = _pose(0, 0, yaw, 0)
         self.poses = [R @ _pose(-L / 2, 0.0), R @ _pose(L / 2 + 0.002, 0.0)]
         self.pivot = (R @ np.r_[0.001, hinge_side * W / 2, H / 2, 1.0])[:3]
@@ -93,8 +93,13 @@ class FakeWorld:
         # Relative angle = angle(part 1) - angle(part 0): turning part 1 by +dth opens it.
         opening = dth if k == 1 else -dth
         opening *= self.hinge_side
-        if self.angle + opening < 0:  # at the stop: the pair moves as one
-            self.move_both(shift)
+        if self.angle + opening < 0:  # at the stop: the pair moves as one,
+            # turning by `stuck_turn` of the turn the push would give it about its middle
+            mid = (self.poses[0][:3, 3] + self.poses[1][:3, 3]) / 2
+            rm = new - mid
+            rm[2] = 0.0
+            turn = self.stuck_turn * float(np.cross(rm, delta)[2] / (rm @ rm))
+            self.move_both(_about(mid, turn) @ shift)
             return
         self.angle += opening
         self.poses[k] = _about(self.pivot, dth) @ self.poses[k]
@@ -203,8 +208,8 @@ class FakeObserver:
         return [T.copy() for T in self.world.poses]
 
 
-def _rig(joint, yaw=0.0, hinge_side=1.0):
-    world = FakeWorld(joint, yaw, hinge_side)
+def _rig(joint, yaw=0.0, hinge_side=1.0, stuck_turn=0.0):
+    world = FakeWorld(joint, yaw, hinge_side, stuck_turn)
     R = _pose(0, 0, yaw, 0)
     pusher = FakeArm("tactile", world, R @ _pose(0.1, -0.35, 0.0, 0.3), pads=True)
     holder = FakeArm("camera", world, R @ _pose(-0.1, 0.35, 0.0, 0.4))
@@ -219,10 +224,17 @@ def test_the_fakes_implement_the_protocols():
 
 
 def _explore(joint, **kw):
-    world, pusher, holder = _rig(joint, **{k: v for k, v in kw.items() if k != "first"})
+    own = ("first", "heading")
+    world, pusher, holder = _rig(joint, **{k: v for k, v in kw.items() if k not in own})
     lines = []
     res = explore_pair(
-        FakeObserver(world), pusher, pusher.pads, holder, report=lines.append, first=kw.get("first")
+        FakeObserver(world),
+        pusher,
+        pusher.pads,
+        holder,
+        report=lines.append,
+        first=kw.get("first"),
+        heading=kw.get("heading"),
     )
     return world, res, lines
 
@@ -271,6 +283,21 @@ def test_a_side_hinge_opens_from_one_side_and_is_found_either_way(yaw, side):
     assert abs(axis[2]) == pytest.approx(1.0, abs=1e-6)
     offset = (point - world.pivot)[:2]
     assert np.linalg.norm(offset) < 1e-6
+    assert world.angle > np.radians(10)
+
+
+@pytest.mark.parametrize("along", [-1.0, 1.0])
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_the_other_way_is_against_the_push_as_it_went(along, side):
+    """A first heading nearly along the parts (its Vy sign barely set) that closes the hinge;
+    the pair, stuck, turns as one by ~20 degrees. The next push must go against that push
+    as executed: the heading's negation would give the same Vy sign, the closing way, again."""
+    heading = np.r_[along, -side * 0.05, 0.0]  # 3 degrees off the parts' length
+    world, res, _ = _explore("revolute", hinge_side=side, stuck_turn=0.6, heading=heading)
+    verdicts = [s.verdict for s in res.steps]
+    assert verdicts[0] == "none", verdicts  # closing first, by construction
+    assert verdicts[1] == "revolute", verdicts  # then the opening way, at once
+    assert res.joint_type == "revolute" and res.final and len(verdicts) == 4
     assert world.angle > np.radians(10)
 
 
