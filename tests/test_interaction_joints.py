@@ -308,3 +308,10 @@ def test_bad_input_names_the_argument():
     est = estimate_joint(np.stack([np.eye(4)] * 2))
     with pytest.raises(ValueError, match="child"):
         to_urdf(est, np.eye(4), child="a<b")
+    two, turned = np.stack([np.eye(4)] * 2), _quarter_turns(np.zeros(3))
+    with pytest.raises(ValueError, match="alternatives2 must start with the identity"):
+        resolve_hinge_ambiguities(two, turned, turned[::-1])
+    with pytest.raises(ValueError, match="alternatives1"):
+        resolve_hinge_ambiguities(two, np.eye(3), turned)
+    with pytest.raises(ValueError, match="at least 2"):
+        resolve_hinge_ambiguities(two[:1], turned, turned)
