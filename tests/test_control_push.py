@@ -125,6 +125,22 @@ def test_the_last_push_stops_at_the_goal():
     assert action.distance == pytest.approx(0.015)
 
 
+@pytest.mark.parametrize(
+    "ahead,aside,expected",
+    [(0.02, 0.025, 0.02), (0.004, 0.03, 0.01), (0.05, 0.01, 0.03)],
+)
+def test_a_push_stops_at_the_goals_foot_on_its_line(ahead, aside, expected):
+    # A goal `ahead` along d and `aside` of it: the step is min(3 cm, distance, ahead), but
+    # at least MIN_PUSH (1 cm); a turning push at the edge is a whole step.
+    box = _box(20.0)
+    d = box.axis(1)
+    target = box.center + ahead * d + aside * np.cross([0.0, 0.0, 1.0], d)
+    action, _, _ = plan_goal_push(box, target, BearingPID(), 1, 1.0)
+    assert action.distance == pytest.approx(expected)
+    turning, _, _ = plan_goal_push(box, target, BearingPID(), 1, 1.0, turn=True)
+    assert turning.distance == pytest.approx(min(0.03, np.hypot(ahead, aside)))
+
+
 def test_planner_pushes_the_part_farthest_from_its_goal():
     assert next_action([0.05, 0.08], 0.02).part == 1
     assert next_action([0.05, 0.01], 0.02).part == 0

@@ -45,6 +45,8 @@ __all__ = [
 
 Array = NDArray[np.float64]
 _UP = np.array([0.0, 0.0, 1.0])
+#: Shortest goal push (m), however little of the goal lies ahead along the push.
+MIN_PUSH = 0.01
 
 
 def _number(value: object, name: str, positive: bool = False) -> float:
@@ -283,7 +285,16 @@ def plan_goal_push(
     n = np.cross(_UP, d)
     vx = turned.axis(0)
     along = shift * float(n @ vx) / max(float(np.linalg.norm(n) * np.linalg.norm(vx)), 1e-12)
+    # Never past the goal's foot on the push line: a 3 cm push with the goal 2 cm ahead
+    # and 2 cm aside carries the part past it, the next bearing flips and the pushes go
+    # back and forth across the goal. At least MIN_PUSH, which still moves the part. A
+    # turning push is a whole step: its job is the turn, which a short push hardly makes.
+    ahead = float(d[:2] @ (_xy(target, "target") - turned.center[:2])) / float(
+        np.linalg.norm(d[:2])
+    )
     step = step_length(distance, pid.config)
+    if not turn:
+        step = min(step, max(ahead, MIN_PUSH))
     config = replace(action_config, push_distance=max(step, 1e-3))
     return plan_push(turned, sign, config=config, offset=along), theta, shift
 
