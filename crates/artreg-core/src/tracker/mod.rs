@@ -581,7 +581,7 @@ impl Tracker {
         let model = self.index.points();
         // Each sigma point as (R, t) and its inverse (R^T, -R^T t), row-major arrays.
         let inv: Vec<Rigid> = sp.points.iter().map(|x| rigid(&x.inverse())).collect();
-        let mut acc = Sums::new(&self.weights.wm);
+        let mut acc = Sums::new();
         let points = inliers
             .points
             .iter()
@@ -628,7 +628,7 @@ impl Tracker {
                 }
             }
         }
-        acc.finish()
+        acc.finish(&self.weights.wm)
     }
 }
 
@@ -638,47 +638,46 @@ const S: usize = 13;
 /// A pose as a row-major rotation and a translation.
 type Rigid = ([[f64; 3]; 3], [f64; 3]);
 
-/// The [`ukf::Innovation`] sums, accumulated one row of `Z` at a time.
+/// The [`ukf::Innovation`] sums from the rows of the measurement, through their raw second
+/// moments.
 ///
-/// Rows are whitened (`R^-1/2 Z`, `R^-1/2 nu`) and kept in a block, column-major by sigma
-/// point: `G` and `g` gain the block's dot products, contiguous and cheap, once it is full.
-struct Sums<'a> {
-    wm: &'a [f64],
-    gram: [[f64; S]; S],
-    proj: [f64; S],
-    nu_r_nu: f64,
-    zb: [[f64; BLOCK_ROWS]; S],
-    nb: [f64; BLOCK_ROWS],
+/// A row holds `d_i = h_i - y` at the 13 sigma points and its weight `w = r^-1/2`. Its row of
+/// `Z` is `d - (Wm . d) 1 = C d` with the fixed `C = I - 1 Wm^T`, and its innovation is
+/// `nu = y - y_hat = -Wm . d`. So with the moment matrix `D = sum w^2 d d^T` (13 x 13):
+///
+/// ```text
+/// G = Z^T R^-1 Z = C D C^T,   g = Z^T R^-1 nu = -C D Wm,   nu^T R^-1 nu = Wm^T D Wm.
+/// ```
+///
+/// Rows are only scaled and stored (no per-row mean, no centring), in blocks whose `D` share is
+/// one matrix product (nalgebra hands it to `matrixmultiply`, SIMD kernels chosen at run time).
+/// The `d_i` are residuals (millimetres, centred on the scene point), never world coordinates,
+/// so forming `D` before centring loses nothing measurable (the tests hold `G` to 1e-9 of the
+/// matrix form).
+struct Sums {
+    /// `BLOCK_ROWS` rows of `w d`, each 13 values and zero padding to `LANES`.
+    block: [f64; LANES * BLOCK_ROWS],
     rows: usize,
     dim: usize,
+    moments: DMatrix<f64>,
 }
 
-impl<'a> Sums<'a> {
-    fn new(wm: &'a [f64]) -> Self {
+impl Sums {
+    fn new() -> Self {
         Self {
-            wm,
-            gram: [[0.0; S]; S],
-            proj: [0.0; S],
-            nu_r_nu: 0.0,
-            zb: [[0.0; BLOCK_ROWS]; S],
-            nb: [0.0; BLOCK_ROWS],
+            block: [0.0; LANES * BLOCK_ROWS],
             rows: 0,
             dim: 0,
+            moments: DMatrix::zeros(LANES, LANES),
         }
     }
 
-    /// One measurement row: `d_i = h_i - y` at each sigma point, `w = r^-1/2`. With
-    /// `y_hat = y + sum Wm_i d_i`, the innovation is `nu = -mean` and the row of `Z` is
-    /// `d_i - mean`.
+    /// One measurement row: `d_i = h_i - y` at each sigma point, `w = r^-1/2`.
     #[inline(always)]
     fn push(&mut self, d: &[f64; S], w: f64) {
-        let mean: f64 = d.iter().zip(self.wm).map(|(a, b)| a * b).sum();
-        let r = self.rows;
-        let nu = -mean * w;
-        self.nb[r] = nu;
-        self.nu_r_nu += nu * nu;
-        for (zi, di) in self.zb.iter_mut().zip(d) {
-            zi[r] = (di - mean) * w;
+        let row = &mut self.block[self.rows * LANES..self.rows * LANES + S];
+        for (o, x) in row.iter_mut().zip(d) {
+            *o = x * w;
         }
         self.rows += 1;
         self.dim += 1;
@@ -687,54 +686,42 @@ impl<'a> Sums<'a> {
         }
     }
 
+    /// `D += B B^T` for the block `B` (`LANES` x rows, column-major: one column per row).
     fn flush(&mut self) {
-        let rows = self.rows;
-        for a in 0..S {
-            let za = &self.zb[a][..rows];
-            for b in 0..=a {
-                self.gram[a][b] += dot(za, &self.zb[b][..rows]);
-            }
-            self.proj[a] += dot(za, &self.nb[..rows]);
-        }
+        let n = self.rows;
+        let data = &self.block[..n * LANES];
+        let b = nalgebra::DMatrixView::from_slice(data, LANES, n);
+        let bt = nalgebra::DMatrixView::from_slice_with_strides(data, n, LANES, LANES, 1);
+        self.moments.gemm(1.0, &b, &bt, 1.0);
         self.rows = 0;
     }
 
-    fn finish(mut self) -> ukf::Innovation {
+    fn finish(mut self, wm: &[f64]) -> ukf::Innovation {
         if self.rows > 0 {
             self.flush();
         }
-        let gram = self.gram;
+        let wm = DVector::from_column_slice(wm);
+        let d = self.moments.view((0, 0), (S, S));
+        let d_wm = d * &wm;
+        // C = I - 1 Wm^T.
+        let c = DMatrix::<f64>::identity(S, S) - DMatrix::from_element(S, 1, 1.0) * wm.transpose();
+        let gram = &c * d * c.transpose();
         ukf::Innovation {
-            // The lower triangle was accumulated; G is symmetric.
-            gram: DMatrix::from_fn(S, S, |a, b| gram[a.max(b)][a.min(b)]),
-            proj: DVector::from_column_slice(&self.proj),
-            nu_r_nu: self.nu_r_nu,
+            // Symmetric in exact arithmetic; made so in rounding.
+            gram: (&gram + gram.transpose()) * 0.5,
+            proj: -(&c * &d_wm),
+            nu_r_nu: wm.dot(&d_wm),
             dim: self.dim,
         }
     }
 }
 
-/// Rows of `Z` per block of [`Sums`] (10 KiB, in L1).
-const BLOCK_ROWS: usize = 96;
+/// Rows per block of [`Sums`] (32 KiB).
+const BLOCK_ROWS: usize = 256;
 
-/// `a . b` with four partial sums (so the compiler can keep two SIMD lanes busy).
-#[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f64 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    for (x, y) in ca.zip(cb) {
-        for k in 0..4 {
-            acc[k] += x[k] * y[k];
-        }
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
+/// Row width in [`Sums`]: 13 padded to a multiple of the 8 x 4 tiles of `matrixmultiply`'s
+/// f64 kernel, which then needs no masked (edge) tiles: fewer instructions despite the padding.
+const LANES: usize = 16;
 
 /// The inliers of one iterate: world points, `r^-1/2` and their match at `sigma_0`.
 #[derive(Debug, Default)]
