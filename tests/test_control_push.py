@@ -160,3 +160,55 @@ def test_distances_and_pull_distance_are_the_closed_forms():
     assert pull_distance([0, 0, 0], [0.05, 0.02, 0], [2.0, 0, 0]) == pytest.approx(0.05)
     with pytest.raises(ValueError, match="axis"):
         pull_distance([0, 0, 0], [1, 0, 0], [0, 0, 0])
+
+
+@pytest.mark.parametrize("yaw", [0.0, 63.0])
+def test_a_drag_grasps_the_centre_across_the_short_axis_and_heads_for_the_goal(yaw):
+    from artreg.control.drag import plan_drag
+
+    box = _box(yaw)  # 12 x 6 cm: the fingers close along Vy
+    config = ActionConfig()
+    goal = box.center + np.array([0.03, -0.04, 0.0])  # 5 cm away
+    point, closing, direction, distance = plan_drag(box, goal, config, max_distance=0.06)
+    np.testing.assert_allclose(point[:2], box.center[:2], atol=1e-12)
+    assert point[2] == pytest.approx(max(box.top - config.push_depth, 0.029))
+    assert abs(closing @ box.axis(1)) == pytest.approx(1.0)
+    np.testing.assert_allclose(direction, [0.6, -0.8, 0.0], atol=1e-12)
+    assert distance == pytest.approx(0.05)
+    far = box.center + np.array([0.0, 0.2, 0.0])
+    assert plan_drag(box, far, config, max_distance=0.06)[3] == pytest.approx(0.06)
+
+
+def test_the_fallback_runs_once_when_no_push_towards_the_goal_can_be_run():
+    from artreg.control.push import execute_goal_push
+    from artreg.interaction.execution import ActionResult
+
+    class Unreachable:
+        """An arm whose IK reaches no push start: try_push refuses before moving."""
+
+        def reachable(self, world_T_ee):
+            return False
+
+        def __getattr__(self, name):
+            raise AssertionError(f"the arm moved ({name})")
+
+    class Pad:
+        def pose(self):
+            return np.eye(4)
+
+    calls = []
+
+    def fallback():
+        calls.append(1)
+        return ActionResult("drag", True, True, 0.05, None)
+
+    box = _box(0.0)
+    result, action, _ = execute_goal_push(
+        Unreachable(),
+        [Pad()],
+        box,
+        box.center + [0.1, 0.02, 0.0],
+        BearingPID(),
+        fallback=fallback,
+    )
+    assert calls == [1] and action is None and result.kind == "drag"

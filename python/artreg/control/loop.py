@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from artreg import se3
+from artreg.control.drag import execute_drag
 from artreg.control.planner import (
     distances_to_goal,
     fold_choice,
@@ -64,7 +65,7 @@ class ControlStep:
 
     Attributes
     ----------
-    kind : {"push", "fold", "hold-pull"}
+    kind : {"push", "fold", "hold-pull", "drag"}
     part : int
     distances : (n,) float64
         Tracked distances to goal before the action.
@@ -352,6 +353,7 @@ def run_to_goal(
     action_config: ActionConfig | None = None,
     max_steps: int = 40,
     progress: Callable[[str], None] | None = None,
+    drag_fallback: bool = False,
 ) -> ControlResult:
     """Drive every part to its goal pose by pushes (or hold-pulls, prismatic pairs).
 
@@ -374,6 +376,10 @@ def run_to_goal(
         Action budget (actions that ran; at most three times as many are planned).
     progress : callable(str), optional
         A line per step.
+    drag_fallback : bool
+        Single objects: where no push towards the goal can be run (out of reach, or a
+        finger would come down on the part), grasp and drag the part towards it
+        (:mod:`artreg.control.drag`; not in the paper) instead of turning it by pushes.
 
     Returns
     -------
@@ -436,7 +442,7 @@ def run_to_goal(
         plan = next_action(dist, config.tolerance, joint, blocked, fold)
         if plan.kind == "done":
             break
-        i = plan.part
+        i, kind = plan.part, plan.kind
         # The goal of the box centre: where the part's goal pose carries it.
         target = (G[i] @ se3.inverse(now[i]) @ np.r_[box[i].center, 1.0])[:3]
         if plan.kind == "fold":
@@ -487,6 +493,15 @@ def run_to_goal(
             push = toward / max(np.linalg.norm(toward), 1e-9) * min(config.step, dist[i])
             # A hinged pair's other part may swing about the hinge while this one is pushed.
             swing = (np.radians(-10.0), np.radians(10.0)) if pivot is not None else ()
+            dragged: list[Array] = []
+
+            def drag(
+                b: PartBox = box[i], t: Array = target, out: list[Array] = dragged
+            ) -> ActionResult:
+                result, moved = execute_drag(arm, sensors, b, t, action_config)
+                out.append(moved)
+                return result
+
             result, action, theta = execute_goal_push(
                 arm,
                 sensors,
@@ -498,9 +513,13 @@ def run_to_goal(
                 [b for k, b in enumerate(box) if k != i],
                 surface=_surface(observer),
                 prefer=prefer,
+                fallback=drag if joint == "rigid" and drag_fallback else None,
             )
             if action is not None:
                 push = action.direction * action.distance
+            elif dragged and result.kind == "drag":
+                push = dragged[-1]
+                kind = "drag"
             motion = _translation(push if result.contact else np.zeros(3))
         else:
             hold, pull = box[plan.hold], box[i]
@@ -535,11 +554,11 @@ def run_to_goal(
             np.array(observer.track({k: [motion] for k in range(len(boxes)) if i in (k, -1)}))
         )
         frames.append(np.array(observer.track()))
-        steps.append(ControlStep(plan.kind, i, dist, result.stopped_by, theta))
+        steps.append(ControlStep(kind, i, dist, result.stopped_by, theta))
         if progress is not None:
             after = distances_to_goal(frames[-1], G)
             progress(
-                f"step {len(steps)}: {plan.kind} part {i} -> "
+                f"step {len(steps)}: {kind} part {i} -> "
                 f"{', '.join(f'{100 * x:.1f}' for x in after)} cm"
                 + (f" ({result.stopped_by})" if result.stopped_by else "")
             )

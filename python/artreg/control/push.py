@@ -455,6 +455,7 @@ def execute_goal_push(
     onto: Callable[[PushAction], PushAction | None] | None = None,
     surface: ArrayLike | None = None,
     prefer: Callable[[PushAction], float] | None = None,
+    fallback: Callable[[], ActionResult] | None = None,
 ) -> tuple[ActionResult, PushAction | None, float]:
     """Plan and run one push step; take the next direction when the arm cannot reach one.
 
@@ -480,6 +481,10 @@ def execute_goal_push(
     prefer : callable(PushAction) -> float, optional
         A penalty per planned push (0 is best): pushes are tried by penalty, then by how
         nearly they point at the goal (a hinged pair prefers pushes that keep it closed).
+    fallback : callable() -> ActionResult, optional
+        Another action (e.g. :func:`~artreg.control.drag.execute_drag`), run in place of
+        the turning pushes when no push towards the goal can be run, and when no push can
+        be run at all; the returned action is then None unless a push ran after it.
 
     Returns
     -------
@@ -513,12 +518,19 @@ def execute_goal_push(
                 continue
             action = moved
         penalty = 0.0 if prefer is None else float(prefer(action))
-        options.append((penalty, rank, action, theta, trial))
-    for _, _, action, theta, trial in sorted(options, key=lambda o: o[:2]):
+        turning = rank > 0 and abs(theta) > np.radians(30.0)
+        options.append((penalty, rank, action, theta, trial, turning))
+    for _, _, action, theta, trial, turning in sorted(options, key=lambda o: o[:2]):
+        if turning and fallback is not None:
+            result, fallback = fallback(), None
+            if result.stopped_by != "approach_blocked":
+                return result, None, theta
         result = try_push(
             arm, sensors, action, obstacles, pid.config, config, on_progress, surface, [box]
         )
         if result.stopped_by != "approach_blocked":
             pid.__dict__.update(trial.__dict__)
             return result, action, theta
+    if fallback is not None:
+        result = fallback()
     return result, None, 0.0

@@ -51,6 +51,9 @@ LOOP_TOLERANCE = 0.01
 #: trade one part's error for the other's. A slide stops at 2 cm: a pull cannot be undone,
 #: and at 1 cm the extra pulls cost trials (seeds 500-519: 17/20 reached, 19/20 at 2 cm).
 PAIR_LOOP_TOLERANCE = {"revolute": 0.015, "prismatic": 0.02}
+#: Single objects are grasped and dragged where no push towards the goal can be run
+#: (:mod:`artreg.control.drag`).
+DRAG_FALLBACK = True
 
 
 def _part_spec(rng: np.random.Generator, colour: str, com: bool) -> Any:
@@ -160,6 +163,7 @@ def drive(
         action_config=ActionConfig(segments=PUSH_SEGMENTS),
         max_steps=max_steps,
         progress=progress,
+        drag_fallback=DRAG_FALLBACK,
     )
 
 

@@ -1,0 +1,129 @@
+"""Grasp-and-drag: the single-object fallback when no push towards the goal can be made.
+
+The push controller pushes along the part's box axes with the pad on an inner finger face,
+so the open gripper straddles the part: a push along a part longer than ~11.5 cm would put
+the far finger down on it, and pushes whose start lies beyond the tactile arm's reach are
+refused. When the direction towards the goal is one of those, the controller's only pushes
+are far off the goal, made at an edge to turn the part; with the centre of mass shifted the
+turns hardly come (BENCHMARKS.md, goal-driven control, single/com). A drag does what the
+pull of a hold-pull does without the holding arm: grasp the part from above across its
+short axis, slide it along the table straight towards the goal, release. It is not in the
+paper (whose single objects are pushed only); the loop uses it only where no push towards
+the goal can be run.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from artreg.interaction.actions import ActionConfig, PartBox
+from artreg.interaction.execution import (
+    ActionResult,
+    ContactWatch,
+    _both_pads,
+    _grasp_pose,
+    _retreat,
+    _shifted,
+    _travel_to,
+)
+from artreg.robots.protocols import Arm, TactileSensor
+
+__all__ = ["execute_drag", "plan_drag"]
+
+Array = NDArray[np.float64]
+
+
+def plan_drag(
+    box: PartBox, target: ArrayLike, config: ActionConfig, max_distance: float = 0.06
+) -> tuple[Array, Array, Array, float]:
+    """Where to grasp, which way to close, and the drag (direction, distance).
+
+    The grasp is at the box centre (seen from above), the pads a push depth below the top
+    (clear of the table), the fingers closing across the box's shorter horizontal axis;
+    the drag runs straight towards `target`, at most `max_distance` (the tracker follows
+    the part from the frames after the drag with the drag as a candidate motion, and a
+    shorter drag lands nearer where it was meant to).
+
+    Returns
+    -------
+    point : (3,) float64
+    closing : (3,) float64
+        Unit, horizontal.
+    direction : (3,) float64
+        Unit, horizontal.
+    distance : float
+        Metres.
+    """
+    g = np.asarray(target, dtype=np.float64)[:2] - box.center[:2]
+    distance = float(min(np.linalg.norm(g), max_distance))
+    direction = np.r_[g / max(float(np.linalg.norm(g)), 1e-12), 0.0]
+    short = int(np.argmin(box.extents[:2]))
+    closing = box.axis(short).copy()
+    closing[2] = 0.0
+    closing /= max(float(np.linalg.norm(closing)), 1e-12)
+    point = box.center.copy()
+    lowest = config.support_z + config.pad_reach + config.table_clearance
+    point[2] = max(box.top - config.push_depth, lowest)
+    return point, closing, direction, distance
+
+
+def execute_drag(
+    arm: Arm,
+    sensors: Sequence[TactileSensor],
+    box: PartBox,
+    target: ArrayLike,
+    config: ActionConfig | None = None,
+    max_distance: float = 0.06,
+) -> tuple[ActionResult, Array]:
+    """Grasp the part from above, drag it towards `target`, release, go home.
+
+    Parameters
+    ----------
+    arm : Arm
+        The tactile arm (its pads must both touch for a grasp, and stay touching).
+    sensors : sequence of TactileSensor
+    box : PartBox
+        The part as tracked now.
+    target : (3,) array_like
+        Where its box centre should go.
+    config : ActionConfig, optional
+    max_distance : float
+        Longest drag, metres.
+
+    Returns
+    -------
+    result : ActionResult
+        Kind "drag"; ``stopped_by`` "approach_blocked" (grasp pose out of reach),
+        "grasp_failed", or the contact watch's reason when the pads let go.
+    motion : (3,) float64
+        The hand's travel while it held the part (zero when it never grasped).
+    """
+    config = ActionConfig() if config is None else config
+    point, closing, direction, distance = plan_drag(box, target, config, max_distance)
+    home = arm.state().world_T_ee.copy()
+    height, speed, free = config.approach_height, config.travel_speed, config.free_travel
+
+    def finish(stopped: str | None, travelled: float, contact: bool) -> tuple[ActionResult, Array]:
+        arm.open_gripper()
+        _retreat(arm, home, height, speed, free)
+        done = stopped is None and travelled >= 0.9 * distance
+        return ActionResult("drag", done, contact, travelled, stopped), travelled * direction
+
+    arm.open_gripper()
+    grasp = _grasp_pose(point, closing)
+    if not _travel_to(arm, grasp, height, speed, free):
+        grasp = _grasp_pose(point, -closing)  # the other wrist turn
+        if not _travel_to(arm, grasp, height, speed, free):
+            return finish("approach_blocked", 0.0, False)
+    if not arm.close_until_contact(max_force=config.grip_force):
+        return finish("grasp_failed", 0.0, False)
+    start = arm.state().world_T_ee[:3, 3].copy()
+    watch = ContactWatch(sensors, 0, unexpected_force=np.inf)  # dragging loads the hand
+    moved = arm.move_linear(
+        _shifted(grasp, distance * direction), speed=config.speed, stop=_both_pads(sensors, watch)
+    )
+    travelled = max(float((arm.state().world_T_ee[:3, 3] - start) @ direction), 0.0)
+    return finish(moved.stopped_by and (watch.reason or moved.stopped_by), travelled, True)
