@@ -207,7 +207,7 @@ def test_the_fallback_runs_once_when_no_push_towards_the_goal_can_be_run():
         Unreachable(),
         [Pad()],
         box,
-        box.center + [0.1, 0.02, 0.0],
+        box.center + np.array([0.1, 0.02, 0.0]),
         BearingPID(),
         fallback=fallback,
     )
