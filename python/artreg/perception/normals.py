@@ -39,7 +39,13 @@ def smallest_eigenvectors(
     p = np.sqrt(np.einsum("nij,nij->n", k, k) / 6.0)
     safe_p = np.where(p > 0, p, 1.0)
     b = k / safe_p[:, None, None]
-    r = np.clip(np.linalg.det(b) / 2.0, -1.0, 1.0)
+    # The determinant written out: LAPACK's batched LU costs ~5x more on 3x3 matrices.
+    det = (
+        b[:, 0, 0] * (b[:, 1, 1] * b[:, 2, 2] - b[:, 1, 2] * b[:, 2, 1])
+        - b[:, 0, 1] * (b[:, 1, 0] * b[:, 2, 2] - b[:, 1, 2] * b[:, 2, 0])
+        + b[:, 0, 2] * (b[:, 1, 0] * b[:, 2, 1] - b[:, 1, 1] * b[:, 2, 0])
+    )
+    r = np.clip(det / 2.0, -1.0, 1.0)
     phi = np.arccos(r) / 3.0
     # The three roots are m + 2p cos(phi + 2 pi j / 3); j = 1 gives the smallest.
     lam = m + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)

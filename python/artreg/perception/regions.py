@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
 from artreg.perception.colour import colour_features, feature_distance
 from artreg.perception.downsample import group_means
@@ -129,11 +130,14 @@ def compact(labels: NDArray[np.intp]) -> NDArray[np.intp]:
     valid = labels >= 0
     if not valid.any():
         return out
-    uniq, inv, counts = np.unique(labels[valid], return_inverse=True, return_counts=True)
-    order = np.lexsort((uniq, -counts))
-    rank = np.empty_like(order)
+    # Counting beats sorting: labels are small integers (at most the node count).
+    lab = labels[valid]
+    counts = np.bincount(lab)
+    uniq = np.flatnonzero(counts)
+    order = uniq[np.lexsort((uniq, -counts[uniq]))]
+    rank = np.full(counts.size, -1, dtype=np.intp)
     rank[order] = np.arange(order.size)
-    out[valid] = rank[inv]
+    out[valid] = rank[lab]
     return out
 
 
@@ -442,3 +446,124 @@ def propagate(
         out[e[to_j, 1]] = li[to_j]
         out[e[to_i, 0]] = lj[to_i]
     return out
+
+
+def leftover_parts(
+    points: NDArray[np.float64],
+    colors: NDArray[np.float64],
+    region_tree: cKDTree,
+    region_labels: NDArray[np.intp],
+    region_colors: NDArray[np.float64],
+    *,
+    radius: float,
+    touch_radius: float,
+    join_radius: float,
+    min_size: int,
+    colour_threshold: float,
+    threshold: float,
+    brightness_weight: float,
+    workers: int = 1,
+) -> NDArray[np.intp]:
+    """Parts of their own among the nodes every other step left unlabelled.
+
+    The lower part of a stacked pair (a box under its hinged lid) can show the camera only a
+    strip: a few face-on voxels, too few to grow a region and adopted by no big region of
+    their colour, and side faces seen edge-on, too sparse for the neighbour graph (at half
+    the wrist camera's resolution a side face's voxels lie farther apart than the graph's
+    longest edge, and many pass for outliers), or only boundary pixels (at full resolution
+    its side faces seen edge-on are depth jumps). Nothing else claims them, but together
+    they are a part. The unlabelled nodes (``points``; a few hundred) are linked anew within
+    ``radius`` by the edges whose end colours pass ``colour_threshold``; a component of
+    ``min_size`` nodes or more becomes a new region when its mean colour is farther than
+    ``threshold`` from that of every region with a node within ``touch_radius`` of it, and
+    there is at most one such region. A component of a nearby region's colour is that
+    region's unlabelled side face: it stays -1.
+    New components of one colour (within 0.1) less than ``join_radius`` apart are one region:
+    the part under a lid can show on both sides of it.
+
+    Parameters
+    ----------
+    points, colors : ndarray, shape (M, 3)
+        The unlabelled nodes.
+    region_tree : scipy.spatial.cKDTree
+        Over the nodes of the existing regions (and possibly unlabelled ones, label -1).
+    region_labels : ndarray of intp, shape (T,)
+        Label of each of ``region_tree``'s points (-1: none).
+    region_colors : ndarray, shape (T, 3)
+        RGB of each of ``region_tree``'s points.
+
+    Returns
+    -------
+    ndarray of intp, shape (M,)
+        New region indices, numbered after ``region_labels.max()``, or -1.
+    """
+    out = np.full(len(points), -1, dtype=np.intp)
+    if len(points) < min_size:
+        return out
+    pairs = cKDTree(points).query_pairs(radius, output_type="ndarray")
+    feats = colour_features(colors)
+    ok = feature_distance(feats[pairs[:, 0]], feats[pairs[:, 1]], brightness_weight) <= (
+        colour_threshold
+    )
+    comp = components(len(points), pairs, ok)
+    big = np.bincount(comp) >= min_size
+    sel = np.flatnonzero(big[comp])
+    if sel.size == 0:
+        return out
+    _, comp_sel = np.unique(comp[sel], return_inverse=True)
+    n_comp = int(comp_sel.max()) + 1
+    similar = np.zeros(n_comp, dtype=bool)
+    lab = region_labels >= 0
+    start = int(region_labels.max()) + 1 if lab.any() else 0
+    if lab.any():
+        comp_mean = colour_features(group_means(colors[sel], comp_sel), floor=1e-3)
+        # The 8 nearest tree points within reach: enough to find the regions a component
+        # meets (each of its nodes asks), without a tree over the labelled nodes alone.
+        k = min(8, region_tree.n)
+        dist, near = region_tree.query(
+            points[sel], k=k, distance_upper_bound=touch_radius, workers=workers
+        )
+        dist, near = dist.reshape(len(sel), k), near.reshape(len(sel), k)
+        hit = np.isfinite(dist)
+        who = np.broadcast_to(comp_sel[:, None], hit.shape)[hit]
+        reg = region_labels[near[hit]]
+        who, reg = who[reg >= 0], reg[reg >= 0]
+        key = np.unique(who.astype(np.int64) * start + reg)
+        pc, pr = key // start, key % start
+        reg_mean = colour_features(group_means(region_colors[lab], region_labels[lab]), floor=1e-3)
+        close = feature_distance(comp_mean[pc], reg_mean[pr], brightness_weight) <= threshold
+        similar[pc[close]] = True
+        # A component between two regions is not a part hidden under one: it is their side
+        # faces in the shade, joined (in low light their hue is noise) and shifted in hue.
+        similar |= np.bincount(pc, minlength=n_comp) > 1
+    new = np.flatnonzero(~similar)
+    mapping = np.full(n_comp, -1, dtype=np.intp)
+    mapping[new] = start + _join_pieces(
+        points[sel], comp_sel, comp_mean, new, join_radius, brightness_weight
+    )
+    out[sel] = mapping[comp_sel]
+    return out
+
+
+def _join_pieces(points, comp, comp_mean, new, join_radius, brightness_weight, threshold=0.1):
+    """Group numbers (0..G-1) of the ``new`` components: pieces of one colour less than
+    ``join_radius`` apart are one part (the part under a lid can show on both sides of it)."""
+    if new.size < 2:
+        return np.arange(new.size)
+    from scipy.spatial import cKDTree
+
+    trees = [cKDTree(points[comp == c]) for c in new]
+    a, b = np.triu_indices(new.size, 1)
+    near = feature_distance(comp_mean[new[a]], comp_mean[new[b]], brightness_weight) <= threshold
+    # A short loop over the few candidate pairs of pieces (each query is vectorised).
+    for k in np.flatnonzero(near):
+        d, _ = trees[a[k]].query(trees[b[k]].data, k=1, distance_upper_bound=join_radius)
+        near[k] = bool(np.isfinite(d).any())
+    graph = coo_matrix((np.ones(int(near.sum())), (a[near], b[near])), shape=(new.size,) * 2)
+    _, group = connected_components(graph, directed=False)
+    # Number the groups in order of their first piece.
+    _, first = np.unique(group, return_index=True)
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    return rank[group]

@@ -152,6 +152,9 @@ class SegmentationConfig:
     distinct_colour_threshold: float = 0.2
     attach_ratio: float = 0.4
     propagation_steps: int = 20
+    leftover_radius: float = 0.0075
+    leftover_colour_threshold: float = 0.35
+    leftover_join_radius: float = 0.08
     fill_distance: float = 0.02
     min_part_points: int = 30
     seed: int = 0
@@ -227,6 +230,33 @@ def label_regions(
     ndarray of intp, shape (N,)
         Region index (0 = largest) or -1.
     """
+    return _label_regions(
+        points, colors, viewpoint, config, depth_view=depth_view, timings=timings
+    )[0]
+
+
+def _leftover(config, points, colors, tree, tree_labels, tree_colors, touch_radius):
+    """:func:`regions.leftover_parts` with the configured sizes and thresholds."""
+    return regions.leftover_parts(
+        points,
+        colors,
+        tree,
+        tree_labels,
+        tree_colors,
+        radius=config.leftover_radius,
+        touch_radius=touch_radius,
+        join_radius=config.leftover_join_radius,
+        min_size=config.min_part_points,
+        colour_threshold=config.colour_threshold,
+        threshold=config.leftover_colour_threshold,
+        brightness_weight=config.merge_brightness_weight,
+        workers=config.workers,
+    )
+
+
+def _label_regions(points, colors, viewpoint, config, *, depth_view, timings):
+    """:func:`label_regions`, and which nodes are in regions :func:`regions.leftover_parts`
+    made (see :func:`segment_frame`)."""
     pts = as_points("points", points, allow_empty=True)
     cols = as_matching("colors", colors, pts.shape[0], 3)
     view = as_vector3("viewpoint", viewpoint)
@@ -234,7 +264,7 @@ def label_regions(
     n = pts.shape[0]
     k = config.neighbours
     if n <= k:
-        return np.full(n, -1, dtype=np.intp)
+        return np.full(n, -1, dtype=np.intp), np.zeros(n, dtype=bool)
 
     t0 = time.perf_counter()
     tree = cKDTree(pts)
@@ -329,6 +359,12 @@ def label_regions(
         threshold=config.merge_colour_threshold,
         brightness_weight=config.merge_brightness_weight,
     )
+    # Outliers too: a side face seen edge-on at a low resolution is sparse enough to pass for
+    # outliers, and the lower part of a stacked pair may show little else.
+    todo = np.flatnonzero(labels < 0)
+    new = _leftover(config, pts[todo], cols[todo], tree, labels, cols, config.leftover_radius)
+    first_new = int(labels.max()) + 1  # leftover_parts numbers its regions from here
+    labels[todo] = new
     labels = regions.propagate(labels, edges, geometric & free, config.propagation_steps)
     labels[~keep] = -1
     # Drop parts too small to track; a frame may have none left (e.g. everything in the dark).
@@ -338,7 +374,7 @@ def label_regions(
     small[labelled] = sizes[labels[labelled]] < config.min_part_points
     labels[small] = -1
     t["regions"] = time.perf_counter() - t0
-    return regions.compact(labels)
+    return regions.compact(labels), labels >= first_new
 
 
 def build_parts(
@@ -486,7 +522,7 @@ def segment_frame(
     smooth_depth = uniform_filter(crop_depth, size=3, mode="nearest")
     cam_T_world = np.linalg.inv(world_T_camera)
     depth_view = (smooth_depth, intr.fx, intr.fy, ccx, ccy, cam_T_world)
-    vox_labels = label_regions(
+    vox_labels, born = _label_regions(
         vox_pts, vox_cols, trans, config, depth_view=depth_view, timings=timings
     )
 
@@ -497,12 +533,37 @@ def segment_frame(
     # seen edge-on, too sparse to grow), take the label of the nearest labelled voxel in reach.
     labelled = np.flatnonzero(vox_labels >= 0)
     todo = np.flatnonzero(point_labels < 0)
-    if labelled.size and todo.size:
-        dist, near = cKDTree(vox_pts[labelled]).query(
+    fill_tree = cKDTree(vox_pts[labelled]) if labelled.size else None
+    if fill_tree is not None and todo.size:
+        dist, near = fill_tree.query(
             pts[todo], distance_upper_bound=config.fill_distance, workers=config.workers
         )
         hit = np.isfinite(dist)
         point_labels[todo[hit]] = vox_labels[labelled[near[hit]]]
+    # What is still unlabelled lies farther than `fill_distance` from every region: a strip
+    # of a stacked pair's lower part made of boundary pixels (its side faces seen edge-on
+    # are all depth jumps) is one; it is a part of its own when it has the voxels for one.
+    # The regions that leftover_parts made among the voxels join in, so that the pieces of
+    # one part (the part under a lid can show on both sides of it) are joined.
+    born_label = np.zeros(int(vox_labels.max()) + 2 if vox_labels.size else 1, dtype=bool)
+    born_label[vox_labels[born]] = True
+    born_label[-1] = True
+    rest = np.flatnonzero(born_label[point_labels])  # label -1 reads the last entry
+    ref = labelled[~born[labelled]]
+    if ref.size and rest.size >= config.min_part_points:
+        rest_group = voxel_index(pts[rest], config.voxel_size)
+        rest_labels = _leftover(
+            config,
+            group_means(pts[rest], rest_group),
+            group_means(cols_rgb[rest], rest_group),
+            fill_tree if ref.size == labelled.size else cKDTree(vox_pts[ref]),
+            vox_labels[ref],
+            vox_cols[ref],
+            2.0 * config.fill_distance,
+        )
+        point_labels[rest] = rest_labels[rest_group]
+    # Largest first, without the numbers of the regions replaced above.
+    point_labels = regions.compact(point_labels)
     timings["relabel"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
