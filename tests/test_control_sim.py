@@ -31,6 +31,17 @@ def test_a_prismatic_pair_is_pulled_open_to_its_goal():
     assert row["steps"] <= 2
 
 
+@slow
+def test_a_part_that_cannot_be_pushed_towards_its_goal_is_dragged_there():
+    # Shifted centre of mass, a 13.5 cm part whose goal comes to lie along its length:
+    # the far finger of a push that way would come down on it, so the loop drags it.
+    row = run_trial("single", "com", 202)
+    assert row["start_error_m"][0] > 0.10
+    assert "drag" in row["actions"]
+    assert row["success"]
+    assert row["xy_error_m"][0] <= 0.02
+
+
 def test_bad_arguments_name_themselves():
     with pytest.raises(ValueError, match="object_kind"):
         run_trial("ball", "standard", 0)
