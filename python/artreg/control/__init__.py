@@ -1,9 +1,11 @@
 """Goal-driven control (paper Sec. 3.5, 4.3): goal capture, the push controller, the task
-planner and the closed loop, through the ``artreg.robots`` Protocols.
+planner and the closed loop, through the ``artreg.robots`` Protocols (plus a grasp-and-drag
+fallback for single objects, :mod:`artreg.control.drag`, not in the paper).
 
 The simulated trials behind ``artreg control`` are in :mod:`artreg.control.trials`.
 """
 
+from artreg.control.drag import execute_drag, plan_drag
 from artreg.control.goal import (
     GoalFit,
     consistent_goals,
@@ -48,12 +50,14 @@ __all__ = [
     "choose_direction",
     "consistent_goals",
     "distances_to_goal",
+    "execute_drag",
     "execute_goal_push",
     "fold_choice",
     "goal_poses",
     "hinge_point",
     "match_parts",
     "next_action",
+    "plan_drag",
     "plan_fold_push",
     "plan_goal_push",
     "pull_distance",

@@ -4,7 +4,8 @@ The trial runner behind ``artreg control`` (it builds simulated worlds, so it ma
 ``artreg.sim``; see RUNNERS in tests/test_import_layers.py). Paper Sec. 4.3: the object is put
 in its goal configuration and one frame is captured and segmented; then it is moved to a
 start pose, and the loop (segmentation + the ArtReg tracker on the wrist camera's frames,
-pushes or hold-pulls with the tactile arm) drives it back. Each part's final XY and yaw error
+pushes or hold-pulls with the tactile arm; single objects are grasped and dragged where no
+push towards the goal can be run) drives it back. Each part's final XY and yaw error
 is measured from the simulator's link poses, not the tracker: a part's frame is carried by
 its link's true motion from the start, and compared with where the same link-fixed frame
 sits in the goal configuration.
