@@ -67,15 +67,18 @@ def sim_scene_results():
     return out
 
 
-def test_sim_scenes_part_count_right_in_85_percent(sim_scene_results):
-    """A regression guard on 36 scenes pooled over the conditions, below what they measure
-    (32 of 36 right: the four misses are lower parts of stacked pairs that the upper part
-    hides but for a strip). The issue's 95 % per condition is measured over 100 fresh scenes
-    each by ``benches/bench_perception.py --accuracy`` (BENCHMARKS.md); it is not met in
-    low light there, so it is not asserted here."""
-    right = [n_t == n_f for runs in sim_scene_results.values() for n_t, n_f, _ in runs]
-    assert len(right) >= len(SCENE_CONDITIONS) * (SCENES_PER_CONDITION - 1)
-    assert np.mean(right) >= 0.85, right
+def test_sim_scenes_part_count_right_in_94_percent_and_in_each_condition(sim_scene_results):
+    """A regression guard on 36 scenes, below what they measure (36 of 36 right; 32 before
+    the leftover step, whose misses were lower parts of stacked pairs that the upper part
+    hides but for a strip): at most two misses pooled, at most one per condition, low light
+    included. The issue's 95 % per condition is measured over 100 fresh scenes each by
+    ``benches/bench_perception.py --accuracy`` (BENCHMARKS.md)."""
+    right = {c: [n_t == n_f for n_t, n_f, _ in runs] for c, runs in sim_scene_results.items()}
+    pooled = [ok for oks in right.values() for ok in oks]
+    assert len(pooled) >= len(SCENE_CONDITIONS) * (SCENES_PER_CONDITION - 1)
+    assert np.mean(pooled) >= 0.94, right
+    for condition, oks in right.items():
+        assert len(oks) - sum(oks) <= 1, (condition, oks)
 
 
 @pytest.mark.parametrize("condition", SCENE_CONDITIONS, ids=lambda c: f"{c[0]}-{c[1]}")

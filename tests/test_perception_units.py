@@ -296,3 +296,62 @@ def test_a_part_seen_only_edge_on_is_a_region_of_its_own():
     labels = label_regions(wall, np.full((1500, 3), 0.5), np.array([0.0, 0.0, 1.0]))
     assert labels.shape == (1500,) and set(np.unique(labels)) <= {-1, 0}
     assert (labels == 0).mean() > 0.9
+
+
+def _patch(x0, x1, y0, y1, z=0.05, step=0.003):
+    xs, ys = np.meshgrid(np.arange(x0, x1, step), np.arange(y0, y1, step))
+    return np.column_stack([xs.ravel(), ys.ravel(), np.full(xs.size, z)])
+
+
+def test_leftover_parts_keep_a_strip_of_its_own_colour_and_join_its_pieces():
+    """Truth by construction: a red region (label 0) and a green one (label 1), 10 cm apart;
+    unlabelled strips beside them. A strip of another colour beside one region is a new
+    part, two such pieces on either side of a region are one, a strip of the region's own
+    colour (its side face), a strip between two regions and a speck under ``min_size`` are
+    not."""
+    from scipy.spatial import cKDTree
+
+    from artreg.perception.regions import leftover_parts
+
+    red, green, blue = (0.8, 0.1, 0.1), (0.1, 0.8, 0.1), (0.1, 0.1, 0.8)
+    reg_pts = np.vstack([_patch(0.0, 0.06, 0.0, 0.06), _patch(0.16, 0.22, 0.0, 0.06)])
+    n0 = len(_patch(0.0, 0.06, 0.0, 0.06))
+    reg_labels = np.r_[np.zeros(n0, np.intp), np.ones(len(reg_pts) - n0, np.intp)]
+    reg_cols = np.where(reg_labels[:, None] == 0, red, green)
+    tree = cKDTree(reg_pts)
+    strips = {
+        "blue left of red": (_patch(-0.012, -0.003, 0.0, 0.06), blue),
+        "blue right of red": (_patch(0.063, 0.072, 0.0, 0.06), blue),
+        "red beside red": (_patch(0.0, 0.06, -0.012, -0.003), red),
+        "blue speck beside green": (_patch(0.16, 0.172, -0.009, -0.003), blue),
+    }
+    pts = np.vstack([p for p, _ in strips.values()])
+    cols = np.vstack([np.tile(c, (len(p), 1)) for p, c in strips.values()])
+    which = np.repeat(np.arange(len(strips)), [len(p) for p, _ in strips.values()])
+    kw = dict(
+        radius=0.0075,
+        touch_radius=0.0075,
+        join_radius=0.08,
+        min_size=30,
+        colour_threshold=0.12,
+        threshold=0.35,
+        brightness_weight=0.05,
+    )
+    before = (pts.copy(), cols.copy())
+    out = leftover_parts(pts, cols, tree, reg_labels, reg_cols, **kw)
+    np.testing.assert_array_equal(pts, before[0])  # the inputs are left alone
+    np.testing.assert_array_equal(cols, before[1])
+    assert (which == 3).sum() < 30  # the speck is under min_size
+    assert set(out[which == 0]) == set(out[which == 1]) == {2}  # numbered after the regions
+    assert (out[which >= 2] == -1).all()
+    # A blue strip between the red and the green region (both within reach) is theirs.
+    between = _patch(0.063, 0.157, 0.0, 0.009)
+    out = leftover_parts(
+        between,
+        np.tile(blue, (len(between), 1)),
+        tree,
+        reg_labels,
+        reg_cols,
+        **{**kw, "touch_radius": 0.02},
+    )
+    assert (out == -1).all()

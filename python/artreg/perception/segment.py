@@ -53,6 +53,12 @@ class SegmentationConfig:
         6 mm band cut a 6 mm strip off the foot of every part.
     min_table_band : float
         The band is at least this (metres), for noise-free depth.
+    foot_sigmas : float
+        Pixels of the band higher than this many sigma are kept for a part when they lie
+        within ``foot_distance`` of its voxels (the part's foot; the arm's target keeps
+        >= 97 % of a touched object's pixels, and the band held 2-3 % of them).
+    foot_distance : float
+        See ``foot_sigmas``.
     plane_iterations : int
         RANSAC hypotheses.
     plane_stride : int
@@ -126,6 +132,8 @@ class SegmentationConfig:
     plane_distance: float = 0.006
     table_sigmas: float = 3.5
     min_table_band: float = 0.001
+    foot_sigmas: float = 2.5
+    foot_distance: float = 0.003
     plane_iterations: int = 100
     plane_stride: int = 4
     max_height: float = 0.6
@@ -472,6 +480,10 @@ def segment_frame(
     sigma = float(np.median(resid)) / 0.6745 if resid.size else config.plane_distance
     band = min(max(config.table_sigmas * sigma, config.min_table_band), config.plane_distance)
     keep_img = valid & (height > band) & (height < config.max_height)
+    # Pixels in the upper part of the band are a part's foot or the table's noise: they take
+    # no part in segmentation, and join a part only when they touch it (see below).
+    f_rows, f_cols = np.nonzero(valid & (height > config.foot_sigmas * sigma) & (height <= band))
+    f_pts = _back_project(depth, intr, f_rows, f_cols) @ rot.T + trans
     rows, cols = np.nonzero(keep_img)
     pts = _back_project(depth, intr, rows, cols) @ rot.T + trans
     cols_rgb = rgb[rows, cols].astype(np.float64) / 255.0
@@ -480,9 +492,17 @@ def segment_frame(
 
     t0 = time.perf_counter()
     if robot_state is not None and len(pts):
-        on_robot = robot_points_mask(pts, robot_state, margin=config.robot_margin, viewpoint=trans)
+        on_robot = robot_points_mask(
+            np.concatenate([pts, f_pts]), robot_state, margin=config.robot_margin, viewpoint=trans
+        )
+        on_robot, foot_on_robot = on_robot[: len(pts)], on_robot[len(pts) :]
         keep_img[pix[on_robot, 0], pix[on_robot, 1]] = False
         pts, cols_rgb, pix = pts[~on_robot], cols_rgb[~on_robot], pix[~on_robot]
+        f_rows, f_cols, f_pts = (
+            f_rows[~foot_on_robot],
+            f_cols[~foot_on_robot],
+            f_pts[~foot_on_robot],
+        )
     timings["robot"] = time.perf_counter() - t0
     if len(pts) <= config.neighbours:
         timings["total"] = time.perf_counter() - t_all
@@ -562,6 +582,21 @@ def segment_frame(
             2.0 * config.fill_distance,
         )
         point_labels[rest] = rest_labels[rest_group]
+    # The foot of every part: a band of ~3 mm above the table that the table's own noise
+    # reaches too. Its pixels within `foot_distance` of a part's voxels are that part's (a
+    # table pixel beside a part's foot is farther from its voxels, which are >= 3.5 sigma
+    # above the table, than the foot's own pixels are).
+    if fill_tree is not None and len(f_pts):
+        dist, near = fill_tree.query(
+            f_pts, distance_upper_bound=config.foot_distance, workers=config.workers
+        )
+        # (Not from the regions the leftover step replaced: their numbers are stale.)
+        hit = np.isfinite(dist)
+        hit[hit] = ~born[labelled[near[hit]]]
+        pts = np.concatenate([pts, f_pts[hit]])
+        cols_rgb = np.concatenate([cols_rgb, rgb[f_rows[hit], f_cols[hit]] / 255.0])
+        pix = np.concatenate([pix, np.stack([f_rows[hit], f_cols[hit]], axis=1)])
+        point_labels = np.concatenate([point_labels, vox_labels[labelled[near[hit]]]])
     # Largest first, without the numbers of the regions replaced above.
     point_labels = regions.compact(point_labels)
     timings["relabel"] = time.perf_counter() - t0
