@@ -234,6 +234,50 @@ CASES: dict[str, Case] = {
         ValueError,
         ("covariance", "(6, 6)"),
     ),
+    "tracker-covariance-1e300": Case(
+        Tracker,
+        lambda _: (MODEL, np.eye(4), KD, np.eye(6) * 1e300),
+        ValueError,
+        ("covariance", "<= 1e6"),
+    ),
+    "reset-covariance-1e300": Case(
+        lambda c: _trk().reset(np.eye(4), c),
+        lambda _: (np.eye(6) * 1e300,),
+        ValueError,
+        ("covariance", "<= 1e6"),
+    ),
+    "config-process-noise-1e300": Case(
+        lambda c: Tracker(MODEL, np.eye(4), c),
+        lambda _: (TrackerConfig(search="kdtree", process_noise=np.eye(6) * 1e300),),
+        ValueError,
+        ("process_noise", "<= 1e6"),
+    ),
+    "config-sigma-1e300": Case(
+        TrackerConfig,
+        lambda _: (),
+        ValueError,
+        ("process_sigma_translation", "<= 1000"),
+        kw={"process_sigma_translation": 1e300},
+    ),
+    "config-iterations-huge": Case(
+        TrackerConfig,
+        lambda _: (),
+        ValueError,
+        ("iterations", "[1, 1000]"),
+        kw={"iterations": 2**64},
+    ),
+    "config-gate-huge-grid": Case(
+        lambda c: Tracker(MODEL, np.eye(4), c),
+        lambda _: (TrackerConfig(gate=1e20),),
+        ValueError,
+        ("gate: 1e20", "smaller gate"),
+    ),
+    "config-alpha-1e300": Case(
+        lambda c: Tracker(MODEL, np.eye(4), c),
+        lambda _: (TrackerConfig(alpha=1e300),),
+        ValueError,
+        ("alpha", "overflows"),
+    ),
     "tracker-config-not-a-config": Case(
         Tracker,
         lambda _: (MODEL, np.eye(4), {"gate": 0.02}),
@@ -286,7 +330,7 @@ CASES: dict[str, Case] = {
         ("gate", "number"),
     ),
     "config-iterations-zero": Case(
-        TrackerConfig, lambda _: (), ValueError, ("iterations", ">= 1"), kw={"iterations": 0}
+        TrackerConfig, lambda _: (), ValueError, ("iterations", "[1, 1000]"), kw={"iterations": 0}
     ),
     "config-search-int": Case(
         lambda c: Tracker(MODEL, np.eye(4), c),

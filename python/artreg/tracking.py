@@ -42,6 +42,11 @@ __all__ = ["MultiEstimate", "MultiTracker", "PoseEstimate", "Tracker", "TrackerC
 
 Array = NDArray[np.float64]
 
+# The core's bounds (crates/artreg-core/src/tracker/mod.rs, MAX_VARIANCE and MAX_ITERATIONS):
+# a standard deviation is at most sqrt(1e6), and an update runs at most 1000 linearisations.
+_MAX_SIGMA = 1e3
+_MAX_ITERATIONS = 1000
+
 
 def _points(x: Any, name: str) -> Any:
     """:func:`as_core_array`, with an empty sequence read as zero points ``(0, 3)``."""
@@ -73,7 +78,8 @@ class TrackerConfig:
     ----------
     process_sigma_translation, process_sigma_rotation : float
         Standard deviations of the random-walk process noise per frame; ``Q`` is
-        ``diag(st^2 I3, sr^2 I3)``, added once per frame.
+        ``diag(st^2 I3, sr^2 I3)``, added once per frame. Every standard deviation given to
+        the tracker is at most 1e3 (m or rad), every covariance entry at most 1e6.
     process_noise : array_like, optional
         A full 6x6 ``Q`` (symmetric positive definite); overrides the two sigmas.
     initial_sigma_translation, initial_sigma_rotation : float
@@ -86,7 +92,8 @@ class TrackerConfig:
     tactile_sigma, tactile_gate : float
         The same for tactile contact points.
     iterations : int
-        Linearisations per frame (re-gating and re-matching; the data are not counted twice).
+        Linearisations per frame, 1 to 1000 (re-gating and re-matching; the data are not
+        counted twice).
     min_inlier_fraction : float
         A frame with a lower inlier fraction counts towards losing the track.
     lost_after : int
@@ -142,14 +149,18 @@ class TrackerConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | float):
                 raise TypeError(f"{name} must be a number, got {type(v).__name__}")
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be finite and > 0 (got {v})")
-        for name in ("iterations", "lost_after"):
+            if not (math.isfinite(v) and 0 < v <= _MAX_SIGMA):
+                raise ValueError(
+                    f"{name} must be finite, > 0 and <= {_MAX_SIGMA:g} (its square is a "
+                    f"variance; got {v})"
+                )
+        for name, top in (("iterations", _MAX_ITERATIONS), ("lost_after", None)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int):
                 raise TypeError(f"{name} must be an int, got {type(v).__name__}")
-            if v < 1:
-                raise ValueError(f"{name} must be >= 1 (got {v})")
+            if v < 1 or (top is not None and v > top):
+                accepted = ">= 1" if top is None else f"in [1, {top}]"
+                raise ValueError(f"{name} must be {accepted} (got {v})")
         if self.process_noise is not None:
             as_core_array(self.process_noise, "process_noise")  # TypeError naming it
 

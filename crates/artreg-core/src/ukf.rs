@@ -102,6 +102,15 @@ impl SigmaWeights {
         let m = dim as f64;
         let lambda = alpha * alpha * (m + kappa) - m;
         let scale = m + lambda;
+        if !scale.is_finite() {
+            // A finite but huge alpha (or kappa) overflows; say so, not "covariance" later.
+            return Err(Error::Invalid {
+                arg: if alpha > 1.0 { "alpha" } else { "kappa" },
+                message: format!(
+                    "alpha^2 (M + kappa) overflows (alpha = {alpha:e}, kappa = {kappa:e})"
+                ),
+            });
+        }
         if scale <= 0.0 {
             return Err(Error::Invalid {
                 arg: "kappa",
@@ -397,11 +406,24 @@ pub fn gain_from_innovation<const D: usize>(
         }
         b[(i, i)] += 1.0;
     }
-    let chol = b.cholesky().ok_or_else(|| Error::Invalid {
-        arg: "scene_points",
-        message: "innovation system is not positive definite (non-finite measurements?)".into(),
-    })?;
-    let b_inv = chol.inverse();
+    if b.iter().any(|v| !v.is_finite()) {
+        return Err(Error::Invalid {
+            arg: "scene_points",
+            message: "the update's residuals are not finite (coordinates or covariance too large)"
+                .into(),
+        });
+    }
+    let b_inv = match b.clone().cholesky() {
+        Some(chol) => chol.inverse(),
+        // B = I + W^1/2 G W^1/2 >= I exactly; only rounding (G huge against I: a prior far
+        // wider than the measurement noise) can make it fail the factorisation. Its eigenvalues
+        // are then clamped to that lower bound, which keeps B^-1 <= I and P+ <= P-.
+        None => {
+            let eig = nalgebra::SymmetricEigen::new(b);
+            let inv = eig.eigenvalues.map(|l| 1.0 / l.max(1.0));
+            &eig.eigenvectors * DMatrix::from_diagonal(&inv) * eig.eigenvectors.transpose()
+        }
+    };
     // W A = W^1/2 B^-1 W^1/2.
     let mut wa = b_inv.clone();
     for i in 0..s {

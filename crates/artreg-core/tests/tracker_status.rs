@@ -236,3 +236,66 @@ fn bad_inputs_name_the_argument() {
         "tactile_points"
     );
 }
+
+/// Huge-but-finite settings are refused by name, with the accepted range: covariances beyond
+/// `MAX_VARIANCE` (initial, reset and process noise), an iteration count beyond
+/// `MAX_ITERATIONS`, an `alpha` whose `alpha^2 (M + kappa)` overflows, and a gate that makes
+/// the grid too large.
+#[test]
+fn huge_settings_name_the_argument() {
+    use artreg_core::tracker::{MAX_ITERATIONS, MAX_VARIANCE};
+    let model = tracker_support::box_surface(&mut Rng(5), [0.05, 0.04, 0.03], 300);
+    let huge = Matrix6::identity() * 1e300;
+    let arg_of = |e: Error| match e {
+        Error::Invalid { arg, .. } | Error::NonFinite { arg } => arg,
+        other => panic!("unexpected {other:?}"),
+    };
+    let new = |cov: Matrix6<f64>, cfg: TrackerConfig| {
+        Tracker::new(&model, SE3::identity(), cov, cfg).map(|_| ())
+    };
+    assert_eq!(arg_of(new(huge, config()).unwrap_err()), "covariance");
+    let edge = Matrix6::identity() * MAX_VARIANCE;
+    assert!(new(edge, config()).is_ok());
+    let mut trk = Tracker::new(&model, SE3::identity(), diag6(0.01, 0.1), config()).unwrap();
+    assert_eq!(
+        arg_of(trk.reset(SE3::identity(), huge).unwrap_err()),
+        "covariance"
+    );
+    let cases: [(TrackerConfig, &str); 4] = [
+        (
+            TrackerConfig {
+                process_noise: huge,
+                ..config()
+            },
+            "process_noise",
+        ),
+        (
+            TrackerConfig {
+                iterations: MAX_ITERATIONS + 1,
+                ..config()
+            },
+            "iterations",
+        ),
+        (
+            TrackerConfig {
+                ukf: artreg_core::ukf::UkfParams {
+                    alpha: 1e300,
+                    ..Default::default()
+                },
+                ..config()
+            },
+            "alpha",
+        ),
+        (
+            TrackerConfig {
+                gate: 1e20,
+                search: SearchKind::Grid { cell: 0.005 },
+                ..config()
+            },
+            "gate",
+        ),
+    ];
+    for (cfg, want) in cases {
+        assert_eq!(arg_of(new(diag6(0.01, 0.1), cfg).unwrap_err()), want);
+    }
+}

@@ -326,3 +326,32 @@ fn posterior_stays_symmetric_positive_definite() {
     // Noise-free data with sigma = 1e-7 m: the estimate stays at the truth to that level.
     assert!(x.log().amax() < 1e-7, "{}", x.log());
 }
+
+/// When rounding leaves `B = I + W^1/2 G W^1/2` indefinite (here a `G` with a negative
+/// eigenvalue, which exact arithmetic never gives), the gain still returns a posterior that is
+/// symmetric, positive semi-definite and no larger than the prior: `B`'s eigenvalues are
+/// clamped to their exact lower bound 1.
+#[test]
+fn indefinite_innovation_system_keeps_the_posterior_within_the_prior() {
+    use artreg_core::ukf::{gain_from_innovation, Innovation};
+    let w = SigmaWeights::new(&UkfParams::default(), 6).unwrap();
+    let mut rng = Rng(9);
+    let p = random_spd(&mut rng, 1e-4);
+    let sp = sigma_points(&SE3::identity(), &p, &w).unwrap();
+    let a = DMatrix::from_fn(13, 13, |_, _| rng.normal());
+    let gram = &a * a.transpose() * 1e8 - DMatrix::identity(13, 13) * 10.0;
+    let terms = Innovation {
+        gram,
+        proj: DVector::from_fn(13, |_, _| rng.normal()),
+        nu_r_nu: 1.0,
+        dim: 13,
+    };
+    let gain = gain_from_innovation(&sp.xi, &w, &terms, None).unwrap();
+    let post = gain.posterior;
+    assert!(post.iter().all(|v| v.is_finite()));
+    assert!((post - post.transpose()).amax() == 0.0);
+    let floor = -1e-12 * p.amax();
+    assert!(post.symmetric_eigen().eigenvalues.min() >= floor);
+    let prior_minus_post = p - post;
+    assert!(prior_minus_post.symmetric_eigen().eigenvalues.min() >= floor);
+}

@@ -8,7 +8,9 @@
 
 use artreg_core::nn::SearchKind;
 use artreg_core::tracker::model::{model_from_segment, Completion};
-use artreg_core::tracker::{multi, MeasurementKind, PoseEstimate, Tracker, TrackerConfig};
+use artreg_core::tracker::{
+    multi, MeasurementKind, PoseEstimate, Tracker, TrackerConfig, MAX_ITERATIONS,
+};
 use artreg_core::ukf::UkfParams;
 use artreg_core::{Error, SE3};
 use nalgebra::{Matrix4, Matrix6};
@@ -87,10 +89,11 @@ fn config_from(dict: &Bound<'_, PyDict>) -> PyResult<TrackerConfig> {
             .extract::<f64>()
             .map_err(|_| PyTypeError::new_err(format!("{key} must be a number")))
     };
-    let u = |key: &str| -> PyResult<usize> {
+    // `range` states what the core accepts (it checks the bounds; this is the type).
+    let u = |key: &str, range: &str| -> PyResult<usize> {
         get(key)?
             .extract::<usize>()
-            .map_err(|_| PyValueError::new_err(format!("{key} must be an integer >= 0")))
+            .map_err(|_| PyValueError::new_err(format!("{key} must be an integer in {range}")))
     };
     const KEYS: [&str; 16] = [
         "process_noise",
@@ -153,9 +156,9 @@ fn config_from(dict: &Bound<'_, PyDict>) -> PyResult<TrackerConfig> {
         gate: f("gate")?,
         tactile_sigma: f("tactile_sigma")?,
         tactile_gate: f("tactile_gate")?,
-        iterations: u("iterations")?,
+        iterations: u("iterations", &format!("[1, {MAX_ITERATIONS}]"))?,
         min_inlier_fraction: f("min_inlier_fraction")?,
-        lost_after: u("lost_after")?,
+        lost_after: u("lost_after", &format!("[1, {}]", usize::MAX))?,
         lost_translation_variance: f("lost_translation_variance")?,
         lost_rotation_variance: f("lost_rotation_variance")?,
         search,

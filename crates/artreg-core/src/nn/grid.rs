@@ -265,7 +265,7 @@ fn too_large(cell: f64, n_cells: f64, bytes: f64) -> Error {
     Error::Invalid {
         arg: "cell",
         message: format!(
-            "a grid with cell = {cell:e} m needs {n_cells:.3e} cells (~{:.0} MiB or more), over the \
+            "a grid with cell = {cell:e} m needs {n_cells:.3e} cells (~{:.3e} MiB or more), over the \
              {} MiB memory cap; use a larger cell or the kd-tree",
             bytes / (1u64 << 20) as f64,
             MEMORY_CAP_BYTES >> 20

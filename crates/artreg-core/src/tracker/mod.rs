@@ -40,7 +40,7 @@ pub struct TrackerConfig {
     pub tactile_sigma: f64,
     /// Gate of tactile contact points (m).
     pub tactile_gate: f64,
-    /// Linearisations per measurement update (>= 1).
+    /// Linearisations per measurement update, in `[1, MAX_ITERATIONS]`.
     pub iterations: usize,
     /// A frame whose inlier fraction is below this counts towards losing the track (`f_min`).
     pub min_inlier_fraction: f64,
@@ -126,6 +126,32 @@ pub fn diag6(st: f64, sr: f64) -> Matrix6<f64> {
     Matrix6::from_diagonal(&nalgebra::Vector6::new(a, a, a, b, b, b))
 }
 
+/// Largest variance (m^2 or rad^2) a covariance given to the tracker may hold: a 1 km
+/// translation or 1000 rad rotation standard deviation, far beyond any use. Larger ones push
+/// the sigma points so far that the residuals overflow (1e300 did), and refusing them here
+/// names the argument instead of failing inside a later update.
+pub const MAX_VARIANCE: f64 = 1e6;
+
+/// Most linearisations per update ([`TrackerConfig::iterations`]): 3 is the default and more
+/// than a few gain nothing (BENCHMARKS.md); a huge count would hang the caller.
+pub const MAX_ITERATIONS: usize = 1000;
+
+/// [`ukf::check_covariance`] (finite, symmetric, positive definite) and every entry at most
+/// [`MAX_VARIANCE`] in magnitude.
+pub fn check_covariance(p: &Matrix6<f64>, arg: &'static str) -> Result<()> {
+    ukf::check_covariance(p, arg)?;
+    let largest = p.amax();
+    if largest > MAX_VARIANCE {
+        return Err(Error::Invalid {
+            arg,
+            message: format!(
+                "entries must be <= {MAX_VARIANCE:e} (m^2, rad^2) in magnitude (got {largest:e})"
+            ),
+        });
+    }
+    Ok(())
+}
+
 fn positive(arg: &'static str, v: f64) -> Result<()> {
     if !v.is_finite() {
         return Err(Error::NonFinite { arg });
@@ -143,17 +169,27 @@ impl TrackerConfig {
     /// Checks every value; the error names the offending field.
     pub fn validate(&self) -> Result<()> {
         SigmaWeights::new(&self.ukf, 6)?;
-        ukf::check_covariance(&self.process_noise, "process_noise")?;
+        check_covariance(&self.process_noise, "process_noise")?;
         positive("sensor_sigma", self.sensor_sigma)?;
         positive("gate", self.gate)?;
         positive("tactile_sigma", self.tactile_sigma)?;
         positive("tactile_gate", self.tactile_gate)?;
-        positive("lost_translation_variance", self.lost_translation_variance)?;
-        positive("lost_rotation_variance", self.lost_rotation_variance)?;
-        if self.iterations == 0 {
+        for (arg, v) in [
+            ("lost_translation_variance", self.lost_translation_variance),
+            ("lost_rotation_variance", self.lost_rotation_variance),
+        ] {
+            positive(arg, v)?;
+            if v > MAX_VARIANCE {
+                return Err(Error::Invalid {
+                    arg,
+                    message: format!("must be <= {MAX_VARIANCE:e} (got {v:e})"),
+                });
+            }
+        }
+        if !(1..=MAX_ITERATIONS).contains(&self.iterations) {
             return Err(Error::Invalid {
                 arg: "iterations",
-                message: "must be >= 1".into(),
+                message: format!("must be in [1, {MAX_ITERATIONS}] (got {})", self.iterations),
             });
         }
         if self.lost_after == 0 {
@@ -237,7 +273,7 @@ impl Tracker {
         config: TrackerConfig,
     ) -> Result<Self> {
         config.validate()?;
-        ukf::check_covariance(&covariance, "covariance")?;
+        check_covariance(&covariance, "covariance")?;
         if model_points.is_empty() {
             return Err(Error::Empty {
                 arg: "model_points",
@@ -258,6 +294,22 @@ impl Tracker {
                 } => Error::Invalid {
                     arg: "model_points",
                     message,
+                },
+                // Too large a grid: name the gate when it, not the cell, makes it so.
+                Error::Invalid {
+                    arg: "cell",
+                    message,
+                } if grid_fits_without_margin(model_points, &config.search) => Error::Invalid {
+                    arg: if config.gate >= config.tactile_gate {
+                        "gate"
+                    } else {
+                        "tactile_gate"
+                    },
+                    message: format!(
+                        "{margin:e} m: the grid must reach one gate beyond the model (extent \
+                         {:.3e} m): {message}; or use a smaller gate",
+                        extent(model_points)
+                    ),
                 },
                 other => other,
             },
@@ -321,7 +373,7 @@ impl Tracker {
 
     /// Replaces the state (e.g. after an external re-initialisation); the track is found.
     pub fn reset(&mut self, world_T_part: SE3, covariance: Matrix6<f64>) -> Result<()> {
-        ukf::check_covariance(&covariance, "covariance")?;
+        check_covariance(&covariance, "covariance")?;
         self.pose = world_T_part;
         self.covariance = covariance;
         self.lost = false;
@@ -757,6 +809,44 @@ fn rigid(x: &SE3) -> Rigid {
 fn apply((r, t): &Rigid, p: &[f64; 3]) -> [f64; 3] {
     let f = |k: usize| r[k][0] * p[0] + r[k][1] * p[1] + r[k][2] * p[2] + t[k];
     [f(0), f(1), f(2)]
+}
+
+/// Whether the grid of `search` over `points` would fit the memory cap with its own margin
+/// (3 cells or 5% of the extent, `nn::MARGIN_CELLS` / `MARGIN_FRACTION`), i.e. without the
+/// tracker's gate: then a grid that does not fit is the gate's doing.
+fn grid_fits_without_margin(points: &[[f64; 3]], search: &SearchKind) -> bool {
+    let SearchKind::Grid { cell } = *search else {
+        return false;
+    };
+    if !(cell.is_finite() && cell > 0.0) {
+        return false;
+    }
+    let sides = sides(points);
+    let ext = extent(points);
+    let margin = (crate::nn::MARGIN_CELLS * cell).max(crate::nn::MARGIN_FRACTION * ext);
+    let cells: f64 = sides
+        .iter()
+        .map(|side| ((side + 2.0 * margin) / cell).ceil().max(1.0))
+        .product();
+    cells * 8.0 <= crate::nn::MEMORY_CAP_BYTES as f64
+}
+
+/// The sides of the bounding box of `points` (m).
+fn sides(points: &[[f64; 3]]) -> [f64; 3] {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in points {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]]
+}
+
+/// The largest side of the bounding box of `points` (m).
+fn extent(points: &[[f64; 3]]) -> f64 {
+    sides(points).iter().fold(0.0, |a: f64, &b| a.max(b))
 }
 
 /// Rejects non-finite coordinates (an empty cloud is a valid, empty frame).
