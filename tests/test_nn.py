@@ -203,3 +203,39 @@ def test_bad_queries_raise_naming_the_argument(queries, exc, words) -> None:
             ModelIndex(GOOD + np.arange(4)[:, None] * 0.01, kind=kind).query(queries)
         for w in words:
             assert w in str(info.value), (w, str(info.value))
+
+
+def test_margin_widens_the_grid_and_stays_exact() -> None:
+    """``margin`` grows the grid (more memory) and the answers to queries about 8 cm out stay
+    the brute-force ones; a negative or non-numeric margin is refused by name."""
+    rng = np.random.default_rng(RNG_SEED + 7)
+    points = rng.uniform(-0.05, 0.05, size=(400, 3))
+    far = rng.normal(size=(300, 3))
+    far = 0.05 + 0.08 * far / np.linalg.norm(far, axis=1, keepdims=True)
+    narrow = ModelIndex(points, kind="grid", cell=0.01)
+    wide = ModelIndex(points, kind="grid", cell=0.01, margin=0.1)
+    assert wide.nbytes > narrow.nbytes
+    d2 = ((far[:, None, :] - points[None, :, :]) ** 2).sum(-1)
+    for index in (narrow, wide):
+        idx, got = index.query(far)
+        np.testing.assert_array_equal(got, d2[np.arange(len(far)), idx])
+        np.testing.assert_allclose(got, d2.min(axis=1), rtol=1e-12, atol=0)
+    with pytest.raises(ValueError, match="margin"):
+        ModelIndex(points, kind="grid", margin=-1.0)
+    with pytest.raises(TypeError, match="margin"):
+        ModelIndex(points, kind="grid", margin="wide")  # type: ignore[arg-type]
+
+
+def test_normals_equal_a_numpy_pca_up_to_sign() -> None:
+    """Each point's normal is the least-spread direction of it and its 11 nearest others
+    (NumPy eigh on SciPy's neighbours); on a plane the normal is the plane's."""
+    rng = np.random.default_rng(RNG_SEED + 8)
+    points = rng.uniform(-0.05, 0.05, size=(500, 3))
+    _, idx = cKDTree(points).query(points, k=12)
+    hood = points[idx] - points[idx].mean(axis=1, keepdims=True)
+    want = np.linalg.eigh(np.einsum("nki,nkj->nij", hood, hood))[1][:, :, 0]
+    got = ModelIndex(points).normals()
+    np.testing.assert_allclose(np.abs(np.sum(got * want, axis=1)), 1.0, rtol=0, atol=1e-9)
+    flat = np.c_[points[:, :2], np.zeros(len(points))]
+    n = ModelIndex(flat, kind="grid", cell=0.01).normals()
+    np.testing.assert_allclose(np.abs(n[:, 2]), 1.0, rtol=0, atol=1e-12)

@@ -21,11 +21,29 @@ fn type_name(obj: &Bound<'_, PyAny>) -> String {
         .map_or_else(|_| "an object".to_owned(), |n| n.to_string())
 }
 
+/// An optional length in metres: `default` when absent, a `TypeError` naming `arg` for
+/// anything but a number (a bool is an int to Python, but never a length).
+fn metres(obj: Option<&Bound<'_, PyAny>>, arg: &str, default: f64) -> PyResult<f64> {
+    match obj {
+        None => Ok(default),
+        Some(c) if c.is_instance_of::<PyBool>() => Err(PyTypeError::new_err(format!(
+            "{arg} must be a float (metres), got bool"
+        ))),
+        Some(c) => c.extract().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "{arg} must be a float (metres), got {}",
+                type_name(c)
+            ))
+        }),
+    }
+}
+
 /// Exact nearest-neighbour index over a model cloud (model frame), built once per model.
 ///
 /// ``ModelIndex(points, kind="kdtree", cell=0.002)``: ``points`` float64 ``(N, 3)``;
 /// ``kind`` ``"kdtree"`` or ``"grid"`` (an exact precomputed grid of cubic cells of side
-/// ``cell`` metres, kd-tree fallback outside it; ``cell`` is ignored for ``"kdtree"``).
+/// ``cell`` metres over the model's bounding box grown by at least ``margin`` metres, kd-tree
+/// fallback outside it; ``cell`` and ``margin`` are ignored for ``"kdtree"``).
 /// Ties go to the lowest model index. Distances are squared.
 #[pyclass(name = "ModelIndex", module = "artreg._core", frozen)]
 pub struct PyModelIndex {
@@ -36,14 +54,15 @@ pub struct PyModelIndex {
 impl PyModelIndex {
     #[new]
     #[pyo3(
-        signature = (points, kind = None, cell = None),
-        text_signature = "(points, kind='kdtree', cell=0.002)"
+        signature = (points, kind = None, cell = None, margin = None),
+        text_signature = "(points, kind='kdtree', cell=0.002, margin=0.0)"
     )]
     fn new(
         py: Python<'_>,
         points: &Bound<'_, PyAny>,
         kind: Option<&Bound<'_, PyAny>>,
         cell: Option<&Bound<'_, PyAny>>,
+        margin: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         // Extracted by hand so that a wrong type raises a TypeError that names the argument.
         let kind: String = match kind {
@@ -52,21 +71,8 @@ impl PyModelIndex {
                 PyTypeError::new_err(format!("kind must be a str, got {}", type_name(k)))
             })?,
         };
-        let cell: f64 = match cell {
-            None => 0.002,
-            // A bool is an int to Python, but never a cell size.
-            Some(c) if c.is_instance_of::<PyBool>() => {
-                return Err(PyTypeError::new_err(
-                    "cell must be a float (metres), got bool",
-                ))
-            }
-            Some(c) => c.extract().map_err(|_| {
-                PyTypeError::new_err(format!(
-                    "cell must be a float (metres), got {}",
-                    type_name(c)
-                ))
-            })?,
-        };
+        let cell = metres(cell, "cell", 0.002)?;
+        let margin = metres(margin, "margin", 0.0)?;
         let search = match kind.as_str() {
             "kdtree" => SearchKind::KdTree,
             "grid" => SearchKind::Grid { cell },
@@ -80,7 +86,7 @@ impl PyModelIndex {
         let view = array.as_array();
         let pts = points_n3(&view, "points")?;
         let inner = py
-            .detach(|| ModelIndex::build(&pts, &search))
+            .detach(|| ModelIndex::build_with_margin(&pts, &search, margin))
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok(PyModelIndex { inner })
     }
@@ -107,6 +113,15 @@ impl PyModelIndex {
     /// Mean distance (not squared) from each model point to its nearest other model point.
     fn mean_spacing(&self, py: Python<'_>) -> f64 {
         py.detach(|| self.inner.mean_spacing())
+    }
+
+    /// Unit surface normals of the model points, float64 ``(N, 3)``: PCA of each point and its
+    /// 11 nearest others, sign arbitrary (largest component positive); computed once, cached.
+    fn normals<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let flat: Vec<f64> = py.detach(|| self.inner.normals().iter().flatten().copied().collect());
+        numpy::ndarray::Array2::from_shape_vec((flat.len() / 3, 3), flat)
+            .expect("N x 3 values by construction")
+            .into_pyarray(py)
     }
 
     /// The model points, a float64 ``(N, 3)`` copy.
