@@ -14,9 +14,18 @@ generator, seed 50003, plain light), median wall and process-CPU time per stage 
 arm in view (``artreg.sim.scenes.random_scene(1, arm_touching=True)``), ray cast (the
 default) against the point-to-mesh distance query, both Open3D ``RaycastingScene``.
 
+    .venv/bin/python benches/bench_perception.py --stacked --scenes 20 --first-seed 300
+
 Accuracy: count rate and mean per-part IoU (Hungarian matching, full-resolution masks) over
 ``--scenes`` scenes per condition, with the tests' generator and with ``artreg.sim.scenes``
-(seeds 90000-92099: the edge-on step was tuned on 80000-82099).
+(condition i on seeds ``--sim-seeds`` + 1000 i + k; the default 90000 is the range the
+previous round reported on; the edge-on step was tuned on 80000-82099, the leftover step
+(stacked strips) and the foot band on 80000-82099 and 85000-87099, reported on 93000-95099);
+``--dump DIR`` writes every miscounted sim scene (RGB, depth, truth, labels) for a look.
+
+Stacked: the revolute-top pairs of the interaction trials at 320 x 240
+(``tests/test_perception_stacked.py``; tuned on seeds 0-19 and 100-129, the test uses
+200-219).
 """
 
 from __future__ import annotations
@@ -121,34 +130,66 @@ def timing(repeat: int) -> None:
     )
 
 
-def accuracy(n_scenes: int) -> None:
+def accuracy(n_scenes: int, sim_seeds: int, tests_generator: bool, dump: Path | None) -> None:
     print(f"Machine: {_machine()}\n")
     print("| generator | condition | scenes | parts | count right | mean part IoU |")
     print("|---|---|---:|---:|---:|---:|")
-    for i, (background, lighting) in enumerate(CONDITIONS):
+    for i, (background, lighting) in enumerate(CONDITIONS if tests_generator else []):
         r = run_condition(background, lighting, n_scenes, seed=70 + i)
         print(
             f"| tests | {background}, {lighting} light | {n_scenes} | {r['parts']} | "
             f"{100 * r['count_rate']:.1f} % | {r['mean_iou']:.3f} |",
             flush=True,
         )
+    misses = []
     for i, (background, lighting) in enumerate(CONDITIONS):
         ok, ious, failed = [], [], 0
         for k in range(n_scenes):
-            # Seeds 80xxx-82xxx were used to tune the edge-on step; these are fresh.
-            r = sim_scene_result((90 + i) * 1000 + k, background, lighting)
+            # Condition i uses seeds sim_seeds + 1000 i + k (see the module docstring for
+            # which ranges tuned what).
+            seed = sim_seeds + 1000 * i + k
+            r = sim_scene_result(seed, background, lighting, dump=dump)
             if r is None:  # see the report: some sine-shape URDFs fail to load
                 failed += 1
                 continue
             n_true, n_found, per_part = r
             ok.append(n_true == n_found)
             ious.extend(per_part)
+            if n_true != n_found:
+                misses.append(f"{seed} ({lighting} light): {n_true} parts, {n_found} found")
         print(
             f"| artreg.sim.scenes | {background}, {lighting} light | {len(ok)} "
             f"(+{failed} failed to load) | {len(ious)} | {100 * np.mean(ok):.1f} % | "
             f"{np.mean(ious):.3f} |",
             flush=True,
         )
+    print("\nMissed counts (artreg.sim.scenes):", "; ".join(misses) or "none")
+
+
+def stacked(n_scenes: int, first_seed: int) -> None:
+    """The interaction trials' revolute-top pairs at 320 x 240 (tests/test_perception_stacked
+    scenes): is the lower part its own segment, and with what IoU."""
+    from test_perception_stacked import MIN_VISIBLE_PIXELS, _stacked
+
+    print(f"Machine: {_machine()}\n")
+    own, ious, extra, small = 0, [], 0, 0
+    counted = 0
+    for seed in range(first_seed, first_seed + n_scenes):
+        r = _stacked(seed)
+        lower = r["seen"].get(-1, 0)
+        extra += len(set(r["majority"])) != len(r["majority"]) or min(r["majority"]) < -1
+        if lower < MIN_VISIBLE_PIXELS:
+            small += -1 in r["majority"]
+            continue
+        counted += 1
+        own += -1 in r["majority"]
+        ious.append(r["iou"][-1])
+    print(
+        f"Seeds {first_seed}-{first_seed + n_scenes - 1}: lower part >= {MIN_VISIBLE_PIXELS} "
+        f"pixels in {counted} scenes, its own segment in {own} (mean IoU {np.mean(ious):.3f}); "
+        f"scenes with a segment of table, arm or a second piece of a part: {extra}; lower "
+        f"parts under {MIN_VISIBLE_PIXELS} pixels found anyway: {small}"
+    )
 
 
 def total(repeat: int) -> None:
@@ -166,14 +207,14 @@ def total(repeat: int) -> None:
     print(f"{artreg.__file__}: {1000 * statistics.median(times):.1f} ms CPU (median of {repeat})")
 
 
-def arm_in_view(n_scenes: int) -> None:
+def arm_in_view(n_scenes: int, first_seed: int = 0) -> None:
     """End-to-end figures with the tactile arm touching an object (renderer's mask as truth)."""
     from test_perception_sim import _arm_scene
 
     print(f"Machine: {_machine()}\n")
     print("| seed | arm pixels | object kept | arm share of parts | table share of parts |")
     print("|---:|---:|---:|---:|---:|")
-    for seed in range(n_scenes):
+    for seed in range(first_seed, first_seed + n_scenes):
         r = _arm_scene(seed)
         print(
             f"| {seed} | {r['arm_points']} | {100 * r['object_kept']:.2f} % | "
@@ -216,15 +257,22 @@ def main() -> None:
     ap.add_argument("--arm", action="store_true", help="arm-in-view figures (--scenes seeds)")
     ap.add_argument("--table", action="store_true", help="table noise and contamination")
     ap.add_argument("--total", action="store_true", help="whole-pipeline CPU time, one line")
+    ap.add_argument("--sim-seeds", type=int, default=90000, help="first artreg.sim.scenes seed")
+    ap.add_argument("--no-tests-generator", action="store_true", help="sim scenes only")
+    ap.add_argument("--dump", type=Path, help="write each miscounted sim scene here (.npz)")
+    ap.add_argument("--stacked", action="store_true", help="stacked pairs (--scenes seeds)")
+    ap.add_argument("--first-seed", type=int, help="first seed of --stacked (300), --arm (0)")
     args = ap.parse_args()
-    if args.total:
+    if args.stacked:
+        stacked(args.scenes, 300 if args.first_seed is None else args.first_seed)
+    elif args.total:
         total(args.repeat)
     elif args.table:
         table_noise(args.scenes)
     elif args.arm:
-        arm_in_view(args.scenes)
+        arm_in_view(args.scenes, args.first_seed or 0)
     elif args.accuracy:
-        accuracy(args.scenes)
+        accuracy(args.scenes, args.sim_seeds, not args.no_tests_generator, args.dump)
     else:
         timing(args.repeat)
 

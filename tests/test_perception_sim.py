@@ -28,9 +28,11 @@ SCENE_CONDITIONS = [("plain", "normal"), ("challenging", "normal"), ("plain", "l
 SCENES_PER_CONDITION = 12
 
 
-def sim_scene_result(seed: int, background: str, lighting: str):
+def sim_scene_result(seed: int, background: str, lighting: str, dump=None):
     """(true part count, found count, IoU per true part) of one ``random_scene``, or None
-    when the scene fails to load. Truth is the scene's parts in the renderer's mask."""
+    when the scene fails to load. Truth is the scene's parts in the renderer's mask. With
+    ``dump`` (a directory), a miscounted scene's RGB, depth, truth and labels are written
+    there as ``<seed>-<lighting>.npz``."""
     from test_perception_scenes import score
 
     try:
@@ -52,7 +54,19 @@ def sim_scene_result(seed: int, background: str, lighting: str):
         object_ids=np.where(keep, frame.object_ids, -1),
         link_ids=np.where(keep, frame.link_ids, -1),
     )
-    return score(truth, segment_frame(frame, states).labels)
+    labels = segment_frame(frame, states).labels
+    result = score(truth, labels)
+    if dump is not None and result[0] != result[1]:
+        dump.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(
+            dump / f"{seed}-{lighting}.npz",
+            rgb=frame.rgb,
+            depth=frame.depth,
+            object_ids=truth.object_ids,
+            link_ids=truth.link_ids,
+            labels=labels,
+        )
+    return result
 
 
 @pytest.fixture(scope="module")

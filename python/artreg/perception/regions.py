@@ -458,6 +458,7 @@ def leftover_parts(
     radius: float,
     touch_radius: float,
     join_radius: float,
+    adopt: bool = False,
     min_size: int,
     colour_threshold: float,
     threshold: float,
@@ -479,7 +480,8 @@ def leftover_parts(
     there is at most one such region. A component of a nearby region's colour is that
     region's unlabelled side face: it stays -1.
     New components of one colour (within 0.1) less than ``join_radius`` apart are one region:
-    the part under a lid can show on both sides of it.
+    the part under a lid can show on both sides of it. With ``adopt``, a component of the
+    colour of the one region it touches takes that region's label (instead of -1).
 
     Parameters
     ----------
@@ -495,7 +497,8 @@ def leftover_parts(
     Returns
     -------
     ndarray of intp, shape (M,)
-        New region indices, numbered after ``region_labels.max()``, or -1.
+        New region indices, numbered after ``region_labels.max()``, an adopting region's
+        label, or -1.
     """
     out = np.full(len(points), -1, dtype=np.intp)
     if len(points) < min_size:
@@ -535,9 +538,15 @@ def leftover_parts(
         similar[pc[close]] = True
         # A component between two regions is not a part hidden under one: it is their side
         # faces in the shade, joined (in low light their hue is noise) and shifted in hue.
-        similar |= np.bincount(pc, minlength=n_comp) > 1
+        touches = np.bincount(pc, minlength=n_comp)
+        similar |= touches > 1
     new = np.flatnonzero(~similar)
     mapping = np.full(n_comp, -1, dtype=np.intp)
+    if adopt and lab.any():
+        # A component of the colour of the one region it touches is a piece of that region
+        # (a side face, or a piece of a face that the arm's finger cut off).
+        own = close & (touches[pc] == 1)
+        mapping[pc[own]] = pr[own]
     mapping[new] = start + _join_pieces(
         points[sel], comp_sel, comp_mean, new, join_radius, brightness_weight
     )

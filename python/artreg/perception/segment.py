@@ -1,7 +1,7 @@
 """From one RGB-D frame to parts with frames (paper Sec. 3.4.1, the whole pipeline).
 
 Stages: support plane (RANSAC on a pixel sample, applied to every pixel; points kept from
-3.5 sigma of the measured table noise above it) -> robot bodies
+3.5 sigma of the measured table noise above it, 2.5 sigma at a part's foot) -> robot bodies
 (ray cast against the posed link meshes) -> boundary pixels (silhouettes, depth jumps and
 depth valleys, i.e. narrow gaps and concave creases, left out of growing) -> voxel
 downsampling (3 mm; voxel means) -> kd-tree neighbours -> statistical outliers -> normals ->
@@ -9,9 +9,14 @@ region growing (connected components of the edges passing the geometry, free-spa
 colour tests; faces seen edge-on do not grow) -> small-region absorption (slivers of their
 own colour kept) -> colour merging -> edge-on faces grown among themselves: a side face
 joins its region, an isolated edge-on area is a part of its own (a stacked or toppled
-pair's lower part) -> labels spread into the rest of the edge-on faces -> labels carried
-back to every full-resolution pixel through its voxel, boundary pixels to the nearest
-labelled voxel -> one :class:`Part` per region.
+pair's lower part) -> leftovers: the voxels still unlabelled (outliers included) re-linked
+within 7.5 mm, a piece of another colour than the one region it touches is a part (the strip
+a lid leaves of the part under it) -> labels spread into the rest of the edge-on faces ->
+labels carried back to every full-resolution pixel through its voxel, boundary pixels to
+the nearest labelled voxel; the pixels farther than that from every region (a strip seen
+only as depth jumps) go through the leftover step again, with the voxels' leftover parts,
+so that pieces of one part on both sides of its lid are joined -> the part's foot: pixels
+of the band's upper sigma within 3 mm of a part's voxels -> one :class:`Part` per region.
 """
 
 from __future__ import annotations
@@ -118,6 +123,19 @@ class SegmentationConfig:
         :func:`artreg.perception.regions.distinct_small`).
     propagation_steps : int
         How many voxel hops labels spread into the faces seen edge-on.
+    leftover_radius : float
+        The leftover step (:func:`artreg.perception.regions.leftover_parts`) links unlabelled
+        voxels this close (2.5 voxels: a side face at half the wrist camera's resolution is
+        sparser than the neighbour graph's longest edge) and, among the voxels, looks this
+        far for the regions a piece touches (``2 * fill_distance`` for the pixels left over
+        after filling).
+    leftover_colour_threshold : float
+        A leftover piece is a part when its mean colour is farther than this from the one
+        region it touches (shading moves a face's mean colour by up to ~0.25 in low light,
+        < 0.05 in normal light; a strip nearer its lid's colour than this, such as yellow
+        under orange, 0.22 apart as painted, is not told apart).
+    leftover_join_radius : float
+        Leftover pieces of one colour this close are one part (both sides of a lid).
     fill_distance : float
         Unlabelled points (boundaries, dropped slivers) within this distance of a labelled
         voxel take its label.
@@ -243,7 +261,7 @@ def label_regions(
     )[0]
 
 
-def _leftover(config, points, colors, tree, tree_labels, tree_colors, touch_radius):
+def _leftover(config, points, colors, tree, tree_labels, tree_colors, touch_radius, adopt):
     """:func:`regions.leftover_parts` with the configured sizes and thresholds."""
     return regions.leftover_parts(
         points,
@@ -254,6 +272,7 @@ def _leftover(config, points, colors, tree, tree_labels, tree_colors, touch_radi
         radius=config.leftover_radius,
         touch_radius=touch_radius,
         join_radius=config.leftover_join_radius,
+        adopt=adopt,
         min_size=config.min_part_points,
         colour_threshold=config.colour_threshold,
         threshold=config.leftover_colour_threshold,
@@ -370,7 +389,9 @@ def _label_regions(points, colors, viewpoint, config, *, depth_view, timings):
     # Outliers too: a side face seen edge-on at a low resolution is sparse enough to pass for
     # outliers, and the lower part of a stacked pair may show little else.
     todo = np.flatnonzero(labels < 0)
-    new = _leftover(config, pts[todo], cols[todo], tree, labels, cols, config.leftover_radius)
+    new = _leftover(
+        config, pts[todo], cols[todo], tree, labels, cols, config.leftover_radius, adopt=False
+    )
     first_new = int(labels.max()) + 1  # leftover_parts numbers its regions from here
     labels[todo] = new
     labels = regions.propagate(labels, edges, geometric & free, config.propagation_steps)
@@ -580,6 +601,7 @@ def segment_frame(
             vox_labels[ref],
             vox_cols[ref],
             2.0 * config.fill_distance,
+            adopt=True,
         )
         point_labels[rest] = rest_labels[rest_group]
     # The foot of every part: a band of ~3 mm above the table that the table's own noise
