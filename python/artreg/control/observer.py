@@ -94,6 +94,7 @@ class SegmentTracker:
         self.frame: Any = None
         self.trackers: list[Any] = []
         self.failed_frames = 0  # frames whose segmentation raised (the parts are predicted)
+        self.last_error: str | None = None  # the last such error
         self._misses: list[int] = []  # unexplained frames in a row, per part
         self._held: list[Array] = []  # each part's last explained pose
 
@@ -130,8 +131,12 @@ class SegmentTracker:
         frame = self.camera.capture()
         try:
             found = segment(frame, list(self.arm_states()))
-        except (IndexError, ValueError):
+        except Exception as exc:
+            # Whatever the segmentation raises on a frame (a dark or odd frame has raised
+            # IndexError, ValueError and UnboundLocalError) is that frame's failure, not the
+            # loop's: the parts are predicted, and the error is kept for the record.
             self.failed_frames += 1
+            self.last_error = f"{type(exc).__name__}: {exc}"
             return None, None
         viz.active().frame(frame, found, self.sensors)  # a no-op unless --viz rerun
         touch = [s.read().contact_points() for s in self.sensors]

@@ -249,9 +249,10 @@ def run_trial(
             goal_parts = sorted(found, key=len, reverse=True)[:n]
             boxes = observer.start()
             links = [_majority_link(observer.frame, p) for p in observer.parts]
-        except (RuntimeError, IndexError, ValueError) as exc:
-            # Segmentation missed a part or raised on the frame (seen in low light): the
-            # trial counts as a failure, with the reason in the row.
+        except Exception as exc:
+            # Segmentation missed a part or raised on the frame (seen in low light: IndexError,
+            # UnboundLocalError): the trial counts as a failure, with the reason in the row,
+            # and the run goes on.
             row.update(success=False, steps=0, error=f"{type(exc).__name__}: {exc}")
             return row
         say(f"segmented {n} part(s) at the goal and at the start")
@@ -310,6 +311,7 @@ def run_trial(
         cpu_seconds=time.process_time() - clock,
         true_distances_m=true_distances,
         failed_frames=observer.failed_frames,
+        segmentation_error=observer.last_error,
         waited_frames=res.waited,
         halted=res.halted,
     )
