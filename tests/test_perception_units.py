@@ -344,6 +344,11 @@ def test_leftover_parts_keep_a_strip_of_its_own_colour_and_join_its_pieces():
     assert (which == 3).sum() < 30  # the speck is under min_size
     assert set(out[which == 0]) == set(out[which == 1]) == {2}  # numbered after the regions
     assert (out[which >= 2] == -1).all()
+    # With no region at all, every piece of min_size is a part (numbered from 0).
+    no_regions = np.full(len(reg_pts), -1, dtype=np.intp)
+    out_alone = leftover_parts(pts, cols, tree, no_regions, reg_cols, **kw)
+    assert set(out_alone[which == 0]) == set(out_alone[which == 1]) == {0}
+    assert set(out_alone[which == 2]) == {1} and (out_alone[which == 3] == -1).all()
     # A blue strip between the red and the green region (both within reach) is theirs.
     between = _patch(0.063, 0.157, 0.0, 0.009)
     out = leftover_parts(

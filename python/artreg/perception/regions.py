@@ -518,8 +518,8 @@ def leftover_parts(
     similar = np.zeros(n_comp, dtype=bool)
     lab = region_labels >= 0
     start = int(region_labels.max()) + 1 if lab.any() else 0
+    comp_mean = colour_features(group_means(colors[sel], comp_sel), floor=1e-3)
     if lab.any():
-        comp_mean = colour_features(group_means(colors[sel], comp_sel), floor=1e-3)
         # The 8 nearest tree points within reach: enough to find the regions a component
         # meets (each of its nodes asks), without a tree over the labelled nodes alone.
         k = min(8, region_tree.n)
