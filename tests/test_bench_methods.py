@@ -96,3 +96,35 @@ def test_artreg_tracks_a_turning_one_view_model_frame_to_frame() -> None:
         worst[name] = max(adi(full.points, t, e[0]) for t, e in zip(truths, est, strict=True))
     assert worst["artreg"] < 0.0015, worst  # 1.5 sensor sigmas at every frame
     assert worst["artreg"] < worst["icp-p2l"], worst
+
+
+def _adi_brute(points: np.ndarray, gt: np.ndarray, est: np.ndarray) -> float:
+    a = points @ gt[:3, :3].T + gt[:3, 3]
+    b = points @ est[:3, :3].T + est[:3, 3]
+    return float(np.linalg.norm(a[:, None] - b[None], axis=2).min(axis=1).mean())
+
+
+def test_artreg_point_to_plane_beats_point_to_point_on_generated_objects() -> None:
+    # Coarse models (2000 points on ~1 m objects, ~2 cm apart) of the generated objects, one
+    # seeded pose of each category: matching scene points to the nearest model *point*
+    # leaves an error of the order of the spacing, matching them to its tangent plane does
+    # not. The benchmark's ArtReg settings, only the measurement differs.
+    import dataclasses
+
+    from artreg.bench.runner import plan_trials, render_trial
+
+    sources = [f"generated:{c}:3" for c in ("drawer", "dishwasher", "blade", "eyeglasses")]
+    specs = plan_trials(sources, ["artreg"], seed=5, poses=1, n_model_points=2000)
+    errors: dict[str, list[float]] = {"point": [], "plane": []}
+    for spec in specs:
+        r = render_trial(dataclasses.replace(spec, max_scene_points=600))
+        for kind, errs in errors.items():
+            m = make_method("artreg", budget=20)
+            m = dataclasses.replace(m, absolute={**m.absolute, "measurement": kind})
+            est = m.track(r.models, r.init, r.frames)[-1]
+            errs += [
+                _adi_brute(mod.points[::2], gt, e)
+                for mod, gt, e in zip(r.models, r.truth[-1], est, strict=True)
+            ]
+    assert np.mean(errors["plane"]) < 0.75 * np.mean(errors["point"]), errors
+    assert np.median(errors["plane"]) < np.median(errors["point"]), errors

@@ -83,3 +83,32 @@ def test_generated_objects_leave_no_folder_behind(
     (rec,) = run_trial(specs[0])
     assert rec["object"] == "Drawer_gen3" and len(rec["adi_m"]) == 2
     assert list(tmp_path.iterdir()) == []
+
+
+def test_runs_of_other_methods_merge_into_one(run_dir: Path) -> None:
+    # benches/merge_partnet_results.py: the run split by method and merged back is the run.
+    import copy
+    import importlib.util
+
+    path = Path(__file__).parents[1] / "benches" / "merge_partnet_results.py"
+    spec = importlib.util.spec_from_file_location("merge_partnet_results", path)
+    assert spec is not None and spec.loader is not None
+    merge_mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(merge_mod)
+    doc = report.load_results(run_dir / "results.json")
+    parts = []
+    for m in ("pf", "icp-p2p"):
+        part = copy.deepcopy(doc)
+        part["settings"]["methods"] = [m]
+        part["records"] = [r for r in doc["records"] if r["method"] == m]
+        parts.append(part)
+    records, settings = merge_mod.merge(parts)
+    assert settings["methods"] == ["pf", "icp-p2p"]
+    key = lambda r: (r["object"], r["method"])  # noqa: E731
+    assert sorted(records, key=key) == sorted(doc["records"], key=key)
+    parts[1]["settings"]["seed"] = 99
+    with pytest.raises(ValueError, match="seed"):
+        merge_mod.merge(parts)
+    parts[1]["settings"]["seed"] = doc["settings"]["seed"]
+    with pytest.raises(ValueError, match="more than one run"):
+        merge_mod.merge([parts[0], parts[0]])

@@ -127,6 +127,10 @@ def _inverse(T: np.ndarray) -> np.ndarray:
     return Ti
 
 
+def _symmetric(P: np.ndarray) -> np.ndarray:
+    return 0.5 * (P + P.T)
+
+
 class _PerLink:
     """Shared loop: each link is registered independently, frame after frame."""
 
@@ -369,6 +373,7 @@ class ArtRegMethod:
     anneal: float = 0.02
     sequence_relative: dict[str, float] = field(default_factory=dict)
     sequence_absolute: dict[str, Any] = field(default_factory=dict)
+    sequence_anneal: float | None = None
     name: str = field(default="artreg", init=False)
 
     def tracker_config(self, extent: float, factor: float = 1.0, sequence: bool = False) -> Any:
@@ -390,44 +395,62 @@ class ArtRegMethod:
         frames: Iterable[Frame],
     ) -> list[list[np.ndarray]]:
         """See :meth:`Method.track`."""
-        from artreg import MultiTracker, Tracker
 
         poses = _check_inputs(models, init_poses)
         extent = _extent(models)
         frames = list(frames)
         if len(frames) > 1:
             return self._track_sequence(models, poses, frames, extent)
-        stages = max(1, min(self.stages, self.budget))
-        factors = [self.anneal ** (s / max(stages - 1, 1)) for s in range(stages)]
-        rounds = np.diff(np.linspace(0, self.budget, stages + 1).round()).astype(int)
-        configs = [self.tracker_config(extent, f) for f in factors]
-        covs: list[np.ndarray | None] = [None] * len(models)
-        out = []
-        for frame in frames:
-            for cfg, n in zip(configs, rounds, strict=True):
-                trackers = [
-                    Tracker(m.points, T, config=cfg, covariance=P)
-                    for m, T, P in zip(models, poses, covs, strict=True)
-                ]
-                ests: list[Any] = [None] * len(models)
-                if isinstance(frame, np.ndarray):
-                    multi = MultiTracker(trackers)
-                    for _ in range(n):
-                        ests = list(multi.update(frame).estimates)
-                else:
-                    for k, (trk, seg) in enumerate(
-                        zip(trackers, _segments(frame, len(models)), strict=True)
-                    ):
-                        for _ in range(n):
-                            # too few points: time passes without a measurement
-                            ests[k] = trk.update(seg) if len(seg) >= 3 else None
-                            if ests[k] is None:
-                                trk.predict()
+        if len(frames) == 1:
+            return [self._fit_static(models, poses, frames[0], extent)]
+        return []
+
+    def _schedule(
+        self, extent: float, factors: Sequence[float], sequence: bool = False
+    ) -> tuple[Any, list[np.ndarray]]:
+        """The config with the last factor's process noise, and what each round adds to it.
+
+        A round at factor ``f`` needs ``f^2 Q``; the tracker's prediction adds the last
+        factor's, so the rest goes into the covariance given to ``reset()``.
+        """
+        base = self.tracker_config(extent, factors[-1], sequence=sequence)
+        q0 = self.tracker_config(extent, sequence=sequence).process_covariance()
+        return base, [(f**2 - factors[-1] ** 2) * q0 for f in factors]
+
+    def _fit_static(
+        self, models: Sequence[ModelInput], poses: list[np.ndarray], frame: Frame, extent: float
+    ) -> list[np.ndarray]:
+        """The annealed fit of one frame (see the class doc); returns the link poses."""
+        from artreg import MultiTracker, Tracker
+
+        levels = max(1, min(self.stages, self.budget))
+        factors = [self.anneal ** (s / max(levels - 1, 1)) for s in range(levels)]
+        rounds = np.diff(np.linspace(0, self.budget, levels + 1).round()).astype(int)
+        # One tracker per link, its own process noise the last level's; each round adds the
+        # rest of its level's Q to the covariance through reset(), which is what a tracker
+        # with that Q would do in its prediction, without rebuilding the model's index (and,
+        # in plane mode, its normals) at every level.
+        base, extra = self._schedule(extent, factors)
+        trackers = [Tracker(m.points, T, config=base) for m, T in zip(models, poses, strict=True)]
+        covs = [base.initial_covariance() for _ in models]
+        whole = isinstance(frame, np.ndarray)
+        segs = [] if whole else _segments(frame, len(models))
+        multi = MultiTracker(trackers) if whole else None
+        for q_extra, n in zip(extra, rounds, strict=True):
+            for _ in range(n):
+                for k, trk in enumerate(trackers):
+                    trk.reset(poses[k], _symmetric(covs[k] + q_extra))
+                if multi is not None:
+                    ests: list[Any] = list(multi.update(frame).estimates)
+                else:  # a link with too few points keeps its pose
+                    ests = [
+                        trk.update(seg) if len(seg) >= 3 else None
+                        for trk, seg in zip(trackers, segs, strict=True)
+                    ]
                 for k, e in enumerate(ests):
                     if e is not None:
                         poses[k], covs[k] = np.asarray(e.world_T_part), np.asarray(e.covariance)
-            out.append([T.copy() for T in poses])
-        return out
+        return [T.copy() for T in poses]
 
     def _track_sequence(
         self,
@@ -436,33 +459,61 @@ class ArtRegMethod:
         frames: list[Frame],
         extent: float,
     ) -> list[list[np.ndarray]]:
-        """One persistent filter per link, one filter step per frame (see the class doc)."""
+        """One persistent filter per link, one filter step per frame (see the class doc).
+
+        With ``sequence_anneal`` set, a frame's ``budget`` rounds are instead separate
+        updates whose noise falls: the first predicts with the sequence process noise (the
+        motion since the last frame), the next refit the same frame with that noise times
+        ``sequence_anneal ** (s / (budget - 1))`` (sigmas), added through ``reset()`` as in
+        the static fit; so the filter opens wide enough for the motion and then settles.
+        """
         from artreg import MultiTracker, Tracker
 
-        cfg = dataclasses.replace(
-            self.tracker_config(extent, sequence=True), iterations=max(1, self.budget)
-        )
+        if self.sequence_anneal is None:
+            cfg = dataclasses.replace(
+                self.tracker_config(extent, sequence=True), iterations=max(1, self.budget)
+            )
+            extra: list[np.ndarray | None] = [None]
+        else:
+            n = max(1, self.budget)
+            factors = [self.sequence_anneal ** (s / max(n - 1, 1)) for s in range(n)]
+            cfg, q_extra = self._schedule(extent, factors, sequence=True)
+            cfg, extra = dataclasses.replace(cfg, iterations=1), list(q_extra)
         trackers = [Tracker(m.points, T, config=cfg) for m, T in zip(models, poses, strict=True)]
         multi = MultiTracker(trackers)
         out = []
         for frame in frames:
-            if isinstance(frame, np.ndarray):
-                multi.update(frame)
-            else:
-                for trk, seg in zip(trackers, _segments(frame, len(models)), strict=True):
+            segs = None if isinstance(frame, np.ndarray) else _segments(frame, len(models))
+            for r, q in enumerate(extra):
+                for k, trk in enumerate(trackers):
+                    if segs is not None and len(segs[k]) < 3:
+                        if r == 0:  # too few points: time passes without a measurement
+                            trk.predict()
+                    elif q is not None:
+                        trk.reset(trk.world_T_part, _symmetric(trk.covariance + q))
+                if segs is None:
+                    multi.update(frame)
+                    continue
+                for trk, seg in zip(trackers, segs, strict=True):
                     if len(seg) >= 3:
                         trk.update(seg)
-                    else:  # too few points: time passes without a measurement
-                        trk.predict()
             out.append([np.array(t.world_T_part) for t in trackers])
         return out
 
 
-# The TrackerConfig the benchmark uses (lengths as fractions of the object's extent), chosen
-# on the generated objects with 40000-point models, 4 poses each (mean / median ADI, cm):
-# this 0.65 / 0.21; 5 stages x 0.05 anneal 0.77 / 0.28; rotation noise 0.2 rad, P0 0.5 rad,
-# anneal 0.01: 0.89 / 0.32; 3 iterations per update 1.26 / 0.54 (and 3x the cost); a 2 cm
-# gate (the tracker's default) loses doors opened beyond ~25 degrees.
+# The TrackerConfig the benchmark uses (lengths as fractions of the object's extent).
+# Point-to-point settings, chosen on the generated objects with 40000-point models, 4 poses
+# each (mean / median ADI, cm): these with process rotation 0.15 rad 0.65 / 0.21; 5 stages x
+# 0.05 anneal 0.77 / 0.28; rotation noise 0.2 rad, P0 0.5 rad, anneal 0.01: 0.89 / 0.32;
+# 3 iterations per update 1.26 / 0.54 (and 3x the cost); a 2 cm gate (the tracker's
+# default) loses doors opened beyond ~25 degrees. Then the point-to-plane measurement and
+# the rotation noise, on the real objects at seed 7 (2 poses each, 48 links; the report
+# uses seed 0), `benches/tune_artreg_partnet.py --seed 7 --poses 2`: point 0.537 / 0.147;
+# plane 0.384 / 0.052; plane, rotation noise 0.05 rad (these) 0.283 / 0.049; the same with
+# anneal 0.005 0.297 / 0.050; 0.01 x extent translation noise and/or 0.2 x extent P0 or a
+# 0.3 x extent gate lose the long blade slide further (up to 41 cm on it); rotation noise
+# 0.03 with P0 0.1 rad loses an eyeglasses temple; a 2 % gate for the last 2 levels: no
+# change. One link (a knife blade slid 97 cm) is lost by all of them (~10 cm).
 ARTREG_RELATIVE: dict[str, float] = {
     "initial_sigma_translation": 0.05,
     "process_sigma_translation": 0.005,
@@ -470,10 +521,11 @@ ARTREG_RELATIVE: dict[str, float] = {
 }
 ARTREG_ABSOLUTE: dict[str, Any] = {
     "initial_sigma_rotation": 0.3,
-    "process_sigma_rotation": 0.15,
+    "process_sigma_rotation": 0.05,
     "sensor_sigma": 0.001,
     "iterations": 1,
     "search": "kdtree",
+    "measurement": "plane",
 }
 
 # Sequences (tracking frame to frame, one filter step a frame, the budget as iterations),

@@ -33,10 +33,12 @@ import numpy as np
 __all__ = [
     "SEQUENCE_FRAMES",
     "SEQUENCE_RATE_HZ",
+    "RenderedTrial",
     "TrialSpec",
     "make_executor",
     "object_folder",
     "plan_trials",
+    "render_trial",
     "run_trial",
     "run_trials",
 ]
@@ -173,10 +175,22 @@ def _frames(
     return frames, truth
 
 
-def run_trial(spec: TrialSpec) -> list[dict[str, Any]]:
-    """Run one trial; return one record per method (see :mod:`artreg.bench.report`)."""
-    from artreg.bench.methods import ModelInput, make_method
-    from artreg.bench.metrics import adi
+@dataclass
+class RenderedTrial:
+    """A trial's inputs (the same for every method) and its ground truth."""
+
+    obj: Any
+    models: list[Any]
+    init: list[np.ndarray]
+    frames: list[Any]
+    truth: list[list[np.ndarray]]
+    joint_values: list[float]
+    extent: float
+
+
+def render_trial(spec: TrialSpec) -> RenderedTrial:
+    """Render a trial's frames and read its ground truth (no method is run)."""
+    from artreg.bench.methods import ModelInput
     from artreg.bench.partnet import load_object
     from artreg.bench.scene import ObjectScene
 
@@ -194,6 +208,18 @@ def run_trial(spec: TrialSpec) -> list[dict[str, Any]]:
             values = scene.set_joint_fractions(list(spec.fractions))
         finally:
             scene.close()
+    return RenderedTrial(obj, models, init, frames, truth, values, extent)
+
+
+def run_trial(spec: TrialSpec) -> list[dict[str, Any]]:
+    """Run one trial; return one record per method (see :mod:`artreg.bench.report`)."""
+    from artreg.bench.methods import make_method
+    from artreg.bench.metrics import adi
+
+    r = render_trial(spec)
+    obj, models, init, frames, truth, values, extent = (
+        r.obj, r.models, r.init, r.frames, r.truth, r.joint_values, r.extent
+    )  # fmt: skip
     rounds = spec.budget if spec.protocol == "static" else max(1, spec.budget // SEQUENCE_FRAMES)
     records = []
     for name in spec.methods:

@@ -1,0 +1,162 @@
+"""Tune ArtReg's settings for ``artreg bench partnet`` on trials rendered once.
+
+The trials (inputs and ground truth of :func:`artreg.bench.runner.render_trial`) are
+rendered once and cached in ``--cache``; each named variant of :class:`ArtRegMethod`'s
+settings then runs on the same inputs and prints mean / median ADI per category, the
+number of links above 2 % of the object's size, and the CPU time per frame. Tune on seeds
+other than the report's (the report uses ``--seed 0``), so the settings are not fitted to
+the reported trials.
+
+Example (the settings in ``python/artreg/bench/methods.py`` were chosen this way)::
+
+    nice -n 10 .venv/bin/python benches/tune_artreg_partnet.py \\
+        --objects ../shared/data/partnet-mobility --seed 7 --poses 2 --points 40000 \\
+        --cache artreg-out/tune-s7.pkl --variants default,plane
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import pickle
+import time
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from artreg.bench.methods import make_method
+from artreg.bench.metrics import adi
+from artreg.bench.partnet import find_objects
+from artreg.bench.runner import plan_trials, render_trial
+
+# name -> changes to ArtRegMethod's fields: "relative"/"absolute" entries are merged into
+# the benchmark's dicts (None removes a key), other fields replace the method's.
+PLANE = {"measurement": "plane"}
+VARIANTS: dict[str, dict[str, Any]] = {
+    "default": {},
+    "plane": {"absolute": PLANE},
+    "plane-r05": {"absolute": {**PLANE, "process_sigma_rotation": 0.05}},
+    "plane-r03-i1": {
+        "absolute": {**PLANE, "process_sigma_rotation": 0.03, "initial_sigma_rotation": 0.1}
+    },
+    "plane-t01": {"absolute": PLANE, "relative": {"process_sigma_translation": 0.01}},
+    "plane-t01-r05": {
+        "absolute": {**PLANE, "process_sigma_rotation": 0.05},
+        "relative": {"process_sigma_translation": 0.01},
+    },
+    "plane-i2": {"absolute": PLANE, "relative": {"initial_sigma_translation": 0.2}},
+    "plane-g3": {"absolute": PLANE, "relative": {"gate": 0.3}},
+    "plane-a005": {"absolute": PLANE, "anneal": 0.005},
+    "r05-lg02x2": {
+        "absolute": {**PLANE, "process_sigma_rotation": 0.05},
+        "late_gate": 0.02,
+        "late_levels": 2,
+    },
+    "r05-lg01x3": {
+        "absolute": {**PLANE, "process_sigma_rotation": 0.05},
+        "late_gate": 0.01,
+        "late_levels": 3,
+    },
+    "r05-lg05x3": {
+        "absolute": {**PLANE, "process_sigma_rotation": 0.05},
+        "late_gate": 0.05,
+        "late_levels": 3,
+    },
+    "plane-r05-a005": {"absolute": {**PLANE, "process_sigma_rotation": 0.05}, "anneal": 0.005},
+    "plane-r05-a001": {"absolute": {**PLANE, "process_sigma_rotation": 0.05}, "anneal": 0.001},
+}
+
+
+def _variant(name: str, budget: int) -> Any:
+    method = make_method("artreg", budget=budget)
+    changes = dict(VARIANTS[name])
+    for key in ("relative", "absolute", "sequence_relative", "sequence_absolute"):
+        if key in changes:
+            merged = {**getattr(method, key), **changes.pop(key)}
+            changes[key] = {k: v for k, v in merged.items() if v is not None}
+    return dataclasses.replace(method, **changes)
+
+
+def _rendered(args: argparse.Namespace) -> list[tuple[Any, Any]]:
+    if args.cache and args.cache.exists():
+        with args.cache.open("rb") as f:
+            cached: list[tuple[Any, Any]] = pickle.load(f)
+        return cached
+    sources = [str(p) for p in find_objects(args.objects)]
+    specs = plan_trials(
+        sources,
+        ["artreg"],
+        poses=args.poses,
+        protocol=args.protocol,
+        segments=args.segments,
+        seed=args.seed,
+        n_model_points=args.points,
+    )
+    out = []
+    for k, spec in enumerate(specs):
+        r = render_trial(spec)
+        r.obj = (r.obj.name, r.obj.category)  # the object holds paths; keep what we print
+        out.append((spec, r))
+        print(f"rendered {k + 1}/{len(specs)} {r.obj[0]}", flush=True)
+    if args.cache:
+        args.cache.parent.mkdir(parents=True, exist_ok=True)
+        with args.cache.open("wb") as f:
+            pickle.dump(out, f)
+    return out
+
+
+def main() -> None:
+    """Run the variants; print one table each, and write them to ``--json``."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--objects", required=True)
+    p.add_argument("--seed", type=int, default=7)
+    p.add_argument("--poses", type=int, default=2)
+    p.add_argument("--points", type=int, default=40000)
+    p.add_argument("--protocol", choices=("static", "sequence"), default="static")
+    p.add_argument("--segments", choices=("mask", "none"), default="mask")
+    p.add_argument("--budget", type=int, default=50)
+    p.add_argument("--cache", type=Path, default=None)
+    p.add_argument("--variants", default="default")
+    p.add_argument("--only", default="", help="comma-separated object names to run")
+    p.add_argument("--json", type=Path, default=None)
+    args = p.parse_args()
+    trials = _rendered(args)
+    only = {s for s in args.only.split(",") if s}
+    results: dict[str, Any] = {}
+    for name in args.variants.split(","):
+        rounds = args.budget if args.protocol == "static" else max(1, args.budget // 10)
+        per_cat: dict[str, list[float]] = defaultdict(list)
+        bad, cpu, n_frames, rows = 0, 0.0, 0, []
+        for spec, r in trials:
+            if only and r.obj[0] not in only:
+                continue
+            method = _variant(name, rounds)
+            t0 = time.process_time()
+            est = method.track(r.models, r.init, r.frames)
+            cpu += time.process_time() - t0
+            n_frames += len(r.frames)
+            errs = [
+                adi(m.points, g, e) for m, g, e in zip(r.models, r.truth[-1], est[-1], strict=True)
+            ]
+            per_cat[r.obj[1]] += errs
+            bad += sum(e > 0.02 * r.extent for e in errs)
+            rows.append({"object": r.obj[0], "pose": spec.pose_index, "adi_m": errs})
+        every = [e for v in per_cat.values() for e in v]
+        print(f"== {name}: {VARIANTS[name]}")
+        print(
+            f"all          mean {100 * np.mean(every):6.3f}  median {100 * np.median(every):6.3f}"
+            f"  off {bad}/{len(every)}  cpu/frame {cpu / max(n_frames, 1):.2f} s"
+        )
+        for cat in sorted(per_cat):
+            v = per_cat[cat]
+            print(f"{cat:<12} mean {100 * np.mean(v):6.3f}  median {100 * np.median(v):6.3f}")
+        results[name] = {"settings": repr(VARIANTS[name]), "trials": rows}
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=1))
+
+
+if __name__ == "__main__":
+    main()
