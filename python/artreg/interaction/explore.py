@@ -578,6 +578,10 @@ def run_trial(
         )
         row.update(_score(joint, obj, res))
         row["sim_ok"] = _on_table(obj, TABLE_SIZE)
+        # Where the simulated joint ended (rad or m from its start at 0): a joint type found
+        # while the joint never moved is a lucky call, not a detection.
+        q = obj.joint_positions()
+        row["true_joint_value"] = float(q[0]) if len(q) else 0.0
     return TrialOutcome(row, res)
 
 
