@@ -2,7 +2,7 @@
 
 Usage: .venv/bin/python benches/bench_tracker.py [--seeds 8] [--frames 40]
        [--part all|accuracy|speed|multi] [--scenario default|hard|fast|clutter] [--repeat 200]
-       [--methods artreg,ICP] [--model-points 500]
+       [--methods artreg,ICP] [--model-points 500] [--part calls --calls icp:20]
 
 Prints markdown tables (pasted into BENCHMARKS.md, section "Tracker"):
 
@@ -18,7 +18,9 @@ Prints markdown tables (pasted into BENCHMARKS.md, section "Tracker"):
   Open3D ICP and FilterReg on the same Q = 2000 cloud (the 13 x Q searches alone are timed in Rust:
   ``cargo bench -p artreg-core --bench tracker_cpu``);
 * multi: 7 parts x 2000 points with MultiTracker on 1 and 2 threads (separate processes, since
-  rayon's pool size is fixed at start-up), point and plane measurement.
+  rayon's pool size is fixed at start-up), point and plane measurement;
+* calls: N calls of one method and nothing printed, for instruction counts under valgrind
+  (``VS_ICP=1 benches/callgrind_tracker.sh``).
 
 Baseline settings (tuned on these frames, same gate as artreg):
 * Open3D point-to-plane ICP: source = scene points, target = model points (model frame,
@@ -281,6 +283,22 @@ def speed(repeat: int) -> None:
     )
 
 
+def calls(method: str, n: int) -> None:
+    """``n`` calls of one method on the speed part's Q = 2000 cloud (for instruction counts
+    under valgrind, ``benches/callgrind_tracker.sh`` with ``VS_ICP=1``): ``icp`` (Open3D
+    point-to-plane, from the truth, as in the speed table) or an artreg update with one
+    iteration in ``point`` or ``plane`` mode."""
+    sc = scenes.make_scene(0, "box", frames=2, model_points=2000)
+    cloud = np.vstack([sc.view(0, n=1000, outliers=0.0) for _ in range(12)])[:2000]
+    if method == "icp":
+        step = icp_method(sc, sc.poses[0])
+    else:
+        trk = Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=1, measurement=method))
+        step = trk.update
+    for _ in range(n):
+        step(cloud)
+
+
 def multi_worker(threads: int, repeat: int, measurement: str) -> tuple[float, float]:
     env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
     code = (
@@ -331,7 +349,10 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=8)
     ap.add_argument("--frames", type=int, default=40)
     ap.add_argument("--repeat", type=int, default=200)
-    ap.add_argument("--part", choices=["all", "accuracy", "speed", "multi"], default="all")
+    ap.add_argument("--part", choices=["all", "accuracy", "speed", "multi", "calls"], default="all")
+    ap.add_argument(
+        "--calls", default="icp:1", help="--part calls: METHOD:N, METHOD icp, point or plane"
+    )
     ap.add_argument("--scenario", choices=sorted(SCENARIOS), default="default")
     ap.add_argument(
         "--methods", default="", help="comma-separated substrings of method names (default all)"
@@ -340,6 +361,10 @@ def main() -> None:
         "--model-points", type=int, default=0, help="model size (default: the scene generator's)"
     )
     args = ap.parse_args()
+    if args.part == "calls":
+        method, n = args.calls.split(":")
+        calls(method, int(n))
+        return
     print(
         f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
         f"NumPy {np.__version__}"
