@@ -205,7 +205,7 @@ class PoseEstimate:
         Posterior pose.
     covariance : ndarray, shape (6, 6)
         Posterior covariance (right tangent at the pose, ``(v, w)``). Overconfident by design:
-        the 3Q residuals are treated as independent.
+        the residuals (3Q, or Q in plane mode) are treated as independent.
     inlier_fraction : float
         Points within their gate (camera and tactile) over all points given, at the last
         linearisation.
