@@ -622,9 +622,9 @@ impl Tracker {
 
     /// The [`ukf::Innovation`] sums of the correspondence measurement at the sigma points,
     /// accumulated point by point: for each inlier its 13 matches (the one of `sigma_0` from
-    /// the gating, 12 searches), its rows of `Z` and their share of `G`, `g` and
-    /// `nu^T R^-1 nu`. No n x 13 matrix is formed, and the 13 queries of a point, a few
-    /// millimetres apart, hit the same grid cells while they are in cache.
+    /// the gating, 12 searches) and its rows of residuals `d_i = h_i - y`, whose moments give
+    /// `G`, `g` and `nu^T R^-1 nu` ([`Sums`]). No n x 13 matrix is formed, and the 13 queries
+    /// of a point, a few millimetres apart, hit the same grid cells while they are in cache.
     ///
     /// [`MeasurementKind::Point`] (paper eq. 12): 3 rows per point, `d_i = sigma_i m_{c_i} - s`
     /// (world frame, centred on the scene point so no world-scale coordinate is subtracted from
