@@ -6,7 +6,7 @@ resolution, 320 x 240, as ``run_trial`` sees them), seeds 200-219 (the segmentat
 leftover step was tuned on seeds 0-19 and checked on 100-129). The lower part shows 52-1813
 pixels (18 of them >= 100). Truth is the renderer's mask.
 
-Run alone: ``.venv/bin/python -m pytest tests/test_perception_stacked.py -q`` (~6 s).
+Run alone: ``.venv/bin/python -m pytest tests/test_perception_stacked.py -q`` (~6 s of CPU).
 """
 
 from __future__ import annotations
