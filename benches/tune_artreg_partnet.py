@@ -11,7 +11,7 @@ Example (the settings in ``python/artreg/bench/methods.py`` were chosen this way
 
     nice -n 10 .venv/bin/python benches/tune_artreg_partnet.py \\
         --objects ../shared/data/partnet-mobility --seed 7 --poses 2 --points 40000 \\
-        --cache artreg-out/tune-s7.pkl --variants default,plane
+        --cache artreg-out/tune-s7.pkl --variants chosen,plane-only,point-r15
 """
 
 from __future__ import annotations
@@ -34,39 +34,29 @@ from artreg.bench.runner import plan_trials, render_trial
 
 # name -> changes to ArtRegMethod's fields: "relative"/"absolute" entries are merged into
 # the benchmark's dicts (None removes a key), other fields replace the method's.
-PLANE = {"measurement": "plane"}
+R15 = {"process_sigma_rotation": 0.15}  # the point-to-point settings' rotation noise
+# Figures (mean / median ADI cm, seed 7, 2 poses of the 10 real objects, 48 links; "hard": 8
+# trials of Knife_101085, Dishwasher_12553, Microwave_7310, Eyeglasses_101293) as quoted in
+# python/artreg/bench/methods.py.
 VARIANTS: dict[str, dict[str, Any]] = {
-    "default": {},
-    "plane": {"absolute": PLANE},
-    "plane-r05": {"absolute": {**PLANE, "process_sigma_rotation": 0.05}},
-    "plane-r03-i1": {
-        "absolute": {**PLANE, "process_sigma_rotation": 0.03, "initial_sigma_rotation": 0.1}
-    },
-    "plane-t01": {"absolute": PLANE, "relative": {"process_sigma_translation": 0.01}},
-    "plane-t01-r05": {
-        "absolute": {**PLANE, "process_sigma_rotation": 0.05},
+    "chosen": {},  # 0.420 / 0.057
+    "plane-only": {"coarse_levels": 0},  # 0.283 / 0.049; hard 0.599 / 0.065
+    "point-r15": {"coarse_levels": 0, "absolute": {"measurement": "point", **R15}},  # 0.537 / 0.147
+    "plane-r15": {"coarse_levels": 0, "absolute": R15},  # 0.384 / 0.052
+    "a005": {"coarse_levels": 0, "anneal": 0.005},  # 0.297 / 0.050
+    # hard subset, plane only:
+    "t01": {"coarse_levels": 0, "relative": {"process_sigma_translation": 0.01}},  # 0.579 / 0.052
+    "r15-t01": {
+        "coarse_levels": 0,
+        "absolute": R15,
         "relative": {"process_sigma_translation": 0.01},
+    },  # 7.37 / 0.062
+    "r15-i2": {"coarse_levels": 0, "absolute": R15, "relative": {"initial_sigma_translation": 0.2}},
+    "r15-g3": {"coarse_levels": 0, "absolute": R15, "relative": {"gate": 0.3}},  # 8.47 / 0.071
+    "r03-i1": {  # 5.40 / 0.075 (an eyeglasses temple lost)
+        "coarse_levels": 0,
+        "absolute": {"process_sigma_rotation": 0.03, "initial_sigma_rotation": 0.1},
     },
-    "plane-i2": {"absolute": PLANE, "relative": {"initial_sigma_translation": 0.2}},
-    "plane-g3": {"absolute": PLANE, "relative": {"gate": 0.3}},
-    "plane-a005": {"absolute": PLANE, "anneal": 0.005},
-    "r05-lg02x2": {
-        "absolute": {**PLANE, "process_sigma_rotation": 0.05},
-        "late_gate": 0.02,
-        "late_levels": 2,
-    },
-    "r05-lg01x3": {
-        "absolute": {**PLANE, "process_sigma_rotation": 0.05},
-        "late_gate": 0.01,
-        "late_levels": 3,
-    },
-    "r05-lg05x3": {
-        "absolute": {**PLANE, "process_sigma_rotation": 0.05},
-        "late_gate": 0.05,
-        "late_levels": 3,
-    },
-    "plane-r05-a005": {"absolute": {**PLANE, "process_sigma_rotation": 0.05}, "anneal": 0.005},
-    "plane-r05-a001": {"absolute": {**PLANE, "process_sigma_rotation": 0.05}, "anneal": 0.001},
 }
 
 
