@@ -142,7 +142,8 @@ def test_the_pipeline_survives_every_fault_and_flags_the_affected_track(scene) -
         assert pipe.frame(merge=True) == [False, False]
     assert max(pipe.errors()) < 0.01
 
-    # The tactile arm between the camera and the cube (object b) hides (almost) all of it.
+    # The tactile arm between the camera and the cube (object b) hides all of it (and two
+    # thirds of the cuboid: its track goes on from what is left).
     arm = world.arms["tactile"]
     home = arm.ee_pose()
     seen = world.camera.capture()
@@ -151,11 +152,11 @@ def test_the_pipeline_survives_every_fault_and_flags_the_affected_track(scene) -
     over[:3, 3] = seen.world_T_camera[:3, 3] + 0.5 * (
         a.base_pose()[:3, 3] - seen.world_T_camera[:3, 3]
     )
+    over[1, 3] += 0.02
     arm.teleport(over)
     hidden = world.camera.capture()
     left = int(np.sum(hidden.object_ids == b.body_id))
-    # A sliver stays in view, too small for a segment: the cube's track gets no points.
-    assert left < 0.25 * in_view, f"the arm must hide the cube ({left} of {in_view} pixels left)"
+    assert left == 0, f"the arm must hide the cube ({left} of {in_view} pixels left)"
     assert len(segment(hidden, pipe._arms())) == 1
     assert _frames_until(pipe, 1, True, LOST_WITHIN) <= LOST_WITHIN
     assert not pipe.trackers[0].lost and pipe.errors()[0] < 0.01
