@@ -8,7 +8,7 @@
 use artreg_core::lie::LieGroup;
 use artreg_core::nn::SearchKind;
 use artreg_core::tracker::model::{model_from_segment, Completion};
-use artreg_core::tracker::{multi, PoseEstimate, Tracker, TrackerConfig};
+use artreg_core::tracker::{multi, MeasurementKind, PoseEstimate, Tracker, TrackerConfig};
 use artreg_core::ukf::UkfParams;
 use artreg_core::SE3;
 use artreg_fuzz::{coarse_cell, extent, Bytes};
@@ -48,6 +48,11 @@ fn config(b: &mut Bytes<'_>, raw: bool) -> TrackerConfig {
             cell: if raw { b.raw() } else { 0.005 },
         },
     };
+    let measurement = if b.u8() % 2 == 0 {
+        MeasurementKind::Point
+    } else {
+        MeasurementKind::Plane
+    };
     TrackerConfig {
         ukf,
         process_noise: artreg_core::tracker::diag6(st, sr),
@@ -61,6 +66,7 @@ fn config(b: &mut Bytes<'_>, raw: bool) -> TrackerConfig {
         lost_translation_variance: lost_t,
         lost_rotation_variance: lost_r,
         search,
+        measurement,
     }
 }
 
