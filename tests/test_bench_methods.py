@@ -108,7 +108,7 @@ def test_artreg_point_to_plane_beats_point_to_point_on_generated_objects() -> No
     # Coarse models (2000 points on ~1 m objects, ~2 cm apart) of the generated objects, one
     # seeded pose of each category: matching scene points to the nearest model *point*
     # leaves an error of the order of the spacing, matching them to its tangent plane does
-    # not. The benchmark's ArtReg settings, only the measurement differs.
+    # not. The benchmark's ArtReg settings, every level with the one measurement.
     import dataclasses
 
     from artreg.bench.runner import plan_trials, render_trial
@@ -120,7 +120,9 @@ def test_artreg_point_to_plane_beats_point_to_point_on_generated_objects() -> No
         r = render_trial(dataclasses.replace(spec, max_scene_points=600))
         for kind, errs in errors.items():
             m = make_method("artreg", budget=20)
-            m = dataclasses.replace(m, absolute={**m.absolute, "measurement": kind})
+            m = dataclasses.replace(
+                m, absolute={**m.absolute, "measurement": kind}, coarse_levels=0
+            )
             est = m.track(r.models, r.init, r.frames)[-1]
             errs += [
                 _adi_brute(mod.points[::2], gt, e)
