@@ -156,7 +156,7 @@ def _stages(args: argparse.Namespace) -> int:
         if sorted(mapping.values()) != [0, 1]:
             mapping = {0: 0, 1: 1}
         observer = SegmentTracker(world.camera, states, world.tactile, 2)
-        observer.trackers = explorer.trackers
+        observer.adopt(explorer.trackers)
         goal_T = consistent_goals(goal_poses(observer.trackers, goal_parts, mapping), first)
         # The exploration's actions can leave a track centimetres off (a hinge swung fast,
         # a hold-pull with no frames): register each model afresh onto this view's segment

@@ -118,6 +118,20 @@ class SegmentTracker:
         self._held = [t.world_T_part for t in self.trackers]
         return [PartBox.from_part(p) for p in self.parts]
 
+    def adopt(self, trackers: Sequence[Any]) -> None:
+        """Carry on with trackers started elsewhere (e.g. by an exploration), one per part.
+
+        Raises
+        ------
+        ValueError
+            Not one tracker per part.
+        """
+        if len(trackers) != self.n:
+            raise ValueError(f"trackers must hold {self.n} tracker(s), got {len(trackers)}")
+        self.trackers = list(trackers)
+        self._misses = [0] * self.n
+        self._held = [t.world_T_part for t in self.trackers]
+
     @property
     def lost(self) -> list[bool]:
         """Per part: its last ``lost_after`` frames in a row did not explain it (module doc)."""
