@@ -11,8 +11,9 @@ Usage::
 Timing: ``segment_frame`` on one frame of a fixed 7-part scene (``tests/test_perception_scenes``
 generator, seed 50003, plain light), median wall and process-CPU time per stage over
 ``--repeat`` runs after one warm-up; and the robot-body removal on a frame with the tactile
-arm in view (``artreg.sim.scenes.random_scene(1, arm_touching=True)``), ray cast (the
-default) against the point-to-mesh distance query, both Open3D ``RaycastingScene``.
+arm in view (``artreg.sim.scenes.random_scene(1, arm_touching=True)``), ray cast on every
+point, ray cast on a coarse pixel grid refined at the outline (what ``segment_frame`` does),
+and the point-to-mesh distance query, all Open3D ``RaycastingScene``.
 
     .venv/bin/python benches/bench_perception.py --stacked --scenes 20 --first-seed 300
 
@@ -104,19 +105,26 @@ def timing(repeat: int) -> None:
     states = [a.state() for a in scene.world.arms.values()]
     scene.close()
     cloud = frame.to_point_cloud()
-    pts = cloud.points[cloud.points[:, 2] > 0.006]
+    above = cloud.points[:, 2] > 0.006
+    pts, pix = cloud.points[above], cloud.pixels[above]
     view = frame.world_T_camera[:3, 3]
     tris = sum(len(m.faces) for s in states for m in s.link_meshes)
     print(f"Robot removal: {len(pts)} points above the table, 2 arms, {tris} triangles\n")
-    print("| method | wall ms (median) |\n|---|---:|")
-    for name, kw in (("ray cast from the camera", {"viewpoint": view}), ("distance", {})):
+    print("| method | CPU ms | wall ms |\n|---|---:|---:|")
+    for name, kw in (
+        ("ray cast from the camera, every point", {"viewpoint": view}),
+        ("ray cast, coarse grid refined at the outline", {"viewpoint": view, "pixels": pix}),
+        ("distance", {}),
+    ):
         robot_points_mask(pts, states, **kw)
-        t = []
+        t, c = [], []
         for _ in range(max(3, repeat // 3)):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             robot_points_mask(pts, states, **kw)
             t.append(time.perf_counter() - t0)
-        print(f"| {name} | {1000 * statistics.median(t):.1f} |")
+            c.append(time.process_time() - c0)
+        cpu, wall = 1000 * statistics.median(c), 1000 * statistics.median(t)
+        print(f"| {name} | {cpu:.1f} | {wall:.1f} |")
     segment_frame(frame, states)
     n = max(3, repeat // 3)
     walls = _stage_times(frame, n, cpu=False, robot_state=states)
@@ -212,13 +220,18 @@ def arm_in_view(n_scenes: int, first_seed: int = 0) -> None:
     from test_perception_sim import _arm_scene
 
     print(f"Machine: {_machine()}\n")
-    print("| seed | arm pixels | object kept | arm share of parts | table share of parts |")
-    print("|---:|---:|---:|---:|---:|")
+    print(
+        "| seed | arm pixels | object kept | arm share of parts | table share of parts | "
+        "coarse cast vs every ray: differ / missed / added off the arm |"
+    )
+    print("|---:|---:|---:|---:|---:|---:|")
     for seed in range(first_seed, first_seed + n_scenes):
         r = _arm_scene(seed)
         print(
             f"| {seed} | {r['arm_points']} | {100 * r['object_kept']:.2f} % | "
-            f"{100 * r['arm_share_in_parts']:.3f} % | {100 * r['table_share_in_parts']:.3f} % |",
+            f"{100 * r['arm_share_in_parts']:.3f} % | {100 * r['table_share_in_parts']:.3f} % | "
+            f"{100 * r['coarse_differs']:.3f} % / {r['coarse_misses']} / "
+            f"{r['coarse_adds_off_arm']} |",
             flush=True,
         )
 

@@ -120,6 +120,11 @@ def _arm_scene(seed: int) -> dict:
     above = plane.signed_distance(cloud.points) > 0.006
     removed = np.zeros(len(cloud), dtype=bool)
     removed[above] = robot_points_mask(cloud.points[above], states, viewpoint=viewpoint)
+    # The same with the points' pixels: rays cast on a coarse grid, refined at the outline.
+    coarse = robot_points_mask(
+        cloud.points[above], states, viewpoint=viewpoint, pixels=cloud.pixels[above]
+    )
+    full = removed[above]
     remaining = above & ~removed
     # The whole pipeline: every valid pixel the renderer's mask gives the touched object
     # (its unoccluded points, down to the table) against the parts' pixels.
@@ -132,6 +137,9 @@ def _arm_scene(seed: int) -> dict:
         "table_share_in_parts": (in_parts & (truth < 0)).sum() / in_parts.sum(),
         "object_kept": (on_object & in_parts).sum() / on_object.sum(),
         "arm_points": int(on_arm.sum()),
+        "coarse_differs": (coarse != full).mean(),
+        "coarse_misses": int((full & ~coarse).sum()),
+        "coarse_adds_off_arm": int((coarse & ~full & ~on_arm[above]).sum()),
     }
 
 
@@ -146,6 +154,16 @@ def test_arm_in_view_is_removed(arm_results):
         assert r["arm_share_remaining"] <= 0.01, r
         assert r["arm_share_in_parts"] <= 0.01, r
         assert r["table_share_in_parts"] <= 0.01, r
+
+
+def test_coarse_ray_cast_differs_from_the_full_one_only_by_a_few_arm_points(arm_results):
+    # Over seeds 0-29 it adds 0-16 points a frame (<= 0.022 %) and misses none; every
+    # point it adds is the arm's in the renderer's mask (its depth noise put it more than
+    # the margin in front of the collision mesh).
+    for r in arm_results:
+        assert r["coarse_differs"] <= 0.001, r
+        assert r["coarse_misses"] == 0, r
+        assert r["coarse_adds_off_arm"] == 0, r
 
 
 def test_object_touched_by_the_arm_keeps_its_points(arm_results):

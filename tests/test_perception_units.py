@@ -239,6 +239,28 @@ def test_robot_mask_removes_points_on_the_mesh_and_keeps_those_beside_it(viewpoi
     assert hit[:500].all() and not hit[500:].any()
 
 
+def test_robot_mask_from_pixels_matches_the_geometry_of_a_box_seen_from_above():
+    # A pinhole camera at z = 1 looking down on a box link (top face at z = 0.2) standing on
+    # a table (z = 0): a pixel sees the top face when its ray meets it, else the table (the
+    # rays diverge, so no side face is seen). One pixel sees a speck 10 cm above the box, and
+    # a tenth of the pixels have no depth; the truth is the box's top face alone.
+    link = _box_mesh((-0.05, -0.05, 0.1), (0.05, 0.05, 0.2))
+    view = np.array([0.0, 0.0, 1.0])
+    rows, cols = np.mgrid[0:61, 0:61]
+    d = np.stack([(cols - 30) * 0.005, (rows - 30) * 0.005, -np.ones(rows.shape)], axis=-1)
+    t = np.where(np.all(np.abs(0.8 * d[..., :2]) <= 0.05, axis=-1), 0.8, 1.0)
+    t[31, 31] = 0.7
+    pts = (view + t[..., None] * d).reshape(-1, 3)
+    truth = (t == 0.8).ravel()
+    keep = np.random.default_rng(12).random(len(pts)) > 0.1
+    pix = np.stack([rows.ravel(), cols.ravel()], axis=1)[keep]
+    coarse = robot_points_mask(pts[keep], [link], viewpoint=view, pixels=pix)
+    full = robot_points_mask(pts[keep], [link], viewpoint=view)
+    assert truth[keep].sum() > 400
+    np.testing.assert_array_equal(coarse, truth[keep])
+    np.testing.assert_array_equal(full, truth[keep])
+
+
 # --- bad input ----------------------------------------------------------------------------
 
 
@@ -258,6 +280,19 @@ _R = np.random.default_rng(11).random((20, 3))
         (lambda: voxel_groups(_R[:5], 0.0), ValueError, "voxel_size"),
         (lambda: part_frame(_R[:5], (0, 0, 0)), ValueError, "up"),
         (lambda: robot_points_mask(_R[:5], 42), TypeError, "robot_state"),
+        (lambda: robot_points_mask(_R[:5], [], pixels=np.zeros((5, 2), int)), ValueError, "pixels"),
+        (
+            lambda: robot_points_mask(
+                _R[:5], [], viewpoint=(0, 0, 1), pixels=np.zeros((4, 2), int)
+            ),
+            ValueError,
+            "pixels",
+        ),
+        (
+            lambda: robot_points_mask(_R[:5], [], viewpoint=(0, 0, 1), pixels=np.zeros((5, 2))),
+            TypeError,
+            "pixels",
+        ),
         (
             lambda: label_regions(_R, _R[:19], (0, 0, 1)),
             ValueError,

@@ -13,6 +13,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy import ndimage
 
 from artreg.perception._checks import as_points, as_vector3, positive
 
@@ -37,22 +38,65 @@ def _meshes_of(robot_state) -> list:
     )
 
 
+def _coarse_to_fine(
+    pixels: NDArray[np.intp], ranges: NDArray[np.float64], cast
+) -> NDArray[np.bool_]:
+    """Robot mask of image points from rays cast on every other row and column.
+
+    The robot's image is a few large blobs, so the rays are cast at the even pixels
+    (a quarter), and a pixel takes their answer when all the samples of the 3x3 block of
+    2x2 cells around it (6x6 pixels) agree; only the pixels near a change, or near a sample
+    without a point (invalid depth, the table), get their own ray, and so do the pixels amid
+    robot samples that are nearer the camera than all of them (``ranges``: something in
+    front of the robot, such as the edge of a touched object). It differs from casting every
+    ray only where a piece narrower than 2 pixels lies wholly between samples of the other
+    kind and, amid robot samples, behind them.
+    """
+    rc = pixels - pixels.min(axis=0)
+    width = int(rc[:, 1].max()) // 2 + 1
+    cell = (rc[:, 0] >> 1) * width + (rc[:, 1] >> 1)
+    sampled = np.flatnonzero(((rc[:, 0] | rc[:, 1]) & 1) == 0)
+    shape = (int(cell.max()) // width + 1, width)
+    hit = np.zeros(len(pixels), dtype=bool)
+    on = cast(sampled)
+    hit[sampled] = on
+    # Per coarse cell: 2 a sample on the robot, 1 one off it, 0 no point (so that pixels next
+    # to it are cast); the 3x3 minimum and maximum tell whether all samples around agree.
+    state = np.zeros(shape, dtype=np.int8)
+    state.flat[cell[sampled]] = 1 + on
+    nearest = np.full(shape, np.inf)
+    nearest.flat[cell[sampled]] = ranges[sampled]
+    low = ndimage.minimum_filter(state, size=3, mode="constant", cval=0).ravel()[cell]
+    high = ndimage.maximum_filter(state, size=3, mode="constant", cval=0).ravel()[cell]
+    nearest = ndimage.minimum_filter(nearest, size=3, mode="nearest").ravel()[cell]
+    robot_px = (low == 2) & (ranges >= nearest)
+    hit |= robot_px
+    rest = ~robot_px & (high != 1)  # high == 1: all samples around are off the robot
+    rest[sampled] = False
+    todo = np.flatnonzero(rest)
+    hit[todo] = cast(todo)
+    return hit
+
+
 def robot_points_mask(
     points: ArrayLike,
     robot_state: object | Sequence[object] | None,
     *,
     margin: float = 0.003,
     viewpoint: ArrayLike | None = None,
+    pixels: ArrayLike | None = None,
 ) -> NDArray[np.bool_]:
     """Mask of the points on the posed robot link meshes.
 
     With a ``viewpoint`` (the camera position) this is the paper's projection of the robot
     mesh onto the cloud: a ray is cast from the camera to each point, and a point is the
-    robot's when the ray meets a link mesh no more than ``margin`` in front of the point
+    robot's when the ray meets a link mesh no more than ``margin`` beyond the point
     (the robot's surface is what the camera saw there). Without one, a point is the robot's
     when it lies within ``margin`` of a mesh (an unsigned distance query; for clouds merged
-    from several views). On this machine the ray cast costs ~0.5 us a point and the distance
-    query ~3.3 us (``benches/bench_perception.py``).
+    from several views). With the points' ``pixels`` too, rays are cast on a coarse grid and
+    only near the robot's outline at full resolution (``_coarse_to_fine``: a third of the
+    rays in the arm scenes). On this machine an occlusion ray costs ~0.2 us CPU and the
+    distance query ~1.5 us CPU a point (``benches/bench_perception.py``).
 
     Parameters
     ----------
@@ -67,6 +111,9 @@ def robot_points_mask(
         of those in the distance test, and nearly all in the ray test.
     viewpoint : array_like, shape (3,), optional
         Camera position the points were seen from.
+    pixels : array_like of int, shape (N, 2), optional
+        Distinct (row, column) of each point in the image it was seen in; only with
+        ``viewpoint``.
 
     Returns
     -------
@@ -76,6 +123,15 @@ def robot_points_mask(
     pts = as_points("points", points, allow_empty=True)
     pad = positive("margin", margin)
     view = None if viewpoint is None else as_vector3("viewpoint", viewpoint)
+    pix = None
+    if pixels is not None:
+        if view is None:
+            raise ValueError("pixels need a viewpoint")
+        pix = np.asarray(pixels)
+        if not np.issubdtype(pix.dtype, np.integer):
+            raise TypeError(f"pixels must be integers, got dtype {pix.dtype}")
+        if pix.shape != (pts.shape[0], 2) or (pix.size and pix.min() < 0):
+            raise ValueError(f"pixels must be (N, 2) image indices >= 0, got shape {pix.shape}")
     meshes = _meshes_of(robot_state)
     hit = np.zeros(pts.shape[0], dtype=bool)
     if not meshes or pts.shape[0] == 0:
@@ -113,10 +169,18 @@ def robot_points_mask(
         dist = scene.compute_distance(o3d.core.Tensor(pts[idx].astype(np.float32))).numpy()
         hit[idx] = dist < pad
         return hit
-    ray = pts[idx] - view
-    length = np.linalg.norm(ray, axis=1)
-    ray /= np.maximum(length, 1e-12)[:, None]
-    rays = np.hstack([np.broadcast_to(view, ray.shape), ray]).astype(np.float32)
-    t_hit = scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()
-    hit[idx] = t_hit < length + pad
-    return hit
+
+    ray = pts - view
+    length = np.sqrt(np.einsum("ij,ij->i", ray, ray))
+    # Rays scaled to reach `pad` beyond their point, for an occlusion query (any hit, no
+    # hit record): a hit at ray parameter t < 1 is a mesh less than `pad` behind the point.
+    ray *= ((length + pad) / np.maximum(length, 1e-12))[:, None]
+
+    def cast(sel: NDArray[np.intp]) -> NDArray[np.bool_]:
+        rays = np.empty((len(sel), 6), dtype=np.float32)
+        rays[:, :3], rays[:, 3:] = view, ray[sel]
+        return scene.test_occlusions(o3d.core.Tensor(rays), tfar=1.0).numpy().astype(bool)
+
+    if pix is None:
+        return cast(idx)
+    return _coarse_to_fine(pix, length, cast)

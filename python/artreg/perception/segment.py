@@ -21,6 +21,7 @@ of the band's upper sigma within 3 mm of a part's voxels -> one :class:`Part` pe
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass, field
 
@@ -449,12 +450,39 @@ def _back_project(depth, intrinsics, rows, cols):
     )
 
 
+def _one_blas_thread():
+    """A context that runs BLAS on one thread, or does nothing without ``threadpoolctl``.
+
+    The pipeline's BLAS products are (N, 3) by (3, 3) or (3,), which are memory-bound. In a
+    frame with the robot's ray cast (Embree's worker threads), OpenBLAS on two threads made
+    the whole frame cost 15-40 % more CPU time than on one (``benches/bench_perception.py``
+    against ``OPENBLAS_NUM_THREADS=1``); without the ray cast it made no difference.
+    """
+    global _BLAS
+    if _BLAS is None:
+        try:
+            from threadpoolctl import ThreadpoolController
+        except ImportError:  # an optional speed-up
+            _BLAS = False
+        else:
+            _BLAS = ThreadpoolController()
+    return _BLAS.limit(limits=1, user_api="blas") if _BLAS else contextlib.nullcontext()
+
+
+_BLAS = None
+
+
 def segment_frame(
     frame, robot_state=None, config: SegmentationConfig = SegmentationConfig()
 ) -> Segmentation:
     """Segment an RGB-D frame into parts; see :func:`segment` (this also returns labels,
     the plane, the table mask and per-stage timings).
     """
+    with _one_blas_thread():
+        return _segment_frame(frame, robot_state, config)
+
+
+def _segment_frame(frame, robot_state, config: SegmentationConfig) -> Segmentation:
     _check_frame(frame)
     if not isinstance(config, SegmentationConfig):
         raise TypeError(f"config must be a SegmentationConfig, got {type(config).__name__}")
@@ -514,7 +542,11 @@ def segment_frame(
     t0 = time.perf_counter()
     if robot_state is not None and len(pts):
         on_robot = robot_points_mask(
-            np.concatenate([pts, f_pts]), robot_state, margin=config.robot_margin, viewpoint=trans
+            np.concatenate([pts, f_pts]),
+            robot_state,
+            margin=config.robot_margin,
+            viewpoint=trans,
+            pixels=np.concatenate([pix, np.stack([f_rows, f_cols], axis=1)]),
         )
         on_robot, foot_on_robot = on_robot[: len(pts)], on_robot[len(pts) :]
         keep_img[pix[on_robot, 0], pix[on_robot, 1]] = False
