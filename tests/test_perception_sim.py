@@ -157,9 +157,9 @@ def test_arm_in_view_is_removed(arm_results):
 
 
 def test_coarse_ray_cast_differs_from_the_full_one_only_by_a_few_arm_points(arm_results):
-    # Over seeds 0-29 it adds 0-16 points a frame (<= 0.022 %) and misses none; every
-    # point it adds is the arm's in the renderer's mask (its depth noise put it more than
-    # the margin in front of the collision mesh).
+    # Over seeds 0-29 (``benches/bench_perception.py --arm --scenes 30``) it differs on
+    # <= 0.024 % of the points and misses none; every point it adds is the arm's in the
+    # renderer's mask (its depth noise put it more than the margin in front of the mesh).
     for r in arm_results:
         assert r["coarse_differs"] <= 0.001, r
         assert r["coarse_misses"] == 0, r
