@@ -1,9 +1,10 @@
 """A tactile pad going silent in the middle of a push (issue 10).
 
-The tactile arm's left pad pushes a red 12 x 7 x 5 cm cuboid along +x, 1.2 cm a frame, on its
-end face, beside a still blue cube, seen by the wrist camera (the pushing arm in view and
-masked). The pushed face is where the one-view model has only its extruded outline, and the
-pad's contacts match it within a few millimetres, so the tracker fuses them. The frames are
+The recorder's push scene on the cuboid's end face (``push_scene(face="end")``): the tactile
+arm's left pad pushes a red 12 x 7 x 5 cm cuboid along +x, 1.2 cm a frame, beside a still blue
+cube, seen by the wrist camera (the pushing arm in view and masked).
+The pushed face is where the one-view model has only its extruded outline, and the pad's
+contacts match it within a few millimetres, so the tracker fuses them. The frames are
 tracked twice by the replay pipeline (segmentation + MultiTracker with the contact points): as
 recorded, and with every pad reading nothing (zero force) from frame ``SILENT_FROM`` on, while
 the pad is in fact still pushing. The silence must change what the tracker computes (so the pad
@@ -30,12 +31,6 @@ TOUCH_FROM = 3  # the pad starts 1.5 cm before the face: the first pushes close 
 SILENT_FROM = 5
 
 
-def _at(x: float, y: float, z: float) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, 3] = x, y, z
-    return T
-
-
 def _silenced(frame: RecordedFrame) -> RecordedFrame:
     """The frame as a dead pad reports it: same taxels, no force, no contact."""
     quiet = tuple(
@@ -47,29 +42,9 @@ def _silenced(frame: RecordedFrame) -> RecordedFrame:
 
 @pytest.fixture(scope="module")
 def frames() -> list[RecordedFrame]:
-    from artreg.sim import AZURE_KINECT, ObjectSpec, World
-    from artreg.sim.recorder import SimRecorder
+    from artreg.sim.recorder import push_scene
 
-    x = np.array([1.0, 0.0, 0.0])
-    with World(seed=0, intrinsics=AZURE_KINECT.scaled(0.5)) as world:
-        world.add_object(ObjectSpec("cuboid", (0.12, 0.07, 0.05), "red"), _at(0, -0.05, 0.025))
-        world.add_object(ObjectSpec("cube", (0.06, 0.06, 0.06), "blue"), _at(0.12, 0.08, 0.03))
-        world.settle(0.2)
-        arm = world.arms["tactile"]
-        arm.open_gripper()
-        start = arm.pad_pose(np.array([-0.075, -0.05, 0.03]), x)
-        above = start.copy()
-        above[2, 3] += 0.12
-        arm.teleport(above)
-        arm.move_linear(start, speed=0.1, stop="unexpected_contact")
-        recorder = SimRecorder(world, ())
-        out = [recorder.capture()]
-        for k in range(1, FRAMES):
-            end = start.copy()
-            end[:3, 3] += 0.012 * k * x
-            arm.move_linear(end, speed=0.05)
-            out.append(recorder.capture())
-    return out
+    return [f for f, _ in push_scene(frames=FRAMES, face="end")]
 
 
 def test_a_pad_going_silent_mid_push_leaves_every_track_on_its_object(frames) -> None:
@@ -94,3 +69,10 @@ def test_a_pad_going_silent_mid_push_leaves_every_track_on_its_object(frames) ->
         )
         # Identical until the pad goes silent; after it, the tracker had less to go on.
         assert same == (k < SILENT_FROM), f"frame {k}: silence changed nothing, or too early"
+
+
+def test_the_push_scene_names_an_unknown_face() -> None:
+    from artreg.sim.recorder import push_scene
+
+    with pytest.raises(ValueError, match="face must be 'side' or 'end'"):
+        next(push_scene(face="top"))

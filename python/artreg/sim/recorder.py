@@ -117,14 +117,17 @@ class SimRecorder:
 
 
 def push_scene(
-    sinks: Sequence[FrameSink] = (), frames: int = 6, seed: int = 0, step: float = 0.012
+    sinks: Sequence[FrameSink] = (),
+    frames: int = 6,
+    seed: int = 0,
+    step: float = 0.012,
+    face: str = "side",
 ) -> Iterator[tuple[RecordedFrame, int]]:
     """A short seeded run to record: the tactile arm pushes a cuboid beside a still cube.
 
-    A red 12 x 7 x 5 cm cuboid is pushed along +y near one end (so it slides and turns),
-    `step` metres a frame, beside a blue 6 cm cube, seen by the wrist camera at half
-    resolution with the pushing arm in view (the recorder masks it). For trying the
-    recording tools (``artreg track``) and for tests.
+    A red 12 x 7 x 5 cm cuboid is pushed, `step` metres a frame, beside a blue 6 cm cube,
+    seen by the wrist camera at half resolution with the pushing arm in view (the recorder
+    masks it). For trying the recording tools (``artreg track``) and for tests.
 
     Parameters
     ----------
@@ -135,6 +138,12 @@ def push_scene(
         The world's seed (depth noise).
     step : float
         Push per frame, metres.
+    face : {"side", "end"}
+        ``"side"``: the face away from the camera, along +y, 4.5 cm off its middle (the
+        cuboid slides and turns; the arm hides that end in the first frame, so the pad's
+        contacts fall where the one-view model has no points). ``"end"``: the -x end face,
+        along +x through its middle (it slides; the end's outline is in the model, so the
+        contacts match it).
 
     Yields
     ------
@@ -147,7 +156,14 @@ def push_scene(
 
     if isinstance(frames, bool) or not isinstance(frames, int) or frames < 1:
         raise ValueError(f"frames must be a positive int, got {frames!r}")
-    y = np.array([0.0, 1.0, 0.0])
+    # The left pad's face centre 1.5 cm before the pushed face, and the push direction.
+    pushes = {
+        "side": (np.array([-0.045, -0.1, 0.03]), np.array([0.0, 1.0, 0.0])),
+        "end": (np.array([-0.075, -0.05, 0.03]), np.array([1.0, 0.0, 0.0])),
+    }
+    if face not in pushes:
+        raise ValueError(f"face must be 'side' or 'end', got {face!r}")
+    pad_at, direction = pushes[face]
 
     def at(x: float, yy: float, z: float) -> Any:
         T = np.eye(4)
@@ -160,8 +176,7 @@ def push_scene(
         world.settle(0.2)
         arm = world.arms["tactile"]
         arm.open_gripper()
-        # The left pad 1.5 cm before the cuboid's near face, 4.5 cm off its middle.
-        start = arm.pad_pose(np.array([-0.045, -0.1, 0.03]), y)
+        start = arm.pad_pose(pad_at, direction)
         above = start.copy()
         above[2, 3] += 0.12
         arm.teleport(above)
@@ -170,6 +185,6 @@ def push_scene(
         for k in range(frames):
             if k:
                 end = start.copy()
-                end[:3, 3] += step * k * y
+                end[:3, 3] += step * k * direction
                 arm.move_linear(end, speed=0.05)
             yield recorder.capture(), box.body_id
