@@ -16,14 +16,11 @@ import pytest
 from artreg import se3
 from artreg.control.loop import LOST_PATIENCE, run_to_goal
 from artreg.interaction.actions import PartBox
+from support.tabletop import cuboid_and_cube
+from support.tabletop import translation as _pose
 
 #: Issue 10: flagged lost within 3 frames, found again within 5 of being back in view.
 LOST_WITHIN, FOUND_WITHIN = 3, 5
-
-
-def _pose(x: float, y: float, z: float) -> np.ndarray:
-    """A translation (a zero rotation vector in the tangent (v, w))."""
-    return se3.exp([x, y, z, 0.0, 0.0, 0.0])
 
 
 @pytest.fixture(scope="module")
@@ -31,16 +28,8 @@ def scene():
     pytest.importorskip("pybullet")
     pytest.importorskip("open3d")
     from artreg.control.observer import SegmentTracker
-    from artreg.sim import AZURE_KINECT, ObjectSpec, World
 
-    with World(seed=3, intrinsics=AZURE_KINECT.scaled(0.5)) as world:
-        a = world.add_object(
-            ObjectSpec("cuboid", (0.10, 0.06, 0.05), "red"), _pose(-0.05, 0.0, 0.025)
-        )
-        b = world.add_object(
-            ObjectSpec("cube", (0.06, 0.06, 0.06), "blue"), _pose(0.10, 0.05, 0.03)
-        )
-        world.settle()
+    with cuboid_and_cube() as (world, a, b):
         obs = SegmentTracker(
             world.camera, lambda: [x.state() for x in world.arms.values()], world.tactile, parts=2
         )

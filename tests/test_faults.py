@@ -27,16 +27,12 @@ pytest.importorskip("open3d")
 from artreg import MultiTracker, Tracker, se3
 from artreg.control.loop import _Guarded
 from artreg.perception import segment
-from artreg.sim import AZURE_KINECT, ObjectSpec, World
+from artreg.sim import World
+from support.tabletop import cuboid_and_cube
+from support.tabletop import translation as _pose
 
 LOST_WITHIN = 3
 FOUND_WITHIN = 5
-
-
-def _pose(x: float, y: float, z: float) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, 3] = x, y, z
-    return T
 
 
 class Pipeline:
@@ -97,15 +93,8 @@ class Pipeline:
 
 @pytest.fixture(scope="module")
 def scene():
-    with World(seed=3, intrinsics=AZURE_KINECT.scaled(0.5)) as world:
-        a = world.add_object(
-            ObjectSpec("cuboid", (0.10, 0.06, 0.05), "red"), _pose(-0.05, 0.0, 0.025)
-        )
-        b = world.add_object(
-            ObjectSpec("cube", (0.06, 0.06, 0.06), "blue"), _pose(0.10, 0.05, 0.03)
-        )
-        world.settle()
-        yield world, a, b
+    with cuboid_and_cube() as world_and_objects:
+        yield world_and_objects
 
 
 def _frames_until(pipe: Pipeline, part: int, lost: bool, limit: int) -> int:
