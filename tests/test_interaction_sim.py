@@ -69,6 +69,22 @@ def test_top_offset_is_checked():
         PairSpec(ObjectSpec("cube"), ObjectSpec(), joint="revolute", top_offset=0.0)
 
 
+def test_a_stacked_pin_turns_freely_past_half_a_turn():
+    # A pin has no stop: pybullet reports no limit (lower > upper) and holds a turn past pi
+    # (a stop at +-pi flung a pushed lid's pair off the table: revolute-top seed 2).
+    from artreg.sim import ObjectSpec, PairSpec, World
+
+    pair = PairSpec(ObjectSpec("cube"), ObjectSpec(), joint="revolute-top")
+    with World(seed=0, arms=False) as world:
+        obj = world.add_object(pair)
+        (info,) = obj.joint_info()
+        obj.set_joint_positions([4.0])
+        world.step_n(10)
+        q = obj.joint_positions()
+    assert info.type == "revolute" and info.lower > info.upper
+    assert q[0] == pytest.approx(4.0, abs=1e-3)
+
+
 def test_bad_trial_arguments_are_named():
     with pytest.raises(ValueError, match="joint"):
         run_trial("ball", 0)

@@ -236,7 +236,9 @@ class PairSpec:
         limits = {
             "rigid": (0.0, 0.0),
             "revolute": (0.0, 2.0),
-            "revolute-top": (-np.pi, np.pi),
+            # A pin turns freely (a URDF "continuous" joint): a hard stop at +-pi met by a
+            # lid pushed on round flung light pairs off the table (pybullet's limit impulse).
+            "revolute-top": (-np.inf, np.inf),
             "prismatic": (0.0, 0.12),
         }[self.joint]
         object.__setattr__(self, "limits", limits)
@@ -394,9 +396,11 @@ def write_urdf(spec: ObjectSpec | PairSpec, folder: Path, name: str = "object") 
         body = _link(f"{name}_part0", spec, zero, folder)
     elif isinstance(spec, PairSpec):
         centre, origin = spec.placement()
-        kind = {"rigid": "fixed", "prismatic": "prismatic"}.get(spec.joint, "revolute")
+        kinds = {"rigid": "fixed", "prismatic": "prismatic", "revolute-top": "continuous"}
+        kind = kinds.get(spec.joint, "revolute")
         axis = "1 0 0" if spec.joint == "prismatic" else "0 0 1"
         lower, upper = spec.limits
+        bounds = "" if kind == "continuous" else f'lower="{lower:.9g}" upper="{upper:.9g}" '
         body = "\n".join(
             [
                 _link(f"{name}_part0", spec.first, zero, folder),
@@ -404,7 +408,7 @@ def write_urdf(spec: ObjectSpec | PairSpec, folder: Path, name: str = "object") 
                 f'<joint name="{name}_joint" type="{kind}"><parent link="{name}_part0"/>'
                 f'<child link="{name}_part1"/>'
                 f'<origin xyz="{origin[0]:.9g} {origin[1]:.9g} {origin[2]:.9g}"/>'
-                f'<axis xyz="{axis}"/><limit lower="{lower:.9g}" upper="{upper:.9g}" '
+                f'<axis xyz="{axis}"/><limit {bounds}'
                 f'effort="100" velocity="10"/><dynamics friction="{spec.friction:.9g}"/></joint>',
             ]
         )
