@@ -523,7 +523,9 @@ def run_to_goal(
             motion = _translation(push if result.contact else np.zeros(3))
         else:
             hold, pull = box[plan.hold], box[i]
-            act = plan_hold_pull(hold, pull, action_config)
+            # The hold goes where the held part's tracked points are (a triangle has none on
+            # its box's centre line near the ends).
+            act = plan_hold_pull(hold, pull, action_config, _surface(observer))
             amount = pull_distance(now[i][:3, 3], G[i][:3, 3], act.pull_direction)
             if amount <= config.tolerance / 2:
                 # Past the goal along the axis: a pull cannot go back, so nothing helps.

@@ -364,7 +364,10 @@ def plan_push(
 
 
 def plan_hold_pull(
-    hold_box: PartBox, pull_box: PartBox, config: ActionConfig | None = None
+    hold_box: PartBox,
+    pull_box: PartBox,
+    config: ActionConfig | None = None,
+    hold_points: ArrayLike | None = None,
 ) -> HoldPullAction:
     """Hold part 1 (`hold_box`) down near its far edge; grasp and pull part 2 away from it.
 
@@ -373,6 +376,13 @@ def plan_hold_pull(
     hold_box, pull_box : PartBox
         Part 1 (held) and part 2 (pulled).
     config : ActionConfig, optional
+    hold_points : (M, 3) array_like, optional
+        Surface points, world frame (e.g. the tracked models; those outside part 1's box
+        footprint are ignored, so every part's points may be given). With them the hold
+        goes where part 1 is: on the line ``zeta`` from its OBB edge only where the top
+        there is at least ``HOLD_WIDTH`` wide, else as far out as it is, and centred across
+        it. A tapering part (triangle) has no material on the OBB's centre line near its
+        ends; the hand came down beside the part and pushed it.
 
     Returns
     -------
@@ -382,6 +392,9 @@ def plan_hold_pull(
     config = ActionConfig() if config is None else config
     if not isinstance(config, ActionConfig):
         raise TypeError(f"config must be an ActionConfig, got {type(config).__name__}")
+    pts = None if hold_points is None else np.asarray(hold_points, dtype=np.float64)
+    if pts is not None and (pts.ndim != 2 or pts.shape[1] != 3 or not np.all(np.isfinite(pts))):
+        raise ValueError(f"hold_points must be a finite (M, 3) array, got shape {pts.shape}")
     c1, c2 = b1.center, b2.center
     vx1 = _horizontal(b1.axis(0), "hold_box Vx")
     vx2, vy2 = _horizontal(b2.axis(0), "pull_box Vx"), _horizontal(b2.axis(1), "pull_box Vy")
@@ -393,6 +406,9 @@ def plan_hold_pull(
     s1 = -_edge_sign(vx1, c1, c2, "pull_box centre")
     s2 = _edge_sign(vx2, c2, c1, "hold_box centre") * -1.0
     hold = c1 + s1 * max(b1.extents[0] / 2 - config.zeta, 0.0) * vx1
+    if pts is not None:
+        found = _supported_hold(pts, b1, s1 * vx1, b1.extents[0] / 2 - config.zeta)
+        hold = hold if found is None else found
     hold[2] = b1.top
     vz1 = b1.axis(2)
     press = -vz1 if vz1[2] > 0 else vz1  # into the part, whichever way Vz was made to point
@@ -401,3 +417,31 @@ def plan_hold_pull(
     return HoldPullAction(
         hold, press, config.hold_force, grasp, vy2, s2 * vx2, config.pull_distance
     )
+
+
+#: Width of part 1's top a hold needs across the pull: the closed fingertips span ~2 cm.
+HOLD_WIDTH = 0.03
+#: Half-thickness of the slab of points a candidate hold line is judged on, and its step.
+_HOLD_SLAB = 0.005
+
+
+def _supported_hold(points: Array, box: PartBox, out: Array, reach: float) -> Array | None:
+    """The outermost hold on part 1's top, along `out` from its centre, with room for the hand.
+
+    Candidate lines across `out` from `reach` inwards in steps of ``_HOLD_SLAB``; the first
+    whose top points (within 5 mm of the highest) span at least ``HOLD_WIDTH`` across gives
+    the hold, in the middle of that span. None when no line does (too few points).
+    """
+    c = box.center
+    local = (points - c) @ box.world_T_box[:3, :2]
+    points = points[np.all(np.abs(local) <= box.extents[:2] / 2 + 0.002, axis=1)]
+    if not len(points):
+        return None
+    top = points[points[:, 2] >= points[:, 2].max() - 0.005]
+    across = np.cross(_UP, out)
+    u, v = (top - c) @ out, (top - c) @ across
+    for at in np.arange(max(reach, 0.0), -_HOLD_SLAB / 2, -_HOLD_SLAB):
+        near = v[np.abs(u - at) <= _HOLD_SLAB]
+        if len(near) >= 3 and near.max() - near.min() >= HOLD_WIDTH:
+            return c + at * out + (near.max() + near.min()) / 2 * across
+    return None

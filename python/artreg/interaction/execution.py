@@ -353,7 +353,7 @@ def execute_hold_pull(
     hold_T = _grasp_pose(action.hold_point - 0.015 * action.hold_direction, _hold_closing(action))
     if not _travel_to(holder, hold_T, height, speed, free):
         return finish("approach_blocked", 0.0, 0.0, False)
-    if not holder.hold(action.hold_force):
+    if not holder.hold(action.hold_force) and not _press(holder, action):
         return finish("hold_failed", 0.0, 0.0, False)
     force = float(-(holder.wrench()[:3] @ action.hold_direction))
     # Grasp from above with the gripper wide open, then close until both pads touch.
@@ -375,6 +375,35 @@ def execute_hold_pull(
     travelled = float((puller.state().world_T_ee[:3, 3] - start) @ action.pull_direction)
     stopped = pulled.stopped_by and (watch.reason or pulled.stopped_by)
     return finish(stopped, max(travelled, 0.0), force, True)
+
+
+#: The guarded press behind a failed ``Arm.hold``: it backs off this far, then approaches at
+#: this speed for at most this depth, stopping at the hold force.
+_PRESS_BACK, _PRESS_SPEED, _PRESS_DEPTH = 0.003, 0.002, 0.01
+
+
+def _press(holder: Arm, action: HoldPullAction) -> bool:
+    """Press the part with a guarded straight move; True once the hold force is reached.
+
+    ``Arm.hold``'s force loop needs the force to stay within 0.5 N of the target for 0.1 s.
+    On a stiff contact (both closed fingertips on a part pressed onto the table: ~160 N/mm
+    in simulation, seen with the heavier shifted-centre-of-mass parts) its steps of a quarter
+    of a millimetre swing the force between 0 and ~30 N and it never settles, although the
+    part is pressed. A slow approach that stops at the hold force (2 mm/s: ~5 N a control
+    tick on such a contact) holds the part as well, and the arm then stays where it stopped.
+    """
+    d = action.hold_direction
+    here = holder.state().world_T_ee
+    back = _shifted(here, -_PRESS_BACK * d)
+    holder.move_linear(back, speed=0.01)
+
+    def pressed(arm: Arm) -> bool:
+        return float(-(arm.wrench()[:3] @ d)) >= action.hold_force
+
+    moved = holder.move_linear(
+        _shifted(back, (_PRESS_BACK + _PRESS_DEPTH) * d), speed=_PRESS_SPEED, stop=pressed
+    )
+    return moved.stopped_by is not None
 
 
 def _hold_closing(action: HoldPullAction) -> Array:
