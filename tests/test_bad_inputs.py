@@ -284,6 +284,30 @@ CASES: dict[str, Case] = {
         TypeError,
         ("config", "TrackerConfig", "dict"),
     ),
+    "tracker-model-normals-wrong-count": Case(
+        lambda n: Tracker(MODEL, np.eye(4), KD, model_normals=n),
+        lambda _: (np.tile([0.0, 0.0, 1.0], (len(MODEL) - 1, 1)),),
+        ValueError,
+        ("model_normals", "one normal per model point"),
+    ),
+    "tracker-model-normals-zero": Case(
+        lambda n: Tracker(MODEL, np.eye(4), KD, model_normals=n),
+        lambda _: (np.zeros((len(MODEL), 3)),),
+        ValueError,
+        ("model_normals", "no direction"),
+    ),
+    "tracker-model-normals-nan": Case(
+        lambda n: Tracker(MODEL, np.eye(4), KD, model_normals=n),
+        lambda _: (np.full((len(MODEL), 3), np.nan),),
+        ValueError,
+        ("model_normals",),
+    ),
+    "tracker-model-normals-int": Case(
+        lambda n: Tracker(MODEL, np.eye(4), KD, model_normals=n),
+        lambda _: (np.ones((len(MODEL), 3), dtype=np.int64),),
+        TypeError,
+        ("model_normals",),
+    ),
     "tracker-one-point-model-rule": Case(
         lambda m, s: Tracker(m, np.eye(4), KD).update(s),
         lambda _: (np.zeros((1, 3)), np.full((1, 3), 0.001)),

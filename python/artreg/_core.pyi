@@ -83,7 +83,12 @@ class Tracker:
     """One part's tracker (native half of artreg.Tracker)."""
 
     def __new__(
-        cls, model_points: Any, world_T_part: Any, covariance: Any, config: dict[str, Any]
+        cls,
+        model_points: Any,
+        world_T_part: Any,
+        covariance: Any,
+        config: dict[str, Any],
+        model_normals: Any | None = None,
     ) -> Tracker: ...
     @staticmethod
     def from_segment(

@@ -255,6 +255,11 @@ class Tracker:
         Settings.
     covariance : array_like, shape (6, 6), optional
         Initial covariance (symmetric positive definite); default ``config.initial_covariance()``.
+    model_normals : array_like, shape (N, 3), optional
+        Unit surface normals of the model points (part frame, same order, any sign; normalised
+        here) for ``measurement="plane"``, e.g. the exact normals of a mesh the model was
+        sampled from. Default: PCA normals of each point's 12 nearest model points, which blur
+        at edges and thin features. Unused in point mode.
 
     Raises
     ------
@@ -262,8 +267,8 @@ class Tracker:
         An array is not float64 (lists are read as float64), or a setting has the wrong type.
     ValueError
         A wrong shape, NaN/inf, coordinates beyond 1e6 m, an empty model, a pose that is not
-        a rigid motion, a covariance that is not symmetric positive definite, or a bad
-        setting; the message names it.
+        a rigid motion, a covariance that is not symmetric positive definite, ``model_normals``
+        not one per model point or with a zero normal, or a bad setting; the message names it.
 
     Notes
     -----
@@ -280,6 +285,7 @@ class Tracker:
         world_T_part: ArrayLike,
         config: TrackerConfig = TrackerConfig(),
         covariance: ArrayLike | None = None,
+        model_normals: ArrayLike | None = None,
     ) -> None:
         _check_config(config)
         cov = (
@@ -292,6 +298,7 @@ class Tracker:
             _points(world_T_part, "world_T_part"),
             cov,
             config._native(),
+            _optional(model_normals, "model_normals"),
         )
 
     @classmethod

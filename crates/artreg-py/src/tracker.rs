@@ -198,9 +198,10 @@ fn estimate_out<'py>(py: Python<'py>, e: &PoseEstimate) -> EstimateTuple<'py> {
 
 /// One part's tracker (the native half of `artreg.Tracker`).
 ///
-/// ``Tracker(model_points, world_T_part, covariance, config)``: model points float64 ``(N, 3)``
-/// in the part frame, pose ``(4, 4)``, initial covariance ``(6, 6)`` SPD, ``config`` a dict of
-/// the ``artreg.TrackerConfig`` fields.
+/// ``Tracker(model_points, world_T_part, covariance, config, model_normals=None)``: model points
+/// float64 ``(N, 3)`` in the part frame, pose ``(4, 4)``, initial covariance ``(6, 6)`` SPD,
+/// ``config`` a dict of the ``artreg.TrackerConfig`` fields, ``model_normals`` the model's unit
+/// normals ``(N, 3)`` for the plane measurement (default: PCA normals of the points).
 #[pyclass(name = "Tracker", module = "artreg._core")]
 pub struct PyTracker {
     /// `None` only while a multi-part update holds it (never seen from Python).
@@ -223,12 +224,14 @@ impl PyTracker {
 #[pymethods]
 impl PyTracker {
     #[new]
+    #[pyo3(signature = (model_points, world_T_part, covariance, config, model_normals=None))]
     fn new(
         py: Python<'_>,
         model_points: &Bound<'_, PyAny>,
         world_T_part: &Bound<'_, PyAny>,
         covariance: &Bound<'_, PyAny>,
         config: &Bound<'_, PyDict>,
+        model_normals: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let model = points(model_points, "model_points")?;
         if model.is_empty() {
@@ -237,8 +240,14 @@ impl PyTracker {
         let pose = pose(world_T_part, "world_T_part")?;
         let cov = mat6(covariance, "covariance")?;
         let cfg = config_from(config)?;
+        let normals = model_normals
+            .map(|n| points(n, "model_normals"))
+            .transpose()?;
         let inner = py
-            .detach(|| Tracker::new(&model, pose, cov, cfg))
+            .detach(|| match &normals {
+                Some(n) => Tracker::with_normals(&model, n, pose, cov, cfg),
+                None => Tracker::new(&model, pose, cov, cfg),
+            })
             .map_err(value_error)?;
         Ok(Self { inner: Some(inner) })
     }

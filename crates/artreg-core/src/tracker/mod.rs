@@ -247,6 +247,9 @@ pub struct Tracker {
     lost: bool,
     low_frames: usize,
     last: Option<PoseEstimate>,
+    /// Unit normals given with the model (plane mode, [`Tracker::with_normals`]); `None`: the
+    /// index's PCA normals.
+    normals: Option<Vec<[f64; 3]>>,
 }
 
 /// Per-point measurement variance `r = sigma^2 + s^2 / 12` (ARCHITECTURE.md, "Measurement
@@ -268,6 +271,17 @@ impl Tracker {
     /// A tracker for `model_points` (part frame) at `world_T_part`, initial covariance `P0`.
     pub fn new(
         model_points: &[[f64; 3]],
+        world_T_part: SE3,
+        covariance: Matrix6<f64>,
+        config: TrackerConfig,
+    ) -> Result<Self> {
+        Self::build(model_points, None, world_T_part, covariance, config)
+    }
+
+    /// [`Tracker::new`] with checked unit `normals` (one per model point) or the PCA ones.
+    fn build(
+        model_points: &[[f64; 3]],
+        normals: Option<Vec<[f64; 3]>>,
         world_T_part: SE3,
         covariance: Matrix6<f64>,
         config: TrackerConfig,
@@ -322,7 +336,7 @@ impl Tracker {
             hi = hi.sup(&v);
         }
         let spacing = index.mean_spacing();
-        if config.measurement == MeasurementKind::Plane {
+        if config.measurement == MeasurementKind::Plane && normals.is_none() {
             // Once, here, rather than in the first update.
             index.normals();
         }
@@ -339,6 +353,7 @@ impl Tracker {
             lost: false,
             low_frames: 0,
             last: None,
+            normals,
         })
     }
 
@@ -662,7 +677,7 @@ impl Tracker {
                 }
             }
             MeasurementKind::Plane => {
-                let normals = self.index.normals();
+                let normals = self.plane_normals();
                 let mut d = [0.0f64; S];
                 for ((s, &w), &c0) in points {
                     let n = &normals[c0];

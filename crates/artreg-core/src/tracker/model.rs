@@ -9,13 +9,15 @@
 
 use std::collections::HashMap;
 
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use nalgebra::{Matrix3, Matrix6, SymmetricEigen, Vector3};
 
 use crate::error::{Error, Result};
 use crate::lie::LieGroup;
 use crate::nn::{ModelIndex, SearchKind};
 use crate::se3::SE3;
 use crate::so3::SO3;
+
+use super::{Tracker, TrackerConfig};
 
 /// Most points [`complete_by_extrusion`] may add, at most 16 per segment point (and never
 /// fewer than 4096): a support plane far below the segment, or a spacing made tiny by
@@ -278,4 +280,176 @@ pub fn model_from_segment(
         world_T_part: frame,
         completed,
     })
+}
+
+/// Smallest length a given model normal may have before it is normalised: a zero (or
+/// denormal) vector has no direction.
+const MIN_NORMAL_NORM: f64 = 1e-9;
+
+impl Tracker {
+    /// [`Tracker::new`] with the model's own unit surface normals, one per model point (part
+    /// frame, same order; the sign is free), for the point-to-plane measurement instead of the
+    /// PCA normals of [`ModelIndex::normals`]. A model sampled from a mesh has exact normals,
+    /// which PCA of a few neighbours blurs at edges and thin features (a blade's tip), where
+    /// the slide along the blade is observed. Normals are normalised here; in point mode they
+    /// are kept but unused.
+    ///
+    /// Errors: as [`Tracker::new`], and `normals` of another length than `model_points`,
+    /// non-finite, or (near) zero ([`Error`] naming `model_normals`).
+    pub fn with_normals(
+        model_points: &[[f64; 3]],
+        normals: &[[f64; 3]],
+        world_T_part: SE3,
+        covariance: Matrix6<f64>,
+        config: TrackerConfig,
+    ) -> Result<Tracker> {
+        if normals.len() != model_points.len() {
+            return Err(Error::Invalid {
+                arg: "model_normals",
+                message: format!(
+                    "must hold one normal per model point ({}), got {}",
+                    model_points.len(),
+                    normals.len()
+                ),
+            });
+        }
+        if normals.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(Error::NonFinite {
+                arg: "model_normals",
+            });
+        }
+        let mut unit = Vec::with_capacity(normals.len());
+        for (i, n) in normals.iter().enumerate() {
+            let v = Vector3::new(n[0], n[1], n[2]);
+            let norm = v.norm();
+            if norm < MIN_NORMAL_NORM {
+                return Err(Error::Invalid {
+                    arg: "model_normals",
+                    message: format!("normal {i} has length {norm:e}: it has no direction"),
+                });
+            }
+            let u = v / norm;
+            unit.push([u.x, u.y, u.z]);
+        }
+        Tracker::build(model_points, Some(unit), world_T_part, covariance, config)
+    }
+
+    /// The normals of the point-to-plane rows: the given ones, else the index's PCA normals.
+    pub(crate) fn plane_normals(&self) -> &[[f64; 3]] {
+        match &self.normals {
+            Some(n) => n,
+            None => self.index.normals(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod normals_tests {
+    use nalgebra::Vector6;
+
+    use super::*;
+    use crate::tracker::MeasurementKind;
+
+    /// Points on the two large faces of a 12 x 8 x 5 cm box (deterministic), their exact
+    /// normals, and a scene of other points of those faces at a moved pose.
+    type Points = Vec<[f64; 3]>;
+
+    fn faces() -> (Points, Points, SE3, Points) {
+        let grid = |n: usize, off: f64| -> Vec<[f64; 3]> {
+            (0..n)
+                .map(|k| {
+                    let z = if k % 2 == 0 { 0.025 } else { -0.025 };
+                    let a = ((k as f64 + off) * 0.618_034).fract();
+                    let b = ((k as f64 + off) * 0.414_214).fract();
+                    [0.12 * a - 0.06, 0.08 * b - 0.04, z]
+                })
+                .collect()
+        };
+        let model = grid(400, 0.0);
+        let normals = model.iter().map(|p| [0.0, 0.0, p[2].signum()]).collect();
+        let truth = SE3::exp(&Vector6::new(0.004, -0.003, 0.002, 0.02, -0.01, 0.03));
+        let scene = grid(200, 0.5)
+            .iter()
+            .map(|p| {
+                let w = truth.act(&Vector3::new(p[0], p[1], p[2]));
+                [w.x, w.y, w.z]
+            })
+            .collect();
+        (model, normals, truth, scene)
+    }
+
+    fn plane_config() -> TrackerConfig {
+        TrackerConfig {
+            measurement: MeasurementKind::Plane,
+            ..TrackerConfig::default()
+        }
+    }
+
+    /// Given the index's own PCA normals, the tracker computes exactly what it does with
+    /// none; given other normals (tilted 60 degrees), it computes something else: the plane
+    /// rows use the given normals.
+    #[test]
+    fn given_normals_are_the_ones_used() {
+        let (model, _, _, scene) = faces();
+        let p0 = Matrix6::from_diagonal(&Vector6::new(1e-4, 1e-4, 1e-4, 1e-2, 1e-2, 1e-2));
+        let mut plain = Tracker::new(&model, SE3::identity(), p0, plane_config()).unwrap();
+        let pca = ModelIndex::build(&model, &SearchKind::KdTree)
+            .unwrap()
+            .normals()
+            .to_vec();
+        let mut same =
+            Tracker::with_normals(&model, &pca, SE3::identity(), p0, plane_config()).unwrap();
+        let tilted: Vec<[f64; 3]> = pca.iter().map(|n| [0.866, 0.0, 0.5 * n[2]]).collect();
+        let mut other =
+            Tracker::with_normals(&model, &tilted, SE3::identity(), p0, plane_config()).unwrap();
+        let (a, b, c) = (
+            plain.update(&scene, &[], None).unwrap(),
+            same.update(&scene, &[], None).unwrap(),
+            other.update(&scene, &[], None).unwrap(),
+        );
+        assert_eq!(a.world_T_part.log(), b.world_T_part.log());
+        assert!((a.world_T_part.log() - c.world_T_part.log()).norm() > 1e-4);
+    }
+
+    /// With the exact face normals, repeated plane updates reach the true pose's out-of-plane
+    /// components (z, tilt about x and y), which is all two parallel faces observe.
+    #[test]
+    fn exact_normals_find_the_observed_components() {
+        let (model, normals, truth, scene) = faces();
+        let p0 = Matrix6::from_diagonal(&Vector6::new(1e-4, 1e-4, 1e-4, 1e-2, 1e-2, 1e-2));
+        let mut trk =
+            Tracker::with_normals(&model, &normals, SE3::identity(), p0, plane_config()).unwrap();
+        for _ in 0..10 {
+            trk.update(&scene, &[], None).unwrap();
+        }
+        let est = trk.pose();
+        let err = truth.inverse().compose(est);
+        // The scene's faces z = +-0.025 seen from the estimate: the plane distance of every
+        // scene point from its face must be below 0.1 mm.
+        for p in &scene {
+            let q = est.inverse().act(&Vector3::new(p[0], p[1], p[2]));
+            assert!(
+                (q.z.abs() - 0.025).abs() < 1e-4,
+                "{q:?} (error {:?})",
+                err.log()
+            );
+        }
+    }
+
+    #[test]
+    fn bad_normals_are_refused_by_name() {
+        let (model, normals, _, _) = faces();
+        let cfg = plane_config();
+        let p0 = Matrix6::identity() * 1e-3;
+        let short = &normals[..10];
+        let mut zero = normals.clone();
+        zero[3] = [0.0, 0.0, 0.0];
+        let mut nan = normals.clone();
+        nan[5] = [f64::NAN, 0.0, 1.0];
+        for bad in [short.to_vec(), zero, nan] {
+            let e =
+                Tracker::with_normals(&model, &bad, SE3::identity(), p0, cfg.clone()).unwrap_err();
+            assert!(e.to_string().contains("model_normals"), "{e}");
+        }
+    }
 }
