@@ -536,6 +536,13 @@ def run_to_goal(
                 continue
             act = replace(act, pull_distance=amount)
             result = execute_hold_pull(holder, arm, sensors, act, action_config)  # type: ignore[arg-type]
+            if result.stopped_by == "approach_blocked":
+                # Over a short pair (two cubes) the arms' wrists meet above it: once more
+                # with the hold and the grasp half as far inside their far edges.
+                near = replace(action_config, zeta=action_config.zeta / 2)
+                act = plan_hold_pull(hold, pull, near, _surface(observer))
+                act = replace(act, pull_distance=amount)
+                result = execute_hold_pull(holder, arm, sensors, act, action_config)  # type: ignore[arg-type]
             theta = 0.0
             motion = _translation(act.pull_direction * (result.travelled if result.contact else 0))
         if result.stopped_by == "approach_blocked":

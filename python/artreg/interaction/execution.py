@@ -350,8 +350,13 @@ def execute_hold_pull(
 
     # Hold: closed fingers, tool along the pressing direction, starting 1.5 cm above.
     holder.close_until_contact(max_force=20.0)  # nothing between the fingers: they close
-    hold_T = _grasp_pose(action.hold_point - 0.015 * action.hold_direction, _hold_closing(action))
-    if not _travel_to(holder, hold_T, height, speed, free):
+    above = action.hold_point - 0.015 * action.hold_direction
+    closing = _hold_closing(action)
+    # The closed hand is the same turned half round: where the straight move falls short of
+    # one wrist turn (seed 808 of the goal-driven trials), the other may be reached.
+    if not any(
+        _travel_to(holder, _grasp_pose(above, c), height, speed, free) for c in (closing, -closing)
+    ):
         return finish("approach_blocked", 0.0, 0.0, False)
     if not holder.hold(action.hold_force) and not _press(holder, action):
         return finish("hold_failed", 0.0, 0.0, False)
