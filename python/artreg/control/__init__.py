@@ -1,6 +1,6 @@
 """Goal-driven control (paper Sec. 3.5, 4.3): goal capture, the push controller, the task
-planner and the closed loop, through the ``artreg.robots`` Protocols (plus a grasp-and-drag
-fallback for single objects, :mod:`artreg.control.drag`, not in the paper).
+planner and the closed loop, through the ``artreg.robots`` Protocols (plus grasp-and-drag
+for single objects and hinged pairs, :mod:`artreg.control.drag`, not in the paper).
 
 The simulated trials behind ``artreg control`` are in :mod:`artreg.control.trials`.
 """

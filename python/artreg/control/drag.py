@@ -1,4 +1,4 @@
-"""Grasp-and-drag: the single-object fallback when no push towards the goal can be made.
+"""Grasp-and-drag: where no push towards the goal can be made (single objects, hinged pairs).
 
 The push controller pushes along the part's box axes with the pad on an inner finger face,
 so the open gripper straddles the part: a push along a part longer than ~11.5 cm would put
@@ -8,8 +8,9 @@ are far off the goal, made at an edge to turn the part; with the centre of mass 
 turns hardly come (BENCHMARKS.md, goal-driven control, single/com). A drag does what the
 pull of a hold-pull does without the holding arm: grasp the part from above across its
 short axis, slide it along the table straight towards the goal, release. It is not in the
-paper (whose single objects are pushed only); the loop uses it only where no push towards
-the goal can be run.
+paper (whose objects are pushed only); the loop uses it where no push towards the goal can
+be run, and for a hinged pair's part more than 4 cm from its goal (20-28 cm long, a pair
+had most pushes refused; the neighbour follows on the hinge, :mod:`artreg.control.loop`).
 """
 
 from __future__ import annotations
@@ -37,15 +38,22 @@ Array = NDArray[np.float64]
 
 
 def plan_drag(
-    box: PartBox, target: ArrayLike, config: ActionConfig, max_distance: float = 0.06
+    box: PartBox,
+    target: ArrayLike,
+    config: ActionConfig,
+    max_distance: float = 0.06,
+    across: ArrayLike | None = None,
 ) -> tuple[Array, Array, Array, float]:
     """Where to grasp, which way to close, and the drag (direction, distance).
 
     The grasp is at the box centre (seen from above), the pads a push depth below the top
-    (clear of the table), the fingers closing across the box's shorter horizontal axis;
-    the drag runs straight towards `target`, at most `max_distance` (the tracker follows
-    the part from the frames after the drag with the drag as a candidate motion, and a
-    shorter drag lands nearer where it was meant to).
+    (clear of the table), the fingers closing across the box's shorter horizontal axis, or,
+    with `across`, along the box axis most nearly along it (a hinged pair's part is grasped
+    across the line to its neighbour, so neither finger comes down on the neighbour, also
+    for a cube, whose axes are about equally long); the drag runs straight towards
+    `target`, at most `max_distance` (the tracker follows the part from the frames after
+    the drag with the drag as a candidate motion, and a shorter drag lands nearer where it
+    was meant to).
 
     Returns
     -------
@@ -60,7 +68,13 @@ def plan_drag(
     g = np.asarray(target, dtype=np.float64)[:2] - box.center[:2]
     distance = float(min(np.linalg.norm(g), max_distance))
     direction = np.r_[g / max(float(np.linalg.norm(g)), 1e-12), 0.0]
-    short = int(np.argmin(box.extents[:2]))
+    if across is None:
+        short = int(np.argmin(box.extents[:2]))
+    else:
+        a = np.asarray(across, dtype=np.float64)
+        if a.shape != (3,) or not np.all(np.isfinite(a)) or np.linalg.norm(a[:2]) < 1e-9:
+            raise ValueError(f"across must be a finite 3-vector with a horizontal part, got {a!r}")
+        short = int(np.argmax([abs(float(box.axis(k)[:2] @ a[:2])) for k in (0, 1)]))
     closing = box.axis(short).copy()
     closing[2] = 0.0
     closing /= max(float(np.linalg.norm(closing)), 1e-12)
@@ -77,6 +91,7 @@ def execute_drag(
     target: ArrayLike,
     config: ActionConfig | None = None,
     max_distance: float = 0.06,
+    across: ArrayLike | None = None,
 ) -> tuple[ActionResult, Array]:
     """Grasp the part from above, drag it towards `target`, release, go home.
 
@@ -92,6 +107,8 @@ def execute_drag(
     config : ActionConfig, optional
     max_distance : float
         Longest drag, metres.
+    across : (3,) array_like, optional
+        Close the fingers along the box axis most nearly along this (:func:`plan_drag`).
 
     Returns
     -------
@@ -102,7 +119,7 @@ def execute_drag(
         The hand's travel while it held the part (zero when it never grasped).
     """
     config = ActionConfig() if config is None else config
-    point, closing, direction, distance = plan_drag(box, target, config, max_distance)
+    point, closing, direction, distance = plan_drag(box, target, config, max_distance, across)
     home = arm.state().world_T_ee.copy()
     height, speed, free = config.approach_height, config.travel_speed, config.free_travel
 

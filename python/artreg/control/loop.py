@@ -43,6 +43,13 @@ __all__ = ["ControlObserver", "ControlResult", "ControlStep", "run_to_goal"]
 Array = NDArray[np.float64]
 #: Frames at rest the loop waits for a lost part to be found again before it stops.
 LOST_PATIENCE = 5
+#: With drags on, a hinged pair's part farther than this from its goal is grasped and
+#: dragged towards it (at most 6 cm, :mod:`artreg.control.drag`) rather than pushed: the
+#: pair is 20-28 cm long, the open gripper straddles what it pushes, and most pushes along
+#: it were refused (BENCHMARKS.md, goal-driven control); nearer, pushes place it finer.
+PAIR_DRAG_FAR = 0.04
+#: Turns about the hinge (deg) tried as the dragged part's neighbour's motion.
+DRAG_SWINGS = (0.0, -10.0, 10.0, -20.0, 20.0, -30.0, 30.0)
 
 
 class ControlObserver(Protocol):
@@ -305,6 +312,25 @@ def _junction(boxes: Sequence[PartBox]) -> Array:
     return (ends[0] + ends[1]) / 2
 
 
+def _drag_part(box: Sequence[PartBox], targets: Sequence[Array], far: Sequence[int]) -> int:
+    """Which of a pair's `far` parts to drag: the one ahead of its neighbour along its own
+    drag (the neighbour trails behind on the hinge; dragged the other way it is pushed and
+    buckles the hinge)."""
+    lead = []
+    for k in far:
+        d = (targets[k] - box[k].center)[:2]
+        ahead = (box[k].center - box[1 - k].center)[:2]
+        lead.append(float(d @ ahead) / max(float(np.linalg.norm(d)), 1e-9))
+    return int(far[int(np.argmax(lead))])
+
+
+def _dragged_with(moved: Array, pivot: Array) -> list[Array]:
+    """Candidate motions of the neighbour of a part dragged by `moved`: the hinge moves with
+    the held part, the neighbour turns about it by :data:`DRAG_SWINGS`."""
+    hinge = pivot + np.r_[moved[:2], 0.0]
+    return [_turn_about(hinge, np.radians(a)) @ _translation(moved) for a in DRAG_SWINGS]
+
+
 def _fold(
     observer: ControlObserver,
     frames: list[Array],
@@ -377,9 +403,12 @@ def run_to_goal(
     progress : callable(str), optional
         A line per step.
     drag_fallback : bool
-        Single objects: where no push towards the goal can be run (out of reach, or a
-        finger would come down on the part), grasp and drag the part towards it
+        Single objects and hinged pairs: where no push towards the goal can be run (out of
+        reach, or a finger would come down on the part), grasp and drag the part towards it
         (:mod:`artreg.control.drag`; not in the paper) instead of turning it by pushes.
+        Hinged pairs also drag every part farther than :data:`PAIR_DRAG_FAR` from its goal
+        (the part ahead of its neighbour first, grasped across the line to it) and push
+        only nearer.
 
     Returns
     -------
@@ -402,6 +431,7 @@ def run_to_goal(
     pair_pid = BearingPID(config)
     steps: list[ControlStep] = []
     blocked: list[int] = []
+    no_drag: set[int] = set()  # pair parts whose drag was refused since the last action ran
     attempts = n_blocked = 0
     opening = 0.0  # the way a hinge is seen to open (sign of the relative yaw error)
     waited, halted = 0, None
@@ -445,7 +475,26 @@ def run_to_goal(
         i, kind = plan.part, plan.kind
         # The goal of the box centre: where the part's goal pose carries it.
         target = (G[i] @ se3.inverse(now[i]) @ np.r_[box[i].center, 1.0])[:3]
-        if plan.kind == "fold":
+        others: list[Array] = []  # candidate motions of the parts not acted on
+        drags = joint == "revolute" and drag_fallback
+        far = [k for k in range(len(boxes)) if drags and dist[k] > PAIR_DRAG_FAR]
+        far = [k for k in far if k not in no_drag]
+        if plan.kind == "push" and far and i in far:
+            assert pivot is not None
+            goals = [(G[k] @ se3.inverse(now[k]) @ np.r_[box[k].center, 1.0])[:3] for k in (0, 1)]
+            i = _drag_part(box, goals, far)
+            line = box[1 - i].center - box[i].center
+            result, moved = execute_drag(
+                arm, sensors, box[i], goals[i], action_config, across=np.r_[-line[1], line[0], 0]
+            )
+            if result.stopped_by == "approach_blocked":
+                no_drag.add(i)
+                n_blocked += 1
+                continue
+            kind, theta = "drag", 0.0
+            motion = _translation(moved if result.contact else np.zeros(3))
+            others = _dragged_with(moved, pivot) if result.contact else []
+        elif plan.kind == "fold":
             assert pivot is not None
             result, i, motion = _fold(
                 observer, frames, box, G, pivot, arm, sensors, config, action_config
@@ -494,11 +543,18 @@ def run_to_goal(
             # A hinged pair's other part may swing about the hinge while this one is pushed.
             swing = (np.radians(-10.0), np.radians(10.0)) if pivot is not None else ()
             dragged: list[Array] = []
+            across = None
+            if pivot is not None:  # grasped across the line to the neighbour
+                line = box[1 - i].center - box[i].center
+                across = np.r_[-line[1], line[0], 0.0]
 
             def drag(
-                b: PartBox = box[i], t: Array = target, out: list[Array] = dragged
+                b: PartBox = box[i],
+                t: Array = target,
+                out: list[Array] = dragged,
+                a: Array | None = across,
             ) -> ActionResult:
-                result, moved = execute_drag(arm, sensors, b, t, action_config)
+                result, moved = execute_drag(arm, sensors, b, t, action_config, across=a)
                 out.append(moved)
                 return result
 
@@ -513,13 +569,15 @@ def run_to_goal(
                 [b for k, b in enumerate(box) if k != i],
                 surface=_surface(observer),
                 prefer=prefer,
-                fallback=drag if joint == "rigid" and drag_fallback else None,
+                fallback=drag if joint in ("rigid", "revolute") and drag_fallback else None,
             )
             if action is not None:
                 push = action.direction * action.distance
             elif dragged and result.kind == "drag":
                 push = dragged[-1]
                 kind = "drag"
+                if pivot is not None and result.contact:
+                    others = _dragged_with(push, pivot)
             motion = _translation(push if result.contact else np.zeros(3))
         else:
             hold, pull = box[plan.hold], box[i]
@@ -557,11 +615,11 @@ def run_to_goal(
             continue
         else:
             blocked.clear()  # something moved: what was out of reach may not be now
+            no_drag.clear()
         # Two frames at rest after the action: the first with the commanded motion as a
         # candidate start (a push or pull can outrun the tracker's gate), the second settles.
-        frames.append(
-            np.array(observer.track({k: [motion] for k in range(len(boxes)) if i in (k, -1)}))
-        )
+        seen = {k: [motion] if i in (k, -1) else others for k in range(len(boxes))}
+        frames.append(np.array(observer.track({k: m for k, m in seen.items() if m})))
         frames.append(np.array(observer.track()))
         steps.append(ControlStep(kind, i, dist, result.stopped_by, theta))
         if progress is not None:

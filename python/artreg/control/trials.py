@@ -5,7 +5,8 @@ The trial runner behind ``artreg control`` (it builds simulated worlds, so it ma
 in its goal configuration and one frame is captured and segmented; then it is moved to a
 start pose, and the loop (segmentation + the ArtReg tracker on the wrist camera's frames,
 pushes or hold-pulls with the tactile arm; single objects are grasped and dragged where no
-push towards the goal can be run) drives it back. Each part's final XY and yaw error
+push towards the goal can be run, hinged pairs while a part is more than 4 cm off) drives it
+back. Each part's final XY and yaw error
 is measured from the simulator's link poses, not the tracker: a part's frame is carried by
 its link's true motion from the start, and compared with where the same link-fixed frame
 sits in the goal configuration.
@@ -52,8 +53,8 @@ LOOP_TOLERANCE = 0.01
 #: trade one part's error for the other's. A slide stops at 2 cm: a pull cannot be undone,
 #: and at 1 cm the extra pulls cost trials (seeds 500-519: 17/20 reached, 19/20 at 2 cm).
 PAIR_LOOP_TOLERANCE = {"revolute": 0.015, "prismatic": 0.02}
-#: Single objects are grasped and dragged where no push towards the goal can be run
-#: (:mod:`artreg.control.drag`).
+#: Single objects and hinged pairs are grasped and dragged where no push towards the goal
+#: can be run, pairs also while far (:mod:`artreg.control.drag`, ``run_to_goal``).
 DRAG_FALLBACK = True
 
 
@@ -161,7 +162,10 @@ def drive(
         holder=world.arms["camera"],
         joint=joint,
         config=PushControlConfig(tolerance=PAIR_LOOP_TOLERANCE.get(joint, LOOP_TOLERANCE)),
-        action_config=ActionConfig(segments=PUSH_SEGMENTS),
+        # Hinged pairs: joint-space travel to and from each action (no IK per control tick:
+        # travel was half a pair trial's CPU). Single objects and slides keep the straight
+        # tool lines their rows were measured with.
+        action_config=ActionConfig(segments=PUSH_SEGMENTS, free_travel=joint == "revolute"),
         max_steps=max_steps,
         progress=progress,
         drag_fallback=DRAG_FALLBACK,

@@ -1,0 +1,88 @@
+"""Dragging a hinged pair's part: grasp axis, which part leads, the neighbour's candidate
+motions, against closed forms (no simulator), and one seeded pair trial in the simulator."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from artreg.control.drag import plan_drag
+from artreg.control.loop import DRAG_SWINGS, _drag_part, _dragged_with
+from artreg.control.trials import run_trial
+from artreg.interaction.actions import ActionConfig, PartBox
+from support.scenes import pose
+
+
+def _pose(x, y, yaw_deg, z=0.02):
+    return pose([0.0, 0.0, np.radians(yaw_deg)], [x, y, z])
+
+
+@pytest.mark.parametrize("yaw", [0.0, 35.0, -120.0])
+@pytest.mark.parametrize("across_axis", [0, 1])
+def test_a_cube_is_grasped_across_the_line_to_its_neighbour(yaw, across_axis):
+    # A cube's axes are equally long: the shorter-axis rule cannot say which way to close;
+    # `across` picks the box axis along it, whichever it is, and the grasp stays centred.
+    T = _pose(0.05, -0.03, yaw)
+    box = PartBox(T, np.array([0.06, 0.0601, 0.06]), top_z=0.06)
+    across = T[:3, across_axis] + 0.2 * T[:3, 1 - across_axis]  # 11 deg off the axis
+    before = across.copy()
+    point, closing, direction, distance = plan_drag(
+        box, [0.2, 0.1, 0.0], ActionConfig(), 0.06, across
+    )
+    assert abs(float(closing @ T[:3, across_axis])) == pytest.approx(1.0)
+    np.testing.assert_array_equal(across, before)  # the caller's array is not changed
+    np.testing.assert_allclose(point[:2], T[:2, 3])
+    g = np.array([0.2, 0.1]) - T[:2, 3]
+    np.testing.assert_allclose(direction[:2], g / np.linalg.norm(g))
+    assert distance == pytest.approx(0.06)  # capped
+
+
+def test_a_drag_across_nothing_is_refused_by_name():
+    box = PartBox(_pose(0.0, 0.0, 0.0), np.array([0.12, 0.06, 0.04]), top_z=0.04)
+    with pytest.raises(ValueError, match="across"):
+        plan_drag(box, [0.1, 0.0, 0.0], ActionConfig(), across=[0.0, 0.0, 1.0])
+    with pytest.raises(ValueError, match="across"):
+        plan_drag(box, [0.1, 0.0, 0.0], ActionConfig(), across=[1.0, np.nan, 0.0])
+
+
+def test_the_part_ahead_of_its_neighbour_is_dragged():
+    # Parts end to end along x; both 10 cm from their goals, the goals towards +x: part 1
+    # (at +x) leads, part 0 would push it. Goals towards -x: part 0 leads.
+    boxes = [PartBox(_pose(x, 0.0, 0.0), np.array([0.12, 0.06, 0.04]), 0.04) for x in (0.0, 0.12)]
+    ahead = [b.center + np.array([0.1, 0.02, 0.0]) for b in boxes]
+    behind = [b.center - np.array([0.1, 0.02, 0.0]) for b in boxes]
+    assert _drag_part(boxes, ahead, [0, 1]) == 1
+    assert _drag_part(boxes, behind, [0, 1]) == 0
+    assert _drag_part(boxes, ahead, [0]) == 0  # only one part is far: that one
+
+
+def test_the_neighbour_is_tried_carried_by_the_hinge_and_turned_about_it():
+    # The held part translates by `moved`; the neighbour's true motion is that translation
+    # followed by a turn about the moved hinge. Each candidate must keep the hinge point
+    # where the held part carried it, and one must be the true motion for a listed turn.
+    pivot = np.array([0.06, 0.03, 0.02])
+    moved = np.array([0.04, -0.02, 0.0])
+    neighbour = _pose(0.12, 0.0, 10.0)
+    hinge_after = pivot + moved
+    turn = DRAG_SWINGS[3]
+    M = _pose(0.0, 0.0, turn, 0.0)
+    M[:2, 3] = hinge_after[:2] - M[:2, :2] @ hinge_after[:2]
+    truth = M @ _pose(*moved[:2], 0.0, 0.0) @ neighbour
+    candidates = _dragged_with(moved, pivot)
+    assert len(candidates) == len(DRAG_SWINGS)
+    for C in candidates:
+        np.testing.assert_allclose((C @ np.r_[pivot, 1.0])[:2], hinge_after[:2], atol=1e-12)
+    assert min(np.abs(C @ neighbour - truth).max() for C in candidates) < 1e-12
+
+
+def test_a_hinged_pair_is_dragged_and_pushed_to_its_goal():
+    # Perception and the tracker in the loop; a 23 cm triangle-oval pair 10.7 cm from its
+    # goal (seed 606: every push refused once, 10 cm off at the end, before drags). Success
+    # and errors from the simulator's link poses.
+    row = run_trial("revolute", "standard", 606)
+    assert min(row["start_error_m"]) > 0.10
+    assert max(row["goal_registration_error_m"]) < 0.005
+    assert "drag" in row["actions"]
+    assert row["success"]
+    assert max(row["xy_error_m"]) <= 0.02
+    assert row["steps"] <= 12
