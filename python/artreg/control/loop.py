@@ -582,8 +582,11 @@ def run_to_goal(
         else:
             hold, pull = box[plan.hold], box[i]
             # The hold goes where the held part's tracked points are (a triangle has none on
-            # its box's centre line near the ends).
-            act = plan_hold_pull(hold, pull, action_config, _surface(observer))
+            # its box's centre line near the ends); after a hold that failed (the hand met no
+            # top it could press), hold and grasp zeta further inside the parts each time.
+            missed = sum(s.part == i and s.stopped_by == "hold_failed" for s in steps)
+            inside = replace(action_config, zeta=action_config.zeta * (1 + missed))
+            act = plan_hold_pull(hold, pull, inside, _surface(observer))
             amount = pull_distance(now[i][:3, 3], G[i][:3, 3], act.pull_direction)
             if amount <= config.tolerance / 2:
                 # Past the goal along the axis: a pull cannot go back, so nothing helps.
@@ -597,7 +600,7 @@ def run_to_goal(
             if result.stopped_by == "approach_blocked":
                 # Over a short pair (two cubes) the arms' wrists meet above it: once more
                 # with the hold and the grasp half as far inside their far edges.
-                near = replace(action_config, zeta=action_config.zeta / 2)
+                near = replace(inside, zeta=inside.zeta / 2)
                 act = plan_hold_pull(hold, pull, near, _surface(observer))
                 act = replace(act, pull_distance=amount)
                 result = execute_hold_pull(holder, arm, sensors, act, action_config)  # type: ignore[arg-type]
