@@ -30,6 +30,9 @@ __all__ = [  # noqa: RUF022 (grouped by section, not sorted)
     "Tracker",
     "tracker_default_config",
     "tracker_multi_update",
+    # perception
+    "cloud_knn",
+    "cloud_normals",
 ]
 
 _F64 = NDArray[np.float64]
@@ -122,3 +125,7 @@ def tracker_multi_update(
     increments: list[Any] | None = None,
 ) -> tuple[list[_Estimate], tuple[_F64, _F64]]: ...
 def tracker_default_config() -> dict[str, Any]: ...
+
+# --- perception (crates/artreg-py/src/perception.rs) -------------------------------------
+def cloud_knn(points: Any, k: int, cell: float) -> tuple[NDArray[np.int64], _F64]: ...
+def cloud_normals(points: Any, neighbours: Any, viewpoint: Any) -> tuple[_F64, _F64]: ...

@@ -2,6 +2,7 @@
 //!
 //! * [`lie`], [`so3`], [`se3`]: Lie groups with right plus/minus, Jacobians and adjoints.
 //! * [`ukf`]: the unscented Kalman filter on a manifold (push-through gain, iterated update).
+//! * [`perception`]: the segmentation's neighbour graph (exact k nearest on a grid) and normals.
 //! * [`tracker`]: the ArtReg tracker (one part, several parts, models from segments).
 //!
 //! Conventions (one set, everywhere): metres and radians; a pose is `world_T_object`;
@@ -11,6 +12,7 @@
 pub mod error;
 pub mod lie;
 pub mod nn;
+pub mod perception;
 pub mod se3;
 pub mod so3;
 pub mod tracker;

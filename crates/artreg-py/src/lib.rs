@@ -6,6 +6,7 @@
 
 mod arrays;
 mod nn;
+mod perception;
 mod se3;
 mod tracker;
 
@@ -18,5 +19,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     se3::register(m)?;
     nn::register(m)?;
     tracker::register(m)?;
+    perception::register(m)?;
     Ok(())
 }

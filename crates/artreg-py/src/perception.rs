@@ -1,0 +1,125 @@
+//! `artreg._core.cloud_knn` / `cloud_normals`: perception's neighbour graph and normals.
+//!
+//! Thin wrappers over `artreg_core::perception`: arrays are checked here (float64 `(N, 3)`,
+//! finite, within `arrays::MAX_COORDINATE`; int64 neighbour indices), the work runs with the
+//! GIL released, and every error is a `ValueError`/`TypeError` naming the argument. The
+//! Python caller is `artreg.perception.segment`.
+
+use artreg_core::perception::{knn_self, pca_normals};
+use numpy::ndarray::Array2;
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods,
+};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+
+use crate::arrays::{f64_array, matrix, points_n3, shape_str};
+
+type Knn<'py> = (Bound<'py, PyArray2<i64>>, Bound<'py, PyArray2<f64>>);
+type Normals<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
+
+fn points(obj: &Bound<'_, PyAny>, arg: &str) -> PyResult<Vec<[f64; 3]>> {
+    let array = f64_array(obj, arg)?;
+    let view = array.as_array();
+    points_n3(&view, arg)
+}
+
+/// The `k` nearest other points of every point of a cloud, exact (ties to the lower index).
+///
+/// ``cloud_knn(points, k, cell)``: ``points`` float64 ``(N, 3)``, ``1 <= k < N``, ``cell`` the
+/// search grid's cell side in metres (any positive value gives the same result; the point
+/// spacing is fastest). Returns ``(indices int64 (N, k + 1), distances float64 (N, k + 1))``,
+/// column 0 each point itself at distance 0, then its neighbours by ascending distance: what
+/// ``scipy.spatial.cKDTree(points).query(points, k + 1)`` returns for a cloud without
+/// duplicate points. Runs with the GIL released.
+#[pyfunction]
+fn cloud_knn<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    k: i64,
+    cell: f64,
+) -> PyResult<Knn<'py>> {
+    let pts = self::points(points, "points")?;
+    let k = usize::try_from(k)
+        .map_err(|_| PyValueError::new_err(format!("k must be positive, got {k}")))?;
+    let n = pts.len();
+    let (idx, dist) = py
+        .detach(|| knn_self(&pts, k, cell))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let idx: Vec<i64> = idx.into_iter().map(i64::from).collect();
+    let shape = (n, k + 1);
+    Ok((
+        Array2::from_shape_vec(shape, idx)
+            .expect("N x (k + 1) values by construction")
+            .into_pyarray(py),
+        Array2::from_shape_vec(shape, dist)
+            .expect("N x (k + 1) values by construction")
+            .into_pyarray(py),
+    ))
+}
+
+/// Unit normals facing ``viewpoint`` and surface variation, by PCA of given neighbourhoods.
+///
+/// ``cloud_normals(points, neighbours, viewpoint)``: ``points`` float64 ``(N, 3)``,
+/// ``neighbours`` int64 ``(N, m)`` with ``m >= 3`` (each point's neighbourhood, itself
+/// included, e.g. ``cloud_knn``'s indices), ``viewpoint`` float64 ``(3,)``. Returns
+/// ``(normals (N, 3), variation (N,))``: the smallest eigenvector of each neighbourhood's
+/// covariance, and ``lambda_min / trace`` in ``[0, 1/3]``. Runs with the GIL released.
+#[pyfunction]
+fn cloud_normals<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    neighbours: &Bound<'py, PyAny>,
+    viewpoint: &Bound<'py, PyAny>,
+) -> PyResult<Normals<'py>> {
+    let pts = self::points(points, "points")?;
+    let view = matrix::<3>(viewpoint, &[3], "viewpoint")?;
+    if view.iter().any(|v| !v.is_finite()) {
+        return Err(PyValueError::new_err("viewpoint must be finite"));
+    }
+    let Ok(nb) = neighbours.cast::<numpy::PyArray2<i64>>() else {
+        let what = match neighbours.cast::<PyUntypedArray>() {
+            Ok(u) => format!(
+                "an array of dtype {} and shape {}",
+                u.dtype(),
+                shape_str(u.shape())
+            ),
+            Err(_) => format!("{}", neighbours.get_type().name()?),
+        };
+        return Err(PyTypeError::new_err(format!(
+            "neighbours must be an int64 numpy array of shape (N, m), got {what}"
+        )));
+    };
+    let nb = nb.readonly();
+    let nb = nb.as_array();
+    let (rows, m) = nb.dim();
+    if rows != pts.len() || m < 3 {
+        return Err(PyValueError::new_err(format!(
+            "neighbours must have shape ({}, m >= 3), got ({rows}, {m})",
+            pts.len()
+        )));
+    }
+    let mut flat = Vec::with_capacity(rows * m);
+    for &j in nb.iter() {
+        if j < 0 || j as usize >= pts.len() {
+            return Err(PyValueError::new_err("neighbours must index into points"));
+        }
+        flat.push(j as u32);
+    }
+    let (normals, variation) = py
+        .detach(|| pca_normals(&pts, &flat, m, view))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let flat: Vec<f64> = normals.iter().flatten().copied().collect();
+    Ok((
+        Array2::from_shape_vec((rows, 3), flat)
+            .expect("N x 3 values by construction")
+            .into_pyarray(py),
+        variation.into_pyarray(py),
+    ))
+}
+
+/// Adds `cloud_knn` and `cloud_normals` to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(cloud_knn, m)?)?;
+    m.add_function(wrap_pyfunction!(cloud_normals, m)?)
+}
