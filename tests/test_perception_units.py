@@ -18,7 +18,6 @@ from artreg.perception import (
     voxel_groups,
 )
 from artreg.perception.colour import colour_distance
-from artreg.perception.normals import smallest_eigenvectors
 from artreg.robots import Mesh
 
 
@@ -100,14 +99,77 @@ def test_voxel_groups_pick_one_real_point_per_voxel():
     np.testing.assert_array_equal(cell, cell[reps][group])
 
 
-def test_smallest_eigenvectors_match_numpy_eigh():
+def test_normals_match_numpy_eigh_and_face_the_viewpoint():
+    """The Rust closed-form eigen-solver against LAPACK's on random neighbourhoods."""
     rng = np.random.default_rng(4)
-    a = rng.normal(size=(500, 3, 3))
-    cov = a @ a.transpose(0, 2, 1)
-    lam, vec = smallest_eigenvectors(cov)
+    pts = rng.normal(size=(500, 3)) * (0.05, 0.03, 0.002) + (0.0, 0.0, 0.5)
+    nbr = np.concatenate(
+        [np.arange(500)[:, None], rng.integers(0, 500, size=(500, 8))], axis=1
+    ).astype(np.int32)  # any integer dtype
+    view = np.array([0.1, -0.2, 2.0])
+    normals, curv = estimate_normals(pts, nbr, view)
+    q = pts[nbr] - pts[nbr].mean(axis=1, keepdims=True)
+    cov = q.transpose(0, 2, 1) @ q / nbr.shape[1]
     w, v = np.linalg.eigh(cov)
-    np.testing.assert_allclose(lam, w[:, 0], rtol=1e-9, atol=1e-12)
-    np.testing.assert_allclose(np.abs(np.einsum("ni,ni->n", vec, v[:, :, 0])), 1.0, atol=1e-9)
+    sign = np.sign(np.einsum("ni,ni->n", v[:, :, 0], view - pts))
+    np.testing.assert_allclose(normals, v[:, :, 0] * sign[:, None], atol=1e-8)
+    np.testing.assert_allclose(curv, w[:, 0] / w.sum(axis=1), rtol=1e-9, atol=1e-12)
+
+
+def test_cloud_knn_matches_a_kd_tree_whatever_the_cell():
+    """Exact k nearest (self first) on a surface patch, a dense cluster and far points."""
+    from scipy.spatial import cKDTree
+
+    from artreg._core import cloud_knn
+
+    rng = np.random.default_rng(14)
+    pts = np.concatenate(
+        [
+            rng.uniform((-0.2, -0.2, 0.0), (0.2, 0.2, 0.004), size=(3000, 3)),
+            0.5 + 0.002 * rng.random((300, 3)),
+            rng.uniform(-2.0, 2.0, size=(20, 3)),
+        ]
+    )
+    dist, idx = cKDTree(pts).query(pts, k=9)
+    for cell in (0.0005, 0.003, 0.0045, 0.05, 3.0):
+        nbr, d = cloud_knn(pts, 8, cell)
+        np.testing.assert_array_equal(nbr, idx)
+        np.testing.assert_allclose(d, dist, rtol=1e-12, atol=0.0)
+
+
+@pytest.mark.parametrize(
+    ("args", "error", "words"),
+    [
+        ((np.zeros((5, 3)), 0, 0.003), ValueError, "k"),
+        ((np.zeros((5, 3)), 5, 0.003), ValueError, "k"),
+        ((np.zeros((5, 3)), -1, 0.003), ValueError, "k"),
+        ((np.ones((5, 3)), 2, 0.0), ValueError, "cell"),
+        ((np.ones((5, 3)), 2, float("nan")), ValueError, "cell"),
+        ((np.full((5, 3), np.nan), 2, 0.003), ValueError, "points"),
+        ((np.ones((5, 3), dtype=np.float32), 2, 0.003), TypeError, "points"),
+        ((np.ones((5, 2)), 2, 0.003), ValueError, "points"),
+    ],
+)
+def test_cloud_knn_bad_input_names_the_argument(args, error, words):
+    from artreg._core import cloud_knn
+
+    with pytest.raises(error, match=words):
+        cloud_knn(*args)
+
+
+def test_cloud_normals_bad_input_names_the_argument():
+    from artreg._core import cloud_normals
+
+    pts = np.random.default_rng(0).normal(size=(6, 3))
+    nbr = np.tile(np.arange(3, dtype=np.int64), (6, 1))
+    with pytest.raises(TypeError, match="neighbours"):
+        cloud_normals(pts, nbr.astype(np.float64), np.zeros(3))
+    with pytest.raises(ValueError, match="neighbours"):
+        cloud_normals(pts, nbr + 4, np.zeros(3))
+    with pytest.raises(ValueError, match="neighbours"):
+        cloud_normals(pts, nbr[:, :2], np.zeros(3))
+    with pytest.raises(ValueError, match="viewpoint"):
+        cloud_normals(pts, nbr, np.zeros(2))
 
 
 def test_normals_of_a_sphere_are_radial_and_face_the_viewpoint():
@@ -338,22 +400,64 @@ def _patch(x0, x1, y0, y1, z=0.05, step=0.003):
     return np.column_stack([xs.ravel(), ys.ravel(), np.full(xs.size, z)])
 
 
+RED, GREEN, BLUE = (0.8, 0.1, 0.1), (0.1, 0.8, 0.1), (0.1, 0.1, 0.8)
+
+
+def _two_regions():
+    """A red region (label 0) and a green one (label 1), 10 cm apart: (kd-tree over their
+    nodes, labels, colours)."""
+    from scipy.spatial import cKDTree
+
+    reg_pts = np.vstack([_patch(0.0, 0.06, 0.0, 0.06), _patch(0.16, 0.22, 0.0, 0.06)])
+    n0 = len(_patch(0.0, 0.06, 0.0, 0.06))
+    reg_labels = np.r_[np.zeros(n0, np.intp), np.ones(len(reg_pts) - n0, np.intp)]
+    return cKDTree(reg_pts), reg_labels, np.where(reg_labels[:, None] == 0, RED, GREEN)
+
+
+def test_leftover_pieces_under_min_size_join_the_one_region_of_their_colour():
+    """Truth by construction: with ``adopt``, a column of a few nodes beside the red region
+    (a side face seen edge-on) in red joins it from ``min_adopt`` nodes on; in blue, or as
+    the green region's colour beside the red one, or too small, it stays -1; and it is never
+    a part of its own."""
+    from artreg.perception.regions import leftover_parts
+
+    red, green, blue = RED, GREEN, BLUE
+    tree, reg_labels, reg_cols = _two_regions()
+    # A column of 6 nodes 3 mm apart, 1.5 cm beside the red region's edge.
+    column = np.c_[np.full(6, -0.015), np.linspace(0.01, 0.025, 6), np.full(6, 0.05)]
+    kw = dict(
+        radius=0.0075,
+        touch_radius=0.04,
+        join_radius=0.08,
+        adopt=True,
+        min_size=30,
+        colour_threshold=0.12,
+        threshold=0.35,
+        brightness_weight=0.05,
+    )
+
+    def run(colour, n=6, **extra):
+        cols = np.tile(colour, (n, 1))
+        return leftover_parts(column[:n], cols, tree, reg_labels, reg_cols, **{**kw, **extra})
+
+    assert (run(red, min_adopt=3) == 0).all()
+    assert (run(red, n=2, min_adopt=3) == -1).all()
+    assert (run(red) == -1).all()  # min_adopt defaults to min_size
+    assert (run(blue, min_adopt=3) == -1).all()
+    assert (run(green, min_adopt=3) == -1).all()
+    assert (run(red, min_adopt=3, adopt=False) == -1).all()
+
+
 def test_leftover_parts_keep_a_strip_of_its_own_colour_and_join_its_pieces():
     """Truth by construction: a red region (label 0) and a green one (label 1), 10 cm apart;
     unlabelled strips beside them. A strip of another colour beside one region is a new
     part, two such pieces on either side of a region are one, a strip of the region's own
     colour (its side face), a strip between two regions and a speck under ``min_size`` are
     not."""
-    from scipy.spatial import cKDTree
-
     from artreg.perception.regions import leftover_parts
 
-    red, green, blue = (0.8, 0.1, 0.1), (0.1, 0.8, 0.1), (0.1, 0.1, 0.8)
-    reg_pts = np.vstack([_patch(0.0, 0.06, 0.0, 0.06), _patch(0.16, 0.22, 0.0, 0.06)])
-    n0 = len(_patch(0.0, 0.06, 0.0, 0.06))
-    reg_labels = np.r_[np.zeros(n0, np.intp), np.ones(len(reg_pts) - n0, np.intp)]
-    reg_cols = np.where(reg_labels[:, None] == 0, red, green)
-    tree = cKDTree(reg_pts)
+    red, blue = RED, BLUE
+    tree, reg_labels, reg_cols = _two_regions()
     strips = {
         "blue left of red": (_patch(-0.012, -0.003, 0.0, 0.06), blue),
         "blue right of red": (_patch(0.063, 0.072, 0.0, 0.06), blue),
@@ -380,7 +484,7 @@ def test_leftover_parts_keep_a_strip_of_its_own_colour_and_join_its_pieces():
     assert set(out[which == 0]) == set(out[which == 1]) == {2}  # numbered after the regions
     assert (out[which >= 2] == -1).all()
     # With no region at all, every piece of min_size is a part (numbered from 0).
-    no_regions = np.full(len(reg_pts), -1, dtype=np.intp)
+    no_regions = np.full(len(reg_labels), -1, dtype=np.intp)
     out_alone = leftover_parts(pts, cols, tree, no_regions, reg_cols, **kw)
     assert set(out_alone[which == 0]) == set(out_alone[which == 1]) == {0}
     assert set(out_alone[which == 2]) == {1} and (out_alone[which == 3] == -1).all()

@@ -460,6 +460,7 @@ def leftover_parts(
     join_radius: float,
     adopt: bool = False,
     min_size: int,
+    min_adopt: int | None = None,
     colour_threshold: float,
     threshold: float,
     brightness_weight: float,
@@ -481,7 +482,9 @@ def leftover_parts(
     region's unlabelled side face: it stays -1.
     New components of one colour (within 0.1) less than ``join_radius`` apart are one region:
     the part under a lid can show on both sides of it. With ``adopt``, a component of the
-    colour of the one region it touches takes that region's label (instead of -1).
+    colour of the one region it touches takes that region's label (instead of -1); a
+    component adopted needs only ``min_adopt`` nodes (default ``min_size``): it makes no
+    part, and a side face seen edge-on, one pixel wide, is a column of a few voxels.
 
     Parameters
     ----------
@@ -501,7 +504,8 @@ def leftover_parts(
         label, or -1.
     """
     out = np.full(len(points), -1, dtype=np.intp)
-    if len(points) < min_size:
+    smallest = min(min_size, min_adopt) if adopt and min_adopt is not None else min_size
+    if len(points) < smallest:
         return out
     pairs = cKDTree(points).query_pairs(radius, output_type="ndarray")
     feats = colour_features(colors)
@@ -509,13 +513,14 @@ def leftover_parts(
         colour_threshold
     )
     comp = components(len(points), pairs, ok)
-    big = np.bincount(comp) >= min_size
-    sel = np.flatnonzero(big[comp])
+    sizes = np.bincount(comp)
+    sel = np.flatnonzero(sizes[comp] >= smallest)
     if sel.size == 0:
         return out
-    _, comp_sel = np.unique(comp[sel], return_inverse=True)
+    kept, comp_sel = np.unique(comp[sel], return_inverse=True)
     n_comp = int(comp_sel.max()) + 1
-    similar = np.zeros(n_comp, dtype=bool)
+    # Components under min_size may only be adopted: they are never a part.
+    similar = sizes[kept] < min_size
     lab = region_labels >= 0
     start = int(region_labels.max()) + 1 if lab.any() else 0
     comp_mean = colour_features(group_means(colors[sel], comp_sel), floor=1e-3)

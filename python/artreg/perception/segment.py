@@ -4,7 +4,8 @@ Stages: support plane (RANSAC on a pixel sample, applied to every pixel; points 
 3.5 sigma of the measured table noise above it, 2.5 sigma at a part's foot) -> robot bodies
 (ray cast against the posed link meshes) -> boundary pixels (silhouettes, depth jumps and
 depth valleys, i.e. narrow gaps and concave creases, left out of growing) -> voxel
-downsampling (3 mm; voxel means) -> kd-tree neighbours -> statistical outliers -> normals ->
+downsampling (3 mm; voxel means) -> k nearest neighbours (an exact grid search in Rust) ->
+statistical outliers -> normals (Rust) ->
 region growing (connected components of the edges passing the geometry, free-space and
 colour tests; faces seen edge-on do not grow) -> small-region absorption (slivers of their
 own colour kept) -> colour merging -> edge-on faces grown among themselves: a side face
@@ -30,6 +31,7 @@ from numpy.typing import NDArray
 from scipy.ndimage import uniform_filter
 from scipy.spatial import cKDTree
 
+from artreg._core import cloud_knn
 from artreg.perception import regions
 from artreg.perception._checks import as_matching, as_points, as_vector3
 from artreg.perception.colour import colour_features
@@ -83,7 +85,7 @@ class SegmentationConfig:
     voxel_size : float
         Downsampling voxel edge (region growing runs on one point per voxel).
     neighbours : int
-        k of the kd-tree neighbour graph (normals, outliers and edges).
+        k of the neighbour graph (normals, outliers and edges).
     max_edge_length : float
         Longest neighbour edge, as a multiple of ``voxel_size``.
     outlier_std_ratio : float
@@ -142,6 +144,11 @@ class SegmentationConfig:
         voxel take its label.
     min_part_points : int
         Regions with fewer voxels are not reported as parts.
+    min_adopt_points : int
+        Pixels left over after filling (farther than ``fill_distance`` from every region)
+        join the one region of their colour that they touch from this many voxels on: a
+        side face seen edge-on is a column of boundary pixels one pixel wide, which can
+        reach back farther than ``fill_distance`` from the face that the camera sees.
     seed : int
         RANSAC seed.
     workers : int
@@ -184,6 +191,7 @@ class SegmentationConfig:
     leftover_join_radius: float = 0.08
     fill_distance: float = 0.02
     min_part_points: int = 30
+    min_adopt_points: int = 3
     seed: int = 0
     workers: int = 1
 
@@ -275,6 +283,7 @@ def _leftover(config, points, colors, tree, tree_labels, tree_colors, touch_radi
         join_radius=config.leftover_join_radius,
         adopt=adopt,
         min_size=config.min_part_points,
+        min_adopt=config.min_adopt_points,
         colour_threshold=config.colour_threshold,
         threshold=config.leftover_colour_threshold,
         brightness_weight=config.merge_brightness_weight,
@@ -295,8 +304,9 @@ def _label_regions(points, colors, viewpoint, config, *, depth_view, timings):
         return np.full(n, -1, dtype=np.intp), np.zeros(n, dtype=bool)
 
     t0 = time.perf_counter()
-    tree = cKDTree(pts)
-    dist, nbr = tree.query(pts, k=k + 1, workers=config.workers)
+    # Exact k nearest on a grid in Rust (~2x faster than cKDTree's queries here); a cell of
+    # 1.5 voxels holds the k = 8 nearest of most voxels within the 27 cells around them.
+    nbr, dist = cloud_knn(pts, k, 1.5 * config.voxel_size)
     t["neighbours"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -391,7 +401,14 @@ def _label_regions(points, colors, viewpoint, config, *, depth_view, timings):
     # outliers, and the lower part of a stacked pair may show little else.
     todo = np.flatnonzero(labels < 0)
     new = _leftover(
-        config, pts[todo], cols[todo], tree, labels, cols, config.leftover_radius, adopt=False
+        config,
+        pts[todo],
+        cols[todo],
+        cKDTree(pts, balanced_tree=False),
+        labels,
+        cols,
+        config.leftover_radius,
+        adopt=False,
     )
     first_new = int(labels.max()) + 1  # leftover_parts numbers its regions from here
     labels[todo] = new
@@ -623,7 +640,7 @@ def _segment_frame(frame, robot_state, config: SegmentationConfig) -> Segmentati
     born_label[-1] = True
     rest = np.flatnonzero(born_label[point_labels])  # label -1 reads the last entry
     ref = labelled[~born[labelled]]
-    if ref.size and rest.size >= config.min_part_points:
+    if ref.size and rest.size >= min(config.min_part_points, config.min_adopt_points):
         rest_group = voxel_index(pts[rest], config.voxel_size)
         rest_labels = _leftover(
             config,
