@@ -10,6 +10,9 @@ Example::
 
     .venv/bin/python benches/merge_partnet_results.py --out artreg-out/merged \\
         artreg-out/real-base-s0/results.json artreg-out/real-artreg-s0/results.json
+
+``--drop FILE:METHOD`` leaves one method out of one input, so a re-run of that method can
+replace it in a run of all methods.
 """
 
 from __future__ import annotations
@@ -59,13 +62,44 @@ def merge(docs: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], dict[str, A
     return records, {**first, "methods": methods, "merged_from": len(docs)}
 
 
+def drop(doc: dict[str, Any], method: str) -> dict[str, Any]:
+    """The run ``doc`` without ``method``'s records (e.g. to replace them by a re-run)."""
+    if method not in doc["settings"]["methods"]:
+        raise ValueError(
+            f"method {method!r} is not in the run (it has {doc['settings']['methods']})"
+        )
+    return {
+        **doc,
+        "settings": {
+            **doc["settings"],
+            "methods": [m for m in doc["settings"]["methods"] if m != method],
+        },
+        "records": [r for r in doc["records"] if r["method"] != method],
+    }
+
+
 def main() -> None:
     """Merge the runs given on the command line into ``--out``."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("results", nargs="+", type=Path, help="results.json files")
     p.add_argument("--out", type=Path, required=True)
+    p.add_argument(
+        "--drop",
+        action="append",
+        default=[],
+        metavar="FILE:METHOD",
+        help="leave METHOD's records of results file FILE out (to merge a re-run of it instead)",
+    )
     args = p.parse_args()
-    records, settings = merge([report.load_results(r) for r in args.results])
+    docs = [report.load_results(r) for r in args.results]
+    for item in args.drop:
+        file, sep, method = item.rpartition(":")
+        paths = [str(r) for r in args.results]
+        if not sep or file not in paths:
+            p.error(f"--drop {item}: give FILE:METHOD with FILE one of the results files")
+        k = paths.index(file)
+        docs[k] = drop(docs[k], method)
+    records, settings = merge(docs)
     args.out.mkdir(parents=True, exist_ok=True)
     path = report.write_results(args.out / "results.json", records, settings)
     doc = report.load_results(path)

@@ -130,3 +130,27 @@ def test_artreg_point_to_plane_beats_point_to_point_on_generated_objects() -> No
             ]
     assert np.mean(errors["plane"]) < 0.75 * np.mean(errors["point"]), errors
     assert np.median(errors["plane"]) < np.median(errors["point"]), errors
+
+
+def test_artreg_plane_rows_use_the_model_normals_it_is_given() -> None:
+    # Given the tracker's own PCA normals as the model's normals, ArtReg computes what it does
+    # with PCA normals (to rounding: given normals are normalised again); given the mesh's
+    # exact normals it computes something else (the normals reach the trackers).
+    import dataclasses
+
+    from artreg._core import ModelIndex
+
+    rng = np.random.default_rng(3)
+    model = _box_model(rng)
+    start = np.eye(4)
+    truth = _motion(rng, 0.02, 5.0)
+    world = model.points @ truth[:3, :3].T + truth[:3, 3]
+    facing = (model.normals @ truth[:3, :3].T) @ (np.ones(3) / np.sqrt(3)) > 0.2
+    scene = world[facing][:400]
+    pca = ModelInput(model.points, ModelIndex(model.points, "kdtree").normals())
+    m = make_method("artreg", budget=10)
+    plain = dataclasses.replace(m, model_normals=False).track([model], [start], [[scene]])
+    same = m.track([pca], [start], [[scene]])
+    exact = m.track([model], [start], [[scene]])
+    np.testing.assert_allclose(same[0][0], plain[0][0], rtol=0, atol=1e-12)
+    assert np.abs(exact[0][0] - plain[0][0]).max() > 1e-9

@@ -112,3 +112,11 @@ def test_runs_of_other_methods_merge_into_one(run_dir: Path) -> None:
     parts[1]["settings"]["seed"] = doc["settings"]["seed"]
     with pytest.raises(ValueError, match="more than one run"):
         merge_mod.merge([parts[0], parts[0]])
+    # --drop: a method's records left out of a run of all methods, replaced by a re-run.
+    rest = merge_mod.drop(doc, "pf")
+    assert rest["settings"]["methods"] == [m for m in doc["settings"]["methods"] if m != "pf"]
+    assert all(r["method"] != "pf" for r in rest["records"]) and doc["records"] != rest["records"]
+    records, _ = merge_mod.merge([rest, parts[0]])
+    assert sorted(records, key=key) == sorted(doc["records"], key=key)
+    with pytest.raises(ValueError, match="not in the run"):
+        merge_mod.drop(rest, "pf")

@@ -380,6 +380,7 @@ class ArtRegMethod:
     sequence_absolute: dict[str, Any] = field(default_factory=dict)
     coarse_levels: int = 0
     coarse_absolute: dict[str, Any] = field(default_factory=dict)
+    model_normals: bool = True
     name: str = field(default="artreg", init=False)
 
     def tracker_config(
@@ -419,6 +420,14 @@ class ArtRegMethod:
             return [self._fit_static(models, poses, frames[0], extent)]
         return []
 
+    def _tracker(self, model: ModelInput, world_T_part: np.ndarray, config: Any) -> Any:
+        """One link's tracker; with ``model_normals`` its plane rows use the mesh normals
+        the model came with (the same ones point-to-plane ICP gets), else PCA normals."""
+        from artreg import Tracker
+
+        normals = model.normals if self.model_normals else None
+        return Tracker(model.points, world_T_part, config=config, model_normals=normals)
+
     def _schedule(
         self,
         extent: float,
@@ -440,7 +449,7 @@ class ArtRegMethod:
         self, models: Sequence[ModelInput], poses: list[np.ndarray], frame: Frame, extent: float
     ) -> list[np.ndarray]:
         """The annealed fit of one frame (see the class doc); returns the link poses."""
-        from artreg import MultiTracker, Tracker
+        from artreg import MultiTracker
 
         levels = max(1, min(self.stages, self.budget))
         factors = [self.anneal ** (s / max(levels - 1, 1)) for s in range(levels)]
@@ -456,7 +465,7 @@ class ArtRegMethod:
             if n_levels == 0:
                 continue
             base, extra = self._schedule(extent, factors, overrides=overrides)
-            trk = [Tracker(m.points, T, config=base) for m, T in zip(models, poses, strict=True)]
+            trk = [self._tracker(m, T, base) for m, T in zip(models, poses, strict=True)]
             multi = MultiTracker(trk) if isinstance(frame, np.ndarray) else None
             plans += [
                 (trk, multi, q) for q in (extra[:coarse] if kind == "coarse" else extra[coarse:])
@@ -487,12 +496,12 @@ class ArtRegMethod:
         extent: float,
     ) -> list[list[np.ndarray]]:
         """One persistent filter per link, one filter step per frame (see the class doc)."""
-        from artreg import MultiTracker, Tracker
+        from artreg import MultiTracker
 
         cfg = dataclasses.replace(
             self.tracker_config(extent, sequence=True), iterations=max(1, self.budget)
         )
-        trackers = [Tracker(m.points, T, config=cfg) for m, T in zip(models, poses, strict=True)]
+        trackers = [self._tracker(m, T, cfg) for m, T in zip(models, poses, strict=True)]
         multi = MultiTracker(trackers)
         out = []
         for frame in frames:
