@@ -187,3 +187,23 @@ def test_a_hold_over_the_heavy_end_presses_on_until_the_force_is_reached():
     slid = after[0][:3, 3] - start[0][:3, 3]
     assert slid @ action.pull_direction == pytest.approx(CFG.pull_distance, abs=0.006)
     assert np.linalg.norm((after[-1] - start[-1])[:3, 3]) < 0.005
+
+
+@pytest.mark.parametrize("turn", [0.0, 0.5, -0.6])
+def test_a_square_part_is_pulled_along_the_line_between_the_parts(turn):
+    # A cube's principal axes lie anywhere in its top: it is grasped across two faces and
+    # pulled along the line between the centres (the slide of an end-to-end pair), not along
+    # a face normal.
+    b1 = PartBox(_frame(0.02, -0.01, 0.3), (L, W, H), H)
+    T2 = _frame(0.02, -0.01, 0.3) @ _frame(0.10, 0.0, turn, 0.0)
+    b2 = PartBox(T2, (0.06, 0.058, 0.06), 0.06)
+    a = plan_hold_pull(b1, b2)
+    line = (b2.center - b1.center) / np.linalg.norm(b2.center - b1.center)
+    np.testing.assert_allclose(a.pull_direction, line, atol=1e-12)
+    # The fingers close across a pair of the cube's faces.
+    faces = np.abs([a.grasp_closing @ b2.axis(0), a.grasp_closing @ b2.axis(1)])
+    assert max(faces) == pytest.approx(1.0, abs=1e-9)
+    # An elongated part 2 is still pulled along its own major axis.
+    long2 = PartBox(T2, (L, W, H), H)
+    u = long2.axis(0)
+    np.testing.assert_allclose(plan_hold_pull(b1, long2).pull_direction, u, atol=1e-12)

@@ -414,9 +414,20 @@ def plan_hold_pull(
     press = -vz1 if vz1[2] > 0 else vz1  # into the part, whichever way Vz was made to point
     grasp = c2 + s2 * max(ex2 / 2 - config.zeta, 0.0) * vx2
     grasp[2] = _reach_z(b2.top, config)
-    return HoldPullAction(
-        hold, press, config.hold_force, grasp, vy2, s2 * vx2, config.pull_distance
-    )
+    pull = s2 * vx2
+    line = (c2 - c1) - ((c2 - c1) @ _UP) * _UP
+    if b2.extents[1] >= _SQUARE * b2.extents[0] and np.linalg.norm(line) > 1e-6:
+        # A near-square part 2's axes tell nothing of the slide (a cube's lie anywhere in
+        # its top): grasped across its faces, it is pulled along the line between the
+        # parts' centres, which for parts end to end on a slide is the slide. (Along a face
+        # normal 33 deg off the slide, a cube slid 6.4 of 8.4 cm and stopped 2.1 cm from its
+        # goal: goal-driven trial prismatic/standard 502.)
+        pull = line / np.linalg.norm(line)
+    return HoldPullAction(hold, press, config.hold_force, grasp, vy2, pull, config.pull_distance)
+
+
+#: Part 2 is near-square when its middle extent is at least this fraction of its major.
+_SQUARE = 0.8
 
 
 #: Width of part 1's top a hold needs across the pull: the closed fingertips span ~2 cm.
