@@ -217,6 +217,35 @@ def test_part_frame_of_one_view_of_a_resting_cuboid_is_not_tilted_by_its_side_fa
         assert np.degrees(np.arccos(min(1.0, abs(rest.axes[:, i] @ axis)))) < 0.5
 
 
+def test_part_frames_of_several_parts_at_once_are_each_parts_own():
+    """Truth: the frame of each part alone (three boxes of other sizes, poses and point
+    counts, one resting on the table, grouped in one array)."""
+    from artreg.perception.frames import part_frames
+
+    rng = np.random.default_rng(17)
+    clouds = []
+    for n, extents in (
+        (3000, (0.16, 0.08, 0.05)),
+        (500, (0.05, 0.03, 0.2)),
+        (40, (0.1, 0.02, 0.02)),
+    ):
+        R = _rotation(rng)
+        clouds.append(_box_surface(np.array(extents), n, rng) @ R.T + rng.normal(0, 0.1, 3))
+    clouds.append(_box_surface(np.array((0.16, 0.08, 0.05)), 2000, rng, faces=(3, 5)))
+    starts = np.cumsum([0] + [len(c) for c in clouds])
+    up = (0.0, 0.0, 1.0)
+    together = part_frames(np.vstack(clouds), starts, up)
+    for cloud, f in zip(clouds, together, strict=True):
+        alone = part_frame(cloud, up)
+        for name in ("centroid", "axes", "eigenvalues", "world_T_part", "obb_center"):
+            np.testing.assert_allclose(getattr(f, name), getattr(alone, name), atol=1e-12)
+        np.testing.assert_allclose(f.obb_extents, alone.obb_extents, atol=1e-12)
+    with pytest.raises(ValueError, match="starts"):
+        part_frames(np.vstack(clouds), starts[::-1], up)
+    with pytest.raises(ValueError, match="starts"):
+        part_frames(np.vstack(clouds), np.r_[starts[:2], starts[1:]], up)
+
+
 # --- regions ----------------------------------------------------------------------------------
 
 

@@ -9,6 +9,7 @@ origin at the centroid. The oriented bounding box is the extent of the points al
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -71,43 +72,89 @@ def part_frame(points: ArrayLike, up: ArrayLike, *, rest_angle: float = 30.0) ->
     Vy = Vz x Vx then makes it right-handed.
     """
     pts = as_points("points", points)
+    return part_frames(pts, np.array([0, len(pts)]), up, rest_angle=rest_angle)[0]
+
+
+def part_frames(
+    points: ArrayLike, starts: ArrayLike, up: ArrayLike, *, rest_angle: float = 30.0
+) -> list[PartFrame]:
+    """:func:`part_frame` of each of several parts at once (a few NumPy calls in all).
+
+    Parameters
+    ----------
+    points : array_like, shape (N, 3)
+        The parts' points, grouped: part g is ``points[starts[g]:starts[g + 1]]``.
+    starts : array_like of int, shape (G + 1,)
+        Increasing offsets from 0 to N, every part non-empty.
+    up, rest_angle
+        As for :func:`part_frame`.
+
+    Returns
+    -------
+    list of PartFrame
+        One per part, in order.
+    """
+    pts = as_points("points", points)
+    st = np.asarray(starts)
+    if (
+        not np.issubdtype(st.dtype, np.integer)
+        or st.ndim != 1
+        or st.size < 2
+        or st[0] != 0
+        or st[-1] != len(pts)
+        or (np.diff(st) <= 0).any()
+    ):
+        raise ValueError(f"starts must be increasing offsets from 0 to {len(pts)}, got {st}")
     up_v = as_vector3("up", up)
     norm = np.linalg.norm(up_v)
     if norm == 0:
         raise ValueError("up must be a non-zero vector")
     up_v /= norm
-    centroid = pts.mean(axis=0)
-    q = pts - centroid
-    cov = q.T @ q / len(pts)
+    first = st[:-1]
+    counts = np.diff(st).astype(np.float64)
+    group = np.repeat(np.arange(len(first)), np.diff(st))
+    spans = list(pairwise(st.tolist()))
+    centroid = np.add.reduceat(pts, first, axis=0) / counts[:, None]
+    q = pts - centroid[group]
+    # One small matrix product per part (a loop over the parts, not the points): cheaper
+    # than any (N, 3, 3) temporary.
+    cov = np.stack([q[a:b].T @ q[a:b] for a, b in spans]) / counts[:, None, None]
     w, v = np.linalg.eigh(cov)
-    w, v = w[::-1].copy(), v[:, ::-1].copy()
-    vx, vz = v[:, 0], v[:, 2]
-    if vz @ up_v < 0:
-        vz = -vz
-    if rest_angle > 0 and vz @ up_v >= np.cos(np.radians(rest_angle)):
-        vz = up_v
-        # 2D principal axes in the plane: an orthonormal basis (e1, e2) of it, then eigh.
+    w, v = w[:, ::-1].copy(), v[:, :, ::-1].copy()
+    vx, vz = v[:, :, 0], v[:, :, 2]
+    vz[vz @ up_v < 0] *= -1.0
+    rest = vz @ up_v >= np.cos(np.radians(rest_angle))
+    if rest_angle <= 0:
+        rest[:] = False
+    if rest.any():
+        vz[rest] = up_v
+        # 2D principal axes in the plane: an orthonormal basis B = (e1, e2) of it, and the
+        # covariance of the projected points, B^T C B.
         e1 = np.cross(up_v, [1.0, 0.0, 0.0] if abs(up_v[0]) < 0.9 else [0.0, 1.0, 0.0])
         e1 /= np.linalg.norm(e1)
-        e2 = np.cross(up_v, e1)
-        flat = q @ np.stack([e1, e2], axis=1)
-        w2, v2 = np.linalg.eigh(flat.T @ flat / len(pts))
-        vx = np.stack([e1, e2], axis=1) @ v2[:, 1]
-        w = np.array([w2[1], w2[0], float(np.mean((q @ up_v) ** 2))])
-    if np.mean((q @ vx) ** 3) < 0:
-        vx = -vx
+        basis = np.stack([e1, np.cross(up_v, e1)], axis=1)
+        w2, v2 = np.linalg.eigh(basis.T @ cov @ basis)
+        vx[rest] = (v2[:, :, 1] @ basis.T)[rest]
+        w[rest] = np.stack([w2[:, 1], w2[:, 0], cov @ up_v @ up_v], axis=1)[rest]
+    along = np.einsum("ij,ij->i", q, vx[group])
+    vx[np.add.reduceat(along * along * along, first) < 0] *= -1.0
     vy = np.cross(vz, vx)
-    axes = np.stack([vx, vy, vz], axis=1)
-    local = q @ axes
-    lo, hi = local.min(axis=0), local.max(axis=0)
-    world_T_part = np.eye(4)
-    world_T_part[:3, :3] = axes
-    world_T_part[:3, 3] = centroid
-    return PartFrame(
-        centroid=centroid,
-        axes=axes,
-        eigenvalues=np.maximum(w, 0.0),
-        world_T_part=world_T_part,
-        obb_center=centroid + axes @ ((lo + hi) / 2.0),
-        obb_extents=hi - lo,
-    )
+    axes = np.stack([vx, vy, vz], axis=2)
+    local = np.concatenate([q[a:b] @ axes[g] for g, (a, b) in enumerate(spans)])
+    lo, hi = np.minimum.reduceat(local, first, axis=0), np.maximum.reduceat(local, first, axis=0)
+    out = []
+    for g in range(len(first)):
+        world_T_part = np.eye(4)
+        world_T_part[:3, :3] = axes[g]
+        world_T_part[:3, 3] = centroid[g]
+        out.append(
+            PartFrame(
+                centroid=centroid[g],
+                axes=axes[g],
+                eigenvalues=np.maximum(w[g], 0.0),
+                world_T_part=world_T_part,
+                obb_center=centroid[g] + axes[g] @ ((lo[g] + hi[g]) / 2.0),
+                obb_extents=hi[g] - lo[g],
+            )
+        )
+    return out

@@ -36,7 +36,7 @@ from artreg.perception import regions
 from artreg.perception._checks import as_matching, as_points, as_vector3
 from artreg.perception.colour import colour_features
 from artreg.perception.downsample import group_means, voxel_index
-from artreg.perception.frames import part_frame
+from artreg.perception.frames import part_frames
 from artreg.perception.gaps import boundary_pixels, crosses_gap
 from artreg.perception.normals import estimate_normals
 from artreg.perception.outliers import inliers_from_distances
@@ -432,30 +432,30 @@ def build_parts(
     up: NDArray[np.float64],
 ) -> list[Part]:
     """One :class:`Part` per label >= 0 (label order), with its frame and bounding box."""
-    order = np.argsort(labels, kind="stable")
-    sorted_labels = labels[order]
-    parts = []
-    for lab in range(int(labels.max()) + 1 if labels.size else 0):
-        lo, hi = np.searchsorted(sorted_labels, [lab, lab + 1])
-        if hi <= lo:
-            continue
-        idx = order[lo:hi]
-        p, c = points[idx], colors[idx]
-        f = part_frame(p, up)
-        parts.append(
-            Part(
-                points=p,
-                colors=c,
-                pixels=pixels[idx],
-                centroid=f.centroid,
-                axes=f.axes,
-                world_T_part=f.world_T_part,
-                obb_center=f.obb_center,
-                obb_extents=f.obb_extents,
-                mean_color=c.mean(axis=0),
-            )
+    on = np.flatnonzero(labels >= 0)
+    if on.size == 0:
+        return []
+    idx = on[np.argsort(labels[on], kind="stable")]
+    p, c, px = points[idx], colors[idx], pixels[idx]
+    # Label order; the labels are 0..L-1 (a missing one has no part).
+    starts = np.flatnonzero(np.diff(labels[idx], prepend=-1))
+    bounds = np.r_[starts, idx.size]
+    frames = part_frames(p, bounds, up)
+    mean_colors = np.add.reduceat(c, starts, axis=0) / np.diff(bounds)[:, None]
+    return [
+        Part(
+            points=p[lo:hi],
+            colors=c[lo:hi],
+            pixels=px[lo:hi],
+            centroid=f.centroid,
+            axes=f.axes,
+            world_T_part=f.world_T_part,
+            obb_center=f.obb_center,
+            obb_extents=f.obb_extents,
+            mean_color=m,
         )
-    return parts
+        for lo, hi, f, m in zip(bounds[:-1], bounds[1:], frames, mean_colors, strict=True)
+    ]
 
 
 def _back_project(depth, intrinsics, rows, cols):
