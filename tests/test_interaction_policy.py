@@ -395,3 +395,35 @@ def test_bad_input_is_named():
         GreedyPolicy().decide("revolute")
     with pytest.raises(ValueError, match="recorded"):
         GreedyPolicy().decide(_belief(("push", 0, STILL)))
+
+
+def test_blocked_actions_do_not_spend_the_budget_up_to_twice_its_size():
+    b = KinematicBelief()
+    pol = GreedyPolicy(first=0, heading=(0, 1.0, 0), pull=1, max_actions=2)
+    for k in range(4):
+        d = pol.decide(b)
+        assert d.kind == "push", k  # blocked approaches spent nothing: the budget is left
+        b.update("push", d.part, np.stack([STILL, STILL]), moved=False)
+        pol.record(d, spent=False)
+    assert pol.spent == 0
+    d = pol.decide(b)
+    assert d.kind == "stop" and "attempts" in d.reason
+    # Spent ones do count.
+    b2, pol2 = KinematicBelief(), GreedyPolicy(max_actions=2)
+    for _ in range(2):
+        d = pol2.decide(b2)
+        b2.update("push", d.part, np.stack([STILL, STILL]), moved=False)
+        pol2.record(d)
+    assert pol2.decide(b2).kind == "stop" and pol2.spent == 2
+
+
+def test_a_part_whose_pushes_are_blocked_twice_counts_as_tried():
+    # Part 0's pushes moved both as one; part 1's were blocked twice: hold and pull.
+    b = KinematicBelief()
+    pol = GreedyPolicy(first=0, heading=(0, 1.0, 0), pull=1)
+    steps = [(0, True), (1, False), (0, True), (1, False), (0, True)]
+    for part, informative in steps:
+        d = Decision("push", part, np.array([0, 1.0, 0]), "")
+        b.update("push", part, np.stack([STILL, STILL]), moved=informative)
+        pol.record(d, spent=informative)
+    assert pol.decide(b).kind == "hold-pull"

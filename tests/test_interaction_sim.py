@@ -191,3 +191,65 @@ def test_a_free_move_reaches_a_hold_pose_from_the_camera_view():
         assert not res.reached and res.stopped_by == "unreachable"
         assert np.allclose(arm.state().world_T_ee, here, atol=1e-6)
         assert not np.allclose(here, start)
+
+
+def _roll(angle, about):
+    """World motion: a turn by `angle` about the horizontal x line through `about`."""
+    T = se3.exp(np.r_[0.0, 0.0, 0.0, angle, 0.0, 0.0])
+    T[:3, 3] = np.asarray(about) - T[:3, :3] @ np.asarray(about)
+    return T
+
+
+def test_a_part_tracked_rolled_over_is_stood_up_and_a_small_tilt_is_kept():
+    obs, start, scene = _pair_observer(np.random.default_rng(3))
+    obs._starts, obs._rest = start, start
+    truth = [start[0], _yaw(np.radians(30.0), (0.0, 0.03, 0.0)) @ start[1]]
+    centre0 = start[0][:3, 3]
+    rolled = [_roll(np.radians(40.0), centre0) @ truth[0], truth[1]]
+    chosen = obs._upright(rolled, scene(truth))
+    assert chosen[1] is rolled[1]  # upright already: untouched
+    assert _turn_deg(chosen[0], truth[0]) < 2.0
+    assert np.linalg.norm(chosen[0][:3, 3] - truth[0][:3, 3]) < 2e-3
+    tilted = [_roll(np.radians(5.0), centre0) @ truth[0], truth[1]]
+    assert obs._upright(tilted, scene(truth)) is tilted
+
+
+def test_a_part_that_stayed_goes_back_to_its_old_pose_and_one_that_moved_does_not():
+    obs, start, scene = _pair_observer(np.random.default_rng(4))
+    obs._starts, obs._rest = start, start
+    truth = [start[0], _yaw(np.radians(30.0), (0.0, 0.03, 0.0)) @ start[1]]
+    drifted = [_shift(0.004, 0.0) @ _yaw(np.radians(6.0), start[0][:3, 3]) @ truth[0], truth[1]]
+    chosen = obs._stayed(drifted, scene(truth))
+    assert chosen[0] is start[0] and chosen[1] is truth[1]
+    moved = [_shift(0.02, 0.0) @ start[0], truth[1]]
+    chosen = obs._stayed(moved, scene(moved))
+    assert chosen[0] is moved[0]
+
+
+def test_a_box_seen_from_the_side_is_rebuilt_upright_around_its_points():
+    from types import SimpleNamespace
+
+    from artreg.interaction.explore import part_box
+
+    rng = np.random.default_rng(5)
+    # A 10 x 6 x 5 cm block's -y side face and a 1 cm strip of its top: principal axes tilt.
+    u = rng.uniform(-0.05, 0.05, 400)
+    side = np.column_stack([u, np.full(400, -0.03), rng.uniform(0.0, 0.05, 400)])
+    top = np.column_stack([u[:100], rng.uniform(-0.03, -0.02, 100), np.full(100, 0.05)])
+    pts = np.concatenate([side, top]) @ _yaw(0.7)[:3, :3].T
+    c = pts.mean(axis=0)
+    _, _, Vt = np.linalg.svd(pts - c)
+    axes = Vt.T * np.sign(np.linalg.det(Vt))
+    local = (pts - c) @ axes
+    lo, hi = local.min(axis=0), local.max(axis=0)
+    part = SimpleNamespace(
+        points=pts, axes=axes, obb_center=c + axes @ ((lo + hi) / 2), obb_extents=hi - lo
+    )
+    assert abs(axes[2, 2]) < np.cos(np.radians(30.0))  # the segment's own box is tilted
+    box = part_box(part)
+    assert np.allclose(box.axis(2), [0.0, 0.0, 1.0])
+    assert box.top == pytest.approx(0.05) and box.corners()[:, 2].min() == pytest.approx(0.0)
+    inside = (pts - box.center) @ box.world_T_box[:3, :3]
+    assert np.all(np.abs(inside) <= box.extents / 2 + 1e-9)
+    # Its long side runs along the block's length.
+    assert abs(box.axis(0) @ _yaw(0.7)[:3, 0]) > 0.99

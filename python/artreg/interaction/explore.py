@@ -130,6 +130,40 @@ def _stable_top_offset(first: Any, second: Any, step: float = 0.005) -> float:
     return float(offset)
 
 
+#: A part's box whose minor axis is further than this from the vertical (deg) is rebuilt
+#: upright (:func:`part_box`).
+MAX_BOX_TILT = 30.0
+
+
+def part_box(part: Any) -> PartBox:
+    """The box actions are planned from: the segment's OBB, or, when that OBB is tilted
+    (its minor axis more than `MAX_BOX_TILT` from the vertical), an upright box around the
+    segment's points standing on the table (z = 0).
+
+    A part resting on the table has a vertical minor axis. Seen mostly from the side -- a
+    base whose top is hidden under a lid shows a strip of side face -- the points' principal
+    axes tilt with that face, and the OBB's footprint is not the part's: pushes planned on it
+    came down onto the lid. The upright box takes the points' horizontal principal axes and
+    spans them and the height from the table to their top.
+    """
+    box = PartBox.from_part(part)
+    vz = box.axis(2)
+    if abs(vz[2]) >= np.cos(np.radians(MAX_BOX_TILT)):
+        return box
+    pts = np.asarray(part.points, dtype=np.float64)
+    xy = pts[:, :2] - pts[:, :2].mean(axis=0)
+    _, _, Vt = np.linalg.svd(xy, full_matrices=False)
+    vx = np.r_[Vt[0], 0.0]
+    vy = np.r_[-Vt[0][1], Vt[0][0], 0.0]
+    u, v = pts @ vx, pts @ vy
+    top = float(pts[:, 2].max())
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([vx, vy, [0.0, 0.0, 1.0]])
+    T[:3, 3] = ((u.max() + u.min()) / 2) * vx + ((v.max() + v.min()) / 2) * vy
+    T[2, 3] = top / 2
+    return PartBox(T, np.array([u.max() - u.min(), v.max() - v.min(), top]), top)
+
+
 def _segment_two(world: Any) -> tuple[list[Any], Any]:
     from artreg.perception import segment
 
@@ -160,7 +194,7 @@ class GroundTruthObserver:
         self.link_T_part = [
             se3.inverse(poses[k]) @ p.world_T_part for k, p in zip(self.links, parts, strict=True)
         ]
-        return [PartBox.from_part(p) for p in parts]
+        return [part_box(p) for p in parts]
 
     def track(self, motions: Sequence[Array] = ()) -> list[Array]:
         poses = self.obj.link_poses()
@@ -225,6 +259,15 @@ class TrackerObserver:
     #: A simpler hypothesis of a view at rest is kept when its fit (mean truncated distance)
     #: is at most this fraction worse than the tracked poses' (see :meth:`_simplest`).
     FIT_MARGIN = 0.1
+    #: A part's old pose fits its points "as well" as its tracked pose with this much
+    #: slack (m) besides `FIT_MARGIN` (see :meth:`_stayed`).
+    STILL_SLACK = 2e-4
+    #: A part tracked tilted further than this from its start (deg) is stood up again
+    #: (see :meth:`_upright`).
+    MAX_TILT = 10.0
+    #: A hypothesis of a view at rest must also fit each part's own points within twice
+    #: `FIT_MARGIN` plus this (m) of its tracked pose's fit (see :meth:`_simplest`).
+    PART_SLACK = 5e-4
     #: Fewer points than this give a part no update (it is predicted).
     MIN_POINTS = 20
     #: Model points this close below the highest are the top face (m), and a top face
@@ -259,7 +302,7 @@ class TrackerObserver:
         self._centroids = [p.points.mean(axis=0) for p in parts]
         self._misses = [0] * len(parts)
         self._starts = [t.world_T_part for t in self.trackers]
-        return [PartBox.from_part(p) for p in parts]
+        return [part_box(p) for p in parts]
 
     def look_alikes(self) -> list[Array]:
         """Per part, the part-frame transforms (identity first) to poses its one-view model
@@ -393,6 +436,12 @@ class TrackerObserver:
             self._moving_frames += 1
             return out
         self._moving = False
+        if segs and self._refs:
+            upright = self._upright(out, segs)
+            if upright is not out:
+                for t, T in zip(self.trackers, upright, strict=True):
+                    t.reset(T, t.covariance)
+                out = upright
         if not self._refs:
             self._refs = [_relative(out)]
         elif segs:
@@ -415,6 +464,78 @@ class TrackerObserver:
             for tree, T, pts in zip(self._trees, poses, segs, strict=True)
         ]
         return float(np.concatenate(d).mean())
+
+    def _part_fit(self, i: int, T: Array, pts: Array) -> float:
+        """Mean distance of part `i`'s points to its model at pose `T`, truncated at the gate."""
+        if not len(pts):
+            return 0.0
+        gate = self.trackers[0].config.gate
+        d = self._trees[i].query((pts - T[:3, 3]) @ T[:3, :3], distance_upper_bound=gate)[0]
+        return float(np.minimum(d, gate).mean())
+
+    def _upright(self, poses: list[Array], segs: Sequence[Array]) -> list[Array]:
+        """Parts tracked tilted by more than `MAX_TILT` from their start, stood up again.
+
+        Every part rests on the table (or on the part under it) and is pushed or pulled
+        across it, so it turns only about the vertical; a part tipped over by a push would
+        leave the table (the trials flag that). A tilt beyond `MAX_TILT` is a tracking
+        failure: a part mostly hidden under another is tracked from a strip of side face,
+        and its one-view model rolls onto its side to fit the points a turned lid uncovers
+        (60-120 degrees, seen in revolute-top trials). Such a part gets the best-fitting
+        (:meth:`_part_fit`) upright pose: its start orientation turned about the vertical by
+        the tracked yaw or its yaw at the last view at rest, each plus the `AT_REST` turns,
+        at its start height, its horizontal position refitted. Tilts within `MAX_TILT` are
+        left as tracked (the joint fit sees them).
+        """
+        out = list(poses)
+        changed = False
+        for i, (T, pts) in enumerate(zip(poses, segs, strict=True)):
+            S = self._starts[i]
+            D = T[:3, :3] @ S[:3, :3].T  # world-frame rotation since the start
+            if D[2, 2] >= np.cos(np.radians(self.MAX_TILT)) or len(pts) < self.MIN_POINTS:
+                continue
+            yaws = [np.arctan2(D[1, 0] - D[0, 1], D[0, 0] + D[1, 1])]
+            if len(self._rest) == len(poses):
+                Dr = self._rest[i][:3, :3] @ S[:3, :3].T
+                yaws.append(np.arctan2(Dr[1, 0] - Dr[0, 1], Dr[0, 0] + Dr[1, 1]))
+            best, best_fit = T, np.inf
+            for yaw in yaws:
+                for deg in self.AT_REST[0]:
+                    c, s_ = np.cos(yaw + np.radians(deg)), np.sin(yaw + np.radians(deg))
+                    U = np.eye(4)
+                    U[:3, :3] = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]]) @ S[:3, :3]
+                    U[:3, 3] = T[0, 3], T[1, 3], S[2, 3]
+                    cand = self._shift_fit(
+                        [U if k == i else P for k, P in enumerate(poses)], i, pts
+                    )[i]
+                    cand[2, 3] = S[2, 3]
+                    f = self._part_fit(i, cand, pts)
+                    if f < best_fit:
+                        best, best_fit = cand, f
+            out[i] = best
+            changed = True
+        return out if changed else poses
+
+    def _stayed(self, poses: list[Array], segs: Sequence[Array]) -> list[Array]:
+        """Each part at its pose of the last view at rest, where that fits its own points as
+        well as the tracked pose (within `FIT_MARGIN`, plus `STILL_SLACK`).
+
+        A part the action did not move should not move in the track. A part mostly hidden
+        (a base under a lid that turned on its pin) is tracked from a few points whose
+        visible outline changes with the lid, and its track could drift by tens of degrees
+        at rest; scored on its own points (not diluted by the other part's many), its old
+        pose tells whether it stayed.
+        """
+        if len(self._rest) != len(poses):
+            return poses
+        out = list(poses)
+        for i, (T, old, pts) in enumerate(zip(poses, self._rest, segs, strict=True)):
+            if len(pts) < self.MIN_POINTS:
+                continue
+            now, then = self._part_fit(i, T, pts), self._part_fit(i, old, pts)
+            if then <= now * (1.0 + self.FIT_MARGIN) + self.STILL_SLACK:
+                out[i] = old
+        return out
 
     def _shift_fit(self, poses: list[Array], i: int, own: Array, steps: int = 20) -> list[Array]:
         """Part `i`'s translation refined with its rotation held (point-to-point steps, until
@@ -450,8 +571,10 @@ class TrackerObserver:
         poses' is kept. The references are the relative poses at the start and before the
         last action. Without `slide` only the rigid hypotheses are tried (after a push: a
         symmetric part, such as a cube on a pin, that turned and slid fits "kept its
-        orientation" as well as the turn).
+        orientation" as well as the turn). Before those, a part that stayed where it was
+        goes back there (:meth:`_stayed`).
         """
+        poses = self._stayed(poses, segs)
         tracked = self._fit(poses, segs)
         limit = tracked * (1.0 + self.FIT_MARGIN)
         T1, T2 = poses
@@ -467,15 +590,27 @@ class TrackerObserver:
                     self._shift_fit([R1, T2], 0, segs[0]),
                 ]
         self.fits.append({"tracked": tracked})
+        # Each part's own fit too: a part seen by few points (a base under a lid) barely
+        # moves the mean over both, so "it was carried by the other" would pass unseen.
+        own = [
+            self._part_fit(i, T, pts) for i, (T, pts) in enumerate(zip(poses, segs, strict=True))
+        ]
+        own_limit = [f * (1.0 + 2 * self.FIT_MARGIN) + self.PART_SLACK for f in own]
         for name, group in (("rigid", rigid), ("slide", turned)):
             if not group:
                 break
             scores = [self._fit(h, segs) for h in group]
-            k = int(np.argmin(scores))
-            self.fits[-1][name] = scores[k]
-            if scores[k] <= limit:
-                self.fits[-1]["chosen"] = name
-                return [np.asarray(T) for T in group[k]]
+            self.fits[-1][name] = min(scores)
+            for k in np.argsort(scores, kind="stable"):
+                if scores[k] > limit:
+                    break
+                h = group[k]
+                if all(
+                    self._part_fit(i, h[i], pts) <= own_limit[i] or h[i] is poses[i]
+                    for i, pts in enumerate(segs)
+                ):
+                    self.fits[-1]["chosen"] = name
+                    return [np.asarray(T) for T in h]
         self.fits[-1]["chosen"] = "tracked"
         return poses
 
@@ -570,6 +705,7 @@ def run_trial(
             inferred_joint=res.joint_type,
             final=res.final,
             actions=res.actions,
+            attempts=res.attempts,
             action_kinds=[s.decision.kind for s in res.steps],
             verdicts=[s.verdict for s in res.steps],
             stopped_by=[s.result.stopped_by for s in res.steps],

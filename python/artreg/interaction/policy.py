@@ -13,6 +13,7 @@ pushed part's Vy (``sign(Vy . heading)``).
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
 from typing import Literal
 
@@ -72,7 +73,10 @@ class GreedyPolicy:
     pull : int
         The part the hold-pull pulls (the other is held): e.g. the one nearer the pulling arm.
     max_actions : int
-        Budget; the policy says "stop" when it is spent, final or not.
+        Budget; the policy says "stop" when it is spent, final or not. An action recorded
+        as not spent (its approach was blocked and nothing moved: the hand never reached the
+        part) does not count, but the policy stops after ``2 * max_actions`` actions of
+        either kind.
     """
 
     def __init__(
@@ -86,10 +90,18 @@ class GreedyPolicy:
         self.first, self.pull, self.max_actions = first, pull, max_actions
         self.heading = _unit_h(heading, "heading")
         self._headings: list[Array | None] = []
+        self._spent: list[bool] = []
 
-    def record(self, decision: Decision) -> None:
-        """Remember the heading an action used (call once per action, with its decision)."""
+    def record(self, decision: Decision, spent: bool = True) -> None:
+        """Remember the heading an action used (call once per action, with its decision);
+        `spent` False: the action never reached the part (see the class doc)."""
         self._headings.append(None if decision.heading is None else decision.heading.copy())
+        self._spent.append(bool(spent))
+
+    @property
+    def spent(self) -> int:
+        """Actions recorded so far that count against the budget."""
+        return sum(self._spent)
 
     def decide(self, belief: KinematicBelief) -> Decision:
         """The next action given the belief so far (its history must match `record` calls)."""
@@ -102,8 +114,10 @@ class GreedyPolicy:
             )
         if belief.final:
             return Decision("stop", -1, None, f"{belief.belief} is final")
-        if len(hist) >= self.max_actions:
+        if self.spent >= self.max_actions:
             return Decision("stop", -1, None, f"budget of {self.max_actions} actions spent")
+        if len(hist) >= 2 * self.max_actions:
+            return Decision("stop", -1, None, f"{len(hist)} attempts, most of them blocked")
         pairs = list(zip(hist, self._headings, strict=True))
         if not pairs:
             return Decision("push", self.first, self.heading, "push first")
@@ -134,7 +148,12 @@ class GreedyPolicy:
         p_last, p_h = pushes[-1]
         assert p_h is not None
         if b == "undecided":
-            if len({it.part for it, _ in pushes}) < 2:
+            # A part whose pushes were all void twice (its approach blocked, say) is tried.
+            voids = Counter(
+                it.part for it, _ in pairs if it.action == "push" and it.verdict == "void"
+            )
+            tried = {it.part for it, _ in pushes} | {p for p, n in voids.items() if n >= 2}
+            if len(tried) < 2:
                 return Decision("push", 1 - p_last.part, -p_h, "moved as one: push the other")
             return Decision("hold-pull", self.pull, None, "pushes cannot tell: hold and pull")
         if b == "prismatic":

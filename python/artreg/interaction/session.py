@@ -17,7 +17,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from artreg import se3
-from artreg.interaction.actions import ActionConfig, PartBox, plan_hold_pull, plan_push
+from artreg.interaction.actions import ActionConfig, PartBox, plan_hold_pull
+from artreg.interaction.approach import plan_clear_push
 from artreg.interaction.belief import KinematicBelief
 from artreg.interaction.execution import ActionResult, execute_hold_pull, execute_push
 from artreg.interaction.joints import (
@@ -70,6 +71,9 @@ class StepRecord:
         After the action.
     frames : int
         Frames observed in the iteration (before, during and after).
+    spent : bool
+        The action counts against the budget: False when its approach was blocked and
+        nothing moved (the hand never reached the part).
     """
 
     decision: Decision
@@ -77,6 +81,7 @@ class StepRecord:
     verdict: str
     belief: str
     frames: int
+    spent: bool = True
 
 
 @dataclass
@@ -124,7 +129,13 @@ class ExplorationResult:
 
     @property
     def actions(self) -> int:
-        """Number of actions run."""
+        """Number of actions spent (those whose hand was blocked on the way and moved
+        nothing are not; :attr:`attempts` counts every one)."""
+        return sum(s.spent for s in self.steps)
+
+    @property
+    def attempts(self) -> int:
+        """Number of actions tried, blocked ones included."""
         return len(self.steps)
 
 
@@ -225,7 +236,9 @@ def explore_pair(
             assert decision.heading is not None
             box = boxes[k]
             sign = 1.0 if box.axis(1) @ decision.heading >= 0 else -1.0
-            action = plan_push(box, sign, away_from=boxes[1 - k].center, config=config)
+            # The planned push, or another face or point of the part where the hand gets
+            # down and through clear of the other part (a lid overhanging its base).
+            action, _ = plan_clear_push(box, sign, [boxes[1 - k]], config, decision.heading)
             done = replace(decision, heading=action.direction)
             step = config.push_distance / config.segments
 
@@ -257,13 +270,18 @@ def explore_pair(
         # touched (the verdict rests on the observed motion; the pads guard the action). A
         # hold-pull is informative exactly when the grasp held: nothing moving is then an
         # answer, and parts bumped by an approach that never grasped are not.
-        if decision.kind == "hold-pull":
-            moved = result.contact
-        else:
-            moved = any(
-                _moved(stack[0, i], stack[-1, i], thr.min_translation / 3, thr.min_rotation / 3)
-                for i in range(2)
-            )
+        shifted = any(
+            _moved(stack[0, i], stack[-1, i], thr.min_translation / 3, thr.min_rotation / 3)
+            for i in range(2)
+        )
+        # A push whose hand was stopped on its way down never pushed: whatever it bumped
+        # moved in no controlled way, and its verdict is void (the motion is still tracked).
+        moved = result.contact if decision.kind == "hold-pull" else shifted
+        if result.stopped_by == "approach_blocked":
+            moved = False
+        # A hand stopped on its way to the part that moved nothing did not act: it does not
+        # spend the budget (the policy varies the action next).
+        spent = not (result.stopped_by == "approach_blocked" and not shifted)
         # The verdict compares the views at rest before and after: frames during a push see
         # the hand and the parts moving, and track them less well.
         rest = np.array(static[-2:])
@@ -271,16 +289,17 @@ def explore_pair(
         # The policy's "the other way" and "the same way" mean the push as it went: the
         # heading asked for only picks the sign of the part's Vy, and once the pair has turned
         # (a push turns it) the heading's negation can give that sign again.
-        policy.record(done)
+        policy.record(done, spent)
         poses.extend(frames[1:])
         boxes = [boxes[i].moved(stack[-1, i] @ se3.inverse(stack[0, i])) for i in range(2)]
         it = belief.history[-1]
-        steps.append(StepRecord(decision, result, it.verdict, b, len(frames)))
+        steps.append(StepRecord(decision, result, it.verdict, b, len(frames), spent))
         if report is not None:
             report(
                 f"{len(steps)}: {decision.kind} part {k} ({decision.reason}) -> "
                 f"{it.verdict} (turn {np.degrees(it.rotation):.1f} deg, "
-                f"slide {100 * it.translation:.1f} cm, {result.stopped_by or 'ok'}); "
+                f"slide {100 * it.translation:.1f} cm, {result.stopped_by or 'ok'}"
+                f"{'' if spent else ', not counted'}); "
                 f"belief {b}{' (final)' if belief.final else ''}"
             )
     allp, rest = np.array(poses), np.array(static)
