@@ -182,3 +182,13 @@ def test_bad_input_is_named():
         PartBox.from_part(object())
     with pytest.raises(ValueError, match="sensors"):
         ContactWatch([])
+
+
+def test_a_turned_box_is_the_same_box_with_vx_as_its_vy():
+    box = _box(0.03, -0.02, 0.8, (0.16, 0.07, 0.05))
+    t = box.turned()
+    assert np.allclose(t.axis(1), box.axis(0)) and np.linalg.det(t.world_T_box[:3, :3]) > 0
+    a, b = np.sort(box.corners(), axis=0), np.sort(t.corners(), axis=0)
+    assert np.allclose(a, b)
+    # Its push goes along the original Vx.
+    assert abs(plan_push(t, 1.0, config=CFG).direction @ box.axis(0)) > 1 - 1e-9

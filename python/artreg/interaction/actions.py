@@ -213,6 +213,13 @@ class PartBox:
             return self.top_z
         return float(self.corners()[:, 2].max())
 
+    def turned(self) -> PartBox:
+        """The same box with Vx and Vy swapped, so :func:`plan_push` pushes along Vx: the
+        frame (-Vy, Vx, Vz), turned by -90 degrees about Vz (still right-handed)."""
+        T = self.world_T_box.copy()
+        T[:3, 0], T[:3, 1] = -self.world_T_box[:3, 1], self.world_T_box[:3, 0]
+        return PartBox(T, self.extents[[1, 0, 2]], self.top_z)
+
     def moved(self, delta: ArrayLike) -> PartBox:
         """The box carried by a world-frame motion ``delta`` (e.g. new pose @ inv(old pose))."""
         D = _pose(delta, "delta")

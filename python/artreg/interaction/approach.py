@@ -150,14 +150,6 @@ def free_travel(
     return total
 
 
-def _turned(box: PartBox) -> PartBox:
-    """The same box with Vx and Vy swapped (Vy' = Vx, Vx' = -Vy: still right-handed)."""
-    T = box.world_T_box.copy()
-    T[:3, 0], T[:3, 1] = -box.world_T_box[:3, 1], box.world_T_box[:3, 0]
-    e = box.extents[[1, 0, 2]]
-    return PartBox(T, e, box.top_z)
-
-
 def _raised(
     action: PushAction,
     pushed: PartBox,
@@ -245,7 +237,7 @@ def plan_clear_push(
     total = config.pre_contact + config.push_distance
     cands: list[PushAction] = [planned]
     alts = []
-    for b in (box, _turned(box)):
+    for b in (box, box.turned()):
         reach = max(b.extents[0] / 2 - config.zeta, 0.0)
         for s in (1.0, -1.0):
             for off in (-reach, -reach / 2, 0.0, reach / 2, reach):
