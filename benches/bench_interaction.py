@@ -74,18 +74,25 @@ def main() -> None:
 def _table(rows: dict[str, list[dict]]) -> None:
     """The BENCHMARKS.md table, then every trial whose type was wrong or error out of target."""
     print(
-        "| joint | trials | type right | final | mean actions | axis error mean / max |"
-        " pivot error mean / max | median CPU |"
+        "| joint | trials | type right | final | mean actions (tried) | axis error mean / max |"
+        " axis <= 5 deg | pivot error mean / max | pivot <= 1 cm | median CPU |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for joint in JOINTS:
         s = summarise(rows[joint])
         right = sum(r["inferred_joint"] == r["true_joint"] for r in rows[joint])
         cpu = statistics.median(r["cpu_s"] for r in rows[joint]) if rows[joint] else 0.0
+        # Tried: every action, those whose hand was blocked on the way (not counted) too.
+        tried = statistics.mean(r.get("attempts", r["actions"]) for r in rows[joint])
+        axes = [r["axis_error_deg"] for r in rows[joint] if r.get("axis_error_deg") is not None]
+        pivots = [r["pivot_error_m"] for r in rows[joint] if r.get("pivot_error_m") is not None]
+        axis_ok = f"{sum(a <= 5.0 for a in axes)}/{len(axes)}" if axes else "-"
+        pivot_ok = f"{sum(p <= 0.01 for p in pivots)}/{len(pivots)}" if pivots else "-"
         print(
             f"| {joint} | {s['trials']} | {right}/{s['trials']} ({s['accuracy']:.0%}) | "
-            f"{s['final']} | {s['mean_actions']:.2f} | {_fmt(s['axis_error_deg'], 1.0, 'deg')} | "
-            f"{_fmt(s['pivot_error_m'], 1000.0, 'mm')} | {cpu:.1f} s |"
+            f"{s['final']} | {s['mean_actions']:.2f} ({tried:.2f}) | "
+            f"{_fmt(s['axis_error_deg'], 1.0, 'deg')} | {axis_ok} | "
+            f"{_fmt(s['pivot_error_m'], 1000.0, 'mm')} | {pivot_ok} | {cpu:.1f} s |"
         )
     for joint in JOINTS:
         for r in rows[joint]:
