@@ -439,6 +439,66 @@ fn smallest_eigenvector(c: &[[f64; 3]; 3]) -> (f64, [f64; 3]) {
     }
 }
 
+/// Connected component of each of `n` nodes over undirected `edges`, numbered by their
+/// lowest node: node 0's component is 0, the component of the lowest node not in it 1, and so
+/// on (the numbering of `scipy.sparse.csgraph.connected_components`). Union-find with path
+/// halving and union by size: near-linear in the edges.
+///
+/// # Errors
+/// [`Error::Invalid`] if an edge names a node `>= n`.
+pub fn components(n: usize, edges: &[[u32; 2]]) -> Result<Vec<u32>> {
+    if n > u32::MAX as usize {
+        return Err(Error::Invalid {
+            arg: "n",
+            message: format!("at most {} nodes, got {n}", u32::MAX),
+        });
+    }
+    if let Some(e) = edges
+        .iter()
+        .find(|e| e[0] as usize >= n || e[1] as usize >= n)
+    {
+        return Err(Error::Invalid {
+            arg: "edges",
+            message: format!("edge {e:?} names a node >= n = {n}"),
+        });
+    }
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    let mut size = vec![1u32; n];
+    let find = |parent: &mut Vec<u32>, mut x: u32| -> u32 {
+        while parent[x as usize] != x {
+            let up = parent[parent[x as usize] as usize];
+            parent[x as usize] = up;
+            x = up;
+        }
+        x
+    };
+    for e in edges {
+        let (a, b) = (find(&mut parent, e[0]), find(&mut parent, e[1]));
+        if a != b {
+            let (big, small) = if size[a as usize] >= size[b as usize] {
+                (a, b)
+            } else {
+                (b, a)
+            };
+            parent[small as usize] = big;
+            size[big as usize] += size[small as usize];
+        }
+    }
+    // Number the roots in order of their lowest node.
+    let mut number = vec![u32::MAX; n];
+    let mut next = 0;
+    let mut out = Vec::with_capacity(n);
+    for x in 0..n as u32 {
+        let root = find(&mut parent, x) as usize;
+        if number[root] == u32::MAX {
+            number[root] = next;
+            next += 1;
+        }
+        out.push(number[root]);
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -564,5 +624,14 @@ mod tests {
         let mut nb = vec![0u32; 30];
         nb[5] = 10;
         assert!(pca_normals(&pts, &nb, 3, [0.0; 3]).is_err());
+    }
+
+    #[test]
+    fn components_are_numbered_by_their_lowest_node() {
+        // 0-3-5, 1-4, 2 alone, 6-7 (edges in any order and direction, a repeated edge).
+        let edges = [[5, 3], [3, 0], [4, 1], [7, 6], [6, 7], [0, 3]];
+        assert_eq!(components(8, &edges).unwrap(), vec![0, 1, 2, 0, 1, 0, 3, 3]);
+        assert_eq!(components(3, &[]).unwrap(), vec![0, 1, 2]);
+        assert!(components(3, &[[0, 3]]).is_err());
     }
 }

@@ -1,11 +1,12 @@
-//! `artreg._core.cloud_knn` / `cloud_normals`: perception's neighbour graph and normals.
+//! `artreg._core.cloud_knn` / `cloud_normals` / `graph_components`: perception's neighbour
+//! graph, normals and connected components.
 //!
 //! Thin wrappers over `artreg_core::perception`: arrays are checked here (float64 `(N, 3)`,
 //! finite, within `arrays::MAX_COORDINATE`; int64 neighbour indices), the work runs with the
 //! GIL released, and every error is a `ValueError`/`TypeError` naming the argument. The
 //! Python caller is `artreg.perception.segment`.
 
-use artreg_core::perception::{knn_self, pca_normals};
+use artreg_core::perception::{components, knn_self, pca_normals};
 use numpy::ndarray::Array2;
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods,
@@ -77,34 +78,12 @@ fn cloud_normals<'py>(
     if view.iter().any(|v| !v.is_finite()) {
         return Err(PyValueError::new_err("viewpoint must be finite"));
     }
-    let Ok(nb) = neighbours.cast::<numpy::PyArray2<i64>>() else {
-        let what = match neighbours.cast::<PyUntypedArray>() {
-            Ok(u) => format!(
-                "an array of dtype {} and shape {}",
-                u.dtype(),
-                shape_str(u.shape())
-            ),
-            Err(_) => format!("{}", neighbours.get_type().name()?),
-        };
-        return Err(PyTypeError::new_err(format!(
-            "neighbours must be an int64 numpy array of shape (N, m), got {what}"
-        )));
-    };
-    let nb = nb.readonly();
-    let nb = nb.as_array();
-    let (rows, m) = nb.dim();
-    if rows != pts.len() || m < 3 {
+    let (rows, m, flat) = indices(neighbours, "neighbours", None, 3, pts.len())?;
+    if rows != pts.len() {
         return Err(PyValueError::new_err(format!(
             "neighbours must have shape ({}, m >= 3), got ({rows}, {m})",
             pts.len()
         )));
-    }
-    let mut flat = Vec::with_capacity(rows * m);
-    for &j in nb.iter() {
-        if j < 0 || j as usize >= pts.len() {
-            return Err(PyValueError::new_err("neighbours must index into points"));
-        }
-        flat.push(j as u32);
     }
     let (normals, variation) = py
         .detach(|| pca_normals(&pts, &flat, m, view))
@@ -118,8 +97,75 @@ fn cloud_normals<'py>(
     ))
 }
 
-/// Adds `cloud_knn` and `cloud_normals` to the module.
+/// Reads an int64 array of shape `(N, m)` (`m` given, or any `m >= min_m` when `None`) as
+/// row-major `u32` indices below `bound`, or raises naming `arg`.
+fn indices(
+    obj: &Bound<'_, PyAny>,
+    arg: &str,
+    width: Option<usize>,
+    min_width: usize,
+    bound: usize,
+) -> PyResult<(usize, usize, Vec<u32>)> {
+    let Ok(array) = obj.cast::<numpy::PyArray2<i64>>() else {
+        let what = match obj.cast::<PyUntypedArray>() {
+            Ok(u) => format!(
+                "an array of dtype {} and shape {}",
+                u.dtype(),
+                shape_str(u.shape())
+            ),
+            Err(_) => format!("{}", obj.get_type().name()?),
+        };
+        return Err(PyTypeError::new_err(format!(
+            "{arg} must be an int64 numpy array of shape (N, m), got {what}"
+        )));
+    };
+    let array = array.readonly();
+    let view = array.as_array();
+    let (rows, m) = view.dim();
+    if width.is_some_and(|w| w != m) || m < min_width {
+        let want = width.map_or(format!("m >= {min_width}"), |w| w.to_string());
+        return Err(PyValueError::new_err(format!(
+            "{arg} must have shape (N, {want}), got ({rows}, {m})"
+        )));
+    }
+    let mut flat = Vec::with_capacity(rows * m);
+    for &j in view.iter() {
+        if j < 0 || j as usize >= bound {
+            return Err(PyValueError::new_err(format!(
+                "{arg} must hold indices in 0..{bound}, got {j}"
+            )));
+        }
+        flat.push(j as u32);
+    }
+    Ok((rows, m, flat))
+}
+
+/// Connected component of each of ``n`` nodes over undirected ``edges`` (int64 ``(E, 2)``),
+/// int64 ``(n,)``, numbered by their lowest node as
+/// ``scipy.sparse.csgraph.connected_components`` numbers them. Runs with the GIL released.
+#[pyfunction]
+fn graph_components<'py>(
+    py: Python<'py>,
+    n: i64,
+    edges: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray1<i64>>> {
+    let n = usize::try_from(n)
+        .map_err(|_| PyValueError::new_err(format!("n must be >= 0, got {n}")))?;
+    let (_, _, flat) = indices(edges, "edges", Some(2), 2, n)?;
+    let pairs: Vec<[u32; 2]> = flat.chunks_exact(2).map(|e| [e[0], e[1]]).collect();
+    let labels = py
+        .detach(|| components(n, &pairs))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(labels
+        .into_iter()
+        .map(i64::from)
+        .collect::<Vec<_>>()
+        .into_pyarray(py))
+}
+
+/// Adds `cloud_knn`, `cloud_normals` and `graph_components` to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(cloud_knn, m)?)?;
-    m.add_function(wrap_pyfunction!(cloud_normals, m)?)
+    m.add_function(wrap_pyfunction!(cloud_normals, m)?)?;
+    m.add_function(wrap_pyfunction!(graph_components, m)?)
 }
