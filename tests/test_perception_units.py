@@ -157,6 +157,28 @@ def test_cloud_knn_bad_input_names_the_argument(args, error, words):
         cloud_knn(*args)
 
 
+def test_graph_components_match_scipy_numbering_included():
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from artreg._core import graph_components
+
+    rng = np.random.default_rng(15)
+    for n, m in ((1, 0), (50, 0), (2000, 1500), (2000, 4000), (300, 3000)):
+        edges = rng.integers(0, n, size=(m, 2)).astype(np.int64)
+        graph = coo_matrix((np.ones(m), (edges[:, 0], edges[:, 1])), shape=(n, n))
+        _, truth = connected_components(graph, directed=False)
+        np.testing.assert_array_equal(graph_components(n, edges), truth)
+    with pytest.raises(ValueError, match="edges"):
+        graph_components(3, np.array([[0, 3]]))
+    with pytest.raises(ValueError, match="edges"):
+        graph_components(3, np.array([[0, 1, 2]]))
+    with pytest.raises(TypeError, match="edges"):
+        graph_components(3, np.array([[0.0, 1.0]]))
+    with pytest.raises(ValueError, match="n"):
+        graph_components(-1, np.zeros((0, 2), dtype=np.int64))
+
+
 def test_cloud_normals_bad_input_names_the_argument():
     from artreg._core import cloud_normals
 

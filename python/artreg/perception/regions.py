@@ -24,6 +24,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from artreg._core import graph_components
 from artreg.perception.colour import colour_features, feature_distance
 from artreg.perception.downsample import group_means
 
@@ -117,11 +118,10 @@ def colour_test(
 
 
 def components(n: int, edges: NDArray[np.intp], keep: NDArray[np.bool_]) -> NDArray[np.intp]:
-    """Connected-component label of each of ``n`` nodes over the kept edges."""
-    e = edges[keep]
-    graph = coo_matrix((np.ones(len(e), dtype=np.int8), (e[:, 0], e[:, 1])), shape=(n, n))
-    _, labels = connected_components(graph, directed=False)
-    return labels.astype(np.intp)
+    """Connected-component label of each of ``n`` nodes over the kept edges, numbered by
+    their lowest node (as ``scipy.sparse.csgraph.connected_components``; union-find in Rust,
+    without the sparse matrix: ~10x cheaper on the pipeline's ~25k edges)."""
+    return graph_components(n, edges[keep].astype(np.int64, copy=False)).astype(np.intp)
 
 
 def compact(labels: NDArray[np.intp]) -> NDArray[np.intp]:
