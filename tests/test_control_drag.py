@@ -76,8 +76,8 @@ def test_the_neighbour_is_tried_carried_by_the_hinge_and_turned_about_it():
 
 
 def test_a_hinged_pair_is_dragged_and_pushed_to_its_goal():
-    # Perception and the tracker in the loop; a 23 cm triangle-oval pair 10.7 cm from its
-    # goal (seed 606: every push refused once, 10 cm off at the end, before drags). Success
+    # Perception and the tracker in the loop; a triangle-oval pair 10.7 cm from its goal
+    # (seed 606: before drags, the loop stopped 10 cm off with every push refused). Success
     # and errors from the simulator's link poses.
     row = run_trial("revolute", "standard", 606)
     assert min(row["start_error_m"]) > 0.10
