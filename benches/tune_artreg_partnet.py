@@ -35,11 +35,25 @@ from artreg.bench.runner import plan_trials, render_trial
 # name -> changes to ArtRegMethod's fields: "relative"/"absolute" entries are merged into
 # the benchmark's dicts (None removes a key), other fields replace the method's.
 R15 = {"process_sigma_rotation": 0.15}  # the point-to-point settings' rotation noise
+# The translation P0 / process noise (x extent) before issue 6.
+P0_5: dict[str, Any] = {
+    "relative": {"initial_sigma_translation": 0.05, "process_sigma_translation": 0.005}
+}
 # Figures (mean / median ADI cm, seed 7, 2 poses of the 10 real objects, 48 links; "hard": 8
 # trials of Knife_101085, Dishwasher_12553, Microwave_7310, Eyeglasses_101293) as quoted in
 # python/artreg/bench/methods.py.
 VARIANTS: dict[str, dict[str, Any]] = {
-    "chosen": {},  # 0.420 / 0.057
+    # Issue 6 (mesh normals in the plane rows; seed 7, 2 poses, 48 links): the chosen P0
+    # 0.02 / process 0.01 x extent 0.356 / 0.037; the previous P0 0.05 / process 0.005
+    # ("p0-5") 0.414 / 0.051 (0.420 / 0.057 with PCA normals, "pca"); "p0-2" 0.424 / 0.051;
+    # "p0-2-c3" 0.398 / 0.046.
+    "chosen": {},
+    "p0-5": P0_5,
+    "p0-2": {"relative": {"process_sigma_translation": 0.005}},
+    "p0-2-c3": {"relative": {"process_sigma_translation": 0.005}, "coarse_levels": 3},
+    "p0-5-pca": {"model_normals": False, **P0_5},  # 0.420 / 0.057 (the settings before)
+    # The figures below were measured before issue 6, i.e. on top of "p0-5-pca" (PCA
+    # normals, P0 0.05 / process 0.005 x extent); the variants now apply to the new default.
     "plane-only": {"coarse_levels": 0},  # 0.283 / 0.049; hard 0.599 / 0.065
     "point-r15": {"coarse_levels": 0, "absolute": {"measurement": "point", **R15}},  # 0.537 / 0.147
     "plane-r15": {"coarse_levels": 0, "absolute": R15},  # 0.384 / 0.052

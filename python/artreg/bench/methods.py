@@ -530,9 +530,19 @@ class ArtRegMethod:
 # 0.3 x extent gate lose the long blade slide further (up to 41 cm on it); rotation noise
 # 0.03 with P0 0.1 rad loses an eyeglasses temple; a 2 % gate for the last 2 levels: no
 # change. One link (a knife blade slid 97 cm) is lost by all of them (~10 cm).
+# Then (issue 6, after the report's seed-0 run, looking at its failures): the doors it lost
+# by 3-8 cm were sent into wrong basins by the first update, whose sigma points spread
+# +-25 cm in translation on a 2 m object (P0 = 0.05 x extent) - e.g. a dishwasher door's
+# front face locked onto an inner layer 9 cm behind it. P0 0.02 x extent with process
+# translation noise 0.01 x extent (these), with the meshes' normals in the plane rows, on
+# seed 7 (20 trials, 48 links): 0.356 / 0.037 cm against 0.414 / 0.051 for the previous
+# setting (0.420 / 0.057 with PCA normals); on 23 hard seed-0 trials (doors beyond ~60
+# degrees, long slides) 1.17 vs 1.52 cm mean, though three links got worse (a box lid at
+# 138 degrees 0.02 -> 4.1 cm). P0 0.02 alone 0.424 / 0.051; with 3 coarse levels 0.398 /
+# 0.046 (`benches/tune_artreg_partnet.py --variants chosen,p0-5,p0-2,p0-2-c3`).
 ARTREG_RELATIVE: dict[str, float] = {
-    "initial_sigma_translation": 0.05,
-    "process_sigma_translation": 0.005,
+    "initial_sigma_translation": 0.02,
+    "process_sigma_translation": 0.01,
     "gate": 0.2,
 }
 ARTREG_ABSOLUTE: dict[str, Any] = {
