@@ -34,6 +34,7 @@ __all__ = [  # noqa: RUF022 (grouped by section, not sorted)
     "cloud_knn",
     "cloud_normals",
     "graph_components",
+    "depth_boundaries",
 ]
 
 _F64 = NDArray[np.float64]
@@ -131,3 +132,14 @@ def tracker_default_config() -> dict[str, Any]: ...
 def cloud_knn(points: Any, k: int, cell: float) -> tuple[NDArray[np.int64], _F64]: ...
 def cloud_normals(points: Any, neighbours: Any, viewpoint: Any) -> tuple[_F64, _F64]: ...
 def graph_components(n: int, edges: Any) -> NDArray[np.int64]: ...
+def depth_boundaries(
+    depth: Any,
+    keep: Any,
+    fx: float,
+    fy: float,
+    cx: float,
+    cy: float,
+    jump_factor: float,
+    valley_depth: float,
+    valley_stencil: int,
+) -> NDArray[np.bool_]: ...

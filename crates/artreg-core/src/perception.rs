@@ -499,6 +499,112 @@ pub fn components(n: usize, edges: &[[u32; 2]]) -> Result<Vec<u32>> {
     Ok(out)
 }
 
+/// Pinhole intrinsics of a depth image: focal lengths and principal point, in pixels.
+#[derive(Debug, Clone, Copy)]
+pub struct Pinhole {
+    /// Focal length along columns.
+    pub fx: f64,
+    /// Focal length along rows.
+    pub fy: f64,
+    /// Principal point column.
+    pub cx: f64,
+    /// Principal point row.
+    pub cy: f64,
+}
+
+/// Kept pixels of an `h x w` depth image (row-major) on a silhouette, a depth jump or a depth
+/// valley (`artreg.perception.gaps.boundary_pixels` documents the tests).
+///
+/// A kept pixel is a boundary pixel when a 4-neighbour is not kept or lies farther from it
+/// in 3D than `jump_factor` pixel footprints (`max(z) / min(fx, fy)`), or when it or a
+/// neighbour along the row (column) is a valley: deeper than the mean of the kept pixels
+/// `stencil` away along the row (column) by more than `valley_depth`. One pass over the
+/// image; the arithmetic is NumPy's (same operations, same order), so the mask is the same.
+///
+/// # Errors
+/// [`Error::Invalid`] if the slices do not hold `h * w` values or `stencil` is 0.
+pub fn boundary_mask(
+    depth: &[f64],
+    keep: &[bool],
+    h: usize,
+    w: usize,
+    camera: Pinhole,
+    jump_factor: f64,
+    valley_depth: f64,
+    stencil: usize,
+) -> Result<Vec<bool>> {
+    if depth.len() != h * w || keep.len() != h * w {
+        return Err(Error::Invalid {
+            arg: "depth",
+            message: format!("depth and keep must hold {h} x {w} values"),
+        });
+    }
+    if stencil == 0 {
+        return Err(Error::Invalid {
+            arg: "valley_stencil",
+            message: "must be >= 1".to_owned(),
+        });
+    }
+    let rx: Vec<f64> = (0..w).map(|c| (c as f64 - camera.cx) / camera.fx).collect();
+    let ry: Vec<f64> = (0..h).map(|r| (r as f64 - camera.cy) / camera.fy).collect();
+    let f = camera.fx.min(camera.fy);
+    // Whether the kept pixels a and b are one smooth surface.
+    let smooth = |a: usize, b: usize| -> bool {
+        if !(keep[a] && keep[b]) {
+            return false;
+        }
+        let (da, db) = (depth[a], depth[b]);
+        let (ra, ca, rb, cb) = (a / w, a % w, b / w, b % w);
+        let dx = da * rx[ca] - db * rx[cb];
+        let dy = da * ry[ra] - db * ry[rb];
+        let dz = da - db;
+        (dx * dx + dy * dy + dz * dz).sqrt() <= jump_factor * (da.max(db) / f)
+    };
+    let mut interior = keep.to_vec();
+    for r in 0..h {
+        for c in 0..w {
+            let a = r * w + c;
+            if c + 1 < w && !smooth(a, a + 1) {
+                interior[a] = false;
+                interior[a + 1] = false;
+            }
+            if r + 1 < h && !smooth(a, a + w) {
+                interior[a] = false;
+                interior[a + w] = false;
+            }
+        }
+    }
+    let valley = |m: usize, lo: usize, hi: usize| -> bool {
+        keep[m] && keep[lo] && keep[hi] && depth[m] - 0.5 * (depth[lo] + depth[hi]) > valley_depth
+    };
+    let st = stencil;
+    if w > 2 * st {
+        for r in 0..h {
+            for c in st..w - st {
+                let m = r * w + c;
+                if valley(m, m - st, m + st) {
+                    interior[m - 1] = false;
+                    interior[m] = false;
+                    interior[m + 1] = false;
+                }
+            }
+        }
+    }
+    if h > 2 * st {
+        for r in st..h - st {
+            for c in 0..w {
+                let m = r * w + c;
+                if valley(m, m - st * w, m + st * w) {
+                    interior[m - w] = false;
+                    interior[m] = false;
+                    interior[m + w] = false;
+                }
+            }
+        }
+    }
+    Ok(keep.iter().zip(&interior).map(|(&k, &i)| k && !i).collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,12 +1,12 @@
-//! `artreg._core.cloud_knn` / `cloud_normals` / `graph_components`: perception's neighbour
-//! graph, normals and connected components.
+//! `artreg._core.cloud_knn` / `cloud_normals` / `graph_components` / `depth_boundaries`:
+//! perception's neighbour graph, normals, connected components and boundary pixels.
 //!
 //! Thin wrappers over `artreg_core::perception`: arrays are checked here (float64 `(N, 3)`,
 //! finite, within `arrays::MAX_COORDINATE`; int64 neighbour indices), the work runs with the
 //! GIL released, and every error is a `ValueError`/`TypeError` naming the argument. The
 //! Python caller is `artreg.perception.segment`.
 
-use artreg_core::perception::{components, knn_self, pca_normals};
+use artreg_core::perception::{boundary_mask, components, knn_self, pca_normals, Pinhole};
 use numpy::ndarray::Array2;
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods,
@@ -163,9 +163,72 @@ fn graph_components<'py>(
         .into_pyarray(py))
 }
 
-/// Adds `cloud_knn`, `cloud_normals` and `graph_components` to the module.
+/// Boundary pixels of a depth image (see ``artreg.perception.gaps.boundary_pixels``, which
+/// checks the arguments and calls this): ``depth`` float64 ``(H, W)`` (any strides), ``keep``
+/// bool ``(H, W)``; returns bool ``(H, W)``. Runs with the GIL released.
+#[pyfunction]
+fn depth_boundaries<'py>(
+    py: Python<'py>,
+    depth: &Bound<'py, PyAny>,
+    keep: &Bound<'py, PyAny>,
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    jump_factor: f64,
+    valley_depth: f64,
+    valley_stencil: usize,
+) -> PyResult<Bound<'py, PyArray2<bool>>> {
+    let d = f64_array(depth, "depth")?;
+    let d = d.as_array();
+    let shape = d.shape().to_vec();
+    if shape.len() != 2 {
+        return Err(PyValueError::new_err(format!(
+            "depth must have shape (H, W), got {}",
+            shape_str(&shape)
+        )));
+    }
+    let Ok(k) = keep.cast::<numpy::PyArray2<bool>>() else {
+        return Err(PyTypeError::new_err(
+            "keep must be a bool numpy array of shape (H, W)",
+        ));
+    };
+    let k = k.readonly();
+    let k = k.as_array();
+    if k.shape() != shape.as_slice() {
+        return Err(PyValueError::new_err(format!(
+            "keep must have the shape of depth {}, got {}",
+            shape_str(&shape),
+            shape_str(k.shape())
+        )));
+    }
+    let (h, w) = (shape[0], shape[1]);
+    let depth: Vec<f64> = d.iter().copied().collect();
+    let keep: Vec<bool> = k.iter().copied().collect();
+    let camera = Pinhole { fx, fy, cx, cy };
+    let mask = py
+        .detach(|| {
+            boundary_mask(
+                &depth,
+                &keep,
+                h,
+                w,
+                camera,
+                jump_factor,
+                valley_depth,
+                valley_stencil,
+            )
+        })
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(Array2::from_shape_vec((h, w), mask)
+        .expect("H x W values by construction")
+        .into_pyarray(py))
+}
+
+/// Adds `cloud_knn`, `cloud_normals`, `graph_components` and `depth_boundaries`.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(cloud_knn, m)?)?;
     m.add_function(wrap_pyfunction!(cloud_normals, m)?)?;
-    m.add_function(wrap_pyfunction!(graph_components, m)?)
+    m.add_function(wrap_pyfunction!(graph_components, m)?)?;
+    m.add_function(wrap_pyfunction!(depth_boundaries, m)?)
 }
