@@ -157,6 +157,68 @@ def test_cloud_knn_bad_input_names_the_argument(args, error, words):
         cloud_knn(*args)
 
 
+def _boundaries_by_definition(depth, keep, fx, fy, cx, cy, factor, valley, st):
+    """boundary_pixels' definition, pixel by pixel (a small image: the reference)."""
+    h, w = depth.shape
+
+    def point(r, c):
+        z = depth[r, c]
+        return np.array([(c - cx) / fx * z, (r - cy) / fy * z, z])
+
+    out = np.zeros((h, w), dtype=bool)
+    for r in range(h):
+        for c in range(w):
+            if not keep[r, c]:
+                continue
+            for rr, cc in ((r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)):
+                if not (0 <= rr < h and 0 <= cc < w):
+                    continue
+                foot = max(depth[r, c], depth[rr, cc]) / min(fx, fy)
+                if not keep[rr, cc] or np.linalg.norm(point(r, c) - point(rr, cc)) > factor * foot:
+                    out[r, c] = True
+            for dr, dc in ((0, 1), (1, 0)):  # a valley here or at a row/column neighbour
+                for s in (-1, 0, 1):
+                    m = (r + s * dr, c + s * dc)
+                    lo, hi = (m[0] - st * dr, m[1] - st * dc), (m[0] + st * dr, m[1] + st * dc)
+                    if not all(0 <= a < h and 0 <= b < w for a, b in (lo, hi)):
+                        continue
+                    if keep[m] and keep[lo] and keep[hi]:
+                        out[r, c] |= depth[m] - 0.5 * (depth[lo] + depth[hi]) > valley
+    return out
+
+
+def test_boundary_pixels_follow_their_definition():
+    """A table at 0.7 m, a raised box (depth jumps), a 1-pixel gap in it (a valley), a
+    crease, holes in ``keep`` (silhouettes) and noise, against the per-pixel definition."""
+    from artreg.perception.gaps import boundary_pixels
+
+    rng = np.random.default_rng(16)
+    h, w = 40, 52
+    depth = np.full((h, w), 0.7) + rng.normal(0, 0.0007, (h, w))
+    depth[8:30, 10:40] = 0.65 + rng.normal(0, 0.0007, (22, 30))
+    depth[8:30, 24] += 0.006  # a narrow gap
+    depth[30:, 40:] += np.linspace(0, 0.02, 12)[None, :]  # a ramp: no valley
+    keep = rng.random((h, w)) > 0.05
+    keep[:, :3] = False
+    args = (600.0, 580.0, 20.0, 18.5)
+    got = boundary_pixels(depth, keep, *args, jump_factor=5.0, valley_depth=0.003, valley_stencil=4)
+    truth = _boundaries_by_definition(depth, keep, *args, 5.0, 0.003, 4)
+    assert truth.sum() > 200 and (~truth & keep).sum() > 500  # both kinds are there
+    np.testing.assert_array_equal(got, truth)
+    # Any strides (a crop of a bigger image) give the same mask.
+    big = np.zeros((h + 4, w + 6))
+    big[2 : h + 2, 3 : w + 3] = depth
+    crop = boundary_pixels(
+        big[2 : h + 2, 3 : w + 3],
+        keep,
+        *args,
+        jump_factor=5.0,
+        valley_depth=0.003,
+        valley_stencil=4,
+    )
+    np.testing.assert_array_equal(crop, truth)
+
+
 def test_graph_components_match_scipy_numbering_included():
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components

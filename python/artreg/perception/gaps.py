@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from artreg._core import depth_boundaries
 from artreg.perception._checks import as_transform, positive, positive_int
 
 
@@ -130,34 +131,6 @@ def boundary_pixels(
     factor = positive("jump_factor", jump_factor)
     valley = positive("valley_depth", valley_depth)
     st = positive_int("valley_stencil", valley_stencil)
-    h, w = d.shape
-    rx = (np.arange(w) - cx) / fx
-    ry = (np.arange(h) - cy) / fy
-    px, py = d * rx[None, :], d * ry[:, None]
-
-    def smooth(a_sl, b_sl):
-        dist = np.sqrt(
-            (px[a_sl] - px[b_sl]) ** 2 + (py[a_sl] - py[b_sl]) ** 2 + (d[a_sl] - d[b_sl]) ** 2
-        )
-        foot = np.maximum(d[a_sl], d[b_sl]) / min(fx, fy)
-        return k[a_sl] & k[b_sl] & (dist <= factor * foot)
-
-    ok_x = smooth((slice(None), slice(1, None)), (slice(None), slice(None, -1)))  # (h, w-1)
-    ok_y = smooth((slice(1, None), slice(None)), (slice(None, -1), slice(None)))  # (h-1, w)
-    interior = k.copy()
-    interior[:, 1:] &= ok_x
-    interior[:, :-1] &= ok_x
-    interior[1:, :] &= ok_y
-    interior[:-1, :] &= ok_y
-    # Second differences along rows and columns (all three pixels kept).
-    if w > 2 * st:
-        mid, lo, hi = slice(st, w - st), slice(None, w - 2 * st), slice(2 * st, None)
-        vx = k[:, mid] & k[:, lo] & k[:, hi] & (d[:, mid] - 0.5 * (d[:, lo] + d[:, hi]) > valley)
-        for shift in (-1, 0, 1):
-            interior[:, st + shift : w - st + shift] &= ~vx
-    if h > 2 * st:
-        mid, lo, hi = slice(st, h - st), slice(None, h - 2 * st), slice(2 * st, None)
-        vy = k[mid, :] & k[lo, :] & k[hi, :] & (d[mid, :] - 0.5 * (d[lo, :] + d[hi, :]) > valley)
-        for shift in (-1, 0, 1):
-            interior[st + shift : h - st + shift, :] &= ~vy
-    return k & ~interior
+    # One pass in Rust (the same arithmetic as the NumPy formulation it replaced, ~10x
+    # cheaper: that one made a dozen full-size temporaries).
+    return depth_boundaries(d, k, float(fx), float(fy), float(cx), float(cy), factor, valley, st)
