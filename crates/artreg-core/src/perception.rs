@@ -519,7 +519,8 @@ pub struct Pinhole {
 /// in 3D than `jump_factor` pixel footprints (`max(z) / min(fx, fy)`), or when it or a
 /// neighbour along the row (column) is a valley: deeper than the mean of the kept pixels
 /// `stencil` away along the row (column) by more than `valley_depth`. One pass over the
-/// image; the arithmetic is NumPy's (same operations, same order), so the mask is the same.
+/// image, comparing squared lengths (the mask can differ from a rooted comparison only for a
+/// pair within rounding of the threshold).
 ///
 /// # Errors
 /// [`Error::Invalid`] if the slices do not hold `h * w` values or `stencil` is 0.
@@ -547,30 +548,47 @@ pub fn boundary_mask(
     }
     let rx: Vec<f64> = (0..w).map(|c| (c as f64 - camera.cx) / camera.fx).collect();
     let ry: Vec<f64> = (0..h).map(|r| (r as f64 - camera.cy) / camera.fy).collect();
-    let f = camera.fx.min(camera.fy);
-    // Whether the kept pixels a and b are one smooth surface.
-    let smooth = |a: usize, b: usize| -> bool {
-        if !(keep[a] && keep[b]) {
-            return false;
-        }
-        let (da, db) = (depth[a], depth[b]);
-        let (ra, ca, rb, cb) = (a / w, a % w, b / w, b % w);
-        let dx = da * rx[ca] - db * rx[cb];
-        let dy = da * ry[ra] - db * ry[rb];
-        let dz = da - db;
-        (dx * dx + dy * dy + dz * dz).sqrt() <= jump_factor * (da.max(db) / f)
+    // |p_a - p_b| <= jump_factor * max(z) / f, squared (no root, no division per pixel).
+    let scale = jump_factor / camera.fx.min(camera.fy);
+    let far = |d2: f64, za: f64, zb: f64| {
+        let lim = za.max(zb) * scale;
+        d2 > lim * lim
     };
     let mut interior = keep.to_vec();
     for r in 0..h {
-        for c in 0..w {
-            let a = r * w + c;
-            if c + 1 < w && !smooth(a, a + 1) {
-                interior[a] = false;
-                interior[a + 1] = false;
+        let row = &depth[r * w..(r + 1) * w];
+        let kept = &keep[r * w..(r + 1) * w];
+        // Along the row: both points share the ray's y factor.
+        for c in 0..w.saturating_sub(1) {
+            let (za, zb) = (row[c], row[c + 1]);
+            let cut = !(kept[c] && kept[c + 1]) || {
+                let dx = za * rx[c] - zb * rx[c + 1];
+                let dy = (za - zb) * ry[r];
+                let dz = za - zb;
+                far(dx * dx + dy * dy + dz * dz, za, zb)
+            };
+            if cut {
+                interior[r * w + c] = false;
+                interior[r * w + c + 1] = false;
             }
-            if r + 1 < h && !smooth(a, a + w) {
-                interior[a] = false;
-                interior[a + w] = false;
+        }
+        if r + 1 == h {
+            continue;
+        }
+        // Down the column: both share the x factor.
+        let below = &depth[(r + 1) * w..(r + 2) * w];
+        let kept_below = &keep[(r + 1) * w..(r + 2) * w];
+        for c in 0..w {
+            let (za, zb) = (row[c], below[c]);
+            let cut = !(kept[c] && kept_below[c]) || {
+                let dx = (za - zb) * rx[c];
+                let dy = za * ry[r] - zb * ry[r + 1];
+                let dz = za - zb;
+                far(dx * dx + dy * dy + dz * dz, za, zb)
+            };
+            if cut {
+                interior[r * w + c] = false;
+                interior[(r + 1) * w + c] = false;
             }
         }
     }

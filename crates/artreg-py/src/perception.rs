@@ -203,8 +203,24 @@ fn depth_boundaries<'py>(
         )));
     }
     let (h, w) = (shape[0], shape[1]);
-    let depth: Vec<f64> = d.iter().copied().collect();
-    let keep: Vec<bool> = k.iter().copied().collect();
+    // Row by row through fixed-dimension views: an IxDyn iterator costs ~10x more.
+    let d2 = d
+        .into_dimensionality::<numpy::ndarray::Ix2>()
+        .expect("two dimensions, checked above");
+    let mut depth = Vec::with_capacity(h * w);
+    let mut keep = Vec::with_capacity(h * w);
+    for (drow, krow) in d2.rows().into_iter().zip(k.rows()) {
+        match (drow.as_slice(), krow.as_slice()) {
+            (Some(ds), Some(ks)) => {
+                depth.extend_from_slice(ds);
+                keep.extend_from_slice(ks);
+            }
+            _ => {
+                depth.extend(drow.iter().copied());
+                keep.extend(krow.iter().copied());
+            }
+        }
+    }
     let camera = Pinhole { fx, fy, cx, cy };
     let mask = py
         .detach(|| {
