@@ -118,3 +118,15 @@ def test_bad_input_is_named():
         HandGeometry(finger_width=-0.01)
     with pytest.raises(TypeError, match="opening"):
         HandGeometry(opening="wide")
+
+
+def test_side_by_side_parts_keep_the_planned_push_when_the_hand_gets_down():
+    box = _box(0.0, 0.0, 0.0, (0.10, 0.06, 0.05))
+    # A long part beyond the push, in the far finger's way 10 cm on.
+    ahead = _box(0.25, 0.20, 0.0, (0.60, 0.06, 0.05))
+    planned = plan_push(box, 1.0, away_from=ahead.center, config=CFG)
+    free = free_travel(planned, box, [ahead], CFG)
+    assert 0.0 < free < CFG.pre_contact + CFG.push_distance
+    assert _hits(planned, box, [ahead], CFG.pre_contact + CFG.push_distance)
+    action, got = plan_clear_push(box, 1.0, [ahead], CFG)
+    assert np.array_equal(action.point, planned.point) and got == free

@@ -213,8 +213,9 @@ def plan_clear_push(
     part's Vy and its Vx, the pad at the face's
     middle and at ``zeta`` inside either end and half-way. The first fully clear one is
     taken, in this order: the planned push; along the heading before against it; the
-    longest lever about the other part's centre first. When none is fully clear, the one
-    that travels farthest (if it reaches the face, ``pre_contact`` plus 2 cm).
+    longest lever about the other part's centre first. Parts side by side keep the planned
+    push whenever the hand gets down to it. When none is fully clear, the one that travels
+    farthest (if it reaches the face, ``pre_contact`` plus 2 cm).
     """
     config = ActionConfig() if config is None else config
     hand = HandGeometry() if hand is None else hand
@@ -249,13 +250,17 @@ def plan_clear_push(
                     lever = float(abs(np.cross(a.direction, r)[2]))
                 alts.append((not along, -lever, len(alts), a))
     cands += [a for *_, a in sorted(alts, key=lambda t: t[:3])]
+    stacked = away is not None and _stacked(box, others[0])
     best, best_free = planned, 0.0
-    for a in cands:
+    for n, a in enumerate(cands):
         r = _raised(a, box, others, config, hand)
         if r is None:
             continue
         f = free_travel(r, box, others, config, hand)
-        if f >= total - 1e-9:
+        if f >= total - 1e-9 or (n == 0 and f > 0 and not stacked):
+            # Parts side by side keep the planned push when the hand gets down: a finger
+            # that meets the other part on the way stops the push (unexpected contact)
+            # after it moved the part, and an end-on alternative would move both as one.
             return r, f
         if f > best_free:
             best, best_free = r, f
