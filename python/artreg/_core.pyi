@@ -35,6 +35,7 @@ __all__ = [  # noqa: RUF022 (grouped by section, not sorted)
     "cloud_normals",
     "graph_components",
     "depth_boundaries",
+    "plane_inlier_counts",
 ]
 
 _F64 = NDArray[np.float64]
@@ -143,3 +144,6 @@ def depth_boundaries(
     valley_depth: float,
     valley_stencil: int,
 ) -> NDArray[np.bool_]: ...
+def plane_inlier_counts(
+    points: Any, normals: Any, offsets: Any, threshold: float
+) -> NDArray[np.int64]: ...

@@ -6,7 +6,9 @@
 //! GIL released, and every error is a `ValueError`/`TypeError` naming the argument. The
 //! Python caller is `artreg.perception.segment`.
 
-use artreg_core::perception::{boundary_mask, components, knn_self, pca_normals, Pinhole};
+use artreg_core::perception::{
+    boundary_mask, components, knn_self, pca_normals, plane_inlier_counts, Pinhole,
+};
 use numpy::ndarray::Array2;
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods,
@@ -241,10 +243,44 @@ fn depth_boundaries<'py>(
         .into_pyarray(py))
 }
 
-/// Adds `cloud_knn`, `cloud_normals`, `graph_components` and `depth_boundaries`.
+/// RANSAC scores: ``plane_inlier_counts(points (M, 3), normals (H, 3), offsets (H,),
+/// threshold)`` -> int64 ``(H,)``, the number of points with ``|n . p + d| < threshold``
+/// for each plane. Runs with the GIL released.
+#[pyfunction(name = "plane_inlier_counts")]
+fn plane_inlier_counts_py<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    normals: &Bound<'py, PyAny>,
+    offsets: &Bound<'py, PyAny>,
+    threshold: f64,
+) -> PyResult<Bound<'py, PyArray1<i64>>> {
+    let pts = self::points(points, "points")?;
+    let nrm = self::points(normals, "normals")?;
+    let off = f64_array(offsets, "offsets")?;
+    let off = off.as_array();
+    if off.ndim() != 1 {
+        return Err(PyValueError::new_err(format!(
+            "offsets must have shape (H,), got {}",
+            shape_str(off.shape())
+        )));
+    }
+    let off: Vec<f64> = off.iter().copied().collect();
+    let counts = py
+        .detach(|| plane_inlier_counts(&pts, &nrm, &off, threshold))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(counts
+        .into_iter()
+        .map(|c| c as i64)
+        .collect::<Vec<_>>()
+        .into_pyarray(py))
+}
+
+/// Adds `cloud_knn`, `cloud_normals`, `graph_components`, `depth_boundaries` and
+/// `plane_inlier_counts`.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(cloud_knn, m)?)?;
     m.add_function(wrap_pyfunction!(cloud_normals, m)?)?;
     m.add_function(wrap_pyfunction!(graph_components, m)?)?;
-    m.add_function(wrap_pyfunction!(depth_boundaries, m)?)
+    m.add_function(wrap_pyfunction!(depth_boundaries, m)?)?;
+    m.add_function(wrap_pyfunction!(plane_inlier_counts_py, m)?)
 }
