@@ -219,6 +219,27 @@ def test_boundary_pixels_follow_their_definition():
     np.testing.assert_array_equal(crop, truth)
 
 
+def test_plane_inlier_counts_match_a_direct_count():
+    from artreg._core import plane_inlier_counts
+
+    rng = np.random.default_rng(18)
+    pts = np.vstack(
+        [rng.uniform(-0.3, 0.3, (3000, 3)) * (1, 1, 0.01), rng.normal(0, 0.2, (500, 3))]
+    )
+    normals = rng.normal(size=(40, 3))
+    normals[0] = (0.0, 0.0, 1.0)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    offsets = rng.normal(0, 0.01, 40)
+    offsets[0] = 0.0  # the slab z in [-3, 3] mm
+    got = plane_inlier_counts(pts, normals, offsets, 0.004)
+    np.testing.assert_array_equal(got, (np.abs(pts @ normals.T + offsets) < 0.004).sum(axis=0))
+    assert got[0] > 1000
+    with pytest.raises(ValueError, match="offsets"):
+        plane_inlier_counts(pts, normals, offsets[:3], 0.004)
+    with pytest.raises(ValueError, match="normals"):
+        plane_inlier_counts(pts, normals[:, :2], offsets, 0.004)
+
+
 def test_graph_components_match_scipy_numbering_included():
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components

@@ -141,14 +141,22 @@ def compact(labels: NDArray[np.intp]) -> NDArray[np.intp]:
     return out
 
 
-def _region_pairs(labels, edges, mask, weights=None):
-    """Distinct region pairs (a < b) joined by the masked edges, with their (weighted) counts."""
-    la, lb = labels[edges[mask, 0]], labels[edges[mask, 1]]
-    ok = (la != lb) & (la >= 0) & (lb >= 0)
-    lo, hi = np.minimum(la[ok], lb[ok]), np.maximum(la[ok], lb[ok])
+def _region_pairs(labels, edges, mask=None, weights=None):
+    """Distinct region pairs (a < b) joined by the masked edges (all without a mask), with
+    their (weighted) counts."""
+    if mask is None:
+        la, lb = labels[edges[:, 0]], labels[edges[:, 1]]
+    else:
+        la, lb = labels[edges[mask, 0]], labels[edges[mask, 1]]
+    ok = np.flatnonzero((la != lb) & (la >= 0) & (lb >= 0))
+    la, lb = la[ok], lb[ok]
+    lo, hi = np.minimum(la, lb), np.maximum(la, lb)
     n = int(labels.max()) + 1
     key, inverse = np.unique(lo.astype(np.int64) * n + hi, return_inverse=True)
-    w = None if weights is None else weights[mask][ok]
+    if weights is None:
+        w = None
+    else:
+        w = (weights if mask is None else weights[mask])[ok]
     return key // n, key % n, np.bincount(inverse, weights=w, minlength=key.size)
 
 
@@ -186,7 +194,7 @@ def merge_similar_colour(
     if a.size == 0:
         return labels
     r = int(labels.max()) + 1
-    a_all, b_all, n_all = _region_pairs(labels, edges, np.ones(len(edges), dtype=bool))
+    a_all, b_all, n_all = _region_pairs(labels, edges)
     total = n_all[np.searchsorted(a_all * r + b_all, a * r + b)]
     valid = labels >= 0
     mean = colour_features(group_means(colors[valid], labels[valid]), floor=1e-3)
@@ -227,7 +235,7 @@ def absorb_small(
         small = _small(labels, valid, min_size, keep)
         if not small.any():
             break
-        a, b, score = _region_pairs(labels, edges, np.ones(len(edges), dtype=bool), weight)
+        a, b, score = _region_pairs(labels, edges, weights=weight)
         src = np.concatenate([a, b])
         dst = np.concatenate([b, a])
         score = np.concatenate([score, score])
@@ -284,7 +292,7 @@ def distinct_small(
     cand = (sizes >= min_size) & (sizes < max_size)
     if not cand.any():
         return out
-    a, b, _ = _region_pairs(labels, edges, np.ones(len(edges), dtype=bool))
+    a, b, _ = _region_pairs(labels, edges)
     mean = colour_features(group_means(colors[valid], labels[valid]), floor=1e-3)
     # Only big neighbours count: specks around a sliver are its own part's noise.
     big = sizes >= max_size
