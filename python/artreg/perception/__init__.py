@@ -4,15 +4,17 @@
 :func:`fit_plane` (RANSAC support plane), :func:`robot_points_mask` (robot bodies from their
 posed link meshes), :func:`statistical_inliers` (outliers), :func:`voxel_groups`
 (downsampling that keeps pixel indices), :func:`estimate_normals`, :func:`label_regions`
-(region growing and colour merging), :func:`part_frame` (principal axes and oriented
-bounding box) and :class:`PartCountBelief` (how many parts, across frames).
+(region growing and colour merging), :func:`part_frame` / :func:`part_frames` (principal
+axes and oriented bounding box, of one part or many) and :class:`PartCountBelief` (how many parts, across frames).
 
-Needs the ``perception`` extra (scipy; open3d for the robot-body distance queries).
+Needs the ``perception`` extra (scipy; open3d for the robot-body distance queries). The
+neighbour graph, normals, components, boundary pixels and RANSAC scores run in the Rust core
+(``artreg._core``, ``crates/artreg-core/src/perception.rs``).
 """
 
 from artreg.perception.colour import colour_distance
 from artreg.perception.downsample import group_means, voxel_groups, voxel_index
-from artreg.perception.frames import PartFrame, part_frame
+from artreg.perception.frames import PartFrame, part_frame, part_frames
 from artreg.perception.normals import estimate_normals
 from artreg.perception.outliers import statistical_inliers
 from artreg.perception.parts import Part, PartCountBelief
@@ -42,6 +44,7 @@ __all__ = [
     "group_means",
     "label_regions",
     "part_frame",
+    "part_frames",
     "robot_points_mask",
     "segment",
     "segment_frame",

@@ -131,6 +131,6 @@ def boundary_pixels(
     factor = positive("jump_factor", jump_factor)
     valley = positive("valley_depth", valley_depth)
     st = positive_int("valley_stencil", valley_stencil)
-    # One pass in Rust (the same arithmetic as the NumPy formulation it replaced, ~10x
-    # cheaper: that one made a dozen full-size temporaries).
+    # One pass in Rust on squared lengths (the NumPy formulation it replaced made a dozen
+    # full-size temporaries: ~5x the CPU time on a 640 x 480 crop).
     return depth_boundaries(d, k, float(fx), float(fy), float(cx), float(cy), factor, valley, st)
