@@ -5,7 +5,8 @@
 posed link meshes), :func:`statistical_inliers` (outliers), :func:`voxel_groups`
 (downsampling that keeps pixel indices), :func:`estimate_normals`, :func:`label_regions`
 (region growing and colour merging), :func:`part_frame` / :func:`part_frames` (principal
-axes and oriented bounding box, of one part or many) and :class:`PartCountBelief` (how many parts, across frames).
+axes and oriented bounding box, of one part or many) and :class:`PartCountBelief` (how
+many parts, across frames).
 
 Needs the ``perception`` extra (scipy; open3d for the robot-body distance queries). The
 neighbour graph, normals, components, boundary pixels and RANSAC scores run in the Rust core
