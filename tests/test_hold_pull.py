@@ -190,20 +190,26 @@ def test_a_hold_over_the_heavy_end_presses_on_until_the_force_is_reached():
 
 
 @pytest.mark.parametrize("turn", [0.0, 0.5, -0.6])
-def test_a_square_part_is_pulled_along_the_line_between_the_parts(turn):
+def test_a_square_part_is_pulled_along_the_slide_not_a_face_normal(turn):
     # A cube's principal axes lie anywhere in its top: it is grasped across two faces and
-    # pulled along the line between the centres (the slide of an end-to-end pair), not along
-    # a face normal.
-    b1 = PartBox(_frame(0.02, -0.01, 0.3), (L, W, H), H)
-    T2 = _frame(0.02, -0.01, 0.3) @ _frame(0.10, 0.0, turn, 0.0)
-    b2 = PartBox(T2, (0.06, 0.058, 0.06), 0.06)
-    a = plan_hold_pull(b1, b2)
-    line = (b2.center - b1.center) / np.linalg.norm(b2.center - b1.center)
-    np.testing.assert_allclose(a.pull_direction, line, atol=1e-12)
+    # pulled along the pair's slide - a long part 1's major axis, or (part 1 square too) the
+    # line between the centres. Part 2's centre sits 3 mm off part 1's axis (a box error).
+    T1 = _frame(0.02, -0.01, 0.3)
+    T2 = T1 @ _frame(0.10, 0.003, turn, 0.0)
+    cube = PartBox(T2, (0.06, 0.058, 0.06), 0.06)
+    long1 = PartBox(T1, (L, W, H), H)
+    a = plan_hold_pull(long1, cube)
+    np.testing.assert_allclose(a.pull_direction, long1.axis(0), atol=1e-12)
     # The fingers close across a pair of the cube's faces.
-    faces = np.abs([a.grasp_closing @ b2.axis(0), a.grasp_closing @ b2.axis(1)])
+    faces = np.abs([a.grasp_closing @ cube.axis(0), a.grasp_closing @ cube.axis(1)])
     assert max(faces) == pytest.approx(1.0, abs=1e-9)
+    square1 = PartBox(T1, (0.06, 0.06, 0.06), 0.06)
+    line = cube.center - square1.center
+    np.testing.assert_allclose(
+        plan_hold_pull(square1, cube).pull_direction, line / np.linalg.norm(line), atol=1e-12
+    )
     # An elongated part 2 is still pulled along its own major axis.
     long2 = PartBox(T2, (L, W, H), H)
-    u = long2.axis(0)
-    np.testing.assert_allclose(plan_hold_pull(b1, long2).pull_direction, u, atol=1e-12)
+    np.testing.assert_allclose(
+        plan_hold_pull(long1, long2).pull_direction, long2.axis(0), atol=1e-12
+    )

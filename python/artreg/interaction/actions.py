@@ -425,11 +425,14 @@ def plan_hold_pull(
     line = (c2 - c1) - ((c2 - c1) @ _UP) * _UP
     if b2.extents[1] >= _SQUARE * b2.extents[0] and np.linalg.norm(line) > 1e-6:
         # A near-square part 2's axes tell nothing of the slide (a cube's lie anywhere in
-        # its top): grasped across its faces, it is pulled along the line between the
-        # parts' centres, which for parts end to end on a slide is the slide. (Along a face
-        # normal 33 deg off the slide, a cube slid 6.4 of 8.4 cm and stopped 2.1 cm from its
-        # goal: goal-driven trial prismatic/standard 502.)
-        pull = line / np.linalg.norm(line)
+        # its top; along a face normal 33 deg off the slide, a cube slid 6.4 of 8.4 cm and
+        # stopped 2.1 cm from its goal: goal-driven trial prismatic/standard 502). Grasped
+        # across its faces, it is pulled along the slide of the end-to-end pair: part 1's
+        # major axis where part 1 is long (one well-defined axis, where the line between
+        # the centres turns with either box centre's error), else that line.
+        line = line / np.linalg.norm(line)
+        long1 = b1.extents[1] < _SQUARE * b1.extents[0]
+        pull = (vx1 if vx1 @ line >= 0 else -vx1) if long1 else line
     return HoldPullAction(hold, press, config.hold_force, grasp, vy2, pull, config.pull_distance)
 
 
