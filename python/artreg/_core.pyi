@@ -36,6 +36,7 @@ __all__ = [  # noqa: RUF022 (grouped by section, not sorted)
     "graph_components",
     "depth_boundaries",
     "plane_inlier_counts",
+    "segment_gaps",
 ]
 
 _F64 = NDArray[np.float64]
@@ -147,3 +148,14 @@ def depth_boundaries(
 def plane_inlier_counts(
     points: Any, normals: Any, offsets: Any, threshold: float
 ) -> NDArray[np.int64]: ...
+def segment_gaps(
+    start: Any,
+    end: Any,
+    depth: Any,
+    fx: float,
+    fy: float,
+    cx: float,
+    cy: float,
+    tolerance: float,
+    samples: int,
+) -> NDArray[np.bool_]: ...

@@ -657,6 +657,61 @@ pub fn plane_inlier_counts(
         .collect())
 }
 
+/// Which segments `a[i] -> b[i]` (camera frame) pass in front of a farther surface or a hole
+/// of the `h x w` depth image (`artreg.perception.gaps.crosses_gap` documents the test):
+/// `samples` interior points per segment, each projected to its nearest pixel (ties to even,
+/// as `numpy.rint`); a gap where the pixel has no depth or one more than `tolerance` behind
+/// the sample. NumPy's arithmetic order, so the answer is the same.
+///
+/// # Errors
+/// [`Error::Invalid`] if `a` and `b` differ in length or `depth` does not hold `h * w` values.
+pub fn segment_gaps(
+    a: &[[f64; 3]],
+    b: &[[f64; 3]],
+    depth: &[f64],
+    h: usize,
+    w: usize,
+    camera: Pinhole,
+    tolerance: f64,
+    samples: usize,
+) -> Result<Vec<bool>> {
+    if a.len() != b.len() {
+        return Err(Error::Invalid {
+            arg: "end",
+            message: format!("one per start: {} starts, {} ends", a.len(), b.len()),
+        });
+    }
+    if depth.len() != h * w {
+        return Err(Error::Invalid {
+            arg: "depth",
+            message: format!("must hold {h} x {w} values, got {}", depth.len()),
+        });
+    }
+    let fractions: Vec<f64> = (1..=samples)
+        .map(|k| k as f64 / (samples + 1) as f64)
+        .collect();
+    Ok(a.iter()
+        .zip(b)
+        .map(|(p, q)| {
+            fractions.iter().any(|&s| {
+                let x = p[0] + s * (q[0] - p[0]);
+                let y = p[1] + s * (q[1] - p[1]);
+                let z = p[2] + s * (q[2] - p[2]);
+                if z <= 1e-9 {
+                    return false;
+                }
+                let col = (camera.fx * x / z + camera.cx).round_ties_even();
+                let row = (camera.fy * y / z + camera.cy).round_ties_even();
+                if !(row >= 0.0 && row < h as f64 && col >= 0.0 && col < w as f64) {
+                    return false;
+                }
+                let seen = depth[row as usize * w + col as usize];
+                seen <= 0.0 || seen > z + tolerance
+            })
+        })
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -808,5 +863,36 @@ mod tests {
         }
         assert!(counts[0] > 100); // the patch at z in [0, 0.01] lies on the first plane
         assert!(plane_inlier_counts(&pts, &normals, &offsets[..2], 0.01).is_err());
+    }
+
+    #[test]
+    fn segment_gaps_see_a_hole_and_a_farther_surface() {
+        // A 5 x 5 image at 1 m, a hole at the centre pixel, a far pixel at (0, 0).
+        let mut depth = vec![1.0; 25];
+        depth[12] = 0.0;
+        depth[0] = 1.5;
+        let cam = Pinhole {
+            fx: 10.0,
+            fy: 10.0,
+            cx: 2.0,
+            cy: 2.0,
+        };
+        // On the surface: across the centre (the hole), along the bottom row (no gap), and
+        // next to (0, 0) (farther); a segment in front of the surface (a gap behind it).
+        let a = [
+            [-0.1, 0.0, 1.0],
+            [-0.2, 0.2, 1.0],
+            [-0.2, -0.2, 1.0],
+            [-0.2, 0.2, 0.9],
+        ];
+        let b = [
+            [0.1, 0.0, 1.0],
+            [0.2, 0.2, 1.0],
+            [-0.2, -0.18, 1.0],
+            [0.2, 0.2, 0.9],
+        ];
+        let gaps = segment_gaps(&a, &b, &depth, 5, 5, cam, 0.003, 5).unwrap();
+        assert_eq!(gaps, vec![true, false, true, true]);
+        assert!(segment_gaps(&a, &b[..2], &depth, 5, 5, cam, 0.003, 5).is_err());
     }
 }

@@ -1,5 +1,6 @@
-//! `artreg._core.cloud_knn` / `cloud_normals` / `graph_components` / `depth_boundaries`:
-//! perception's neighbour graph, normals, connected components and boundary pixels.
+//! `artreg._core.cloud_knn`, `cloud_normals`, `graph_components`, `depth_boundaries`,
+//! `plane_inlier_counts`, `segment_gaps`: perception's neighbour graph, normals, connected
+//! components, boundary pixels, RANSAC scores and free-space test.
 //!
 //! Thin wrappers over `artreg_core::perception`: arrays are checked here (float64 `(N, 3)`,
 //! finite, within `arrays::MAX_COORDINATE`; int64 neighbour indices), the work runs with the
@@ -7,7 +8,7 @@
 //! Python caller is `artreg.perception.segment`.
 
 use artreg_core::perception::{
-    boundary_mask, components, knn_self, pca_normals, plane_inlier_counts, Pinhole,
+    boundary_mask, components, knn_self, pca_normals, plane_inlier_counts, segment_gaps, Pinhole,
 };
 use numpy::ndarray::Array2;
 use numpy::{
@@ -165,6 +166,58 @@ fn graph_components<'py>(
         .into_pyarray(py))
 }
 
+/// Reads a float64 `(H, W)` image (any strides) row by row into a row-major copy: an IxDyn
+/// iterator costs ~10x more than the row slices.
+fn image(obj: &Bound<'_, PyAny>, arg: &str) -> PyResult<(usize, usize, Vec<f64>)> {
+    let d = f64_array(obj, arg)?;
+    let d = d.as_array();
+    if d.ndim() != 2 {
+        return Err(PyValueError::new_err(format!(
+            "{arg} must have shape (H, W), got {}",
+            shape_str(d.shape())
+        )));
+    }
+    let d2 = d
+        .into_dimensionality::<numpy::ndarray::Ix2>()
+        .expect("two dimensions, checked above");
+    let (h, w) = d2.dim();
+    let mut out = Vec::with_capacity(h * w);
+    for row in d2.rows() {
+        match row.as_slice() {
+            Some(r) => out.extend_from_slice(r),
+            None => out.extend(row.iter().copied()),
+        }
+    }
+    Ok((h, w, out))
+}
+
+/// Which segments ``start[i] -> end[i]`` (camera frame, float64 ``(E, 3)``) pass in front of
+/// a farther surface or a hole of ``depth`` (float64 ``(H, W)``); see
+/// ``artreg.perception.gaps.crosses_gap``, which checks the arguments and calls this.
+/// Returns bool ``(E,)``. Runs with the GIL released.
+#[pyfunction(name = "segment_gaps")]
+fn segment_gaps_py<'py>(
+    py: Python<'py>,
+    start: &Bound<'py, PyAny>,
+    end: &Bound<'py, PyAny>,
+    depth: &Bound<'py, PyAny>,
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    tolerance: f64,
+    samples: usize,
+) -> PyResult<Bound<'py, PyArray1<bool>>> {
+    let a = self::points(start, "start")?;
+    let b = self::points(end, "end")?;
+    let (h, w, d) = image(depth, "depth")?;
+    let camera = Pinhole { fx, fy, cx, cy };
+    let gaps = py
+        .detach(|| segment_gaps(&a, &b, &d, h, w, camera, tolerance, samples))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(gaps.into_pyarray(py))
+}
+
 /// Boundary pixels of a depth image (see ``artreg.perception.gaps.boundary_pixels``, which
 /// checks the arguments and calls this): ``depth`` float64 ``(H, W)`` (any strides), ``keep``
 /// bool ``(H, W)``; returns bool ``(H, W)``. Runs with the GIL released.
@@ -181,15 +234,7 @@ fn depth_boundaries<'py>(
     valley_depth: f64,
     valley_stencil: usize,
 ) -> PyResult<Bound<'py, PyArray2<bool>>> {
-    let d = f64_array(depth, "depth")?;
-    let d = d.as_array();
-    let shape = d.shape().to_vec();
-    if shape.len() != 2 {
-        return Err(PyValueError::new_err(format!(
-            "depth must have shape (H, W), got {}",
-            shape_str(&shape)
-        )));
-    }
+    let (h, w, depth) = image(depth, "depth")?;
     let Ok(k) = keep.cast::<numpy::PyArray2<bool>>() else {
         return Err(PyTypeError::new_err(
             "keep must be a bool numpy array of shape (H, W)",
@@ -197,30 +242,18 @@ fn depth_boundaries<'py>(
     };
     let k = k.readonly();
     let k = k.as_array();
-    if k.shape() != shape.as_slice() {
+    if k.shape() != [h, w] {
         return Err(PyValueError::new_err(format!(
             "keep must have the shape of depth {}, got {}",
-            shape_str(&shape),
+            shape_str(&[h, w]),
             shape_str(k.shape())
         )));
     }
-    let (h, w) = (shape[0], shape[1]);
-    // Row by row through fixed-dimension views: an IxDyn iterator costs ~10x more.
-    let d2 = d
-        .into_dimensionality::<numpy::ndarray::Ix2>()
-        .expect("two dimensions, checked above");
-    let mut depth = Vec::with_capacity(h * w);
     let mut keep = Vec::with_capacity(h * w);
-    for (drow, krow) in d2.rows().into_iter().zip(k.rows()) {
-        match (drow.as_slice(), krow.as_slice()) {
-            (Some(ds), Some(ks)) => {
-                depth.extend_from_slice(ds);
-                keep.extend_from_slice(ks);
-            }
-            _ => {
-                depth.extend(drow.iter().copied());
-                keep.extend(krow.iter().copied());
-            }
+    for row in k.rows() {
+        match row.as_slice() {
+            Some(r) => keep.extend_from_slice(r),
+            None => keep.extend(row.iter().copied()),
         }
     }
     let camera = Pinhole { fx, fy, cx, cy };
@@ -275,12 +308,13 @@ fn plane_inlier_counts_py<'py>(
         .into_pyarray(py))
 }
 
-/// Adds `cloud_knn`, `cloud_normals`, `graph_components`, `depth_boundaries` and
-/// `plane_inlier_counts`.
+/// Adds `cloud_knn`, `cloud_normals`, `graph_components`, `depth_boundaries`,
+/// `plane_inlier_counts` and `segment_gaps`.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(cloud_knn, m)?)?;
     m.add_function(wrap_pyfunction!(cloud_normals, m)?)?;
     m.add_function(wrap_pyfunction!(graph_components, m)?)?;
     m.add_function(wrap_pyfunction!(depth_boundaries, m)?)?;
-    m.add_function(wrap_pyfunction!(plane_inlier_counts_py, m)?)
+    m.add_function(wrap_pyfunction!(plane_inlier_counts_py, m)?)?;
+    m.add_function(wrap_pyfunction!(segment_gaps_py, m)?)
 }
