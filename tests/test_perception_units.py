@@ -157,6 +157,37 @@ def test_cloud_knn_bad_input_names_the_argument(args, error, words):
         cloud_knn(*args)
 
 
+def test_crosses_gap_sees_a_gap_and_a_hole_between_segment_ends():
+    """Truth by construction: a wall 1 m in front of the camera (posed in the world) with a
+    3-pixel slot 5 cm deeper and a hole; segments on the wall across the slot or the hole
+    cross empty space, segments beside them do not, whatever the world pose."""
+    from artreg.perception.gaps import crosses_gap
+
+    h, w, f = 60, 80, 100.0
+    depth = np.full((h, w), 1.0)
+    depth[:, 40:43] = 1.05
+    depth[10:14, 10:14] = 0.0
+    world_T_camera = np.eye(4)
+    world_T_camera[:3, :3] = _rotation(np.random.default_rng(19))
+    world_T_camera[:3, 3] = (0.3, -0.2, 0.9)
+
+    def on_wall(row, col):  # camera-frame point on the wall seen at pixel (row, col)
+        return np.array([(col - 40.0) / f, (row - 30.0) / f, 1.0])
+
+    segs = [
+        ((30, 35), (30, 47), True),  # across the slot
+        ((12, 6), (12, 18), True),  # across the hole
+        ((30, 20), (30, 32), False),  # beside them
+        ((50, 44), (50, 60), False),  # starts right of the slot
+    ]
+    cam = np.stack([[on_wall(*a), on_wall(*b)] for a, b, _ in segs])
+    world = cam @ world_T_camera[:3, :3].T + world_T_camera[:3, 3]
+    got = crosses_gap(
+        world[:, 0], world[:, 1], depth, f, f, 40.0, 30.0, np.linalg.inv(world_T_camera)
+    )
+    np.testing.assert_array_equal(got, [t for _, _, t in segs])
+
+
 def _boundaries_by_definition(depth, keep, fx, fy, cx, cy, factor, valley, st):
     """boundary_pixels' definition, pixel by pixel (a small image: the reference)."""
     h, w = depth.shape

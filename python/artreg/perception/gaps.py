@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from artreg._core import depth_boundaries
+from artreg._core import depth_boundaries, segment_gaps
 from artreg.perception._checks import as_transform, positive, positive_int
 
 
@@ -63,22 +63,19 @@ def crosses_gap(
     if start.shape[0] == 0:
         return np.zeros(0, dtype=bool)
     r, t = cam[:3, :3], cam[:3, 3]
-    a = start @ r.T + t
-    b = end @ r.T + t
-    h, w = d.shape
-    gap = np.zeros(start.shape[0], dtype=bool)
-    # A short loop over the few sample fractions; each step is vectorised over all edges.
-    for s in np.arange(1, samples + 1) / (samples + 1):
-        p = a + s * (b - a)
-        z = p[:, 2]
-        zs = np.where(z > 1e-9, z, 1e-9)
-        col = np.rint(fx * p[:, 0] / zs + cx).astype(np.int64)
-        row = np.rint(fy * p[:, 1] / zs + cy).astype(np.int64)
-        inside = (z > 1e-9) & (row >= 0) & (row < h) & (col >= 0) & (col < w)
-        seen = np.zeros_like(z)
-        seen[inside] = d[row[inside], col[inside]]
-        gap |= inside & ((seen <= 0.0) | (seen > z + tol))
-    return gap
+    # The samples, their pixels and the depth test in one Rust pass over the edges (NumPy's
+    # arithmetic; ~10 full-length temporaries per sample before).
+    return segment_gaps(
+        start @ r.T + t,
+        end @ r.T + t,
+        d,
+        float(fx),
+        float(fy),
+        float(cx),
+        float(cy),
+        tol,
+        positive_int("samples", samples),
+    )
 
 
 def boundary_pixels(
