@@ -368,7 +368,10 @@ class ArtRegMethod:
 
     ``relative`` holds :class:`artreg.TrackerConfig` lengths as fractions of the object's
     extent (so one setting serves a 10 cm and a 2 m object), ``absolute`` the other fields;
-    ``sequence_relative`` / ``sequence_absolute`` are the same for sequences.
+    ``sequence_relative`` / ``sequence_absolute`` are the same for sequences. With
+    ``model_normals`` the point-to-plane rows use the models' mesh normals (the ones
+    ``icp-p2l`` gets) instead of the tracker's PCA normals of 12 model points, which blur at
+    edges and thin features.
     """
 
     budget: int = 50
