@@ -164,3 +164,28 @@ def test_artreg_plane_rows_use_the_model_normals_it_is_given() -> None:
     exact = m.track([model], [start], [[scene]])
     np.testing.assert_allclose(same[0][0], plain[0][0], rtol=0, atol=1e-12)
     assert np.abs(exact[0][0] - plain[0][0]).max() > 1e-9
+
+
+def test_artreg_tracks_the_sequence_protocol_on_a_metre_sized_object() -> None:
+    # The sequence settings' search grid scales with the object: a fixed 5 mm cell over a
+    # ~1.2 m generated dishwasher (plus a gate) is over the tracker's memory cap and was
+    # refused. Tracked frame to frame, the door (49 cm ADI from its start at the last frame)
+    # is followed: every link within 5 % of the object's size at every frame (coarse
+    # 2000-point models, ~2 cm apart, and 400 scene points: a few cm is their floor).
+    import dataclasses
+
+    from artreg.bench.runner import plan_trials, render_trial
+
+    (spec,) = plan_trials(
+        ["generated:dishwasher:3"], ["artreg"], seed=5, poses=1, n_model_points=2000,
+        protocol="sequence",
+    )  # fmt: skip
+    r = render_trial(dataclasses.replace(spec, max_scene_points=400))
+    est = make_method("artreg", budget=50).track(r.models, r.init, r.frames)
+    assert len(est) == len(r.frames) > 1
+    starts = zip(r.models, r.init, r.truth[-1], strict=True)
+    moved = max(_adi_brute(m.points[::4], gt, s) for m, s, gt in starts)
+    assert moved > 0.2 * r.extent
+    for frame, truth in zip(est, r.truth, strict=True):
+        for m, gt, e in zip(r.models, truth, frame, strict=True):
+            assert _adi_brute(m.points[::4], gt, e) < 0.05 * r.extent

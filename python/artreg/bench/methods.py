@@ -575,6 +575,10 @@ ARTREG_SEQUENCE_RELATIVE: dict[str, float] = {
     "initial_sigma_translation": 0.03,
     "process_sigma_translation": 0.035,
     "gate": 0.12,
+    # The search grid's cell, ~5 mm (the tracker's default, fastest) on the tables' ~17 cm
+    # objects; a fixed 5 mm cell on a 2 m object needs a grid over the memory cap (the
+    # tracker refuses it). The search is exact whatever the cell.
+    "grid_cell": 0.03,
 }
 ARTREG_SEQUENCE_ABSOLUTE: dict[str, Any] = {
     "process_sigma_rotation": 0.06,
