@@ -27,14 +27,50 @@
 //! kd-tree, still exact. The margin is what the grid is for: the tracker asks for one gate, since
 //! its queries at the sigma points are the inliers of the mean, within about a gate of the model.
 //!
-//! Query. One cell, its candidates in ascending model index, all scanned with a strict `<`
-//! (the short lists make an early exit cost more than it saves), so the lowest index wins ties.
+//! Query. One cell, its candidates in ascending model index, all scanned (the short lists make
+//! an early exit cost more than it saves). A cell stores its candidates' coordinates itself, in
+//! single precision, relative to the cell centre and in cell units, four to a 64-byte [`Chunk`]
+//! (x, y, z and model index as lanes): a query streams through one or a few cache lines instead
+//! of gathering each candidate from the model, and the four lanes of a chunk are one SIMD
+//! operation each (SSE2, which every x86-64 has). The f32 distances only *screen*: the answer
+//! is the f64 distance of the model point, as before. See [`ExactGrid::lookup`] for why the
+//! screen never changes the answer (index and distance equal brute force, bit for bit).
 
 use super::kdtree::{dist_sq, KdTree};
 use crate::error::{Error, Result};
 
 /// Cells holding more candidates than this answer from the kd-tree instead.
 pub const MAX_CANDIDATES: usize = 48;
+
+/// Candidates per [`Chunk`] (SIMD lanes).
+const LANES: usize = 4;
+
+// A candidate's slot within its cell lives in the low `SLOT_BITS` bits of its screening key.
+const SLOT_BITS: u32 = 6;
+const SLOT_MASK: u32 = (1 << SLOT_BITS) - 1;
+const _: () = assert!(MAX_CANDIDATES.div_ceil(LANES) * LANES <= 1 << SLOT_BITS);
+
+/// Coordinate of the empty lanes of a cell's last chunk (cell units): its squared distance from
+/// any query (~3e30) is finite and above that of every real candidate (the grid is at most
+/// `2^26` cells a side by the memory cap).
+const PAD_COORD: f32 = 1e15;
+/// Model index of an empty lane.
+const PAD_INDEX: u32 = u32::MAX;
+
+/// Width of the screening window relative to `3 + K`, `K` the least key (see
+/// [`ExactGrid::lookup`]): 5x what the rounding bound needs.
+const SCREEN_REL: f32 = 1.0 / 16384.0;
+
+/// Four candidates of one cell: coordinates relative to the cell centre in cell units (f32),
+/// and their model indices. One 64-byte cache line.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+struct Chunk {
+    x: [f32; LANES],
+    y: [f32; LANES],
+    z: [f32; LANES],
+    index: [u32; LANES],
+}
 
 /// A block of at most [`SMALL_BLOCK_CELLS`] cells whose candidate list is longer than this is
 /// left to the kd-tree whole: its cells would almost surely exceed [`MAX_CANDIDATES`], and
@@ -56,8 +92,8 @@ pub const MARGIN_FRACTION: f64 = 0.05;
 /// Marks a cell whose queries go to the kd-tree.
 const FALLBACK: u32 = u32::MAX;
 
-// Candidate positions fit a u32 under the memory cap (4 B per entry).
-const _: () = assert!(MEMORY_CAP_BYTES / 4 < FALLBACK as usize);
+// Chunk positions fit a u32 under the memory cap (64 B per chunk).
+const _: () = assert!(MEMORY_CAP_BYTES / 64 < FALLBACK as usize);
 
 /// Relative inflation of `U^2`; rounding errors are ~1e-16, so this is a wide safety factor.
 const U_SLACK: f64 = 1e-9;
@@ -77,11 +113,11 @@ pub struct ExactGrid {
     dims: [usize; 3],
     /// `dims` as `f64`, for the range test of a query.
     dims_f: [f64; 3],
-    /// Per cell `[start, end]`: its candidates are `cand[start..end]`. `start == FALLBACK`
+    /// Per cell `[start, end]`: its candidates are `chunks[start..end]`. `start == FALLBACK`
     /// sends queries to the tree.
     cells: Vec<[u32; 2]>,
-    /// Candidates of all cells (model indices), each cell's in ascending order.
-    cand: Vec<u32>,
+    /// Candidates of all cells, each cell's in ascending model index (empty lanes last).
+    chunks: Vec<Chunk>,
     /// Slack added to every box on each side, so a query rounded into a cell is inside its box.
     slack: f64,
 }
@@ -145,7 +181,7 @@ impl ExactGrid {
             dims,
             dims_f: dims.map(|n| n as f64),
             cells: vec![[FALLBACK, 0]; n_cells],
-            cand: Vec::new(),
+            chunks: Vec::new(),
             slack: 1e-6 * cell + 1e-12 * scale,
         };
         let k = PRUNE_NEIGHBOURS.min(points.len() - 1);
@@ -174,16 +210,24 @@ impl ExactGrid {
             min_sq: Vec::new(),
         };
         builder.refine([0, 0, 0], dims, 0, points.len())?;
-        grid.cand.shrink_to_fit();
+        grid.chunks.shrink_to_fit();
         Ok(grid)
     }
 
-    /// Answers `q` from its cell, or says to fall back to the kd-tree.
-    #[inline]
-    pub fn lookup(&self, points: &[[f64; 3]], q: &[f64; 3]) -> Lookup {
-        let fx = (q[0] - self.origin[0]) * self.inv_cell;
-        let fy = (q[1] - self.origin[1]) * self.inv_cell;
-        let fz = (q[2] - self.origin[2]) * self.inv_cell;
+    /// `q`'s coordinate `d` in cell units from the grid origin: the same rounding for queries
+    /// and for the stored candidates.
+    #[inline(always)]
+    fn scaled(&self, q: &[f64; 3], d: usize) -> f64 {
+        (q[d] - self.origin[d]) * self.inv_cell
+    }
+
+    /// The candidates of `q`'s cell and `q` relative to the cell centre in cell units (f32),
+    /// or `None` outside the grid (NaN included) and in a fallback cell.
+    #[inline(always)]
+    fn cell_query(&self, q: &[f64; 3]) -> Option<(&[Chunk], [f32; 3])> {
+        let fx = self.scaled(q, 0);
+        let fy = self.scaled(q, 1);
+        let fz = self.scaled(q, 2);
         // Written so that NaN fails the test and falls back.
         if !(fx >= 0.0
             && fy >= 0.0
@@ -192,22 +236,73 @@ impl ExactGrid {
             && fy < self.dims_f[1]
             && fz < self.dims_f[2])
         {
-            return Lookup::Fallback;
+            return None;
         }
         let (ix, iy, iz) = (cell_of(fx), cell_of(fy), cell_of(fz));
         let [start, end] = self.cells[(ix * self.dims[1] + iy) * self.dims[2] + iz];
         if start == FALLBACK {
-            return Lookup::Fallback;
+            return None;
         }
-        let cands = &self.cand[start as usize..end as usize];
-        let mut best_i = cands[0];
-        let mut best_d = dist_sq(q, &points[best_i as usize]);
-        // Ascending indices and a strict `<`: the first of tied points, the lowest index, wins.
-        for &i in &cands[1..] {
-            let d = dist_sq(q, &points[i as usize]);
-            if d < best_d {
-                best_i = i;
-                best_d = d;
+        let u = [
+            centred(fx, ix) as f32,
+            centred(fy, iy) as f32,
+            centred(fz, iz) as f32,
+        ];
+        Some((&self.chunks[start as usize..end as usize], u))
+    }
+
+    /// Answers `q` from its cell, or says to fall back to the kd-tree.
+    ///
+    /// The candidates are screened in f32 and the answer is settled in f64, so it is the
+    /// brute-force answer bit for bit (index, lowest on ties, and the f64 `dist_sq`).
+    ///
+    /// Why the screen is safe. In cell units about the cell centre let `u` be the query
+    /// (`|u_k| <= 1/2`), `v_j` candidate `j` and `T_j = |u - v_j|^2`, exactly. Its key is
+    /// `k_j = fl32(1 + e_j)` with `e_j` the f32 squared distance of the f32-rounded `u` and
+    /// `v_j` (their f64 values carry `< 2^-25` cells of rounding for any grid under the memory
+    /// cap). The f32 roundings of the inputs (`2^-24` of `|u_k| + |v_jk|` each), of the
+    /// difference, the squares, the sums and the `1 +` give
+    /// `|k_j - (1 + T_j)| <= 25 * 2^-24 * (3 + T_j)` (with `sum_k (|u_k| + |v_jk|)^2 <=
+    /// 2 (3 + T_j)`), and the f64 distance the answer is decided by is `T_j (1 + t_j)` (times the
+    /// fixed `cell^-2`) with `|t_j| <= 5 * 2^-53`. Let `K` be the least key with its low
+    /// [`SLOT_BITS`] cleared (a cut of `<= 2^-17` relative). The brute-force answer, and every
+    /// point tied with it in f64, is no farther in exact terms than the candidate of `K`, so
+    /// its key is at most `K + (3 + K) * 180 * 2^-24`; the window `K + (3 + K) * 2^-14`
+    /// ([`SCREEN_REL`], rounded in f32) holds it with room to spare (5x). When one key is
+    /// inside the window it is the answer; otherwise (points equidistant to ~1e-4 of a cell,
+    /// almost never off a lattice) the candidates inside are compared in f64 in ascending
+    /// model index with a strict `<`, as the brute force does.
+    ///
+    /// A key is the bit pattern of a positive f32 with the candidate's slot in the cell in its
+    /// low [`SLOT_BITS`] bits (positive floats order as their bits do), so one `minps` per lane
+    /// finds the nearest slot with no index bookkeeping; per lane the two least keys are kept,
+    /// which tells whether another key lies inside the window.
+    #[inline(always)]
+    pub fn lookup(&self, points: &[[f64; 3]], q: &[f64; 3]) -> Lookup {
+        let Some((chunks, u)) = self.cell_query(q) else {
+            return Lookup::Fallback;
+        };
+        let (best, unique) = screen(&u, chunks);
+        if unique {
+            let slot = (best.to_bits() & SLOT_MASK) as usize;
+            let i = chunks[slot / LANES].index[slot % LANES];
+            return Lookup::Found(i, dist_sq(q, &points[i as usize]));
+        }
+        let window_key = window_key(best);
+        // Near tie: settle the candidates inside the window in f64.
+        let mut best_i = u32::MAX;
+        let mut best_d = f64::INFINITY;
+        let mut slots = FIRST_SLOTS;
+        for ch in chunks {
+            let keys = screen_keys(&u, ch, &mut slots);
+            for (&key, &i) in keys.iter().zip(&ch.index) {
+                if key <= window_key {
+                    let d = dist_sq(q, &points[i as usize]);
+                    if d < best_d {
+                        best_i = i;
+                        best_d = d;
+                    }
+                }
             }
         }
         Lookup::Found(best_i, best_d)
@@ -225,7 +320,13 @@ impl ExactGrid {
             return None;
         }
         let [start, end] = self.cells[(ix * self.dims[1] + iy) * self.dims[2] + iz];
-        (start != FALLBACK).then_some((end - start) as usize)
+        (start != FALLBACK).then(|| {
+            self.chunks[start as usize..end as usize]
+                .iter()
+                .flat_map(|c| c.index)
+                .filter(|&i| i != PAD_INDEX)
+                .count()
+        })
     }
 
     /// Cell side in metres.
@@ -246,8 +347,90 @@ impl ExactGrid {
     /// Heap bytes held by the grid.
     pub fn heap_bytes(&self) -> usize {
         self.cells.capacity() * std::mem::size_of::<[u32; 2]>()
-            + self.cand.capacity() * std::mem::size_of::<u32>()
+            + self.chunks.capacity() * std::mem::size_of::<Chunk>()
     }
+}
+
+/// A scaled coordinate `f` relative to the centre of its cell `i` (cell units, `|.| <= 1/2`).
+#[inline(always)]
+fn centred(f: f64, i: usize) -> f64 {
+    f - (i as f64 + 0.5)
+}
+
+/// The least screening key of the `chunks` of a cell for the centred query `u`, and whether
+/// it is the only key at or below the window it opens (see [`ExactGrid::lookup`]).
+#[inline(always)]
+fn screen(u: &[f32; 3], chunks: &[Chunk]) -> (f32, bool) {
+    // Per lane the least and the second-least key.
+    let mut first = [f32::INFINITY; LANES];
+    let mut second = [f32::INFINITY; LANES];
+    let mut slots = FIRST_SLOTS;
+    for ch in chunks {
+        // Without the barrier LLVM's loop vectorizer interleaves four chunks through scalar
+        // gathers (slower than scalar code); with it the SLP vectorizer maps the four lanes of
+        // a chunk onto one SSE register, as meant.
+        let keys = screen_keys(u, std::hint::black_box(ch), &mut slots);
+        for l in 0..LANES {
+            let k = keys[l];
+            // Written so that the SLP vectorizer sees `maxps`, `minps`, `minps`.
+            let hi = if k < first[l] { first[l] } else { k };
+            let lo = if k < first[l] { k } else { first[l] };
+            second[l] = if hi < second[l] { hi } else { second[l] };
+            first[l] = lo;
+        }
+    }
+    let pair = [
+        if first[0] < first[2] {
+            first[0]
+        } else {
+            first[2]
+        },
+        if first[1] < first[3] {
+            first[1]
+        } else {
+            first[3]
+        },
+    ];
+    let best = if pair[0] < pair[1] { pair[0] } else { pair[1] };
+    let window_key = window_key(best);
+    // The keys at or below the window are among the two least of each lane; `best` is one.
+    let mut inside = [0u32; LANES];
+    for l in 0..LANES {
+        inside[l] = u32::from(first[l] <= window_key) + u32::from(second[l] <= window_key);
+    }
+    (best, inside.iter().sum::<u32>() == 1)
+}
+
+/// The screening key above which no candidate can be nearer in f64 than the one of key `best`
+/// (see [`ExactGrid::lookup`]): `K + (3 + K) * SCREEN_REL` for `K` the value of `best` without
+/// its slot bits, with every slot bit set.
+#[inline(always)]
+fn window_key(best: f32) -> f32 {
+    let near = f32::from_bits(best.to_bits() & !SLOT_MASK);
+    let window = near + (3.0 + near) * SCREEN_REL;
+    f32::from_bits(window.to_bits() | SLOT_MASK)
+}
+
+/// The slots of a cell's first chunk.
+const FIRST_SLOTS: [u32; LANES] = [0, 1, 2, 3];
+
+/// The screening keys of the chunk whose lanes are the cell's `slots` (advanced to the next
+/// chunk's), for the centred query `u`: per lane `1 + e` (`e` the f32 squared distance; the 1
+/// keeps every key a normal float, so flush-to-zero modes set by other libraries cannot merge
+/// keys) with the slot in the low [`SLOT_BITS`] bits. Keys are positive floats, which order as
+/// their bit patterns do (see [`ExactGrid::lookup`]).
+#[inline(always)]
+fn screen_keys(u: &[f32; 3], ch: &Chunk, slots: &mut [u32; LANES]) -> [f32; LANES] {
+    let mut keys = [0f32; LANES];
+    for l in 0..LANES {
+        let dx = u[0] - ch.x[l];
+        let dy = u[1] - ch.y[l];
+        let dz = u[2] - ch.z[l];
+        let d = 1.0 + (dx * dx + dy * dy + dz * dz);
+        keys[l] = f32::from_bits((d.to_bits() & !SLOT_MASK) | slots[l]);
+        slots[l] += LANES as u32;
+    }
+    keys
 }
 
 /// The cell of a scaled coordinate `f` in `[0, dims)`: `round(f - 1/2)` by adding `1.5 * 2^52`
@@ -392,15 +575,31 @@ impl Builder<'_> {
             return Ok(());
         }
         let g = &mut *self.grid;
-        let start = g.cand.len();
-        let bytes = g.cells.len() * 8 + (start + n) * 4;
+        let start = g.chunks.len();
+        let n_chunks = n.div_ceil(LANES);
+        let bytes = g.cells.len() * 8 + (start + n_chunks) * std::mem::size_of::<Chunk>();
         if bytes > MEMORY_CAP_BYTES {
             return Err(too_large(g.cell, g.cells.len() as f64, bytes as f64));
         }
-        g.cand.extend(self.arena[mine..].iter().map(|e| e.i));
-        g.cand[start..].sort_unstable();
+        let cands = &mut self.arena[mine..];
+        cands.sort_unstable_by_key(|c| c.i);
+        for group in cands.chunks(LANES) {
+            let mut ch = Chunk {
+                x: [PAD_COORD; LANES],
+                y: [PAD_COORD; LANES],
+                z: [PAD_COORD; LANES],
+                index: [PAD_INDEX; LANES],
+            };
+            for (l, c) in group.iter().enumerate() {
+                ch.x[l] = centred(g.scaled(&c.p, 0), ijk[0]) as f32;
+                ch.y[l] = centred(g.scaled(&c.p, 1), ijk[1]) as f32;
+                ch.z[l] = centred(g.scaled(&c.p, 2), ijk[2]) as f32;
+                ch.index[l] = c.i;
+            }
+            g.chunks.push(ch);
+        }
         g.cells[(ijk[0] * g.dims[1] + ijk[1]) * g.dims[2] + ijk[2]] =
-            [start as u32, (start + n) as u32];
+            [start as u32, (start + n_chunks) as u32];
         Ok(())
     }
 }
@@ -418,4 +617,98 @@ fn box_dist_sq(bmin: &[f64; 3], bmax: &[f64; 3], p: &[f64; 3]) -> (f64, f64) {
         mx += f * f;
     }
     (mn, mx)
+}
+
+// The tests' seeded generator.
+#[cfg(test)]
+#[path = "../../tests/common/rng.rs"]
+mod test_rng;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    use test_rng::Rng;
+
+    /// Index (lowest on ties) and f64 squared distance of the nearest point, by a full scan.
+    fn brute(points: &[[f64; 3]], q: &[f64; 3]) -> (u32, f64) {
+        let mut best = (0, f64::INFINITY);
+        for (i, p) in points.iter().enumerate() {
+            let d = dist_sq(q, p);
+            if d < best.1 {
+                best = (i as u32, d);
+            }
+        }
+        best
+    }
+
+    /// The f32 screen against brute force where it is hardest: queries on the bisector of their
+    /// two nearest model points and moved off it by 1e-13 to 1e-4 m (a 5 mm cell: the window is
+    /// ~1e-7 m wide), at cube centres of a lattice (exact 8-way ties in reals), for a model at the
+    /// origin and one 1 km away. Every answer, index and distance bits, equals brute force, and
+    /// both paths (the screen alone, the f64 tie-break) are taken.
+    #[test]
+    fn screened_lookups_equal_brute_force_at_near_ties() {
+        let cell = 0.005;
+        for offset in [[0.0; 3], [1000.0, -2000.0, 500.0]] {
+            let mut rng = Rng(42);
+            let mut points: Vec<[f64; 3]> = (0..400)
+                .map(|_| [0.0, 1.0, 2.0].map(|k: f64| offset[k as usize] + 0.06 * rng.next_f64()))
+                .collect();
+            for i in 0..5 {
+                for j in 0..5 {
+                    for k in 0..5 {
+                        let l = [i, j, k].map(|v| 0.07 + 0.01 * v as f64);
+                        points.push([0, 1, 2].map(|d| offset[d] + l[d]));
+                    }
+                }
+            }
+            let tree = KdTree::build(&points);
+            let grid = ExactGrid::build(&points, cell, 0.02, &tree).unwrap();
+            let mut queries = Vec::new();
+            for _ in 0..300 {
+                let q = [0, 1, 2].map(|d| offset[d] - 0.01 + 0.14 * rng.next_f64());
+                // Its two nearest model points a and b; q moved onto their bisector.
+                let mut by_dist: Vec<usize> = (0..points.len()).collect();
+                by_dist
+                    .sort_by(|&i, &j| dist_sq(&q, &points[i]).total_cmp(&dist_sq(&q, &points[j])));
+                let (a, b) = (points[by_dist[0]], points[by_dist[1]]);
+                let e = [0, 1, 2].map(|d| b[d] - a[d]);
+                let e2 = e.iter().map(|v| v * v).sum::<f64>();
+                let lambda = (dist_sq(&q, &b) - dist_sq(&q, &a)) / (2.0 * e2);
+                let on = [0, 1, 2].map(|d| q[d] + lambda * e[d]);
+                for t in [0.0, 1e-13, -1e-10, 1e-8, -1e-7, 3e-7, -1e-6, 1e-5, -1e-4] {
+                    queries.push([0, 1, 2].map(|d| on[d] + t * e[d] / e2.sqrt()));
+                }
+            }
+            for i in 0..4 {
+                for j in 0..4 {
+                    for k in 0..4 {
+                        let l = [i, j, k].map(|v| 0.075 + 0.01 * v as f64);
+                        queries.push([0, 1, 2].map(|d| offset[d] + l[d]));
+                    }
+                }
+            }
+            let (mut alone, mut settled) = (0, 0);
+            for q in &queries {
+                let Lookup::Found(i, d) = grid.lookup(&points, q) else {
+                    continue;
+                };
+                let (bi, bd) = brute(&points, q);
+                assert_eq!(
+                    (i, d.to_bits()),
+                    (bi, bd.to_bits()),
+                    "{q:?} offset {offset:?}"
+                );
+                let (chunks, u) = grid.cell_query(q).unwrap();
+                if screen(&u, chunks).1 {
+                    alone += 1;
+                } else {
+                    settled += 1;
+                }
+            }
+            eprintln!("offset {offset:?}: {alone} screened alone, {settled} settled in f64");
+            assert!(alone > 300 && settled > 300, "{alone} / {settled}");
+        }
+    }
 }

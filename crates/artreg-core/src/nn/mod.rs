@@ -150,7 +150,7 @@ impl ModelIndex {
 
     /// The exact nearest model point to `query` (lowest index on ties). A query with a NaN
     /// coordinate gets `Nearest { index: 0, dist_sq: NaN }`, one at infinity `dist_sq = inf`.
-    #[inline]
+    #[inline(always)]
     pub fn nearest(&self, query: &[f64; 3]) -> Nearest {
         if let Some(grid) = &self.grid {
             if let Lookup::Found(i, d) = grid.lookup(&self.points, query) {
