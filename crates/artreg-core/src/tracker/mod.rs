@@ -608,6 +608,7 @@ impl Tracker {
         out.clear();
         let mut stats = GateStats::default();
         let inv0 = sp.points[0].inverse();
+        let order = self.locality();
         for (set, gate, r, is_tactile) in [
             (scene_points, self.config.gate, variances[0], false),
             (tactile_points, self.config.tactile_gate, variances[1], true),
@@ -624,6 +625,7 @@ impl Tracker {
                     out.points.push(*p);
                     out.inv_sd.push(1.0 / r.sqrt());
                     out.matched0.push(nn.index);
+                    out.keys.push(order.key(&q));
                     if is_tactile {
                         stats.tactile += 1;
                     } else {
@@ -635,11 +637,28 @@ impl Tracker {
         stats
     }
 
+    /// The locality order of this model's queries (see [`Locality`]).
+    fn locality(&self) -> Locality {
+        let margin = self.config.gate.max(self.config.tactile_gate);
+        let origin = self.lo - Vector3::repeat(margin);
+        let side = (self.hi - self.lo).max() + 2.0 * margin;
+        Locality {
+            origin: [origin.x, origin.y, origin.z],
+            scale: if side > 0.0 {
+                LOCALITY_BLOCKS as f64 / side
+            } else {
+                0.0
+            },
+        }
+    }
+
     /// The [`ukf::Innovation`] sums of the correspondence measurement at the sigma points,
     /// accumulated point by point: for each inlier its 13 matches (the one of `sigma_0` from
     /// the gating, 12 searches) and its rows of residuals `d_i = h_i - y`, whose moments give
-    /// `G`, `g` and `nu^T R^-1 nu` ([`Sums`]). No n x 13 matrix is formed, and the 13 queries
-    /// of a point, a few millimetres apart, hit the same grid cells while they are in cache.
+    /// `G`, `g` and `nu^T R^-1 nu` ([`Sums`]). No n x 13 matrix is formed. The searches come
+    /// first, point after point in the [`Locality`] order ([`Tracker::matches`]): the 12
+    /// queries of a point, a few millimetres apart, and those of the points searched before it
+    /// hit the same grid cells while they are in cache.
     ///
     /// [`MeasurementKind::Point`] (paper eq. 12): 3 rows per point, `d_i = sigma_i m_{c_i} - s`
     /// (world frame, centred on the scene point so no world-scale coordinate is subtracted from
@@ -648,24 +667,22 @@ impl Tracker {
         let model = self.index.points();
         // Each sigma point as (R, t) and its inverse (R^T, -R^T t), row-major arrays.
         let inv: Vec<Rigid> = sp.points.iter().map(|x| rigid(&x.inverse())).collect();
+        let matches = self.matches(&inv, inliers);
         let mut acc = Sums::new();
         let points = inliers
             .points
             .iter()
             .zip(&inliers.inv_sd)
-            .zip(&inliers.matched0);
+            .zip(&inliers.matched0)
+            .zip(matches.chunks_exact(S - 1));
         match self.config.measurement {
             MeasurementKind::Point => {
                 let fwd: Vec<Rigid> = sp.points.iter().map(rigid).collect();
                 // d[k][i]: coordinate k of d_i.
                 let mut d = [[0.0f64; S]; 3];
-                for ((s, &w), &c0) in points {
+                for (((s, &w), &c0), found) in points {
                     for i in 0..S {
-                        let c = if i == 0 {
-                            c0
-                        } else {
-                            self.index.nearest(&apply(&inv[i], s)).index
-                        };
+                        let c = if i == 0 { c0 } else { found[i - 1] as usize };
                         let h = apply(&fwd[i], &model[c]);
                         for k in 0..3 {
                             d[k][i] = h[k] - s[k];
@@ -679,15 +696,11 @@ impl Tracker {
             MeasurementKind::Plane => {
                 let normals = self.plane_normals();
                 let mut d = [0.0f64; S];
-                for ((s, &w), &c0) in points {
+                for (((s, &w), &c0), found) in points {
                     let n = &normals[c0];
                     for (i, di) in d.iter_mut().enumerate() {
                         let q = apply(&inv[i], s);
-                        let c = if i == 0 {
-                            c0
-                        } else {
-                            self.index.nearest(&q).index
-                        };
+                        let c = if i == 0 { c0 } else { found[i - 1] as usize };
                         let m = &model[c];
                         *di = n[0] * (m[0] - q[0]) + n[1] * (m[1] - q[1]) + n[2] * (m[2] - q[2]);
                     }
@@ -696,6 +709,25 @@ impl Tracker {
             }
         }
         acc.finish(&self.weights.wm)
+    }
+
+    /// Each inlier's matches at the sigma points `1..S` (`S - 1` model indices per inlier, in
+    /// inlier order), searched in the inliers' [`Locality`] order: consecutive points' queries
+    /// then fall in the grid cells (or kd-tree leaves) the previous ones left in L1, while
+    /// [`Tracker::innovation`] still sums the rows in inlier order (the same sums, bit for bit,
+    /// whatever the order of the searches).
+    fn matches(&self, inv: &[Rigid], inliers: &Inliers) -> Vec<u32> {
+        let mut out = vec![0u32; inliers.points.len() * (S - 1)];
+        for j in inliers.locality_order() {
+            let j = j as usize;
+            let s = &inliers.points[j];
+            let row = &mut out[j * (S - 1)..(j + 1) * (S - 1)];
+            for (m, x) in row.iter_mut().zip(&inv[1..]) {
+                // Model indices fit a u32 (`ModelIndex::build` refuses more points).
+                *m = self.index.nearest(&apply(x, s)).index as u32;
+            }
+        }
+        out
     }
 }
 
@@ -790,12 +822,14 @@ const BLOCK_ROWS: usize = 256;
 /// f64 kernel, which then needs no masked (edge) tiles: fewer instructions despite the padding.
 const LANES: usize = 16;
 
-/// The inliers of one iterate: world points, `r^-1/2` and their match at `sigma_0`.
+/// The inliers of one iterate: world points, `r^-1/2`, their match at `sigma_0` and their
+/// [`Locality`] key.
 #[derive(Debug, Default)]
 struct Inliers {
     points: Vec<[f64; 3]>,
     inv_sd: Vec<f64>,
     matched0: Vec<usize>,
+    keys: Vec<u16>,
 }
 
 impl Inliers {
@@ -803,8 +837,78 @@ impl Inliers {
         self.points.clear();
         self.inv_sd.clear();
         self.matched0.clear();
+        self.keys.clear();
+    }
+
+    /// The inliers' positions sorted by key (a stable LSD radix sort, two passes of 8 bits).
+    fn locality_order(&self) -> Vec<u32> {
+        let n = self.keys.len();
+        let mut order: Vec<u32> = (0..n as u32).collect();
+        let mut next = vec![0u32; n];
+        for shift in [0, 8] {
+            let digit = |i: u32| usize::from(self.keys[i as usize] >> shift) & 0xFF;
+            let mut start = [0usize; 256];
+            for &i in &order {
+                start[digit(i)] += 1;
+            }
+            let mut sum = 0;
+            for c in start.iter_mut() {
+                let k = *c;
+                *c = sum;
+                sum += k;
+            }
+            for &i in &order {
+                let b = digit(i);
+                next[start[b]] = i;
+                start[b] += 1;
+            }
+            std::mem::swap(&mut order, &mut next);
+        }
+        order
     }
 }
+
+/// Blocks per axis of the [`Locality`] order (5 bits per axis: 15-bit Morton keys).
+const LOCALITY_BLOCKS: usize = 32;
+
+/// An order of model-frame queries in which consecutive ones are near each other: the Morton
+/// (Z-order) code of the query's block in a 32^3 lattice over the model's bounding box plus a
+/// gate. The inliers are matched in this order, so one point's 12 searches at the sigma points
+/// find the grid cells (or kd-tree leaves) its predecessors just loaded, in L1 rather than L2.
+#[derive(Debug, Clone, Copy)]
+struct Locality {
+    origin: [f64; 3],
+    /// Blocks per metre.
+    scale: f64,
+}
+
+impl Locality {
+    #[inline]
+    fn key(&self, q: &[f64; 3]) -> u16 {
+        let mut key = 0u16;
+        for (k, (&x, &o)) in q.iter().zip(&self.origin).enumerate() {
+            // Saturating casts: outside the lattice (the tactile gate) goes to its border.
+            let b = (((x - o) * self.scale) as usize).min(LOCALITY_BLOCKS - 1);
+            key |= SPREAD[b] << k;
+        }
+        key
+    }
+}
+
+/// `SPREAD[b]`: the 5 bits of `b` moved to bits 0, 3, 6, 9 and 12 (a Morton code's share).
+const SPREAD: [u16; LOCALITY_BLOCKS] = {
+    let mut t = [0u16; LOCALITY_BLOCKS];
+    let mut b = 0;
+    while b < LOCALITY_BLOCKS {
+        let mut bit = 0;
+        while bit < 5 {
+            t[b] |= (((b >> bit) & 1) as u16) << (3 * bit);
+            bit += 1;
+        }
+        b += 1;
+    }
+    t
+};
 
 /// A pose as a row-major rotation and a translation.
 fn rigid(x: &SE3) -> Rigid {
