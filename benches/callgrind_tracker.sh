@@ -12,6 +12,10 @@
 #   VS_ICP=1 benches/callgrind_tracker.sh        (also: Open3D point-to-plane ICP against the
 #       work tree's installed artreg, each called from Python on bench_tracker.py's speed cloud,
 #       all threads counted, the difference of 22 and 2 calls; minutes under valgrind)
+#   CACHE=1 benches/callgrind_tracker.sh ...     (also data-cache misses per update/call from
+#       valgrind's cache simulator, set to this machine's caches: D1 = L1d 32 KiB 8-way and
+#       LL = L2 1 MiB 8-way, 64 B lines; D1 misses are the L2 hits the grid lookups wait on)
+#   benches/callgrind_tracker.sh WORKTREE        (the work tree's uncommitted artreg-core)
 #
 # Figures: BENCHMARKS.md, "Tracker". Needs valgrind; builds in a temporary directory.
 set -euo pipefail
@@ -19,11 +23,40 @@ repo=$(cd "$(dirname "$0")/.." && pwd)
 work=$(mktemp -d /tmp/artreg-callgrind.XXXXXX)
 cells=${CELLS:-"0.002 0.005 0"}
 measurements=${MEASUREMENTS:-point}
+if [ -n "${CACHE:-}" ]; then
+    vg_cache=(--cache-sim=yes --I1=32768,8,64 --D1=32768,8,64 --LL=1048576,8,64)
+else
+    vg_cache=()
+fi
+# Prints "Ir D1-misses LL-data-misses" (the last two 0 without CACHE) of one valgrind run.
+counts() {
+    awk '/Collected :/ {
+        if (NF >= 12) print $4, $8 + $9, $11 + $12; else print $4, 0, 0
+    }'
+}
+# "per update" figures from the counts of n_a and n_b runs.
+report() {
+    local a b n=$3
+    read -r -a a <<<"$1"
+    read -r -a b <<<"$2"
+    local ir=$(( (b[0] - a[0]) / n )) d1=$(( (b[1] - a[1]) / n )) ll=$(( (b[2] - a[2]) / n ))
+    if [ -n "${CACHE:-}" ]; then
+        echo "$ir instructions, $d1 D1 misses, $ll LL misses"
+    else
+        echo "$ir instructions"
+    fi
+}
 [ $# -eq 0 ] && set -- HEAD
 for rev in "$@"; do
     src="$work/$rev"
     mkdir -p "$src"
-    git -C "$repo" archive "$rev" Cargo.toml crates/artreg-core | tar -x -C "$src"
+    if [ "$rev" = WORKTREE ]; then
+        mkdir -p "$src/crates"
+        cp "$repo/Cargo.toml" "$src/"
+        cp -r "$repo/crates/artreg-core" "$src/crates/"
+    else
+        git -C "$repo" archive "$rev" Cargo.toml crates/artreg-core | tar -x -C "$src"
+    fi
     for measurement in $measurements; do
     drv="$src/driver-$measurement"
     mkdir -p "$drv/src"
@@ -71,13 +104,12 @@ RS
     (cd "$drv" && cargo build --release -q)
     for cell in $cells; do
         ir() {
-            valgrind --tool=callgrind --callgrind-out-file=/dev/null \
-                "$drv/target/release/driver" "$cell" "$1" 2>&1 |
-                awk '/refs:/ {gsub(",", "", $4); print $4}'
+            valgrind --tool=callgrind --callgrind-out-file=/dev/null "${vg_cache[@]}" \
+                "$drv/target/release/driver" "$cell" "$1" 2>&1 | counts
         }
         a=$(ir 10)
         b=$(ir 110)
-        echo "$rev $measurement cell=$cell: $(( (b - a) / 100 )) instructions per update"
+        echo "$rev $measurement cell=$cell: $(report "$a" "$b" 100) per update"
     done
     done
 done
@@ -86,11 +118,11 @@ if [ -n "${VS_ICP:-}" ]; then
     for method in icp $measurements; do
         ir() {
             OMP_NUM_THREADS=1 valgrind --tool=callgrind --callgrind-out-file=/dev/null \
-                "$repo/.venv/bin/python" "$repo/benches/bench_tracker.py" --part calls \
-                --calls "$method:$1" 2>&1 | awk '/refs:/ {gsub(",", "", $4); print $4}'
+                "${vg_cache[@]}" "$repo/.venv/bin/python" "$repo/benches/bench_tracker.py" \
+                --part calls --calls "$method:$1" 2>&1 | counts
         }
         a=$(ir 2)
         b=$(ir 22)
-        echo "python $method: $(( (b - a) / 20 )) instructions per call"
+        echo "python $method: $(report "$a" "$b" 20) per call"
     done
 fi
