@@ -9,10 +9,11 @@ the actions on arms is :mod:`artreg.interaction.execution`; issue 8's push contr
   ``d`` enters, moved along Vx to within ``zeta`` of the edge away from the other part (the
   longest lever about a hinge), 10 cm for articulation detection.
 * Hold ``{p, d}``: ``d`` along -Vz of part 1 (pressing onto it), ``p`` on part 1's top face,
-  ``zeta`` from its OBB edge away from part 2; about 8 N.
+  ``zeta`` from its OBB edge away from part 2 (given part 1's points, where its top is wide
+  enough for the hand); about 8 N.
 * Pull ``{p, d}``: grasp part 2 from above at ``zeta`` from its edge away from part 1, closing
-  across Vy2; pull 5 cm along Vx2, away from part 1. Hold and pull sit near diametrically
-  opposite edges so the two arms keep apart (paper).
+  across Vy2; pull 5 cm along Vx2, away from part 1 (a near-square part 2: along the slide).
+  Hold and pull sit near diametrically opposite edges so the two arms keep apart (paper).
 """
 
 from __future__ import annotations
