@@ -3,6 +3,7 @@
 Usage: .venv/bin/python benches/bench_tracker.py [--seeds 8] [--frames 40]
        [--part all|accuracy|speed|multi] [--scenario default|hard|fast|clutter] [--repeat 200]
        [--methods artreg,ICP] [--model-points 500] [--part calls --calls icp:20]
+       [--stat median|min]
 
 Prints markdown tables (pasted into BENCHMARKS.md, section "Tracker"):
 
@@ -204,10 +205,16 @@ def accuracy(
         )
 
 
+# The statistic of `timed` (``--stat``): the median, or the minimum, which on a loaded machine
+# (calls preempted, caches shared with other jobs) is the closer estimate of a quiet one.
+STAT: dict[str, Callable[[list[float]], float]] = {"median": statistics.median, "min": min}
+stat = "median"
+
+
 def timed(
     fn: Callable[[], object], repeat: int, clock: Callable[[], float] = time.thread_time
 ) -> float:
-    """Median time of a call, by default this thread's CPU time.
+    """Median (or, with ``--stat min``, least) time of a call, by default this thread's CPU time.
 
     The machine is shared (load ~5 per core), so wall time would measure the other jobs;
     artreg's single-part update runs in the calling thread (the GIL is released, no thread is
@@ -218,7 +225,7 @@ def timed(
         t = clock()
         fn()
         ts.append(clock() - t)
-    return statistics.median(ts)
+    return STAT[stat](ts)
 
 
 def speed(repeat: int) -> None:
@@ -349,6 +356,9 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=8)
     ap.add_argument("--frames", type=int, default=40)
     ap.add_argument("--repeat", type=int, default=200)
+    ap.add_argument(
+        "--stat", choices=sorted(STAT), default="median", help="statistic of the timed calls"
+    )
     ap.add_argument("--part", choices=["all", "accuracy", "speed", "multi", "calls"], default="all")
     ap.add_argument(
         "--calls", default="icp:1", help="--part calls: METHOD:N, METHOD icp, point or plane"
@@ -361,13 +371,15 @@ def main() -> None:
         "--model-points", type=int, default=0, help="model size (default: the scene generator's)"
     )
     args = ap.parse_args()
+    global stat
+    stat = args.stat
     if args.part == "calls":
         method, n = args.calls.split(":")
         calls(method, int(n))
         return
     print(
         f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-        f"NumPy {np.__version__}"
+        f"NumPy {np.__version__}; times: {stat} of the calls"
     )
     if args.part in ("all", "speed"):
         speed(args.repeat)
