@@ -48,6 +48,14 @@ VARIANTS: dict[str, dict[str, Any]] = {
     # ("p0-5") 0.414 / 0.051 (0.420 / 0.057 with PCA normals, "pca"); "p0-2" 0.424 / 0.051;
     # "p0-2-c3" 0.398 / 0.046.
     "chosen": {},
+    # Multi-start (issue 6; shifts along the link's first principal axis, fractions of its
+    # length; "chosen" is "ms5" now): figures in python/artreg/bench/methods.py.
+    "single": {"starts": ()},  # the single start (the setting before)
+    "ms5": {"starts": (0.25, -0.25, 0.5, -0.5)},
+    "ms5-s5": {"starts": (0.25, -0.25, 0.5, -0.5), "screen_rounds": 5},
+    "ms5-t2": {"starts": (0.25, -0.25, 0.5, -0.5), "score_inlier": 0.002, "score_reach": 0.01},
+    "ms3": {"starts": (0.4, -0.4)},
+    "ms7": {"starts": (0.2, -0.2, 0.4, -0.4, 0.6, -0.6)},
     "p0-5": P0_5,
     "p0-2": {"relative": {"process_sigma_translation": 0.005}},
     "p0-2-c3": {"relative": {"process_sigma_translation": 0.005}, "coarse_levels": 3},
@@ -89,7 +97,9 @@ def _rendered(args: argparse.Namespace) -> list[tuple[Any, Any]]:
         with args.cache.open("rb") as f:
             cached: list[tuple[Any, Any]] = pickle.load(f)
         return cached
-    sources = [str(p) for p in find_objects(args.objects)]
+    only = {s for s in args.only.split(",") if s}
+    # with --only, render just those objects (the cache then holds only them)
+    sources = [str(p) for p in find_objects(args.objects) if not only or Path(p).name in only]
     specs = plan_trials(
         sources,
         ["artreg"],

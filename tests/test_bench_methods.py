@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from artreg.bench.methods import METHODS, ModelInput, make_method
+from artreg.bench.methods import METHODS, ArtRegMethod, ModelInput, make_method
 from artreg.bench.metrics import adi
 from artreg.bench.partnet import sample_surface
 
@@ -189,3 +189,33 @@ def test_artreg_tracks_the_sequence_protocol_on_a_metre_sized_object() -> None:
     for frame, truth in zip(est, r.truth, strict=True):
         for m, gt, e in zip(r.models, truth, frame, strict=True):
             assert _adi_brute(m.points[::4], gt, e) < 0.05 * r.extent
+
+
+def test_artreg_multi_start_recovers_a_slide_past_the_single_start_capture_range() -> None:
+    # A generated knife (uniform box blade, ~1 m) slid 57 cm: from the joint-0 pose the fit
+    # stops short in a basin where the blade's middle matches; the multi-start (shifts along
+    # the blade's own principal axis, the same total rounds) reaches the simulator's truth.
+    import dataclasses
+
+    from artreg.bench.runner import TrialSpec, render_trial
+
+    spec = TrialSpec(
+        "generated:blade:0", 0, (0.6,), ("artreg",), n_model_points=4000, max_scene_points=800
+    )
+    r = render_trial(spec)
+    multi = make_method("artreg")  # the benchmark's settings: a multi-start
+    assert isinstance(multi, ArtRegMethod) and len(multi.starts) >= 2
+    single = dataclasses.replace(multi, starts=())
+    errs = {}
+    for name, method in (("single", single), ("multi", multi)):
+        est = method.track(r.models, r.init, r.frames)[-1]
+        pairs = zip(r.models, r.truth[-1], est, strict=True)
+        errs[name] = [adi(m.points, g, e) for m, g, e in pairs]
+    blade_slide = float(np.linalg.norm(r.truth[-1][0][:3, 3] - r.init[0][:3, 3]))
+    assert blade_slide > 0.5
+    assert errs["single"][0] > 0.03 * r.extent, errs  # out of the single start's reach
+    assert errs["multi"][0] < 0.01 * r.extent, errs
+    assert errs["multi"][1] < 0.01 * r.extent, errs  # the handle stays put
+    # a bad budget is refused, naming the argument
+    with pytest.raises(ValueError, match="budget"):
+        dataclasses.replace(multi, budget=10).track(r.models, r.init, r.frames)

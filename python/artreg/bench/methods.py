@@ -360,6 +360,13 @@ class ArtRegMethod:
     settings themselves (point to plane, for precision). This uses the tracker's public
     API only.
 
+    With per-link segments the fit can start from several poses (``starts``, see
+    :meth:`_fit_static`): the joint-0 pose and shifts along each link's own first principal
+    axis, which reach slides the single start cannot (a blade's middle matching the visible
+    blade is a local minimum); the winner is picked by :meth:`_fit_score`, from the segment
+    and the model alone, and the total stays ``budget`` rounds. The whole-cloud fit (a
+    :class:`artreg.MultiTracker` shares the points among links) keeps the single start.
+
     A sequence of several frames is tracked the way a robot's loop uses the filter: one
     persistent filter per link and one filter step per frame, the ``budget`` spent as
     iterations of that step's measurement update (re-linearisations that do not count the
@@ -384,6 +391,10 @@ class ArtRegMethod:
     coarse_levels: int = 0
     coarse_absolute: dict[str, Any] = field(default_factory=dict)
     model_normals: bool = True
+    starts: tuple[float, ...] = ()
+    screen_rounds: int = 3
+    score_inlier: float = 0.005
+    score_reach: float = 0.02
     name: str = field(default="artreg", init=False)
 
     def tracker_config(
@@ -451,12 +462,27 @@ class ArtRegMethod:
     def _fit_static(
         self, models: Sequence[ModelInput], poses: list[np.ndarray], frame: Frame, extent: float
     ) -> list[np.ndarray]:
-        """The annealed fit of one frame (see the class doc); returns the link poses."""
+        """The annealed fit of one frame (see the class doc); returns the link poses.
+
+        With ``starts`` and per-link segments, each link first runs the schedule's first
+        ``screen_rounds`` rounds from every start (:meth:`_starts`), keeps the one with the
+        best :meth:`_fit_score`, and runs the rest of the schedule from it. The budget is
+        the same total: the schedule is laid out over ``budget - (H - 1) screen_rounds``
+        rounds so the H starts' screening plus the winner's rest make ``budget`` rounds.
+        """
         from artreg import MultiTracker
 
-        levels = max(1, min(self.stages, self.budget))
+        multistart = bool(self.starts) and not isinstance(frame, np.ndarray)
+        n_starts = 1 + len(self.starts) if multistart else 1
+        budget = self.budget - (n_starts - 1) * self.screen_rounds
+        if budget < self.screen_rounds + 1:
+            raise ValueError(
+                f"budget: {self.budget} rounds cannot hold {n_starts} starts of "
+                f"{self.screen_rounds} screening rounds and a fit"
+            )
+        levels = max(1, min(self.stages, budget))
         factors = [self.anneal ** (s / max(levels - 1, 1)) for s in range(levels)]
-        rounds = np.diff(np.linspace(0, self.budget, levels + 1).round()).astype(int)
+        rounds = np.diff(np.linspace(0, budget, levels + 1).round()).astype(int)
         # One tracker per link, its own process noise the last level's; each round adds the
         # rest of its level's Q to the covariance through reset(), which is what a tracker
         # with that Q would do in its prediction, without rebuilding the model's index (and,
@@ -473,23 +499,89 @@ class ArtRegMethod:
             plans += [
                 (trk, multi, q) for q in (extra[:coarse] if kind == "coarse" else extra[coarse:])
             ]
-        covs = [self.tracker_config(extent).initial_covariance() for _ in models]
-        segs = [] if isinstance(frame, np.ndarray) else _segments(frame, len(models))
-        for (trackers, multi, q_extra), n in zip(plans, rounds, strict=True):
-            for _ in range(n):
+        # the schedule round by round
+        sched = [plan for plan, n in zip(plans, rounds, strict=True) for _ in range(n)]
+        p0 = self.tracker_config(extent).initial_covariance()
+        covs = [p0.copy() for _ in models]
+        if isinstance(frame, np.ndarray):
+            for trackers, multi, q_extra in sched:
                 for k, trk in enumerate(trackers):
                     trk.reset(poses[k], _symmetric(covs[k] + q_extra))
-                if multi is not None:
-                    ests: list[Any] = list(multi.update(frame).estimates)
-                else:  # a link with too few points keeps its pose
-                    ests = [
-                        trk.update(seg) if len(seg) >= 3 else None
-                        for trk, seg in zip(trackers, segs, strict=True)
-                    ]
-                for k, e in enumerate(ests):
-                    if e is not None:
-                        poses[k], covs[k] = np.asarray(e.world_T_part), np.asarray(e.covariance)
+                for k, e in enumerate(multi.update(frame).estimates):
+                    poses[k], covs[k] = np.asarray(e.world_T_part), np.asarray(e.covariance)
+            return [T.copy() for T in poses]
+        segs = _segments(frame, len(models))
+        done = 0
+        if multistart:
+            done = self.screen_rounds
+            for k, (model, seg) in enumerate(zip(models, segs, strict=True)):
+                if len(seg) < 3:
+                    continue
+                tree = cKDTree(model.points)
+                best = None
+                for start in self._starts(model, poses[k]):
+                    T, P = self._run_link(sched[:done], k, seg, start, p0.copy())
+                    score = self._fit_score(model, tree, seg, T, extent)
+                    if best is None or score > best[0]:
+                        best = (score, T, P)
+                assert best is not None
+                poses[k], covs[k] = best[1], best[2]
+        for k, seg in enumerate(segs):
+            if len(seg) >= 3:  # a link with too few points keeps its pose
+                poses[k], covs[k] = self._run_link(sched[done:], k, seg, poses[k], covs[k])
         return [T.copy() for T in poses]
+
+    @staticmethod
+    def _run_link(
+        sched: Sequence[tuple[Any, Any, np.ndarray]],
+        k: int,
+        seg: np.ndarray,
+        pose: np.ndarray,
+        cov: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Link ``k``'s rounds of ``sched`` on its segment, from ``pose`` / ``cov``."""
+        for trackers, _, q_extra in sched:
+            trk = trackers[k]
+            trk.reset(pose, _symmetric(cov + q_extra))
+            e = trk.update(seg)
+            pose, cov = np.asarray(e.world_T_part), np.asarray(e.covariance)
+        return pose, cov
+
+    def _starts(self, model: ModelInput, world_T_part: np.ndarray) -> list[np.ndarray]:
+        """The starts of the multi-start fit: the given pose, then the pose shifted along
+        the model's first principal axis (its longest direction, from the model alone) by
+        each fraction in ``starts`` of the model's length along that axis."""
+        centred = model.points - model.points.mean(axis=0)
+        axis = np.linalg.svd(centred, full_matrices=False)[2][0]
+        length = float(np.ptp(centred @ axis))
+        out = [world_T_part.copy()]
+        for f in self.starts:
+            T = world_T_part.copy()
+            T[:3, 3] += world_T_part[:3, :3] @ (f * length * axis)
+            out.append(T)
+        return out
+
+    def _fit_score(
+        self,
+        model: ModelInput,
+        tree: cKDTree,
+        seg: np.ndarray,
+        world_T_part: np.ndarray,
+        extent: float,
+    ) -> tuple[float, float]:
+        """How well the segment fits the model at a pose, from the segment and model only:
+        (fraction of segment points within ``score_inlier`` x extent of the model, along
+        the nearest model point's normal and no farther than ``score_reach`` x extent from
+        it; minus their mean distance), compared lexicographically after rounding the
+        fraction to 2 digits (so near-equal fractions fall to the residual)."""
+        inv = _inverse(world_T_part)
+        local = seg @ inv[:3, :3].T + inv[:3, 3]
+        dist, idx = tree.query(local)
+        plane = np.abs(np.einsum("ij,ij->i", local - model.points[idx], model.normals[idx]))
+        inlier = (dist < self.score_reach * extent) & (plane < self.score_inlier * extent)
+        frac = float(inlier.mean())
+        resid = float(plane[inlier].mean()) if inlier.any() else np.inf
+        return round(frac, 2), -resid
 
     def _track_sequence(
         self,
@@ -564,6 +656,17 @@ ARTREG_ABSOLUTE: dict[str, Any] = {
 # 0.049, which has no such case there).
 ARTREG_COARSE_LEVELS = 5
 ARTREG_COARSE_ABSOLUTE: dict[str, Any] = {"measurement": "point", "process_sigma_rotation": 0.15}
+# Multi-start of the static fit with per-link segments (issue 6): besides the joint-0 pose,
+# starts shifted along the link's first principal axis by these fractions of its length; 3
+# screening rounds each, the best fit score continues; the same 50 rounds in all (the
+# schedule is laid out over 50 - 4 x 3 = 38). Chosen for the long knife slides the single
+# start lost (a local minimum: the model's middle on the visible blade). On 30 hard seed-0
+# trials (Knife_101085, Knife_101057, Microwave_7310, all 10 poses;
+# `benches/tune_artreg_partnet.py --seed 0 --poses 10 --only ...`) mean / median ADI
+# 0.658 / 0.048 cm single start, 0.127 / 0.041 these ("ms5"), 0.301 / 0.041 with a 0.2 %
+# inlier distance ("ms5-t2"), 0.426 / 0.046 with two starts at +-0.4 ("ms3"). Seed 7 (the
+# 20 tuning trials): see `benches/tune_artreg_partnet.py`.
+ARTREG_STARTS: tuple[float, ...] = (0.25, -0.25, 0.5, -0.5)
 
 # Sequences (tracking frame to frame, one filter step a frame, the budget as iterations),
 # chosen on the simulated tracking tables (`artreg bench tracking --seed 1 --trials 3`, mean
@@ -597,6 +700,7 @@ def make_method(name: str, budget: int = 50, seed: int = 0) -> Method:
             absolute=dict(ARTREG_ABSOLUTE),
             coarse_levels=ARTREG_COARSE_LEVELS,
             coarse_absolute=dict(ARTREG_COARSE_ABSOLUTE),
+            starts=ARTREG_STARTS,
             sequence_relative=dict(ARTREG_SEQUENCE_RELATIVE),
             sequence_absolute=dict(ARTREG_SEQUENCE_ABSOLUTE),
         )
