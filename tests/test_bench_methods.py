@@ -216,6 +216,9 @@ def test_artreg_multi_start_recovers_a_slide_past_the_single_start_capture_range
     assert errs["single"][0] > 0.03 * r.extent, errs  # out of the single start's reach
     assert errs["multi"][0] < 0.01 * r.extent, errs
     assert errs["multi"][1] < 0.01 * r.extent, errs  # the handle stays put
-    # a bad budget is refused, naming the argument
-    with pytest.raises(ValueError, match="budget"):
-        dataclasses.replace(multi, budget=10).track(r.models, r.init, r.frames)
+    # a budget too small for the screening keeps the single start: the same fit as one
+    small = [
+        dataclasses.replace(m, budget=10).track(r.models, r.init, r.frames)[-1][0]
+        for m in (multi, single)
+    ]
+    np.testing.assert_array_equal(small[0], small[1])

@@ -468,18 +468,20 @@ class ArtRegMethod:
         ``screen_rounds`` rounds from every start (:meth:`_starts`), keeps the one with the
         best :meth:`_fit_score`, and runs the rest of the schedule from it. The budget is
         the same total: the schedule is laid out over ``budget - (H - 1) screen_rounds``
-        rounds so the H starts' screening plus the winner's rest make ``budget`` rounds.
+        rounds so the H starts' screening plus the winner's rest make ``budget`` rounds; a
+        budget under ``2 H screen_rounds`` (more than half of it screening) keeps the single
+        start.
         """
         from artreg import MultiTracker
 
-        multistart = bool(self.starts) and not isinstance(frame, np.ndarray)
-        n_starts = 1 + len(self.starts) if multistart else 1
-        budget = self.budget - (n_starts - 1) * self.screen_rounds
-        if budget < self.screen_rounds + 1:
-            raise ValueError(
-                f"budget: {self.budget} rounds cannot hold {n_starts} starts of "
-                f"{self.screen_rounds} screening rounds and a fit"
-            )
+        n_starts = 1 + len(self.starts)
+        # a budget too small to spend at most half of it on screening keeps the single start
+        multistart = (
+            n_starts > 1
+            and not isinstance(frame, np.ndarray)
+            and 2 * n_starts * self.screen_rounds <= self.budget
+        )
+        budget = self.budget - (n_starts - 1) * self.screen_rounds if multistart else self.budget
         levels = max(1, min(self.stages, budget))
         factors = [self.anneal ** (s / max(levels - 1, 1)) for s in range(levels)]
         rounds = np.diff(np.linspace(0, budget, levels + 1).round()).astype(int)
