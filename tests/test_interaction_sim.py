@@ -253,3 +253,38 @@ def test_a_box_seen_from_the_side_is_rebuilt_upright_around_its_points():
     assert np.all(np.abs(inside) <= box.extents / 2 + 1e-9)
     # Its long side runs along the block's length.
     assert abs(box.axis(0) @ _yaw(0.7)[:3, 0]) > 0.99
+
+
+def test_a_hidden_base_stays_when_its_lid_turns_on_the_pin():
+    """A square 6 x 6 x 4 cm base, seen only by a strip of one side face, under a 12 x 6 x 4
+    cm bar on a pin at the base's centre. The bar turned 90 degrees, the base stayed (truth);
+    the base is tracked turned with the bar, which its strip fits exactly as well (a square's
+    quarter turn about its centre). "The pair kept its relative pose" fits too, but it
+    carries the base off the pose its points still fit: the hinge turn must be kept."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(5)
+    models = [_box_surface(0.06, 0.06, 0.04), _box_surface(0.12, 0.06, 0.04)]
+    start = [_shift(0.0, 0.0), _shift(0.0, 0.0)]
+    start[0][2, 3], start[1][2, 3] = 0.02, 0.06
+    obs = TrackerObserver(None, None)
+    obs.trackers = [Tracker(m, T) for m, T in zip(models, start, strict=True)]
+    obs._models, obs._trees = models, [cKDTree(m) for m in models]
+    obs._refs = [se3.inverse(start[0]) @ start[1]]
+    obs._starts, obs._rest = start, start
+    quarter = _yaw(np.pi / 2)
+    truth = [start[0], quarter @ start[1]]
+    strip = models[0][np.isclose(models[0][:, 1], -0.03) & (models[0][:, 2] < 0.015)]
+    segs = [
+        strip + start[0][:3, 3] + rng.normal(scale=5e-4, size=strip.shape),
+        models[1] @ truth[1][:3, :3].T
+        + truth[1][:3, 3]
+        + rng.normal(scale=5e-4, size=models[1].shape),
+    ]
+    assert len(segs[0]) >= obs.MIN_POINTS
+    tracked = [quarter @ start[0], truth[1]]
+    chosen = obs._simplest(tracked, segs, slide=False)
+    assert _turn_deg(chosen[0], start[0]) < 1e-6 and np.allclose(chosen[0], start[0])
+    assert chosen[1] is truth[1]
+    # Without the preference the carried base would be chosen: both fit equally.
+    assert abs(obs._part_fit(0, start[0], segs[0]) - obs._part_fit(0, tracked[0], segs[0])) < 1e-4

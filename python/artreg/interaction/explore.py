@@ -48,6 +48,12 @@ PUSH_SEGMENTS = 6
 #: free-space travel to and from actions (straight tool lines from the camera arm's high view
 #: fail at the reach limit and blocked hold-pulls).
 EXPLORE_CONFIG = ActionConfig(segments=PUSH_SEGMENTS, free_travel=True)
+#: The wrist camera's view for the trials (eye, target; the image's up is -y): lower and
+#: further out than the world's default view (eye (0, 0.25, 0.62)), so a base under a lid
+#: shows more of its side face. From the default view at 320x240 a 5 cm cube base under a
+#: 10-16 cm lid showed 25-51 pixels, under perception's ``min_part_points``, and the first
+#: frame segmented into one part; from this one it shows 87-121 points.
+TRIAL_EYE = (0.0, 0.38, 0.52)
 #: Stand-in tracking noise (one sigma per coordinate): 1 mm, 0.5 degree.
 GT_NOISE = np.r_[np.full(3, 1e-3), np.full(3, np.radians(0.5))]
 
@@ -268,6 +274,10 @@ class TrackerObserver:
     #: A hypothesis of a view at rest must also fit each part's own points within twice
     #: `FIT_MARGIN` plus this (m) of its tracked pose's fit (see :meth:`_simplest`).
     PART_SLACK = 5e-4
+    #: A hypothesis that carries a part more than this far (deg, m) from its pose at the last
+    #: view at rest is a different explanation from "it stayed" (see :meth:`_carried_off`).
+    CARRIED_TURN = 1.0
+    CARRIED_SHIFT = 2e-3
     #: Fewer points than this give a part no update (it is predicted).
     MIN_POINTS = 20
     #: Model points this close below the highest are the top face (m), and a top face
@@ -537,6 +547,35 @@ class TrackerObserver:
                 out[i] = old
         return out
 
+    def _carried_off(
+        self, h: Sequence[Array], poses: Sequence[Array], segs: Sequence[Array]
+    ) -> bool:
+        """Hypothesis `h` moves a part whose points fit its pose at the last view at rest as
+        well as (within `FIT_MARGIN`, plus `STILL_SLACK`) the pose `h` carries it to.
+
+        A push on one part moves the other only through the joint, so "the other part
+        stayed" is the physical default, and its points still fitting its old pose are
+        evidence for it. A part seen by few points (a cube base under a lid, a strip of side
+        face) fits "carried round with the turned lid" as well as "stayed"; without this
+        preference the rigid explanation, tried first as the simplest, wins and a real hinge
+        turn is read as no motion. Only parts `h` carries (``h[i] is not poses[i]``) by more
+        than `CARRIED_TURN` / `CARRIED_SHIFT` from their old pose are checked.
+        """
+        if len(self._rest) != len(poses):
+            return False
+        for i, (T, pts) in enumerate(zip(h, segs, strict=True)):
+            if T is poses[i] or len(pts) < self.MIN_POINTS:
+                continue
+            old = self._rest[i]
+            d = se3.minus(np.asarray(T), old)
+            turn, shift = np.degrees(np.linalg.norm(d[3:])), np.linalg.norm(T[:3, 3] - old[:3, 3])
+            if turn <= self.CARRIED_TURN and shift <= self.CARRIED_SHIFT:
+                continue
+            then, there = self._part_fit(i, old, pts), self._part_fit(i, np.asarray(T), pts)
+            if then <= there * (1.0 + self.FIT_MARGIN) + self.STILL_SLACK:
+                return True
+        return False
+
     def _shift_fit(self, poses: list[Array], i: int, own: Array, steps: int = 20) -> list[Array]:
         """Part `i`'s translation refined with its rotation held (point-to-point steps, until
         a step moves it less than 0.1 mm: nearest-point matches slide slowly along faces)."""
@@ -572,7 +611,8 @@ class TrackerObserver:
         last action. Without `slide` only the rigid hypotheses are tried (after a push: a
         symmetric part, such as a cube on a pin, that turned and slid fits "kept its
         orientation" as well as the turn). Before those, a part that stayed where it was
-        goes back there (:meth:`_stayed`).
+        goes back there (:meth:`_stayed`), and a hypothesis that carries a part away from
+        where its points say it stayed is passed over (:meth:`_carried_off`).
         """
         poses = self._stayed(poses, segs)
         tracked = self._fit(poses, segs)
@@ -605,6 +645,8 @@ class TrackerObserver:
                 if scores[k] > limit:
                     break
                 h = group[k]
+                if self._carried_off(h, poses, segs):
+                    continue
                 if all(
                     self._part_fit(i, h[i], pts) <= own_limit[i] or h[i] is poses[i]
                     for i, pts in enumerate(segs)
@@ -661,7 +703,7 @@ def run_trial(
     consistent, max_actions : int
         Passed to :func:`explore_pair`.
     """
-    from artreg.sim import AZURE_KINECT, TABLE_SIZE, World
+    from artreg.sim import AZURE_KINECT, TABLE_SIZE, World, look_at
 
     if joint not in TRUE_TYPES:
         raise ValueError(f"joint must be one of {tuple(TRUE_TYPES)}, got {joint!r}")
@@ -679,6 +721,8 @@ def run_trial(
     # Half the wrist camera's resolution: a 6 cm part still spans ~30 pixels, at a quarter
     # of the rendering and segmentation time.
     with World(seed=int(seed), intrinsics=AZURE_KINECT.scaled(0.5)) as world:
+        if not world.point_camera(look_at(TRIAL_EYE, (0.0, 0.0, 0.0), up=(0.0, -1.0, 0.0))):
+            raise RuntimeError(f"the camera arm does not reach the trial view {TRIAL_EYE}")
         obj = world.add_object(spec, pose)
         world.settle()
         if observer == "tracker":
