@@ -8,6 +8,7 @@ import pytest
 from artreg.control.goal import GoalFit, consistent_goals
 from artreg.control.loop import _pair_box
 from artreg.control.planner import (
+    HingeStop,
     fold_choice,
     hinge_point,
     next_action,
@@ -129,3 +130,84 @@ def test_pair_box_encloses_both_parts():
     assert pair.extents[1] == pytest.approx(0.06, abs=1e-9)
     np.testing.assert_allclose(pair.center[:2], (goal[0, :2, 3] + goal[1, :2, 3]) / 2)
     assert abs(pair.axis(0) @ goal[0, :3, 0]) == pytest.approx(1.0)
+
+
+def _registered(goal, pivot, turn):
+    out = goal.copy()
+    out[1] = _turn(goal[1], pivot, turn)
+    return out
+
+
+def _fold_against_stop(stop, goal, pivot, opens, slip, folds):
+    """Closed-form hinge whose stop is the true goal angle (part 1 turns from it only the way
+    `opens`, +-1), the goal registered `slip` deg past the stop: each fold turns the hinge by
+    fold_choice's angle, clipped at the stop. Returns the measured errors after each fold."""
+    registered = _registered(goal, pivot, -opens * slip)
+    now = goal.copy()  # closed, at the stop
+    seen = []
+    for _ in range(folds):
+        part, angle = fold_choice(now, registered, pivot, stop.closed)
+        if abs(angle) <= np.radians(10.0):
+            break
+        before = relative_yaw_error(now, registered)
+        opened = np.degrees(relative_yaw_error(now, goal))  # how far open, by the truth
+        turn = np.degrees(angle) if part == 1 else -np.degrees(angle)  # of part 1 rel. part 0
+        turn = max(turn, -opened) if opens > 0 else min(turn, -opened)
+        hinge = (now[0] @ np.linalg.solve(goal[0], np.r_[pivot, 1.0]))[:3]
+        now[1] = _turn(now[1], hinge, turn)
+        stop.update(before, relative_yaw_error(now, registered), contact=True)
+        seen.append(np.degrees(relative_yaw_error(now, registered)))
+    return seen
+
+
+@pytest.mark.parametrize(("opens", "slip"), [(1, 25.0), (-1, 20.0)])
+def test_folds_against_the_stop_take_the_stop_as_the_goal_angle(opens, slip):
+    goal, pivot = _pair()
+    stop = HingeStop()
+    seen = _fold_against_stop(stop, goal, pivot, opens, slip, folds=10)
+    # Two folds that could not turn the hinge, then no more: the error measured at the stop
+    # (the registration's slip) is taken as the closed hinge's.
+    np.testing.assert_allclose(seen, [opens * slip] * 2)
+    assert np.degrees(stop.closed) == pytest.approx(opens * slip)
+    registered = _registered(goal, pivot, -opens * slip)
+    part, angle = fold_choice(goal, registered, pivot, stop.closed)
+    assert angle == pytest.approx(0.0, abs=1e-9)
+    assert next_action([0.0, 0.05], 0.01, "revolute", fold=(part, angle)).kind == "push"
+    # Without the check, the same folds go on against the stop for the whole budget.
+    assert len(_fold_against_stop(HingeStop(patience=99), goal, pivot, opens, slip, 10)) == 10
+
+
+def test_a_hinge_open_from_its_stop_folds_back_to_the_goal_angle():
+    goal, pivot = _pair()
+    stop = HingeStop()
+    assert _fold_against_stop(stop, goal, pivot, 1, 0.0, folds=10) == []  # at the goal
+    # Opened 30 deg, registered right: the first fold closes it, the check stays out of it.
+    now = goal.copy()
+    now[1] = _turn(goal[1], pivot, 30.0)
+    part, angle = fold_choice(now, goal, pivot, stop.closed)
+    after = now.copy()
+    after[part] = _turn(now[part], pivot, np.degrees(angle))
+    stop.update(relative_yaw_error(now, goal), relative_yaw_error(after, goal), contact=True)
+    assert stop.closed == 0.0
+    assert relative_yaw_error(after, goal) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_folds_that_close_the_hinge_or_ran_without_contact_keep_the_goal_angle():
+    stop = HingeStop()
+    for before, after in ((0.5, 0.2), (0.2, 0.03), (0.4, 0.1)):  # each removes most of it
+        stop.update(before, after, contact=True)
+    assert stop.closed == 0.0
+    for _ in range(3):
+        stop.update(0.4, 0.4, contact=False)  # the pad met nothing: no evidence of a stop
+    assert stop.closed == 0.0
+    # Stuck folds the two ways are not one stop; nor is a hinge left far open.
+    stop.update(0.4, 0.38, contact=True)
+    stop.update(-0.4, -0.38, contact=True)
+    assert stop.closed == 0.0
+    stop.update(1.0, 0.95, contact=True)
+    stop.update(0.95, 0.9, contact=True)
+    assert stop.closed == 0.0  # 52 deg: more than a registration slip
+    with pytest.raises(ValueError, match="patience"):
+        HingeStop(patience=0)
+    with pytest.raises(ValueError, match="kept"):
+        HingeStop(kept=1.5)

@@ -17,6 +17,7 @@ from artreg.control.goal import (
 from artreg.control.loop import ControlObserver, ControlResult, ControlStep, run_to_goal
 from artreg.control.observer import SegmentTracker
 from artreg.control.planner import (
+    HingeStop,
     Plan,
     distances_to_goal,
     fold_choice,
@@ -43,6 +44,7 @@ __all__ = [
     "ControlResult",
     "ControlStep",
     "GoalFit",
+    "HingeStop",
     "Plan",
     "PushControlConfig",
     "SegmentTracker",

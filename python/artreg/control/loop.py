@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from artreg import se3
 from artreg.control.drag import execute_drag
 from artreg.control.planner import (
+    HingeStop,
     distances_to_goal,
     fold_choice,
     hinge_point,
@@ -341,9 +342,10 @@ def _fold(
     sensors: Sequence[TactileSensor],
     config: PushControlConfig,
     action_config: ActionConfig,
+    closed: float = 0.0,
 ) -> tuple[ActionResult, int, Array]:
     """Turn one part of a hinged pair about `pivot`, the other if that one is out of reach."""
-    part, angle = fold_choice(frames[-1], G, pivot)
+    part, angle = fold_choice(frames[-1], G, pivot, closed)
     result = ActionResult("push", False, False, 0.0, "approach_blocked")
     for k, a in ((part, angle), (1 - part, -angle)):
         action = plan_fold_push(box[k], pivot, a, config, action_config)
@@ -434,6 +436,7 @@ def run_to_goal(
     no_drag: set[int] = set()  # pair parts whose drag was refused since the last action ran
     attempts = n_blocked = 0
     opening = 0.0  # the way a hinge is seen to open (sign of the relative yaw error)
+    stop = HingeStop()  # the goal's angle as the hinge's stop shows it (a misregistered goal)
     waited, halted = 0, None
     while len(steps) < max_steps and attempts < 3 * max_steps:
         attempts += 1
@@ -454,13 +457,13 @@ def run_to_goal(
         fold = pivot = prefer = None
         if joint == "revolute":
             pivot = hinge_point(now, G, _junction(box))
-            fold = fold_choice(now, G, pivot)
+            fold = fold_choice(now, G, pivot, stop.closed)
             near = dist[fold[0]] < 2 * config.step
             if near and _fold_gain(now, G, pivot, *fold) > -config.tolerance / 2:
                 # Near its goal, a turn that would not bring the part nearer is not wanted
                 # (a symmetric part's angle is ambiguous by its symmetry): push instead.
                 fold = None
-            e = relative_yaw_error(now, G)
+            e = relative_yaw_error(now, G) - stop.closed
             if abs(e) > np.radians(8.0):
                 opening = float(np.sign(e))
 
@@ -497,14 +500,14 @@ def run_to_goal(
         elif plan.kind == "fold":
             assert pivot is not None
             result, i, motion = _fold(
-                observer, frames, box, G, pivot, arm, sensors, config, action_config
+                observer, frames, box, G, pivot, arm, sensors, config, action_config, stop.closed
             )
             theta = 0.0
         elif (
             plan.kind == "push"
             and joint == "revolute"
             and -1 not in blocked
-            and abs(relative_yaw_error(now, G)) < np.radians(5.0)
+            and abs(relative_yaw_error(now, G) - stop.closed) < np.radians(5.0)
             and _far_as_pair(box, G, now, config)
         ):
             # Far from the goal with the hinge closed, a hinged pair is pushed as one body,
@@ -624,6 +627,11 @@ def run_to_goal(
         seen = {k: [motion] if i in (k, -1) else others for k in range(len(boxes))}
         frames.append(np.array(observer.track({k: m for k, m in seen.items() if m})))
         frames.append(np.array(observer.track()))
+        was = stop.closed
+        if plan.kind == "fold":
+            stop.update(
+                relative_yaw_error(now, G), relative_yaw_error(frames[-1], G), result.contact
+            )
         steps.append(ControlStep(kind, i, dist, result.stopped_by, theta))
         if progress is not None:
             after = distances_to_goal(frames[-1], G)
@@ -631,6 +639,11 @@ def run_to_goal(
                 f"step {len(steps)}: {kind} part {i} -> "
                 f"{', '.join(f'{100 * x:.1f}' for x in after)} cm"
                 + (f" ({result.stopped_by})" if result.stopped_by else "")
+                + (
+                    f"; the hinge's stop is {np.degrees(stop.closed):.0f} deg off the goal's angle"
+                    if stop.closed != was
+                    else ""
+                )
             )
     final = distances_to_goal(frames[-1], G)
     return ControlResult(

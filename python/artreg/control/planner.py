@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "HingeStop",
     "Plan",
     "distances_to_goal",
     "fold_choice",
@@ -128,13 +129,15 @@ def hinge_point(
 
 
 def fold_choice(
-    world_T_parts: ArrayLike, goal_T_parts: ArrayLike, pivot: ArrayLike
+    world_T_parts: ArrayLike, goal_T_parts: ArrayLike, pivot: ArrayLike, closed: float = 0.0
 ) -> tuple[int, float]:
     """Which part of a hinged pair to turn about `pivot`, and by how much, to close the hinge.
 
-    Turning part 1 by ``-e`` or part 0 by ``+e`` (``e`` the :func:`relative_yaw_error`) both
-    restore the goal's angle between the parts; the one whose turned pose lands nearer its
-    goal (XY) is chosen, so the fold also brings the pair towards its goal.
+    Turning part 1 by ``-e`` or part 0 by ``+e`` (``e`` the :func:`relative_yaw_error`
+    less `closed`) both restore the goal's angle between the parts; the one whose turned
+    pose lands nearer its goal (XY) is chosen, so the fold also brings the pair towards its
+    goal. `closed` is the error at which the hinge was found at its stop
+    (:class:`HingeStop`; 0 when the goal's angle is taken as registered).
 
     Returns
     -------
@@ -144,7 +147,7 @@ def fold_choice(
     """
     P = _poses(world_T_parts, "world_T_parts")
     G = _poses(goal_T_parts, "goal_T_parts")
-    e = relative_yaw_error(P, G)
+    e = relative_yaw_error(P, G) - closed
     c = np.asarray(pivot, dtype=np.float64)[:2]
     best: tuple[float, int, float] | None = None
     for k, angle in ((1, -e), (0, e)):
@@ -156,6 +159,55 @@ def fold_choice(
             best = (gain, k, angle)
     assert best is not None
     return best[1], best[2]
+
+
+class HingeStop:
+    """Whether a hinged pair's folds run against the hinge's stop, and the error they leave.
+
+    The goal's angle between the parts comes from one registered frame; a look-alike yaw
+    (a sine part) can make a closed hinge register 20-30 deg open (BENCHMARKS.md, goal-driven
+    control), and the folds that close it further push against the stop: the pair turns as
+    one and the measured angle stays. After `patience` folds with contact, one way, each of
+    which left more than `kept` of the error it set out to remove, the error they leave is
+    taken as the closed hinge's (:attr:`closed`), when it is under `largest` (a hinge off by
+    more is not a registration slip). A fold that does close the hinge resets the count.
+
+    Parameters
+    ----------
+    patience : int
+    kept : float
+        Fraction of the error a fold may leave and still count as stuck.
+    largest : float
+        Radians.
+    """
+
+    def __init__(
+        self, patience: int = 2, kept: float = 0.75, largest: float = np.radians(35.0)
+    ) -> None:
+        if isinstance(patience, bool) or not isinstance(patience, int) or patience < 1:
+            raise ValueError(f"patience must be an int >= 1, got {patience!r}")
+        if not 0.0 < kept < 1.0:
+            raise ValueError(f"kept must be in (0, 1), got {kept!r}")
+        if not largest > 0.0:
+            raise ValueError(f"largest must be > 0, got {largest!r}")
+        self.patience, self.kept, self.largest = patience, kept, largest
+        #: The relative yaw error (radians) at which the hinge sits at its stop.
+        self.closed = 0.0
+        self._stuck = 0
+        self._sign = 0.0
+
+    def update(self, before: float, after: float, contact: bool) -> None:
+        """Record one fold: the raw :func:`relative_yaw_error` before and after it (radians)."""
+        if not contact:
+            return  # nothing was pushed: says nothing about the hinge
+        b, a = before - self.closed, after - self.closed
+        if np.sign(a) == np.sign(b) and abs(a) > self.kept * abs(b):
+            self._stuck = self._stuck + 1 if np.sign(b) == self._sign else 1
+            self._sign = float(np.sign(b))
+            if self._stuck >= self.patience and abs(after) < self.largest:
+                self.closed, self._stuck, self._sign = after, 0, 0.0
+        else:
+            self._stuck, self._sign = 0, 0.0
 
 
 def next_action(

@@ -214,17 +214,6 @@ def step_length(distance: float, config: PushControlConfig | None = None) -> flo
     return min(config.step, _number(distance, "distance"))
 
 
-def _turned(box: PartBox, axis: int) -> PartBox:
-    """The same box with axis `axis` as its Vy, so :func:`plan_push` pushes along it."""
-    if axis == 1:
-        return box
-    T = box.world_T_box.copy()
-    # (-Vy, Vx, Vz) is the box frame turned by -90 deg about Vz: right-handed, Vy' = Vx.
-    T[:3, 0], T[:3, 1] = -box.world_T_box[:3, 1], box.world_T_box[:3, 0]
-    e = box.extents[[1, 0, 2]]
-    return PartBox(T, e, box.top_z)
-
-
 def plan_goal_push(
     box: PartBox,
     target: ArrayLike,
@@ -275,7 +264,7 @@ def plan_goal_push(
     if sign not in (1, -1, 1.0, -1.0):
         raise ValueError(f"sign must be +1 or -1, got {sign!r}")
     action_config = ActionConfig() if action_config is None else action_config
-    turned = _turned(box, axis)
+    turned = box if axis == 1 else box.turned()
     d = float(sign) * turned.axis(1)
     theta = bearing(d, turned.center, target)
     distance = float(np.linalg.norm(_xy(target, "target") - turned.center[:2]))
@@ -339,7 +328,7 @@ def plan_fold_push(
     # The lever runs along the box axis most nearly away from the pivot; push across it.
     along = [abs(float(box.axis(k)[:2] @ lever)) for k in (0, 1)]
     push_axis = 0 if along[1] >= along[0] else 1
-    turned = _turned(box, push_axis)
+    turned = box if push_axis == 1 else box.turned()
     vx, vy = turned.axis(0)[:2], turned.axis(1)[:2]
     far = 1.0 if float(vx @ lever) >= 0 else -1.0
     swing = np.sign(a) * np.array([-lever[1], lever[0]])  # z x lever, turned with the angle
