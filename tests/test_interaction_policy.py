@@ -48,8 +48,10 @@ class FakeWorld:
     opening (relative angle >= 0) when either part is pushed towards that side.
     """
 
-    def __init__(self, joint, yaw=0.0, hinge_side=1.0, stuck_turn=0.0):
+    def __init__(self, joint, yaw=0.0, hinge_side=1.0, stuck_turn=0.0, slip_after=np.inf):
         self.joint, self.hinge_side, self.stuck_turn = joint, hinge_side, stuck_turn
+        self.slip_after = slip_after  # the first grasp loses the part after this slide (m)
+        self.slid = 0.0
         R = _pose(0, 0, yaw, 0)
         self.poses = [R @ _pose(-L / 2, 0.0), R @ _pose(L / 2 + 0.002, 0.0)]
         self.pivot = (R @ np.r_[0.001, hinge_side * W / 2, H / 2, 1.0])[:3]
@@ -111,6 +113,9 @@ class FakeWorld:
         if self.joint == "prismatic" and self.held is not None and self.held != self.grasped:
             shift[:3, 3] = (shift[:3, 3] @ self.slide) * self.slide
             self.poses[self.grasped] = shift @ self.poses[self.grasped]
+            self.slid += float(np.linalg.norm(shift[:3, 3]))
+            if self.slid >= self.slip_after:  # the grasp slips off: the pads lose it, once
+                self.grasped, self.slip_after = None, np.inf
         elif self.held is None:
             self.move_both(shift)
         # rigid or hinged and held: nothing gives (the pads slip over the part)
@@ -208,8 +213,8 @@ class FakeObserver:
         return [T.copy() for T in self.world.poses]
 
 
-def _rig(joint, yaw=0.0, hinge_side=1.0, stuck_turn=0.0):
-    world = FakeWorld(joint, yaw, hinge_side, stuck_turn)
+def _rig(joint, yaw=0.0, hinge_side=1.0, stuck_turn=0.0, slip_after=np.inf):
+    world = FakeWorld(joint, yaw, hinge_side, stuck_turn, slip_after)
     R = _pose(0, 0, yaw, 0)
     pusher = FakeArm("tactile", world, R @ _pose(0.1, -0.35, 0.0, 0.3), pads=True)
     holder = FakeArm("camera", world, R @ _pose(-0.1, 0.35, 0.0, 0.4))
@@ -265,6 +270,17 @@ def test_prismatic_is_found_by_the_hold_pull(yaw):
     assert joint.get("type") == "prismatic"
     urdf_axis = np.array(joint.find("axis").get("xyz").split(), float)
     assert abs(urdf_axis[0]) == pytest.approx(1.0, abs=1e-6)  # along the slide, either sign
+
+
+def test_a_pull_that_loses_the_part_after_a_short_slide_is_void_and_pulled_again():
+    """The fake slide's first grasp slips off after 1 cm (two 5 mm ticks; under the 1.5 cm verdict
+    threshold): that pull was cut short, so it must not count as "nothing slid" (three of
+    those make a prismatic pair rigid); the pull is tried again and finds the slide."""
+    _world, res, _ = _explore("prismatic", slip_after=0.009)
+    pulls = [s for s in res.steps if s.decision.kind == "hold-pull"]
+    assert pulls[0].result.stopped_by == "contact_lost" and pulls[0].verdict == "void"
+    assert res.joint_type == "prismatic" and res.final
+    assert pulls[-1].verdict == "prismatic" and pulls[-1].result.completed
 
 
 @pytest.mark.parametrize("yaw", [0.0, 0.7, -1.9])

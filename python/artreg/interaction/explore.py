@@ -48,12 +48,14 @@ PUSH_SEGMENTS = 6
 #: free-space travel to and from actions (straight tool lines from the camera arm's high view
 #: fail at the reach limit and blocked hold-pulls).
 EXPLORE_CONFIG = ActionConfig(segments=PUSH_SEGMENTS, free_travel=True)
-#: The wrist camera's view for the trials (eye, target; the image's up is -y): lower and
-#: further out than the world's default view (eye (0, 0.25, 0.62)), so a base under a lid
-#: shows more of its side face. From the default view at 320x240 a 5 cm cube base under a
-#: 10-16 cm lid showed 25-51 pixels, under perception's ``min_part_points``, and the first
-#: frame segmented into one part; from this one it shows 87-121 points.
-TRIAL_EYE = (0.0, 0.38, 0.52)
+#: The wrist camera's eye for the trials (looking at the origin; the image's up is -y):
+#: lower and further out than the world's default view (eye (0, 0.25, 0.62)), so a base under
+#: a lid shows more of its side face. From the default view at 320x240 a 5 cm cube base
+#: under a 10-16 cm lid showed 25-51 pixels, under perception's ``min_part_points``, and the
+#: first frame segmented into one part (revolute-top seeds 12 and 19); from this eye seed 19
+#: segments, seed 12 does not. From lower still (eye (0, 0.38, 0.52)) both segment, but the
+#: camera arm, which holds in hold-pulls, then blocked prismatic seed 6's one good pull.
+TRIAL_EYE = (0.0, 0.32, 0.56)
 #: Stand-in tracking noise (one sigma per coordinate): 1 mm, 0.5 degree.
 GT_NOISE = np.r_[np.full(3, 1e-3), np.full(3, np.radians(0.5))]
 

@@ -279,13 +279,23 @@ def explore_pair(
         moved = result.contact if decision.kind == "hold-pull" else shifted
         if result.stopped_by == "approach_blocked":
             moved = False
+        rest = np.array(static[-2:])
+        rel = relative_poses(rest[:, 0], rest[:, 1])
+        if decision.kind == "hold-pull" and result.stopped_by == "contact_lost":
+            # A pull that lost the part after starting a relative slide too short for a
+            # verdict (prismatic seed 6: 1.2 cm, the simulated slide moved 1.19 cm) was cut
+            # short, not resisted: void, so the policy pulls again (the other part). A pull
+            # that lost the part with no relative slide (a rigid pair resisting) stays an
+            # answer.
+            slid = float(np.linalg.norm(rel[1, :3, 3] - rel[0, :3, 3]))
+            if thr.min_translation / 3 <= slid < thr.min_translation:
+                moved = False
         # A hand stopped on its way to the part that moved nothing did not act: it does not
         # spend the budget (the policy varies the action next).
         spent = not (result.stopped_by == "approach_blocked" and not shifted)
         # The verdict compares the views at rest before and after: frames during a push see
         # the hand and the parts moving, and track them less well.
-        rest = np.array(static[-2:])
-        b = belief.update(decision.kind, k, relative_poses(rest[:, 0], rest[:, 1]), moved)
+        b = belief.update(decision.kind, k, rel, moved)
         # The policy's "the other way" and "the same way" mean the push as it went: the
         # heading asked for only picks the sign of the part's Vy, and once the pair has turned
         # (a push turns it) the heading's negation can give that sign again.
