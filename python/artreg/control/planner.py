@@ -169,8 +169,9 @@ class HingeStop:
     control), and the folds that close it further push against the stop: the pair turns as
     one and the measured angle stays. After `patience` folds with contact, one way, each of
     which left more than `kept` of the error it set out to remove, the error they leave is
-    taken as the closed hinge's (:attr:`closed`), when it is under `largest` (a hinge off by
-    more is not a registration slip). A fold that does close the hinge resets the count.
+    taken as the closed hinge's (:attr:`closed`), when it is under `largest` (the slips seen
+    were 20-30 deg; com seed 1209's pair, stuck 34 deg off, reached without taking it as
+    closed and missed with). A fold that does close the hinge resets the count.
 
     Parameters
     ----------
@@ -182,7 +183,7 @@ class HingeStop:
     """
 
     def __init__(
-        self, patience: int = 2, kept: float = 0.75, largest: float = np.radians(35.0)
+        self, patience: int = 2, kept: float = 0.75, largest: float = np.radians(30.0)
     ) -> None:
         if isinstance(patience, bool) or not isinstance(patience, int) or patience < 1:
             raise ValueError(f"patience must be an int >= 1, got {patience!r}")
