@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -9,8 +10,19 @@ from numpy.typing import ArrayLike, NDArray
 
 
 def pose_from_pq(pos: ArrayLike, quat: Sequence[float]) -> NDArray[np.float64]:
-    """4x4 pose from a position and an (x, y, z, w) unit quaternion."""
+    """4x4 pose from a position and an (x, y, z, w) quaternion, normalised first.
+
+    pybullet's link quaternions are unit only to float32 precision: a norm 1e-6 off makes the
+    matrix's R^T R off by 2e-6, past the 1e-6 rotation tolerance of `robots.types.as_pose`, and
+    a retreat computed from such a tool pose was refused mid-trial.
+    """
     x, y, z, w = (float(q) for q in quat)
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if not 0.0 < n < math.inf:
+        raise ValueError(f"quat must be a finite non-zero quaternion, got {tuple(quat)!r}")
+    # A unit quaternion is used as given, so that recorded runs stay bit-identical.
+    if abs(n - 1.0) > 1e-12:
+        x, y, z, w = x / n, y / n, z / n, w / n
     T = np.eye(4)
     T[:3, :3] = [
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
