@@ -24,11 +24,11 @@ from artreg.interaction.actions import ActionConfig, PartBox
 from artreg.interaction.execution import (
     ActionResult,
     ContactWatch,
-    _both_pads,
-    _grasp_pose,
-    _retreat,
-    _shifted,
-    _travel_to,
+    both_pads,
+    grasp_pose,
+    retreat,
+    shifted,
+    travel_to,
 )
 from artreg.robots.protocols import Arm, TactileSensor
 
@@ -125,22 +125,22 @@ def execute_drag(
 
     def finish(stopped: str | None, travelled: float, contact: bool) -> tuple[ActionResult, Array]:
         arm.open_gripper()
-        _retreat(arm, home, height, speed, free)
+        retreat(arm, home, height, speed, free)
         done = stopped is None and travelled >= 0.9 * distance
         return ActionResult("drag", done, contact, travelled, stopped), travelled * direction
 
     arm.open_gripper()
-    grasp = _grasp_pose(point, closing)
-    if not _travel_to(arm, grasp, height, speed, free):
-        grasp = _grasp_pose(point, -closing)  # the other wrist turn
-        if not _travel_to(arm, grasp, height, speed, free):
+    grasp = grasp_pose(point, closing)
+    if not travel_to(arm, grasp, height, speed, free):
+        grasp = grasp_pose(point, -closing)  # the other wrist turn
+        if not travel_to(arm, grasp, height, speed, free):
             return finish("approach_blocked", 0.0, False)
     if not arm.close_until_contact(max_force=config.grip_force):
         return finish("grasp_failed", 0.0, False)
     start = arm.state().world_T_ee[:3, 3].copy()
     watch = ContactWatch(sensors, 0, unexpected_force=np.inf)  # dragging loads the hand
     moved = arm.move_linear(
-        _shifted(grasp, distance * direction), speed=config.speed, stop=_both_pads(sensors, watch)
+        shifted(grasp, distance * direction), speed=config.speed, stop=both_pads(sensors, watch)
     )
     travelled = max(float((arm.state().world_T_ee[:3, 3] - start) @ direction), 0.0)
     return finish(moved.stopped_by and (watch.reason or moved.stopped_by), travelled, True)

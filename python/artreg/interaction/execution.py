@@ -22,7 +22,20 @@ from numpy.typing import NDArray
 from artreg.interaction.actions import ActionConfig, HoldPullAction, PushAction
 from artreg.robots.protocols import Arm, TactileSensor
 
-__all__ = ["ActionResult", "ContactWatch", "execute_hold_pull", "execute_push", "pad_tool_pose"]
+# The motion helpers (`shifted`, `travel_to`, `retreat`, `grasp_pose`, `both_pads`) are public for
+# the other actions built on them (`artreg.control.drag`).
+__all__ = [
+    "ActionResult",
+    "ContactWatch",
+    "both_pads",
+    "execute_hold_pull",
+    "execute_push",
+    "grasp_pose",
+    "pad_tool_pose",
+    "retreat",
+    "shifted",
+    "travel_to",
+]
 
 Array = NDArray[np.float64]
 _DOWN = np.array([0.0, 0.0, -1.0])
@@ -170,7 +183,8 @@ def pad_tool_pose(arm: Arm, sensor: TactileSensor, point: Array, direction: Arra
     return T
 
 
-def _shifted(T: Array, offset: Array) -> Array:
+def shifted(T: Array, offset: Array) -> Array:
+    """`T` translated by the world-frame `offset` (a copy; the rotation is kept)."""
     out = T.copy()
     out[:3, 3] = out[:3, 3] + offset
     return out
@@ -182,7 +196,7 @@ def _free_move(arm: Arm, target: Array) -> bool | None:
     return None if move is None else bool(move(target).reached)
 
 
-def _travel_to(arm: Arm, target: Array, height: float, speed: float, free: bool = False) -> bool:
+def travel_to(arm: Arm, target: Array, height: float, speed: float, free: bool = False) -> bool:
     """Up to `height` above the target, across, then down onto it; False if blocked.
 
     The descent goes at most 0.1 m/s, watching for contact. With `free`, the arm first
@@ -197,7 +211,7 @@ def _travel_to(arm: Arm, target: Array, height: float, speed: float, free: bool 
     low[2, 3] = target[2, 3] + height
     ok = _free_move(arm, low) if free else None
     if ok is False:  # blocked on the way: back to the start, then the straight route
-        _retreat(arm, here, height, speed, free=True)
+        retreat(arm, here, height, speed, free=True)
     if not ok:
         safe = max(here[2, 3], low[2, 3])
         up, high = here.copy(), target.copy()
@@ -208,11 +222,11 @@ def _travel_to(arm: Arm, target: Array, height: float, speed: float, free: bool 
     return arm.move_linear(target, speed=min(speed, 0.1), stop="unexpected_contact").reached
 
 
-def _retreat(arm: Arm, home: Array, height: float, speed: float, free: bool = False) -> None:
+def retreat(arm: Arm, home: Array, height: float, speed: float, free: bool = False) -> None:
     """Back up vertically by `height`, then go to `home` (with `free`, by a free-space
     move where the arm offers one; else through the same safe height)."""
     here = arm.state().world_T_ee
-    up = _shifted(here, np.array([0.0, 0.0, height]))
+    up = shifted(here, np.array([0.0, 0.0, height]))
     arm.move_linear(up, speed=min(speed, 0.1))
     if free and _free_move(arm, home):
         return
@@ -264,9 +278,9 @@ def execute_push(
     arm.open_gripper()
     d = action.direction
     contact_T = pad_tool_pose(arm, sensors[pad], action.point, d)
-    start = _shifted(contact_T, -config.pre_contact * d)
-    if not _travel_to(arm, start, config.approach_height, config.travel_speed, free):
-        _retreat(arm, home, config.approach_height, config.travel_speed, free)
+    start = shifted(contact_T, -config.pre_contact * d)
+    if not travel_to(arm, start, config.approach_height, config.travel_speed, free):
+        retreat(arm, home, config.approach_height, config.travel_speed, free)
         return ActionResult("push", False, False, 0.0, "approach_blocked")
     # Contact must come before the pad reaches the part's middle (plus 1 cm of slack).
     reach = config.pre_contact + action.depth / 2 + 0.01
@@ -275,7 +289,7 @@ def execute_push(
     target = start
     stopped = None
     for k in range(1, config.segments + 1):
-        target = _shifted(start, total * k / config.segments * d)
+        target = shifted(start, total * k / config.segments * d)
         result = arm.move_linear(target, speed=config.speed, stop=watch)
         if result.stopped_by is not None:
             stopped = watch.reason or result.stopped_by
@@ -287,13 +301,13 @@ def execute_push(
     if watch.contact_ee is not None:
         travelled = float(max((end - watch.contact_ee) @ d, 0.0))
     # Back off along the push line before lifting, so the pad does not drag the part.
-    arm.move_linear(_shifted(arm.state().world_T_ee, -0.02 * d), speed=config.speed)
-    _retreat(arm, home, config.approach_height, config.travel_speed, free)
+    arm.move_linear(shifted(arm.state().world_T_ee, -0.02 * d), speed=config.speed)
+    retreat(arm, home, config.approach_height, config.travel_speed, free)
     completed = stopped is None and watch.touched
     return ActionResult("push", completed, watch.touched, travelled, stopped)
 
 
-def _grasp_pose(point: Array, closing: Array) -> Array:
+def grasp_pose(point: Array, closing: Array) -> Array:
     """Tool pointing down, fingers closing along `closing` (tool y), at `point`."""
     y = np.asarray(closing, dtype=np.float64)
     x = np.cross(y, _DOWN)
@@ -343,8 +357,8 @@ def execute_hold_pull(
 
     def finish(stopped: str | None, travelled: float, force: float, contact: bool) -> ActionResult:
         puller.open_gripper()
-        _retreat(puller, p_home, height, speed, free)
-        _retreat(holder, h_home, height, speed, free)
+        retreat(puller, p_home, height, speed, free)
+        retreat(holder, h_home, height, speed, free)
         done = stopped is None and travelled >= 0.9 * action.pull_distance
         return ActionResult("hold-pull", done, contact, travelled, stopped, force)
 
@@ -355,7 +369,7 @@ def execute_hold_pull(
     # The closed hand is the same turned half round: where the straight move falls short of
     # one wrist turn (seed 808 of the goal-driven trials), the other may be reached.
     if not any(
-        _travel_to(holder, _grasp_pose(above, c), height, speed, free) for c in (closing, -closing)
+        travel_to(holder, grasp_pose(above, c), height, speed, free) for c in (closing, -closing)
     ):
         return finish("approach_blocked", 0.0, 0.0, False)
     if not holder.hold(action.hold_force) and not _press(holder, action):
@@ -363,19 +377,19 @@ def execute_hold_pull(
     force = float(-(holder.wrench()[:3] @ action.hold_direction))
     # Grasp from above with the gripper wide open, then close until both pads touch.
     puller.open_gripper()
-    grasp = _grasp_pose(action.grasp_point, action.grasp_closing)
-    if not _travel_to(puller, grasp, height, speed, free):
-        grasp = _grasp_pose(action.grasp_point, -action.grasp_closing)  # the other wrist turn
-        if not _travel_to(puller, grasp, height, speed, free):
+    grasp = grasp_pose(action.grasp_point, action.grasp_closing)
+    if not travel_to(puller, grasp, height, speed, free):
+        grasp = grasp_pose(action.grasp_point, -action.grasp_closing)  # the other wrist turn
+        if not travel_to(puller, grasp, height, speed, free):
             return finish("approach_blocked", 0.0, force, False)
     if not puller.close_until_contact(max_force=config.grip_force):
         return finish("grasp_failed", 0.0, force, False)
     start = puller.state().world_T_ee[:3, 3].copy()
     watch = ContactWatch(sensors, 0, unexpected_force=np.inf)  # pulling loads the whole hand
     pulled = puller.move_linear(
-        _shifted(grasp, action.pull_distance * action.pull_direction),
+        shifted(grasp, action.pull_distance * action.pull_direction),
         speed=config.speed,
-        stop=_both_pads(sensors, watch),
+        stop=both_pads(sensors, watch),
     )
     travelled = float((puller.state().world_T_ee[:3, 3] - start) @ action.pull_direction)
     stopped = pulled.stopped_by and (watch.reason or pulled.stopped_by)
@@ -399,14 +413,14 @@ def _press(holder: Arm, action: HoldPullAction) -> bool:
     """
     d = action.hold_direction
     here = holder.state().world_T_ee
-    back = _shifted(here, -_PRESS_BACK * d)
+    back = shifted(here, -_PRESS_BACK * d)
     holder.move_linear(back, speed=0.01)
 
     def pressed(arm: Arm) -> bool:
         return float(-(arm.wrench()[:3] @ d)) >= action.hold_force
 
     moved = holder.move_linear(
-        _shifted(back, (_PRESS_BACK + _PRESS_DEPTH) * d), speed=_PRESS_SPEED, stop=pressed
+        shifted(back, (_PRESS_BACK + _PRESS_DEPTH) * d), speed=_PRESS_SPEED, stop=pressed
     )
     return moved.stopped_by is not None
 
@@ -417,7 +431,7 @@ def _hold_closing(action: HoldPullAction) -> Array:
     return c / np.linalg.norm(c)
 
 
-def _both_pads(sensors: Sequence[TactileSensor], watch: ContactWatch) -> Callable[[Arm], bool]:
+def both_pads(sensors: Sequence[TactileSensor], watch: ContactWatch) -> Callable[[Arm], bool]:
     """Stop a pull when either pad loses contact (a grasp needs both) for 3 checks in a row."""
     misses = [0]
 
