@@ -48,6 +48,14 @@ PUSH_SEGMENTS = 6
 #: free-space travel to and from actions (straight tool lines from the camera arm's high view
 #: fail at the reach limit and blocked hold-pulls).
 EXPLORE_CONFIG = ActionConfig(segments=PUSH_SEGMENTS, free_travel=True)
+#: The wrist camera's eye for the trials (looking at the origin; the image's up is -y):
+#: lower and further out than the world's default view (eye (0, 0.25, 0.62)), so a base under
+#: a lid shows more of its side face. From the default view at 320x240 a 5 cm cube base
+#: under a 10-16 cm lid showed 25-51 pixels, under perception's ``min_part_points``, and the
+#: first frame segmented into one part (revolute-top seeds 12 and 19); from this eye seed 19
+#: segments, seed 12 does not. From lower still (eye (0, 0.38, 0.52)) both segment, but the
+#: camera arm, which holds in hold-pulls, then blocked prismatic seed 6's one good pull.
+TRIAL_EYE = (0.0, 0.32, 0.56)
 #: Stand-in tracking noise (one sigma per coordinate): 1 mm, 0.5 degree.
 GT_NOISE = np.r_[np.full(3, 1e-3), np.full(3, np.radians(0.5))]
 
@@ -697,7 +705,7 @@ def run_trial(
     consistent, max_actions : int
         Passed to :func:`explore_pair`.
     """
-    from artreg.sim import AZURE_KINECT, TABLE_SIZE, World
+    from artreg.sim import AZURE_KINECT, TABLE_SIZE, World, look_at
 
     if joint not in TRUE_TYPES:
         raise ValueError(f"joint must be one of {tuple(TRUE_TYPES)}, got {joint!r}")
@@ -715,6 +723,8 @@ def run_trial(
     # Half the wrist camera's resolution: a 6 cm part still spans ~30 pixels, at a quarter
     # of the rendering and segmentation time.
     with World(seed=int(seed), intrinsics=AZURE_KINECT.scaled(0.5)) as world:
+        if not world.point_camera(look_at(TRIAL_EYE, (0.0, 0.0, 0.0), up=(0.0, -1.0, 0.0))):
+            raise RuntimeError(f"the camera arm does not reach the trial view {TRIAL_EYE}")
         obj = world.add_object(spec, pose)
         world.settle()
         if observer == "tracker":
