@@ -20,7 +20,8 @@ def pose_from_pq(pos: ArrayLike, quat: Sequence[float]) -> NDArray[np.float64]:
     n = math.sqrt(x * x + y * y + z * z + w * w)
     if not 0.0 < n < math.inf:
         raise ValueError(f"quat must be a finite non-zero quaternion, got {tuple(quat)!r}")
-    # A unit quaternion is used as given, so that recorded runs stay bit-identical.
+    # pybullet's are often ~1e-8 off unit norm: normalising moves such poses by < 1e-7 m (the
+    # simulator's recorded truth changed by up to 6.5e-8 m); one already unit is used as given.
     if abs(n - 1.0) > 1e-12:
         x, y, z, w = x / n, y / n, z / n, w / n
     T = np.eye(4)
