@@ -6,8 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from artreg.control.drag import plan_drag
-from artreg.control.loop import DRAG_SWINGS, _drag_part, _dragged_with
+from artreg.control.drag import execute_drag, plan_drag
+from artreg.control.loop import (
+    DRAG_SWINGS,
+    PAIR_TURN_MAX,
+    PAIR_TURN_MIN,
+    _drag_part,
+    _dragged_with,
+    _held_motion,
+    _pair_turn,
+)
 from artreg.control.trials import run_trial
 from artreg.interaction.actions import ActionConfig, PartBox
 from support.scenes import pose
@@ -86,3 +94,40 @@ def test_a_hinged_pair_is_dragged_and_pushed_to_its_goal():
     assert row["success"]
     assert max(row["xy_error_m"]) <= 0.02
     assert row["steps"] <= 12
+
+
+def test_a_turned_drag_carries_the_hinge_with_the_held_part():
+    # Held part turned by 20 deg about the grasp, then moved: every neighbour candidate keeps
+    # the hinge where that rigid motion of the held part puts it (closed form), and the
+    # zero swing is the pair moved as one rigid body.
+    pivot = np.array([0.06, 0.03, 0.02])
+    grasp = np.array([0.0, 0.0, 0.02])
+    moved = np.array([0.04, -0.02, 0.0])
+    turn = np.radians(20.0)
+    c, s = np.cos(turn), np.sin(turn)
+    hinge_after = np.array([[c, -s], [s, c]]) @ (pivot[:2] - grasp[:2]) + grasp[:2] + moved[:2]
+    candidates = _dragged_with(moved, pivot, grasp, turn)
+    for C in candidates:
+        np.testing.assert_allclose((C @ np.r_[pivot, 1.0])[:2], hinge_after[:2], atol=1e-12)
+    held = _held_motion(moved, grasp, turn)
+    np.testing.assert_allclose(candidates[DRAG_SWINGS.index(0.0)], held, atol=1e-12)
+    np.testing.assert_allclose(held[:2, 3], grasp[:2] + moved[:2] - held[:2, :2] @ grasp[:2])
+
+
+@pytest.mark.parametrize("heading", [0.0, 12.0, -40.0, 100.0])
+def test_the_pair_turn_is_the_angle_between_the_lines_clipped(heading):
+    # Goal line along +x; the pair's line now at `heading` deg: the turn is -heading,
+    # clipped to PAIR_TURN_MAX, and none under PAIR_TURN_MIN. Part yaws play no part.
+    now = np.array([_pose(0.3, 0.1, 77.0), _pose(0.0, 0.0, -5.0)])
+    a = np.radians(heading)
+    now[1, :2, 3] = now[0, :2, 3] + 0.12 * np.array([np.cos(a), np.sin(a)])
+    G = np.array([_pose(0.0, 0.0, 0.0), _pose(0.12, 0.0, 90.0)])
+    want = np.clip(-a, -PAIR_TURN_MAX, PAIR_TURN_MAX) if abs(a) >= PAIR_TURN_MIN else 0.0
+    assert _pair_turn(now, G) == pytest.approx(want, abs=1e-12)
+
+
+def test_a_drag_turn_out_of_range_is_refused_by_name():
+    box = PartBox(_pose(0.0, 0.0, 0.0), np.array([0.12, 0.06, 0.04]), top_z=0.04)
+    for bad in (np.nan, 1.0):
+        with pytest.raises(ValueError, match="turn"):
+            execute_drag(None, [], box, [0.1, 0.0, 0.0], turn=bad)  # type: ignore[arg-type]

@@ -16,6 +16,7 @@ import pytest
 from artreg import se3
 from artreg.control.loop import LOST_PATIENCE, run_to_goal
 from artreg.interaction.actions import PartBox
+from support.scenes import pose as _rotvec_pose
 from support.tabletop import cuboid_and_cube
 from support.tabletop import translation as _pose
 
@@ -141,3 +142,41 @@ def test_the_loop_stops_when_a_part_stays_lost() -> None:
     res = run_to_goal(obs, [_box()], goal, _NoArm(), [], max_steps=10)
     assert res.halted == "lost" and not res.reached and not res.steps
     assert res.waited == LOST_PATIENCE
+
+
+def test_reregister_puts_drifted_tracks_back_on_the_parts() -> None:
+    # Both objects moved (5 cm, 3 cm and a 20 deg turn) with no frame tracked: the tracks
+    # stay where they were; reregister() must put each back on its own object, scored
+    # against the simulator's poses (the check the loop makes before it stops on a pair).
+    pytest.importorskip("pybullet")
+    pytest.importorskip("open3d")
+    from artreg.control.observer import SegmentTracker
+
+    with cuboid_and_cube() as (world, a, b):
+        objects = [a, b]
+        obs = SegmentTracker(
+            world.camera, lambda: [x.state() for x in world.arms.values()], world.tactile, parts=2
+        )
+        obs.start()
+        order = _object_order(obs, objects)
+        assert sorted(order) == [0, 1]
+        o_T_p = [
+            se3.inverse(objects[order[k]].base_pose()) @ t.world_T_part
+            for k, t in enumerate(obs.trackers)
+        ]
+        a.set_pose(
+            _pose(0.05, 0.05, 0.0)
+            @ a.base_pose()
+            @ _rotvec_pose([0.0, 0.0, np.radians(20.0)], [0.0, 0.0, 0.0])
+        )
+        b.set_pose(_pose(0.0, -0.03, 0.0) @ b.base_pose())
+        world.settle()
+        before = [t.world_T_part.copy() for t in obs.trackers]
+        poses = obs.reregister()
+        assert poses is not None
+        for k, P in enumerate(poses):
+            truth = objects[order[k]].base_pose() @ o_T_p[k]
+            assert np.linalg.norm(P[:2, 3] - truth[:2, 3]) < 0.005
+            assert np.linalg.norm(before[k][:2, 3] - truth[:2, 3]) > 0.025  # it had drifted
+            np.testing.assert_allclose(obs.trackers[k].world_T_part, P)
+        assert obs.lost == [False, False]

@@ -92,8 +92,10 @@ def execute_drag(
     config: ActionConfig | None = None,
     max_distance: float = 0.06,
     across: ArrayLike | None = None,
+    turn: float = 0.0,
 ) -> tuple[ActionResult, Array]:
-    """Grasp the part from above, drag it towards `target`, release, go home.
+    """Grasp the part from above, drag it towards `target` (turning it by `turn` about the
+    vertical through the grasp on the way), release, go home.
 
     Parameters
     ----------
@@ -109,6 +111,11 @@ def execute_drag(
         Longest drag, metres.
     across : (3,) array_like, optional
         Close the fingers along the box axis most nearly along this (:func:`plan_drag`).
+    turn : float
+        Radians, counter-clockwise seen from above, at most 0.6 (35 deg) either way: the
+        wrist turns the held part while the hand slides (a hinged pair's heading, which a
+        straight drag cannot change, :mod:`artreg.control.loop`). The part turns by the
+        fraction of the drag that ran: ``turn * travelled / distance``.
 
     Returns
     -------
@@ -119,6 +126,8 @@ def execute_drag(
         The hand's travel while it held the part (zero when it never grasped).
     """
     config = ActionConfig() if config is None else config
+    if not (isinstance(turn, (int, float)) and np.isfinite(turn) and abs(turn) <= 0.6):
+        raise ValueError(f"turn must be a finite angle within +-0.6 rad, got {turn!r}")
     point, closing, direction, distance = plan_drag(box, target, config, max_distance, across)
     home = arm.state().world_T_ee.copy()
     height, speed, free = config.approach_height, config.travel_speed, config.free_travel
@@ -139,8 +148,10 @@ def execute_drag(
         return finish("grasp_failed", 0.0, False)
     start = arm.state().world_T_ee[:3, 3].copy()
     watch = ContactWatch(sensors, 0, unexpected_force=np.inf)  # dragging loads the hand
-    moved = arm.move_linear(
-        shifted(grasp, distance * direction), speed=config.speed, stop=both_pads(sensors, watch)
-    )
+    goal = shifted(grasp, distance * direction)
+    if turn:
+        c, sn = np.cos(turn), np.sin(turn)
+        goal[:3, :3] = np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]]) @ goal[:3, :3]
+    moved = arm.move_linear(goal, speed=config.speed, stop=both_pads(sensors, watch))
     travelled = max(float((arm.state().world_T_ee[:3, 3] - start) @ direction), 0.0)
     return finish(moved.stopped_by and (watch.reason or moved.stopped_by), travelled, True)

@@ -51,6 +51,13 @@ LOST_PATIENCE = 5
 PAIR_DRAG_FAR = 0.04
 #: Turns about the hinge (deg) tried as the dragged part's neighbour's motion.
 DRAG_SWINGS = (0.0, -10.0, 10.0, -20.0, 20.0, -30.0, 30.0)
+#: A far drag of a hinged pair's part also turns it (the wrist, :func:`execute_drag`'s
+#: `turn`) by the angle between the line through the parts now and at the goal, when that
+#: is more than `PAIR_TURN_MIN`, at most `PAIR_TURN_MAX` a drag (radians). A straight drag
+#: cannot change the pair's heading: dragged one part after the other, the pair shuttled
+#: with its heading far off (standard 613, 616, 619 at 730fc56).
+PAIR_TURN_MIN = np.radians(5.0)
+PAIR_TURN_MAX = np.radians(20.0)
 
 
 class ControlObserver(Protocol):
@@ -114,6 +121,10 @@ class ControlResult:
     halted : str or None
         "lost" when a part stayed lost for `LOST_PATIENCE` frames at rest: the loop stopped
         rather than push what it cannot see.
+    rechecks : int
+        Hinged pairs: times the tracks said every part was within tolerance but the parts'
+        models registered afresh on a new frame (the observer's ``reregister()``) did not,
+        and the loop went on from the re-registered poses.
     """
 
     reached: bool
@@ -124,6 +135,7 @@ class ControlResult:
     dropped: int = 0
     waited: int = 0
     halted: str | None = None
+    rechecks: int = 0
 
 
 class _Guarded:
@@ -325,11 +337,37 @@ def _drag_part(box: Sequence[PartBox], targets: Sequence[Array], far: Sequence[i
     return int(far[int(np.argmax(lead))])
 
 
-def _dragged_with(moved: Array, pivot: Array) -> list[Array]:
-    """Candidate motions of the neighbour of a part dragged by `moved`: the hinge moves with
-    the held part, the neighbour turns about it by :data:`DRAG_SWINGS`."""
-    hinge = pivot + np.r_[moved[:2], 0.0]
-    return [_turn_about(hinge, np.radians(a)) @ _translation(moved) for a in DRAG_SWINGS]
+def _held_motion(moved: Array, grasp: Array, turn: float) -> Array:
+    """World-frame motion of a dragged part: turned by `turn` about the vertical through
+    the grasp point, then carried by `moved`."""
+    return _translation(np.r_[moved[:2], 0.0]) @ _turn_about(grasp, turn)
+
+
+def _dragged_with(
+    moved: Array, pivot: Array, grasp: Array | None = None, turn: float = 0.0
+) -> list[Array]:
+    """Candidate motions of the neighbour of a part dragged by `moved` (and turned by `turn`
+    about `grasp`): the hinge moves with the held part, the neighbour turns about it by
+    :data:`DRAG_SWINGS` from turning with the held part, or, after a turned drag, also from
+    keeping its heading (the table's friction holds it while the wrist turns its
+    neighbour)."""
+    held = _held_motion(moved, pivot if grasp is None else grasp, turn)
+    hinge = (held @ np.r_[pivot[:3], 1.0])[:3]
+    bases = [held] if not turn else [held, _translation(hinge - pivot[:3])]
+    return [_turn_about(hinge, np.radians(a)) @ M for M in bases for a in DRAG_SWINGS]
+
+
+def _pair_turn(now: Array, G: Array) -> float:
+    """How far to turn a hinged pair towards its goal heading: the angle from the line
+    between the parts' origins now to the goal's, clipped to :data:`PAIR_TURN_MAX`; 0 under
+    :data:`PAIR_TURN_MIN`. Radians, counter-clockwise. The line, not a part's yaw: a
+    symmetric part's goal yaw is ambiguous, the line between two parts is not."""
+    a = now[1, :2, 3] - now[0, :2, 3]
+    b = G[1, :2, 3] - G[0, :2, 3]
+    angle = float(np.arctan2(a[0] * b[1] - a[1] * b[0], a @ b))
+    if abs(angle) < PAIR_TURN_MIN:
+        return 0.0
+    return float(np.clip(angle, -PAIR_TURN_MAX, PAIR_TURN_MAX))
 
 
 def _fold(
@@ -409,8 +447,11 @@ def run_to_goal(
         reach, or a finger would come down on the part), grasp and drag the part towards it
         (:mod:`artreg.control.drag`; not in the paper) instead of turning it by pushes.
         Hinged pairs also drag every part farther than :data:`PAIR_DRAG_FAR` from its goal
-        (the part ahead of its neighbour first, grasped across the line to it) and push
-        only nearer.
+        (the part ahead of its neighbour first, grasped across the line to it, turned on
+        the way towards the goal's heading of the line between the parts,
+        :func:`_pair_turn`) and push only nearer. Before a pair's loop stops, the parts are
+        registered afresh on a new frame (the observer's ``reregister()``, when it has
+        one), and it stops only if those poses are within tolerance too.
 
     Returns
     -------
@@ -438,6 +479,7 @@ def run_to_goal(
     opening = 0.0  # the way a hinge is seen to open (sign of the relative yaw error)
     stop = HingeStop()  # the goal's angle as the hinge's stop shows it (a misregistered goal)
     waited, halted = 0, None
+    checked, rechecks = False, 0  # the tracks re-registered since the last action ran
     while len(steps) < max_steps and attempts < 3 * max_steps:
         attempts += 1
         if any(_lost(observer, len(boxes))):
@@ -473,6 +515,17 @@ def run_to_goal(
                 return _opens(a, b, c, o)
 
         plan = next_action(dist, config.tolerance, joint, blocked, fold)
+        if plan.kind == "done" and joint == "revolute" and not checked:
+            # Before stopping on the tracks, a hinged pair's parts are registered afresh on
+            # a new frame (drags can leave a track centimetres off; the tracks agreeing with
+            # the goal is no proof): the loop stops only if those poses agree too.
+            checked = True
+            fresh = getattr(observer, "reregister", lambda: None)()
+            if fresh is not None:
+                frames.append(np.array(fresh))
+                if np.any(distances_to_goal(frames[-1], G) > config.tolerance):
+                    rechecks += 1
+                    continue
         if plan.kind == "done":
             break
         i, kind = plan.part, plan.kind
@@ -487,16 +540,26 @@ def run_to_goal(
             goals = [(G[k] @ se3.inverse(now[k]) @ np.r_[box[k].center, 1.0])[:3] for k in (0, 1)]
             i = _drag_part(box, goals, far)
             line = box[1 - i].center - box[i].center
+            turn = _pair_turn(now, G)
             result, moved = execute_drag(
-                arm, sensors, box[i], goals[i], action_config, across=np.r_[-line[1], line[0], 0]
+                arm,
+                sensors,
+                box[i],
+                goals[i],
+                action_config,
+                across=np.r_[-line[1], line[0], 0.0],
+                turn=turn,
             )
             if result.stopped_by == "approach_blocked":
                 no_drag.add(i)
                 n_blocked += 1
                 continue
             kind, theta = "drag", 0.0
-            motion = _translation(moved if result.contact else np.zeros(3))
-            others = _dragged_with(moved, pivot) if result.contact else []
+            planned = float(np.linalg.norm((goals[i] - box[i].center)[:2]))
+            done = turn * min(float(np.linalg.norm(moved)) / max(min(planned, 0.06), 1e-9), 1.0)
+            grasp = box[i].center
+            motion = _held_motion(moved, grasp, done) if result.contact else np.eye(4)
+            others = _dragged_with(moved, pivot, grasp, done) if result.contact else []
         elif plan.kind == "fold":
             assert pivot is not None
             result, i, motion = _fold(
@@ -622,6 +685,7 @@ def run_to_goal(
         else:
             blocked.clear()  # something moved: what was out of reach may not be now
             no_drag.clear()
+            checked = False
         # Two frames at rest after the action: the first with the commanded motion as a
         # candidate start (a push or pull can outrun the tracker's gate), the second settles.
         seen = {k: [motion] if i in (k, -1) else others for k in range(len(boxes))}
@@ -655,4 +719,5 @@ def run_to_goal(
         observer.dropped,  # type: ignore[attr-defined]
         waited,
         halted,
+        rechecks,
     )

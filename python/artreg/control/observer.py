@@ -241,6 +241,34 @@ class SegmentTracker:
             best[take], owner[take] = d[take], k
         return owner
 
+    def reregister(self) -> list[Array] | None:
+        """Put every tracker back onto a fresh frame's segment of its part; the new poses.
+
+        The check before the loop stops (:func:`~artreg.control.loop.run_to_goal`): a track
+        that drifted through a drag (revolute standard 612: tracked 0.4 / 1.4 cm from the
+        goal, 5.8 / 5.4 cm by the simulator) is replaced by each part's model registered
+        afresh (:func:`~artreg.control.goal.relocate`) onto the segment that matches the
+        part's first-frame segment in colour and size
+        (:func:`~artreg.control.goal.match_parts`). None, with the tracks kept, when the
+        frame has too few parts or fails to segment, or the first-frame segments are not
+        known (trackers :meth:`adopt`-ed).
+        """
+        from artreg.control.goal import match_parts, relocate
+
+        if len(self.parts) != self.n:
+            return None
+        try:
+            _, found = self.segment()
+        except Exception as exc:  # as in _scene: a frame that fails to segment says nothing
+            self.last_error = f"{type(exc).__name__}: {exc}"
+            return None
+        mapping = match_parts(found, self.parts)  # fresh segment -> tracked part
+        ordered = [found[g] for g, _ in sorted(mapping.items(), key=lambda kv: kv[1])]
+        poses = [np.array(P) for P in relocate(self.trackers, ordered)]
+        self._misses = [0] * self.n
+        self._held = [P.copy() for P in poses]
+        return poses
+
     def surface(self) -> Array:
         """Every part's model points where the tracker has it now, world frame, (M, 3)."""
         if not self.trackers:

@@ -318,6 +318,7 @@ def run_trial(
         segmentation_error=observer.last_error,
         waited_frames=res.waited,
         halted=res.halted,
+        rechecks=res.rechecks,
     )
     if out_dir is not None:
         out = Path(out_dir)
