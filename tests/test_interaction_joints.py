@@ -110,8 +110,80 @@ def test_two_poses_before_and_after_one_push_suffice_for_a_hinge():
     assert est.type == "revolute" and est.frames == 2
     assert np.degrees(axis_angle_error(est.axis, axis)) < AXIS_DEG
     assert line_distance(est.pivot, est.axis, pivot, axis) < PIVOT_M
-    # Two frames leave nothing out: the uncertainty is unknown, and says so.
+    # Two frames leave nothing out: from the residuals the uncertainty is unknown, and says
+    # so; given the tracking noise, it is that noise propagated through the fit.
     assert np.isnan(est.axis_std_deg)
+    noisy = estimate_joint(rel, noise=NOISE)
+    assert np.isfinite(noisy.axis_std_deg) and np.isfinite(noisy.pivot_std)
+    assert np.degrees(axis_angle_error(noisy.axis, axis)) < 4 * noisy.axis_std_deg
+
+
+def _monte_carlo(motions, rel0, noise, kind, draws, seed):
+    """The fit's spread over `draws` noisy tracks of the same motion (part 1 standing still),
+    and one noise-propagated estimate: ``(axis_cov, pivot_cov_across_axis, estimate)``."""
+    rng = np.random.default_rng(seed)
+    truth2 = se3.compose(motions, rel0)
+    ones = np.broadcast_to(np.eye(4), truth2.shape)
+    fits = []
+    for _ in range(draws):
+        w1 = se3.plus(ones, rng.normal(size=(len(truth2), 6)) * noise)
+        w2 = se3.plus(truth2, rng.normal(size=(len(truth2), 6)) * noise)
+        fits.append(estimate_joint(relative_poses(w1, w2), kind=kind))
+    exact = estimate_joint(relative_poses(ones, truth2), kind=kind, noise=noise)
+    a = np.array([f.axis * np.sign(f.axis @ exact.axis) for f in fits])
+    axis_cov = np.cov(a.T)
+    if kind != "revolute":
+        return axis_cov, None, exact
+    # Each fit's pivot line, where it crosses the plane through the true pivot across the
+    # true axis (the pivot error the benchmark scores, to first order).
+    n, c0 = exact.axis, exact.pivot
+    cross = np.array([f.pivot + ((c0 - f.pivot) @ n) / (f.axis @ n) * f.axis for f in fits])
+    return axis_cov, np.cov(cross.T), exact
+
+
+TRIAL_NOISE = np.r_[np.full(3, 2e-3), np.full(3, np.radians(2.0))]
+
+
+@pytest.mark.parametrize("arc_deg", [30.0, 90.0])
+def test_noise_propagated_through_the_hinge_fit_matches_monte_carlo(arc_deg):
+    """The first-order covariance given the tracking noise against the fit's spread over
+    400 noisy tracks of one hinge motion (two frames, so no jackknife competes). Below
+    ~20 degrees of arc at this noise the fit is no longer linear in it (the Monte Carlo
+    pivot spread grows heavy tails), so the arcs tested are 30 and 90 degrees."""
+    pivot = np.array([0.03, -0.02, 0.0])
+    motions = np.stack([np.eye(4), _rotation_about([0, 0, 1.0], pivot, np.radians(arc_deg))])
+    rel0 = se3.exp(np.r_[0.10, 0.03, 0.02, 0.2, -0.1, 0.7])  # part 2's origin 7 cm from the pin
+    axis_cov, pivot_cov, est = _monte_carlo(motions, rel0, TRIAL_NOISE, "revolute", 400, 3)
+    assert np.trace(est.axis_covariance) == pytest.approx(np.trace(axis_cov), rel=0.25)
+    assert np.trace(est.pivot_covariance) == pytest.approx(np.trace(pivot_cov), rel=0.25)
+
+
+def test_a_small_arc_leaves_the_pivot_uncertain_and_a_wide_one_fixes_it():
+    """Pivot from two views: a turn error d at lever r moves it by about r d / (2 sin(arc/2)),
+    so with 2-degree orientation noise a 10-degree arc cannot fix a pivot 7 cm from part
+    2's origin to 1 cm, and a 60-degree arc can; the propagated uncertainty says which."""
+    pivot = np.zeros(3)
+    rel0 = se3.exp(np.r_[0.07, 0.0, 0.0, 0.0, 0.0, 0.3])
+    sd = {}
+    for arc in (10.0, 60.0):
+        motions = np.stack([np.eye(4), _rotation_about([0, 0, 1.0], pivot, np.radians(arc))])
+        sd[arc] = estimate_joint(motions @ rel0, kind="revolute", noise=TRIAL_NOISE).pivot_std
+    assert sd[10.0] > PIVOT_M > sd[60.0]
+    # The closed form's scaling with the arc (rotation noise dominates at this lever).
+    ratio = np.sin(np.radians(30.0)) / np.sin(np.radians(5.0))
+    assert sd[10.0] / sd[60.0] == pytest.approx(ratio, rel=0.3)
+
+
+def test_noise_propagated_through_the_slide_fit_matches_monte_carlo():
+    """Before and after one hold-pull (two views, so no jackknife competes): the axis's
+    spread includes part 1's turn swinging part 2's origin by the lever between them."""
+    axis = np.array([0.6, 0.8, 0.0])
+    motions = np.stack([np.eye(4)] * 2)
+    motions[-1, :3, 3] = 0.05 * axis
+    rel0 = se3.exp(np.r_[0.12, -0.03, 0.0, 0.0, 0.0, 0.4])
+    axis_cov, _, est = _monte_carlo(motions, rel0, TRIAL_NOISE, "prismatic", 400, 5)
+    assert np.trace(est.axis_covariance) == pytest.approx(np.trace(axis_cov), rel=0.25)
+    assert np.degrees(axis_angle_error(est.axis, axis)) < 1e-6  # noise-free: exact
 
 
 def _quarter_turns(centre):
@@ -163,6 +235,53 @@ def test_look_alike_flips_are_undone_by_the_hinge(seed):
     assert turn_errors(w2)[[1, 3]].min() > 80.0  # the flipped views' relative turns are off;
     assert turn_errors(fixed).max() < 3.0  # undone, every view's is right, and so is the pivot
     assert pivot_error(fixed) < 0.003
+
+
+def _small_arc_cube_lid(seed, extra_deg=()):
+    """A cube lid on a pin 6.7 cm from its origin (part 1 still), turned as revolute-top
+    seed 3's lid was (0, 12, 12, 13, 6, 13 degrees), then by `extra_deg`; tracked with
+    NOISE. Returns (relative poses, the lid's quarter-turn look-alikes, the pivot)."""
+    rng = np.random.default_rng(seed)
+    angles = np.radians([0.0, 12.4, 12.5, 12.7, 5.6, 12.9, *extra_deg])
+    pivot = np.zeros(3)
+    motions = np.stack([_rotation_about([0, 0, 1.0], pivot, a) for a in angles])
+    rel0 = se3.exp(np.r_[0.067, 0.0, 0.0, 0.0, 0.0, rng.uniform(-1, 1)])
+    still = np.broadcast_to(np.eye(4), motions.shape)
+    rel = relative_poses(_noisy(rng, still), _noisy(rng, se3.compose(motions, rel0)))
+    return rel, _quarter_turns([0.0, 0.0, 0.0]), pivot
+
+
+def _lid_pivot_error(rel, S2, pivot):
+    _, c2 = resolve_hinge_ambiguities(rel, np.eye(4)[None], S2)
+    est = estimate_joint(se3.compose(rel, S2[c2]), kind="revolute")
+    return line_distance(est.pivot, est.axis, pivot, [0.0, 0.0, 1.0]), c2
+
+
+def test_look_alikes_that_fit_no_better_than_the_tracked_poses_are_not_taken(monkeypatch):
+    """Over a 13-degree arc the search's two-view hinges favour quarter-turn look-alikes
+    that, refitted to all views, fit worse than the poses as tracked (this seed): the
+    tracked poses are kept and the pivot is right; without the rule it is 6 cm off."""
+    rel, S2, pivot = _small_arc_cube_lid(4)
+    err, choice = _lid_pivot_error(rel, S2, pivot)
+    assert not choice.any() and err < PIVOT_M
+    monkeypatch.setattr("artreg.interaction.joints.LOOK_ALIKE_MARGIN", -np.inf)
+    err, choice = _lid_pivot_error(rel, S2, pivot)
+    assert choice.any() and err > 5 * PIVOT_M
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_hinge_turned_further_resolves_the_look_alikes(seed):
+    """A small arc of a square lid is ambiguous (look-alikes reading 12 degrees as -168 fit
+    about as well, and some seeds take them), and the noise-propagated pivot uncertainty
+    says so; turned on to 38 degrees (three more pushes), every seed keeps the tracked
+    poses and the pivot is within the target."""
+    rel, S2, pivot = _small_arc_cube_lid(seed)
+    sd = estimate_joint(rel, kind="revolute", noise=TRIAL_NOISE).pivot_std
+    assert sd > PIVOT_M
+    rel, S2, pivot = _small_arc_cube_lid(seed, extra_deg=(24.7, 31.5, 38.5))
+    err, choice = _lid_pivot_error(rel, S2, pivot)
+    assert not choice.any() and err < PIVOT_M
+    assert estimate_joint(rel, kind="revolute", noise=TRIAL_NOISE).pivot_std < sd
 
 
 @pytest.mark.parametrize("seed", range(6))

@@ -229,7 +229,7 @@ def test_the_fakes_implement_the_protocols():
 
 
 def _explore(joint, **kw):
-    own = ("first", "heading")
+    own = ("first", "heading", "max_actions", "noise", "targets")
     world, pusher, holder = _rig(joint, **{k: v for k, v in kw.items() if k not in own})
     lines = []
     res = explore_pair(
@@ -238,8 +238,7 @@ def _explore(joint, **kw):
         pusher.pads,
         holder,
         report=lines.append,
-        first=kw.get("first"),
-        heading=kw.get("heading"),
+        **{k: v for k, v in kw.items() if k in own},
     )
     return world, res, lines
 
@@ -443,3 +442,48 @@ def test_a_part_whose_pushes_are_blocked_twice_counts_as_tried():
         b.update("push", part, np.stack([STILL, STILL]), moved=informative)
         pol.record(d, spent=informative)
     assert pol.decide(b).kind == "hold-pull"
+
+
+# Per-part pose noise for the joint estimate's uncertainty (2 mm, 2 degrees; the trials').
+NOISE = np.r_[np.full(3, 2e-3), np.full(3, np.radians(2.0))]
+
+
+def _explore_refined(targets, max_actions=8):
+    return _explore("revolute", max_actions=max_actions, noise=NOISE, targets=targets)
+
+
+def test_a_hinge_whose_pivot_is_uncertain_is_turned_further_within_the_budget():
+    """A pivot target no arc can meet: after the belief is final, the part whose push last
+    turned the hinge is pushed again until the budget is spent, the same way while that
+    widens the arc seen so far and the other way when it did not; the fitted hinge line
+    stays right, and a target already met adds no action."""
+    _, plain, _ = _explore("revolute")
+    _, res, lines = _explore_refined((None, 1e-5), max_actions=7)
+    n = len(plain.steps)
+    assert [s.verdict for s in res.steps[:n]] == [s.verdict for s in plain.steps]
+    extra = res.steps[n:]
+    assert res.actions == 7 and len(extra) == 7 - n
+    assert all("pivot sd" in s.decision.reason for s in extra)
+    assert all(s.decision.part == plain.steps[-1].decision.part for s in extra)
+    assert res.joint_type == "revolute" and lines[-1] == "stop: budget of 7 actions spent"
+    # Which way each extra push went follows from whether the one before widened the arc.
+    rel = res.rest_poses
+    from artreg.interaction import relative_poses
+
+    r = relative_poses(rel[:, 0], rel[:, 1])
+    turns = se3.log(se3.compose(r, se3.inverse(r[0])))[:, 3:] @ res.estimate.axis
+    for i, step in enumerate(extra[1:], start=n + 1):
+        seen = turns[: i + 1]  # view 0 is the start, view j the one after action j
+        widened = seen[-1] > seen[:-1].max() or seen[-1] < seen[:-1].min()
+        way = "turn the hinge further" if widened else "the arc did not widen: back"
+        assert step.decision.reason.startswith(way), (i, step.decision.reason)
+    _, axis = res.estimate.in_world(res.poses[-1, 0])
+    assert abs(axis[2]) == pytest.approx(1.0, abs=1e-6)
+    _, met, _ = _explore_refined((None, 1.0))
+    assert len(met.steps) == n
+
+
+def test_noise_and_targets_go_together():
+    world, pusher, holder = _rig("revolute")
+    with pytest.raises(ValueError, match="noise and targets"):
+        explore_pair(FakeObserver(world), pusher, pusher.pads, holder, noise=NOISE)

@@ -56,6 +56,17 @@ EXPLORE_CONFIG = ActionConfig(segments=PUSH_SEGMENTS, free_travel=True)
 #: segments, seed 12 does not. From lower still (eye (0, 0.38, 0.52)) both segment, but the
 #: camera arm, which holds in hold-pulls, then blocked prismatic seed 6's one good pull.
 TRIAL_EYE = (0.0, 0.32, 0.56)
+#: The tracker's pose noise per part at a view at rest (one sigma per coordinate: 2 mm, 2
+#: degrees), for the joint estimate's uncertainty. Its errors against the simulator at the
+#: views at rest of revolute / revolute-top trials (seeds 0-19, 374 part-views) are heavy
+#: tailed: median 0.5 degree and 0.8 mm, 90th percentile 4-20 degrees and 6-18 mm (a
+#: symmetric part tracked turned, a base under a lid); 2 mm and 2 degrees lie between.
+TRACKER_NOISE = np.r_[np.full(3, 2e-3), np.full(3, np.radians(2.0))]
+#: One-sigma target of a trial's hinge estimate: issue 7's pivot target, 1 cm; above it the
+#: hinge is turned further while the budget lasts. The axis is not checked: under this
+#: isotropic noise (2 degrees of tilt too) its uncertainty comes out at 2-8 degrees where the
+#: tracked axes of parts standing on the table were off by 0.1-1.7 (side hinges, seeds 0-19).
+JOINT_TARGETS = (None, 0.01)
 #: Stand-in tracking noise (one sigma per coordinate): 1 mm, 0.5 degree.
 GT_NOISE = np.r_[np.full(3, 1e-3), np.full(3, np.radians(0.5))]
 
@@ -742,6 +753,8 @@ def run_trial(
                 report=report,
                 config=EXPLORE_CONFIG,
                 settle_frames=2,
+                noise=TRACKER_NOISE if observer == "tracker" else GT_NOISE,
+                targets=JOINT_TARGETS,
             )
         except RuntimeError as exc:  # segmentation did not find the two parts
             row.update(inferred_joint=None, final=False, actions=0, error=str(exc))

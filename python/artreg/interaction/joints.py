@@ -13,12 +13,17 @@ part 1 is ``D_k = rel_k rel_0^-1`` (a transform of part 1's frame):
 The revolute axis is the principal direction of the rotation vectors ``theta_k a_k`` and the
 pivot the least-squares solution of the stacked ``(I - R_k) c = t_k`` (screw-axis fitting with
 zero pitch); the prismatic axis is the principal direction of the translations. Uncertainties
-come from the residuals of those fits (the tracker's covariance is overconfident by design,
-ARCHITECTURE.md), as covariances in part 1's frame.
+come from the residuals of those fits (a jackknife over the frames; the tracker's covariance is
+overconfident by design, ARCHITECTURE.md) and, given a per-part pose noise, from propagating
+that noise through the fit to first order; the larger of the two is reported, as covariances
+in part 1's frame. The propagation also covers what residuals cannot see: a fit with no
+redundancy (two frames, or one slid frame) and a hinge seen over so small an arc that its
+pivot rests on a few degrees of tracked turn.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -220,6 +225,49 @@ def _jackknife(samples: Array, across: Array | None = None) -> Array:
     return 0.5 * (cov + cov.T)
 
 
+def _noise(value: ArrayLike | None) -> Array | None:
+    """The per-part pose noise as a (6, 6) covariance (tangent order (v, w)), or None."""
+    if value is None:
+        return None
+    n = np.asarray(value, dtype=np.float64)
+    if n.shape != (6,) or not np.all(np.isfinite(n)) or np.any(n < 0):
+        raise ValueError(f"noise must be 6 non-negative finite numbers, got {value!r}")
+    return np.diag(n**2)
+
+
+def _propagated(
+    rel: Array, fit: Callable[[Array], Array], noise: Array, step: float = 1e-6
+) -> Array:
+    """First-order covariance of ``fit(rel)`` when each part's pose at every frame is off by
+    independent noise of covariance `noise` (right perturbation, tangent order (v, w)).
+
+    ``rel_k = T1^-1 T2`` perturbed by ``d1`` on T1 and ``d2`` on T2 is ``rel_k Exp(d2 -
+    Ad(rel_k^-1) d1)`` to first order, so each frame's relative pose carries ``noise +
+    Ad(rel_k^-1) noise Ad(rel_k^-1)^T`` (part 1's turn moves part 2's origin by the lever
+    between them); the fit's derivative in each frame's six directions is taken by forward
+    differences.
+    """
+    base = fit(rel)
+    ad = se3.adjoint(se3.inverse(rel))
+    cov = np.zeros((len(base), len(base)))
+    for k in range(len(rel)):
+        jac = np.empty((len(base), 6))
+        for j in range(6):
+            xi = np.zeros(6)
+            xi[j] = step
+            moved = rel.copy()
+            moved[k] = rel[k] @ se3.exp(xi)
+            jac[:, j] = (fit(moved) - base) / step
+        cov += jac @ (noise + ad[k] @ noise @ ad[k].T) @ jac.T
+    return 0.5 * (cov + cov.T)
+
+
+def _larger(a: Array, b: Array) -> Array:
+    """Of two covariances, the one with the larger trace (NaN counts as smallest)."""
+    ta, tb = np.trace(a), np.trace(b)
+    return b if np.isnan(ta) or (not np.isnan(tb) and tb > ta) else a
+
+
 #: Hinge residuals of one view (m) are truncated here when candidates are compared, so a
 #: view no candidate explains (a track gone wrong otherwise) cannot outvote the others.
 AMBIGUITY_TRUNCATION = 0.03
@@ -262,7 +310,9 @@ def resolve_hinge_ambiguities(
     against hinges fitted to the first view and one look-alike of another (every such pair
     in turn: a RANSAC over the discrete choices); each view takes its best-fitting
     look-alike under the hinge that explains all views best (residuals truncated at
-    `AMBIGUITY_TRUNCATION`). The first view is the reference and keeps its poses.
+    `AMBIGUITY_TRUNCATION`). The first view is the reference and keeps its poses. The
+    choice is then kept only if its all-view hinge fits clearly better (by
+    `LOOK_ALIKE_MARGIN`) than that of the poses as tracked; else every view keeps its poses.
 
     Parameters
     ----------
@@ -304,13 +354,34 @@ def resolve_hinge_ambiguities(
     r = np.minimum(_hinge_residuals(flat, a, b, c, e), AMBIGUITY_TRUNCATION)
     r[0, 1:] = np.inf
     best = r.argmin(axis=1)
+    # The poses as tracked are the simpler explanation (no look-alike anywhere): they are
+    # kept unless the look-alikes, refitted to all views, fit clearly better. The search
+    # above scores hinges fitted to two views, so it never scores the tracked poses' own
+    # all-view hinge; a 10-degree turn error at a few views then makes look-alikes that
+    # read a 12-degree turn as a -168-degree one look better (revolute-top seed 3: pivot
+    # 4.7 cm off with them, 5 mm without).
+    if _choice_score(flat, best) >= (1.0 - LOOK_ALIKE_MARGIN) * _choice_score(flat, 0 * best):
+        best = 0 * best
     return np.unravel_index(best, (len(S1), len(S2)))  # type: ignore[return-value]
+
+
+#: Look-alikes replace the poses as tracked only when their hinge's residuals are at least
+#: this fraction smaller (the observer's ``FIT_MARGIN`` for its simpler explanations).
+LOOK_ALIKE_MARGIN = 0.1
+
+
+def _choice_score(flat: Array, choice: NDArray[np.intp]) -> float:
+    """Truncated hinge residuals of the chosen look-alikes under the hinge fitted to them."""
+    chosen = flat[np.arange(len(flat)), choice]
+    r = _hinge_residuals(chosen, *_hinge_model(chosen))
+    return float(np.minimum(r, AMBIGUITY_TRUNCATION).sum())
 
 
 def estimate_joint(
     part1_T_part2: ArrayLike,
     thresholds: JointThresholds | None = None,
     kind: str | None = None,
+    noise: ArrayLike | None = None,
 ) -> JointEstimate:
     """Classify and estimate the joint from part 2's poses in part 1's frame.
 
@@ -323,6 +394,11 @@ def estimate_joint(
         Motion thresholds for the classification.
     kind : {"rigid", "revolute", "prismatic"}, optional
         Fit this joint type instead of classifying (e.g. the type an exploration decided).
+    noise : (6,) array_like, optional
+        One-sigma pose noise of each part at every frame (m, m, m, rad, rad, rad; tangent
+        order (v, w), right perturbation). Given, the covariances are the larger (by trace)
+        of the residual jackknife and this noise propagated through the fit, so they are
+        finite from two frames on; without it, the jackknife alone (NaN below three frames).
 
     Returns
     -------
@@ -331,8 +407,8 @@ def estimate_joint(
     Raises
     ------
     ValueError
-        If `part1_T_part2` is not a (K, 4, 4) stack of rigid transforms with K >= 2, or
-        `kind` is not a joint type.
+        If `part1_T_part2` is not a (K, 4, 4) stack of rigid transforms with K >= 2, `kind`
+        is not a joint type, or `noise` is not 6 non-negative numbers.
     TypeError
         If `thresholds` is not a JointThresholds.
     """
@@ -345,6 +421,7 @@ def estimate_joint(
         raise TypeError(f"thresholds must be a JointThresholds, got {type(thresholds).__name__}")
     if kind is not None and kind not in JOINT_TYPES:
         raise ValueError(f"kind must be one of {JOINT_TYPES} or None, got {kind!r}")
+    pose_noise = _noise(noise)
     R, t = rel[:, :3, :3], rel[:, :3, 3]
     # Motion of part 2 seen from part 1 since the first frame: only for the thresholds and
     # the observed range (the fits use every frame alike).
@@ -377,6 +454,16 @@ def estimate_joint(
                 fits.append(np.r_[a_g * np.sign(a_g @ axis), c_g])
             arr = np.array(fits)
             axis_cov, pivot_cov = _jackknife(arr[:, :3]), _jackknife(arr[:, 3:], axis)
+        if pose_noise is not None:
+
+            def hinge(r: Array) -> Array:
+                a_r, c_r = _hinge_fit(r[:, :3, :3], r[:, :3, 3])
+                return np.r_[a_r * np.sign(a_r @ axis), c_r]
+
+            cov = _propagated(rel, hinge, pose_noise)
+            across = np.eye(3) - np.outer(axis, axis)  # the pivot's slide along the axis is free
+            axis_cov = _larger(axis_cov, cov[:3, :3])
+            pivot_cov = _larger(pivot_cov, across @ cov[3:, 3:] @ across)
         return JointEstimate(
             "revolute",
             axis,
@@ -397,6 +484,13 @@ def estimate_joint(
         if k >= 3:
             fits = [_slide_fit(np.delete(t, g, axis=0))[0] for g in _groups(k)]
             axis_cov = _jackknife(np.array([a * np.sign(a @ axis) for a in fits]))
+        if pose_noise is not None:
+
+            def slide(r: Array) -> Array:
+                a_r = _slide_fit(r[:, :3, 3])[0]
+                return a_r * np.sign(a_r @ axis)
+
+            axis_cov = _larger(axis_cov, _propagated(rel, slide, pose_noise))
         return JointEstimate(
             "prismatic",
             axis,

@@ -103,8 +103,8 @@ class GreedyPolicy:
         """Actions recorded so far that count against the budget."""
         return sum(self._spent)
 
-    def decide(self, belief: KinematicBelief) -> Decision:
-        """The next action given the belief so far (its history must match `record` calls)."""
+    def _history(self, belief: KinematicBelief) -> tuple:
+        """The belief's iterations, checked against the recorded actions."""
         if not isinstance(belief, KinematicBelief):
             raise TypeError(f"belief must be a KinematicBelief, got {type(belief).__name__}")
         hist = belief.history
@@ -112,12 +112,24 @@ class GreedyPolicy:
             raise ValueError(
                 f"belief has {len(hist)} iterations but {len(self._headings)} were recorded"
             )
-        if belief.final:
-            return Decision("stop", -1, None, f"{belief.belief} is final")
+        return hist
+
+    def _budget_spent(self, hist: tuple) -> Decision | None:
+        """ "stop" once the budget (or twice its size in attempts) is spent, else None."""
         if self.spent >= self.max_actions:
             return Decision("stop", -1, None, f"budget of {self.max_actions} actions spent")
         if len(hist) >= 2 * self.max_actions:
             return Decision("stop", -1, None, f"{len(hist)} attempts, most of them blocked")
+        return None
+
+    def decide(self, belief: KinematicBelief) -> Decision:
+        """The next action given the belief so far (its history must match `record` calls)."""
+        hist = self._history(belief)
+        if belief.final:
+            return Decision("stop", -1, None, f"{belief.belief} is final")
+        spent = self._budget_spent(hist)
+        if spent is not None:
+            return spent
         pairs = list(zip(hist, self._headings, strict=True))
         if not pairs:
             return Decision("push", self.first, self.heading, "push first")
@@ -163,6 +175,37 @@ class GreedyPolicy:
             return Decision("push", 1 - p_last.part, -p_h, "confirm: pushes move both as one")
         # rigid: no relative motion so far; pushes are the cheaper confirmation.
         return Decision("push", 1 - p_last.part, -p_h, "confirm rigid")
+
+    def refine(self, belief: KinematicBelief, why: str, widened: bool = True) -> Decision:
+        """One more action for the joint estimate once the type is decided (a hinge only).
+
+        The hinge is turned further: the part whose push last turned it, pushed the same way
+        again (a wider arc fixes the pivot better: the pivot's uncertainty falls as the arc
+        grows). If that push just moved both (the hinge at a stop) or did not widen the arc
+        seen so far (`widened` False: a part's push direction follows its turned faces, so
+        "the same way" can turn it back), the other way. `why` (the uncertainty above its
+        target) goes into the reason.
+        """
+        hist = self._history(belief)
+        spent = self._budget_spent(hist)
+        if spent is not None:
+            return spent
+        pairs = list(zip(hist, self._headings, strict=True))
+        revs = [(it, hh) for it, hh in pairs if it.action == "push" and it.verdict == "revolute"]
+        if belief.belief != "revolute" or not revs:
+            return Decision("stop", -1, None, f"{belief.belief}: nothing to turn further")
+        last, h = pairs[-1]
+        if last.verdict == "void":
+            d = self._after_void(pairs)
+            return Decision(d.kind, d.part, d.heading, f"{d.reason} ({why})")
+        r_last, r_h = revs[-1]
+        if last.action == "push" and last.part == r_last.part:
+            assert h is not None
+            if last.verdict == "none":
+                return Decision("push", last.part, -h, f"at a stop: turn it back ({why})")
+            if not widened:
+                return Decision("push", last.part, -h, f"the arc did not widen: back ({why})")
+        return Decision("push", r_last.part, r_h, f"turn the hinge further ({why})")
 
     def _after_void(self, pairs: list) -> Decision:
         """The last action told nothing (missed, blocked): vary it, cycling through the options."""

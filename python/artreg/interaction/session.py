@@ -23,6 +23,7 @@ from artreg.interaction.belief import KinematicBelief
 from artreg.interaction.execution import ActionResult, execute_hold_pull, execute_push
 from artreg.interaction.joints import (
     JointEstimate,
+    JointThresholds,
     estimate_joint,
     relative_poses,
     resolve_hinge_ambiguities,
@@ -158,6 +159,8 @@ def explore_pair(
     report: Callable[[str], None] | None = None,
     settle_frames: int = 3,
     track_during_push: bool = True,
+    noise: Array | None = None,
+    targets: tuple[float | None, float | None] | None = None,
 ) -> ExplorationResult:
     """Explore a two-part object until the kinematic belief is final (paper Sec. 3.4).
 
@@ -190,6 +193,14 @@ def explore_pair(
         Track the parts while a push runs (``config.segments`` frames); False observes only
         before and after, as for hold-pulls (the observer then gets the whole push as a
         candidate motion).
+    noise : (6,) array_like, optional
+        The observer's one-sigma pose noise per part at a view at rest (m, m, m, rad, rad,
+        rad), for the joint estimate's uncertainty (:func:`estimate_joint`).
+    targets : (float or None, float or None), optional
+        Axis (rad) and pivot (m) one-sigma targets, with `noise` (None: not checked): once
+        the belief is a final "revolute", the hinge is turned further
+        (:meth:`GreedyPolicy.refine`, within the budget) while the estimate's axis or pivot
+        uncertainty is above its target.
 
     Returns
     -------
@@ -224,8 +235,18 @@ def explore_pair(
     belief = KinematicBelief(consistent)
     steps: list[StepRecord] = []
     thr = belief.thresholds
+    look_alikes = getattr(observer, "look_alikes", None)
+    alts = look_alikes() if callable(look_alikes) else None
+    if (targets is None) != (noise is None):
+        raise ValueError("noise and targets must be given together")
     while True:
         decision = policy.decide(belief)
+        if decision.kind == "stop" and belief.final and targets is not None:
+            why, widened = _uncertain(
+                np.array(static), belief.joint_type(), alts, thr, noise, targets
+            )
+            if why:
+                decision = policy.refine(belief, why, widened)
         if decision.kind == "stop":
             if report is not None:
                 report(f"stop: {decision.reason}")
@@ -312,12 +333,53 @@ def explore_pair(
                 f"{'' if spent else ', not counted'}); "
                 f"belief {b}{' (final)' if belief.final else ''}"
             )
-    allp, rest = np.array(poses), np.array(static)
     kind = belief.joint_type()
-    look_alikes = getattr(observer, "look_alikes", None)
-    if kind == "revolute" and callable(look_alikes) and len(rest) >= 3:
-        alts = look_alikes()
+    est, rest = _fit(np.array(static), kind, alts, thr, noise)
+    return ExplorationResult(kind, belief.final, steps, est, np.array(poses), start_boxes, rest)
+
+
+def _fit(
+    static: Array,
+    kind: str,
+    alts: list[Array] | None,
+    thr: JointThresholds,
+    noise: Array | None,
+) -> tuple[JointEstimate, Array]:
+    """The joint of type `kind` fitted to the views at rest, and the views it used (for a
+    hinge, with each part's look-alike pose the fit chose, given the look-alikes)."""
+    rest = static
+    if kind == "revolute" and alts is not None and len(rest) >= 3:
         c0, c1 = resolve_hinge_ambiguities(relative_poses(rest[:, 0], rest[:, 1]), *alts)
         rest = np.stack([rest[:, 0] @ alts[0][c0], rest[:, 1] @ alts[1][c1]], axis=1)
-    est = estimate_joint(relative_poses(rest[:, 0], rest[:, 1]), thr, kind=kind)
-    return ExplorationResult(kind, belief.final, steps, est, allp, start_boxes, rest)
+    est = estimate_joint(relative_poses(rest[:, 0], rest[:, 1]), thr, kind=kind, noise=noise)
+    return est, rest
+
+
+def _uncertain(
+    static: Array,
+    kind: str,
+    alts: list[Array] | None,
+    thr: JointThresholds,
+    noise: Array | None,
+    targets: tuple[float | None, float | None],
+) -> tuple[str, bool]:
+    """Why the hinge estimate (:func:`_fit`) is not yet good enough, in words (empty: it
+    is, or it is no hinge), and whether the last view widened the arc of the earlier ones.
+
+    Over a small arc a pivot is fixed by a few degrees of tracked turn, and a square
+    part's look-alikes fit about as well as its tracked poses: the noise-propagated
+    uncertainty is then large, and falls as the arc widens.
+    """
+    if kind != "revolute":
+        return "", True
+    est, rest = _fit(static, kind, alts, thr, noise)
+    rel = relative_poses(rest[:, 0], rest[:, 1])
+    turns = se3.log(se3.compose(rel, se3.inverse(rel[0])))[:, 3:] @ est.axis
+    widened = bool(turns[-1] > turns[:-1].max() or turns[-1] < turns[:-1].min())
+    out = []
+    # NaN (unknown) is not good enough either.
+    if targets[0] is not None and not est.axis_std_deg <= np.degrees(targets[0]):
+        out.append(f"axis sd {est.axis_std_deg:.1f} deg")
+    if targets[1] is not None and not est.pivot_std <= targets[1]:
+        out.append(f"pivot sd {100 * est.pivot_std:.1f} cm")
+    return ", ".join(out), widened
