@@ -344,6 +344,12 @@ def test_belief_rules():
     # A slide after two turns is inconsistent with the hinge: the run restarts.
     b = _belief(("push", 0, TURN), ("push", 1, TURN), ("hold-pull", 1, SLIDE))
     assert b.belief == "revolute" and b.run == 0
+    # A slide seen in a push alone does not count (pushes move a rigid pair as one: more
+    # likely a tracking slip); once a hold-pull has found the slide, it does.
+    b = _belief(("push", 0, STILL), ("push", 1, STILL), ("push", 0, SLIDE))
+    assert b.belief == "undecided" and not b.final
+    b = _belief(("push", 0, SLIDE), ("push", 1, STILL), ("hold-pull", 1, SLIDE))
+    assert b.belief == "prismatic" and b.final
     # The count is a config value.
     b1 = KinematicBelief(consistent=1)
     b1.update("push", 0, np.stack([STILL, TURN]))

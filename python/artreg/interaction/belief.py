@@ -12,7 +12,12 @@ part 2's poses in part 1's frame):
 
 The belief is the joint type the verdicts support: the majority of the ``"revolute"`` and
 ``"prismatic"`` verdicts if there are any; else ``"rigid"`` once a hold-pull has found no
-relative motion; else ``"undecided"`` (pushes alone cannot tell rigid from prismatic). An
+relative motion; else ``"undecided"`` (pushes alone cannot tell rigid from prismatic). A
+push's ``"prismatic"`` verdict counts only once a hold-pull has found the slide too: a push
+moves a rigid pair, or a pair on a slide pushed across it, as one body, so a slide seen in a
+push alone is more likely a part tracked sliding along the other's face (a rigid triangle and
+butter pair, rigid seed 10: none, none, then a push read as a 2 cm slide made "prismatic"
+final) than the slide; the hold-pull is the action that tests it. An
 iteration is *consistent* with a belief when its verdict is the one the belief predicts:
 ``"revolute"`` for revolute; ``"prismatic"``, or ``"none"`` from a push (a push across a slide
 moves both parts), for prismatic; ``"none"`` for rigid. A ``"none"`` verdict is *neutral* for a
@@ -161,7 +166,13 @@ class KinematicBelief:
     def belief(self) -> str:
         """``"undecided"``, ``"rigid"``, ``"revolute"`` or ``"prismatic"`` (module doc)."""
         its = self.informative
-        moving = Counter(it.verdict for it in its if it.verdict in ("revolute", "prismatic"))
+        pulled = any(it.action == "hold-pull" and it.verdict == "prismatic" for it in its)
+        counted = [
+            v
+            for v in (it.verdict for it in its)
+            if v == "revolute" or (v == "prismatic" and pulled)
+        ]
+        moving = Counter(counted)
         if moving:
             top = max(moving.values())
             # Ties: the most recent of the leading verdicts.
