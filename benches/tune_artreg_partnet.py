@@ -56,6 +56,23 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "ms5-t2": {"starts": (0.25, -0.25, 0.5, -0.5), "score_inlier": 0.002, "score_reach": 0.01},
     "ms3": {"starts": (0.4, -0.4)},
     "ms7": {"starts": (0.2, -0.2, 0.4, -0.4, 0.6, -0.6)},
+    # Issue 6, the converged floor (the median gap to point-to-plane ICP on links that
+    # barely move). A 2 % (or 1 %) x extent gate in the last 1-2 levels, as ICP's last
+    # stage has, changed nothing (seed 7: 0.170 / 0.042 with and without; the gate does
+    # not bind there). What binds is the anneal: with the last level's process noise at
+    # 0.02 x the first's, each update is a heavily damped Gauss-Newton step (the prior
+    # outweighs the data in the weakly seen directions), and a door was still moving at
+    # the schedule's end (0.42 -> 0.11 cm over the last 20 rounds, ICP 0.03).
+    "an02": {"anneal": 0.02},  # the setting before
+    "an05": {"anneal": 0.05},
+    "an1": {"anneal": 0.1},
+    "an2": {"anneal": 0.2},
+    "c3": {"coarse_levels": 3},
+    "an1-c3": {"anneal": 0.1, "coarse_levels": 3},
+    "an07": {"anneal": 0.07},
+    "an14": {"anneal": 0.14},
+    "an1-s5": {"anneal": 0.1, "absolute": {"sensor_sigma": 0.0005}},
+    "an1-sr2": {"anneal": 0.1, "screen_rounds": 2},
     "p0-5": P0_5,
     "p0-2": {"relative": {"process_sigma_translation": 0.005}},
     "p0-2-c3": {"relative": {"process_sigma_translation": 0.005}, "coarse_levels": 3},

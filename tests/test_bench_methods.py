@@ -112,6 +112,8 @@ def test_artreg_point_to_plane_beats_point_to_point_on_generated_objects() -> No
     # translation P0 / process noise of 0.05 / 0.005 x extent it used before issue 6: with
     # its present 0.02 / 0.01 the point-to-point fit catches up on these coarse models
     # (20 rounds: point 1.68 cm, plane 1.58 cm mean), the plane's precision no longer shows.
+    # Likewise the anneal of 0.02 it used before (with the present 0.1 the last levels'
+    # process noise hides it too on these coarse models: point 1.99, plane 1.69 cm mean).
     import dataclasses
 
     from artreg.bench.runner import plan_trials, render_trial
@@ -132,6 +134,7 @@ def test_artreg_point_to_plane_beats_point_to_point_on_generated_objects() -> No
                     "process_sigma_translation": 0.005,
                 },
                 coarse_levels=0,
+                anneal=0.02,
             )
             est = m.track(r.models, r.init, r.frames)[-1]
             errs += [

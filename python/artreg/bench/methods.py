@@ -669,6 +669,20 @@ ARTREG_COARSE_ABSOLUTE: dict[str, Any] = {"measurement": "point", "process_sigma
 # inlier distance ("ms5-t2"), 0.426 / 0.046 with two starts at +-0.4 ("ms3"). Seed 7 (the
 # 20 tuning trials): see `benches/tune_artreg_partnet.py`.
 ARTREG_STARTS: tuple[float, ...] = (0.25, -0.25, 0.5, -0.5)
+# The static fit's last level runs at this fraction of the first level's process-noise
+# sigmas (issue 6, the converged floor). With 0.02 (the setting before) the last levels'
+# prior outweighed the data in the weakly seen directions: each update was a heavily
+# damped Gauss-Newton step, a link that did not move was pushed off its start by the coarse
+# levels and not brought back, and a door was still moving when the rounds ran out (0.42
+# -> 0.11 cm over the last 20 rounds; point-to-plane ICP 0.03). A tighter gate in the last
+# levels changed nothing (the gate does not bind there). Seed 7, 20 trials, 48 links
+# (`benches/tune_artreg_partnet.py --seed 7 --poses 2 --variants chosen,an05,an07,an1,an14,
+# an2`), mean / median ADI cm: 0.02 0.170 / 0.042; 0.05 0.143 / 0.027; 0.07 0.143 / 0.024;
+# 0.1 0.106 / 0.024 (these); 0.14 0.127 / 0.034; 0.2 0.143 / 0.037. On 40 seed-7 trials of
+# the hard objects (Dishwasher_11622, Dishwasher_12553, Box_100189, Eyeglasses_101293, 10
+# poses, `--only ...`): 0.272 / 0.043 -> 0.214 / 0.031. With 0.1, sensor sigma 0.5 mm
+# 0.106 / 0.025, 3 coarse levels 0.120 / 0.024, 2 screening rounds 0.122 / 0.024.
+ARTREG_ANNEAL = 0.1
 
 # Sequences (tracking frame to frame, one filter step a frame, the budget as iterations),
 # chosen on the simulated tracking tables (`artreg bench tracking --seed 1 --trials 3`, mean
@@ -703,6 +717,7 @@ def make_method(name: str, budget: int = 50, seed: int = 0) -> Method:
             coarse_levels=ARTREG_COARSE_LEVELS,
             coarse_absolute=dict(ARTREG_COARSE_ABSOLUTE),
             starts=ARTREG_STARTS,
+            anneal=ARTREG_ANNEAL,
             sequence_relative=dict(ARTREG_SEQUENCE_RELATIVE),
             sequence_absolute=dict(ARTREG_SEQUENCE_ABSOLUTE),
         )
