@@ -62,8 +62,23 @@ VARIANTS: dict[str, dict[str, Any]] = {
     # not bind there). What binds is the anneal: with the last level's process noise at
     # 0.02 x the first's, each update is a heavily damped Gauss-Newton step (the prior
     # outweighs the data in the weakly seen directions), and a door was still moving at
-    # the schedule's end (0.42 -> 0.11 cm over the last 20 rounds, ICP 0.03).
+    # the schedule's end (0.42 -> 0.11 cm over the last 20 rounds, ICP 0.03). With the
+    # anneal at 0.1 ("an1", now the default) the plane levels converge in 2-3 rounds and
+    # then wander by ~0.1-0.8 mm in the directions the partial view leaves weak; the mean
+    # of the last 10 rounds' poses did not help (0.115 / 0.027 against 0.106 / 0.024).
+    # Whole cloud (`--segments none`, seed 7): 0.1 1.661 / 0.057, 0.02 1.549 / 0.087.
+    # The last level alone back at 0.02 (or 0.01) of the first's noise, the levels before
+    # it falling to 0.1: 0.128 / 0.037 (0.127 / 0.034); on the 40 hard seed-7 trials 0.219 /
+    # 0.038 against 0.214 / 0.031: the low-noise rounds let a converged link drift again.
     "an02": {"anneal": 0.02},  # the setting before
+    # the plane levels' rotation noise 0.03 / 0.07 rad (0.05): 0.104 / 0.022, 0.122 / 0.030
+    # (0.03 within the seed's noise of 0.05, and no help for the eyeglasses temples that
+    # 0.1 leaves at ~2 mm, e.g. Eyeglasses_101284 pose 0 link 1 0.004 -> 0.212 -> 0.181 cm)
+    "r03": {"absolute": {"process_sigma_rotation": 0.03}},
+    "r07": {"absolute": {"process_sigma_rotation": 0.07}},
+    # the coarse levels' rotation noise 0.1 / 0.07 rad (0.15): 0.128 / 0.024, 0.129 / 0.023
+    "cr10": {"coarse_absolute": {"measurement": "point", "process_sigma_rotation": 0.1}},
+    "cr07": {"coarse_absolute": {"measurement": "point", "process_sigma_rotation": 0.07}},
     "an05": {"anneal": 0.05},
     "an1": {"anneal": 0.1},
     "an2": {"anneal": 0.2},
