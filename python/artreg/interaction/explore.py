@@ -65,7 +65,7 @@ TRACKER_NOISE = np.r_[np.full(3, 2e-3), np.full(3, np.radians(2.0))]
 #: One-sigma target of a trial's hinge estimate: issue 7's pivot target, 1 cm; above it the
 #: hinge is turned further while the budget lasts. The axis is not checked: under this
 #: isotropic noise (2 degrees of tilt too) its uncertainty comes out at 2-8 degrees where the
-#: tracked axes of parts standing on the table were off by 0.1-1.7 (side hinges, seeds 0-19).
+#: tracked axes of parts standing on the table were off by 0.1-1.3 (side hinges, seeds 0-19).
 JOINT_TARGETS = (None, 0.01)
 #: Stand-in tracking noise (one sigma per coordinate): 1 mm, 0.5 degree.
 GT_NOISE = np.r_[np.full(3, 1e-3), np.full(3, np.radians(0.5))]
