@@ -79,6 +79,27 @@ VARIANTS: dict[str, dict[str, Any]] = {
     # the coarse levels' rotation noise 0.1 / 0.07 rad (0.15): 0.128 / 0.024, 0.129 / 0.023
     "cr10": {"coarse_absolute": {"measurement": "point", "process_sigma_rotation": 0.1}},
     "cr07": {"coarse_absolute": {"measurement": "point", "process_sigma_rotation": 0.07}},
+    # A thin link's noise clipped so its points' spread stays within this fraction of its
+    # thickness (ArtRegMethod.thin_cap, 0.3 now; "tc0" the setting before), in the plane
+    # levels and with "-cN" also in the coarse levels (from level "fN"): figures in
+    # methods.py (ARTREG_THIN_CAP). Eyeglasses only (`--only Eyeglasses_101284,
+    # Eyeglasses_101293`, seed 7, 2 poses, 12 links), mean / median cm: tc0 0.077 / 0.032,
+    # tc2 0.073 / 0.027, tc3 0.054 / 0.023, tc5 0.068 / 0.032, tc3-c1 0.138 / 0.015, tc3-c2
+    # 0.084 / 0.021, tc3-c5 0.183 / 0.016, tc3-c1f2 0.093 / 0.015, tc3-c1f3 0.084 / 0.015,
+    # tc3-c2f2 0.095 / 0.020 (the coarse caps fix Eyeglasses_101284 pose 0's temples and lose
+    # one of Eyeglasses_101293 pose 0's). An earlier form that scaled the whole plane
+    # schedule of a thin link by one factor (not clipped per level) at 0.15 / 0.25 / 0.5:
+    # 0.091 / 0.066, 0.076 / 0.057, 0.055 / 0.024.
+    "tc0": {"thin_cap": 0.0},
+    "tc2": {"thin_cap": 0.2},
+    "tc3": {"thin_cap": 0.3},
+    "tc5": {"thin_cap": 0.5},
+    "tc3-c5": {"thin_cap": 0.3, "thin_cap_coarse": 0.5},
+    "tc3-c1": {"thin_cap": 0.3, "thin_cap_coarse": 1.0},
+    "tc3-c2": {"thin_cap": 0.3, "thin_cap_coarse": 2.0},
+    "tc3-c1f2": {"thin_cap": 0.3, "thin_cap_coarse": 1.0, "thin_coarse_from": 2},
+    "tc3-c1f3": {"thin_cap": 0.3, "thin_cap_coarse": 1.0, "thin_coarse_from": 3},
+    "tc3-c2f2": {"thin_cap": 0.3, "thin_cap_coarse": 2.0, "thin_coarse_from": 2},
     "an05": {"anneal": 0.05},
     "an1": {"anneal": 0.1},
     "an2": {"anneal": 0.2},

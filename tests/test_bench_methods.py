@@ -11,13 +11,19 @@ from artreg.bench.metrics import adi
 from artreg.bench.partnet import sample_surface
 
 
-def _box_model(rng: np.random.Generator) -> ModelInput:
-    """An L-shaped solid (no symmetry) as a model cloud with face normals, ~0.4 m across."""
+def _unit_cube() -> tuple[np.ndarray, np.ndarray]:
+    """The unit cube's corners and triangles (outward winding)."""
     corners = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=float)
     faces = np.array(
         [[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
          [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]]
     )  # fmt: skip
+    return corners, faces
+
+
+def _box_model(rng: np.random.Generator) -> ModelInput:
+    """An L-shaped solid (no symmetry) as a model cloud with face normals, ~0.4 m across."""
+    corners, faces = _unit_cube()
     a = corners * [0.4, 0.1, 0.1]
     b = corners * [0.1, 0.3, 0.1] + [0.0, 0.1, 0.0]
     pts, nrm = sample_surface(np.vstack([a, b]), np.vstack([faces, faces + 8]), 4000, rng, "all")
@@ -113,7 +119,8 @@ def test_artreg_point_to_plane_beats_point_to_point_on_generated_objects() -> No
     # its present 0.02 / 0.01 the point-to-point fit catches up on these coarse models
     # (20 rounds: point 1.68 cm, plane 1.58 cm mean), the plane's precision no longer shows.
     # Likewise the anneal of 0.02 it used before (with the present 0.1 the last levels'
-    # process noise hides it too on these coarse models: point 1.99, plane 1.69 cm mean).
+    # process noise hides it too on these coarse models: point 1.99, plane 1.69 cm mean),
+    # and no thin-link clip (it came later still; with its 0.3 here: point 2.23, plane 1.77).
     import dataclasses
 
     from artreg.bench.runner import plan_trials, render_trial
@@ -135,6 +142,7 @@ def test_artreg_point_to_plane_beats_point_to_point_on_generated_objects() -> No
                 },
                 coarse_levels=0,
                 anneal=0.02,
+                thin_cap=0.0,
             )
             est = m.track(r.models, r.init, r.frames)[-1]
             errs += [
@@ -225,3 +233,35 @@ def test_artreg_multi_start_recovers_a_slide_past_the_single_start_capture_range
         for m in (multi, single)
     ]
     np.testing.assert_array_equal(small[0], small[1])
+
+
+def test_artreg_thin_clip_bounds_a_plates_spread_by_its_thickness() -> None:
+    """The clip on a thin plate's noise factor is cap x thickness over the spread of one
+    round at factor 1 (translation sigma and rotation sigma x RMS distance from the frame
+    origin, here a plate 1 cm thick at 0.4 m from it); a thick solid is not clipped."""
+    rng = np.random.default_rng(3)
+    corners, faces = _unit_cube()
+    plate = corners * [0.01, 0.2, 0.8]  # the frame's origin at a corner, as at a hinge
+    pts, nrm = sample_surface(plate, faces, 20000, rng, "all")
+    method = make_method("artreg")
+    extent = 1.0
+    clip = method._thin_clip(ModelInput(pts, nrm), extent, 0.3, {})
+    cfg = method.tracker_config(extent)
+    # RMS distance from the origin of points uniform on the box's surface, face by face in
+    # closed form: on a face a coordinate either spans [0, a] (E = a^2 / 3) or is 0 or a
+    size = np.array([0.01, 0.2, 0.8])
+    area, moment = 0.0, 0.0
+    for fixed in range(3):
+        free = [i for i in range(3) if i != fixed]
+        a = float(np.prod(size[free]))
+        for value in (0.0, size[fixed]):
+            area += a
+            moment += a * (value**2 + sum(size[i] ** 2 / 3 for i in free))
+    rms = np.sqrt(moment / area)
+    spread = np.hypot(cfg.process_sigma_translation, cfg.process_sigma_rotation * rms)
+    # the least principal axis of the sampled points tilts by up to ~5e-4 rad off x, which
+    # adds up to 5e-4 x 0.8 m to the 1 cm thickness along it (<= 4 %)
+    assert clip == pytest.approx(0.3 * 0.01 / spread, rel=0.05)
+    assert clip < 0.3  # the plane levels of such a plate are clipped
+    thick = method._thin_clip(_box_model(rng), 0.4, 0.3, {})
+    assert thick > 1.0  # the 10 cm L-solid keeps the shared schedule

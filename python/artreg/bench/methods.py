@@ -367,6 +367,12 @@ class ArtRegMethod:
     and the model alone, and the total stays ``budget`` rounds. The whole-cloud fit (a
     :class:`artreg.MultiTracker` shares the points among links) keeps the single start.
 
+    A thin link's levels have their process noise clipped (``thin_cap`` for the
+    point-to-plane levels, ``thin_cap_coarse`` for the coarse ones from level
+    ``thin_coarse_from`` on; 0 leaves them alone) so that the spread a round gives its
+    points stays within that fraction of the link's thickness (:meth:`_thin_clip`); links
+    thicker than that keep the shared schedule.
+
     A sequence of several frames is tracked the way a robot's loop uses the filter: one
     persistent filter per link and one filter step per frame, the ``budget`` spent as
     iterations of that step's measurement update (re-linearisations that do not count the
@@ -395,6 +401,9 @@ class ArtRegMethod:
     screen_rounds: int = 3
     score_inlier: float = 0.005
     score_reach: float = 0.02
+    thin_cap: float = 0.0
+    thin_cap_coarse: float = 0.0
+    thin_coarse_from: int = 0
     name: str = field(default="artreg", init=False)
 
     def tracker_config(
@@ -447,17 +456,42 @@ class ArtRegMethod:
         extent: float,
         factors: Sequence[float],
         overrides: dict[str, Any] | None = None,
+        clip: float = np.inf,
+        clip_from: int = 0,
     ) -> tuple[Any, list[np.ndarray]]:
         """The config with the last factor's process noise, and what each round adds to it.
 
         A round at factor ``f`` needs ``f^2 Q``; the tracker's prediction adds the last
         factor's, so the rest goes into the covariance given to ``reset()``. ``overrides``
-        replace config fields (before the factor is applied).
+        replace config fields (before the factor is applied); no factor exceeds ``clip``
+        (one thin link's, see :meth:`_thin_clip`).
         """
+        factors = [min(f, clip) if i >= clip_from else f for i, f in enumerate(factors)]
         base = self.tracker_config(extent, factors[-1], overrides=overrides)
         q0 = self.tracker_config(extent, overrides=overrides)
         q0 = q0.process_covariance()
         return base, [(f**2 - factors[-1] ** 2) * q0 for f in factors]
+
+    def _thin_clip(
+        self, model: ModelInput, extent: float, cap: float, overrides: dict[str, Any]
+    ) -> float:
+        """The largest process-noise factor at which the spread a round gives a link's
+        points stays within ``cap`` x the link's thickness (its model's extent along its
+        least principal axis).
+
+        The spread is ``sqrt(st^2 + (sr r)^2)``, with ``st`` / ``sr`` the translation /
+        rotation sigmas and ``r`` the RMS distance of the model points from the part
+        frame's origin (a rotation of the right perturbation turns the points about it).
+        On a thin plate (an eyeglasses temple, ~1.3 cm thick and ~0.9 m long from its
+        frame's origin) a spread near the thickness smears the sigma points' residuals over
+        both faces, and the roll about the plate's long axis is then hardly corrected.
+        """
+        cfg = self.tracker_config(extent, overrides=overrides)
+        centred = model.points - model.points.mean(axis=0)
+        thickness = float(np.ptp(centred @ np.linalg.svd(centred, full_matrices=False)[2][2]))
+        reach = float(np.sqrt((model.points**2).sum(axis=1).mean()))
+        spread = float(np.hypot(cfg.process_sigma_translation, cfg.process_sigma_rotation * reach))
+        return cap * thickness / spread if spread > 0 else np.inf
 
     def _fit_static(
         self, models: Sequence[ModelInput], poses: list[np.ndarray], frame: Frame, extent: float
@@ -495,12 +529,26 @@ class ArtRegMethod:
             n_levels = coarse if kind == "coarse" else levels - coarse
             if n_levels == 0:
                 continue
-            base, extra = self._schedule(extent, factors, overrides=overrides)
-            trk = [self._tracker(m, T, base) for m, T in zip(models, poses, strict=True)]
-            multi = MultiTracker(trk) if isinstance(frame, np.ndarray) else None
-            plans += [
-                (trk, multi, q) for q in (extra[:coarse] if kind == "coarse" else extra[coarse:])
+            # per link: (config, extra Q per level); a thin link's levels have their noise
+            # clipped by _thin_cap (no clip when the phase's cap is 0)
+            cap = self.thin_cap_coarse if kind == "coarse" else self.thin_cap
+            per_link = [
+                self._schedule(
+                    extent,
+                    factors,
+                    overrides=overrides,
+                    clip=self._thin_clip(m, extent, cap, overrides) if cap > 0 else np.inf,
+                    clip_from=self.thin_coarse_from if kind == "coarse" else 0,
+                )
+                for m in models
             ]
+            trk = [
+                self._tracker(m, T, cfg)
+                for m, T, (cfg, _) in zip(models, poses, per_link, strict=True)
+            ]
+            multi = MultiTracker(trk) if isinstance(frame, np.ndarray) else None
+            lv = range(coarse) if kind == "coarse" else range(coarse, levels)
+            plans += [(trk, multi, [extra[i] for _, extra in per_link]) for i in lv]
         # the schedule round by round
         sched = [plan for plan, n in zip(plans, rounds, strict=True) for _ in range(n)]
         p0 = self.tracker_config(extent).initial_covariance()
@@ -508,7 +556,7 @@ class ArtRegMethod:
         if isinstance(frame, np.ndarray):
             for trackers, multi, q_extra in sched:
                 for k, trk in enumerate(trackers):
-                    trk.reset(poses[k], _symmetric(covs[k] + q_extra))
+                    trk.reset(poses[k], _symmetric(covs[k] + q_extra[k]))
                 for k, e in enumerate(multi.update(frame).estimates):
                     poses[k], covs[k] = np.asarray(e.world_T_part), np.asarray(e.covariance)
             return [T.copy() for T in poses]
@@ -535,7 +583,7 @@ class ArtRegMethod:
 
     @staticmethod
     def _run_link(
-        sched: Sequence[tuple[Any, Any, np.ndarray]],
+        sched: Sequence[tuple[Any, Any, list[np.ndarray]]],
         k: int,
         seg: np.ndarray,
         pose: np.ndarray,
@@ -544,7 +592,7 @@ class ArtRegMethod:
         """Link ``k``'s rounds of ``sched`` on its segment, from ``pose`` / ``cov``."""
         for trackers, _, q_extra in sched:
             trk = trackers[k]
-            trk.reset(pose, _symmetric(cov + q_extra))
+            trk.reset(pose, _symmetric(cov + q_extra[k]))
             e = trk.update(seg)
             pose, cov = np.asarray(e.world_T_part), np.asarray(e.covariance)
         return pose, cov
@@ -683,6 +731,22 @@ ARTREG_STARTS: tuple[float, ...] = (0.25, -0.25, 0.5, -0.5)
 # poses, `--only ...`): 0.272 / 0.043 -> 0.214 / 0.031. With 0.1, sensor sigma 0.5 mm
 # 0.106 / 0.025, 3 coarse levels 0.120 / 0.024, 2 screening rounds 0.122 / 0.024.
 ARTREG_ANNEAL = 0.1
+# The point-to-plane levels of a thin link keep the spread a round gives its points within
+# this fraction of its thickness (ArtRegMethod._thin_clip; issue 6). With the anneal at 0.1
+# eyeglasses temples (1.3 cm thick, ~0.9 m from their frame's origin: the first plane
+# level's 14 mrad rotation sigma spreads their far end by ~1.2 cm) ended ~0.2 cm off where
+# the anneal 0.02 had left them at ~0.005 cm: per-round traces showed a roll about the
+# temple's long axis (~80 mrad with ~13 mm of translation across it) that the plane levels
+# hardly corrected and, at 0.02, corrected in 3 rounds. On the seed-7 trials this clips
+# only the eyeglasses' links (the next thinnest, a 2 cm dishwasher part, is not reached):
+# seed 7, 2 poses, 48 links, mean / median ADI cm 0.106 / 0.024 -> 0.100 / 0.022
+# (eyeglasses 0.077 / 0.032 -> 0.054 / 0.023; 0.2 / 0.5: 0.073 / 0.027, 0.068 / 0.032);
+# Eyeglasses_101284 and _101293 at 10 poses each (60 links) 0.164 / 0.044 -> 0.146 / 0.033,
+# paired one-sided Wilcoxon p = 0.007, links above 0.15 cm 12 -> 8. The coarse levels'
+# roll is not cured: a cap there too (1.0, or 2.0, from level 0 or 2) brought
+# Eyeglasses_101284 pose 0's temples to 0.01 cm but lost a temple's capture on
+# Eyeglasses_101293 pose 0 (0.09 -> 0.7-0.9 cm).
+ARTREG_THIN_CAP = 0.3
 
 # Sequences (tracking frame to frame, one filter step a frame, the budget as iterations),
 # chosen on the simulated tracking tables (`artreg bench tracking --seed 1 --trials 3`, mean
@@ -718,6 +782,7 @@ def make_method(name: str, budget: int = 50, seed: int = 0) -> Method:
             coarse_absolute=dict(ARTREG_COARSE_ABSOLUTE),
             starts=ARTREG_STARTS,
             anneal=ARTREG_ANNEAL,
+            thin_cap=ARTREG_THIN_CAP,
             sequence_relative=dict(ARTREG_SEQUENCE_RELATIVE),
             sequence_absolute=dict(ARTREG_SEQUENCE_ABSOLUTE),
         )
