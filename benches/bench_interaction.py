@@ -9,6 +9,7 @@ seconds) and PNGs go into ``--out/<joint>``.
     .venv/bin/python benches/bench_interaction.py --trials 20 --observer tracker
     .venv/bin/python benches/bench_interaction.py --trials 20 --observer groundtruth
     .venv/bin/python benches/bench_interaction.py --out DIR --report   # table from DIR
+    .venv/bin/python benches/bench_interaction.py --joints revolute-top --trials 1 --seed 4
 """
 
 from __future__ import annotations
@@ -37,20 +38,28 @@ def main() -> None:
     ap.add_argument("--observer", choices=("tracker", "groundtruth"), default="tracker")
     ap.add_argument("--out", type=Path, default=Path("bench-out/interaction"))
     ap.add_argument(
+        "--joints",
+        nargs="+",
+        choices=JOINTS,
+        default=list(JOINTS),
+        help="the classes to run or report (default: all four)",
+    )
+    ap.add_argument(
         "--report",
         action="store_true",
         help="run nothing: print the table from the results.json files already in --out",
     )
     args = ap.parse_args()
-    rows: dict[str, list[dict]] = {j: [] for j in JOINTS}
+    joints = [j for j in JOINTS if j in args.joints]
+    rows: dict[str, list[dict]] = {j: [] for j in joints}
     if args.report:
-        for joint in JOINTS:
+        for joint in joints:
             doc = json.loads((args.out / joint / "results.json").read_text())
             rows[joint] = doc["trials"]
         _table(rows)
         return
     for i in range(args.trials):
-        for joint in JOINTS:
+        for joint in joints:
             s = args.seed + i
             t0 = time.process_time()
             outcome = run_trial(joint, s, args.observer, report=lambda line: print("  " + line))
@@ -78,7 +87,7 @@ def _table(rows: dict[str, list[dict]]) -> None:
         " axis <= 5 deg | pivot error mean / max | pivot <= 1 cm | median CPU |"
     )
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for joint in JOINTS:
+    for joint in rows:
         s = summarise(rows[joint])
         right = sum(r["inferred_joint"] == r["true_joint"] for r in rows[joint])
         cpu = statistics.median(r["cpu_s"] for r in rows[joint]) if rows[joint] else 0.0
@@ -94,7 +103,7 @@ def _table(rows: dict[str, list[dict]]) -> None:
             f"{_fmt(s['axis_error_deg'], 1.0, 'deg')} | {axis_ok} | "
             f"{_fmt(s['pivot_error_m'], 1000.0, 'mm')} | {pivot_ok} | {cpu:.1f} s |"
         )
-    for joint in JOINTS:
+    for joint in rows:
         for r in rows[joint]:
             bad = r["inferred_joint"] != r["true_joint"]
             bad |= (r.get("axis_error_deg") or 0.0) > 5.0 or (r.get("pivot_error_m") or 0.0) > 0.01

@@ -255,23 +255,30 @@ def test_a_box_seen_from_the_side_is_rebuilt_upright_around_its_points():
     assert abs(box.axis(0) @ _yaw(0.7)[:3, 0]) > 0.99
 
 
+def _stacked_observer(models, heights):
+    """A TrackerObserver on a constructed stack, no world: `models` centred over the origin
+    at `heights` (base first), at rest at their start poses."""
+    from scipy.spatial import cKDTree
+
+    start = [_shift(0.0, 0.0), _shift(0.0, 0.0)]
+    start[0][2, 3], start[1][2, 3] = heights
+    obs = TrackerObserver(None, None)
+    obs.trackers = [Tracker(m, T) for m, T in zip(models, start, strict=True)]
+    obs._models, obs._trees = models, [cKDTree(m) for m in models]
+    obs._refs = [se3.inverse(start[0]) @ start[1]]
+    obs._starts, obs._rest = start, start
+    return obs, start
+
+
 def test_a_hidden_base_stays_when_its_lid_turns_on_the_pin():
     """A square 6 x 6 x 4 cm base, seen only by a strip of one side face, under a 12 x 6 x 4
     cm bar on a pin at the base's centre. The bar turned 90 degrees, the base stayed (truth);
     the base is tracked turned with the bar, which its strip fits exactly as well (a square's
     quarter turn about its centre). "The pair kept its relative pose" fits too, but it
     carries the base off the pose its points still fit: the hinge turn must be kept."""
-    from scipy.spatial import cKDTree
-
     rng = np.random.default_rng(5)
     models = [_box_surface(0.06, 0.06, 0.04), _box_surface(0.12, 0.06, 0.04)]
-    start = [_shift(0.0, 0.0), _shift(0.0, 0.0)]
-    start[0][2, 3], start[1][2, 3] = 0.02, 0.06
-    obs = TrackerObserver(None, None)
-    obs.trackers = [Tracker(m, T) for m, T in zip(models, start, strict=True)]
-    obs._models, obs._trees = models, [cKDTree(m) for m in models]
-    obs._refs = [se3.inverse(start[0]) @ start[1]]
-    obs._starts, obs._rest = start, start
+    obs, start = _stacked_observer(models, (0.02, 0.06))
     quarter = _yaw(np.pi / 2)
     truth = [start[0], quarter @ start[1]]
     strip = models[0][np.isclose(models[0][:, 1], -0.03) & (models[0][:, 2] < 0.015)]
@@ -288,3 +295,31 @@ def test_a_hidden_base_stays_when_its_lid_turns_on_the_pin():
     assert chosen[1] is truth[1]
     # Without the preference the carried base would be chosen: both fit equally.
     assert abs(obs._part_fit(0, start[0], segs[0]) - obs._part_fit(0, tracked[0], segs[0])) < 1e-4
+
+
+def test_a_tipped_over_stack_keeps_its_tilt_and_its_lid_is_stood_up_on_its_base():
+    """A 12 x 6 x 4 cm base under a 10 x 4 x 3 cm lid on a pin at its centre. The lid turned
+    30 degrees on the pin, then the pair tipped 25 degrees about the base's -y bottom edge
+    (truth, as revolute-top seed 4 did in the simulator). The base is tracked right; the
+    lid is tracked rolled 20 degrees further. The base's tilt fits far better than any
+    upright pose: it is kept, and the lid is stood up on the tipped base, not the table."""
+    rng = np.random.default_rng(6)
+    models = [_box_surface(0.12, 0.06, 0.04), _box_surface(0.10, 0.04, 0.03)]
+    obs, start = _stacked_observer(models, (0.02, 0.055))
+    tip = _roll(np.radians(25.0), (0.0, -0.03, 0.0))
+    truth = [tip @ start[0], tip @ _yaw(np.radians(30.0)) @ start[1]]
+    segs = [
+        m @ T[:3, :3].T + T[:3, 3] + rng.normal(scale=5e-4, size=m.shape)
+        for m, T in zip(models, truth, strict=True)
+    ]
+    tracked = [truth[0], _roll(np.radians(20.0), truth[1][:3, 3]) @ truth[1]]
+    assert np.degrees(np.arccos(tracked[1][2, 2])) > 40.0  # 45 degrees off the table's vertical
+    chosen = obs._upright(tracked, segs)
+    assert chosen[0] is tracked[0]
+    assert _turn_deg(chosen[1], truth[1]) < 2.0
+    assert np.linalg.norm(chosen[1][:3, 3] - truth[1][:3, 3]) < 2e-3
+    # Standing both on the table (the rule before) leaves the base's and the lid's poses
+    # 25 degrees off: the table's vertical is not theirs.
+    obs.MAX_TIP = 0.0
+    level = obs._upright(tracked, segs)
+    assert _turn_deg(level[0], truth[0]) > 20.0 and _turn_deg(level[1], truth[1]) > 20.0

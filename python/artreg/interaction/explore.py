@@ -243,6 +243,17 @@ def _majority_link(frame: Any, part: Any) -> int:
     return int(np.bincount(ids + 1).argmax()) - 1
 
 
+def _tilt_only(D: Array) -> Array:
+    """The smallest rotation taking the vertical where rotation `D` takes it (no yaw)."""
+    z = D[:, 2]
+    axis = np.cross([0.0, 0.0, 1.0], z)
+    n = np.linalg.norm(axis)
+    if n < 1e-12:
+        return np.eye(3)
+    angle = np.arctan2(n, z[2])
+    return se3.exp(np.r_[0.0, 0.0, 0.0, axis / n * angle])[:3, :3]
+
+
 class TrackerObserver:
     """The real pipeline: segment each wrist-camera frame, track every part with ArtReg.
 
@@ -284,6 +295,10 @@ class TrackerObserver:
     #: A part tracked tilted further than this from its start (deg) is stood up again
     #: (see :meth:`_upright`).
     MAX_TILT = 10.0
+    #: A part tracked tipped by at most this (deg), fitting clearly better than upright, is
+    #: tipped indeed: a pushed pair leaning over (see :meth:`_upright`); beyond it lie the
+    #: 60-120 degree rolls of a mostly hidden part's one-view model.
+    MAX_TIP = 45.0
     #: A hypothesis of a view at rest must also fit each part's own points within twice
     #: `FIT_MARGIN` plus this (m) of its tracked pose's fit (see :meth:`_simplest`).
     PART_SLACK = 5e-4
@@ -497,47 +512,105 @@ class TrackerObserver:
         return float(np.minimum(d, gate).mean())
 
     def _upright(self, poses: list[Array], segs: Sequence[Array]) -> list[Array]:
-        """Parts tracked tilted by more than `MAX_TILT` from their start, stood up again.
+        """Parts tracked tilted by more than `MAX_TILT` from their start, stood up again --
+        on the table, or on the other part when that one is confidently tipped.
 
         Every part rests on the table (or on the part under it) and is pushed or pulled
-        across it, so it turns only about the vertical; a part tipped over by a push would
-        leave the table (the trials flag that). A tilt beyond `MAX_TILT` is a tracking
-        failure: a part mostly hidden under another is tracked from a strip of side face,
-        and its one-view model rolls onto its side to fit the points a turned lid uncovers
-        (60-120 degrees, seen in revolute-top trials). Such a part gets the best-fitting
-        (:meth:`_part_fit`) upright pose: its start orientation turned about the vertical by
-        the tracked yaw or its yaw at the last view at rest, each plus the `AT_REST` turns,
-        at its start height, its horizontal position refitted. Tilts within `MAX_TILT` are
-        left as tracked (the joint fit sees them).
+        across it, so it turns only about the vertical of what it stands on. A tilt beyond
+        `MAX_TILT` is mostly a tracking failure: a part mostly hidden under another is tracked
+        from a strip of side face, and its one-view model rolls onto its side to fit the
+        points a turned lid uncovers (60-120 degrees, seen in revolute-top trials). Such a
+        part gets the best-fitting (:meth:`_part_fit`) upright pose: its start orientation
+        turned about the vertical by the tracked yaw or its yaw at the last view at rest,
+        each plus the `AT_REST` turns, its position refitted.
+
+        But a push can tip a whole pair over (revolute-top seed 4: the stacked pair leant
+        26 degrees; the lid's tilt was tracked within 0.1 degree, the hidden base's 20 degrees
+        further). A part is *confidently tipped* when its tilt is at most `MAX_TIP` and its
+        tracked pose fits its own points clearly better (`FIT_MARGIN` plus `STILL_SLACK`)
+        than its best upright pose (seed 4's lid: 1.3 mm against 8.0 mm). Every joint here
+        keeps the parts' verticals together (pins and hinges are vertical, slides
+        horizontal), so the pair tipped as one: the hypothesis "tipped with part j" keeps
+        part j's pose and leaves each other part as tracked within `MAX_TILT` of j's
+        vertical, or stands it up on j (:meth:`_stood_up`). It replaces "upright" (every part
+        tilted beyond `MAX_TILT` stood up on the table; smaller tilts are left as tracked for
+        the joint fit to see) only when it fits all the points (:meth:`_fit`) clearly better,
+        by `FIT_MARGIN` -- a hidden base's tilt is not evidence enough to tip a well-seen lid
+        (revolute-top seed 6: a 24 degree base fitting 3.4 mm on 33 points, its upright lid
+        1.5 mm on 920).
         """
-        out = list(poses)
-        changed = False
+        tilted = {}  # part -> (its tilt since the start, its best pose on the table, fit)
         for i, (T, pts) in enumerate(zip(poses, segs, strict=True)):
-            S = self._starts[i]
-            D = T[:3, :3] @ S[:3, :3].T  # world-frame rotation since the start
-            if D[2, 2] >= np.cos(np.radians(self.MAX_TILT)) or len(pts) < self.MIN_POINTS:
-                continue
-            yaws = [np.arctan2(D[1, 0] - D[0, 1], D[0, 0] + D[1, 1])]
-            if len(self._rest) == len(poses):
-                Dr = self._rest[i][:3, :3] @ S[:3, :3].T
-                yaws.append(np.arctan2(Dr[1, 0] - Dr[0, 1], Dr[0, 0] + Dr[1, 1]))
-            best, best_fit = T, np.inf
-            for yaw in yaws:
-                for deg in self.AT_REST[0]:
-                    c, s_ = np.cos(yaw + np.radians(deg)), np.sin(yaw + np.radians(deg))
+            D = T[:3, :3] @ self._starts[i][:3, :3].T  # world-frame rotation since the start
+            if D[2, 2] < np.cos(np.radians(self.MAX_TILT)) and len(pts) >= self.MIN_POINTS:
+                tilted[i] = (D, *self._stood_up(i, poses, pts, np.eye(3), None))
+        if not tilted:
+            return poses
+        # Confidently tipped: within `MAX_TIP`, and fitting clearly better than on the table.
+        ratios = {}
+        for i, (D, _, upright) in tilted.items():
+            fit = self._part_fit(i, poses[i], segs[i])
+            tip = np.degrees(np.arccos(np.clip(D[2, 2], -1.0, 1.0)))
+            if tip <= self.MAX_TIP and fit * (1.0 + self.FIT_MARGIN) + self.STILL_SLACK < upright:
+                ratios[i] = fit / upright
+        table = list(poses)  # the pair upright: every tilted part stood on the table
+        for i, (_, best, _) in tilted.items():
+            table[i] = best
+        out, out_fit = table, self._fit(table, segs)
+        # Every joint here keeps the parts' verticals together (pins and hinges are
+        # vertical, slides horizontal): a pair tipped over tipped as one. A part's tilt is
+        # kept only when the pair tipped with it fits all the points clearly better.
+        for j in sorted(ratios, key=ratios.__getitem__):
+            R = _tilt_only(tilted[j][0])
+            tipped = list(poses)
+            for i, (T, pts) in enumerate(zip(poses, segs, strict=True)):
+                D = T[:3, :3] @ self._starts[i][:3, :3].T
+                if i == j or len(pts) < self.MIN_POINTS:
+                    continue
+                if (R.T @ D)[2, 2] < np.cos(np.radians(self.MAX_TILT)):
+                    tipped[i] = self._stood_up(i, poses, pts, R, j)[0]
+            fit = self._fit(tipped, segs)
+            if fit * (1.0 + self.FIT_MARGIN) < out_fit:
+                out, out_fit = tipped, fit
+        return out
+
+    def _stood_up(
+        self, i: int, poses: list[Array], pts: Array, R: Array, j: int | None
+    ) -> tuple[Array, float]:
+        """Part `i`'s best-fitting pose standing on the table (`j` None, `R` the identity) or
+        on part `j`, tipped by `R` (world frame), and its fit (:meth:`_part_fit`).
+
+        The start orientation, tipped by `R` and turned about the support's vertical by the
+        tracked yaw or the yaw at the last view at rest, each plus the `AT_REST` turns; its
+        position refitted (:meth:`_shift_fit`) from the tracked one -- on the table at its
+        start height; on part `j` also from where part `j`'s motion since the last view at
+        rest carries it (a tipped-over part's tracked position can be centimetres off).
+        """
+        S, T = self._starts[i], poses[i]
+        rest = self._rest if len(self._rest) == len(poses) else []
+        yaws = []
+        for P in (T, *rest[i : i + 1]):
+            Dr = R.T @ P[:3, :3] @ S[:3, :3].T
+            yaws.append(np.arctan2(Dr[1, 0] - Dr[0, 1], Dr[0, 0] + Dr[1, 1]))
+        at = [np.r_[T[:2, 3], S[2, 3]]] if j is None else [T[:3, 3]]
+        if j is not None and rest:
+            at.append((poses[j] @ se3.inverse(rest[j]) @ rest[i])[:3, 3])
+        best, best_fit = T, np.inf
+        for yaw in yaws:
+            for deg in self.AT_REST[0]:
+                c, s_ = np.cos(yaw + np.radians(deg)), np.sin(yaw + np.radians(deg))
+                Z = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
+                for p in at:
                     U = np.eye(4)
-                    U[:3, :3] = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]]) @ S[:3, :3]
-                    U[:3, 3] = T[0, 3], T[1, 3], S[2, 3]
-                    cand = self._shift_fit(
-                        [U if k == i else P for k, P in enumerate(poses)], i, pts
-                    )[i]
-                    cand[2, 3] = S[2, 3]
+                    U[:3, :3], U[:3, 3] = R @ Z @ S[:3, :3], p
+                    moved = [U if k == i else P for k, P in enumerate(poses)]
+                    cand = self._shift_fit(moved, i, pts)[i]
+                    if j is None:
+                        cand[2, 3] = S[2, 3]
                     f = self._part_fit(i, cand, pts)
                     if f < best_fit:
                         best, best_fit = cand, f
-            out[i] = best
-            changed = True
-        return out if changed else poses
+        return best, best_fit
 
     def _stayed(self, poses: list[Array], segs: Sequence[Array]) -> list[Array]:
         """Each part at its pose of the last view at rest, where that fits its own points as
