@@ -12,6 +12,10 @@ Example (the settings in ``python/artreg/bench/methods.py`` were chosen this way
     nice -n 10 .venv/bin/python benches/tune_artreg_partnet.py \\
         --objects ../shared/data/partnet-mobility --seed 7 --poses 2 --points 40000 \\
         --cache artreg-out/tune-s7.pkl --variants chosen,plane-only,point-r15
+
+``--trace LINK`` also prints, per variant and trial, that link's error along its model's
+principal axes round by round and, at the true pose, the plane rows' information and one
+Gauss-Newton step along those axes (how the microwave body's drift was diagnosed).
 """
 
 from __future__ import annotations
@@ -90,6 +94,31 @@ VARIANTS: dict[str, dict[str, Any]] = {
     # one of Eyeglasses_101293 pose 0's). An earlier form that scaled the whole plane
     # schedule of a thin link by one factor (not clipped per level) at 0.15 / 0.25 / 0.5:
     # 0.091 / 0.066, 0.076 / 0.057, 0.055 / 0.024.
+    # Microwave_7310's body (link_1, the door's parent; it starts at its true pose) with the
+    # door nearly closed (issue 6; seed 7, 10 poses, `--only Microwave_7310 --cache
+    # artreg-out/tune-s7-mw10.pkl`, chosen 0.157 / 0.071 cm, "an02" 0.180 / 0.076): pose 4
+    # (door at 0.15) ends 0.37 cm off (0.53 at 0.02), ~all of it along the body's first
+    # principal axis, horizontal and tangent to its top face, which is ~80 % of its
+    # segment. The plane rows' translation information at the truth there is 40 / 351 /
+    # 1609 along the principal axes (59-105 along the first with the door opened further).
+    # Per-round traces (`--trace 1`, the body's index): the multi-start keeps the joint-0
+    # start (the shifted ones score lower); the coarse levels push the body 0.7-0.9 cm off;
+    # the plane levels bring the other axes back within ~5 rounds, but along the first they
+    # settle at 0.37 cm from every start tried: the coarse fit, the true pose, and with no
+    # coarse levels. The nearest-neighbour plane cost is not at its minimum at the truth
+    # along that axis: one Gauss-Newton step of it from the true pose moves 0.12 cm along it
+    # (the points within 0.5 % of the size of the model's planes; 0.14 with all, 16 of 2000
+    # farther). The mean nearest-model-point distance is 0.8 cm on this 1.5 m body's
+    # 40000-point model. Not kept: restarting the plane levels from the joint-0 pose when it
+    # beats the coarse fit's score (with the score's inlier distance at 0.05 / 0.1 / 0.2 %
+    # of the size): 0.157 / 0.071 each, pose 4 unchanged. Point-to-plane ICP gets 0.26 /
+    # 0.09 here (its body 0.15 cm at pose 4, 0.41 at pose 7).
+    # The same axis on seed 0 (the reported trials; traced, not tuned on): poses 4 / 5 / 8
+    # (door at 0.05 / 0.21 / 0.01; information 39 / 53 / 43 along it) end 0.72 / 0.28 /
+    # -0.41 cm along it. In pose 8 the plane levels carried it across the truth (0.20 ->
+    # 0.03 -> -0.21 -> -0.41 cm). The cost is flat and bumpy along a weakly seen axis, and
+    # the end point depends on the path (so the anneal 0.02 helped seed 0, pose 4 0.64 ->
+    # 0.14 cm, and hurt seed 7).
     "tc0": {"thin_cap": 0.0},
     "tc2": {"thin_cap": 0.2},
     "tc3": {"thin_cap": 0.3},
@@ -175,6 +204,71 @@ def _rendered(args: argparse.Namespace) -> list[tuple[Any, Any]]:
     return out
 
 
+def _principal_axes(points: np.ndarray) -> np.ndarray:
+    """Rows: the model's principal axes in its frame, longest first."""
+    return np.linalg.svd(points - points.mean(axis=0), full_matrices=False)[2]
+
+
+def _diagnose(name: str, budget: int, r: Any, k: int) -> None:
+    """Print link ``k``'s per-round error along its model's principal axes (the error of
+    its centroid, cm, and its rotation, mrad) for every run of the static fit (the
+    multi-start's screenings, then the rest), and at the true pose the plane rows'
+    translation information along those axes (sum of n n^T over the segment's
+    nearest-model-point normals) and the step one Gauss-Newton iteration of that cost takes
+    from there (cm). A diagnosis aid: it wraps ``ArtRegMethod._run_link`` for one run."""
+    from scipy.spatial import cKDTree
+    from scipy.spatial.transform import Rotation
+
+    from artreg.bench.methods import ArtRegMethod, _segments
+
+    model, truth = r.models[k], r.truth[-1][k]
+    axes, centroid = _principal_axes(model.points), model.points.mean(axis=0)
+    inv_truth = np.linalg.inv(truth)
+
+    def err(T: np.ndarray) -> str:
+        D = inv_truth @ T  # the error in the link's frame
+        dc = D[:3, :3] @ centroid + D[:3, 3] - centroid
+        w = Rotation.from_matrix(D[:3, :3]).as_rotvec()
+        a = 100 * adi(model.points, truth, T)
+        return (
+            f"adi {a:6.3f}  dcen {np.round(100 * axes @ dc, 3)}  rot {np.round(1e3 * axes @ w, 2)}"
+        )
+
+    seg = _segments(r.frames[0], len(r.models))[k]
+    local = seg @ inv_truth[:3, :3].T + inv_truth[:3, 3]
+    dist, idx = cKDTree(model.points).query(local)
+    n = model.normals[idx]
+    res = np.einsum("ij,ij->i", local - model.points[idx], n)
+    near = np.abs(res) < 0.005 * r.extent  # within the fit score's inlier distance
+    print(f"  link {k}: {len(seg)} points, {int((~near).sum())} > 0.5 % of the size off")
+    print(f"  mean nearest-model distance {100 * dist.mean():.2f} cm")
+    print(f"  information along the axes {np.round(np.diag(axes @ n.T @ n @ axes.T))}")
+    for label, m in (("all points", np.ones(len(seg), bool)), ("near points", near)):
+        step = axes @ -np.linalg.solve(n[m].T @ n[m], n[m].T @ res[m])
+        print(f"  one Gauss-Newton step from the truth, {label}: {np.round(100 * step, 3)} cm")
+    runs: list[list[np.ndarray]] = []
+    original = ArtRegMethod._run_link
+
+    def traced(sched: Any, kk: int, sg: Any, pose: Any, cov: Any) -> Any:
+        if kk == k:
+            runs.append([])
+        for step_ in sched:
+            pose, cov = original([step_], kk, sg, pose, cov)
+            if kk == k:
+                runs[-1].append(pose)
+        return pose, cov
+
+    ArtRegMethod._run_link = staticmethod(traced)  # type: ignore[method-assign]
+    try:
+        _variant(name, budget).track(r.models, r.init, r.frames)
+    finally:
+        ArtRegMethod._run_link = staticmethod(original)  # type: ignore[method-assign]
+    for i, poses in enumerate(runs):
+        print(f"  run {i} ({len(poses)} rounds)")
+        for j, T in enumerate(poses):
+            print(f"   {j:2d} {err(T)}")
+
+
 def main() -> None:
     """Run the variants; print one table each, and write them to ``--json``."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -189,6 +283,13 @@ def main() -> None:
     p.add_argument("--variants", default="default")
     p.add_argument("--only", default="", help="comma-separated object names to run")
     p.add_argument("--json", type=Path, default=None)
+    p.add_argument(
+        "--trace",
+        type=int,
+        default=None,
+        metavar="LINK",
+        help="print per-round traces of this link (index) for each variant and trial",
+    )
     args = p.parse_args()
     trials = _rendered(args)
     only = {s for s in args.only.split(",") if s}
@@ -211,6 +312,9 @@ def main() -> None:
             per_cat[r.obj[1]] += errs
             bad += sum(e > 0.02 * r.extent for e in errs)
             rows.append({"object": r.obj[0], "pose": spec.pose_index, "adi_m": errs})
+            if args.trace is not None:
+                print(f"trace {name} {r.obj[0]} pose {spec.pose_index}")
+                _diagnose(name, rounds, r, args.trace)
         every = [e for v in per_cat.values() for e in v]
         print(f"== {name}: {VARIANTS[name]}")
         print(
