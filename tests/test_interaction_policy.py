@@ -16,6 +16,7 @@ import pytest
 from artreg import se3
 from artreg.interaction.actions import PartBox
 from artreg.interaction.belief import KinematicBelief
+from artreg.interaction.joints import estimate_joint, relative_poses
 from artreg.interaction.policy import Decision, GreedyPolicy
 from artreg.interaction.session import explore_pair
 from artreg.robots import ArmState, MoveResult, TactileReading
@@ -493,3 +494,67 @@ def test_noise_and_targets_go_together():
     world, pusher, holder = _rig("revolute")
     with pytest.raises(ValueError, match="noise and targets"):
         explore_pair(FakeObserver(world), pusher, pusher.pads, holder, noise=NOISE)
+
+
+class TurnedAfterPullObserver(FakeObserver):
+    """Tracks both parts turned by `turn` (rad, about the vertical through part 0) while the
+    slide stands between 4 and 6 cm, as the tracker did at prismatic seed 19's one slid view."""
+
+    def __init__(self, world, turn):
+        super().__init__(world)
+        self.turn = turn
+
+    def track(self, motions=()):
+        poses = super().track(motions)
+        if 0.04 < self.world.slid < 0.06:
+            D = _about(self.world.poses[0][:3, 3], self.turn)
+            poses = [D @ T for T in poses]
+        return poses
+
+
+def _explore_turned(turn, slide_target):
+    world, pusher, holder = _rig("prismatic")
+    noise = None if slide_target is None else NOISE
+    obs = TurnedAfterPullObserver(world, turn)
+    res = explore_pair(obs, pusher, pusher.pads, holder, noise=noise, slide_target=slide_target)
+    _, axis = res.estimate.in_world(res.final_pose)
+    return world, res, np.degrees(np.arccos(min(abs(axis @ world.slide), 1.0)))
+
+
+def test_a_slide_seen_in_one_uncertain_pull_is_pulled_once_more():
+    """One slid view tracked 5 degrees turned (both parts) puts the slide's world axis 5
+    degrees off (the relative poses are right, the view's part-0 pose that carries the axis
+    into the world is not), and nothing in one slid view can check it: the axis sd is large.
+    One more pull of the same part slides it 5 cm further, and the axis fitted with the
+    second, right view is the fake's own slide (world x), with a smaller sd; a target the
+    one-pull fit already meets adds nothing."""
+    world, plain, err = _explore_turned(np.radians(5.0), None)
+    assert [s.verdict for s in plain.steps] == ["none", "none", "prismatic"]
+    assert err == pytest.approx(5.0, abs=0.1)
+    one = estimate_joint(
+        relative_poses(plain.rest_poses[:, 0], plain.rest_poses[:, 1]),
+        kind="prismatic",
+        noise=NOISE,
+    ).axis_std_deg
+    target = np.radians(one / 2)
+    world, res, err = _explore_turned(np.radians(5.0), target)
+    assert [s.decision.kind for s in res.steps] == ["push", "push", "hold-pull", "hold-pull"]
+    assert res.steps[-1].decision.part == res.steps[-2].decision.part
+    assert f"axis sd {one:.1f} deg" in res.steps[-1].decision.reason
+    assert res.steps[-1].verdict == "prismatic" and res.joint_type == "prismatic"
+    assert world.slid == pytest.approx(0.10, abs=0.003)
+    assert res.estimate.range[1] - res.estimate.range[0] == pytest.approx(world.slid, abs=0.003)
+    assert err < 0.5 and res.estimate.axis_std_deg < one
+    _, met, _ = _explore_turned(np.radians(5.0), np.radians(one * 1.01))
+    assert len(met.steps) == 3
+
+
+def test_slide_target_is_checked():
+    world, pusher, holder = _rig("prismatic")
+    for bad in (-0.1, True, "1"):
+        with pytest.raises(ValueError, match="slide_target"):
+            explore_pair(
+                FakeObserver(world), pusher, pusher.pads, holder, noise=NOISE, slide_target=bad
+            )
+    with pytest.raises(ValueError, match="slide_target needs noise"):
+        explore_pair(FakeObserver(world), pusher, pusher.pads, holder, slide_target=0.1)

@@ -67,6 +67,13 @@ TRACKER_NOISE = np.r_[np.full(3, 2e-3), np.full(3, np.radians(2.0))]
 #: isotropic noise (2 degrees of tilt too) its uncertainty comes out at 2-8 degrees where the
 #: tracked axes of parts standing on the table were off by 0.1-1.3 (side hinges, seeds 0-19).
 JOINT_TARGETS = (None, 0.01)
+#: A slide shown by one pull is pulled once more when its axis sd (`estimate_joint` with
+#: TRACKER_NOISE) is above this. From one slid view the sd says little (the jackknife leaves
+#: the slide out): 9.7-39.7 degrees at prismatic seeds 0-18, whose axes were 0.1-4.2 off, and
+#: 52 at seed 19 (8.0 off; its second pull, forced: 4.8 off, sd 5.3). Chosen on those seeds,
+#: between 39.7 and 52 (45 degrees): it flags the worst fit only, not a 2-degree target that
+#: every single pull misses (one more action on every trial).
+SLIDE_TARGET = float(np.radians(45.0))
 #: Stand-in tracking noise (one sigma per coordinate): 1 mm, 0.5 degree.
 GT_NOISE = np.r_[np.full(3, 1e-3), np.full(3, np.radians(0.5))]
 
@@ -828,6 +835,7 @@ def run_trial(
                 settle_frames=2,
                 noise=TRACKER_NOISE if observer == "tracker" else GT_NOISE,
                 targets=JOINT_TARGETS,
+                slide_target=SLIDE_TARGET if observer == "tracker" else None,
             )
         except RuntimeError as exc:  # segmentation did not find the two parts
             row.update(inferred_joint=None, final=False, actions=0, error=str(exc))

@@ -177,9 +177,14 @@ class GreedyPolicy:
         return Decision("push", 1 - p_last.part, -p_h, "confirm rigid")
 
     def refine(self, belief: KinematicBelief, why: str, widened: bool = True) -> Decision:
-        """One more action for the joint estimate once the type is decided (a hinge only).
+        """One more action for the joint estimate once the type is decided.
 
-        The hinge is turned further: the part whose push last turned it, pushed the same way
+        A slide is pulled once more: the part its last sliding pull pulled, pulled again (away
+        from the other part, so further along the slide: a second slid view, at twice the
+        slide, which the one view after a single pull cannot be checked against). Only one
+        such pull: once two pulls have slid it, "stop".
+
+        A hinge is turned further: the part whose push last turned it, pushed the same way
         again (a wider arc fixes the pivot better: the pivot's uncertainty falls as the arc
         grows). If that push just moved both (the hinge at a stop) or did not widen the arc
         seen so far (`widened` False: a part's push direction follows its turned faces, so
@@ -191,6 +196,14 @@ class GreedyPolicy:
         if spent is not None:
             return spent
         pairs = list(zip(hist, self._headings, strict=True))
+        if belief.belief == "prismatic":
+            slid = [it for it in hist if it.action == "hold-pull" and it.verdict == "prismatic"]
+            if len(slid) != 1:
+                return Decision("stop", -1, None, f"prismatic, {len(slid)} slid views: done")
+            if hist[-1].verdict == "void":
+                d = self._after_void(pairs)
+                return Decision(d.kind, d.part, d.heading, f"{d.reason} ({why})")
+            return Decision("hold-pull", slid[0].part, None, f"pull the slide further ({why})")
         revs = [(it, hh) for it, hh in pairs if it.action == "push" and it.verdict == "revolute"]
         if belief.belief != "revolute" or not revs:
             return Decision("stop", -1, None, f"{belief.belief}: nothing to turn further")

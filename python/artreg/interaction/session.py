@@ -161,6 +161,7 @@ def explore_pair(
     track_during_push: bool = True,
     noise: Array | None = None,
     targets: tuple[float | None, float | None] | None = None,
+    slide_target: float | None = None,
 ) -> ExplorationResult:
     """Explore a two-part object until the kinematic belief is final (paper Sec. 3.4).
 
@@ -201,6 +202,14 @@ def explore_pair(
         the belief is a final "revolute", the hinge is turned further
         (:meth:`GreedyPolicy.refine`, within the budget) while the estimate's axis or pivot
         uncertainty is above its target.
+    slide_target : float, optional
+        Radians, with `noise` (None: not checked): once the belief is a final "prismatic"
+        whose slide one pull alone has shown, the slide is pulled once more
+        (:meth:`GreedyPolicy.refine`) when the estimate's axis uncertainty is above this. With
+        one slid view the jackknife of the fit leaves the slide out, so that uncertainty is
+        large whatever the view (9.7-52 degrees, prismatic seeds 0-19), and the largest went
+        with a view nothing checks (prismatic seed 19: 52 degrees, the axis 8 degrees off; a
+        second pull gave 5.3 and 4.8).
 
     Returns
     -------
@@ -237,8 +246,16 @@ def explore_pair(
     thr = belief.thresholds
     look_alikes = getattr(observer, "look_alikes", None)
     alts = look_alikes() if callable(look_alikes) else None
-    if (targets is None) != (noise is None):
+    if slide_target is not None and noise is None:
+        raise ValueError("slide_target needs noise")
+    if (targets is None and slide_target is None) != (noise is None):
         raise ValueError("noise and targets must be given together")
+    if slide_target is not None and not (
+        isinstance(slide_target, (int, float))
+        and not isinstance(slide_target, bool)
+        and slide_target >= 0
+    ):
+        raise ValueError(f"slide_target must be a non-negative number, got {slide_target!r}")
     while True:
         decision = policy.decide(belief)
         if decision.kind == "stop" and belief.final and targets is not None:
@@ -247,6 +264,10 @@ def explore_pair(
             )
             if why:
                 decision = policy.refine(belief, why, widened)
+        if decision.kind == "stop" and belief.final and slide_target is not None:
+            why = _slide_uncertain(np.array(static), belief, thr, noise, slide_target)
+            if why:
+                decision = policy.refine(belief, why)
         if decision.kind == "stop":
             if report is not None:
                 report(f"stop: {decision.reason}")
@@ -353,6 +374,27 @@ def _fit(
         rest = np.stack([rest[:, 0] @ alts[0][c0], rest[:, 1] @ alts[1][c1]], axis=1)
     est = estimate_joint(relative_poses(rest[:, 0], rest[:, 1]), thr, kind=kind, noise=noise)
     return est, rest
+
+
+def _slide_uncertain(
+    static: Array,
+    belief: KinematicBelief,
+    thr: JointThresholds,
+    noise: Array | None,
+    slide_target: float,
+) -> str:
+    """Why a final slide shown by one pull only wants a second pull, in words (empty: it
+    does not): the fitted slide axis's uncertainty is above `slide_target` (rad)."""
+    if belief.joint_type() != "prismatic":
+        return ""
+    slid = [it for it in belief.history if it.action == "hold-pull" and it.verdict == "prismatic"]
+    if len(slid) != 1:
+        return ""
+    est, _ = _fit(static, "prismatic", None, thr, noise)
+    # NaN (unknown) is not good enough either.
+    if est.axis_std_deg <= np.degrees(slide_target):
+        return ""
+    return f"axis sd {est.axis_std_deg:.1f} deg"
 
 
 def _uncertain(
