@@ -37,11 +37,15 @@ __all__ = ["execute_drag", "plan_drag"]
 Array = NDArray[np.float64]
 
 
+#: Longest drag (m), :func:`plan_drag`'s and :func:`execute_drag`'s default.
+MAX_DRAG = 0.06
+
+
 def plan_drag(
     box: PartBox,
     target: ArrayLike,
     config: ActionConfig,
-    max_distance: float = 0.06,
+    max_distance: float = MAX_DRAG,
     across: ArrayLike | None = None,
 ) -> tuple[Array, Array, Array, float]:
     """Where to grasp, which way to close, and the drag (direction, distance).
@@ -90,7 +94,7 @@ def execute_drag(
     box: PartBox,
     target: ArrayLike,
     config: ActionConfig | None = None,
-    max_distance: float = 0.06,
+    max_distance: float = MAX_DRAG,
     across: ArrayLike | None = None,
     turn: float = 0.0,
 ) -> tuple[ActionResult, Array]:

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from artreg import se3
-from artreg.control.drag import execute_drag
+from artreg.control.drag import MAX_DRAG, execute_drag
 from artreg.control.planner import (
     HingeStop,
     distances_to_goal,
@@ -555,8 +555,9 @@ def run_to_goal(
                 n_blocked += 1
                 continue
             kind, theta = "drag", 0.0
-            planned = float(np.linalg.norm((goals[i] - box[i].center)[:2]))
-            done = turn * min(float(np.linalg.norm(moved)) / max(min(planned, 0.06), 1e-9), 1.0)
+            # the part turned by the fraction of the planned drag (plan_drag's distance) that ran
+            planned = min(float(np.linalg.norm((goals[i] - box[i].center)[:2])), MAX_DRAG)
+            done = turn * min(float(np.linalg.norm(moved)) / max(planned, 1e-9), 1.0)
             grasp = box[i].center
             motion = _held_motion(moved, grasp, done) if result.contact else np.eye(4)
             others = _dragged_with(moved, pivot, grasp, done) if result.contact else []
