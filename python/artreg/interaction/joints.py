@@ -360,8 +360,9 @@ def resolve_hinge_ambiguities(
     # all-view hinge; a 10-degree turn error at a few views then makes look-alikes that
     # read a 12-degree turn as a -168-degree one look better (revolute-top seed 3: pivot
     # 4.7 cm off with them, 5 mm without).
-    if _choice_score(flat, best) >= (1.0 - LOOK_ALIKE_MARGIN) * _choice_score(flat, 0 * best):
-        best = 0 * best
+    tracked = np.zeros_like(best)  # every view's own poses (look-alike 0, the identity)
+    if _choice_score(flat, best) >= (1.0 - LOOK_ALIKE_MARGIN) * _choice_score(flat, tracked):
+        best = tracked
     return np.unravel_index(best, (len(S1), len(S2)))  # type: ignore[return-value]
 
 

@@ -244,8 +244,6 @@ def explore_pair(
     belief = KinematicBelief(consistent)
     steps: list[StepRecord] = []
     thr = belief.thresholds
-    look_alikes = getattr(observer, "look_alikes", None)
-    alts = look_alikes() if callable(look_alikes) else None
     if slide_target is not None and noise is None:
         raise ValueError("slide_target needs noise")
     if (targets is None and slide_target is None) != (noise is None):
@@ -256,6 +254,8 @@ def explore_pair(
         and slide_target >= 0
     ):
         raise ValueError(f"slide_target must be a non-negative number, got {slide_target!r}")
+    look_alikes = getattr(observer, "look_alikes", None)
+    alts = look_alikes() if callable(look_alikes) else None
     while True:
         decision = policy.decide(belief)
         if decision.kind == "stop" and belief.final and targets is not None:
