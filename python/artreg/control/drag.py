@@ -70,7 +70,7 @@ def plan_drag(
         Metres.
     """
     g = np.asarray(target, dtype=np.float64)[:2] - box.center[:2]
-    distance = float(min(np.linalg.norm(g), max_distance))
+    distance = min(float(np.linalg.norm(g)), float(max_distance))
     direction = np.r_[g / max(float(np.linalg.norm(g)), 1e-12), 0.0]
     if across is None:
         short = int(np.argmin(box.extents[:2]))

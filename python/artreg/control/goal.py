@@ -17,7 +17,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from artreg import se3
 from artreg.tracking import Tracker
@@ -182,7 +182,7 @@ def goal_poses(
     return [f for f in out if f is not None]
 
 
-def consistent_goals(fits: Sequence[GoalFit], world_T_parts: Array) -> Array:
+def consistent_goals(fits: Sequence[GoalFit], world_T_parts: ArrayLike) -> Array:
     """Goal poses, each part's symmetric equivalent chosen to keep the pair's relative yaw.
 
     A symmetric part's goal orientation is ambiguous (:attr:`GoalFit.alternatives`), which

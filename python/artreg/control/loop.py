@@ -10,6 +10,7 @@ simulator, from its ground truth).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
@@ -467,7 +468,7 @@ def run_to_goal(
         raise ValueError(f"max_steps must be an int >= 0, got {max_steps!r}")
     if joint == "prismatic" and holder is None:
         raise ValueError("holder must be given for a prismatic object (hold-pull)")
-    observer = _Guarded(observer)  # type: ignore[assignment]
+    observer = _Guarded(observer)
     frames = [np.array(observer.track())]
     start = frames[0].copy()
     pids = [BearingPID(config) for _ in boxes]
@@ -595,7 +596,7 @@ def run_to_goal(
                     observer, frames, push, -1, 2, pivot, 0.0, (np.radians(-10), np.radians(10))
                 ),
                 box,
-                lambda a, parts=box: _onto(a, parts),
+                functools.partial(_onto, boxes=box),
                 _surface(observer),
                 prefer,
             )
@@ -717,7 +718,7 @@ def run_to_goal(
         np.array(frames),
         final,
         n_blocked,
-        observer.dropped,  # type: ignore[attr-defined]
+        observer.dropped,
         waited,
         halted,
         rechecks,

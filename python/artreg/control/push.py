@@ -147,7 +147,7 @@ def choose_direction(box: PartBox, target: ArrayLike) -> list[tuple[int, float]]
     options = []
     for axis in (0, 1):
         a = box.axis(axis)[:2]
-        a = a / max(np.linalg.norm(a), 1e-12)
+        a = a / max(float(np.linalg.norm(a)), 1e-12)
         for sign in (1.0, -1.0):
             options.append((axis, sign, float(sign * a @ g)))
     options.sort(key=lambda o: -o[2])

@@ -75,7 +75,8 @@ class RecordingWriter:
         rel = f"frames/{len(self._entries):06d}.npz"
         path = self.folder / rel
         tmp = path.with_name(path.stem + ".tmp.npz")
-        (np.savez_compressed if self._compress else np.savez)(tmp, **encode_frame(frame))
+        arrays: dict[str, Any] = encode_frame(frame)
+        (np.savez_compressed if self._compress else np.savez)(tmp, **arrays)
         os.replace(tmp, path)
         self._entries.append({"file": rel, "timestamp": frame.timestamp})
         return path

@@ -238,11 +238,14 @@ def pointcloud2_from_arrays(
         names.append(key)
         formats.append(order + dtype)
     packed = np.dtype({"names": names, "formats": formats})
+    packed_fields = packed.fields
+    assert packed_fields is not None  # a dtype built from names always has fields
+    offsets = [packed_fields[n][1] for n in names]
     rec_dtype = np.dtype(
         {
             "names": names,
             "formats": formats,
-            "offsets": [packed.fields[n][1] for n in names],  # type: ignore[index]
+            "offsets": offsets,
             "itemsize": packed.itemsize + padding,
         }
     )
@@ -260,7 +263,8 @@ def pointcloud2_from_arrays(
     code = {n: _CODES[np.dtype(t).str[1:]] for n, t in zip(names, formats, strict=True)}
     code["rgb"] = 7  # FLOAT32: the PCL convention for packed colour
     fields = [
-        PointField(name=n, offset=rec_dtype.fields[n][1], datatype=code[n], count=1) for n in names
+        PointField(name=n, offset=o, datatype=code[n], count=1)
+        for n, o in zip(names, offsets, strict=True)
     ]
     return f.make(
         "sensor_msgs/msg/PointCloud2",

@@ -122,12 +122,12 @@ class ObjectSpec:
     def dims(self) -> tuple[float, float, float]:
         """(length, width, height) in metres."""
         assert self.size is not None
-        return self.size  # type: ignore[return-value]
+        return self.size
 
     @property
     def rgb(self) -> tuple[float, float, float]:
         """Colour as RGB in [0, 1]."""
-        return COLORS[self.color] if isinstance(self.color, str) else self.color  # type: ignore[return-value]
+        return COLORS[self.color] if isinstance(self.color, str) else self.color
 
     def profile(self, n: int = _STRIPS) -> tuple[NDArray[np.float64], ...]:
         """Sample the profile: x (n+1,), lo(x), hi(x), centred on the bounding box."""

@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import Any
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -38,7 +40,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_viz_argument(parser)
 
 
-def _progress(items, total: int | None):  # type: ignore[no-untyped-def]
+def _progress(
+    items: Iterable[Any], total: int | None
+) -> tuple[Iterable[Any], Callable[[str], None]]:
+    """The frames wrapped in a progress bar (when tqdm is there) and how to print beside it."""
     try:
         from tqdm import tqdm
     except ImportError:  # tqdm is in the sim and bench extras; tracking works without it
@@ -55,9 +60,9 @@ def run(args: argparse.Namespace) -> int:
     from artreg.viz import session
 
     skipped = []
-    say = print
+    say: Callable[[str], None] = print
 
-    def on_skip(s) -> None:  # type: ignore[no-untyped-def]
+    def on_skip(s: Any) -> None:
         skipped.append(s)
         say(f"skipped frame {s.index}: {s.reason}")
 
