@@ -86,7 +86,10 @@ def _shapes(category: str, s: np.ndarray) -> tuple[dict[str, list[Box]], list[_J
         dx, dy, dz, t = 1.0 * s[0], 1.0 * s[1], 1.2 * s[2], 0.04
         body = [*_open_box(dx, dy, dz, t, "+x"), ((0, 0, -0.1 * dz), (dx - 2 * t, dy - 2 * t, t))]
         # The door's frame sits on the hinge (lower front edge); closed, it stands upright.
-        door = [((0.03, 0, dz / 2), (0.06, dy, dz)), ((0.09, 0, 0.85 * dz), (0.06, 0.5 * dy, 0.05))]
+        door: list[Box] = [
+            ((0.03, 0, dz / 2), (0.06, dy, dz)),
+            ((0.09, 0, 0.85 * dz), (0.06, 0.5 * dy, 0.05)),
+        ]
         joints = [
             _JointSpec(
                 "joint_0", "revolute", "link_0", (dx / 2, 0, -dz / 2), (0, 1, 0), 0.0, 1.5708
@@ -130,10 +133,10 @@ def _shapes(category: str, s: np.ndarray) -> tuple[dict[str, list[Box]], list[_J
         return {"link_0": drawer, "link_1": cabinet}, joints
     if category == "blade":
         length, wy, wz = 1.0 * s[0], 0.18 * s[1], 0.07 * s[2]
-        handle = [((0, 0, 0), (length, wy, wz))]
+        handle: list[Box] = [((0, 0, 0), (length, wy, wz))]
         blade_len = 0.9 * length
         # At joint value 0 the blade sticks out of the handle's +x end by a tenth of its length.
-        blade = [((-blade_len / 2, 0, 0), (blade_len, 0.6 * wy, 0.2 * wz))]
+        blade: list[Box] = [((-blade_len / 2, 0, 0), (blade_len, 0.6 * wy, 0.2 * wz))]
         joints = [
             _JointSpec(
                 "joint_0",

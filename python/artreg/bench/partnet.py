@@ -248,7 +248,9 @@ def _links_and_joints(root: ET.Element, urdf: Path) -> tuple[list[Link], list[Jo
                 parent=parent.get("link", ""),
                 child=child.get("link", ""),
                 parent_T_joint=_origin(j.find("origin")),
-                axis=np.array((axis.get("xyz") if axis is not None else "1 0 0").split(), float),
+                axis=np.array(
+                    (axis.get("xyz", "1 0 0") if axis is not None else "1 0 0").split(), float
+                ),
                 lower=float(limit.get("lower", 0.0)) if limit is not None else 0.0,
                 upper=float(limit.get("upper", 0.0)) if limit is not None else 0.0,
             )

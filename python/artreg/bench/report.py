@@ -15,7 +15,7 @@ import math
 import platform
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -288,7 +288,8 @@ def write_plots(out_dir: str | Path, doc: dict[str, Any]) -> list[Path]:
                 pos.append(i + (j - (len(methods) - 1) / 2) * width)
         if data:
             parts = ax.violinplot(data, positions=pos, widths=width * 0.9, showmedians=True)
-            for body in parts["bodies"]:
+            # matplotlib types "bodies" as one Collection; it is a list of them.
+            for body in cast(list[Any], parts["bodies"]):
                 body.set_facecolor(f"C{j}")
             ax.plot([], [], color=f"C{j}", label=m, linewidth=6)
     ax.set_xticks(range(len(objects)), objects, rotation=30, ha="right")
