@@ -17,7 +17,7 @@ from artreg.interaction import (
     relative_poses,
     to_urdf,
 )
-from artreg.interaction.joints import resolve_hinge_ambiguities
+from artreg.interaction.joints import hinge_inliers, resolve_hinge_ambiguities
 
 # Tracker-like noise per pose: 1 mm and 0.5 degree (one sigma per coordinate).
 NOISE = np.r_[np.full(3, 1e-3), np.full(3, np.radians(0.5))]
@@ -282,6 +282,47 @@ def test_a_hinge_turned_further_resolves_the_look_alikes(seed):
     err, choice = _lid_pivot_error(rel, S2, pivot)
     assert not choice.any() and err < PIVOT_M
     assert estimate_joint(rel, kind="revolute", noise=TRIAL_NOISE).pivot_std < sd
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_views_of_a_track_gone_wrong_are_left_out_of_the_hinge(seed):
+    # A hinge seen at 9 views over 100 degrees; at two views (not the first) part 2 is
+    # tracked 3-6 cm and 5-15 degrees off (a base tracked from a strip of side face).
+    axis, pivot, _, rel = _revolute_case(seed, K=9, max_angle=1.7)
+    rng = np.random.default_rng(100 + seed)
+    bad = np.sort(rng.choice(np.arange(1, 9), size=2, replace=False))
+    off = rel.copy()
+    for k in bad:
+        shift = rng.normal(size=3)
+        xi = np.r_[rng.uniform(0.03, 0.06) * shift / np.linalg.norm(shift), np.zeros(3)]
+        xi[3:] = np.radians(rng.uniform(5.0, 15.0)) * _unit(rng)
+        off[k] = rel[k] @ se3.exp(xi)
+    keep = hinge_inliers(off)
+    expected = np.ones(9, dtype=bool)
+    expected[bad] = False
+    assert np.array_equal(keep, expected)
+    robust = estimate_joint(off[keep], kind="revolute")
+    assert point_line_distance(robust.pivot, pivot, axis) < 3e-3
+    assert np.degrees(axis_angle_error(robust.axis, axis)) < 2.0  # 0.5 deg noise per part
+    # Clean views are all kept.
+    assert hinge_inliers(rel).all()
+
+
+def test_hinge_inliers_keep_the_first_view_and_enough_views():
+    _, _, _, rel = _revolute_case(3, K=6, max_angle=1.2)
+    off = rel.copy()
+    off[0] = rel[0] @ se3.exp(np.r_[0.05, 0.0, 0.0, 0.0, 0.0, 0.2])
+    assert hinge_inliers(off)[0]  # the reference stays, whatever its residual
+    # A tolerance nothing meets still keeps `min_views` views, the first among them.
+    keep = hinge_inliers(rel, tolerance=1e-9, min_views=4)
+    assert keep.sum() == 4 and keep[0]
+    assert hinge_inliers(rel[:3]).all()  # no more views than min_views: all kept
+    with pytest.raises(ValueError, match="tolerance"):
+        hinge_inliers(rel, tolerance=0.0)
+    with pytest.raises(ValueError, match="min_views"):
+        hinge_inliers(rel, min_views=1)
+    with pytest.raises(ValueError, match="part1_T_part2"):
+        hinge_inliers(rel[:1])
 
 
 @pytest.mark.parametrize("seed", range(6))

@@ -16,7 +16,7 @@ import pytest
 from artreg import se3
 from artreg.interaction.actions import PartBox
 from artreg.interaction.belief import KinematicBelief
-from artreg.interaction.joints import estimate_joint, relative_poses
+from artreg.interaction.joints import estimate_joint, line_distance, relative_poses
 from artreg.interaction.policy import Decision, GreedyPolicy
 from artreg.interaction.session import explore_pair
 from artreg.robots import ArmState, MoveResult, TactileReading
@@ -558,3 +558,42 @@ def test_slide_target_is_checked():
             )
     with pytest.raises(ValueError, match="slide_target needs noise"):
         explore_pair(FakeObserver(world), pusher, pusher.pads, holder, slide_target=0.1)
+
+
+class OffAtOneViewObserver(FakeObserver):
+    """Tracks part 1 `shift` (m, world x) off at the `view`-th view at rest (0: the start) and
+    the frames leading to it, as the tracker put a base under a lid 2-7 cm off at some
+    views (revolute-top seeds 10 and 13); the truth elsewhere."""
+
+    def __init__(self, world, view, shift):
+        super().__init__(world)
+        self.view, self.shift, self.rest_views = view, shift, 0
+
+    def track(self, motions=()):
+        poses = super().track(motions)
+        if not motions:
+            self.rest_views += 1
+        # With settle_frames=2 the start views the parts twice at rest (the second is view
+        # 0) and each action once, after its frame with the action's motion.
+        if not motions and self.rest_views - 2 == self.view:
+            D = np.eye(4)
+            D[0, 3] = self.shift
+            poses[1] = D @ poses[1]
+        return poses
+
+
+def test_a_view_tracked_off_is_left_out_of_the_hinge_estimate():
+    """Part 1 tracked 4 cm off at the view after the second action: the hinge is fitted to
+    the other views (the off view not used), and its world line is the fake's own hinge."""
+    world, pusher, holder = _rig("revolute")
+    obs = OffAtOneViewObserver(world, view=2, shift=0.04)
+    res = explore_pair(obs, pusher, pusher.pads, holder, settle_frames=2)
+    assert res.joint_type == "revolute" and len(res.rest_poses) >= 4
+    assert res.used is not None and not res.used[2] and res.used.sum() == len(res.used) - 1
+    point, axis = res.estimate.in_world(res.final_pose)
+    assert line_distance(point, axis, world.pivot, [0.0, 0.0, 1.0]) < 1e-6
+    # Least squares over every view puts the pivot off.
+    rest = res.rest_poses
+    plain = estimate_joint(relative_poses(rest[:, 0], rest[:, 1]), kind="revolute")
+    p, a = plain.in_world(res.final_pose)
+    assert line_distance(p, a, world.pivot, [0.0, 0.0, 1.0]) > 5e-3

@@ -18,7 +18,8 @@ overconfident by design, ARCHITECTURE.md) and, given a per-part pose noise, from
 that noise through the fit to first order; the larger of the two is reported, as covariances
 in part 1's frame. The propagation also covers what residuals cannot see: a fit with no
 redundancy (two frames, or one slid frame) and a hinge seen over so small an arc that its
-pivot rests on a few degrees of tracked turn.
+pivot rests on a few degrees of tracked turn. Views that a track gone wrong puts off the
+hinge are found by a robust selection (:func:`hinge_inliers`), to be left out of the fit.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ __all__ = [
     "JointThresholds",
     "axis_angle_error",
     "estimate_joint",
+    "hinge_inliers",
     "line_distance",
     "point_line_distance",
     "relative_poses",
@@ -295,6 +297,78 @@ def _hinge_model(rel: Array) -> tuple[Array, Array, Array, Array]:
     A = np.concatenate([np.broadcast_to(np.eye(3), (K, 3, 3)), -R], axis=2).reshape(-1, 6)
     sol, *_ = np.linalg.lstsq(A, t.reshape(-1), rcond=1e-9)
     return a, b, sol[:3], sol[3:]
+
+
+#: A view whose hinge residual (:func:`_hinge_residuals`, m) exceeds this under the hinge
+#: the other views agree on is an outlier of a robust hinge fit (:func:`hinge_inliers`).
+#: At 2 mm / 2 degrees of pose noise per part and a part 5-10 cm from the pin a good view's
+#: residual is a few millimetres; the tracks gone wrong in revolute-top trials put views
+#: 20-70 mm off.
+OUTLIER_RESIDUAL = 0.02
+
+
+def hinge_inliers(
+    part1_T_part2: ArrayLike, tolerance: float = OUTLIER_RESIDUAL, min_views: int = 3
+) -> NDArray[np.bool_]:
+    """Which views one hinge explains: a robust (MSAC) selection of the views to fit.
+
+    A least-squares hinge fit spreads one bad view's error over every view (a part tracked
+    centimetres off at one view moves the pivot of all). So every pair of views gives a
+    candidate hinge (:func:`_hinge_model`); the candidate whose residuals, truncated at
+    `tolerance`, sum least picks the views within `tolerance`, and the hinge refitted to
+    those picks them again until the set stops changing. The first view (the reference of
+    the estimate and of the URDF) is always kept, and at least `min_views` views (the best
+    fitting ones, when fewer are within `tolerance`).
+
+    Parameters
+    ----------
+    part1_T_part2 : (K, 4, 4) array_like
+        Relative poses of the views, K >= 2.
+    tolerance : float
+        Metres: the largest hinge residual of an inlier (pivot term plus `AXIS_WEIGHT`
+        times the axis term).
+    min_views : int
+        Fewest views kept (all of them when K <= min_views).
+
+    Returns
+    -------
+    (K,) bool
+        True for the views kept.
+    """
+    rel = _poses(part1_T_part2, "part1_T_part2")
+    if len(rel) < 2:
+        raise ValueError(f"part1_T_part2 needs at least 2 poses, got {len(rel)}")
+    if isinstance(tolerance, bool) or not (
+        isinstance(tolerance, (int, float)) and np.isfinite(tolerance) and tolerance > 0
+    ):
+        raise ValueError(f"tolerance must be a positive number, got {tolerance!r}")
+    if isinstance(min_views, bool) or not isinstance(min_views, int) or min_views < 2:
+        raise ValueError(f"min_views must be an int >= 2, got {min_views!r}")
+    k = len(rel)
+    if k <= min_views:
+        return np.ones(k, dtype=bool)
+    best, best_score = None, np.inf
+    for i in range(k):
+        for j in range(i + 1, k):
+            r = _hinge_residuals(rel, *_hinge_model(rel[[i, j]]))
+            score = float(np.minimum(r, tolerance).sum())
+            if score < best_score - 1e-12:
+                best, best_score = r, score
+    assert best is not None
+    r, keep = best, np.zeros(k, dtype=bool)
+    for _ in range(k):
+        new = r <= tolerance
+        new[0] = True
+        # Too few within tolerance: the best-fitting others join.
+        for v in np.argsort(r, kind="stable"):
+            if new.sum() >= min_views:
+                break
+            new[v] = True
+        if np.array_equal(new, keep):
+            break
+        keep = new
+        r = _hinge_residuals(rel, *_hinge_model(rel[keep]))
+    return keep
 
 
 def resolve_hinge_ambiguities(

@@ -25,6 +25,7 @@ from artreg.interaction.joints import (
     JointEstimate,
     JointThresholds,
     estimate_joint,
+    hinge_inliers,
     relative_poses,
     resolve_hinge_ambiguities,
     to_urdf,
@@ -97,7 +98,8 @@ class ExplorationResult:
     steps : list of StepRecord
     estimate : JointEstimate
         The joint of type `joint_type` fitted to the views at rest (before the first action
-        and after each), in part 0's frame.
+        and after each; a hinge to those of them one hinge explains, `used`), in part 0's
+        frame.
     poses : (K, 2, 4, 4) float64
         Every tracked ``world_T_part`` of both parts, in frame order.
     boxes : list of PartBox
@@ -106,6 +108,9 @@ class ExplorationResult:
         The views at rest the estimate is fitted to: before the first action, after each
         (for a revolute estimate, with each part's look-alike pose the fit chose, if the
         observer offers ``look_alikes``).
+    used : (I + 1,) bool
+        Which of `rest_poses` the estimate is fitted to (a hinge: the views one hinge
+        explains, :func:`~artreg.interaction.joints.hinge_inliers`; other types: all).
     """
 
     joint_type: str
@@ -115,6 +120,7 @@ class ExplorationResult:
     poses: Array
     boxes: list[PartBox] = field(default_factory=list)
     rest_poses: Array | None = None
+    used: NDArray[np.bool_] | None = None
 
     def urdf(self, parent: str = "part0", child: str = "part1", name: str = "joint") -> str:
         """The estimated joint as a URDF ``<joint>`` (part 0 the parent, at the first view)."""
@@ -355,8 +361,10 @@ def explore_pair(
                 f"belief {b}{' (final)' if belief.final else ''}"
             )
     kind = belief.joint_type()
-    est, rest = _fit(np.array(static), kind, alts, thr, noise)
-    return ExplorationResult(kind, belief.final, steps, est, np.array(poses), start_boxes, rest)
+    est, rest, used = _fit(np.array(static), kind, alts, thr, noise)
+    return ExplorationResult(
+        kind, belief.final, steps, est, np.array(poses), start_boxes, rest, used
+    )
 
 
 def _fit(
@@ -365,15 +373,23 @@ def _fit(
     alts: list[Array] | None,
     thr: JointThresholds,
     noise: Array | None,
-) -> tuple[JointEstimate, Array]:
-    """The joint of type `kind` fitted to the views at rest, and the views it used (for a
-    hinge, with each part's look-alike pose the fit chose, given the look-alikes)."""
+) -> tuple[JointEstimate, Array, NDArray[np.bool_]]:
+    """The joint of type `kind` fitted to the views at rest, the views (for a hinge, with
+    each part's look-alike pose the fit chose, given the look-alikes) and which of them
+    the fit used (a hinge: those one hinge explains, :func:`hinge_inliers`)."""
     rest = static
-    if kind == "revolute" and alts is not None and len(rest) >= 3:
-        c0, c1 = resolve_hinge_ambiguities(relative_poses(rest[:, 0], rest[:, 1]), *alts)
-        rest = np.stack([rest[:, 0] @ alts[0][c0], rest[:, 1] @ alts[1][c1]], axis=1)
-    est = estimate_joint(relative_poses(rest[:, 0], rest[:, 1]), thr, kind=kind, noise=noise)
-    return est, rest
+    rel = relative_poses(rest[:, 0], rest[:, 1])
+    used = np.ones(len(rest), dtype=bool)
+    if kind == "revolute" and len(rest) >= 3:
+        if alts is not None:
+            c0, c1 = resolve_hinge_ambiguities(rel, *alts)
+            rest = np.stack([rest[:, 0] @ alts[0][c0], rest[:, 1] @ alts[1][c1]], axis=1)
+            rel = relative_poses(rest[:, 0], rest[:, 1])
+        # A view whose track went wrong (a base tracked from a strip of side face, a lid
+        # from a few points) would move every view's pivot in a least-squares fit.
+        used = hinge_inliers(rel)
+    est = estimate_joint(rel[used], thr, kind=kind, noise=noise)
+    return est, rest, used
 
 
 def _slide_uncertain(
@@ -390,7 +406,7 @@ def _slide_uncertain(
     slid = [it for it in belief.history if it.action == "hold-pull" and it.verdict == "prismatic"]
     if len(slid) != 1:
         return ""
-    est, _ = _fit(static, "prismatic", None, thr, noise)
+    est, _, _ = _fit(static, "prismatic", None, thr, noise)
     # NaN (unknown) is not good enough either.
     if est.axis_std_deg <= np.degrees(slide_target):
         return ""
@@ -414,7 +430,7 @@ def _uncertain(
     """
     if kind != "revolute":
         return "", True
-    est, rest = _fit(static, kind, alts, thr, noise)
+    est, rest, _ = _fit(static, kind, alts, thr, noise)
     rel = relative_poses(rest[:, 0], rest[:, 1])
     turns = se3.log(se3.compose(rel, se3.inverse(rel[0])))[:, 3:] @ est.axis
     widened = bool(turns[-1] > turns[:-1].max() or turns[-1] < turns[:-1].min())
