@@ -373,10 +373,12 @@ def _fit(
     alts: list[Array] | None,
     thr: JointThresholds,
     noise: Array | None,
+    robust: bool = True,
 ) -> tuple[JointEstimate, Array, NDArray[np.bool_]]:
     """The joint of type `kind` fitted to the views at rest, the views (for a hinge, with
     each part's look-alike pose the fit chose, given the look-alikes) and which of them
-    the fit used (a hinge: those one hinge explains, :func:`hinge_inliers`)."""
+    the fit used (a hinge, if `robust`: those one hinge explains, :func:`hinge_inliers`;
+    else all)."""
     rest = static
     rel = relative_poses(rest[:, 0], rest[:, 1])
     used = np.ones(len(rest), dtype=bool)
@@ -387,7 +389,8 @@ def _fit(
             rel = relative_poses(rest[:, 0], rest[:, 1])
         # A view whose track went wrong (a base tracked from a strip of side face, a lid
         # from a few points) would move every view's pivot in a least-squares fit.
-        used = hinge_inliers(rel)
+        if robust:
+            used = hinge_inliers(rel)
     est = estimate_joint(rel[used], thr, kind=kind, noise=noise)
     return est, rest, used
 
@@ -430,7 +433,11 @@ def _uncertain(
     """
     if kind != "revolute":
         return "", True
-    est, rest, _ = _fit(static, kind, alts, thr, noise)
+    # All views: while they disagree (a track gone wrong at some), the least-squares fit's
+    # uncertainty stays up and the hinge is turned further; the estimate of the views the
+    # robust fit keeps can meet the target from fewer, wrong, views (revolute-top seed 11:
+    # 3 fewer pushes, pivot 3.1 -> 13.0 mm when this check used the robust fit).
+    est, rest, _ = _fit(static, kind, alts, thr, noise, robust=False)
     rel = relative_poses(rest[:, 0], rest[:, 1])
     turns = se3.log(se3.compose(rel, se3.inverse(rel[0])))[:, 3:] @ est.axis
     widened = bool(turns[-1] > turns[:-1].max() or turns[-1] < turns[:-1].min())
