@@ -387,11 +387,19 @@ def _fit(
             c0, c1 = resolve_hinge_ambiguities(rel, *alts)
             rest = np.stack([rest[:, 0] @ alts[0][c0], rest[:, 1] @ alts[1][c1]], axis=1)
             rel = relative_poses(rest[:, 0], rest[:, 1])
+    est = estimate_joint(rel, thr, kind=kind, noise=noise)
+    if robust and kind == "revolute" and len(rest) >= 3:
         # A view whose track went wrong (a base tracked from a strip of side face, a lid
-        # from a few points) would move every view's pivot in a least-squares fit.
-        if robust:
-            used = hinge_inliers(rel)
-    est = estimate_joint(rel[used], thr, kind=kind, noise=noise)
+        # from a few points) moves every view's pivot in a least-squares fit. The views
+        # one hinge explains replace all only when they fix the pivot better: judged by a
+        # hinge the views hardly fix, a view is not clearly off (revolute-top seed 11,
+        # 40 degrees of arc, pivot sd 13 cm: two views left out took the pivot 3.1 -> 20.8
+        # mm off and its sd to 25 cm; seed 13: 10.0 -> 0.9 mm, sd 8.7 -> 5.0 mm).
+        keep = hinge_inliers(rel)
+        if not keep.all():
+            fewer = estimate_joint(rel[keep], thr, kind=kind, noise=noise)
+            if fewer.pivot_std < est.pivot_std:
+                est, used = fewer, keep
     return est, rest, used
 
 
