@@ -46,6 +46,8 @@ Array = NDArray[np.float64]
 # a standard deviation is at most sqrt(1e6), and an update runs at most 1000 linearisations.
 _MAX_SIGMA = 1e3
 _MAX_ITERATIONS = 1000
+# MeasurementKind::Surface's neighbours, at most MAX_SURFACE_NEIGHBOURS (crates/artreg-core tracker)
+_MAX_SURFACE_NEIGHBOURS = 64
 
 
 def _points(x: Any, name: str) -> Any:
@@ -115,7 +117,15 @@ class TrackerConfig:
         with the model normal (PCA of 12 model points, computed once) of the match at the
         current iterate used for every sigma point. Plane rows are free of the model's
         sampling along the surface, so they win where the model is coarse against the scene
-        (large flat faces); tactile points get plane rows too.
+        (large flat faces); tactile points get plane rows too. ``"surface"``: the same row
+        with the match chosen on the surface: of the ``surface_neighbours`` nearest model
+        points of the point at the current iterate, the one whose tangent plane passes
+        nearest to it, its plane then fixed for every sigma point. Plane's nearest point
+        often lies across an edge from the scene point, on a face the point is not on, which
+        biases the pose along the directions the view constrains weakly; this one picks the
+        point's own face.
+    surface_neighbours : int
+        Model points tried per scene point with ``measurement="surface"`` (1 to 64).
     """
 
     process_sigma_translation: float = 0.003
@@ -138,6 +148,8 @@ class TrackerConfig:
     search: str = "grid"
     grid_cell: float = 0.005
     measurement: str = "point"
+    surface_neighbours: int = 8
+    surface_patch: float = 1.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -154,13 +166,22 @@ class TrackerConfig:
                     f"{name} must be finite, > 0 and <= {_MAX_SIGMA:g} (its square is a "
                     f"variance; got {v})"
                 )
-        for name, top in (("iterations", _MAX_ITERATIONS), ("lost_after", None)):
+        for name, top in (
+            ("iterations", _MAX_ITERATIONS),
+            ("lost_after", None),
+            ("surface_neighbours", _MAX_SURFACE_NEIGHBOURS),
+        ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int):
                 raise TypeError(f"{name} must be an int, got {type(v).__name__}")
             if v < 1 or (top is not None and v > top):
                 accepted = ">= 1" if top is None else f"in [1, {top}]"
                 raise ValueError(f"{name} must be {accepted} (got {v})")
+        patch = self.surface_patch
+        if isinstance(patch, bool) or not isinstance(patch, int | float):
+            raise TypeError(f"surface_patch must be a number, got {type(patch).__name__}")
+        if not patch >= 0:  # NaN too
+            raise ValueError(f"surface_patch must be >= 0 (got {patch})")
         if self.process_noise is not None:
             as_core_array(self.process_noise, "process_noise")  # TypeError naming it
 
@@ -192,6 +213,8 @@ class TrackerConfig:
             "search": self.search,
             "grid_cell": self.grid_cell,
             "measurement": self.measurement,
+            "surface_neighbours": self.surface_neighbours,
+            "surface_patch": self.surface_patch,
         }
 
 

@@ -79,3 +79,61 @@ fn plane_beats_point_on_a_coarse_model_of_a_flat_part() {
     assert!(lt < pt, "plane {lt} vs point {pt}");
     assert!(lr <= pr * 1.05, "plane {lr} rad vs point {pr} rad");
 }
+
+/// Exact normals of a box's faces (outward), one per surface point.
+fn box_normals(model: &[[f64; 3]], h: [f64; 3]) -> Vec<[f64; 3]> {
+    model
+        .iter()
+        .map(|p| {
+            let k = (0..3).find(|&k| (p[k].abs() - h[k]).abs() < 1e-12).unwrap();
+            let mut n = [0.0; 3];
+            n[k] = p[k].signum();
+            n
+        })
+        .collect()
+}
+
+/// At the true pose the surface match's rows nearly vanish and the nearest point's plane's do
+/// not: a box seen from a corner, exact scene points on its visible faces (fresh samples, not
+/// the model's), the exact face normals, the filter started at the true pose with a small
+/// prior (so the sigma points' curvature adds little). A scene point within about half the
+/// model spacing of an edge is often nearest to a model point on the other face, whose plane
+/// it is off by up to that much, and point to plane moves off the truth; among its 8 nearest
+/// model points one usually lies on its own face, whose plane passes through it, so the
+/// surface match moves an order of magnitude less (what is left: points whose own face has
+/// no model point near them in this random sampling).
+#[test]
+fn surface_match_keeps_the_true_pose_where_the_nearest_plane_moves() {
+    let h = [0.15, 0.10, 0.06];
+    let mut rng = Rng(11);
+    let model = box_surface(&mut rng, h, 1500);
+    let normals = box_normals(&model, h);
+    let towards = nalgebra::Vector3::new(0.6, -0.5, 0.8);
+    let scene_local =
+        tracker_support::visible_box_points(&box_surface(&mut rng, h, 4000), h, &towards);
+    let truth = SE3::exp(&Vector6::new(0.2, -0.1, 0.4, 0.3, -0.2, 0.5));
+    let scene = tracker_support::observe(&mut rng, &truth, &scene_local, 0.0);
+    let moved = |measurement: MeasurementKind| {
+        let config = TrackerConfig {
+            search: SearchKind::KdTree,
+            measurement,
+            iterations: 3,
+            ..TrackerConfig::default()
+        };
+        let mut trk =
+            Tracker::with_normals(&model, &normals, truth, diag6(1e-4, 1e-3), config).unwrap();
+        let est = trk.correct(&scene, &[]).unwrap();
+        pose_error(&est.world_T_part, &truth)
+    };
+    let (st, sr) = moved(MeasurementKind::Surface {
+        neighbours: 8,
+        patch: f64::INFINITY,
+    });
+    let (pt, pr) = moved(MeasurementKind::Plane);
+    eprintln!("surface: {st:e} m {sr:e} rad; plane: {pt:e} m {pr:e} rad");
+    assert!(pt > 2e-5 && pr > 2e-4, "plane moved only {pt} m {pr} rad");
+    assert!(
+        st < 0.1 * pt && sr < 0.1 * pr,
+        "surface moved {st} m {sr} rad"
+    );
+}

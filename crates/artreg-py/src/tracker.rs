@@ -95,7 +95,7 @@ fn config_from(dict: &Bound<'_, PyDict>) -> PyResult<TrackerConfig> {
             .extract::<usize>()
             .map_err(|_| PyValueError::new_err(format!("{key} must be an integer in {range}")))
     };
-    const KEYS: [&str; 16] = [
+    const KEYS: [&str; 18] = [
         "process_noise",
         "sensor_sigma",
         "gate",
@@ -112,6 +112,8 @@ fn config_from(dict: &Bound<'_, PyDict>) -> PyResult<TrackerConfig> {
         "search",
         "grid_cell",
         "measurement",
+        "surface_neighbours",
+        "surface_patch",
     ];
     for key in dict.keys() {
         let k: String = key.extract()?;
@@ -139,9 +141,16 @@ fn config_from(dict: &Bound<'_, PyDict>) -> PyResult<TrackerConfig> {
     let measurement = match measurement.as_str() {
         "point" => MeasurementKind::Point,
         "plane" => MeasurementKind::Plane,
+        "surface" => MeasurementKind::Surface {
+            neighbours: u(
+                "surface_neighbours",
+                &format!("[1, {}]", artreg_core::tracker::MAX_SURFACE_NEIGHBOURS),
+            )?,
+            patch: f("surface_patch")?,
+        },
         other => {
             return Err(PyValueError::new_err(format!(
-                "measurement must be 'point' or 'plane', got {other:?}"
+                "measurement must be 'point', 'plane' or 'surface', got {other:?}"
             )))
         }
     };
@@ -450,11 +459,14 @@ fn tracker_default_config<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> 
     };
     d.set_item("search", search)?;
     d.set_item("grid_cell", cell)?;
-    let measurement = match c.measurement {
-        MeasurementKind::Point => "point",
-        MeasurementKind::Plane => "plane",
+    let (measurement, neighbours, patch) = match c.measurement {
+        MeasurementKind::Point => ("point", 8, 1.0),
+        MeasurementKind::Plane => ("plane", 8, 1.0),
+        MeasurementKind::Surface { neighbours, patch } => ("surface", neighbours, patch),
     };
     d.set_item("measurement", measurement)?;
+    d.set_item("surface_neighbours", neighbours)?;
+    d.set_item("surface_patch", patch)?;
     Ok(d)
 }
 

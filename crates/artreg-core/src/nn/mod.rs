@@ -189,6 +189,13 @@ impl ModelIndex {
             })
     }
 
+    /// Up to `k` nearest model points to `query`, nearest first, written to `out` as
+    /// `(squared distance, model index)` (kd-tree search; which of several tied points is
+    /// kept is not specified).
+    pub fn k_nearest(&self, query: &[f64; 3], k: usize, out: &mut Vec<(f64, u32)>) {
+        self.tree.k_nearest_excluding(query, u32::MAX, k, out);
+    }
+
     /// [`ModelIndex::nearest`] for each query, written to `out`.
     ///
     /// # Panics

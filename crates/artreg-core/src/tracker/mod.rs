@@ -83,18 +83,50 @@ pub struct TrackerConfig {
 ///   The sign of `n` cancels: a row and its innovation flip together, and `G`, `g` and
 ///   `nu^T R^-1 nu` are products of the two.
 ///
-/// The per-point variance is the same in both (`point_variance`), and tactile contacts get
-/// plane rows too in `Plane` mode (a contact point lies on the surface; where on the surface
+/// * `Surface { neighbours, patch }`: the plane row of a surface match. Each model point
+///   stands for a disc of its tangent plane, of radius `rho = patch` x the model's mean
+///   spacing. Among the `neighbours` nearest model points of `sigma_0`'s query `q_0` the one
+///   whose disc lies nearest is the match `c` (least `sqrt(p^2 + max(0, t - rho)^2)`, `p` the
+///   distance from the plane and `t` along it; the nearest point on ties), and every sigma
+///   point measures its distance from that one plane: `h_i = n_c . (m_c - q_i)`, observed as
+///   0.
+///   `Plane`'s nearest point is often across an edge from the scene point (on a face sampled
+///   at spacing `s`, scene points within about `s / 2` of an edge), and its plane is then not
+///   the one the point lies on: at the true pose those rows are off by up to `s / 2`, which
+///   pushes a pose along the directions the view constrains weakly (a box top's in-plane
+///   slide) and makes the cost bumpy there. A scene point on the surface has some of its
+///   nearest model points on its own face, whose plane passes through it, so this picks the
+///   face it lies on. The disc keeps a far neighbour's plane from being picked only because it
+///   is tilted through the point (on a curved part, whose tangent planes fan out, an
+///   unbounded plane would absorb an offset of about `t^2 / radius`). With one plane per
+///   point fixed at `sigma_0`, `h_i` is linear in the scene point's model-frame position (no
+///   search at the other sigma points). `neighbours` lies in `[1, MAX_SURFACE_NEIGHBOURS]`
+///   and `patch` is at least 0; `neighbours = 1` or `patch = 0` is `Plane`'s match with a
+///   fixed plane, and an infinite `patch` picks the plane passing nearest.
+///
+/// The per-point variance is the same in all (`point_variance`), and tactile contacts get
+/// plane rows too in `Plane` and `Surface` modes (a contact point lies on the surface; where on the surface
 /// the model was sampled says nothing about the pose). Gating, the inlier fraction and the
 /// mean residual use the point distance in both modes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum MeasurementKind {
     /// Point to point: 3 rows per inlier (paper eq. 12).
     #[default]
     Point,
     /// Point to plane: 1 row per inlier, along the model normal.
     Plane,
+    /// Point to the nearest patch of tangent plane among the `neighbours` nearest model
+    /// points.
+    Surface {
+        /// Nearest model points whose patches are tried, in `[1, MAX_SURFACE_NEIGHBOURS]`.
+        neighbours: usize,
+        /// Radius of a model point's patch in model mean spacings, `>= 0` (`inf` allowed).
+        patch: f64,
+    },
 }
+
+/// Largest `neighbours` of [`MeasurementKind::Surface`].
+pub const MAX_SURFACE_NEIGHBOURS: usize = 64;
 
 impl Default for TrackerConfig {
     /// Tuned on the seeded partial-cloud benchmark (BENCHMARKS.md, "Tracker"): `Q` of 3 mm and
@@ -197,6 +229,20 @@ impl TrackerConfig {
                 arg: "lost_after",
                 message: "must be >= 1".into(),
             });
+        }
+        if let MeasurementKind::Surface { neighbours, patch } = self.measurement {
+            if !(1..=MAX_SURFACE_NEIGHBOURS).contains(&neighbours) {
+                return Err(Error::Invalid {
+                    arg: "surface_neighbours",
+                    message: format!("must be in [1, {MAX_SURFACE_NEIGHBOURS}] (got {neighbours})"),
+                });
+            }
+            if patch.is_nan() || patch < 0.0 {
+                return Err(Error::Invalid {
+                    arg: "surface_patch",
+                    message: format!("must be >= 0 (got {patch})"),
+                });
+            }
         }
         if !(0.0..=1.0).contains(&self.min_inlier_fraction) {
             return Err(Error::Invalid {
@@ -336,7 +382,7 @@ impl Tracker {
             hi = hi.sup(&v);
         }
         let spacing = index.mean_spacing();
-        if config.measurement == MeasurementKind::Plane && normals.is_none() {
+        if config.measurement != MeasurementKind::Point && normals.is_none() {
             // Once, here, rather than in the first update.
             index.normals();
         }
@@ -609,6 +655,7 @@ impl Tracker {
         let mut stats = GateStats::default();
         let inv0 = sp.points[0].inverse();
         let order = self.locality();
+        let mut found = Vec::new();
         for (set, gate, r, is_tactile) in [
             (scene_points, self.config.gate, variances[0], false),
             (tactile_points, self.config.tactile_gate, variances[1], true),
@@ -624,7 +671,14 @@ impl Tracker {
                     stats.residual_sum += nn.dist_sq.sqrt();
                     out.points.push(*p);
                     out.inv_sd.push(1.0 / r.sqrt());
-                    out.matched0.push(nn.index);
+                    out.matched0.push(match self.config.measurement {
+                        MeasurementKind::Surface { neighbours, patch }
+                            if neighbours > 1 && patch > 0.0 =>
+                        {
+                            self.surface_match(&q, neighbours, patch * self.spacing, &mut found)
+                        }
+                        _ => nn.index,
+                    });
                     out.keys.push(order.key(&q));
                     if is_tactile {
                         stats.tactile += 1;
@@ -635,6 +689,32 @@ impl Tracker {
             }
         }
         stats
+    }
+
+    /// [`MeasurementKind::Surface`]'s match of the model-frame query `q`: of its `k` nearest
+    /// model points, the one whose disc of radius `rho` in its tangent plane lies nearest to
+    /// `q` (the nearest point on ties). `found` is scratch space.
+    fn surface_match(
+        &self,
+        q: &[f64; 3],
+        k: usize,
+        rho: f64,
+        found: &mut Vec<(f64, u32)>,
+    ) -> usize {
+        self.index.k_nearest(q, k, found);
+        let (model, normals) = (self.index.points(), self.plane_normals());
+        let mut best = (f64::INFINITY, found[0].1 as usize);
+        for &(dist_sq, c) in found.iter() {
+            let (m, n) = (&model[c as usize], &normals[c as usize]);
+            let p = n[0] * (q[0] - m[0]) + n[1] * (q[1] - m[1]) + n[2] * (q[2] - m[2]);
+            // squared distance from the disc: across the plane, and along it beyond rho
+            let along = (dist_sq - p * p).max(0.0).sqrt();
+            let d = p * p + (along - rho).max(0.0).powi(2);
+            if d < best.0 {
+                best = (d, c as usize);
+            }
+        }
+        best.1
     }
 
     /// The locality order of this model's queries (see [`Locality`]).
@@ -667,7 +747,11 @@ impl Tracker {
         let model = self.index.points();
         // Each sigma point as (R, t) and its inverse (R^T, -R^T t), row-major arrays.
         let inv: Vec<Rigid> = sp.points.iter().map(|x| rigid(&x.inverse())).collect();
-        let matches = self.matches(&inv, inliers);
+        let matches = match self.config.measurement {
+            // one fixed plane per point: no search at the other sigma points
+            MeasurementKind::Surface { .. } => Vec::new(),
+            _ => self.matches(&inv, inliers),
+        };
         let mut acc = Sums::new();
         let points = inliers
             .points
@@ -702,6 +786,19 @@ impl Tracker {
                         let q = apply(&inv[i], s);
                         let c = if i == 0 { c0 } else { found[i - 1] as usize };
                         let m = &model[c];
+                        *di = n[0] * (m[0] - q[0]) + n[1] * (m[1] - q[1]) + n[2] * (m[2] - q[2]);
+                    }
+                    acc.push(&d, w);
+                }
+            }
+            MeasurementKind::Surface { .. } => {
+                let normals = self.plane_normals();
+                let mut d = [0.0f64; S];
+                let rows = inliers.points.iter().zip(&inliers.inv_sd);
+                for ((s, &w), &c) in rows.zip(&inliers.matched0) {
+                    let (n, m) = (&normals[c], &model[c]);
+                    for (di, x) in d.iter_mut().zip(&inv) {
+                        let q = apply(x, s);
                         *di = n[0] * (m[0] - q[0]) + n[1] * (m[1] - q[1]) + n[2] * (m[2] - q[2]);
                     }
                     acc.push(&d, w);
@@ -1164,6 +1261,92 @@ mod tests {
             );
             // The data are informative: the posterior is well inside the prior.
             assert!(gain.posterior.trace() < 0.5 * p_prior.trace());
+        }
+    }
+
+    /// The surface rows accumulated point by point equal the matrix form built from a brute
+    /// force: each inlier's `k` nearest model points by sorting all distances, the one whose
+    /// disc (radius `patch` x spacing) lies nearest to it at `sigma_0`, and
+    /// `h_i = n . (m - sigma_i^-1 s)` at every sigma point; for a finite and an infinite patch.
+    #[test]
+    fn surface_sums_equal_a_brute_force_matrix_form() {
+        // Two faces of a slab meeting at an edge (lattice), the scene jittered off them.
+        let mut model = Vec::new();
+        for i in 0..=20 {
+            for j in 0..=12 {
+                let (a, b) = (0.006 * i as f64, -0.036 + 0.006 * j as f64);
+                model.push([a, b, 0.0]);
+                model.push([0.0, b, -a]);
+            }
+        }
+        let pose = SE3::exp(&Vector6::new(0.3, -0.1, 0.5, 0.2, 0.1, -0.4));
+        let scene: Vec<[f64; 3]> = model
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let e = 0.003 * ((k as f64 * 0.618).fract() - 0.5);
+                let w = pose.act(&Vector3::new(p[0] + e, p[1] - e, p[2] + 0.5 * e));
+                [w.x, w.y, w.z]
+            })
+            .collect();
+        let p_prior = diag6(0.004, 0.04);
+        let k = 5;
+        for patch in [1.5, f64::INFINITY] {
+            let cfg = TrackerConfig {
+                search: SearchKind::KdTree,
+                measurement: MeasurementKind::Surface {
+                    neighbours: k,
+                    patch,
+                },
+                ..TrackerConfig::default()
+            };
+            let trk = Tracker::new(&model, pose, p_prior, cfg).unwrap();
+            let sp = sigma_points(&pose, &p_prior, &trk.weights).unwrap();
+            let mut inl = Inliers::default();
+            let r0 = 1.3e-6;
+            trk.gate(&sp, &scene, &[], [r0, r0], &mut inl);
+            let n = inl.points.len();
+            assert!(n > 400, "{n} inliers");
+            let fused = trk.innovation(&sp, &inl);
+
+            let (pts, normals) = (trk.index.points(), trk.index.normals());
+            let inv0 = sp.points[0].inverse();
+            let plane = |c: usize, q: &Vector3<f64>| {
+                Vector3::from(normals[c]).dot(&(Vector3::from(pts[c]) - q))
+            };
+            let mut h = DMatrix::<f64>::zeros(n, 13);
+            let mut differs = 0;
+            for (j, s) in inl.points.iter().enumerate() {
+                let q0 = inv0.act(&Vector3::from(*s));
+                let mut order: Vec<usize> = (0..pts.len()).collect();
+                order.sort_by(|&a, &b| {
+                    let da = (Vector3::from(pts[a]) - q0).norm_squared();
+                    let db = (Vector3::from(pts[b]) - q0).norm_squared();
+                    da.total_cmp(&db)
+                });
+                let rho = patch * trk.spacing;
+                let disc = |c: usize| {
+                    let (p, v) = (plane(c, &q0), Vector3::from(pts[c]) - q0);
+                    let along =
+                        (v - Vector3::from(normals[c]) * v.dot(&Vector3::from(normals[c]))).norm();
+                    p.hypot((along - rho).max(0.0))
+                };
+                let c = *order[..k]
+                    .iter()
+                    .min_by(|&&a, &&b| disc(a).total_cmp(&disc(b)))
+                    .unwrap();
+                differs += usize::from(c != order[0]);
+                for (col, sigma) in sp.points.iter().enumerate() {
+                    h[(j, col)] = plane(c, &sigma.inverse().act(&Vector3::from(*s)));
+                }
+            }
+            // The jitter moves points off their face, so the choice is not always the nearest.
+            assert!(
+                differs > 5,
+                "patch {patch}: {differs} points not matched to their nearest"
+            );
+            let (want, _) = innovation_from_matrix(&trk.weights, h, &vec![0.0; n], &vec![r0; n]);
+            assert_sums_equal(&fused, &want, SearchKind::KdTree);
         }
     }
 }
