@@ -16,7 +16,13 @@ import pytest
 from artreg import se3
 from artreg.interaction.actions import PartBox
 from artreg.interaction.belief import KinematicBelief
-from artreg.interaction.joints import estimate_joint, line_distance, relative_poses
+from artreg.interaction.joints import (
+    JointThresholds,
+    estimate_joint,
+    hinge_inliers,
+    line_distance,
+    relative_poses,
+)
 from artreg.interaction.policy import Decision, GreedyPolicy
 from artreg.interaction.session import explore_pair
 from artreg.robots import ArmState, MoveResult, TactileReading
@@ -597,3 +603,54 @@ def test_a_view_tracked_off_is_left_out_of_the_hinge_estimate():
     plain = estimate_joint(relative_poses(rest[:, 0], rest[:, 1]), kind="revolute")
     p, a = plain.in_world(res.final_pose)
     assert line_distance(p, a, world.pivot, [0.0, 0.0, 1.0]) > 5e-3
+
+
+def _hinge_views(seed, arc_deg, k=8, off=(), noise=NOISE):
+    """Views at rest of a vertical pin 5 cm from part 0's origin, part 1 turned over
+    `arc_deg`; the views in `off` have part 1 tracked 4 cm off (along world x)."""
+    rng = np.random.default_rng(seed)
+    pivot = np.array([0.05, 0.0, 0.0])
+    base = _pose(0.0, 0.0)
+    lid = _pose(0.09, 0.02, 0.3)
+    views = []
+    for j, a in enumerate(np.radians(np.linspace(0.0, arc_deg, k))):
+        T1 = _about(pivot, a) @ lid
+        if j in off:
+            T1 = T1.copy()
+            T1[0, 3] += 0.04
+        views.append(
+            [se3.plus(base, rng.normal(size=6) * noise), se3.plus(T1, rng.normal(size=6) * noise)]
+        )
+    return np.array(views), pivot
+
+
+def test_the_hinge_estimate_leaves_out_views_off_it_only_when_that_fixes_the_pivot_better():
+    from artreg.interaction.session import _fit
+
+    thr = JointThresholds()
+    small = NOISE / 4  # 0.5 mm, 0.5 degree
+    static, pivot = _hinge_views(0, 100.0, off=(3, 6), noise=small)
+    est, _, used = _fit(static, "revolute", None, thr, small)
+    assert np.array_equal(np.flatnonzero(~used), [3, 6])
+    point, axis = est.in_world(static[-1, 0])
+    assert line_distance(point, axis, pivot, [0.0, 0.0, 1.0]) < 2e-3
+    everything = estimate_joint(relative_poses(static[:, 0], static[:, 1]), thr, "revolute", small)
+    assert est.pivot_std < everything.pivot_std
+    # Over an 8-degree arc the hinge hardly fixes the pivot (sd centimetres): the view off
+    # is found, but leaving it out does not always fix the pivot better. The estimate is
+    # the one with the smaller pivot sd, and both cases occur here.
+    left_out = set()
+    for seed in range(6):
+        static, _ = _hinge_views(seed, 8.0, off=(3,))
+        est, _, used = _fit(static, "revolute", None, thr, NOISE)
+        rel = relative_poses(static[:, 0], static[:, 1])
+        keep = hinge_inliers(rel)
+        assert np.array_equal(np.flatnonzero(~keep), [3])
+        all_views = estimate_joint(rel, thr, "revolute", NOISE)
+        fewer = estimate_joint(rel[keep], thr, "revolute", NOISE)
+        assert est.pivot_std == min(all_views.pivot_std, fewer.pivot_std)
+        assert np.array_equal(
+            used, keep if fewer.pivot_std < all_views.pivot_std else np.ones_like(keep)
+        )
+        left_out.add(bool(not used.all()))
+    assert left_out == {True, False}
