@@ -83,3 +83,35 @@ def test_every_segment_is_a_part_of_its_own(stacked_results):
     for seed, r in zip(SEEDS, stacked_results, strict=True):
         assert all(m >= -1 for m in r["majority"]), (seed, r)
         assert len(set(r["majority"])) == len(r["majority"]), (seed, r)
+
+
+def test_a_lower_part_seen_only_as_an_edge_on_strip_is_a_part_of_its_own():
+    """The interaction trial's first frame of revolute-top seed 12 (the wrist camera at
+    ``TRIAL_EYE``, 320 x 240): a blue cube under a green oval lid shows the camera only a
+    1-3 pixel wide strip of its side face (62 pixels), whose neighbour pixels' depths step by
+    1-2.5 cm. It is one segment whose pixels are the cube's, and the lid's segment is the
+    lid's; before the leftover step linked pixels as image neighbours the frame was one
+    segment. Truth: the renderer's link masks."""
+    from artreg.interaction.explore import TRIAL_EYE
+    from artreg.sim import look_at
+
+    seed = 12
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 7]))
+    spec, pose = random_pair(rng, "revolute-top")
+    with World(seed=seed, intrinsics=AZURE_KINECT.scaled(0.5)) as world:
+        assert world.point_camera(look_at(TRIAL_EYE, (0.0, 0.0, 0.0), up=(0.0, -1.0, 0.0)))
+        obj = world.add_object(spec, pose)
+        world.settle()
+        frame = world.camera.capture()
+        labels = segment_frame(frame, [a.state() for a in world.arms.values()]).labels
+        body = obj.body_id
+    on = (frame.depth > 0) & (frame.object_ids == body)
+    base, lid = on & (frame.link_ids == -1), on & (frame.link_ids == 0)
+    assert 40 <= base.sum() <= 100  # the scene still shows only a strip of the lower part
+    assert labels.max() == 1  # two segments
+    for mask in (base, lid):
+        k = int(np.bincount(labels[mask] + 1).argmax()) - 1
+        seg = labels == k
+        assert k >= 0
+        assert (seg & mask).sum() >= 0.9 * mask.sum()  # the segment holds the part ...
+        assert (seg & mask).sum() >= 0.95 * seg.sum()  # ... and little else

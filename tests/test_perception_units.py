@@ -664,3 +664,28 @@ def test_leftover_parts_keep_a_strip_of_its_own_colour_and_join_its_pieces():
         **{**kw, "touch_radius": 0.02},
     )
     assert (out == -1).all()
+
+
+def test_pixel_links_are_the_8_neighbour_pairs_within_reach():
+    """Against brute force over all pixel pairs: a pair is linked when the pixels are 8-
+    neighbours, their points within ``max_distance`` and their nodes differ; every such
+    node pair appears, and no other."""
+    from artreg.perception.regions import pixel_links
+
+    rng = np.random.default_rng(17)
+    h, w = 9, 11
+    flat = rng.choice(h * w, size=60, replace=False)
+    pixels = np.stack([flat // w, flat % w], axis=1).astype(np.int64)
+    nodes = rng.integers(0, 25, size=60).astype(np.intp)
+    points = rng.uniform(0.0, 0.05, size=(60, 3))
+    got = pixel_links(pixels, nodes, points, (h, w), 0.03)
+    want = set()
+    for a in range(60):
+        for b in range(60):
+            step = np.abs(pixels[a] - pixels[b])
+            near = np.linalg.norm(points[a] - points[b]) <= 0.03
+            if a != b and step.max() == 1 and near and nodes[a] != nodes[b]:
+                want.add((min(nodes[a], nodes[b]), max(nodes[a], nodes[b])))
+    assert {(min(a, b), max(a, b)) for a, b in got.tolist()} == want
+    assert len(want) > 5  # the draw does hold linked pairs
+    assert pixel_links(pixels[:0], nodes[:0], points[:0], (h, w), 0.03).shape == (0, 2)

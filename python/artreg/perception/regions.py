@@ -467,6 +467,7 @@ def leftover_parts(
     touch_radius: float,
     join_radius: float,
     adopt: bool = False,
+    links: NDArray[np.intp] | None = None,
     min_size: int,
     min_adopt: int | None = None,
     colour_threshold: float,
@@ -493,6 +494,9 @@ def leftover_parts(
     colour of the one region it touches takes that region's label (instead of -1); a
     component adopted needs only ``min_adopt`` nodes (default ``min_size``): it makes no
     part, and a side face seen edge-on, one pixel wide, is a column of a few voxels.
+    ``links`` are further node pairs to link (colour-tested as the others): the pixels of a
+    face seen edge-on are neighbours in the image, but each one samples the face at another
+    depth along its line of sight, so their points can lie farther apart than ``radius``.
 
     Parameters
     ----------
@@ -504,6 +508,9 @@ def leftover_parts(
         Label of each of ``region_tree``'s points (-1: none).
     region_colors : ndarray, shape (T, 3)
         RGB of each of ``region_tree``'s points.
+    links : ndarray of intp, shape (P, 2), optional
+        Node pairs linked whatever their distance (see above), e.g. from
+        :func:`pixel_links`.
 
     Returns
     -------
@@ -516,6 +523,8 @@ def leftover_parts(
     if len(points) < smallest:
         return out
     pairs = cKDTree(points).query_pairs(radius, output_type="ndarray")
+    if links is not None and len(links):
+        pairs = np.concatenate([pairs, np.asarray(links, dtype=pairs.dtype).reshape(-1, 2)])
     feats = colour_features(colors)
     ok = feature_distance(feats[pairs[:, 0]], feats[pairs[:, 1]], brightness_weight) <= (
         colour_threshold
@@ -560,14 +569,57 @@ def leftover_parts(
         # (a side face, or a piece of a face that the arm's finger cut off).
         own = close & (touches[pc] == 1)
         mapping[pc[own]] = pr[own]
-    mapping[new] = start + _join_pieces(
+    mapping[new] = start + join_pieces(
         points[sel], comp_sel, comp_mean, new, join_radius, brightness_weight
     )
     out[sel] = mapping[comp_sel]
     return out
 
 
-def _join_pieces(points, comp, comp_mean, new, join_radius, brightness_weight, threshold=0.1):
+def pixel_links(
+    pixels: NDArray[np.int64],
+    nodes: NDArray[np.intp],
+    points: NDArray[np.float64],
+    shape: tuple[int, int],
+    max_distance: float,
+) -> NDArray[np.intp]:
+    """Node pairs of 8-neighbour pixels whose points are within ``max_distance``.
+
+    Parameters
+    ----------
+    pixels : ndarray of int, shape (M, 2)
+        (row, column) of each pixel, all distinct and inside ``shape``.
+    nodes : ndarray of intp, shape (M,)
+        The node (e.g. voxel) each pixel belongs to.
+    points : ndarray, shape (M, 3)
+        Each pixel's point.
+    shape : (int, int)
+        The image's height and width.
+    max_distance : float
+        Longest link between two neighbour pixels' points (metres).
+
+    Returns
+    -------
+    ndarray of intp, shape (P, 2)
+        Distinct-node pairs (a pair may repeat).
+    """
+    h, w = shape
+    index = np.full((h, w), -1, dtype=np.intp)
+    index[pixels[:, 0], pixels[:, 1]] = np.arange(len(pixels))
+    out = [np.empty((0, 2), dtype=np.intp)]
+    # Each neighbour pair once: right, down, down-right, down-left.
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        r, c = pixels[:, 0] + dr, pixels[:, 1] + dc
+        inside = np.flatnonzero((r < h) & (c >= 0) & (c < w))
+        other = index[r[inside], c[inside]]
+        a, b = inside[other >= 0], other[other >= 0]
+        near = np.einsum("ij,ij->i", points[a] - points[b], points[a] - points[b])
+        ok = (near <= max_distance**2) & (nodes[a] != nodes[b])
+        out.append(np.stack([nodes[a[ok]], nodes[b[ok]]], axis=1))
+    return np.concatenate(out)
+
+
+def join_pieces(points, comp, comp_mean, new, join_radius, brightness_weight, threshold=0.1):
     """Group numbers (0..G-1) of the ``new`` components: pieces of one colour less than
     ``join_radius`` apart are one part (the part under a lid can show on both sides of it)."""
     if new.size < 2:

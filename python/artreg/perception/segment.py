@@ -16,8 +16,10 @@ a lid leaves of the part under it) -> labels spread into the rest of the edge-on
 labels carried back to every full-resolution pixel through its voxel, boundary pixels to
 the nearest labelled voxel; the pixels farther than that from every region (a strip seen
 only as depth jumps) go through the leftover step again, with the voxels' leftover parts,
-so that pieces of one part on both sides of its lid are joined -> the part's foot: pixels
-of the band's upper sigma within 3 mm of a part's voxels -> one :class:`Part` per region.
+so that pieces of one part on both sides of its lid are joined; what is still left, linked
+as image neighbours too (a face seen edge-on steps in depth from pixel to pixel), may make
+new parts -> the part's foot: pixels of the band's upper sigma within 3 mm of a part's
+voxels -> one :class:`Part` per region.
 """
 
 from __future__ import annotations
@@ -139,6 +141,11 @@ class SegmentationConfig:
         under orange, 0.22 apart as painted, is not told apart).
     leftover_join_radius : float
         Leftover pieces of one colour this close are one part (both sides of a lid).
+    leftover_pixel_link : float
+        The pixels left over after filling are also linked to their 8 image neighbours
+        whose points are this close: along a face seen edge-on, neighbour pixels' depths
+        step by up to ~2.5 cm (the lower part of a stacked pair at the interaction trials'
+        resolution), well beyond ``leftover_radius``.
     fill_distance : float
         Unlabelled points (boundaries, dropped slivers) within this distance of a labelled
         voxel take its label.
@@ -189,6 +196,7 @@ class SegmentationConfig:
     leftover_radius: float = 0.0075
     leftover_colour_threshold: float = 0.35
     leftover_join_radius: float = 0.08
+    leftover_pixel_link: float = 0.025
     fill_distance: float = 0.02
     min_part_points: int = 30
     min_adopt_points: int = 3
@@ -270,7 +278,9 @@ def label_regions(
     )[0]
 
 
-def _leftover(config, points, colors, tree, tree_labels, tree_colors, touch_radius, adopt):
+def _leftover(
+    config, points, colors, tree, tree_labels, tree_colors, touch_radius, adopt, links=None
+):
     """:func:`regions.leftover_parts` with the configured sizes and thresholds."""
     return regions.leftover_parts(
         points,
@@ -282,6 +292,7 @@ def _leftover(config, points, colors, tree, tree_labels, tree_colors, touch_radi
         touch_radius=touch_radius,
         join_radius=config.leftover_join_radius,
         adopt=adopt,
+        links=links,
         min_size=config.min_part_points,
         min_adopt=config.min_adopt_points,
         colour_threshold=config.colour_threshold,
@@ -289,6 +300,96 @@ def _leftover(config, points, colors, tree, tree_labels, tree_colors, touch_radi
         brightness_weight=config.merge_brightness_weight,
         workers=config.workers,
     )
+
+
+def _edge_on_strips(
+    config,
+    labels,
+    points,
+    colors,
+    group,
+    pixel_points,
+    pixels,
+    shape,
+    ref_tree,
+    ref_labels,
+    ref_cols,
+):
+    """Parts among the leftover nodes that the leftover step left unlabelled, linked as
+    image neighbours too.
+
+    A strip seen edge-on (the side face of a stacked pair's lower part, one to three pixels
+    wide) is a chain of image neighbours whose depths step by 1-2.5 cm, each pixel sampling
+    the face farther along its line of sight, so its voxels lie farther apart than
+    ``leftover_radius`` (revolute-top trial seed 12: 62 pixels in pieces of at most 22
+    voxels, under the 30 a part needs). Linked as pixels too, the still unlabelled nodes
+    may make new parts only: nothing is adopted by a region here, so a frame in which no
+    such part appears keeps the labels the leftover step gave it.
+
+    Parameters
+    ----------
+    labels, points, colors : ndarray, (M,), (M, 3), (M, 3)
+        The leftover nodes (voxels of the pixels left over after filling), their labels
+        from :func:`regions.leftover_parts`, their means.
+    group, pixel_points, pixels : ndarray, (P,), (P, 3), (P, 2)
+        Each leftover pixel's node, point and (row, column) in an image of ``shape``.
+    ref_tree : scipy.spatial.cKDTree
+        Over the regions' voxels.
+    ref_labels, ref_cols : ndarray
+        Their labels and colours.
+
+    Returns
+    -------
+    ndarray of intp, shape (M,)
+        ``labels`` with the new parts numbered after every label in use.
+    """
+    todo = np.flatnonzero(labels < 0)
+    if todo.size < config.min_part_points:
+        return labels
+    links = regions.pixel_links(pixels, group, pixel_points, shape, config.leftover_pixel_link)
+    index = np.full(len(labels), -1, dtype=np.intp)
+    index[todo] = np.arange(todo.size)
+    links = index[links]
+    links = links[(links >= 0).all(axis=1)]
+    # The parts the leftover step just made count as regions: a strip of one of them is
+    # not a second part.
+    made = np.flatnonzero(labels >= 0)
+    tree = cKDTree(np.concatenate([ref_tree.data, points[made]])) if made.size else ref_tree
+    new = _leftover(
+        config,
+        points[todo],
+        colors[todo],
+        tree,
+        np.concatenate([ref_labels, labels[made]]),
+        np.concatenate([ref_cols, colors[made]]),
+        2.0 * config.fill_distance,
+        adopt=False,
+        links=links,
+    )
+    out = labels.copy()
+    out[todo] = new
+    # A strip on the far side of a lid from a part the leftover step made, of its colour, is
+    # that part (the part under a lid can show on both sides of it).
+    first = int(ref_labels.max()) + 1 if ref_labels.size else 0
+    strips, made_parts = np.unique(new[new >= 0]), np.unique(labels[labels >= first])
+    if strips.size and made_parts.size:
+        # Sorted: the strips are numbered after every label in use.
+        pieces = np.concatenate([made_parts, strips])
+        on = np.flatnonzero(np.isin(out, pieces))
+        comp = np.searchsorted(pieces, out[on])
+        group = regions.join_pieces(
+            points[on],
+            comp,
+            colour_features(group_means(colors[on], comp), floor=1e-3),
+            np.arange(pieces.size),
+            config.leftover_join_radius,
+            config.merge_brightness_weight,
+        )
+        # Each group takes its lowest number: a part the leftover step made, if it has one.
+        owner = np.full(int(group.max()) + 1, pieces.max(), dtype=np.intp)
+        np.minimum.at(owner, group, pieces)
+        out[on] = owner[group[comp]]
+    return out
 
 
 def _label_regions(points, colors, viewpoint, config, *, depth_view, timings):
@@ -642,15 +743,31 @@ def _segment_frame(frame, robot_state, config: SegmentationConfig) -> Segmentati
     ref = labelled[~born[labelled]]
     if ref.size and rest.size >= min(config.min_part_points, config.min_adopt_points):
         rest_group = voxel_index(pts[rest], config.voxel_size)
+        rest_pts = group_means(pts[rest], rest_group)
+        rest_cols = group_means(cols_rgb[rest], rest_group)
+        ref_tree = fill_tree if ref.size == labelled.size else cKDTree(vox_pts[ref])
         rest_labels = _leftover(
             config,
-            group_means(pts[rest], rest_group),
-            group_means(cols_rgb[rest], rest_group),
-            fill_tree if ref.size == labelled.size else cKDTree(vox_pts[ref]),
+            rest_pts,
+            rest_cols,
+            ref_tree,
             vox_labels[ref],
             vox_cols[ref],
             2.0 * config.fill_distance,
             adopt=True,
+        )
+        rest_labels = _edge_on_strips(
+            config,
+            rest_labels,
+            rest_pts,
+            rest_cols,
+            rest_group,
+            pts[rest],
+            pix[rest] - [r0, c0],
+            crop_depth.shape,
+            ref_tree,
+            vox_labels[ref],
+            vox_cols[ref],
         )
         point_labels[rest] = rest_labels[rest_group]
     # The foot of every part: a band of ~3 mm above the table that the table's own noise
