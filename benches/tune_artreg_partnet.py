@@ -119,6 +119,50 @@ VARIANTS: dict[str, dict[str, Any]] = {
     # 0.03 -> -0.21 -> -0.41 cm). The cost is flat and bumpy along a weakly seen axis, and
     # the end point depends on the path (so the anneal 0.02 helped seed 0, pose 4 0.64 ->
     # 0.14 cm, and hurt seed 7).
+    # The plane levels' match on the surface (measurement "surface", issue 6): of the k
+    # nearest model points, the one whose tangent plane passes nearest to the scene point
+    # (with "-pN" the one whose disc of N model spacings lies nearest); "sfK" in every plane
+    # level, "poN-sfK" in the last N levels only ("po1-sf8" is "chosen" now, "po0" the
+    # setting before). Figures in python/artreg/bench/methods.py (ARTREG_POLISH_LEVELS);
+    # seed 7, 2 poses, 48 links, mean / median cm: sf2 -, sf4 0.171 / 0.009, sf8 0.160 /
+    # 0.005, sf1 (the nearest point's plane, fixed for the sigma points) 0.192 / 0.041,
+    # sf8-p05 0.182 / 0.028, sf8-p1 0.182 / 0.020, sf8-p2 0.169 / 0.009, sf16-p1 0.175 /
+    # 0.020. On Microwave_7310 at 10 seed-7 poses (`--cache artreg-out/tune-s7-mw10.pkl`):
+    # po0 0.157 / 0.071, sf2 0.157 / 0.040, sf4 0.097 / 0.010, sf8 0.084 / 0.005, sf16 0.079
+    # / 0.004, po1-sf8 0.085 / 0.005, po2-sf8 0.085 / 0.005, po1-sf4 0.095 / 0.010.
+    "po0": {"polish_levels": 0},
+    "sf2": {
+        "absolute": {"measurement": "surface", "surface_neighbours": 2, "surface_patch": np.inf}
+    },
+    "sf4": {
+        "absolute": {"measurement": "surface", "surface_neighbours": 4, "surface_patch": np.inf}
+    },
+    "sf8": {
+        "absolute": {"measurement": "surface", "surface_neighbours": 8, "surface_patch": np.inf}
+    },
+    "sf16": {
+        "absolute": {"measurement": "surface", "surface_neighbours": 16, "surface_patch": np.inf}
+    },
+    "sf1": {"absolute": {"measurement": "surface", "surface_neighbours": 1}},
+    **{
+        f"po{n}-sf{k}{p_name}": {
+            "polish_levels": n,
+            "polish_absolute": {
+                "measurement": "surface",
+                "surface_neighbours": k,
+                "surface_patch": patch,
+            },
+        }
+        for n in (1, 2, 3)
+        for k in (4, 8)
+        for p_name, patch in (("", np.inf), ("-p2", 2.0))
+    },
+    "sf8-p05": {"absolute": {"measurement": "surface", "surface_patch": 0.5}},
+    "sf8-p1": {"absolute": {"measurement": "surface", "surface_patch": 1.0}},
+    "sf8-p2": {"absolute": {"measurement": "surface", "surface_patch": 2.0}},
+    "sf16-p1": {
+        "absolute": {"measurement": "surface", "surface_neighbours": 16, "surface_patch": 1.0}
+    },
     "tc0": {"thin_cap": 0.0},
     "tc2": {"thin_cap": 0.2},
     "tc3": {"thin_cap": 0.3},

@@ -373,6 +373,10 @@ class ArtRegMethod:
     points stays within that fraction of the link's thickness (:meth:`_thin_clip`); links
     thicker than that keep the shared schedule.
 
+    The last ``polish_levels`` levels run with ``polish_absolute`` overriding the settings
+    (the surface match, :class:`artreg.TrackerConfig` ``measurement="surface"``, for the
+    final precision; it does not apply to the coarse levels).
+
     A sequence of several frames is tracked the way a robot's loop uses the filter: one
     persistent filter per link and one filter step per frame, the ``budget`` spent as
     iterations of that step's measurement update (re-linearisations that do not count the
@@ -404,6 +408,8 @@ class ArtRegMethod:
     thin_cap: float = 0.0
     thin_cap_coarse: float = 0.0
     thin_coarse_from: int = 0
+    polish_levels: int = 0
+    polish_absolute: dict[str, Any] = field(default_factory=dict)
     name: str = field(default="artreg", init=False)
 
     def tracker_config(
@@ -524,10 +530,16 @@ class ArtRegMethod:
         # with that Q would do in its prediction, without rebuilding the model's index (and,
         # in plane mode, its normals) at every level.
         coarse = min(self.coarse_levels, levels)
-        plans = []  # (trackers, multi, extra Q per level) of the coarse and the fine phase
-        for kind, overrides in (("coarse", self.coarse_absolute), ("fine", {})):
-            n_levels = coarse if kind == "coarse" else levels - coarse
-            if n_levels == 0:
+        polish = min(self.polish_levels, levels - coarse)
+        # the levels of each phase: coarse, fine, then the polish
+        phases = (
+            ("coarse", self.coarse_absolute, range(coarse)),
+            ("fine", {}, range(coarse, levels - polish)),
+            ("polish", self.polish_absolute, range(levels - polish, levels)),
+        )
+        plans = []  # (trackers, multi, extra Q per level) of each phase's levels
+        for kind, overrides, lv in phases:
+            if len(lv) == 0:
                 continue
             # per link: (config, extra Q per level); a thin link's levels have their noise
             # clipped by _thin_cap (no clip when the phase's cap is 0)
@@ -547,7 +559,6 @@ class ArtRegMethod:
                 for m, T, (cfg, _) in zip(models, poses, per_link, strict=True)
             ]
             multi = MultiTracker(trk) if isinstance(frame, np.ndarray) else None
-            lv = range(coarse) if kind == "coarse" else range(coarse, levels)
             plans += [(trk, multi, [extra[i] for _, extra in per_link]) for i in lv]
         # the schedule round by round
         sched = [plan for plan, n in zip(plans, rounds, strict=True) for _ in range(n)]
@@ -747,6 +758,27 @@ ARTREG_ANNEAL = 0.1
 # Eyeglasses_101284 pose 0's temples to 0.01 cm but lost a temple's capture on
 # Eyeglasses_101293 pose 0 (0.09 -> 0.7-0.9 cm).
 ARTREG_THIN_CAP = 0.3
+# The static fit's last level matches on the surface (issue 6, the converged floor): of a
+# scene point's 8 nearest model points, the one whose tangent plane passes nearest to it,
+# its plane fixed for every sigma point (TrackerConfig measurement "surface"). The nearest
+# model point of a scene point within about half the model's spacing of an edge often lies
+# on the other face, whose plane the point is off by up to that much; on a weakly seen axis
+# (Microwave_7310's body slides along its top face, where the view gives 40 against 1600 of
+# information) those rows set where the fit ends, 0.3-0.6 cm from the truth. Only the last
+# level: the surface match, whose planes do not move with the sigma points, has wrong
+# minima a fit still 1 cm off can fall into (a table link ended 0.45 cm off with it from
+# the first plane level, 0.006 with the nearest point's plane). Seed 7, 2 poses, 48 links
+# (`benches/tune_artreg_partnet.py --seed 7 --poses 2 --variants po1-sf8,...`), mean /
+# median ADI cm: nearest plane 0.100 / 0.022; last level 0.084 / 0.004 (these); last 2
+# levels 0.107 / 0.004; last 3 0.158 / 0.004; all plane levels 0.160 / 0.005; last 2 with 4
+# neighbours 0.093 / 0.008, with a 2-spacing patch 0.097 / 0.008. Microwave_7310 at 10 seed-7
+# poses (20 links): 0.157 / 0.071 -> 0.085 / 0.005 (4 neighbours 0.095 / 0.010).
+ARTREG_POLISH_LEVELS = 1
+ARTREG_POLISH_ABSOLUTE: dict[str, Any] = {
+    "measurement": "surface",
+    "surface_neighbours": 8,
+    "surface_patch": np.inf,
+}
 
 # Sequences (tracking frame to frame, one filter step a frame, the budget as iterations),
 # chosen on the simulated tracking tables (`artreg bench tracking --seed 1 --trials 3`, mean
@@ -783,6 +815,8 @@ def make_method(name: str, budget: int = 50, seed: int = 0) -> Method:
             starts=ARTREG_STARTS,
             anneal=ARTREG_ANNEAL,
             thin_cap=ARTREG_THIN_CAP,
+            polish_levels=ARTREG_POLISH_LEVELS,
+            polish_absolute=dict(ARTREG_POLISH_ABSOLUTE),
             sequence_relative=dict(ARTREG_SEQUENCE_RELATIVE),
             sequence_absolute=dict(ARTREG_SEQUENCE_ABSOLUTE),
         )
