@@ -120,7 +120,9 @@ def test_artreg_point_to_plane_beats_point_to_point_on_generated_objects() -> No
     # (20 rounds: point 1.68 cm, plane 1.58 cm mean), the plane's precision no longer shows.
     # Likewise the anneal of 0.02 it used before (with the present 0.1 the last levels'
     # process noise hides it too on these coarse models: point 1.99, plane 1.69 cm mean),
-    # and no thin-link clip (it came later still; with its 0.3 here: point 2.23, plane 1.77).
+    # and no thin-link clip (it came later still; with its 0.3 here: point 2.23, plane 1.77),
+    # and no surface-match last level (later again; it would put the point fit's last level
+    # on planes too).
     import dataclasses
 
     from artreg.bench.runner import plan_trials, render_trial
@@ -143,6 +145,7 @@ def test_artreg_point_to_plane_beats_point_to_point_on_generated_objects() -> No
                 coarse_levels=0,
                 anneal=0.02,
                 thin_cap=0.0,
+                polish_levels=0,
             )
             est = m.track(r.models, r.init, r.frames)[-1]
             errs += [
@@ -265,3 +268,44 @@ def test_artreg_thin_clip_bounds_a_plates_spread_by_its_thickness() -> None:
     assert clip < 0.3  # the plane levels of such a plate are clipped
     thick = method._thin_clip(_box_model(rng), 0.4, 0.3, {})
     assert thick > 1.0  # the 10 cm L-solid keeps the shared schedule
+
+
+def test_artreg_polish_runs_the_last_levels_with_its_measurement() -> None:
+    """With ``polish_levels`` the last levels' trackers (and only theirs) get the polish
+    settings, the coarse ones their own; the fit of a partial view still converges (exact
+    points of the faces a camera sees, the mesh normals)."""
+    import dataclasses
+
+    import artreg
+    from artreg import Tracker
+
+    rng = np.random.default_rng(2)
+    model = _box_model(rng)
+    start = np.eye(4)
+    truth = start @ _motion(rng, 0.01, 3.0)
+    world = model.points @ truth[:3, :3].T + truth[:3, 3]
+    facing = (model.normals @ truth[:3, :3].T) @ (np.ones(3) / np.sqrt(3)) > 0.2
+    scene = world[facing][:800]
+    made: list[str] = []
+    updates: list[str] = []
+
+    class Recording(Tracker):
+        def __init__(self, *args, **kwargs) -> None:
+            super().__init__(*args, **kwargs)
+            made.append(self.config.measurement)
+
+        def update(self, *args, **kwargs):  # type: ignore[no-untyped-def]
+            updates.append(self.config.measurement)
+            return super().update(*args, **kwargs)
+
+    m = dataclasses.replace(make_method("artreg", budget=30), starts=(), polish_levels=2)
+    original = artreg.Tracker
+    artreg.Tracker = Recording  # type: ignore[misc]
+    try:
+        est = m.track([model], [start], [[scene]])[0][0]
+    finally:
+        artreg.Tracker = original  # type: ignore[misc]
+    assert made == ["point", "plane", "surface"]
+    # 30 rounds over 10 levels of 3: 5 coarse, 3 plane, 2 surface
+    assert updates == ["point"] * 15 + ["plane"] * 9 + ["surface"] * 6
+    assert adi(model.points, truth, est) < 2e-4
