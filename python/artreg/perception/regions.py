@@ -422,7 +422,7 @@ def adopt_edge_on(
     ok = (ea >= 0) & (ra >= 0)
     met = np.bincount(ea[ok] * width + ra[ok], minlength=n_area * width).reshape(n_area, width)
     area_size = np.bincount(area[area >= 0], minlength=n_area)
-    met_any = (met >= np.maximum(attach_ratio * np.sqrt(area_size), 1.0)[:, None]).any(axis=1)
+    met_any = np.any(met >= np.maximum(attach_ratio * np.sqrt(area_size), 1.0)[:, None], axis=1)
     # The area of each component (its nodes are all in one area).
     first = np.full(n_comp, -1, dtype=np.intp)
     first[comp[on]] = np.flatnonzero(on)
