@@ -32,6 +32,7 @@ def _box(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
         ("surface_patch", -0.5, ValueError),
         ("surface_patch", float("nan"), ValueError),
         ("surface_patch", "1", TypeError),
+        ("surface_sigma_matches", 1, TypeError),
     ],
 )
 def test_bad_surface_settings_name_the_field(field, value, error) -> None:

@@ -150,6 +150,7 @@ class TrackerConfig:
     measurement: str = "point"
     surface_neighbours: int = 8
     surface_patch: float = 1.0
+    surface_sigma_matches: bool = False
 
     def __post_init__(self) -> None:
         for name in (
@@ -182,6 +183,11 @@ class TrackerConfig:
             raise TypeError(f"surface_patch must be a number, got {type(patch).__name__}")
         if not patch >= 0:  # NaN too
             raise ValueError(f"surface_patch must be >= 0 (got {patch})")
+        if not isinstance(self.surface_sigma_matches, bool):
+            raise TypeError(
+                "surface_sigma_matches must be a bool, got "
+                f"{type(self.surface_sigma_matches).__name__}"
+            )
         if self.process_noise is not None:
             as_core_array(self.process_noise, "process_noise")  # TypeError naming it
 
@@ -215,6 +221,7 @@ class TrackerConfig:
             "measurement": self.measurement,
             "surface_neighbours": self.surface_neighbours,
             "surface_patch": self.surface_patch,
+            "surface_sigma_matches": self.surface_sigma_matches,
         }
 
 

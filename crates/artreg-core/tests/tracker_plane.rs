@@ -128,6 +128,7 @@ fn surface_match_keeps_the_true_pose_where_the_nearest_plane_moves() {
     let (st, sr) = moved(MeasurementKind::Surface {
         neighbours: 8,
         patch: f64::INFINITY,
+        sigma_matches: false,
     });
     let (pt, pr) = moved(MeasurementKind::Plane);
     eprintln!("surface: {st:e} m {sr:e} rad; plane: {pt:e} m {pr:e} rad");

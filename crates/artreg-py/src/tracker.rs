@@ -95,7 +95,7 @@ fn config_from(dict: &Bound<'_, PyDict>) -> PyResult<TrackerConfig> {
             .extract::<usize>()
             .map_err(|_| PyValueError::new_err(format!("{key} must be an integer in {range}")))
     };
-    const KEYS: [&str; 18] = [
+    const KEYS: [&str; 19] = [
         "process_noise",
         "sensor_sigma",
         "gate",
@@ -114,6 +114,7 @@ fn config_from(dict: &Bound<'_, PyDict>) -> PyResult<TrackerConfig> {
         "measurement",
         "surface_neighbours",
         "surface_patch",
+        "surface_sigma_matches",
     ];
     for key in dict.keys() {
         let k: String = key.extract()?;
@@ -147,6 +148,9 @@ fn config_from(dict: &Bound<'_, PyDict>) -> PyResult<TrackerConfig> {
                 &format!("[1, {}]", artreg_core::tracker::MAX_SURFACE_NEIGHBOURS),
             )?,
             patch: f("surface_patch")?,
+            sigma_matches: get("surface_sigma_matches")?
+                .extract::<bool>()
+                .map_err(|_| PyTypeError::new_err("surface_sigma_matches must be a bool"))?,
         },
         other => {
             return Err(PyValueError::new_err(format!(
@@ -459,14 +463,19 @@ fn tracker_default_config<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> 
     };
     d.set_item("search", search)?;
     d.set_item("grid_cell", cell)?;
-    let (measurement, neighbours, patch) = match c.measurement {
-        MeasurementKind::Point => ("point", 8, 1.0),
-        MeasurementKind::Plane => ("plane", 8, 1.0),
-        MeasurementKind::Surface { neighbours, patch } => ("surface", neighbours, patch),
+    let (measurement, neighbours, patch, sigma_matches) = match c.measurement {
+        MeasurementKind::Point => ("point", 8, 1.0, false),
+        MeasurementKind::Plane => ("plane", 8, 1.0, false),
+        MeasurementKind::Surface {
+            neighbours,
+            patch,
+            sigma_matches,
+        } => ("surface", neighbours, patch, sigma_matches),
     };
     d.set_item("measurement", measurement)?;
     d.set_item("surface_neighbours", neighbours)?;
     d.set_item("surface_patch", patch)?;
+    d.set_item("surface_sigma_matches", sigma_matches)?;
     Ok(d)
 }
 

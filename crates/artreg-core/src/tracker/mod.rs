@@ -102,7 +102,10 @@ pub struct TrackerConfig {
 ///   point fixed at `sigma_0`, `h_i` is linear in the scene point's model-frame position (no
 ///   search at the other sigma points). `neighbours` lies in `[1, MAX_SURFACE_NEIGHBOURS]`
 ///   and `patch` is at least 0; `neighbours = 1` or `patch = 0` is `Plane`'s match with a
-///   fixed plane, and an infinite `patch` picks the plane passing nearest.
+///   fixed plane, and an infinite `patch` picks the plane passing nearest. With
+///   `sigma_matches` each sigma point takes its own match by the same rule instead,
+///   `h_i = n_c . (m_{c_i} - q_i)` along `sigma_0`'s normal, as `Plane` does with nearest
+///   points (12 more searches per point).
 ///
 /// The per-point variance is the same in all (`point_variance`), and tactile contacts get
 /// plane rows too in `Plane` and `Surface` modes (a contact point lies on the surface; where on the surface
@@ -122,6 +125,9 @@ pub enum MeasurementKind {
         neighbours: usize,
         /// Radius of a model point's patch in model mean spacings, `>= 0` (`inf` allowed).
         patch: f64,
+        /// Each sigma point matches by the same rule on its own (`h_i = n_c . (m_{c_i} -
+        /// q_i)`, as `Plane` does with the nearest points) instead of keeping `c`.
+        sigma_matches: bool,
     },
 }
 
@@ -230,7 +236,10 @@ impl TrackerConfig {
                 message: "must be >= 1".into(),
             });
         }
-        if let MeasurementKind::Surface { neighbours, patch } = self.measurement {
+        if let MeasurementKind::Surface {
+            neighbours, patch, ..
+        } = self.measurement
+        {
             if !(1..=MAX_SURFACE_NEIGHBOURS).contains(&neighbours) {
                 return Err(Error::Invalid {
                     arg: "surface_neighbours",
@@ -672,9 +681,9 @@ impl Tracker {
                     out.points.push(*p);
                     out.inv_sd.push(1.0 / r.sqrt());
                     out.matched0.push(match self.config.measurement {
-                        MeasurementKind::Surface { neighbours, patch }
-                            if neighbours > 1 && patch > 0.0 =>
-                        {
+                        MeasurementKind::Surface {
+                            neighbours, patch, ..
+                        } if neighbours > 1 && patch > 0.0 => {
                             self.surface_match(&q, neighbours, patch * self.spacing, &mut found)
                         }
                         _ => nn.index,
@@ -749,7 +758,10 @@ impl Tracker {
         let inv: Vec<Rigid> = sp.points.iter().map(|x| rigid(&x.inverse())).collect();
         let matches = match self.config.measurement {
             // one fixed plane per point: no search at the other sigma points
-            MeasurementKind::Surface { .. } => Vec::new(),
+            MeasurementKind::Surface {
+                sigma_matches: false,
+                ..
+            } => Vec::new(),
             _ => self.matches(&inv, inliers),
         };
         let mut acc = Sums::new();
@@ -777,7 +789,11 @@ impl Tracker {
                     }
                 }
             }
-            MeasurementKind::Plane => {
+            MeasurementKind::Plane
+            | MeasurementKind::Surface {
+                sigma_matches: true,
+                ..
+            } => {
                 let normals = self.plane_normals();
                 let mut d = [0.0f64; S];
                 for (((s, &w), &c0), found) in points {
@@ -791,7 +807,10 @@ impl Tracker {
                     acc.push(&d, w);
                 }
             }
-            MeasurementKind::Surface { .. } => {
+            MeasurementKind::Surface {
+                sigma_matches: false,
+                ..
+            } => {
                 let normals = self.plane_normals();
                 let mut d = [0.0f64; S];
                 let rows = inliers.points.iter().zip(&inliers.inv_sd);
@@ -815,13 +834,24 @@ impl Tracker {
     /// whatever the order of the searches).
     fn matches(&self, inv: &[Rigid], inliers: &Inliers) -> Vec<u32> {
         let mut out = vec![0u32; inliers.points.len() * (S - 1)];
+        let surface = match self.config.measurement {
+            MeasurementKind::Surface {
+                neighbours, patch, ..
+            } if neighbours > 1 && patch > 0.0 => Some((neighbours, patch * self.spacing)),
+            _ => None,
+        };
+        let mut found = Vec::new();
         for j in inliers.locality_order() {
             let j = j as usize;
             let s = &inliers.points[j];
             let row = &mut out[j * (S - 1)..(j + 1) * (S - 1)];
             for (m, x) in row.iter_mut().zip(&inv[1..]) {
                 // Model indices fit a u32 (`ModelIndex::build` refuses more points).
-                *m = self.index.nearest(&apply(x, s)).index as u32;
+                let q = apply(x, s);
+                *m = match surface {
+                    Some((k, rho)) => self.surface_match(&q, k, rho, &mut found) as u32,
+                    None => self.index.nearest(&q).index as u32,
+                };
             }
         }
         out
@@ -1267,7 +1297,8 @@ mod tests {
     /// The surface rows accumulated point by point equal the matrix form built from a brute
     /// force: each inlier's `k` nearest model points by sorting all distances, the one whose
     /// disc (radius `patch` x spacing) lies nearest to it at `sigma_0`, and
-    /// `h_i = n . (m - sigma_i^-1 s)` at every sigma point; for a finite and an infinite patch.
+    /// `h_i = n . (m - sigma_i^-1 s)` at every sigma point (with `sigma_matches`, `m` each sigma
+    /// point's own such match, `n` still the mean's); for a finite and an infinite patch.
     #[test]
     fn surface_sums_equal_a_brute_force_matrix_form() {
         // Two faces of a slab meeting at an edge (lattice), the scene jittered off them.
@@ -1291,12 +1322,13 @@ mod tests {
             .collect();
         let p_prior = diag6(0.004, 0.04);
         let k = 5;
-        for patch in [1.5, f64::INFINITY] {
+        for (patch, sigma_matches) in [(1.5, false), (f64::INFINITY, false), (2.0, true)] {
             let cfg = TrackerConfig {
                 search: SearchKind::KdTree,
                 measurement: MeasurementKind::Surface {
                     neighbours: k,
                     patch,
+                    sigma_matches,
                 },
                 ..TrackerConfig::default()
             };
@@ -1310,34 +1342,40 @@ mod tests {
             let fused = trk.innovation(&sp, &inl);
 
             let (pts, normals) = (trk.index.points(), trk.index.normals());
-            let inv0 = sp.points[0].inverse();
             let plane = |c: usize, q: &Vector3<f64>| {
                 Vector3::from(normals[c]).dot(&(Vector3::from(pts[c]) - q))
             };
-            let mut h = DMatrix::<f64>::zeros(n, 13);
-            let mut differs = 0;
-            for (j, s) in inl.points.iter().enumerate() {
-                let q0 = inv0.act(&Vector3::from(*s));
+            let rho = patch * trk.spacing;
+            // the brute-force match of a model-frame query: sort every model point by distance
+            let choose = |q: &Vector3<f64>| {
                 let mut order: Vec<usize> = (0..pts.len()).collect();
                 order.sort_by(|&a, &b| {
-                    let da = (Vector3::from(pts[a]) - q0).norm_squared();
-                    let db = (Vector3::from(pts[b]) - q0).norm_squared();
+                    let da = (Vector3::from(pts[a]) - q).norm_squared();
+                    let db = (Vector3::from(pts[b]) - q).norm_squared();
                     da.total_cmp(&db)
                 });
-                let rho = patch * trk.spacing;
                 let disc = |c: usize| {
-                    let (p, v) = (plane(c, &q0), Vector3::from(pts[c]) - q0);
-                    let along =
-                        (v - Vector3::from(normals[c]) * v.dot(&Vector3::from(normals[c]))).norm();
-                    p.hypot((along - rho).max(0.0))
+                    let (p, v) = (plane(c, q), Vector3::from(pts[c]) - q);
+                    let nc = Vector3::from(normals[c]);
+                    p.hypot(((v - nc * v.dot(&nc)).norm() - rho).max(0.0))
                 };
                 let c = *order[..k]
                     .iter()
                     .min_by(|&&a, &&b| disc(a).total_cmp(&disc(b)))
                     .unwrap();
-                differs += usize::from(c != order[0]);
+                (c, order[0])
+            };
+            let mut h = DMatrix::<f64>::zeros(n, 13);
+            let mut differs = 0;
+            for (j, s) in inl.points.iter().enumerate() {
+                let s = Vector3::from(*s);
+                let (c0, nearest) = choose(&sp.points[0].inverse().act(&s));
+                differs += usize::from(c0 != nearest);
                 for (col, sigma) in sp.points.iter().enumerate() {
-                    h[(j, col)] = plane(c, &sigma.inverse().act(&Vector3::from(*s)));
+                    let q = sigma.inverse().act(&s);
+                    // the row is along c0's normal; the point is c0's or the sigma point's own
+                    let c = if sigma_matches { choose(&q).0 } else { c0 };
+                    h[(j, col)] = Vector3::from(normals[c0]).dot(&(Vector3::from(pts[c]) - q));
                 }
             }
             // The jitter moves points off their face, so the choice is not always the nearest.
