@@ -154,8 +154,28 @@ VARIANTS: dict[str, dict[str, Any]] = {
             },
         }
         for n in (1, 2, 3)
-        for k in (4, 8)
+        for k in (1, 2, 4, 8)
         for p_name, patch in (("", np.inf), ("-p2", 2.0))
+    },
+    # every sigma point picks its own surface match ("smK"; in every plane level, or
+    # "po1-smK" in the last only). Seed 7, 48 links: po1-sm8 0.082 / 0.003, sm8 0.088 /
+    # 0.003; microwave 10 poses po1-sm8 0.086 / 0.004; the hard 10-pose set 0.198 / 0.007
+    # (po1-sf8 0.191 / 0.006); Table_22339 + Eyeglasses_101284 at 10 poses (`--only
+    # Table_22339,Eyeglasses_101284 --poses 10`) po0 0.130 / 0.019, po1-sf8 0.166 / 0.002,
+    # po1-sf1 0.169 / 0.034, po1-sf2 0.156 / 0.013, po1-sf4 0.155 / 0.006, po1-sm8 0.121 /
+    # 0.003, sm8 0.139 / 0.004. Not kept (a tie with po1-sf8 on seed 7, see methods.py).
+    **{
+        f"{pre}sm{k}": {
+            **({"polish_levels": 1} if pre else {}),
+            ("polish_absolute" if pre else "absolute"): {
+                "measurement": "surface",
+                "surface_neighbours": k,
+                "surface_patch": np.inf,
+                "surface_sigma_matches": True,
+            },
+        }
+        for pre in ("", "po1-")
+        for k in (4, 8)
     },
     "sf8-p05": {"absolute": {"measurement": "surface", "surface_patch": 0.5}},
     "sf8-p1": {"absolute": {"measurement": "surface", "surface_patch": 1.0}},

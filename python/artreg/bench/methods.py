@@ -760,24 +760,31 @@ ARTREG_ANNEAL = 0.1
 ARTREG_THIN_CAP = 0.3
 # The static fit's last level matches on the surface (issue 6, the converged floor): of a
 # scene point's 8 nearest model points, the one whose tangent plane passes nearest to it,
-# its plane fixed for every sigma point (TrackerConfig measurement "surface"). The nearest
+# its plane kept for every sigma point (TrackerConfig measurement "surface"). The nearest
 # model point of a scene point within about half the model's spacing of an edge often lies
 # on the other face, whose plane the point is off by up to that much; on a weakly seen axis
 # (Microwave_7310's body slides along its top face, where the view gives 40 against 1600 of
 # information) those rows set where the fit ends, 0.3-0.6 cm from the truth. Only the last
-# level: the surface match, whose planes do not move with the sigma points, has wrong
-# minima a fit still 1 cm off can fall into (a table link ended 0.45 cm off with it from
-# the first plane level, 0.006 with the nearest point's plane). Seed 7, 2 poses, 48 links
-# (`benches/tune_artreg_partnet.py --seed 7 --poses 2 --variants po1-sf8,...`), mean /
-# median ADI cm: nearest plane 0.100 / 0.022; last level 0.084 / 0.004 (these); last 2
-# levels 0.107 / 0.004; last 3 0.158 / 0.004; all plane levels 0.160 / 0.005; last 2 with 4
-# neighbours 0.093 / 0.008, with a 2-spacing patch 0.097 / 0.008. Microwave_7310 at 10 seed-7
-# poses (20 links): 0.157 / 0.071 -> 0.085 / 0.005 (4 neighbours 0.095 / 0.010).
+# level: in every plane level the surface match, whose planes do not move with the sigma
+# points, lets a link the coarse levels left ~1 cm off settle in a wrong minimum (a table
+# link 0.45 cm off). Seed 7, 2 poses, 48 links (`benches/tune_artreg_partnet.py --seed 7
+# --poses 2 --variants po0,po1-sf8,...`), mean / median ADI cm: nearest plane (po0) 0.100 /
+# 0.022; these (po1-sf8) 0.084 / 0.004; last 2 / 3 levels 0.107 / 0.158 mean; every plane
+# level 0.160 / 0.005; 4 neighbours (last 2 levels) 0.093 / 0.008. Microwave_7310 at 10
+# seed-7 poses: 0.157 / 0.071 -> 0.085 / 0.005; Dishwasher_11622, Dishwasher_12553,
+# Box_100189, Eyeglasses_101293 at 10 (100 links): 0.216 / 0.031 -> 0.191 / 0.006.
+# Not kept: each sigma point choosing its own surface match (surface_sigma_matches, po1-sm8),
+# a tie on seed 7 (the 184 links of these sets: 0.150 / 0.0053 against these 0.159 /
+# 0.0046, 88 links lower and 96 higher, p = 0.095 for these lower) at 13 % more CPU a frame.
+# It keeps Table_22339's base where these push it ~0.3 cm off in some poses (seed 7, 10
+# poses: 0.024 cm nearest plane, 0.057 these, 0.028 it). Both were run on seed 0 (the
+# report's; BENCHMARKS.md), where it is worse (0.160 / 0.006 against 0.126 / 0.004 cm).
 ARTREG_POLISH_LEVELS = 1
 ARTREG_POLISH_ABSOLUTE: dict[str, Any] = {
     "measurement": "surface",
     "surface_neighbours": 8,
     "surface_patch": np.inf,
+    "surface_sigma_matches": False,
 }
 
 # Sequences (tracking frame to frame, one filter step a frame, the budget as iterations),
