@@ -126,6 +126,15 @@ class TrackerConfig:
         point's own face.
     surface_neighbours : int
         Model points tried per scene point with ``measurement="surface"`` (1 to 64).
+    surface_patch : float
+        With ``measurement="surface"``, each model point stands for a disc of its tangent
+        plane of this many mean model spacings in radius (>= 0; ``inf`` allowed): the match is
+        the neighbour whose disc passes nearest, so a far neighbour's plane is not taken only
+        because it is tilted through the point (on curved parts). 0 is the nearest point's
+        plane, as in ``"plane"``.
+    surface_sigma_matches : bool
+        With ``measurement="surface"``, each sigma point picks its own match by the same rule
+        (12 more searches per point) instead of all using the mean's.
     """
 
     process_sigma_translation: float = 0.003
