@@ -237,7 +237,7 @@ def plan_clear_push(
     h = planned.direction if heading is None else _h(np.asarray(heading, dtype=np.float64))
     total = config.pre_contact + config.push_distance
     cands: list[PushAction] = [planned]
-    alts = []
+    alts: list[tuple[bool, float, int, PushAction]] = []
     for b in (box, box.turned()):
         reach = max(b.extents[0] / 2 - config.zeta, 0.0)
         for s in (1.0, -1.0):
@@ -246,8 +246,8 @@ def plan_clear_push(
                 along = float(a.direction @ h) > 0
                 lever = 0.0
                 if away is not None:
-                    r = a.point - away
-                    lever = float(abs(np.cross(a.direction, r)[2]))
+                    lever_arm = a.point - away
+                    lever = float(abs(np.cross(a.direction, lever_arm)[2]))
                 alts.append((not along, -lever, len(alts), a))
     cands += [a for *_, a in sorted(alts, key=lambda t: t[:3])]
     stacked = away is not None and _stacked(box, others[0])

@@ -95,7 +95,7 @@ def verdict(
     est = estimate_joint(part1_T_part2, thresholds)
     if not moved:
         return "void", est.max_rotation, est.max_translation
-    kind: Verdict = "none" if est.type == "rigid" else est.type  # type: ignore[assignment]
+    kind: Verdict = "none" if est.type == "rigid" else est.type
     return kind, est.max_rotation, est.max_translation
 
 

@@ -299,7 +299,7 @@ def execute_push(
     end = arm.state().world_T_ee[:3, 3]
     travelled = 0.0
     if watch.contact_ee is not None:
-        travelled = float(max((end - watch.contact_ee) @ d, 0.0))
+        travelled = max(float((end - watch.contact_ee) @ d), 0.0)
     # Back off along the push line before lifting, so the pad does not drag the part.
     arm.move_linear(shifted(arm.state().world_T_ee, -0.02 * d), speed=config.speed)
     retreat(arm, home, config.approach_height, config.travel_speed, free)

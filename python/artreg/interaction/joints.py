@@ -437,7 +437,7 @@ def resolve_hinge_ambiguities(
     tracked = np.zeros_like(best)  # every view's own poses (look-alike 0, the identity)
     if _choice_score(flat, best) >= (1.0 - LOOK_ALIKE_MARGIN) * _choice_score(flat, tracked):
         best = tracked
-    return np.unravel_index(best, (len(S1), len(S2)))  # type: ignore[return-value]
+    return np.unravel_index(best, (len(S1), len(S2)))
 
 
 #: Look-alikes replace the poses as tracked only when their hinge's residuals are at least

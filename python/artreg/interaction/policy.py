@@ -143,7 +143,7 @@ class GreedyPolicy:
             if not revs:
                 # Only a pull turned the hinge: push the pulled part the way not yet tried.
                 p = [it for it in hist if it.verdict == "revolute"][-1].part
-                tried = [hh for it, hh in pushes if it.part == p]
+                tried = [hh for it, hh in pushes if it.part == p and hh is not None]
                 heading = -tried[-1] if tried else self.heading
                 return Decision("push", p, heading, "the pull turned it: push that part")
             r_last, r_h = revs[-1]
@@ -164,8 +164,8 @@ class GreedyPolicy:
             voids = Counter(
                 it.part for it, _ in pairs if it.action == "push" and it.verdict == "void"
             )
-            tried = {it.part for it, _ in pushes} | {p for p, n in voids.items() if n >= 2}
-            if len(tried) < 2:
+            tried_parts = {it.part for it, _ in pushes} | {p for p, n in voids.items() if n >= 2}
+            if len(tried_parts) < 2:
                 return Decision("push", 1 - p_last.part, -p_h, "moved as one: push the other")
             return Decision("hold-pull", self.pull, None, "pushes cannot tell: hold and pull")
         if b == "prismatic":
