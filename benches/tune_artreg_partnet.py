@@ -155,7 +155,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
         }
         for n in (1, 2, 3)
         for k in (1, 2, 4, 8)
-        for p_name, patch in (("", np.inf), ("-p2", 2.0))
+        for p_name, patch in (("", np.inf), ("-p2", 2.0), ("-p1", 1.0), ("-p05", 0.5))
     },
     # every sigma point picks its own surface match ("smK"; in every plane level, or
     # "po1-smK" in the last only). Seed 7, 48 links: po1-sm8 0.082 / 0.003, sm8 0.088 /
@@ -176,6 +176,23 @@ VARIANTS: dict[str, dict[str, Any]] = {
         }
         for pre in ("", "po1-")
         for k in (4, 8)
+    },
+    # the surface level's rotation noise (ARTREG_POLISH_ABSOLUTE's process_sigma_rotation,
+    # before the level's factor; "po1-sf8" keeps the plane levels' 0.05 rad, the setting
+    # before; "chosen" is "po1-sf8-r01" now; figures in methods.py), and with "-t2" its
+    # translation noise too (2 mm before the factor, on every object; 0.01 x extent otherwise)
+    **{
+        f"po1-sf8-r{name}{t_name}": {
+            "polish_absolute": {
+                "measurement": "surface",
+                "surface_neighbours": 8,
+                "surface_patch": np.inf,
+                "process_sigma_rotation": rot,
+                **t_rel,
+            }
+        }
+        for name, rot in (("02", 0.02), ("01", 0.01), ("005", 0.005))
+        for t_name, t_rel in (("", {}), ("-t2", {"process_sigma_translation": 0.002}))
     },
     "sf8-p05": {"absolute": {"measurement": "surface", "surface_patch": 0.5}},
     "sf8-p1": {"absolute": {"measurement": "surface", "surface_patch": 1.0}},

@@ -309,3 +309,35 @@ def test_artreg_polish_runs_the_last_levels_with_its_measurement() -> None:
     # 30 rounds over 10 levels of 3: 5 coarse, 3 plane, 2 surface
     assert updates == ["point"] * 15 + ["plane"] * 9 + ["surface"] * 6
     assert adi(model.points, truth, est) < 2e-4
+
+
+@pytest.mark.parametrize("sigma", [0.03, 0.01])
+def test_surface_rows_rotation_spread_shrinks_the_model_by_its_variance(sigma: float) -> None:
+    """Why the surface level's rotation noise is low (``ARTREG_POLISH_ABSOLUTE``): the
+    unscented transform's predicted residual is the sigma points' mean, and a rotation
+    spread of ``sigma`` per axis about the part frame's origin takes a model point ``q`` on
+    average to ``(1 - sigma^2) q``, so the fit puts the model where, shrunk so about that
+    origin, it meets the points. Exact points on a plate ``d`` from the origin, the filter
+    at the true pose: one update moves the part by ``-sigma^2 d`` along the plate's normal
+    (closed form, second order in ``sigma``; the estimated plate ends ``sigma^2 d`` nearer
+    the origin than the points), where ``h(mean) = 0`` would keep it still. (At 0.05 rad
+    the higher orders take ~20 % off: 2.0 mm against 2.5.)"""
+    from artreg import Tracker, TrackerConfig
+
+    rng = np.random.default_rng(4)
+    d = 1.0
+    model = np.column_stack([rng.uniform(-0.3, 0.3, (4000, 2)), np.full(4000, d)])
+    normals = np.tile([0.0, 0.0, 1.0], (4000, 1))
+    scene = np.column_stack([rng.uniform(-0.25, 0.25, (1500, 2)), np.full(1500, d)])
+    cfg = TrackerConfig(
+        measurement="surface",
+        surface_patch=float("inf"),
+        search="kdtree",
+        sensor_sigma=0.001,
+        process_sigma_translation=1e-9,
+        process_sigma_rotation=1e-9,
+    )
+    cov = np.diag([1e-4] * 3 + [sigma**2] * 3)
+    trk = Tracker(model, np.eye(4), config=cfg, covariance=cov, model_normals=normals)
+    moved = np.asarray(trk.update(scene).world_T_part)[2, 3]
+    assert moved == pytest.approx(-(sigma**2) * d, rel=0.1), moved
