@@ -779,12 +779,32 @@ ARTREG_THIN_CAP = 0.3
 # It keeps Table_22339's base where these push it ~0.3 cm off in some poses (seed 7, 10
 # poses: 0.024 cm nearest plane, 0.057 these, 0.028 it). Both were run on seed 0 (the
 # report's; BENCHMARKS.md), where it is worse (0.160 / 0.006 against 0.126 / 0.004 cm).
+# Its rotation noise is 0.01 rad (x the level's factor 0.1: 1 mrad), not the plane levels'
+# 0.05 (issue 6, the converged floor of Box_100189's lid on seed 0, ~0.03 mm above
+# point-to-plane ICP's). The unscented transform's predicted residual is the mean over the
+# sigma points, and a rotation spread of sigma per axis about the part frame's origin moves
+# a model-frame point q on average to (1 - sigma^2) q: the fit settles where the model
+# shrunk by sigma^2 about that origin matches the points, not where h(mean) = 0. At 5 mrad
+# and ~1.5 m from a lid's hinge that is ~0.04 mm. A Gauss-Newton fit of the surface match
+# with the points scaled by 1 - 2.5e-5 reproduces the lid's seed-0 ADI at 0.05 rad
+# (0.045-0.133 mm against the filter's 0.050-0.134), and without the scale the 0.01 rad
+# filter's (0.016-0.136 against 0.017-0.135 mm). The translation spread adds no such term
+# (the kept plane's h is linear in it). The cost: a rotation the view sees weakly moves
+# less in this level (on the lid the ~2000 plane rows at 1 mm outweigh a 1 mrad prior by
+# ~1000, on a thin blade's roll far less). Seed 7 (`benches/tune_artreg_partnet.py
+# --variants chosen,po1-sf8-r02,po1-sf8-r01,po1-sf8-r005`), 2 poses, 48 links, mean /
+# median cm: 0.05 rad ("po1-sf8") 0.084 / 0.004; 0.02 0.083 / 0.003; 0.01 (these) 0.082 /
+# 0.003, 35 links lower and 13 higher (paired one-sided Wilcoxon p = 2.4e-5); 0.005 0.082 /
+# 0.003; no category worse. Box_100189 at 10 seed-7 poses: 0.006 / 0.005 -> 0.005 / 0.003
+# (0.005: 0.004 / 0.003); the 100 links of the hard 10-pose set: 0.191 / 0.006 -> 0.190 /
+# 0.005, 76 lower and 24 higher (p = 1.3e-7).
 ARTREG_POLISH_LEVELS = 1
 ARTREG_POLISH_ABSOLUTE: dict[str, Any] = {
     "measurement": "surface",
     "surface_neighbours": 8,
     "surface_patch": np.inf,
     "surface_sigma_matches": False,
+    "process_sigma_rotation": 0.01,
 }
 
 # Sequences (tracking frame to frame, one filter step a frame, the budget as iterations),
