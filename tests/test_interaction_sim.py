@@ -210,7 +210,7 @@ def test_a_part_tracked_rolled_over_is_stood_up_and_a_small_tilt_is_kept():
     assert chosen[1] is rolled[1]  # upright already: untouched
     assert _turn_deg(chosen[0], truth[0]) < 2.0
     assert np.linalg.norm(chosen[0][:3, 3] - truth[0][:3, 3]) < 2e-3
-    tilted = [_roll(np.radians(5.0), centre0) @ truth[0], truth[1]]
+    tilted = [_roll(np.radians(obs.MAX_TILT / 2), centre0) @ truth[0], truth[1]]
     assert obs._upright(tilted, scene(truth)) is tilted
 
 

@@ -276,8 +276,10 @@ class TrackerObserver:
     (however the part moved), and small turns and shifts about its centre (a pushed part
     turns; at rest, more and larger ones, to climb out of a local minimum the push left it
     in); a start replaces the last pose only when its trial update fits clearly better
-    (inlier fraction minus mean residual over the gate, by `MARGIN`). Views at rest then get
-    the simplest explanation that fits as well (:meth:`_simplest`).
+    (inlier fraction minus mean residual over the gate, by `MARGIN`). At a view at rest a
+    part whose points are surface its model never saw, uncovered where the part stayed, goes
+    back to its old pose (:meth:`_uncovered`); views at rest then get the simplest
+    explanation that fits as well (:meth:`_simplest`).
 
     Lost and found: a frame *explains* a part when the part has at least `MIN_POINTS` points
     of its own and the best start fits them with an inlier fraction of at least the tracker's
@@ -300,8 +302,13 @@ class TrackerObserver:
     #: slack (m) besides `FIT_MARGIN` (see :meth:`_stayed`).
     STILL_SLACK = 2e-4
     #: A part tracked tilted further than this from its start (deg) is stood up again
-    #: (see :meth:`_upright`).
-    MAX_TILT = 10.0
+    #: (see :meth:`_upright`). Upright parts are tracked within 0.1-1.3 degrees of the
+    #: vertical (side hinges, seeds 0-19); a part left tilted beyond issue 7's 5-degree
+    #: axis target can put the hinge's axis off it: revolute-top seed 12's base, tracked
+    #: 9.8 degrees tilted at two views, put the axis 7.6 degrees off. Set between that and
+    #: seed 11's lid, tracked 7.7 degrees tilted once (at 5 degrees it was stood up, and
+    #: the trial's later actions tipped the pair over); 10 before.
+    MAX_TILT = 8.0
     #: A part tracked tipped by at most this (deg), fitting clearly better than upright, is
     #: tipped indeed: a pushed pair leaning over (see :meth:`_upright`); beyond it lie the
     #: 60-120 degree rolls of a mostly hidden part's one-view model.
@@ -319,6 +326,11 @@ class TrackerObserver:
     #: whose sides differ by less than `SQUARE` (m) is square (see :meth:`look_alikes`).
     TOP_BAND = 0.005
     SQUARE = 0.01
+    #: A point is covered in a depth image when the surface seen at its pixel is this much
+    #: (m) nearer; a part is taken as covered when this fraction of its points in the image
+    #: are (see :meth:`_uncovered`).
+    HIDDEN_DEPTH = 0.01
+    HIDDEN = 0.8
 
     def __init__(self, world: Any, obj: Any, sensors: Sequence[Any] = ()) -> None:
         self.world, self.obj, self.sensors = world, obj, list(sensors)
@@ -339,6 +351,7 @@ class TrackerObserver:
         from artreg import Tracker
 
         parts, frame = _segment_two(self.world)
+        self._first, self._frame = frame, frame  # the frame the models are made from; the last
         self.links = [_majority_link(frame, p) for p in parts]
         self.trackers = [Tracker.from_segment(p.points, support_height=0.0) for p in parts]
         self._models = [t.model_points for t in self.trackers]
@@ -382,6 +395,7 @@ class TrackerObserver:
         from artreg.perception import segment
 
         frame = self.world.camera.capture()
+        self._frame = frame
         try:
             parts = segment(frame, [a.state() for a in self.world.arms.values()])
         except (IndexError, ValueError):
@@ -481,6 +495,8 @@ class TrackerObserver:
             self._moving_frames += 1
             return out
         self._moving = False
+        if segs and len(self._rest) == len(out):
+            out = self._uncovered(out, segs)
         if segs and self._refs:
             upright = self._upright(out, segs)
             if upright is not out:
@@ -499,6 +515,44 @@ class TrackerObserver:
                     t.reset(T, t.covariance)
                 out = chosen
         self._rest = out
+        return out
+
+    def _uncovered(self, poses: list[Array], segs: Sequence[Array]) -> list[Array]:
+        """Each part at its pose of the last view at rest where its points are surface its
+        model never saw, uncovered while the surface it did see got covered.
+
+        A part's model is its first-frame segment. A base under a lid is seen as a strip of
+        side face; when the lid turns on its pin it covers that strip and uncovers another
+        stretch of the base, centimetres from any model point (revolute-top seed 10: none of
+        the base's 92 points within the gate of its 45-point model where it stayed). The
+        tracker then slides the model onto the new points (68 mm off), and the hinge fit
+        sees a base that moved. Three tests, all on the depth images, say "it stayed and
+        the view of it changed": at the old pose (1) fewer than ``min_inlier_fraction`` of
+        the part's points are within the gate of its model; (2) at least `HIDDEN` of its
+        model points that fall in the image lie behind the surface seen now (by
+        `HIDDEN_DEPTH`: something nearer covers them); and (3) at least `HIDDEN` of its
+        points, carried by the old pose into the first frame, lay behind the surface seen
+        there (covered then, so the model could not have them). A part that moved leaves
+        its old place open to the camera, failing (2).
+        """
+        cfg = self.trackers[0].config
+        out = list(poses)
+        for i, (T, old, pts) in enumerate(zip(poses, self._rest, segs, strict=True)):
+            if len(pts) < self.MIN_POINTS or T is old:
+                continue
+            local = (pts - old[:3, 3]) @ old[:3, :3]
+            inliers = float(np.mean(self._trees[i].query(local)[0] < cfg.gate))
+            if inliers >= cfg.min_inlier_fraction:
+                continue
+            S = self._starts[i]
+            model_now = self._models[i] @ old[:3, :3].T + old[:3, 3]
+            seen_first = local @ S[:3, :3].T + S[:3, 3]
+            if (
+                _covered(self._frame, model_now, self.HIDDEN_DEPTH) >= self.HIDDEN
+                and _covered(self._first, seen_first, self.HIDDEN_DEPTH) >= self.HIDDEN
+            ):
+                out[i] = old
+                self.trackers[i].reset(old, self.trackers[i].covariance)
         return out
 
     def _fit(self, poses: Sequence[Array], segs: Sequence[Array]) -> float:
@@ -748,6 +802,22 @@ class TrackerObserver:
                     return [np.asarray(T) for T in h]
         self.fits[-1]["chosen"] = "tracked"
         return poses
+
+
+def _covered(frame: Any, points: Array, margin: float) -> float:
+    """Fraction of world `points` inside `frame`'s image whose pixel sees a surface nearer
+    than the point by more than `margin` (0.0 when none falls in the image)."""
+    C = se3.inverse(frame.world_T_camera)
+    q = points @ C[:3, :3].T + C[:3, 3]
+    k = frame.intrinsics
+    z = np.maximum(q[:, 2], 1e-9)
+    u = np.rint(k.fx * q[:, 0] / z + k.cx).astype(np.int64)
+    v = np.rint(k.fy * q[:, 1] / z + k.cy).astype(np.int64)
+    ok = (q[:, 2] > 0) & (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height)
+    if not ok.any():
+        return 0.0
+    d = frame.depth[v[ok], u[ok]]
+    return float(np.mean((d > 0) & (d < z[ok] - margin)))
 
 
 def _chroma(rgb: Array) -> Array:

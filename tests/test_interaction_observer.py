@@ -1,0 +1,95 @@
+"""The trial observer's "uncovered, not moved" rule on closed-form depth images.
+
+A camera 1 m above the table looks straight down on a box base (top 5 cm up) and a flat lid
+(10 cm up) over part of it; every depth image is the nearest of those planes per pixel. The
+base's model is what the first frame saw of it. When the lid moves over the seen stretch and
+uncovers another, the base's new points lie centimetres from its model: a base that stayed
+goes back to its old pose; a base that moved (its old place now open to the camera) keeps its
+tracked pose.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from artreg import Tracker, se3
+from artreg.interaction.explore import TrackerObserver, _covered
+from artreg.robots import CameraIntrinsics
+
+K = CameraIntrinsics(width=320, height=240, fx=250.0, fy=250.0, cx=160.0, cy=120.0)
+EYE = 1.0
+#: Camera looking down: camera x = world x, camera y = -world y, camera z = -world z.
+WORLD_T_CAMERA = np.array(
+    [[1.0, 0, 0, 0], [0, -1.0, 0, 0], [0, 0, -1.0, EYE], [0, 0, 0, 1.0]], dtype=np.float64
+)
+BASE = (-0.10, 0.10, -0.05, 0.05, 0.05)  # x0, x1, y0, y1, top height
+
+
+def _frame(boxes):
+    """Depth image of horizontal rectangles (x0, x1, y0, y1, height) over the table (z 0)."""
+    v, u = np.mgrid[0 : K.height, 0 : K.width].astype(np.float64)
+    x, y = (u - K.cx) / K.fy, -(v - K.cy) / K.fy  # per unit depth, world frame
+    top = np.zeros(u.shape)
+    for x0, x1, y0, y1, h in boxes:
+        d = EYE - h
+        inside = (x * d >= x0) & (x * d <= x1) & (y * d >= y0) & (y * d <= y1)
+        top = np.where(inside, np.maximum(top, h), top)
+    return SimpleNamespace(depth=EYE - top, intrinsics=K, world_T_camera=WORLD_T_CAMERA)
+
+
+def _top(x0, x1, step=0.004):
+    """Points on the base's top face between x0 and x1."""
+    xs, ys = np.meshgrid(np.arange(x0, x1 + 1e-9, step), np.arange(-0.05, 0.05 + 1e-9, step))
+    return np.c_[xs.ravel(), ys.ravel(), np.full(xs.size, BASE[4])]
+
+
+def _observer(first_lid, now_boxes, moved_by):
+    """An observer whose one part (the base) was seen in the first frame where `first_lid`
+    left it open, tracked `moved_by` (m, along x) off its old pose now."""
+    first = [BASE, first_lid]
+    seen = _top(first_lid[1] + 0.004, BASE[1])  # the base's top beyond the lid's edge
+    tracker = Tracker.from_segment(seen, support_height=0.0)
+    obs = TrackerObserver.__new__(TrackerObserver)
+    obs.trackers = [tracker]
+    obs._models = [tracker.model_points]
+    obs._trees = [cKDTree(tracker.model_points)]
+    obs._starts = [tracker.world_T_part]
+    obs._rest = [tracker.world_T_part]
+    obs._first, obs._frame = _frame(first), _frame(now_boxes)
+    tracked = se3.exp(np.r_[moved_by, 0.0, 0.0, 0.0, 0.0, 0.0]) @ tracker.world_T_part
+    return obs, [tracked]
+
+
+def test_covered_counts_points_behind_the_surface_seen():
+    frame = _frame([BASE])
+    above = _top(-0.05, 0.05) + np.array([0.0, 0.0, 0.02])  # in front of the top face
+    below = _top(-0.05, 0.05) - np.array([0.0, 0.0, 0.03])  # inside the box, behind its top face
+    assert _covered(frame, above, 0.01) == 0.0
+    assert _covered(frame, below, 0.01) == 1.0
+    assert _covered(frame, below, 0.04) == 0.0  # within the margin
+    assert _covered(frame, below + np.array([5.0, 0.0, 0.0]), 0.01) == 0.0  # outside the image
+
+
+def test_a_base_uncovered_elsewhere_stays_where_it_was():
+    # The lid covered x < 3 cm first; now it covers x > -3 cm: the strip the model has is
+    # hidden, and the base shows x < -3 cm, 6 cm or more from any model point.
+    lid_first = (-0.12, 0.03, -0.07, 0.07, 0.10)
+    lid_now = (-0.03, 0.12, -0.07, 0.07, 0.10)
+    obs, tracked = _observer(lid_first, [BASE, lid_now], moved_by=-0.10)
+    pts = _top(BASE[0], lid_now[0] - 0.004)
+    out = obs._uncovered(tracked, [pts])
+    np.testing.assert_array_equal(out[0], obs._rest[0])
+
+
+def test_a_base_that_moved_keeps_its_track():
+    # The base really slid 10 cm to -x: its old place (x 3-10 cm) is open table now.
+    lid_first = (-0.12, 0.03, -0.07, 0.07, 0.10)
+    x0, x1, y0, y1, h = BASE
+    moved = (x0 - 0.10, x1 - 0.10, y0, y1, h)
+    obs, tracked = _observer(lid_first, [moved], moved_by=-0.10)
+    pts = _top(BASE[0], -0.03) - np.array([0.10, 0.0, 0.0])
+    out = obs._uncovered(tracked, [pts])
+    assert out[0] is tracked[0]
