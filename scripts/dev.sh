@@ -50,6 +50,8 @@ run_tests() {
   "$VENV/bin/ruff" format --check python tests benches
   step "stubtest"
   "$PY" -m mypy.stubtest artreg._core
+  step "mypy (python/artreg, settings in pyproject.toml)"
+  "$PY" -m mypy
   step "the wheel alone in a fresh venv (core needs numpy only)"
   local fresh
   fresh=$(mktemp -d)

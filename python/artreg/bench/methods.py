@@ -425,7 +425,7 @@ class ArtRegMethod:
         from artreg import TrackerConfig
 
         relative = self.sequence_relative if sequence else self.relative
-        kw = {k: v * extent for k, v in relative.items()}
+        kw: dict[str, Any] = {k: v * extent for k, v in relative.items()}
         kw.update(self.sequence_absolute if sequence else self.absolute)
         kw.update(overrides or {})
         for key in ("process_sigma_translation", "process_sigma_rotation"):
@@ -532,7 +532,7 @@ class ArtRegMethod:
         coarse = min(self.coarse_levels, levels)
         polish = min(self.polish_levels, levels - coarse)
         # the levels of each phase: coarse, fine, then the polish
-        phases = (
+        phases: tuple[tuple[str, dict[str, Any], range], ...] = (
             ("coarse", self.coarse_absolute, range(coarse)),
             ("fine", {}, range(coarse, levels - polish)),
             ("polish", self.polish_absolute, range(levels - polish, levels)),
@@ -566,6 +566,7 @@ class ArtRegMethod:
         covs = [p0.copy() for _ in models]
         if isinstance(frame, np.ndarray):
             for trackers, multi, q_extra in sched:
+                assert multi is not None  # built for every plan when the frame is one cloud
                 for k, trk in enumerate(trackers):
                     trk.reset(poses[k], _symmetric(covs[k] + q_extra[k]))
                 for k, e in enumerate(multi.update(frame).estimates):
