@@ -1110,6 +1110,20 @@ mod tests {
     use nalgebra::Vector6;
 
     /// `G`, `g` and `nu^T R^-1 nu` agree to 1e-9 relative (to the largest entry).
+    /// `model` carried by `pose`, each point moved by a deterministic offset of up to
+    /// `amp / 2` (a golden-ratio sequence), so that no scene point sits on a model point.
+    fn jittered(model: &[[f64; 3]], pose: &SE3, amp: f64) -> Vec<[f64; 3]> {
+        model
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let e = amp * ((k as f64 * 0.618).fract() - 0.5);
+                let w = pose.act(&Vector3::new(p[0] + e, p[1] - e, p[2] + 0.5 * e));
+                [w.x, w.y, w.z]
+            })
+            .collect()
+    }
+
     fn assert_sums_equal(fused: &ukf::Innovation, want: &ukf::Innovation, search: SearchKind) {
         assert_eq!(fused.dim, want.dim);
         let rel = |a: f64, b: f64, scale: f64| (a - b).abs() / scale;
@@ -1139,16 +1153,8 @@ mod tests {
             }
         }
         let pose = SE3::exp(&Vector6::new(0.3, -0.1, 0.5, 0.2, 0.1, -0.4));
-        let scene: Vec<[f64; 3]> = model
-            .iter()
-            .enumerate()
-            .map(|(k, p)| {
-                let e = 0.002 * ((k as f64 * 0.618).fract() - 0.5);
-                let w = pose.act(&Vector3::new(p[0] + e, p[1] - e, p[2] + 0.5 * e));
-                [w.x, w.y, w.z]
-            })
-            .chain([[9.0, 9.0, 9.0]])
-            .collect();
+        let mut scene = jittered(&model, &pose, 0.002);
+        scene.push([9.0, 9.0, 9.0]);
         for search in [SearchKind::KdTree, SearchKind::Grid { cell: 0.005 }] {
             let cfg = TrackerConfig {
                 search,
@@ -1311,15 +1317,7 @@ mod tests {
             }
         }
         let pose = SE3::exp(&Vector6::new(0.3, -0.1, 0.5, 0.2, 0.1, -0.4));
-        let scene: Vec<[f64; 3]> = model
-            .iter()
-            .enumerate()
-            .map(|(k, p)| {
-                let e = 0.003 * ((k as f64 * 0.618).fract() - 0.5);
-                let w = pose.act(&Vector3::new(p[0] + e, p[1] - e, p[2] + 0.5 * e));
-                [w.x, w.y, w.z]
-            })
-            .collect();
+        let scene = jittered(&model, &pose, 0.003);
         let p_prior = diag6(0.004, 0.04);
         let k = 5;
         for (patch, sigma_matches) in [(1.5, false), (f64::INFINITY, false), (2.0, true)] {
