@@ -60,6 +60,30 @@ def test_a_trials_stacked_pair_rests_level(seed):
     assert _tilt_after_settling(replace(spec, top_offset=None), pose) > 10.0
 
 
+# Trials whose first tracked view, before any action, put a part 3-8 mm and 2.4-3.4 degrees
+# from where it started when its model was the first frame's segment alone (a face seen
+# edge-on in later frames only).
+@pytest.mark.parametrize(
+    ("joint", "seed"), [("revolute-top", 14), ("revolute-top", 0), ("revolute", 2)]
+)
+def test_a_view_before_any_action_leaves_both_parts_where_they_started(joint, seed):
+    from artreg.interaction.explore import trial_world
+
+    with trial_world(joint, seed) as (world, obj, _, _):
+        before = obj.link_poses()
+        obs = TrackerObserver(world, obj, world.tactile)
+        obs.start()
+        starts = [t.world_T_part for t in obs.trackers]
+        tracked = obs.track()
+        after = obj.link_poses()
+    # The simulator's truth: nothing moved, so each part's true pose is still its start.
+    for link in before:
+        assert np.allclose(before[link], after[link], atol=1e-6)
+    for T, S in zip(tracked, starts, strict=True):
+        assert np.linalg.norm(T[:3, 3] - S[:3, 3]) < 1e-3
+        assert _turn_deg(T, S) < 1.0
+
+
 def test_top_offset_is_checked():
     from artreg.sim import ObjectSpec, PairSpec
 

@@ -17,7 +17,8 @@ from tracking errors).
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -268,7 +269,9 @@ class TrackerObserver:
     segmented points (robot bodies removed) are given to the part whose colour they are
     nearer in chromaticity, point by point -- so a segment that merges the two parts is split
     between them, and a tracker never latches onto its neighbour. Each part's tracker is then
-    updated with its own points, plus the tactile contact points nearest its model.
+    updated with its own points, plus the tactile contact points nearest its model. A part's
+    model is its segment of the first frame, plus what the other frames of that view at the
+    start (`START_FRAMES` in all) show of it that the segment lacks.
 
     Before the update every part tries candidate starts besides its last pose: the commanded
     motion in 1 cm steps (a pull or a push step outruns the 2 cm gate, and may have carried
@@ -331,6 +334,13 @@ class TrackerObserver:
     #: are (see :meth:`_uncovered`).
     HIDDEN_DEPTH = 0.01
     HIDDEN = 0.8
+    #: Frames captured at the start view. A part's model is its segment of the first plus
+    #: the points of the others (split by colour, as tracked frames are) farther than
+    #: `NEW_SURFACE` (m) from it: a face seen edge-on segments in some frames and not others
+    #: (depth noise), and a tracked frame showing a face the model lacks pulls the model
+    #: onto it (revolute-top seed 14: 3.4 degrees, 7 mm at a view where nothing had moved).
+    START_FRAMES = 3
+    NEW_SURFACE = 0.004
 
     def __init__(self, world: Any, obj: Any, sensors: Sequence[Any] = ()) -> None:
         self.world, self.obj, self.sensors = world, obj, list(sensors)
@@ -353,10 +363,20 @@ class TrackerObserver:
         parts, frame = _segment_two(self.world)
         self._first, self._frame = frame, frame  # the frame the models are made from; the last
         self.links = [_majority_link(frame, p) for p in parts]
-        self.trackers = [Tracker.from_segment(p.points, support_height=0.0) for p in parts]
+        self._colours = np.array([np.median(_chroma(p.colors), axis=0) for p in parts])
+        clouds = [p.points for p in parts]
+        for _ in range(self.START_FRAMES - 1):
+            captured = self._capture()
+            if captured is None:
+                continue
+            for i, pts in enumerate(self._split(captured[1], step=1)):
+                if len(pts):
+                    far = cKDTree(clouds[i]).query(pts)[0] > self.NEW_SURFACE
+                    clouds[i] = np.concatenate([clouds[i], pts[far]])
+        self._frame = self._first
+        self.trackers = [Tracker.from_segment(c, support_height=0.0) for c in clouds]
         self._models = [t.model_points for t in self.trackers]
         self._trees = [cKDTree(m) for m in self._models]
-        self._colours = np.array([np.median(_chroma(p.colors), axis=0) for p in parts])
         self._centroids = [p.points.mean(axis=0) for p in parts]
         self._misses = [0] * len(parts)
         self._starts = [t.world_T_part for t in self.trackers]
@@ -390,28 +410,41 @@ class TrackerObserver:
         """Per part: its last ``lost_after`` frames in a row did not explain it (class doc)."""
         return [m >= t.config.lost_after for m, t in zip(self._misses, self.trackers, strict=True)]
 
-    def _scene(self) -> tuple[list[Array], Array | None]:
-        """Each part's points of a new frame (by colour), and the tactile contact points."""
+    def _capture(self) -> tuple[Any, list[Any]] | None:
+        """A new frame and its segments (robot bodies removed), or None if segmentation fails."""
         from artreg.perception import segment
 
         frame = self.world.camera.capture()
         self._frame = frame
         try:
-            parts = segment(frame, [a.state() for a in self.world.arms.values()])
+            return frame, segment(frame, [a.state() for a in self.world.arms.values()])
         except (IndexError, ValueError):
             # Seen while perception was being revised; a frame lost is a frame predicted.
             self.failed_frames += 1
+            return None
+
+    def _split(self, parts: Sequence[Any], step: int) -> list[Array]:
+        """Every `step`-th point of the segments, given to the part nearer in chromaticity."""
+        if not parts:
+            return [np.zeros((0, 3)) for _ in self._colours]
+        points = np.concatenate([p.points[::step] for p in parts])
+        chroma = _chroma(np.concatenate([p.colors[::step] for p in parts]))
+        d = np.linalg.norm(chroma[:, None, :] - self._colours[None, :, :], axis=2)
+        owner = d.argmin(axis=1)
+        return [points[owner == i] for i in range(len(self._colours))]
+
+    def _scene(self) -> tuple[list[Array], Array | None]:
+        """Each part's points of a new frame (by colour), and the tactile contact points."""
+        captured = self._capture()
+        if captured is None:
             return [], None
+        frame, parts = captured
         viz.active().frame(frame, parts, self.sensors)  # a no-op unless --viz rerun
         touch = [s.read().contact_points() for s in self.sensors]
         pts = np.concatenate(touch) if touch else np.zeros((0, 3))
         if not parts:
             return [], (pts if len(pts) else None)
-        points = np.concatenate([p.points[::2] for p in parts])
-        chroma = _chroma(np.concatenate([p.colors[::2] for p in parts]))
-        d = np.linalg.norm(chroma[:, None, :] - self._colours[None, :, :], axis=2)
-        owner = d.argmin(axis=1)
-        return [points[owner == i] for i in range(len(self.trackers))], (pts if len(pts) else None)
+        return self._split(parts, step=2), (pts if len(pts) else None)
 
     @staticmethod
     def _local(P: Array, turns: Sequence[float], shifts: Sequence[float]) -> list[Array]:
@@ -521,9 +554,9 @@ class TrackerObserver:
         """Each part at its pose of the last view at rest where its points are surface its
         model never saw, uncovered while the surface it did see got covered.
 
-        A part's model is its first-frame segment. A base under a lid is seen as a strip of
-        side face; when the lid turns on its pin it covers that strip and uncovers another
-        stretch of the base, centimetres from any model point (revolute-top seed 10: none of
+        A part's model is what the start frames saw of it. A base under a lid is seen as a
+        strip of side face; when the lid turns on its pin it covers that strip and uncovers
+        another stretch of the base, centimetres from any model point (revolute-top seed 10: none of
         the base's 92 points within the gate of its 45-point model where it stayed). The
         tracker then slides the model onto the new points (68 mm off), and the hinge fit
         sees a base that moved. Three tests, all on the depth images, say "it stayed and
@@ -845,6 +878,29 @@ def _score(joint: str, obj: Any, res: ExplorationResult) -> dict[str, Any]:
     return out
 
 
+@contextmanager
+def trial_world(joint: str, seed: int) -> Iterator[tuple[Any, Any, Any, np.random.Generator]]:
+    """The simulated world of trial `seed` of `joint`, its pair settled on the table.
+
+    Yields ``(world, obj, spec, rng)``: the world (its camera arm at `TRIAL_EYE`), the pair's
+    simulated object and spec, and the trial's generator, drawn from already for the pair.
+    """
+    from artreg.sim import AZURE_KINECT, World, look_at
+
+    if joint not in TRUE_TYPES:
+        raise ValueError(f"joint must be one of {tuple(TRUE_TYPES)}, got {joint!r}")
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 7]))
+    spec, pose = random_pair(rng, joint)
+    # Half the wrist camera's resolution: a 6 cm part still spans ~30 pixels, at a quarter
+    # of the rendering and segmentation time.
+    with World(seed=int(seed), intrinsics=AZURE_KINECT.scaled(0.5)) as world:
+        if not world.point_camera(look_at(TRIAL_EYE, (0.0, 0.0, 0.0), up=(0.0, -1.0, 0.0))):
+            raise RuntimeError(f"the camera arm does not reach the trial view {TRIAL_EYE}")
+        obj = world.add_object(spec, pose)
+        world.settle()
+        yield world, obj, spec, rng
+
+
 def run_trial(
     joint: str,
     seed: int,
@@ -866,28 +922,18 @@ def run_trial(
     consistent, max_actions : int
         Passed to :func:`explore_pair`.
     """
-    from artreg.sim import AZURE_KINECT, TABLE_SIZE, World, look_at
+    from artreg.sim import TABLE_SIZE
 
-    if joint not in TRUE_TYPES:
-        raise ValueError(f"joint must be one of {tuple(TRUE_TYPES)}, got {joint!r}")
     if observer not in ("tracker", "groundtruth"):
         raise ValueError(f"observer must be 'tracker' or 'groundtruth', got {observer!r}")
-    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 7]))
-    spec, pose = random_pair(rng, joint)
-    row: dict[str, Any] = {
-        "seed": int(seed),
-        "true_joint": TRUE_TYPES[joint],
-        "sim_joint": joint,
-        "observer": observer,
-        "shapes": [spec.first.shape, spec.second.shape],
-    }
-    # Half the wrist camera's resolution: a 6 cm part still spans ~30 pixels, at a quarter
-    # of the rendering and segmentation time.
-    with World(seed=int(seed), intrinsics=AZURE_KINECT.scaled(0.5)) as world:
-        if not world.point_camera(look_at(TRIAL_EYE, (0.0, 0.0, 0.0), up=(0.0, -1.0, 0.0))):
-            raise RuntimeError(f"the camera arm does not reach the trial view {TRIAL_EYE}")
-        obj = world.add_object(spec, pose)
-        world.settle()
+    with trial_world(joint, seed) as (world, obj, spec, rng):
+        row: dict[str, Any] = {
+            "seed": int(seed),
+            "true_joint": TRUE_TYPES[joint],
+            "sim_joint": joint,
+            "observer": observer,
+            "shapes": [spec.first.shape, spec.second.shape],
+        }
         if observer == "tracker":
             obs: Any = TrackerObserver(world, obj, world.tactile)
         else:
