@@ -84,6 +84,51 @@ def test_a_view_before_any_action_leaves_both_parts_where_they_started(joint, se
         assert _turn_deg(T, S) < 1.0
 
 
+def _two_colour_part(rgb_a, rgb_b, n_b, rng):
+    """One segment: a 10 x 10 cm plate of colour `rgb_a`, `n_b` of its points `rgb_b`, both
+    shaded by up to 40 % (a part's faces)."""
+    from artreg.perception.segment import build_parts
+
+    n = 900
+    pts = np.c_[rng.uniform(-0.05, 0.05, (n, 2)), np.zeros(n)]
+    colors = np.tile(np.asarray(rgb_a, dtype=np.float64), (n, 1))
+    colors[:n_b] = rgb_b
+    colors *= rng.uniform(0.6, 1.0, (n, 1))
+    pixels = np.c_[np.arange(n) // 30, np.arange(n) % 30].astype(np.int64)
+    return build_parts(pts, colors, pixels, np.zeros(n, dtype=np.intp), np.r_[0.0, 0.0, 1.0])[0]
+
+
+ORANGE, YELLOW = (0.698, 0.365, 0.055), (0.941, 0.792, 0.094)  # the trials' nearest pair
+
+
+def test_a_segment_of_two_near_colours_is_split_and_one_of_one_colour_is_not():
+    from artreg.interaction.explore import _split_by_colour
+
+    rng = np.random.default_rng(0)
+    two = _two_colour_part(YELLOW, ORANGE, 200, rng)
+    parts = _split_by_colour(two, 30)
+    assert sorted(len(p) for p in parts) == [200, 700]
+    orange = min(parts, key=len)
+    chroma = orange.colors / orange.colors.sum(axis=1, keepdims=True)
+    assert np.allclose(chroma, np.divide(ORANGE, sum(ORANGE)))
+    one = _two_colour_part(YELLOW, YELLOW, 200, rng)
+    assert _split_by_colour(one, 30) == [one]
+    # Too few points of the second colour to be a part: kept whole.
+    assert len(_split_by_colour(_two_colour_part(YELLOW, ORANGE, 20, rng), 30)) == 1
+
+
+# An orange base under a yellow lid that perception merged into the lid's segment.
+def test_a_first_frame_merged_across_near_colours_gives_the_pairs_two_parts():
+    from artreg.interaction.explore import _majority_link, _segment_first, trial_world
+
+    with trial_world("revolute-top", 74) as (world, _, _, _):
+        parts, frame = _segment_first(world)
+    links = [_majority_link(frame, p) for p in parts[:2]]
+    assert sorted(links) == [-1, 0]
+    for p, link in zip(parts[:2], links, strict=True):
+        assert np.mean(frame.link_ids[p.pixels[:, 0], p.pixels[:, 1]] == link) > 0.95
+
+
 def test_top_offset_is_checked():
     from artreg.sim import ObjectSpec, PairSpec
 

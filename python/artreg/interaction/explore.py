@@ -191,14 +191,51 @@ def part_box(part: Any) -> PartBox:
     return PartBox(T, np.array([u.max() - u.min(), v.max() - v.min(), top]), top)
 
 
-def _segment_two(world: Any) -> tuple[list[Any], Any]:
+#: A first frame segmented into one part is split in two by colour when its points fall into
+#: two chromaticity clusters at least this far apart (each of at least perception's
+#: ``min_part_points``). A pair's two colours lie 0.15-0.86 apart (orange and yellow the
+#: nearest: revolute-top seeds 40-79's first frames); the two clusters of a one-colour
+#: segment, 0.003-0.004 (seeds 60 and 76).
+COLOUR_SPLIT = 0.08
+
+
+def _split_by_colour(part: Any, min_points: int) -> list[Any]:
+    """`part` as two parts, one per chromaticity cluster (2-means), or ``[part]`` when its
+    colours do not form two clusters `COLOUR_SPLIT` apart of `min_points` points each.
+
+    Perception merges a region into its neighbour across a colour edge when the two colours
+    are near (a strip of orange base under a yellow lid: revolute-top seeds 55 and 74); the
+    trials' pairs have two colours, and the observer tells the parts apart by colour anyway.
+    """
+    from artreg.perception.segment import build_parts
+
+    chroma = _chroma(part.colors)
+    centred = chroma - chroma.mean(axis=0)
+    along = centred @ np.linalg.svd(centred, full_matrices=False)[2][0]
+    centres = chroma[[along.argmin(), along.argmax()]]
+    label = np.zeros(len(chroma), dtype=np.intp)
+    for _ in range(20):
+        label = np.linalg.norm(chroma[:, None] - centres[None], axis=2).argmin(axis=1)
+        if np.bincount(label, minlength=2).min() < min_points:
+            return [part]
+        centres = np.array([chroma[label == k].mean(axis=0) for k in (0, 1)])
+    if np.linalg.norm(centres[0] - centres[1]) < COLOUR_SPLIT:
+        return [part]
+    return build_parts(part.points, part.colors, part.pixels, label, np.array([0.0, 0.0, 1.0]))
+
+
+def _segment_first(world: Any) -> tuple[list[Any], Any]:
+    """The segments of a new frame, at least two (the pair's parts first), and the frame."""
     from artreg.perception import segment
+    from artreg.perception.segment import SegmentationConfig
 
     frame = world.camera.capture()
     parts = segment(frame, [a.state() for a in world.arms.values()])
+    if len(parts) == 1:
+        parts = _split_by_colour(parts[0], SegmentationConfig().min_part_points)
     if len(parts) < 2:
         raise RuntimeError(f"segmentation found {len(parts)} part(s), not 2")
-    return parts[:2], frame
+    return parts, frame
 
 
 class GroundTruthObserver:
@@ -215,7 +252,8 @@ class GroundTruthObserver:
         self.link_T_part: list[Array] = []
 
     def start(self) -> list[PartBox]:
-        parts, frame = _segment_two(self.world)
+        segments, frame = _segment_first(self.world)
+        parts = segments[:2]
         poses = self.obj.link_poses()
         self.links = [_majority_link(frame, p) for p in parts]
         self.link_T_part = [
@@ -270,8 +308,9 @@ class TrackerObserver:
     nearer in chromaticity, point by point -- so a segment that merges the two parts is split
     between them, and a tracker never latches onto its neighbour. Each part's tracker is then
     updated with its own points, plus the tactile contact points nearest its model. A part's
-    model is its segment of the first frame, plus what the other frames of that view at the
-    start (`START_FRAMES` in all) show of it that the segment lacks.
+    model is made the same way: the first frame's segmented points of its colour, plus what
+    the other frames of that view at the start (`START_FRAMES` in all) show of it that those
+    lack.
 
     Before the update every part tries candidate starts besides its last pose: the commanded
     motion in 1 cm steps (a pull or a push step outruns the 2 cm gate, and may have carried
@@ -334,8 +373,8 @@ class TrackerObserver:
     #: are (see :meth:`_uncovered`).
     HIDDEN_DEPTH = 0.01
     HIDDEN = 0.8
-    #: Frames captured at the start view. A part's model is its segment of the first plus
-    #: the points of the others (split by colour, as tracked frames are) farther than
+    #: Frames captured at the start view. A part's model is its points of the first (split
+    #: by colour, as tracked frames are) plus the points of the others farther than
     #: `NEW_SURFACE` (m) from it: a face seen edge-on segments in some frames and not others
     #: (depth noise), and a tracked frame showing a face the model lacks pulls the model
     #: onto it (revolute-top seed 14: 3.4 degrees, 7 mm at a view where nothing had moved).
@@ -360,11 +399,13 @@ class TrackerObserver:
 
         from artreg import Tracker
 
-        parts, frame = _segment_two(self.world)
+        segments, frame = _segment_first(self.world)
+        parts = segments[:2]
         self._first, self._frame = frame, frame  # the frame the models are made from; the last
         self.links = [_majority_link(frame, p) for p in parts]
         self._colours = np.array([np.median(_chroma(p.colors), axis=0) for p in parts])
-        clouds = [p.points for p in parts]
+        # The models' points are given to the parts as every tracked frame's are: by colour.
+        clouds = self._split(segments, step=1)
         for _ in range(self.START_FRAMES - 1):
             captured = self._capture()
             if captured is None:
