@@ -193,15 +193,31 @@ def part_box(part: Any) -> PartBox:
 
 #: A first frame segmented into one part is split in two by colour when its points fall into
 #: two chromaticity clusters at least this far apart (each of at least perception's
-#: ``min_part_points``). A pair's two colours lie 0.15-0.86 apart (orange and yellow the
-#: nearest: revolute-top seeds 40-79's first frames); the two clusters of a one-colour
-#: segment, 0.003-0.004 (seeds 60 and 76).
+#: ``min_part_points``). The pairs' two colours and a one-colour segment's two clusters, as
+#: ``benches/bench_first_view.py`` reports them: 0.15-0.93 apart (orange and yellow the
+#: nearest) and 0.003-0.004 (revolute-top seeds 40-79).
 COLOUR_SPLIT = 0.08
 
 
+def colour_clusters(colors: Array) -> tuple[NDArray[np.intp], float]:
+    """Two chromaticity clusters of `colors` (2-means, started at the extremes along the
+    principal direction): each point's cluster (0 or 1) and the clusters' distance."""
+    chroma = _chroma(colors)
+    centred = chroma - chroma.mean(axis=0)
+    along = centred @ np.linalg.svd(centred, full_matrices=False)[2][0]
+    centres = chroma[[along.argmin(), along.argmax()]]
+    for _ in range(20):
+        label = np.linalg.norm(chroma[:, None] - centres[None], axis=2).argmin(axis=1)
+        if np.bincount(label, minlength=2).min() == 0:
+            break
+        centres = np.array([chroma[label == k].mean(axis=0) for k in (0, 1)])
+    return label, float(np.linalg.norm(centres[0] - centres[1]))
+
+
 def _split_by_colour(part: Any, min_points: int) -> list[Any]:
-    """`part` as two parts, one per chromaticity cluster (2-means), or ``[part]`` when its
-    colours do not form two clusters `COLOUR_SPLIT` apart of `min_points` points each.
+    """`part` as two parts, one per chromaticity cluster (:func:`colour_clusters`), or
+    ``[part]`` when the clusters are nearer than `COLOUR_SPLIT` or one has fewer than
+    `min_points` points.
 
     Perception merges a region into its neighbour across a colour edge when the two colours
     are near (a strip of orange base under a yellow lid: revolute-top seeds 55 and 74); the
@@ -209,18 +225,10 @@ def _split_by_colour(part: Any, min_points: int) -> list[Any]:
     """
     from artreg.perception.segment import build_parts
 
-    chroma = _chroma(part.colors)
-    centred = chroma - chroma.mean(axis=0)
-    along = centred @ np.linalg.svd(centred, full_matrices=False)[2][0]
-    centres = chroma[[along.argmin(), along.argmax()]]
-    label = np.zeros(len(chroma), dtype=np.intp)
-    for _ in range(20):
-        label = np.linalg.norm(chroma[:, None] - centres[None], axis=2).argmin(axis=1)
-        if np.bincount(label, minlength=2).min() < min_points:
-            return [part]
-        centres = np.array([chroma[label == k].mean(axis=0) for k in (0, 1)])
-    if np.linalg.norm(centres[0] - centres[1]) < COLOUR_SPLIT:
+    label, distance = colour_clusters(part.colors)
+    if distance < COLOUR_SPLIT or np.bincount(label, minlength=2).min() < min_points:
         return [part]
+    # The trials' table is level: its normal is the world's vertical.
     return build_parts(part.points, part.colors, part.pixels, label, np.array([0.0, 0.0, 1.0]))
 
 
@@ -597,8 +605,8 @@ class TrackerObserver:
 
         A part's model is what the start frames saw of it. A base under a lid is seen as a
         strip of side face; when the lid turns on its pin it covers that strip and uncovers
-        another stretch of the base, centimetres from any model point (revolute-top seed 10: none of
-        the base's 92 points within the gate of its 45-point model where it stayed). The
+        another stretch of the base, centimetres from any model point (revolute-top seed 10:
+        none of the base's 92 points within the gate of its 45-point model where it stayed). The
         tracker then slides the model onto the new points (68 mm off), and the hinge fit
         sees a base that moved. Three tests, all on the depth images, say "it stayed and
         the view of it changed": at the old pose (1) fewer than ``min_inlier_fraction`` of
