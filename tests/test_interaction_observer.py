@@ -93,3 +93,34 @@ def test_a_base_that_moved_keeps_its_track():
     pts = _top(BASE[0], -0.03) - np.array([0.10, 0.0, 0.0])
     out = obs._uncovered(tracked, [pts])
     assert out[0] is tracked[0]
+
+
+def _pair_observer():
+    """Base (a top strip) and lid (a flat square) both at their start poses, at rest."""
+    base = Tracker.from_segment(_top(0.0, BASE[1]), support_height=0.0)
+    xs, ys = np.meshgrid(np.arange(-0.04, 0.04, 0.004), np.arange(-0.04, 0.04, 0.004))
+    lid_pts = np.c_[xs.ravel(), ys.ravel(), np.full(xs.size, 0.10)]
+    lid = Tracker.from_segment(lid_pts, support_height=BASE[4])
+    obs = TrackerObserver.__new__(TrackerObserver)
+    obs.trackers = [base, lid]
+    obs._models = [t.model_points for t in obs.trackers]
+    obs._trees = [cKDTree(m) for m in obs._models]
+    obs._rest = [t.world_T_part for t in obs.trackers]
+    return obs, lid_pts
+
+
+def test_a_part_seen_nowhere_is_not_carried_off_by_the_other():
+    obs, lid_pts = _pair_observer()
+    turn = se3.exp(np.r_[0.0, 0.0, 0.0, 0.0, 0.0, np.radians(30.0)])  # about the world z
+    base0, lid0 = obs._rest
+    poses = [base0, turn @ lid0]  # the lid turned; the base (unseen) predicted where it was
+    carried = [turn @ base0, poses[1]]  # "they kept their relative pose"
+    lid_now = (lid_pts - lid0[:3, 3]) @ turn[:3, :3].T + lid0[:3, 3]
+    unseen = [np.zeros((0, 3)), lid_now]
+    assert obs._carried_off(carried, poses, unseen)
+    # Seen where the hypothesis carries it, the base is not carried off ...
+    base_pts = (obs._models[0] @ base0[:3, :3].T + base0[:3, 3]) @ turn[:3, :3].T
+    assert not obs._carried_off(carried, poses, [base_pts, lid_now])
+    # ... and carried less than CARRIED_TURN, unseen, it is not either.
+    tiny = se3.exp(np.r_[0.0, 0.0, 0.0, 0.0, 0.0, np.radians(0.5 * obs.CARRIED_TURN)])
+    assert not obs._carried_off([tiny @ base0, poses[1]], poses, unseen)

@@ -788,18 +788,23 @@ class TrackerObserver:
         face) fits "carried round with the turned lid" as well as "stayed"; without this
         preference the rigid explanation, tried first as the simplest, wins and a real hinge
         turn is read as no motion. Only parts `h` carries (``h[i] is not poses[i]``) by more
-        than `CARRIED_TURN` / `CARRIED_SHIFT` from their old pose are checked.
+        than `CARRIED_TURN` / `CARRIED_SHIFT` from their old pose are checked. A part with
+        fewer than `MIN_POINTS` points in view is carried off by any such `h`: nothing seen
+        says it moved (revolute-top seed 7: a cube base wholly under a lid that turned 69
+        degrees was carried round with it, and tracked 69 degrees off from then on).
         """
         if len(self._rest) != len(poses):
             return False
         for i, (T, pts) in enumerate(zip(h, segs, strict=True)):
-            if T is poses[i] or len(pts) < self.MIN_POINTS:
+            if T is poses[i]:
                 continue
             old = self._rest[i]
             d = se3.minus(np.asarray(T), old)
             turn, shift = np.degrees(np.linalg.norm(d[3:])), np.linalg.norm(T[:3, 3] - old[:3, 3])
             if turn <= self.CARRIED_TURN and shift <= self.CARRIED_SHIFT:
                 continue
+            if len(pts) < self.MIN_POINTS:
+                return True  # nothing seen of it says it moved: it stayed
             then, there = self._part_fit(i, old, pts), self._part_fit(i, np.asarray(T), pts)
             if then <= there * (1.0 + self.FIT_MARGIN) + self.STILL_SLACK:
                 return True
