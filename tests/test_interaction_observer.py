@@ -124,3 +124,44 @@ def test_a_part_seen_nowhere_is_not_carried_off_by_the_other():
     # ... and carried less than CARRIED_TURN, unseen, it is not either.
     tiny = se3.exp(np.r_[0.0, 0.0, 0.0, 0.0, 0.0, np.radians(0.5 * obs.CARRIED_TURN)])
     assert not obs._carried_off([tiny @ base0, poses[1]], poses, unseen)
+
+
+def _lid_top(x0, x1, y0, y1, h, step=0.004):
+    xs, ys = np.meshgrid(np.arange(x0, x1 + 1e-9, step), np.arange(y0, y1 + 1e-9, step))
+    return np.c_[xs.ravel(), ys.ravel(), np.full(xs.size, h)]
+
+
+def test_points_under_the_other_part_at_the_start_are_left_out_of_the_update():
+    # The lid covered x < 3 cm of the base's top in the first frame; the base's points now
+    # span its whole top. Those under the lid's first place are surface the model never saw.
+    lid_first = (-0.12, 0.03, -0.07, 0.07, 0.10)
+    obs, _ = _observer(lid_first, [BASE], moved_by=0.0)
+    obs.HIDDEN_DEPTH, obs.UNDER = 0.01, 0.005
+    lid_seen = _lid_top(*lid_first)
+    obs._first_seen = [None, (cKDTree(lid_seen[:, :2]), lid_seen[:, 2])]
+    pts = _top(BASE[0], BASE[1])
+    kept = obs._seen_first(0, pts)
+    # Within a pixel (4 mm here) of the lid's edge either way; beyond, exactly by the edge.
+    far = np.abs(pts[:, 0] - lid_first[1]) > 0.005
+    expected = pts[far & (pts[:, 0] > lid_first[1])]
+    edge = pts[~far]
+    assert len(edge) < 0.1 * len(pts)
+    got = {tuple(p) for p in kept}
+    assert {tuple(p) for p in expected} <= got
+    assert got <= {tuple(p) for p in np.r_[expected, edge]}
+    # Fewer than MIN_POINTS left: every point is kept (a part is not starved of its update).
+    few = np.r_[pts[pts[:, 0] < 0.0], pts[pts[:, 0] > 0.09][: obs.MIN_POINTS - 1]]
+    np.testing.assert_array_equal(obs._seen_first(0, few), few)
+
+
+def test_points_hidden_but_not_under_the_other_part_are_kept():
+    # The same first frame, but the other part's first points lie 20 cm away: whatever hid
+    # the base's points from the camera, it was not the other part lying over them.
+    lid_first = (-0.12, 0.03, -0.07, 0.07, 0.10)
+    obs, _ = _observer(lid_first, [BASE], moved_by=0.0)
+    obs.HIDDEN_DEPTH, obs.UNDER = 0.01, 0.005
+    elsewhere = _lid_top(-0.40, -0.30, -0.07, 0.07, 0.10)
+    obs._first_seen = [None, (cKDTree(elsewhere[:, :2]), elsewhere[:, 2])]
+    pts = _top(BASE[0], BASE[1])
+    assert _covered(obs._first, pts, 0.01) > 0.5  # most of them were hidden
+    np.testing.assert_array_equal(obs._seen_first(0, pts), pts)

@@ -388,6 +388,9 @@ class TrackerObserver:
     #: onto it (revolute-top seed 14: 3.4 degrees, 7 mm at a view where nothing had moved).
     START_FRAMES = 3
     NEW_SURFACE = 0.004
+    #: A point with a point of the other part's first frame this near (m) horizontally,
+    #: higher by `HIDDEN_DEPTH`, lay under it (see :meth:`_seen_first`).
+    UNDER = 0.005
 
     def __init__(self, world: Any, obj: Any, sensors: Sequence[Any] = ()) -> None:
         self.world, self.obj, self.sensors = world, obj, list(sensors)
@@ -423,6 +426,7 @@ class TrackerObserver:
                     far = cKDTree(clouds[i]).query(pts)[0] > self.NEW_SURFACE
                     clouds[i] = np.concatenate([clouds[i], pts[far]])
         self._frame = self._first
+        self._first_seen = [(cKDTree(c[:, :2]), c[:, 2]) for c in clouds]
         self.trackers = [Tracker.from_segment(c, support_height=0.0) for c in clouds]
         self._models = [t.model_points for t in self.trackers]
         self._trees = [cKDTree(m) for m in self._models]
@@ -524,6 +528,7 @@ class TrackerObserver:
 
     def track(self, motions: Sequence[Array] = ()) -> list[Array]:
         segs, touch = self._scene()
+        segs = [self._seen_first(i, pts) for i, pts in enumerate(segs)]
         turns, shifts = self.AT_REST if not motions else self.MOVING
         # A motion longer than the gate (a 5 cm pull) may have carried a part only part of
         # the way (a dragged pair, a slipping grasp): try it in 1 cm steps.
@@ -598,6 +603,33 @@ class TrackerObserver:
                 out = chosen
         self._rest = out
         return out
+
+    def _seen_first(self, i: int, pts: Array) -> Array:
+        """Part `i`'s points but those under the other part at the start, hidden by it in
+        the first frame (the one the models are made from); all of them when fewer than
+        `MIN_POINTS` would be left.
+
+        Surface a model never saw (a base's top under the lid at the start, uncovered when
+        the lid turns) has no model points to match: fitted anyway, it pulls the part's pose
+        until some model surface covers it -- a base tracked 5-100 degrees turned at views
+        where it had not moved (revolute-top seeds 28, 44, 46, 55, 77). Only surface under
+        the other part is left out: side by side, a part that slid shows surface the other
+        hid from the camera's slant in the first frame where its model did see some
+        (leaving out every point the first frame hid, prismatic seeds 0-39 had axes 1.30 /
+        4.07 degrees off, mean / max, and one type wrong; leaving out those under the other
+        part, 1.08 / 3.42 and none wrong).
+        """
+        if len(pts) < self.MIN_POINTS:
+            return pts
+        tree, z = self._first_seen[1 - i]
+        d, idx = tree.query(pts[:, :2], distance_upper_bound=self.UNDER)
+        above = d < self.UNDER
+        above[above] = z[idx[above]] > pts[above, 2] + self.HIDDEN_DEPTH
+        if not above.any():
+            return pts
+        _, hidden = _hidden_in(self._first, pts, self.HIDDEN_DEPTH)
+        out = ~(above & hidden)
+        return pts[out] if out.sum() >= self.MIN_POINTS else pts
 
     def _uncovered(self, poses: list[Array], segs: Sequence[Array]) -> list[Array]:
         """Each part at its pose of the last view at rest where its points are surface its
@@ -891,20 +923,29 @@ class TrackerObserver:
         return poses
 
 
-def _covered(frame: Any, points: Array, margin: float) -> float:
-    """Fraction of world `points` inside `frame`'s image whose pixel sees a surface nearer
-    than the point by more than `margin` (0.0 when none falls in the image)."""
+def _hidden_in(
+    frame: Any, points: Array, margin: float
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """Per world point: whether it falls inside `frame`'s image, and whether its pixel there
+    sees a valid surface nearer than the point by more than `margin` (hidden behind it)."""
     C = se3.inverse(frame.world_T_camera)
     q = points @ C[:3, :3].T + C[:3, 3]
     k = frame.intrinsics
     z = np.maximum(q[:, 2], 1e-9)
     u = np.rint(k.fx * q[:, 0] / z + k.cx).astype(np.int64)
     v = np.rint(k.fy * q[:, 1] / z + k.cy).astype(np.int64)
-    ok = (q[:, 2] > 0) & (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height)
-    if not ok.any():
-        return 0.0
-    d = frame.depth[v[ok], u[ok]]
-    return float(np.mean((d > 0) & (d < z[ok] - margin)))
+    inside = (q[:, 2] > 0) & (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height)
+    hidden = np.zeros(len(points), dtype=bool)
+    d = frame.depth[v[inside], u[inside]]
+    hidden[inside] = (d > 0) & (d < z[inside] - margin)
+    return inside, hidden
+
+
+def _covered(frame: Any, points: Array, margin: float) -> float:
+    """Fraction of world `points` inside `frame`'s image whose pixel sees a surface nearer
+    than the point by more than `margin` (0.0 when none falls in the image)."""
+    inside, hidden = _hidden_in(frame, points, margin)
+    return float(hidden[inside].mean()) if inside.any() else 0.0
 
 
 def _chroma(rgb: Array) -> Array:
