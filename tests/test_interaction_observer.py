@@ -165,3 +165,42 @@ def test_points_hidden_but_not_under_the_other_part_are_kept():
     pts = _top(BASE[0], BASE[1])
     assert _covered(obs._first, pts, 0.01) > 0.5  # most of them were hidden
     np.testing.assert_array_equal(obs._seen_first(0, pts), pts)
+
+
+def test_a_lid_model_has_no_walls_through_the_base_under_it():
+    # The lid's top (10 cm up) is seen over the base's (5 cm up) and beyond its end (x <
+    # -10 cm). Extruded down to the table, the lid's outline gives walls through the base
+    # (under the base's top seen from the lid's edge on, x > 3 cm) that are not there, and
+    # walls over the open table beyond the base's end that may be.
+    from artreg import Tracker
+
+    lid_first = (-0.12, 0.03, -0.07, 0.07, 0.10)
+    obs, _ = _observer(lid_first, [BASE, lid_first], moved_by=0.0)
+    obs.HIDDEN_DEPTH, obs.UNDER = 0.01, 0.005
+    base_seen = _top(lid_first[1], BASE[1])  # the camera looks straight down
+    lid_seen = _lid_top(*lid_first)
+    obs._first_seen = [
+        (cKDTree(base_seen[:, :2]), base_seen[:, 2]),
+        (cKDTree(lid_seen[:, :2]), lid_seen[:, 2]),
+    ]
+
+    def world(t):
+        T = t.world_T_part
+        return t.model_points @ T[:3, :3].T + T[:3, 3]
+
+    full = world(Tracker.from_segment(lid_seen, support_height=0.0))
+    pruned = world(obs._model(1, lid_seen))
+    low = BASE[4] - obs.HIDDEN_DEPTH  # below the base's top by more than the margin
+
+    def through_base(m):  # the wall at the lid's edge over the base, below its top
+        edge = lid_seen[:, 0].max()
+        return (m[:, 0] > edge - 0.001) & (np.abs(m[:, 1]) < 0.05) & (m[:, 2] < low)
+
+    def over_table(m):  # the wall at the lid's far end, over the open table
+        return m[:, 0] < lid_first[0] + 0.001
+
+    assert through_base(full).sum() > 20 and not through_base(pruned).any()
+    assert over_table(pruned).sum() == over_table(full).sum() > 20
+    # Nothing else goes: the top face seen stays whole.
+    top = lambda m: m[:, 2] > lid_first[4] - 1e-6  # noqa: E731
+    assert top(pruned).sum() == top(full).sum()

@@ -408,8 +408,6 @@ class TrackerObserver:
     def start(self) -> list[PartBox]:
         from scipy.spatial import cKDTree
 
-        from artreg import Tracker
-
         segments, frame = _segment_first(self.world)
         parts = segments[:2]
         self._first, self._frame = frame, frame  # the frame the models are made from; the last
@@ -427,7 +425,7 @@ class TrackerObserver:
                     clouds[i] = np.concatenate([clouds[i], pts[far]])
         self._frame = self._first
         self._first_seen = [(cKDTree(c[:, :2]), c[:, 2]) for c in clouds]
-        self.trackers = [Tracker.from_segment(c, support_height=0.0) for c in clouds]
+        self.trackers = [self._model(i, c) for i, c in enumerate(clouds)]
         self._models = [t.model_points for t in self.trackers]
         self._trees = [cKDTree(m) for m in self._models]
         self._centroids = [p.points.mean(axis=0) for p in parts]
@@ -621,15 +619,38 @@ class TrackerObserver:
         """
         if len(pts) < self.MIN_POINTS:
             return pts
+        out = ~self._under_other(i, pts)
+        return pts[out] if out.sum() >= self.MIN_POINTS else pts
+
+    def _under_other(self, i: int, pts: Array) -> NDArray[np.bool_]:
+        """Which world points of part `i` lay under the other part at the start: hidden
+        in the first frame, with a point of the other part's first frames within `UNDER`
+        horizontally and higher by `HIDDEN_DEPTH`."""
         tree, z = self._first_seen[1 - i]
         d, idx = tree.query(pts[:, :2], distance_upper_bound=self.UNDER)
         above = d < self.UNDER
         above[above] = z[idx[above]] > pts[above, 2] + self.HIDDEN_DEPTH
-        if not above.any():
-            return pts
-        _, hidden = _hidden_in(self._first, pts, self.HIDDEN_DEPTH)
-        out = ~(above & hidden)
-        return pts[out] if out.sum() >= self.MIN_POINTS else pts
+        if above.any():
+            above &= _hidden_in(self._first, pts, self.HIDDEN_DEPTH)[1]
+        return above
+
+    def _model(self, i: int, cloud: Array) -> Any:
+        """Part `i`'s tracker, its model `cloud` (world, the start frames' points of it)
+        with its outline extruded down to the table -- but where that outline is the edge
+        of the other part lying over it.
+
+        The extrusion makes the side faces tactile contacts touch; along the edge of a lid
+        that hides the base's top it makes a wall through the base that is not there, which
+        the base's top, uncovered when the lid turns, cannot fit.
+        """
+        from artreg import Tracker
+
+        t = Tracker.from_segment(cloud, support_height=0.0)
+        T, model = t.world_T_part, t.model_points
+        keep = ~self._under_other(i, model @ T[:3, :3].T + T[:3, 3])
+        if keep.all() or keep.sum() < self.MIN_POINTS:
+            return t
+        return Tracker(model[keep], T)
 
     def _uncovered(self, poses: list[Array], segs: Sequence[Array]) -> list[Array]:
         """Each part at its pose of the last view at rest where its points are surface its
