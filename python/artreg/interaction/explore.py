@@ -609,13 +609,12 @@ class TrackerObserver:
 
         Surface a model never saw (a base's top under the lid at the start, uncovered when
         the lid turns) has no model points to match: fitted anyway, it pulls the part's pose
-        until some model surface covers it -- a base tracked 5-100 degrees turned at views
-        where it had not moved (revolute-top seeds 28, 44, 46, 55, 77). Only surface under
-        the other part is left out: side by side, a part that slid shows surface the other
-        hid from the camera's slant in the first frame where its model did see some
-        (leaving out every point the first frame hid, prismatic seeds 0-39 had axes 1.30 /
-        4.07 degrees off, mean / max, and one type wrong; leaving out those under the other
-        part, 1.08 / 3.42 and none wrong).
+        until some model surface covers it -- a base tracked 5-100 degrees off (revolute-top
+        seeds 28, 44, 46, 55, 77). Only surface under the other part is left out: side by
+        side, a part that slid shows surface the other hid from the camera's slant in the
+        first frame where its model did see some (leaving out every point the first frame
+        hid, prismatic seeds 0-39 had axes 1.30 / 4.07 degrees off, mean / max, and one type
+        wrong; leaving out those under the other part, 1.08 / 3.42 and none wrong).
         """
         if len(pts) < self.MIN_POINTS:
             return pts
