@@ -635,12 +635,14 @@ class TrackerObserver:
 
     def _model(self, i: int, cloud: Array) -> Any:
         """Part `i`'s tracker, its model `cloud` (world, the start frames' points of it)
-        with its outline extruded down to the table -- but where that outline is the edge
-        of the other part lying over it.
+        with its outline extruded down to the table, less the extruded points that lie under
+        the other part (:meth:`_under_other`).
 
-        The extrusion makes the side faces tactile contacts touch; along the edge of a lid
-        that hides the base's top it makes a wall through the base that is not there, which
-        the base's top, uncovered when the lid turns, cannot fit.
+        The extrusion makes the side faces tactile contacts touch. Under the other part it
+        makes walls that are not there: a lid's walls run on down through its base, and
+        along the edge of a lid that hides the base's top the base gets a wall across it,
+        which the base's top, uncovered when the lid turns, cannot fit (revolute-top seed
+        23: the base tracked 34.6 degrees off after the lid turned 81).
         """
         from artreg import Tracker
 
