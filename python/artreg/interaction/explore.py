@@ -609,7 +609,7 @@ class TrackerObserver:
 
         Surface a model never saw (a base's top under the lid at the start, uncovered when
         the lid turns) has no model points to match: fitted anyway, it pulls the part's pose
-        until some model surface covers it -- a base tracked 5-100 degrees off (revolute-top
+        until some model surface covers it -- a base tracked 16-102 degrees off (revolute-top
         seeds 28, 44, 46, 55, 77). Only surface under the other part is left out: side by
         side, a part that slid shows surface the other hid from the camera's slant in the
         first frame where its model did see some (leaving out every point the first frame
