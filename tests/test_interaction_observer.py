@@ -16,7 +16,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from artreg import Tracker, se3
-from artreg.interaction.explore import TrackerObserver, _covered, _seen_beyond
+from artreg.interaction.explore import TrackerObserver, _covered
 from artreg.robots import CameraIntrinsics
 
 K = CameraIntrinsics(width=320, height=240, fx=250.0, fy=250.0, cx=160.0, cy=120.0)
@@ -71,20 +71,6 @@ def test_covered_counts_points_behind_the_surface_seen():
     assert _covered(frame, below, 0.01) == 1.0
     assert _covered(frame, below, 0.04) == 0.0  # within the margin
     assert _covered(frame, below + np.array([5.0, 0.0, 0.0]), 0.01) == 0.0  # outside the image
-
-
-def test_seen_beyond_counts_points_the_camera_sees_past():
-    frame = _frame([BASE])
-    on_top = _top(-0.05, 0.05)
-    over_table = on_top + np.array([0.30, 0.0, 0.0])  # top height, over open table
-    inside, beyond = _seen_beyond(frame, np.r_[on_top, over_table], 0.01)
-    assert inside.all()
-    np.testing.assert_array_equal(beyond, np.r_[np.zeros(len(on_top)), np.ones(len(on_top))])
-    # Within the margin of the surface seen, and outside the image, nothing is seen past.
-    assert not _seen_beyond(frame, on_top + np.array([0.0, 0.0, 0.009]), 0.01)[1].any()
-    assert _seen_beyond(frame, on_top + np.array([0.0, 0.0, 0.011]), 0.01)[1].all()
-    outside = _seen_beyond(frame, on_top + np.array([5.0, 0.0, 0.0]), 0.01)
-    assert not outside[0].any() and not outside[1].any()
 
 
 def test_a_base_uncovered_elsewhere_stays_where_it_was():
@@ -218,70 +204,3 @@ def test_a_lid_model_has_no_walls_through_the_base_under_it():
     # Nothing else goes: the top face seen stays whole.
     top = lambda m: m[:, 2] > lid_first[4] - 1e-6  # noqa: E731
     assert top(pruned).sum() == top(full).sum()
-
-
-def _moved_base_observer(shift, turned):
-    """An observer whose base (its whole top seen at the start) now lies `shift` (m, along
-    x) from its start pose, turned by 90 degrees if `turned`, and the base's points of the
-    frame now."""
-    x0, x1, y0, y1, h = BASE
-    now = (y0 + shift, y1 + shift, x0, x1, h) if turned else (x0 + shift, x1 + shift, y0, y1, h)
-    top = _top(x0, x1)
-    tracker = Tracker.from_segment(top, support_height=0.0)
-    obs = TrackerObserver.__new__(TrackerObserver)
-    obs.trackers, obs._models = [tracker], [tracker.model_points]
-    obs._trees, obs._starts = [cKDTree(tracker.model_points)], [tracker.world_T_part]
-    obs._rest = [tracker.world_T_part]
-    obs._first = obs._frame = _frame([BASE])
-    obs._through = [obs._seen_through(0, tracker.world_T_part)]
-    obs._frame = _frame([now])
-    if turned:
-        top = top[:, [1, 0, 2]]
-    return obs, top + np.array([shift, 0.0, 0.0])
-
-
-def test_a_part_seen_through_is_relocated():
-    # The base was pushed 3 cm and turned 90 degrees while hidden: no start about its last
-    # pose reaches it, and there a third of its model lies over open table.
-    obs, pts = _moved_base_observer(0.03, turned=True)
-    S = obs._starts[0]
-    assert obs._through[0] < 0.02
-    best, _ = obs._best_start(0, [S], pts)
-    obs._trial_fit(0, best, pts)
-    assert obs._seen_through(0, obs.trackers[0].world_T_part) > obs._through[0] + obs.RELOCATE
-    found, inliers = obs._relocated(0, best, 0.0, pts)
-    obs._trial_fit(0, found, pts)
-    T = obs.trackers[0].world_T_part
-    truth = S[:3, 3] + np.array([0.03, 0.0, 0.0])
-    assert np.linalg.norm(T[:3, 3] - truth) < 0.003
-    # Turned by 90 degrees about its vertical (or 270: the box looks alike either way).
-    D = T[:3, :3] @ S[:3, :3].T
-    assert abs(D[0, 0]) < 0.05 and abs(abs(D[1, 0]) - 1.0) < 0.01 and D[2, 2] > 0.999
-    assert inliers > 0.9
-
-
-def test_a_part_not_seen_through_keeps_its_start():
-    obs, pts = _moved_base_observer(0.005, turned=False)  # the plain search finds it
-    S = obs._starts[0]
-    best, inliers = obs._best_start(0, [S], pts)
-    found, kept = obs._relocated(0, best, inliers, pts)
-    assert found is best and kept == inliers
-
-
-def test_seen_through_forgives_a_strip_a_pixel_off():
-    # A base seen as a 1 cm strip of top (under 3 pixels here), tracked 4 mm (a pixel) off
-    # across it: at the strip's pixels the camera sees the table beside it, but the base's
-    # top lies within THROUGH_SPREAD pixels of every one of them.
-    x1, h = BASE[1], BASE[4]
-    strip = Tracker.from_segment(_top(x1 - 0.01, x1), support_height=h - 0.002)
-    obs = TrackerObserver.__new__(TrackerObserver)
-    obs._models, obs._frame = [strip.model_points], _frame([BASE])
-    off = se3.exp(np.r_[0.004, 0.0, 0.0, 0.0, 0.0, 0.0]) @ strip.world_T_part
-    assert obs._seen_through(0, strip.world_T_part) == 0.0
-    assert obs._seen_through(0, off) < 0.05
-    obs.THROUGH_SPREAD = 0  # each point's own pixel only
-    assert obs._seen_through(0, off) > 0.3
-    # Off by more than the spread, the strip lies over open table.
-    obs.THROUGH_SPREAD = TrackerObserver.THROUGH_SPREAD
-    far = se3.exp(np.r_[0.03, 0.0, 0.0, 0.0, 0.0, 0.0]) @ strip.world_T_part
-    assert obs._seen_through(0, far) > 0.9

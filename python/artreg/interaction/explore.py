@@ -21,7 +21,6 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -328,10 +327,9 @@ class TrackerObserver:
     turns; at rest, more and larger ones, to climb out of a local minimum the push left it
     in); a start replaces the last pose only when its trial update fits clearly better
     (inlier fraction minus mean residual over the gate, by `MARGIN`). At a view at rest a
-    part whose best start puts it where the camera sees through it searches all round
-    (:meth:`_relocated`), and a part whose points are surface its model never saw, uncovered
-    where the part stayed, goes back to its old pose (:meth:`_uncovered`); views at rest then
-    get the simplest explanation that fits as well (:meth:`_simplest`).
+    part whose points are surface its model never saw, uncovered where the part stayed, goes
+    back to its old pose (:meth:`_uncovered`); views at rest then get the simplest
+    explanation that fits as well (:meth:`_simplest`).
 
     Lost and found: a frame *explains* a part when the part has at least `MIN_POINTS` points
     of its own and the best start fits them with an inlier fraction of at least the tracker's
@@ -393,18 +391,6 @@ class TrackerObserver:
     #: A point with a point of the other part's first frame this near (m) horizontally,
     #: higher by `HIDDEN_DEPTH`, lay under it (see :meth:`_seen_first`).
     UNDER = 0.005
-    #: At a view at rest, a part whose best start is seen through by this fraction more
-    #: than at the start tries starts all round (every `RELOCATE_TURN` degrees, see
-    #: :meth:`_relocated`).
-    RELOCATE = 0.1
-    RELOCATE_TURN = 30.0
-    #: Pixels around a model point's own within which the camera's nearest surface counts
-    #: (see :meth:`_seen_through`).
-    THROUGH_SPREAD = 2
-    #: Fewer points than this are too few to relocate a part by (see :meth:`_relocated`).
-    RELOCATE_POINTS = 50
-    #: (frame, spread, its nearest depths): the last frame :meth:`_seen_through` looked at.
-    _near: tuple[Any, int, Any] = (None, -1, None)
 
     def __init__(self, world: Any, obj: Any, sensors: Sequence[Any] = ()) -> None:
         self.world, self.obj, self.sensors = world, obj, list(sensors)
@@ -445,7 +431,6 @@ class TrackerObserver:
         self._centroids = [p.points.mean(axis=0) for p in parts]
         self._misses = [0] * len(parts)
         self._starts = [t.world_T_part for t in self.trackers]
-        self._through = [self._seen_through(i, T) for i, T in enumerate(self._starts)]
         return [part_box(p) for p in parts]
 
     def look_alikes(self) -> list[Array]:
@@ -565,10 +550,16 @@ class TrackerObserver:
                 if np.linalg.norm(shift[:2, 3]) > gate / 4:
                     moves.append(shift)
             self._centroids[i] = centre
-            starts = [L @ M @ P for M in moves for L in self._local(M @ P, turns, shifts)]
-            best, best_inliers = self._best_start(i, starts, own)
-            if not motions:
-                best, best_inliers = self._relocated(i, best, best_inliers, own)
+            best, best_score, best_inliers = P, -np.inf, 0.0
+            for M in moves:
+                for L in self._local(M @ P, turns, shifts):
+                    start = L @ M @ P
+                    t.reset(start, t.config.initial_covariance())
+                    t.update(own)
+                    est = t.update(own)
+                    score = est.inlier_fraction - est.mean_residual / gate
+                    if score > best_score + (self.MARGIN if best_score > -np.inf else 0.0):
+                        best, best_score, best_inliers = start, score, est.inlier_fraction
             if best_inliers < t.config.min_inlier_fraction:
                 # No start explains these points (the part is gone, or they are not its
                 # own): stay where it was, as a frame without points would.
@@ -610,93 +601,6 @@ class TrackerObserver:
                 out = chosen
         self._rest = out
         return out
-
-    def _trial_fit(self, i: int, start: Array, own: Array) -> tuple[float, float]:
-        """Part `i`'s tracker updated (twice) on its points `own` from pose `start`: the
-        second update's score (inlier fraction minus mean residual over the gate) and
-        inlier fraction; the tracker is left at the pose it reached."""
-        t = self.trackers[i]
-        t.reset(start, t.config.initial_covariance())
-        t.update(own)
-        est = t.update(own)
-        return est.inlier_fraction - est.mean_residual / t.config.gate, est.inlier_fraction
-
-    def _best_start(self, i: int, starts: Sequence[Array], own: Array) -> tuple[Array, float]:
-        """The start (the first is the last pose) whose trial update fits part `i`'s points
-        `own` best, by `MARGIN` over those before it, and its inlier fraction."""
-        best, best_score, best_inliers = starts[0], -np.inf, 0.0
-        for start in starts:
-            score, inliers = self._trial_fit(i, start, own)
-            if score > best_score + (self.MARGIN if best_score > -np.inf else 0.0):
-                best, best_score, best_inliers = start, score, inliers
-        return best, best_inliers
-
-    def _relocated(self, i: int, best: Array, inliers: float, own: Array) -> tuple[Array, float]:
-        """At a view at rest: part `i`'s start `best`, or, when its update puts the part
-        where the camera sees through it (by `RELOCATE` more than at the start) and it has
-        `RELOCATE_POINTS` points `own` at least, the pose that the trial update
-        (:meth:`_trial_fit`) from one of the starts all round (:meth:`_relocations`) reaches
-        and that fits best, with the fraction seen through (:meth:`_seen_through`) taken
-        off its score, by `MARGIN`; and its inlier fraction.
-
-        A part mostly hidden while pushed can end up centimetres and tens of degrees from
-        where it is, and the search about its last pose never reaches it: the fit to its
-        few points alone cannot tell, but its model lying over open table can (revolute-top
-        seed 52 at `f5ada85`: the base tracked 59 mm and 49 degrees off from the third view
-        at rest on, ``benches/bench_interaction_views.py --seeds 52 53 --views``).
-        """
-        t = self.trackers[i]
-        score, _ = self._trial_fit(i, best, own)
-        through = self._seen_through(i, t.world_T_part)
-        if through <= self._through[i] + self.RELOCATE or len(own) < self.RELOCATE_POINTS:
-            return best, inliers
-        score -= through
-        for start in self._relocations(i, best, own):
-            s, n = self._trial_fit(i, start, own)
-            s -= self._seen_through(i, t.world_T_part)
-            if s > score + self.MARGIN:
-                # Where the trial update took it: a start up to half a turn step off needs
-                # more than the one update the chosen start gets.
-                best, score, inliers = t.world_T_part, s, n
-        return best, inliers
-
-    def _relocations(self, i: int, T: Array, own: Array) -> list[Array]:
-        """Starts for part `i` all round on the table: its start orientation turned about
-        the vertical every `RELOCATE_TURN` degrees from `T`'s yaw, at its start height, over
-        `T`'s position, its position at the last view at rest, and where its model's centroid
-        lies over its points' `own` (a part pushed far while hidden by the arm)."""
-        S = self._starts[i]
-        D = T[:3, :3] @ S[:3, :3].T
-        yaw = np.arctan2(D[1, 0] - D[0, 1], D[0, 0] + D[1, 1])
-        places = [T[:2, 3], *(r[i][:2, 3] for r in [self._rest] if len(r) > i)]
-        centre, model = own.mean(axis=0), self._models[i].mean(axis=0)
-        out = []
-        for deg in np.arange(0.0, 360.0, self.RELOCATE_TURN):
-            Z = se3.exp(np.r_[0.0, 0.0, 0.0, 0.0, 0.0, yaw + np.radians(deg)])
-            R = Z[:3, :3] @ S[:3, :3]
-            for xy in (*places, (centre - R @ model)[:2]):
-                U = np.eye(4)
-                U[:3, :3], U[:3, 3] = R, np.r_[xy, S[2, 3]]
-                out.append(U)
-        return out
-
-    def _seen_through(self, i: int, T: Array) -> float:
-        """Fraction of part `i`'s model points at pose `T`, of those in the last frame's
-        image, that the camera sees past by `HIDDEN_DEPTH` (:func:`_seen_beyond`, with the
-        nearest surface within `THROUGH_SPREAD` pixels): free space where the pose puts
-        the part.
-
-        The nearest surface around a pixel, not at it: a part seen as a strip a few pixels
-        wide has most of its model near an outline, where a pixel's offset sees the table.
-        """
-        frame, spread, _ = self._near
-        if frame is not self._frame or spread != self.THROUGH_SPREAD:
-            near = _nearest_depth(self._frame, self.THROUGH_SPREAD)
-            self._near = (self._frame, self.THROUGH_SPREAD, near)
-        inside, beyond = _seen_beyond(
-            self._near[2], self._models[i] @ T[:3, :3].T + T[:3, 3], self.HIDDEN_DEPTH
-        )
-        return float(beyond[inside].mean()) if inside.any() else 0.0
 
     def _seen_first(self, i: int, pts: Array) -> Array:
         """Part `i`'s points but those under the other part at the start, hidden by it in
@@ -1041,9 +945,11 @@ class TrackerObserver:
         return poses
 
 
-def _pixel_depths(frame: Any, points: Array) -> tuple[NDArray[np.bool_], Array, Array]:
-    """Per world point: whether it falls inside `frame`'s image, its depth, and the depth
-    seen at its pixel (0 outside the image or where nothing valid is seen)."""
+def _hidden_in(
+    frame: Any, points: Array, margin: float
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """Per world point: whether it falls inside `frame`'s image, and whether its pixel there
+    sees a valid surface nearer than the point by more than `margin` (hidden behind it)."""
     C = se3.inverse(frame.world_T_camera)
     q = points @ C[:3, :3].T + C[:3, 3]
     k = frame.intrinsics
@@ -1051,40 +957,10 @@ def _pixel_depths(frame: Any, points: Array) -> tuple[NDArray[np.bool_], Array, 
     u = np.rint(k.fx * q[:, 0] / z + k.cx).astype(np.int64)
     v = np.rint(k.fy * q[:, 1] / z + k.cy).astype(np.int64)
     inside = (q[:, 2] > 0) & (u >= 0) & (u < k.width) & (v >= 0) & (v < k.height)
-    seen = np.zeros(len(points))
-    seen[inside] = frame.depth[v[inside], u[inside]]
-    return inside, z, seen
-
-
-def _hidden_in(
-    frame: Any, points: Array, margin: float
-) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    """Per world point: whether it falls inside `frame`'s image, and whether its pixel there
-    sees a valid surface nearer than the point by more than `margin` (hidden behind it)."""
-    inside, z, seen = _pixel_depths(frame, points)
-    return inside, inside & (seen > 0) & (seen < z - margin)
-
-
-def _nearest_depth(frame: Any, spread: int) -> Any:
-    """`frame` with each pixel's depth the nearest valid one within `spread` pixels."""
-    from scipy.ndimage import minimum_filter
-
-    depth = np.where(frame.depth > 0, frame.depth, np.inf)
-    near = minimum_filter(depth, size=2 * spread + 1, mode="nearest")
-    return SimpleNamespace(
-        depth=np.where(np.isfinite(near), near, 0.0),
-        intrinsics=frame.intrinsics,
-        world_T_camera=frame.world_T_camera,
-    )
-
-
-def _seen_beyond(
-    frame: Any, points: Array, margin: float
-) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-    """Per world point: whether it falls inside `frame`'s image, and whether its pixel there
-    sees past it: a surface farther than the point by more than `margin`, or none."""
-    inside, z, seen = _pixel_depths(frame, points)
-    return inside, inside & ((seen <= 0) | (seen > z + margin))
+    hidden = np.zeros(len(points), dtype=bool)
+    d = frame.depth[v[inside], u[inside]]
+    hidden[inside] = (d > 0) & (d < z[inside] - margin)
+    return inside, hidden
 
 
 def _covered(frame: Any, points: Array, margin: float) -> float:
