@@ -6,7 +6,9 @@ carried into the part frame by the two at the start). Then it fits the trial's j
 (``session._fit``, as the session does) to the views the joint was fitted to, with the
 tracked poses and with the simulator's in place of the lower part's (the base), of the upper
 part's (the lid), and of both. It prints each trial's worst view error per part and the four
-pivot errors, and at the end how many pivots each puts within the 1 cm target.
+pivot errors, and at the end how many pivots each puts within the 1 cm target. With
+``--views`` it prints every view's errors too, and each part's tilt from the first view, the
+simulator's and as tracked (a pair knocked over shows as a large true tilt).
 
     .venv/bin/python benches/bench_interaction_views.py --joint revolute-top --seeds 0 80
     .venv/bin/python benches/bench_interaction_views.py --joint revolute-top --seeds 3 4 --views
@@ -35,6 +37,11 @@ def _error(T: np.ndarray, G: np.ndarray) -> tuple[float, float]:
     )
 
 
+def _tilt(T: np.ndarray, S: np.ndarray) -> float:
+    """Angle (deg) between the vertical carried by pose `T` and by the start pose `S`."""
+    return float(np.degrees(np.arccos(np.clip((T[:3, :3] @ S[:3, :3].T)[2, 2], -1.0, 1.0))))
+
+
 def _pivot(fit, views: np.ndarray, fitted: tuple, look_alikes, line: tuple) -> float:
     """Pivot error (m) of the joint `fit` (``session._fit``) makes of `views`."""
     _, kind, _, noise = fitted
@@ -47,7 +54,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--joint", default="revolute-top", choices=["revolute", "revolute-top"])
     ap.add_argument("--seeds", nargs=2, type=int, default=[0, 20], metavar=("FIRST", "END"))
-    ap.add_argument("--views", action="store_true", help="print every view's errors")
+    ap.add_argument("--views", action="store_true", help="print every view's errors and tilts")
     ap.add_argument("--out", type=Path, help="write the per-trial records here (JSON)")
     args = ap.parse_args()
 
@@ -124,8 +131,14 @@ def main() -> None:
         )
         if args.views:
             for v, (b, lt) in enumerate(errors):  # (mm, deg) per part
+                tilts = [
+                    f"{_tilt(truth[v, i], truth[0, i]):.1f} / "
+                    f"{_tilt(static[v, i], static[0, i]):.1f}"
+                    for i in (lower, 1 - lower)
+                ]
                 print(
                     f"  view {v}: base {b[0]:.1f} mm {b[1]:.1f} deg, lid {lt[0]:.1f} mm {lt[1]:.1f}"
+                    f" deg; tilt (true / tracked) base {tilts[0]}, lid {tilts[1]} deg"
                 )
     fitted = [r for r in rows if "pivot_mm" in r]
     print(f"\n{len(fitted)} pivots of {len(rows)} trials; within {1e3 * TARGET:.0f} mm:")
