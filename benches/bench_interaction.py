@@ -112,7 +112,8 @@ def _table(rows: dict[str, list[dict]]) -> None:
                     f"{joint} seed {r['seed']} {r['shapes']}: inferred {r['inferred_joint']}, "
                     f"verdicts {r.get('verdicts')}, axis {r.get('axis_error_deg')}, "
                     f"pivot {r.get('pivot_error_m')}, joint ended at {r.get('true_joint_value')}, "
-                    f"sim_ok {r.get('sim_ok')} {r.get('error', '')}"
+                    f"sim_ok {r.get('sim_ok')}, knocked over {r.get('knocked_over')} "
+                    f"{r.get('error', '')}"
                 )
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from artreg import Tracker, se3
-from artreg.interaction.explore import TrackerObserver, run_trial
+from artreg.interaction.explore import TrackerObserver, _largest_tilt, run_trial
 
 
 # One seed per class, the quickest of seeds 0-1 (5-11 s of CPU each); the benchmark runs 20.
@@ -23,13 +23,27 @@ from artreg.interaction.explore import TrackerObserver, run_trial
 )
 def test_a_seeded_trial_ends_with_the_right_type(joint, seed):
     row = run_trial(joint, seed).row
-    assert row["sim_ok"], row
+    assert row["sim_ok"] and not row["knocked_over"], row
     assert row["inferred_joint"] == row["true_joint"], row
     assert row["final"] and row["actions"] <= 5, row
     if row["true_joint"] != "rigid":
         assert row["axis_error_deg"] <= 5.0, row
     if row["true_joint"] == "revolute":
         assert row["pivot_error_m"] <= 0.01, row
+
+
+def test_the_largest_tilt_counts_tilts_not_turns():
+    def turn(axis, deg):
+        xi = np.zeros(6)
+        xi[3 + axis] = np.radians(deg)
+        return se3.exp(xi)
+
+    start = {-1: turn(0, 10.0), 0: turn(2, 30.0)}  # the base already leant 10 deg
+    # The base leans 40 deg more about another horizontal axis; the lid turns 70 deg about
+    # the vertical and leans 25 deg.
+    now = {-1: turn(1, 40.0) @ start[-1], 0: turn(0, 25.0) @ turn(2, 70.0) @ start[0]}
+    assert abs(_largest_tilt(start, now) - 40.0) < 1e-9
+    assert _largest_tilt(start, {-1: start[-1], 0: turn(2, 70.0) @ start[0]}) < 1e-5
 
 
 def _tilt_after_settling(spec, pose):

@@ -1051,6 +1051,7 @@ def run_trial(
             "observer": observer,
             "shapes": [spec.first.shape, spec.second.shape],
         }
+        start_links = obj.link_poses()
         if observer == "tracker":
             obs: Any = TrackerObserver(world, obj, world.tactile)
         else:
@@ -1087,11 +1088,26 @@ def run_trial(
         )
         row.update(_score(joint, obj, res))
         row["sim_ok"] = _on_table(obj, TABLE_SIZE)
+        row["tilt_deg"] = _largest_tilt(start_links, obj.link_poses())
+        row["knocked_over"] = row["tilt_deg"] > KNOCKED_OVER
         # Where the simulated joint ended (rad or m from its start at 0): a joint type found
         # while the joint never moved is a lucky call, not a detection.
         q = obj.joint_positions()
         row["true_joint_value"] = float(q[0]) if len(q) else 0.0
     return TrialOutcome(row, res)
+
+
+#: A pair whose links ended tilted further than this (deg) from their start was knocked over
+#: (the trackers' prior is a pair standing on the table: see `TrackerObserver._upright`).
+KNOCKED_OVER = 30.0
+
+
+def _largest_tilt(start: dict[int, Array], now: dict[int, Array]) -> float:
+    """Largest angle (deg) between a link's vertical at the start and now, over the links."""
+    return max(
+        float(np.degrees(np.arccos(np.clip((now[k][:3, :3] @ T[:3, :3].T)[2, 2], -1.0, 1.0))))
+        for k, T in start.items()
+    )
 
 
 def _on_table(obj: Any, table: Sequence[float]) -> bool:
@@ -1174,6 +1190,8 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "final": int(sum(bool(r.get("final")) for r in rows)),
         # Trials whose simulated pair ended off the table (the simulation blew up).
         "sim_failed": int(sum(r.get("sim_ok") is False for r in rows)),
+        # Trials whose pair a push knocked over (it no longer stands as it started).
+        "knocked_over": int(sum(bool(r.get("knocked_over")) for r in rows)),
         "axis_error_deg": stats(axis),
         "pivot_error_m": stats(pivot),
     }
