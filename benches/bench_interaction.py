@@ -9,6 +9,7 @@ seconds) and PNGs go into ``--out/<joint>``.
     .venv/bin/python benches/bench_interaction.py --trials 20 --observer tracker
     .venv/bin/python benches/bench_interaction.py --trials 20 --observer groundtruth
     .venv/bin/python benches/bench_interaction.py --out DIR --report   # table from DIR
+    .venv/bin/python benches/bench_interaction.py --report --out DIR1 DIR2  # runs pooled
     .venv/bin/python benches/bench_interaction.py --joints revolute-top --trials 1 --seed 4
 """
 
@@ -36,7 +37,13 @@ def main() -> None:
     ap.add_argument("--trials", type=int, default=20)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--observer", choices=("tracker", "groundtruth"), default="tracker")
-    ap.add_argument("--out", type=Path, default=Path("bench-out/interaction"))
+    ap.add_argument(
+        "--out",
+        type=Path,
+        nargs="+",
+        default=[Path("bench-out/interaction")],
+        help="where to write (one directory); with --report, the runs to pool (one or more)",
+    )
     ap.add_argument(
         "--joints",
         nargs="+",
@@ -54,10 +61,12 @@ def main() -> None:
     rows: dict[str, list[dict]] = {j: [] for j in joints}
     if args.report:
         for joint in joints:
-            doc = json.loads((args.out / joint / "results.json").read_text())
-            rows[joint] = doc["trials"]
+            for out in args.out:
+                rows[joint] += json.loads((out / joint / "results.json").read_text())["trials"]
         _table(rows)
         return
+    if len(args.out) != 1:
+        ap.error("--out takes one directory unless --report is given")
     for i in range(args.trials):
         for joint in joints:
             s = args.seed + i
@@ -72,7 +81,7 @@ def main() -> None:
                 flush=True,
             )
             rows[joint].append(r)
-            out = args.out / joint
+            out = args.out[0] / joint
             out.mkdir(parents=True, exist_ok=True)
             plot_trial(outcome, out / f"trial_{i:03d}.png")
             doc = {"summary": summarise(rows[joint]), "trials": rows[joint]}
@@ -80,29 +89,38 @@ def main() -> None:
     _table(rows)
 
 
+def _row(label: str, rows: list[dict]) -> None:
+    """One row of the BENCHMARKS.md table, over the trials `rows`."""
+    s = summarise(rows)
+    right = sum(r["inferred_joint"] == r["true_joint"] for r in rows)
+    cpu = statistics.median(r["cpu_s"] for r in rows) if rows else 0.0
+    # Tried: every action, those whose hand was blocked on the way (not counted) too.
+    tried = statistics.mean(r.get("attempts", r["actions"]) for r in rows)
+    axes = [r["axis_error_deg"] for r in rows if r.get("axis_error_deg") is not None]
+    pivots = [r["pivot_error_m"] for r in rows if r.get("pivot_error_m") is not None]
+    axis_ok = f"{sum(a <= 5.0 for a in axes)}/{len(axes)}" if axes else "-"
+    pivot_ok = f"{sum(p <= 0.01 for p in pivots)}/{len(pivots)}" if pivots else "-"
+    print(
+        f"| {label} | {s['trials']} | {right}/{s['trials']} ({s['accuracy']:.0%}) | "
+        f"{s['final']} | {s['mean_actions']:.2f} ({tried:.2f}) | "
+        f"{_fmt(s['axis_error_deg'], 1.0, 'deg')} | {axis_ok} | "
+        f"{_fmt(s['pivot_error_m'], 1000.0, 'mm')} | {pivot_ok} | {cpu:.1f} s |"
+    )
+
+
 def _table(rows: dict[str, list[dict]]) -> None:
-    """The BENCHMARKS.md table, then every trial whose type was wrong or error out of target."""
+    """The BENCHMARKS.md table (a class with pairs knocked over gets a row without them
+    too), then every trial whose type was wrong or error out of target."""
     print(
         "| joint | trials | type right | final | mean actions (tried) | axis error mean / max |"
         " axis <= 5 deg | pivot error mean / max | pivot <= 1 cm | median CPU |"
     )
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for joint in rows:
-        s = summarise(rows[joint])
-        right = sum(r["inferred_joint"] == r["true_joint"] for r in rows[joint])
-        cpu = statistics.median(r["cpu_s"] for r in rows[joint]) if rows[joint] else 0.0
-        # Tried: every action, those whose hand was blocked on the way (not counted) too.
-        tried = statistics.mean(r.get("attempts", r["actions"]) for r in rows[joint])
-        axes = [r["axis_error_deg"] for r in rows[joint] if r.get("axis_error_deg") is not None]
-        pivots = [r["pivot_error_m"] for r in rows[joint] if r.get("pivot_error_m") is not None]
-        axis_ok = f"{sum(a <= 5.0 for a in axes)}/{len(axes)}" if axes else "-"
-        pivot_ok = f"{sum(p <= 0.01 for p in pivots)}/{len(pivots)}" if pivots else "-"
-        print(
-            f"| {joint} | {s['trials']} | {right}/{s['trials']} ({s['accuracy']:.0%}) | "
-            f"{s['final']} | {s['mean_actions']:.2f} ({tried:.2f}) | "
-            f"{_fmt(s['axis_error_deg'], 1.0, 'deg')} | {axis_ok} | "
-            f"{_fmt(s['pivot_error_m'], 1000.0, 'mm')} | {pivot_ok} | {cpu:.1f} s |"
-        )
+        _row(joint, rows[joint])
+        standing = [r for r in rows[joint] if not r.get("knocked_over")]
+        if rows[joint] and len(standing) < len(rows[joint]):
+            _row(f"{joint}, left standing", standing)
     for joint in rows:
         for r in rows[joint]:
             bad = r["inferred_joint"] != r["true_joint"]
