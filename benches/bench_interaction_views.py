@@ -37,11 +37,6 @@ def _error(T: np.ndarray, G: np.ndarray) -> tuple[float, float]:
     )
 
 
-def _tilt(T: np.ndarray, S: np.ndarray) -> float:
-    """Angle (deg) between the vertical carried by pose `T` and by the start pose `S`."""
-    return float(np.degrees(np.arccos(np.clip((T[:3, :3] @ S[:3, :3].T)[2, 2], -1.0, 1.0))))
-
-
 def _pivot(fit, views: np.ndarray, fitted: tuple, look_alikes, line: tuple) -> float:
     """Pivot error (m) of the joint `fit` (``session._fit``) makes of `views`."""
     _, kind, _, noise = fitted
@@ -132,8 +127,8 @@ def main() -> None:
         if args.views:
             for v, (b, lt) in enumerate(errors):  # (mm, deg) per part
                 tilts = [
-                    f"{_tilt(truth[v, i], truth[0, i]):.1f} / "
-                    f"{_tilt(static[v, i], static[0, i]):.1f}"
+                    f"{explore._tilt_deg(truth[v, i], truth[0, i]):.1f} / "
+                    f"{explore._tilt_deg(static[v, i], static[0, i]):.1f}"
                     for i in (lower, 1 - lower)
                 ]
                 print(

@@ -1102,12 +1102,14 @@ def run_trial(
 KNOCKED_OVER = 30.0
 
 
+def _tilt_deg(T: Array, S: Array) -> float:
+    """Angle (deg) between the world vertical carried by pose `T` and by pose `S`."""
+    return float(np.degrees(np.arccos(np.clip((T[:3, :3] @ S[:3, :3].T)[2, 2], -1.0, 1.0))))
+
+
 def _largest_tilt(start: dict[int, Array], now: dict[int, Array]) -> float:
     """Largest angle (deg) between a link's vertical at the start and now, over the links."""
-    return max(
-        float(np.degrees(np.arccos(np.clip((now[k][:3, :3] @ T[:3, :3].T)[2, 2], -1.0, 1.0))))
-        for k, T in start.items()
-    )
+    return max(_tilt_deg(now[k], T) for k, T in start.items())
 
 
 def _on_table(obj: Any, table: Sequence[float]) -> bool:
