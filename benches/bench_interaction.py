@@ -108,6 +108,28 @@ def _row(label: str, rows: list[dict]) -> None:
     )
 
 
+def _falls(joint: str, rows: list[dict]) -> None:
+    """Pairs knocked over (the simulator) against those the observer saw fall, and the worst
+    fit of a view at rest (``worst_rest_fit_m``) of each group: the observer's threshold
+    (``TrackerObserver.UNEXPLAINED_FIT``) must lie between them."""
+    fits = [r for r in rows if r.get("worst_rest_fit_m") is not None]
+    if not fits:
+        return
+    fell = [r for r in fits if r.get("knocked_over")]
+    stood = [r for r in fits if not r.get("knocked_over")]
+    seen = sum(bool(r.get("fell_seen")) for r in fell)
+    false = sum(bool(r.get("fell_seen")) for r in stood)
+
+    def worst(group: list[dict], pick) -> str:
+        return f"{1000 * pick(r['worst_rest_fit_m'] for r in group):.1f} mm" if group else "-"
+
+    print(
+        f"{joint}: knocked over {len(fell)}, seen fallen {seen} (and {false} left standing); "
+        f"worst view at rest fit: standing at most {worst(stood, max)}, "
+        f"knocked over at least {worst(fell, min)}"
+    )
+
+
 def _table(rows: dict[str, list[dict]]) -> None:
     """The BENCHMARKS.md table (a class with pairs knocked over gets a row without them
     too), then every trial whose type was wrong or error out of target."""
@@ -122,6 +144,8 @@ def _table(rows: dict[str, list[dict]]) -> None:
         if rows[joint] and len(standing) < len(rows[joint]):
             _row(f"{joint}, left standing", standing)
     for joint in rows:
+        _falls(joint, rows[joint])
+    for joint in rows:
         for r in rows[joint]:
             bad = r["inferred_joint"] != r["true_joint"]
             bad |= (r.get("axis_error_deg") or 0.0) > 5.0 or (r.get("pivot_error_m") or 0.0) > 0.01
@@ -131,6 +155,7 @@ def _table(rows: dict[str, list[dict]]) -> None:
                     f"verdicts {r.get('verdicts')}, axis {r.get('axis_error_deg')}, "
                     f"pivot {r.get('pivot_error_m')}, joint ended at {r.get('true_joint_value')}, "
                     f"sim_ok {r.get('sim_ok')}, knocked over {r.get('knocked_over')} "
+                    f"(seen {r.get('fell_seen')}) "
                     f"{r.get('error', '')}"
                 )
 

@@ -654,3 +654,34 @@ def test_the_hinge_estimate_leaves_out_views_off_it_only_when_that_fixes_the_piv
         )
         left_out.add(bool(not used.all()))
     assert left_out == {True, False}
+
+
+class FellAtViewObserver(FakeObserver):
+    """Says its views at rest are unexplained (``explains_view``) after the first `at` of
+    them, as the tracker observer does once a pushed pair fell over."""
+
+    def __init__(self, world, at):
+        super().__init__(world)
+        self.at, self.views = at, 0
+
+    def track(self, motions=()):
+        if not motions:
+            self.views += 1
+        return super().track(motions)
+
+    def explains_view(self):
+        return self.views <= self.at
+
+
+def test_a_view_the_models_no_longer_explain_voids_its_action_and_stops():
+    world, pusher, holder = _rig("revolute")
+    obs = FellAtViewObserver(world, at=3)  # the start's two views and the first push's
+    res = explore_pair(obs, pusher, pusher.pads, holder, settle_frames=2)
+    # The fake hinge's pushes turn it ("revolute" each), until the view after the second.
+    assert res.fell and [s.verdict for s in res.steps] == ["revolute", "void"]
+    assert len(res.rest_poses) == 2  # the start and the first push's view; not the second's
+    assert not res.final
+    # An observer whose every view is explained (the fakes above) explores to the end.
+    world, pusher, holder = _rig("revolute")
+    plain = explore_pair(FakeObserver(world), pusher, pusher.pads, holder, settle_frames=2)
+    assert not plain.fell and plain.final

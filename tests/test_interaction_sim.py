@@ -23,13 +23,25 @@ from artreg.interaction.explore import TrackerObserver, _largest_tilt, run_trial
 )
 def test_a_seeded_trial_ends_with_the_right_type(joint, seed):
     row = run_trial(joint, seed).row
-    assert row["sim_ok"] and not row["knocked_over"], row
+    assert row["sim_ok"] and not row["knocked_over"] and not row["fell_seen"], row
     assert row["inferred_joint"] == row["true_joint"], row
     assert row["final"] and row["actions"] <= 5, row
     if row["true_joint"] != "rigid":
         assert row["axis_error_deg"] <= 5.0, row
     if row["true_joint"] == "revolute":
         assert row["pivot_error_m"] <= 0.01, row
+
+
+# Stacked pairs on a triangular base (5-6 cm across) under a cube lid, which the first push
+# knocks over (the simulator's tilt 90-96 degrees).
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [84, 97])
+def test_a_pair_a_push_knocks_over_is_seen_fallen_and_the_exploration_stops(seed):
+    row = run_trial("revolute-top", seed).row
+    assert row["knocked_over"], row  # the simulator's truth: this push tips the pair over
+    assert row["fell_seen"] and row["attempts"] == 1, row
+    # Nothing but the start's view is left to fit: no hinge is reported.
+    assert row["inferred_joint"] == "rigid" and row["axis_error_deg"] is None, row
 
 
 def test_the_largest_tilt_counts_tilts_not_turns():

@@ -372,6 +372,10 @@ class TrackerObserver:
     CARRIED_SHIFT = 2e-3
     #: Fewer points than this give a part no update (it is predicted).
     MIN_POINTS = 20
+    #: A view at rest whose points lie farther than this (m, mean truncated distance,
+    #: :meth:`_fit`) from the parts' models at their tracked poses is not explained (see
+    #: :meth:`explains_view`).
+    UNEXPLAINED_FIT = 0.006
     #: Model points this close below the highest are the top face (m), and a top face
     #: whose sides differ by less than `SQUARE` (m) is square (see :meth:`look_alikes`).
     TOP_BAND = 0.005
@@ -404,6 +408,7 @@ class TrackerObserver:
         self._centroids: list[Array | None] = []
         self.fits: list[dict[str, Any]] = []  # per view at rest: the hypotheses' fits
         self._misses: list[int] = []  # unexplained frames in a row, per part
+        self.rest_fits: list[float] = []  # per view at rest with points: its fit (:meth:`_fit`)
 
     def start(self) -> list[PartBox]:
         from scipy.spatial import cKDTree
@@ -455,6 +460,17 @@ class TrackerObserver:
                 alts.append(se3.inverse(T) @ W @ T)
             out.append(np.array(alts))
         return out
+
+    def explains_view(self) -> bool:
+        """Whether the parts' models, at their tracked poses, explain the last view at rest:
+        its points lie within `UNEXPLAINED_FIT` of them on average (:meth:`_fit`).
+
+        Every view at rest of a pair left standing fits within 1-4.3 mm (revolute-top seeds
+        80-119); a pair knocked over fits 9.3-11.7 mm from the view after the push that
+        tipped it: the models, tracked upright (:meth:`_upright`), no longer look like it.
+        True before any view at rest, and for a view without points.
+        """
+        return not self.rest_fits or self.rest_fits[-1] <= self.UNEXPLAINED_FIT
 
     @property
     def lost(self) -> list[bool]:
@@ -600,6 +616,8 @@ class TrackerObserver:
                     t.reset(T, t.covariance)
                 out = chosen
         self._rest = out
+        if segs and sum(len(p) for p in segs):
+            self.rest_fits.append(self._fit(out, segs))
         return out
 
     def _seen_first(self, i: int, pts: Array) -> Array:
@@ -1090,6 +1108,11 @@ def run_trial(
         row["sim_ok"] = _on_table(obj, TABLE_SIZE)
         row["tilt_deg"] = _largest_tilt(start_links, obj.link_poses())
         row["knocked_over"] = row["tilt_deg"] > KNOCKED_OVER
+        # The observer's own finding (`ExplorationResult.fell`), against that truth, and the
+        # worst fit of a view at rest it judged by.
+        row["fell_seen"] = res.fell
+        fits = getattr(obs, "rest_fits", None)
+        row["worst_rest_fit_m"] = float(max(fits)) if fits else None
         # Where the simulated joint ended (rad or m from its start at 0): a joint type found
         # while the joint never moved is a lucky call, not a detection.
         q = obj.joint_positions()
@@ -1170,7 +1193,11 @@ def run_trials(
         outcome = run_trial(joint, s, observer, report=lambda line: echo("  " + line))
         rows.append(outcome.row)
         plot_trial(outcome, out / f"trial_{i:03d}.png")
-        echo(f"  -> inferred {outcome.row['inferred_joint']} in {outcome.row['actions']} actions")
+        row = outcome.row
+        fell = (
+            ", then the view no longer fit the parts (fell over?)" if row.get("fell_seen") else ""
+        )
+        echo(f"  -> inferred {row['inferred_joint']} in {row['actions']} actions{fell}")
     summary = summarise(rows)
     (out / "results.json").write_text(json.dumps({"summary": summary, "trials": rows}, indent=1))
     return summary
@@ -1194,6 +1221,8 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "sim_failed": int(sum(r.get("sim_ok") is False for r in rows)),
         # Trials whose pair a push knocked over (it no longer stands as it started).
         "knocked_over": int(sum(bool(r.get("knocked_over")) for r in rows)),
+        # Trials whose observer found the view after an action unexplained, and stopped.
+        "fell_seen": int(sum(bool(r.get("fell_seen")) for r in rows)),
         "axis_error_deg": stats(axis),
         "pivot_error_m": stats(pivot),
     }

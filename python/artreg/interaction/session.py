@@ -49,6 +49,10 @@ class PartObserver(Protocol):
     # part-frame transforms (identity first) to poses the part's view fits as well, such as
     # a cube's quarter turns; a revolute estimate then picks, per view, the look-alikes that
     # make the views one hinge (:func:`~artreg.interaction.joints.resolve_hinge_ambiguities`).
+    #
+    # Optional: ``explains_view() -> bool``, False when the last view at rest is not what the
+    # parts' models, at their tracked poses, look like (the pair fell over, or left the
+    # view): the exploration then stops (:attr:`ExplorationResult.fell`).
 
     def track(self, motions: Sequence[Array] = ()) -> list[Array]:
         """Take a frame; return each part's ``world_T_part``.
@@ -111,6 +115,11 @@ class ExplorationResult:
     used : (I + 1,) bool
         Which of `rest_poses` the estimate is fitted to (a hinge: the views one hinge
         explains, :func:`~artreg.interaction.joints.hinge_inliers`; other types: all).
+    fell : bool
+        The observer found the view after the last action unexplained by the parts' models
+        (``explains_view``): the pair fell over, or left the view. That action's verdict is
+        void, the exploration stopped there, and the estimate is fitted to the views before
+        it (`rest_poses` leaves that view out; the start's view alone is given twice).
     """
 
     joint_type: str
@@ -121,6 +130,7 @@ class ExplorationResult:
     boxes: list[PartBox] = field(default_factory=list)
     rest_poses: Array | None = None
     used: NDArray[np.bool_] | None = None
+    fell: bool = False
 
     def urdf(self, parent: str = "part0", child: str = "part1", name: str = "joint") -> str:
         """The estimated joint as a URDF ``<joint>`` (part 0 the parent, at the first view)."""
@@ -313,6 +323,11 @@ def explore_pair(
         for _ in range(settle_frames - 1):
             frames.append(np.array(observer.track()))
         static.append(frames[-1])
+        # A view the parts' models no longer explain (a push knocked the pair over: revolute-
+        # top seeds 84, 95, 97, 99, 106) tells nothing about the joint, and the actions
+        # planned on the parts' boxes no longer reach them: stop, and fit the views before.
+        explains = getattr(observer, "explains_view", None)
+        fell = callable(explains) and not explains()
         stack = np.array(frames)
         # A push is informative when the tracked parts moved, whichever surface of the hand
         # touched (the verdict rests on the observed motion; the pads guard the action). A
@@ -341,6 +356,8 @@ def explore_pair(
         # A hand stopped on its way to the part that moved nothing did not act: it does not
         # spend the budget (the policy varies the action next).
         spent = not (result.stopped_by == "approach_blocked" and not shifted)
+        if fell:
+            moved = False
         # The verdict compares the views at rest before and after: frames during a push see
         # the hand and the parts moving, and track them less well.
         b = belief.update(decision.kind, k, rel, moved)
@@ -360,10 +377,18 @@ def explore_pair(
                 f"{'' if spent else ', not counted'}); "
                 f"belief {b}{' (final)' if belief.final else ''}"
             )
+        if fell:
+            static.pop()
+            if report is not None:
+                report("stop: the parts' models no longer explain the view (fell over?)")
+            break
     kind = belief.joint_type()
-    est, rest, used = _fit(np.array(static), kind, alts, thr, noise)
+    # A pair that fell at the first action leaves the start's view alone: nothing was seen
+    # move, so the fit is of that view against itself (a rigid joint over no range).
+    views = static if len(static) >= 2 else static * 2
+    est, rest, used = _fit(np.array(views), kind, alts, thr, noise)
     return ExplorationResult(
-        kind, belief.final, steps, est, np.array(poses), start_boxes, rest, used
+        kind, belief.final, steps, est, np.array(poses), start_boxes, rest, used, fell
     )
 
 
