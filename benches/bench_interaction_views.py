@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -72,13 +73,13 @@ def main() -> None:
         record["fit"] = (static.copy(), kind, alts, noise)
         return fit(static, kind, alts, thr, noise, robust)
 
-    def recorded_score(joint, obj, res):
-        info = obj.joint_info()[0]
+    def recorded_score(joint, obj, res, at_start=None):
+        info = obj.joint_info()[0] if at_start is None else at_start
         record["line"] = (np.asarray(info.origin), np.asarray(info.axis))
-        return score(joint, obj, res)
+        return score(joint, obj, res, at_start)
 
     # The trial's own calls are recorded, so each trial runs as bench_interaction.py runs it.
-    explore.TrackerObserver.track = recorded_track
+    explore.TrackerObserver.track = recorded_track  # type: ignore[method-assign]
     session._fit = recorded_fit
     explore._score = recorded_score
     rows = []
@@ -86,7 +87,7 @@ def main() -> None:
         record.clear()
         record["views"] = []
         outcome = explore.run_trial(args.joint, seed)
-        row = {"seed": seed, "inferred_joint": outcome.row.get("inferred_joint")}
+        row: dict[str, Any] = {"seed": seed, "inferred_joint": outcome.row.get("inferred_joint")}
         if outcome.row.get("pivot_error_m") is None or "fit" not in record:
             rows.append(row)
             print(f"seed {seed}: {row['inferred_joint']}, no pivot")

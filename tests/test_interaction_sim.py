@@ -44,6 +44,18 @@ def test_a_pair_a_push_knocks_over_is_seen_fallen_and_the_exploration_stops(seed
     assert row["inferred_joint"] == "rigid" and row["axis_error_deg"] is None, row
 
 
+# Stacked seed 95 (a sine lid on a triangular base): the first push turns the lid, the third
+# knocks the pair over.
+@pytest.mark.slow
+def test_a_pair_that_fell_after_its_hinge_turned_is_fitted_to_the_views_before():
+    row = run_trial("revolute-top", 95).row
+    assert row["knocked_over"] and row["fell_seen"], row
+    assert row["verdicts"][0] == "revolute" and row["verdicts"][-1] == "void", row
+    # Scored against the simulator's joint at the start, before the fall moved it.
+    assert row["inferred_joint"] == "revolute", row
+    assert row["axis_error_deg"] <= 5.0 and row["pivot_error_m"] <= 0.01, row
+
+
 def test_the_largest_tilt_counts_tilts_not_turns():
     def turn(axis, deg):
         xi = np.zeros(6)

@@ -1001,12 +1001,19 @@ class TrialOutcome:
     result: ExplorationResult | None
 
 
-def _score(joint: str, obj: Any, res: ExplorationResult) -> dict[str, Any]:
+def _score(
+    joint: str, obj: Any, res: ExplorationResult, at_start: Any | None = None
+) -> dict[str, Any]:
+    """Type, axis and pivot errors against the simulator's joint: its joint now against the
+    estimate put into the world at the last view at rest; given `at_start` (the simulator's
+    joint at the start), that against the estimate at the start's view. A pair knocked over
+    is scored so: the fall moved its joint after the views the estimate was fitted to."""
     true_type = TRUE_TYPES[joint]
     out: dict[str, Any] = {"axis_error_deg": None, "pivot_error_m": None}
-    info = obj.joint_info()[0]
+    info = obj.joint_info()[0] if at_start is None else at_start
     if res.joint_type == true_type and true_type != "rigid":
-        point, axis = res.estimate.in_world(res.final_pose)
+        rest = res.poses if res.rest_poses is None else res.rest_poses
+        point, axis = res.estimate.in_world(res.final_pose if at_start is None else rest[0, 0])
         out["axis_error_deg"] = float(np.degrees(axis_angle_error(axis, info.axis)))
         if true_type == "revolute":
             out["pivot_error_m"] = float(line_distance(point, axis, info.origin, info.axis))
@@ -1069,7 +1076,7 @@ def run_trial(
             "observer": observer,
             "shapes": [spec.first.shape, spec.second.shape],
         }
-        start_links = obj.link_poses()
+        start_links, start_joint = obj.link_poses(), obj.joint_info()[0]
         if observer == "tracker":
             obs: Any = TrackerObserver(world, obj, world.tactile)
         else:
@@ -1104,10 +1111,10 @@ def run_trial(
             range=list(res.estimate.range),
             urdf=res.urdf(),
         )
-        row.update(_score(joint, obj, res))
         row["sim_ok"] = _on_table(obj, TABLE_SIZE)
         row["tilt_deg"] = _largest_tilt(start_links, obj.link_poses())
         row["knocked_over"] = row["tilt_deg"] > KNOCKED_OVER
+        row.update(_score(joint, obj, res, start_joint if row["knocked_over"] else None))
         # The observer's own finding (`ExplorationResult.fell`), against that truth, and the
         # worst fit of a view at rest it judged by.
         row["fell_seen"] = res.fell
