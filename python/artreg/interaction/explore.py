@@ -465,10 +465,12 @@ class TrackerObserver:
         """Whether the parts' models, at their tracked poses, explain the last view at rest:
         its points lie within `UNEXPLAINED_FIT` of them on average (:meth:`_fit`).
 
-        Every view at rest of a pair left standing fits within 1-4.3 mm (revolute-top seeds
-        80-119); a pair knocked over fits 9.3-11.7 mm from the view after the push that
-        tipped it: the models, tracked upright (:meth:`_upright`), no longer look like it.
-        True before any view at rest, and for a view without points.
+        Over 40 seeds a class (stacked 120), every view at rest of a pair left standing fits
+        within 4.5 mm (stacked; side hinges 2.5, slides 2.3, rigid pairs 1.9), and each of the
+        six pairs knocked over fits 8.0 mm or worse from the view after the push that tipped
+        it: its models, tracked upright (:meth:`_upright`), no longer look like it
+        (``benches/bench_interaction.py`` prints both). True before any view at rest, and
+        for a view without points.
         """
         return not self.rest_fits or self.rest_fits[-1] <= self.UNEXPLAINED_FIT
 

@@ -323,9 +323,9 @@ def explore_pair(
         for _ in range(settle_frames - 1):
             frames.append(np.array(observer.track()))
         static.append(frames[-1])
-        # A view the parts' models no longer explain (a push knocked the pair over: revolute-
-        # top seeds 84, 95, 97, 99, 106) tells nothing about the joint, and the actions
-        # planned on the parts' boxes no longer reach them: stop, and fit the views before.
+        # A view the parts' models no longer explain (a push knocked the pair over: six of
+        # 120 revolute-top seeds) tells nothing about the joint, and actions planned on the
+        # parts' boxes no longer reach them: stop, and fit the views before.
         explains = getattr(observer, "explains_view", None)
         fell = callable(explains) and not explains()
         stack = np.array(frames)
