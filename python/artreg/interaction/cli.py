@@ -2,8 +2,9 @@
 
 Runs seeded trials in the simulated world (random shapes, sizes, colours, placements and
 orientations), prints the belief after every action, and writes ``results.json`` (per trial:
-true and inferred joint type, actions, axis error in degrees, pivot error in metres) and a
-PNG of the tracked parts per trial into ``--out``.
+true and inferred joint type, actions, axis error in degrees, pivot error in metres, whether
+the pair was knocked over and whether the observer saw it fall) and a PNG of the tracked
+parts per trial into ``--out``.
 """
 
 from __future__ import annotations
@@ -46,5 +47,7 @@ def run(args: argparse.Namespace) -> int:
         f"{summary['mean_actions']:.2f} actions on average, {summary['final']} final; "
         f"axis error {summary['axis_error_deg']}, pivot error {summary['pivot_error_m']}"
     )
+    if summary["fell_seen"]:
+        print(f"{summary['fell_seen']} pair(s) seen to fall over: fitted to the views before")
     print(f"wrote {args.out / 'results.json'}")
     return 0

@@ -1006,7 +1006,7 @@ class TrialOutcome:
 def _score(
     joint: str, obj: Any, res: ExplorationResult, at_start: Any | None = None
 ) -> dict[str, Any]:
-    """Type, axis and pivot errors against the simulator's joint: its joint now against the
+    """Axis and pivot errors against the simulator's joint: its joint now against the
     estimate put into the world at the last view at rest; given `at_start` (the simulator's
     joint at the start), that against the estimate at the start's view. A pair knocked over
     is scored so: the fall moved its joint after the views the estimate was fitted to."""
