@@ -81,6 +81,30 @@ def test_hold_pull_sits_on_opposite_edges_and_pulls_away(yaw):
     assert a.pull_distance == 0.05
 
 
+@pytest.mark.parametrize("yaw", [0.0, 1.3, -2.9])
+def test_a_pull_round_a_point_is_across_the_line_to_it_and_the_rest_is_unchanged(yaw):
+    b1 = _box(0.0, 0.0, yaw)
+    b2 = PartBox(b1.world_T_box @ se3.exp([0.04, 0.01, 0.05, 0, 0, 0.5]), (0.10, 0.06, 0.04))
+    plain = plan_hold_pull(b1, b2)
+    about = b1.center + np.array([0.01, -0.02, 0.3])  # its height is ignored
+    a = plan_hold_pull(b1, b2, turn_about=about)
+    r = (a.grasp_point - about)[:2]
+    d = a.pull_direction
+    assert np.linalg.norm(d) == pytest.approx(1.0) and d[2] == 0.0
+    assert abs(d[:2] @ r) < 1e-12 and r[0] * d[1] - r[1] * d[0] > 0  # counter-clockwise
+    for name in ("hold_point", "hold_direction", "grasp_point", "grasp_closing"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(plain, name))
+    assert a.pull_distance == plain.pull_distance
+    # The holding hand keeps its fingers across the pull away from part 1.
+    assert plain.hold_closing is None
+    np.testing.assert_allclose(a.hold_closing, np.cross(plain.pull_direction, [0, 0, -1.0]))
+    # A grasp right over the point keeps the pull away from part 1.
+    over = plan_hold_pull(b1, b2, turn_about=plain.grasp_point + np.array([0.0, 0.0, 0.1]))
+    np.testing.assert_array_equal(over.pull_direction, plain.pull_direction)
+    with pytest.raises(ValueError, match="turn_about"):
+        plan_hold_pull(b1, b2, turn_about=[0.0, np.nan, 0.0])
+
+
 def test_a_box_moves_with_its_part():
     box = _box(0.1, 0.0, 0.3)
     box = PartBox(box.world_T_box, box.extents, top_z=0.05)

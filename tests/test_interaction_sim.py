@@ -56,6 +56,34 @@ def test_a_pair_that_fell_after_its_hinge_turned_is_fitted_to_the_views_before()
     assert row["axis_error_deg"] <= 5.0 and row["pivot_error_m"] <= 0.01, row
 
 
+# Stacked seed 88 (a cube lid on an oval base): both pushes turn the pair as one (the pin
+# turns 3-6 degrees), and a pull away from the held base runs through the pin, which holds.
+@pytest.mark.slow
+def test_a_stacked_pin_pushes_turn_as_one_is_found_by_a_pull_round_the_held_part():
+    row = run_trial("revolute-top", 88).row
+    assert row["verdicts"][:2] == ["none", "none"] and "hold-pull" in row["action_kinds"], row
+    assert row["inferred_joint"] == "revolute", row
+    assert row["axis_error_deg"] <= 5.0 and row["pivot_error_m"] <= 0.01, row
+
+
+# Side by side, seed 11's one-view boxes overlap as a stacked pair's do, and seed 20's taller
+# part shows no side face low down, as a lid does; only a lid passes both tests (not every
+# lid: where its base's one-view box misses its footprint, the pull stays as it was).
+@pytest.mark.parametrize(
+    ("joint", "seed"), [("revolute-top", 39), ("revolute-top", 88), ("rigid", 11), ("rigid", 20)]
+)
+def test_the_part_resting_on_the_other_is_the_simulators_top_link(joint, seed):
+    from artreg.interaction.explore import trial_world
+    from artreg.interaction.session import resting_on_other
+
+    with trial_world(joint, seed) as (world, obj, _, _):
+        obs = TrackerObserver(world, obj, world.tactile)
+        boxes = obs.start()
+        found = resting_on_other(obs, boxes)
+        # The simulator's truth: a revolute-top pair's second part (link 0) lies on the first.
+        assert found == (obs.links.index(0) if joint == "revolute-top" else None)
+
+
 def test_the_largest_tilt_counts_tilts_not_turns():
     def turn(axis, deg):
         xi = np.zeros(6)

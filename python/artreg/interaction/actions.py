@@ -272,6 +272,9 @@ class HoldPullAction:
         Horizontal unit pull direction (along Vx2, away from part 1).
     pull_distance : float
         Metres.
+    hold_closing : (3,) float64 or None
+        Horizontal unit direction the holding hand's closed fingers lie along; None: across
+        the pull.
     """
 
     hold_point: Array
@@ -281,6 +284,7 @@ class HoldPullAction:
     grasp_closing: Array
     pull_direction: Array
     pull_distance: float
+    hold_closing: Array | None = None
 
 
 def _check_box(box: object, name: str) -> PartBox:
@@ -376,6 +380,7 @@ def plan_hold_pull(
     pull_box: PartBox,
     config: ActionConfig | None = None,
     hold_points: ArrayLike | None = None,
+    turn_about: ArrayLike | None = None,
 ) -> HoldPullAction:
     """Hold part 1 (`hold_box`) down near its far edge; grasp and pull part 2 away from it.
 
@@ -391,6 +396,13 @@ def plan_hold_pull(
         there is at least ``HOLD_WIDTH`` wide, else as far out as it is, and centred across
         it. A tapering part (triangle) has no material on the OBB's centre line near its
         ends; the hand came down beside the part and pushed it.
+    turn_about : (3,) array_like, optional
+        Pull across the line from this point (world; its height is ignored) to the grasp,
+        counter-clockwise seen from above, instead of away from part 1: round a pin near it
+        (a grasp within 1 mm of it, horizontally, keeps the pull away from part 1). For a
+        part on top of the other, give part 1's centre: a pin lies where they overlap, and a
+        pull away from part 1 runs through it, so the pin holds and the grasp slips
+        (revolute-top seeds 39 and 88 read rigid so).
 
     Returns
     -------
@@ -434,7 +446,21 @@ def plan_hold_pull(
         line = line / np.linalg.norm(line)
         long1 = b1.extents[1] < _SQUARE * b1.extents[0]
         pull = (vx1 if vx1 @ line >= 0 else -vx1) if long1 else line
-    return HoldPullAction(hold, press, config.hold_force, grasp, vy2, pull, config.pull_distance)
+    hold_closing = None
+    if turn_about is not None:
+        about = np.asarray(turn_about, dtype=np.float64)
+        if about.shape != (3,) or not np.all(np.isfinite(about)):
+            raise ValueError(f"turn_about must be a finite 3-vector, got shape {about.shape}")
+        arm = grasp - about
+        arm -= (arm @ _UP) * _UP
+        if np.linalg.norm(arm) > 1e-3:  # a grasp right over the point keeps its pull
+            # The holding hand keeps its fingers across the pull away from part 1.
+            c = np.cross(pull, -_UP)
+            hold_closing = c / np.linalg.norm(c)
+            pull = np.cross(_UP, arm) / np.linalg.norm(arm)
+    return HoldPullAction(
+        hold, press, config.hold_force, grasp, vy2, pull, config.pull_distance, hold_closing
+    )
 
 
 #: Part 2 is near-square when its middle extent is at least this fraction of its major.

@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from artreg.interaction.actions import ActionConfig, PartBox, PushAction, plan_push
 
-__all__ = ["HandGeometry", "free_travel", "plan_clear_push"]
+__all__ = ["HandGeometry", "are_stacked", "free_travel", "plan_clear_push"]
 
 Array = NDArray[np.float64]
 _UP = np.array([0.0, 0.0, 1.0])
@@ -93,7 +93,7 @@ def _overlaps(
 STACK_OVERLAP = 0.01
 
 
-def _stacked(a: PartBox, b: PartBox) -> bool:
+def are_stacked(a: PartBox, b: PartBox) -> bool:
     """One part lies on the other: footprints overlap by over `STACK_OVERLAP` (side-by-side
     parts' one-view boxes may overlap a few mm), tops differ by as much."""
     if abs(a.top - b.top) <= STACK_OVERLAP:
@@ -225,7 +225,7 @@ def plan_clear_push(
             raise TypeError(f"others must hold PartBoxes, got {type(o).__name__}")
     away = others[0].center if others else None
     planned = plan_push(box, sign, away_from=away, config=config)
-    if away is not None and _stacked(box, others[0]):
+    if away is not None and are_stacked(box, others[0]):
         # Stacked parts: the line between the centres is short and its direction arbitrary,
         # so plan_push's choice of Vx or Vy across it (made for parts side by side) is too;
         # push along the part's own Vy at the end of Vx away from the other, the longest
@@ -250,7 +250,7 @@ def plan_clear_push(
                     lever = float(abs(np.cross(a.direction, lever_arm)[2]))
                 alts.append((not along, -lever, len(alts), a))
     cands += [a for *_, a in sorted(alts, key=lambda t: t[:3])]
-    stacked = away is not None and _stacked(box, others[0])
+    stacked = away is not None and are_stacked(box, others[0])
     best, best_free = planned, 0.0
     for n, a in enumerate(cands):
         r = _raised(a, box, others, config, hand)

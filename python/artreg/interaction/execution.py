@@ -426,7 +426,9 @@ def _press(holder: Arm, action: HoldPullAction) -> bool:
 
 
 def _hold_closing(action: HoldPullAction) -> Array:
-    """Fingers of the holding hand closed across the pull (any horizontal choice works)."""
+    """Fingers of the holding hand: the action's `hold_closing`, else across the pull."""
+    if action.hold_closing is not None:
+        return action.hold_closing
     c = np.cross(action.pull_direction, _DOWN)
     return c / np.linalg.norm(c)
 

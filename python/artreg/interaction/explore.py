@@ -409,6 +409,7 @@ class TrackerObserver:
         self.fits: list[dict[str, Any]] = []  # per view at rest: the hypotheses' fits
         self._misses: list[int] = []  # unexplained frames in a row, per part
         self.rest_fits: list[float] = []  # per view at rest with points: its fit (:meth:`_fit`)
+        self._resting: int | None = None  # the part resting on the other (:meth:`resting_part`)
 
     def start(self) -> list[PartBox]:
         from scipy.spatial import cKDTree
@@ -436,6 +437,7 @@ class TrackerObserver:
         self._centroids = [p.points.mean(axis=0) for p in parts]
         self._misses = [0] * len(parts)
         self._starts = [t.world_T_part for t in self.trackers]
+        self._resting = _resting_part(clouds)
         return [part_box(p) for p in parts]
 
     def look_alikes(self) -> list[Array]:
@@ -460,6 +462,11 @@ class TrackerObserver:
                 alts.append(se3.inverse(T) @ W @ T)
             out.append(np.array(alts))
         return out
+
+    def resting_part(self) -> int | None:
+        """The part that rests on the other at the start (a lid on its base), or None for
+        parts side by side (see :func:`_resting_part`)."""
+        return self._resting
 
     def explains_view(self) -> bool:
         """Whether the parts' models, at their tracked poses, explain the last view at rest:
@@ -963,6 +970,24 @@ class TrackerObserver:
                     return [np.asarray(T) for T in h]
         self.fits[-1]["chosen"] = "tracked"
         return poses
+
+
+def _resting_part(clouds: Sequence[Array]) -> int | None:
+    """Of two parts' start points (world), the one resting on the other, or None.
+
+    The higher-topped part rests on the other when even its lowest point is above half the
+    other's top: a lid's side faces end at its base's top, while a taller part standing
+    beside another mostly shows side face down to the table. Not always: at side-by-side
+    seeds 20, 31 and 33 of every class the taller part's low side face is hidden. The
+    parts' one-view boxes fail elsewhere (a base seen as a strip under its lid gets a box
+    that can miss the lid's footprint, and neighbours' boxes can overlap), so
+    :func:`~artreg.interaction.session.explore_pair` asks both.
+    """
+    if len(clouds) != 2 or not all(len(c) for c in clouds):
+        return None
+    tops = [float(c[:, 2].max()) for c in clouds]
+    upper = int(np.argmax(tops))
+    return upper if float(clouds[upper][:, 2].min()) > tops[1 - upper] / 2 else None
 
 
 def _hidden_in(

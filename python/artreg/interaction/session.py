@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from artreg import se3
 from artreg.interaction.actions import ActionConfig, PartBox, plan_hold_pull
-from artreg.interaction.approach import plan_clear_push
+from artreg.interaction.approach import are_stacked, plan_clear_push
 from artreg.interaction.belief import KinematicBelief
 from artreg.interaction.execution import ActionResult, execute_hold_pull, execute_push
 from artreg.interaction.joints import (
@@ -33,7 +33,7 @@ from artreg.interaction.joints import (
 from artreg.interaction.policy import Decision, GreedyPolicy
 from artreg.robots.protocols import Arm, TactileSensor
 
-__all__ = ["ExplorationResult", "PartObserver", "StepRecord", "explore_pair"]
+__all__ = ["ExplorationResult", "PartObserver", "StepRecord", "explore_pair", "resting_on_other"]
 
 Array = NDArray[np.float64]
 
@@ -49,6 +49,9 @@ class PartObserver(Protocol):
     # part-frame transforms (identity first) to poses the part's view fits as well, such as
     # a cube's quarter turns; a revolute estimate then picks, per view, the look-alikes that
     # make the views one hinge (:func:`~artreg.interaction.joints.resolve_hinge_ambiguities`).
+    #
+    # Optional: ``resting_part() -> int | None``, the part resting on the other (a lid on
+    # its base), None side by side: a hold-pull then pulls that part round the held one.
     #
     # Optional: ``explains_view() -> bool``, False when the last view at rest is not what the
     # parts' models, at their tracked poses, look like (the pair fell over, or left the
@@ -156,6 +159,22 @@ class ExplorationResult:
         return len(self.steps)
 
 
+def resting_on_other(observer: PartObserver, boxes: Sequence[PartBox]) -> int | None:
+    """The part resting on the other at the start, or None: by the observer's points
+    (``resting_part``, if it offers one) and by the boxes' footprints (:func:`are_stacked`).
+
+    Either alone also holds for some pairs side by side: the boxes for seeds 11 and 30 of
+    every class, the points for seeds 20, 31 and 33 (a taller part's low side face hidden).
+    Both miss some stacked pairs (a base seen as a strip gets a box that can miss its lid's
+    footprint): None then, and the hold-pull pulls away from the held part as side by side.
+    """
+    resting = getattr(observer, "resting_part", None)
+    if not callable(resting) or len(boxes) != 2 or not are_stacked(boxes[0], boxes[1]):
+        return None
+    part = resting()
+    return part if part in (0, 1) else None
+
+
 def _moved(a: Array, b: Array, translation: float, rotation: float) -> bool:
     xi = se3.minus(b, a)
     return bool(np.linalg.norm(xi[:3]) >= translation or np.linalg.norm(xi[3:]) >= rotation)
@@ -238,6 +257,7 @@ def explore_pair(
     if len(boxes) != 2:
         raise ValueError(f"observer.start() must find 2 parts, found {len(boxes)}")
     start_boxes = list(boxes)
+    on_top = resting_on_other(observer, boxes)
     poses = [np.array(observer.track())]
     for _ in range(settle_frames - 1):
         poses.append(np.array(observer.track()))
@@ -313,7 +333,10 @@ def explore_pair(
             shift[:3, 3] = (step if track_during_push else result.travelled) * action.direction
             frames.append(np.array(observer.track([shift])))
         else:
-            hold = plan_hold_pull(boxes[1 - k], boxes[k], config)
+            # A part on top of the other is pulled round the held part's centre: a pin lies
+            # where they overlap, and a pull away from the held part runs through it.
+            about = boxes[1 - k].center if on_top is not None else None
+            hold = plan_hold_pull(boxes[1 - k], boxes[k], config, turn_about=about)
             done = decision
             result = execute_hold_pull(holder, pusher, pusher_sensors, hold, config)
             shift = np.eye(4)
