@@ -51,7 +51,8 @@ class PartObserver(Protocol):
     # make the views one hinge (:func:`~artreg.interaction.joints.resolve_hinge_ambiguities`).
     #
     # Optional: ``resting_part() -> int | None``, the part resting on the other (a lid on
-    # its base), None side by side: a hold-pull then pulls that part round the held one.
+    # its base), None side by side: a hold-pull of such a pair pulls round the held part
+    # (:func:`resting_on_other`).
     #
     # Optional: ``explains_view() -> bool``, False when the last view at rest is not what the
     # parts' models, at their tracked poses, look like (the pair fell over, or left the
