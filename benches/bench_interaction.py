@@ -118,13 +118,14 @@ def _falls(joint: str, rows: list[dict]) -> None:
     fell = [r for r in fits if r.get("knocked_over")]
     stood = [r for r in fits if not r.get("knocked_over")]
     seen = sum(bool(r.get("fell_seen")) for r in fell)
-    false = sum(bool(r.get("fell_seen")) for r in stood)
+    false_alarms = sum(bool(r.get("fell_seen")) for r in stood)
 
     def worst(group: list[dict], pick) -> str:
         return f"{1000 * pick(r['worst_rest_fit_m'] for r in group):.1f} mm" if group else "-"
 
     print(
-        f"{joint}: knocked over {len(fell)}, seen fallen {seen} (and {false} left standing); "
+        f"{joint}: knocked over {len(fell)}, seen fallen {seen} "
+        f"(and {false_alarms} left standing); "
         f"worst view at rest fit: standing at most {worst(stood, max)}, "
         f"knocked over at least {worst(fell, min)}"
     )

@@ -981,7 +981,7 @@ def _resting_part(clouds: Sequence[Array]) -> int | None:
     seeds 20, 31 and 33 of every class the taller part's low side face is hidden. The
     parts' one-view boxes fail elsewhere (a base seen as a strip under its lid gets a box
     that can miss the lid's footprint, and neighbours' boxes can overlap), so
-    :func:`~artreg.interaction.session.explore_pair` asks both.
+    :func:`~artreg.interaction.session.resting_on_other` asks both.
     """
     if len(clouds) != 2 or not all(len(c) for c in clouds):
         return None
@@ -1039,8 +1039,8 @@ def _score(
     out: dict[str, Any] = {"axis_error_deg": None, "pivot_error_m": None}
     info = obj.joint_info()[0] if at_start is None else at_start
     if res.joint_type == true_type and true_type != "rigid":
-        rest = res.poses if res.rest_poses is None else res.rest_poses
-        point, axis = res.estimate.in_world(res.final_pose if at_start is None else rest[0, 0])
+        pose = res.final_pose if at_start is None else res.start_pose
+        point, axis = res.estimate.in_world(pose)
         out["axis_error_deg"] = float(np.degrees(axis_angle_error(axis, info.axis)))
         if true_type == "revolute":
             out["pivot_error_m"] = float(line_distance(point, axis, info.origin, info.axis))

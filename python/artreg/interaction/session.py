@@ -143,6 +143,11 @@ class ExplorationResult:
         return to_urdf(self.estimate, ref, parent=parent, child=child, name=name)
 
     @property
+    def start_pose(self) -> Array:
+        """Part 0's ``world_T_part`` at the first view at rest (the start's)."""
+        return self.poses[0, 0] if self.rest_poses is None else self.rest_poses[0, 0]
+
+    @property
     def final_pose(self) -> Array:
         """Part 0's ``world_T_part`` at the last view at rest: where the estimate's axis is
         put into the world (:meth:`JointEstimate.in_world`)."""
