@@ -2,30 +2,65 @@
 # Set-up, main job and tests for artreg, from a fresh machine or a warm one.
 #   scripts/dev.sh demo [ARGS]   set up, then run `artreg demo ARGS`
 #   scripts/dev.sh test          set up, then run every check CI runs
-# Set-up is idempotent: a venv in .venv, system libraries Open3D needs, Python deps, and a
-# release abi3 wheel built by maturin and installed (not editable) into the venv.
+#   scripts/dev.sh test-latest   the same checks in .venv-latest, at the newest versions
+#                                the wheel's ranges allow (drift check; not part of CI)
+#   scripts/dev.sh setup         set up only (the locked venv and the installed wheel)
+#   scripts/dev.sh lock          refresh requirements/lock.txt to the newest versions
+# Set-up is idempotent: a venv in .venv, system libraries Open3D needs, every Python
+# dependency at the version (and hash) requirements/lock.txt pins, and a release abi3 wheel
+# built by maturin and installed (not editable) into the venv. The wheel's own metadata
+# keeps version ranges (pyproject.toml), so users of `pip install artreg` are not pinned.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
 VENV=${ARTREG_VENV:-$ROOT/.venv}
+LOCK=$ROOT/requirements/lock.txt
 PY=$VENV/bin/python
 export PYO3_PYTHON=$PY
 step() { printf '\n==> %s\n' "$*"; }
 
+# The lock covers the extras `all` and `dev` and the build tools (requirements/tools.in),
+# universal (markers for every platform and Python >= 3.11), hashes included.
+lock() {
+  "$PY" -m pip install -q --disable-pip-version-check "uv>=0.5"
+  "$VENV/bin/uv" pip compile pyproject.toml requirements/tools.in --extra all --extra dev \
+    --universal --python-version 3.11 --generate-hashes --upgrade --quiet \
+    --custom-compile-command "make lock" -o "$LOCK"
+}
+
+# $1: "locked" (every package from $LOCK) or "latest" (the newest the wheel's ranges allow).
 setup() {
   command -v cargo >/dev/null || { echo "cargo not found: install Rust (rustup) first" >&2; exit 1; }
   if [ ! -x "$PY" ]; then
     step "creating virtual environment $VENV"
     python3 -m venv "$VENV"
   fi
-  "$PY" -m pip install -q --disable-pip-version-check --upgrade pip "maturin>=1.8,<2"
+  "$PY" -m pip install -q --disable-pip-version-check --upgrade pip
+  if [ "$1" = locked ]; then
+    # The stamp skips pip when the venv already holds this lock.
+    local stamp="$VENV/.artreg-lock.sha256" want
+    want=$(sha256sum "$LOCK" | cut -d' ' -f1)
+    if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+      step "installing the locked dependencies (requirements/lock.txt)"
+      "$PY" -m pip install -q --disable-pip-version-check --require-hashes --no-deps -r "$LOCK"
+      echo "$want" >"$stamp"
+    fi
+  else
+    "$PY" -m pip install -q --disable-pip-version-check --upgrade "maturin>=1.8,<2"
+  fi
   step "building the release wheel (maturin, abi3)"
   rm -rf dist
   "$VENV/bin/maturin" build --release --out dist --quiet
   WHEEL=$(ls dist/artreg-*.whl)
-  step "installing $WHEEL with extras [$1]"
-  "$PY" -m pip install -q --disable-pip-version-check "$WHEEL[$1]"
+  if [ "$1" = locked ]; then
+    step "installing $WHEEL (its dependencies come from the lock)"
+  else
+    step "installing $WHEEL with extras [all,dev] at their newest versions"
+    "$PY" -m pip install -q --disable-pip-version-check --upgrade --upgrade-strategy eager \
+      "$WHEEL[all,dev]"
+  fi
   "$PY" -m pip install -q --disable-pip-version-check --force-reinstall --no-deps "$WHEEL"
+  "$PY" -m pip check >/dev/null || { "$PY" -m pip check >&2; exit 1; }
   # Open3D's wheel links libusb, which minimal Debian images lack.
   if ! "$PY" -c "import open3d" >/dev/null 2>&1; then
     step "Open3D cannot import: installing libusb-1.0-0"
@@ -36,6 +71,11 @@ setup() {
     fi
     "$PY" -c "import open3d" >/dev/null
   fi
+  "$PY" - <<'PY'
+import importlib.metadata as md
+names = ("numpy", "scipy", "open3d", "pybullet", "matplotlib", "probreg", "dask", "rerun-sdk")
+print("versions: " + ", ".join(f"{n} {md.version(n)}" for n in names))
+PY
 }
 
 run_tests() {
@@ -74,16 +114,30 @@ PY
 case "${1:-}" in
   demo)
     shift
-    setup all
+    setup locked
     step "artreg demo $*"
     exec "$VENV/bin/artreg" demo "$@"
     ;;
   test)
-    setup "all,dev"
+    setup locked
     run_tests
     ;;
+  setup)
+    setup locked
+    ;;
+  test-latest)
+    VENV=${ARTREG_VENV:-$ROOT/.venv-latest}
+    PY=$VENV/bin/python
+    export PYO3_PYTHON=$PY
+    setup latest
+    run_tests
+    ;;
+  lock)
+    [ -x "$PY" ] || python3 -m venv "$VENV"
+    lock
+    ;;
   *)
-    echo "usage: scripts/dev.sh demo [ARGS] | test" >&2
+    echo "usage: scripts/dev.sh demo [ARGS] | test | test-latest | setup | lock" >&2
     exit 2
     ;;
 esac
