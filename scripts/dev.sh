@@ -6,6 +6,7 @@
 #                                the wheel's ranges allow (drift check; not part of CI)
 #   scripts/dev.sh setup         set up only (the locked venv and the installed wheel)
 #   scripts/dev.sh lock          refresh requirements/lock.txt to the newest versions
+#   scripts/dev.sh lock-keep     update the lock to pyproject.toml, keeping the other pins
 # Set-up is idempotent: a venv in .venv, system libraries Open3D needs, every Python
 # dependency at the version (and hash) requirements/lock.txt pins, and a release abi3 wheel
 # built by maturin and installed (not editable) into the venv. The wheel's own metadata
@@ -17,14 +18,16 @@ VENV=${ARTREG_VENV:-$ROOT/.venv}
 LOCK=$ROOT/requirements/lock.txt
 PY=$VENV/bin/python
 export PYO3_PYTHON=$PY
-step() { printf '\n==> %s\n' "$*"; }
+step() { printf '\n==> [%4ss] %s\n' "$SECONDS" "$*"; }
 
 # The lock covers the extras `all` and `dev` and the build tools (requirements/tools.in),
-# universal (markers for every platform and Python >= 3.11), hashes included.
+# universal (markers for every platform and Python >= 3.11), hashes included. $1: --upgrade
+# (every package to its newest version) or empty (keep the pins, add what pyproject.toml
+# now asks for and drop what it no longer does).
 lock() {
   "$PY" -m pip install -q --disable-pip-version-check "uv>=0.5"
   "$VENV/bin/uv" pip compile pyproject.toml requirements/tools.in --extra all --extra dev \
-    --universal --python-version 3.11 --generate-hashes --upgrade --quiet \
+    --universal --python-version 3.11 --generate-hashes $1 --quiet \
     --custom-compile-command "make lock" -o "$LOCK"
 }
 
@@ -107,8 +110,10 @@ print(f"artreg {artreg.__version__} imports in a fresh venv with numpy only")
 PY
   "$fresh/bin/artreg" --help >/dev/null  # the CLI lists its commands without the extras
   rm -rf "$fresh"
-  step "pytest (against the installed wheel)"
-  (cd "$ROOT" && "$VENV/bin/pytest" -q --durations=15)
+  # Two workers (the CI machine's two cores); worksteal keeps the long simulated trials from
+  # piling up on one of them.
+  step "pytest (against the installed wheel, 2 workers)"
+  (cd "$ROOT" && "$VENV/bin/pytest" -q -n 2 --dist worksteal --durations=15)
 }
 
 case "${1:-}" in
@@ -134,10 +139,14 @@ case "${1:-}" in
     ;;
   lock)
     [ -x "$PY" ] || python3 -m venv "$VENV"
-    lock
+    lock --upgrade
+    ;;
+  lock-keep)
+    [ -x "$PY" ] || python3 -m venv "$VENV"
+    lock ""
     ;;
   *)
-    echo "usage: scripts/dev.sh demo [ARGS] | test | test-latest | setup | lock" >&2
+    echo "usage: scripts/dev.sh demo [ARGS] | test | test-latest | setup | lock | lock-keep" >&2
     exit 2
     ;;
 esac

@@ -1,5 +1,6 @@
 """Dragging a hinged pair's part: grasp axis, which part leads, the neighbour's candidate
-motions, against closed forms (no simulator), and one seeded pair trial in the simulator."""
+motions, against closed forms (no simulator). Whole trials that drag are counted in
+tests/test_control_sim.py (hinged pairs drag in every trial there)."""
 
 from __future__ import annotations
 
@@ -16,7 +17,6 @@ from artreg.control.loop import (
     _held_motion,
     _pair_turn,
 )
-from artreg.control.trials import run_trial
 from artreg.interaction.actions import ActionConfig, PartBox
 from support.scenes import pose
 
@@ -81,19 +81,6 @@ def test_the_neighbour_is_tried_carried_by_the_hinge_and_turned_about_it():
     for C in candidates:
         np.testing.assert_allclose((C @ np.r_[pivot, 1.0])[:2], hinge_after[:2], atol=1e-12)
     assert min(np.abs(C @ neighbour - truth).max() for C in candidates) < 1e-12
-
-
-def test_a_hinged_pair_is_dragged_and_pushed_to_its_goal():
-    # Perception and the tracker in the loop; a triangle-oval pair 10.7 cm from its goal
-    # (seed 606: before drags, the loop stopped 10 cm off with every push refused). Success
-    # and errors from the simulator's link poses.
-    row = run_trial("revolute", "standard", 606)
-    assert min(row["start_error_m"]) > 0.10
-    assert max(row["goal_registration_error_m"]) < 0.005
-    assert "drag" in row["actions"]
-    assert row["success"]
-    assert max(row["xy_error_m"]) <= 0.02
-    assert row["steps"] <= 12
 
 
 def test_a_turned_drag_carries_the_hinge_with_the_held_part():

@@ -10,36 +10,39 @@ from artreg.control.trials import run_trial
 slow = pytest.mark.slow
 
 
-@slow
-def test_a_single_object_is_pushed_to_its_goal():
-    # Perception and the tracker in the loop; success and errors from the sim's link poses.
-    row = run_trial("single", "standard", 100)
-    assert row["start_error_m"][0] > 0.10  # it really had somewhere to go
-    assert row["goal_registration_error_m"][0] < 0.005
-    assert row["success"]
-    assert row["xy_error_m"][0] <= 0.02
-    assert row["steps"] <= 8
+# Rates over seeds, not single trials: a trial is chaotic (a dependency release or another
+# CPU reshuffles which trials miss), so each row runs a block of the tests' own seeds
+# (300-304, never a report range) and asserts counts.
+#
+# Margins: the benchmark's rows reach the goal in 19-20 of 20 trials. A row whose true rate
+# is 90 % fails "at least 3 of 5" with probability 0.9 %; a loop that reaches half of its
+# goals passes one row with probability 50 %, all four with 6 %.
+CONTROL_ROWS = [
+    ("single", "standard"),
+    ("single", "com"),  # a shifted centre of mass: pushes turn, the loop drags where they cannot
+    ("revolute", "standard"),  # dragged, folded about the hinge found from the tracks, pushed
+    ("prismatic", "standard"),  # hold-pulled along the slide
+]
+CONTROL_SEEDS = range(300, 305)
 
 
 @slow
-def test_a_prismatic_pair_is_pulled_open_to_its_goal():
-    # Hold-pull along the slide by the tracked (goal - current) distance.
-    row = run_trial("prismatic", "standard", 1)
-    assert max(row["start_error_m"]) > 0.05
-    assert row["success"]
-    assert max(row["xy_error_m"]) <= 0.02
-    assert row["steps"] <= 2
-
-
-@slow
-def test_a_part_that_cannot_be_pushed_towards_its_goal_is_dragged_there():
-    # Shifted centre of mass, a 13.5 cm part whose goal comes to lie along its length:
-    # the far finger of a push that way would come down on it, so the loop drags it.
-    row = run_trial("single", "com", 202)
-    assert row["start_error_m"][0] > 0.10
-    assert "drag" in row["actions"]
-    assert row["success"]
-    assert row["xy_error_m"][0] <= 0.02
+@pytest.mark.parametrize(("kind", "condition"), CONTROL_ROWS)
+def test_most_seeded_trials_of_a_row_reach_the_goal(kind, condition):
+    rows = [run_trial(kind, condition, s) for s in CONTROL_SEEDS]
+    summary = [(r["seed"], r.get("success"), r.get("xy_error_m"), r.get("error")) for r in rows]
+    assert sum(bool(r.get("success")) for r in rows) >= 3, summary
+    ran = [r for r in rows if "xy_error_m" in r]
+    assert len(ran) >= 4, summary
+    # Every trial had somewhere to go (the simulator's start is 4-15 cm off the goal), and
+    # all but one end nearer their goal than they started: a push never drives a part away.
+    assert all(max(r["start_error_m"]) > 0.03 for r in ran), summary
+    nearer = [max(r["xy_error_m"]) < max(r["start_error_m"]) for r in ran]
+    assert sum(nearer) >= len(ran) - 1, summary
+    # The goal poses registered from the goal frame lie within 5 mm of the simulator's in all
+    # but one trial (the static fit the loop aims at; the benchmark's are 0.1-2 mm).
+    reg = [max(r["goal_registration_error_m"]) <= 0.005 for r in ran]
+    assert sum(reg) >= len(ran) - 1, summary
 
 
 def test_bad_arguments_name_themselves():

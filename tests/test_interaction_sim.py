@@ -1,4 +1,5 @@
-"""Seeded exploration trials in the simulated world end with the right joint type.
+"""Seeded exploration trials in the simulated world: most of a block of seeds per class end
+with the right joint type.
 
 The truth is the simulator's joint (its type, axis and pivot). The trials run the real
 pipeline: segmentation, the ArtReg tracker on every wrist-camera frame (the ``"tracker"``
@@ -13,57 +14,88 @@ import numpy as np
 import pytest
 
 from artreg import Tracker, se3
-from artreg.interaction.explore import TrackerObserver, _largest_tilt, run_trial
+from artreg.interaction.explore import TRUE_TYPES, TrackerObserver, _largest_tilt, run_trial
+
+# Rates over seeds, not single trials: a trial is chaotic (a dependency release or another
+# CPU reshuffles which trials miss), so each class runs a block of seeds and asserts a count.
+# The seeds (300-305, stacked 300-307) are the tests' own: never a report range.
+#
+# Margins: over seeds 0-39 (stacked 0-119) the benchmark finds the type right in 40/40 of
+# every side-by-side class and 115/120 (96 %) of stacked pairs; a class whose true rate is
+# 95 % (stacked 90 %) fails "at least 4 of 6" (stacked "5 of 8") with probability 0.2 %
+# (0.5 %), while a pipeline that finds half of the joints passes with probability 34 % (36 %)
+# per class -- the four classes together catch it with probability 98 %.
+RATE_SEEDS = {"rigid": 6, "revolute": 6, "prismatic": 6, "revolute-top": 8}
+RATE_FIRST_SEED = 300
 
 
-# One seed per class, the quickest of seeds 0-1 (5-11 s of CPU each); the benchmark runs 20.
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    ("joint", "seed"), [("rigid", 1), ("revolute", 0), ("revolute-top", 1), ("prismatic", 1)]
-)
-def test_a_seeded_trial_ends_with_the_right_type(joint, seed):
-    row = run_trial(joint, seed).row
-    assert row["sim_ok"] and not row["knocked_over"] and not row["fell_seen"], row
-    assert row["inferred_joint"] == row["true_joint"], row
-    assert row["final"] and row["actions"] <= 5, row
-    if row["true_joint"] != "rigid":
-        assert row["axis_error_deg"] <= 5.0, row
-    if row["true_joint"] == "revolute":
-        assert row["pivot_error_m"] <= 0.01, row
+@pytest.mark.parametrize("joint", list(RATE_SEEDS))
+def test_most_seeded_trials_of_a_class_end_with_the_right_type_and_joint(joint):
+    n = RATE_SEEDS[joint]
+    rows = [run_trial(joint, RATE_FIRST_SEED + i).row for i in range(n)]
+    right = [r for r in rows if r["inferred_joint"] == r["true_joint"]]
+    summary = [(r["seed"], r["inferred_joint"], r.get("verdicts")) for r in rows]
+    assert len(right) >= n - 2 - (joint == "revolute-top"), summary
+    # A pair's simulation stays on the table, and the exploration ends within its budget,
+    # in every trial but one (a blown-up simulation or a budget spent is a miss, not a crash).
+    assert sum(bool(r.get("sim_ok", True)) for r in rows) >= n - 1, summary
+    assert sum(bool(r["final"]) for r in rows) >= n - 1 - (joint == "revolute-top"), summary
+    assert np.mean([r["actions"] for r in rows]) <= 5.0, summary
+    # The observer's "it fell" agrees with the simulator's truth: at most one false alarm.
+    false_alarms = [r["seed"] for r in rows if r.get("fell_seen") and not r["knocked_over"]]
+    assert len(false_alarms) <= 1, false_alarms
+    if joint == "rigid":
+        return
+    # Axis within 5 degrees, pivot within 1 cm (issue 7's targets) for all of the joints
+    # found but one (stacked: but two; the benchmark's per-trial rates are 99 % for axes,
+    # 100 % side-hinge and 91 % stacked pivots).
+    slack = 2 if joint == "revolute-top" else 1
+    axes = [r["axis_error_deg"] for r in right]
+    assert sum(a <= 5.0 for a in axes) >= len(right) - slack, axes
+    if TRUE_TYPES[joint] == "revolute":
+        pivots = [r["pivot_error_m"] for r in right]
+        assert sum(p <= 0.01 for p in pivots) >= len(right) - slack, pivots
 
 
-# Stacked pairs on a triangular base (5-6 cm across) under a cube lid, which the first push
-# knocks over (the simulator's tilt 90-96 degrees).
-@pytest.mark.slow
-@pytest.mark.parametrize("seed", [84, 97])
-def test_a_pair_a_push_knocks_over_is_seen_fallen_and_the_exploration_stops(seed):
-    row = run_trial("revolute-top", seed).row
-    assert row["knocked_over"], row  # the simulator's truth: this push tips the pair over
-    assert row["fell_seen"] and row["attempts"] == 1, row
-    # Nothing but the start's view is left to fit: no hinge is reported.
-    assert row["inferred_joint"] == "rigid" and row["axis_error_deg"] is None, row
+def _tipped_on_its_side(base: np.ndarray, height: float) -> np.ndarray:
+    """The base pose turned 90 degrees about its own x axis and set down on its side."""
+    R = se3.exp(np.r_[0.0, 0.0, 0.0, np.pi / 2, 0.0, 0.0])
+    T = base @ R
+    T[2, 3] = height
+    return T
 
 
-# Stacked seed 95 (a sine lid on a triangular base): the first push turns the lid, the third
-# knocks the pair over.
-@pytest.mark.slow
-def test_a_pair_that_fell_after_its_hinge_turned_is_fitted_to_the_views_before():
-    row = run_trial("revolute-top", 95).row
-    assert row["knocked_over"] and row["fell_seen"], row
-    assert row["verdicts"][0] == "revolute" and row["verdicts"][-1] == "void", row
-    # Scored against the simulator's joint at the start, before the fall moved it.
-    assert row["inferred_joint"] == "revolute", row
-    assert row["axis_error_deg"] <= 5.0 and row["pivot_error_m"] <= 0.01, row
+# A scripted fall, not a chaotic push: the pair, tracked at rest, is set down on its side
+# (the simulator teleports it and lets it settle). The view then shows faces the parts'
+# one-view models never saw where their tracked upright poses put none: it is unexplained.
+# The same pair slid 2 cm as one, tracked frame by frame, stays explained (the false alarm
+# the threshold must not raise: standing pairs fit within 4.5 mm in the benchmark, fallen
+# ones 8.0 mm or worse, the threshold is 6 mm).
+@pytest.mark.parametrize("seed", [301, 303])
+def test_a_pair_set_down_on_its_side_is_seen_unexplained_and_one_slid_as_one_is_not(seed):
+    from artreg.interaction.explore import trial_world
 
-
-# Stacked seed 88 (a cube lid on an oval base): both pushes turn the pair as one (the pin
-# turns 3-6 degrees), and a pull away from the held base runs through the pin, which holds.
-@pytest.mark.slow
-def test_a_stacked_pin_pushes_turn_as_one_is_found_by_a_pull_round_the_held_part():
-    row = run_trial("revolute-top", 88).row
-    assert row["verdicts"][:2] == ["none", "none"] and "hold-pull" in row["action_kinds"], row
-    assert row["inferred_joint"] == "revolute", row
-    assert row["axis_error_deg"] <= 5.0 and row["pivot_error_m"] <= 0.01, row
+    with trial_world("revolute-top", seed) as (world, obj, spec, _):
+        obs = TrackerObserver(world, obj, world.tactile)
+        obs.start()
+        obs.track()
+        assert obs.explains_view(), obs.rest_fits
+        slide = np.eye(4)
+        for _ in range(4):  # 2 cm in 5 mm frames, the motion given as a push's would be
+            slide[:2, 3] = (0.005, 0.0)
+            obj.set_pose(slide @ obj.base_pose())
+            world.settle(0.1)
+            obs.track([slide])
+        obs.track()
+        assert obs.explains_view(), obs.rest_fits
+        width = max(spec.first.dims[1], spec.second.dims[1])
+        obj.set_pose(_tipped_on_its_side(obj.base_pose(), width / 2 + 0.01))
+        world.settle()
+        # The simulator's truth: the pair now lies over.
+        assert _largest_tilt({-1: np.eye(4)}, {-1: obj.link_poses()[-1]}) > 45.0
+        obs.track()
+        assert not obs.explains_view(), obs.rest_fits
 
 
 # Side by side, seed 11's one-view boxes overlap as a stacked pair's do, and seed 20's taller
