@@ -1,13 +1,13 @@
 """The interaction trials' first view: segmentation, model making, and the track at rest.
 
-For each trial (class, seed) this builds the trial's world (``explore.trial_world``) and runs
-the tracker observer's start and its first view at rest, before any action. Nothing has
+For each trial (class, seed) this builds the trial's world (``trials.scenes.trial_world``) and
+runs the pair observer's start and its first view at rest, before any action. Nothing has
 moved there, so the truth is that every part is still at its start pose; the script prints
 how far the track put each part from it. It also reports, from the first frame: pixels of
 the other link in each of the pair's segments (the simulator's link masks), the colour
-distance of the pair (:func:`~artreg.interaction.explore.colour_clusters` on the two
+distance of the pair (:func:`~artreg.interaction.observer.colour_clusters` on the two
 segments' points together; on the one segment when the frame has one), and the CPU time of
-each capture and segmentation.
+the first view.
 
     .venv/bin/python benches/bench_first_view.py --joints revolute-top revolute --seeds 0 20
     .venv/bin/python benches/bench_first_view.py --joints revolute-top --seeds 40 80
@@ -22,48 +22,37 @@ import time
 import numpy as np
 
 from artreg import se3
-from artreg.interaction import explore
-from artreg.interaction.explore import TrackerObserver, colour_clusters, trial_world
+from artreg.interaction import observer as pair_observer
+from artreg.interaction.observer import PairObserver, colour_clusters
+from artreg.observe import ObserverConfig
+from artreg.trials.explore import sim_robot
+from artreg.trials.scenes import trial_world
+from artreg.trials.truth import link_of
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--joints", nargs="+", default=["revolute-top", "revolute"])
     ap.add_argument("--seeds", nargs=2, type=int, default=[0, 20], metavar=("FIRST", "END"))
-    ap.add_argument("--start-frames", type=int, default=TrackerObserver.START_FRAMES)
+    ap.add_argument("--start-frames", type=int, default=ObserverConfig().start_frames)
     args = ap.parse_args()
-    TrackerObserver.START_FRAMES = args.start_frames
+    config = ObserverConfig(start_frames=args.start_frames)
     drift_mm, drift_deg, capture_s, pair_distance, mixed = [], [], [], [], 0
     seen: dict = {}
-    segment_first, split_by_colour, capture = (
-        explore._segment_first,
-        explore._split_by_colour,
-        TrackerObserver._capture,
-    )
+    split_by_colour = pair_observer.split_by_colour
 
-    def recorded_segments(world):
-        seen["segments"] = segment_first(world)
-        return seen["segments"]
-
-    def recorded_split(part, min_points):
+    def recorded_split(part, min_points, up):
         seen["one"] = colour_clusters(part.colors)[1]
-        return split_by_colour(part, min_points)
+        return split_by_colour(part, min_points, up)
 
-    def timed_capture(self):
-        t0 = time.process_time()
-        out = capture(self)
-        capture_s.append(time.process_time() - t0)
-        return out
-
-    # The observer's own calls are recorded, so each trial sees the frames it would.
-    explore._segment_first = recorded_segments
-    explore._split_by_colour = recorded_split
-    TrackerObserver._capture = timed_capture
+    # The observer's own call is recorded, so each trial sees the frames it would.
+    pair_observer.split_by_colour = recorded_split
     for joint in args.joints:
         for seed in range(*args.seeds):
             seen.clear()
-            with trial_world(joint, seed) as (world, obj, _, _):
-                obs = TrackerObserver(world, obj, world.tactile)
+            with trial_world(joint, seed) as (world, _, _, _):
+                robot, tap = sim_robot(world)
+                obs = PairObserver(robot, config)
                 try:
                     obs.start()
                 except RuntimeError as exc:
@@ -73,13 +62,15 @@ def main() -> None:
                     )
                     continue
                 starts = [t.world_T_part for t in obs.trackers]
+                t0 = time.process_time()
                 tracked = obs.track()
-            segments, frame = seen["segments"]
-            pair = segments[:2]
+                capture_s.append(time.process_time() - t0)
+            truth = tap.truths[0]
+            pair = obs.parts
             others = []
             for p in pair:
-                ids = frame.link_ids[p.pixels[:, 0], p.pixels[:, 1]]
-                others.append(int(np.sum(ids != explore._majority_link(frame, p))))
+                ids = truth.link_ids[p.pixels[:, 0], p.pixels[:, 1]]
+                others.append(int(np.sum(ids != link_of(truth, p))))
             mixed += any(n > 0.03 * len(p) for n, p in zip(others, pair, strict=True))
             _, distance = colour_clusters(np.concatenate([p.colors for p in pair]))
             pair_distance.append(distance)
@@ -106,8 +97,8 @@ def main() -> None:
         f"{sum(d > 1.0 for d in drift_mm)}\n"
         f"pair colour distance {min(pair_distance):.3f}-{max(pair_distance):.3f}; "
         f"first frames with > 3 % of a segment from the other link: {mixed}\n"
-        f"capture + segmentation CPU: median {np.median(capture_s):.3f} s "
-        f"({len(capture_s)} frames after the first: the other start frames, the first view)"
+        f"first view (capture, segmentation, search, update) CPU: median "
+        f"{np.median(capture_s):.3f} s over {len(capture_s)} trials"
     )
 
 

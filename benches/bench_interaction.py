@@ -21,7 +21,7 @@ import statistics
 import time
 from pathlib import Path
 
-from artreg.interaction.explore import plot_trial, run_trial, summarise
+from artreg.trials.explore import plot_trial, run_trial, summarise
 
 JOINTS = ("rigid", "revolute", "revolute-top", "prismatic")
 
@@ -111,7 +111,7 @@ def _row(label: str, rows: list[dict]) -> None:
 def _falls(joint: str, rows: list[dict]) -> None:
     """Pairs knocked over (the simulator) against those the observer saw fall, and the worst
     fit of a view at rest (``worst_rest_fit_m``) of each group: the observer's threshold
-    (``TrackerObserver.UNEXPLAINED_FIT``) must lie between them."""
+    (``ViewConfig.unexplained_fit``) must lie between them."""
     fits = [r for r in rows if r.get("worst_rest_fit_m") is not None]
     if not fits:
         return

@@ -18,14 +18,18 @@ from __future__ import annotations
 
 import argparse
 import json
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from artreg import se3
-from artreg.interaction import explore, session
+from artreg.interaction import session
 from artreg.interaction.joints import JointThresholds, line_distance
+from artreg.interaction.observer import PairObserver
+from artreg.trials import explore
+from artreg.trials.truth import tilt_deg
 
 TARGET = 0.01  # issue 7's pivot target (m)
 
@@ -55,18 +59,20 @@ def main() -> None:
     args = ap.parse_args()
 
     record: dict = {}
-    track, fit, score = explore.TrackerObserver.track, session._fit, explore._score
+    track, fit, score = PairObserver.track, session._fit, explore._score
+    trial_world = explore.trial_world
+
+    @contextmanager
+    def recorded_world(joint, seed):
+        with trial_world(joint, seed) as (world, obj, spec, rng):
+            record["obj"] = obj
+            yield world, obj, spec, rng
 
     def recorded_track(self, motions=()):
         out = track(self, motions)
-        if not motions:
-            links = self.obj.link_poses()
-            if "link_T_part" not in record:  # at the first view, carried by the start poses
-                record["link_T_part"] = [
-                    se3.inverse(links[k]) @ S for k, S in zip(self.links, self._starts, strict=True)
-                ]
-            truth = [links[k] @ L for k, L in zip(self.links, record["link_T_part"], strict=True)]
-            record["views"].append((np.array(out), np.array(truth)))
+        if not motions:  # the simulator's link poses at every view at rest
+            record["starts"] = self.models.starts
+            record["views"].append((np.array(out), record["obj"].link_poses()))
         return out
 
     def recorded_fit(static, kind, alts, thr, noise, robust=True):
@@ -79,9 +85,10 @@ def main() -> None:
         return score(joint, obj, res, at_start)
 
     # The trial's own calls are recorded, so each trial runs as bench_interaction.py runs it.
-    explore.TrackerObserver.track = recorded_track  # type: ignore[method-assign]
+    PairObserver.track = recorded_track  # type: ignore[method-assign]
     session._fit = recorded_fit
     explore._score = recorded_score
+    explore.trial_world = recorded_world
     rows = []
     for seed in range(*args.seeds):
         record.clear()
@@ -94,6 +101,15 @@ def main() -> None:
             continue
         fitted, line = record["fit"], record["line"]
         static, alts = fitted[0], fitted[2]
+        # Each part frame carried by its link (which link: the trial's truth masks).
+        links, first_links = outcome.row["links"], record["views"][0][1]
+        link_T_part = [
+            se3.inverse(first_links[k]) @ S for k, S in zip(links, record["starts"], strict=True)
+        ]
+        record["views"] = [
+            (T, np.array([poses[k] @ L for k, L in zip(links, link_T_part, strict=True)]))
+            for T, poses in record["views"]
+        ]
         # The views the joint was fitted to, found among the views at rest, with their truth.
         truth = np.array(
             [next(G for T, G in reversed(record["views"]) if np.allclose(T, S)) for S in static]
@@ -128,8 +144,8 @@ def main() -> None:
         if args.views:
             for v, (b, lt) in enumerate(errors):  # (mm, deg) per part
                 tilts = [
-                    f"{explore._tilt_deg(truth[v, i], truth[0, i]):.1f} / "
-                    f"{explore._tilt_deg(static[v, i], static[0, i]):.1f}"
+                    f"{tilt_deg(truth[v, i], truth[0, i]):.1f} / "
+                    f"{tilt_deg(static[v, i], static[0, i]):.1f}"
                     for i in (lower, 1 - lower)
                 ]
                 print(

@@ -82,7 +82,7 @@ def _stage_times(frame, repeat: int, cpu: bool, robot_state=None) -> dict[str, l
 
 
 def timing(repeat: int) -> None:
-    frame = render_scene("plain", "normal", 50003)
+    frame, _ = render_scene("plain", "normal", 50003)
     seg = segment_frame(frame)  # warm-up (imports, Open3D initialisation)
     walls = _stage_times(frame, repeat, cpu=False)
     cpus = _stage_times(frame, repeat, cpu=True)
@@ -205,7 +205,7 @@ def total(repeat: int) -> None:
     run it alternately against another checkout's package, via PYTHONPATH, to compare)."""
     import artreg
 
-    frame = render_scene("plain", "normal", 50003)
+    frame, _ = render_scene("plain", "normal", 50003)
     segment_frame(frame)
     times = []
     for _ in range(repeat):
@@ -243,16 +243,16 @@ def table_noise(n_scenes: int) -> None:
     res, share = [], []
     for k in range(n_scenes):
         scene = random_scene(90000 + k)
-        frame = scene.world.camera.capture()
+        frame, truth = scene.world.camera.capture_with_truth()
         states = [a.state() for a in scene.world.arms.values()]
         scene.close()
         seg = segment_frame(frame, states)
         cloud = frame.to_point_cloud()
-        on_table = frame.object_ids[cloud.pixels[:, 0], cloud.pixels[:, 1]] < 0
+        on_table = truth.object_ids[cloud.pixels[:, 0], cloud.pixels[:, 1]] < 0
         h = seg.plane.signed_distance(cloud.points)
         res.append(h[on_table & (np.abs(h) < 0.02)])
         labelled = seg.labels >= 0
-        share.append((labelled & (frame.object_ids < 0)).sum() / max(labelled.sum(), 1))
+        share.append((labelled & (truth.object_ids < 0)).sum() / max(labelled.sum(), 1))
     r = np.concatenate(res)
     print(
         f"{n_scenes} scenes, {r.size} table points: residual std {1000 * r.std():.2f} mm, "

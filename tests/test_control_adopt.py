@@ -8,6 +8,7 @@ import pytest
 
 from artreg import Tracker
 from artreg.control.observer import SegmentTracker
+from support.robot import stub_robot
 
 
 def _tracker(x: float) -> Tracker:
@@ -18,7 +19,7 @@ def _tracker(x: float) -> Tracker:
 
 
 def test_adopted_trackers_are_tracked_parts_not_lost() -> None:
-    obs = SegmentTracker(camera=None, arm_states=list, parts=2)
+    obs = SegmentTracker(stub_robot(), parts=2)
     trackers = [_tracker(0.0), _tracker(0.2)]
     obs.adopt(trackers)
     assert obs.trackers == trackers and obs.trackers is not trackers
@@ -26,6 +27,6 @@ def test_adopted_trackers_are_tracked_parts_not_lost() -> None:
 
 
 def test_adopting_the_wrong_number_of_trackers_names_the_argument() -> None:
-    obs = SegmentTracker(camera=None, arm_states=list, parts=2)
+    obs = SegmentTracker(stub_robot(), parts=2)
     with pytest.raises(ValueError, match="trackers must hold 2"):
         obs.adopt([_tracker(0.0)])

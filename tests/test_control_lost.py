@@ -16,6 +16,7 @@ import pytest
 from artreg import se3
 from artreg.control.loop import LOST_PATIENCE, run_to_goal
 from artreg.interaction.actions import PartBox
+from support.robot import stub_robot
 from support.scenes import pose as _rotvec_pose
 from support.tabletop import cuboid_and_cube
 from support.tabletop import translation as _pose
@@ -31,9 +32,7 @@ def scene():
     from artreg.control.observer import SegmentTracker
 
     with cuboid_and_cube() as (world, a, b):
-        obs = SegmentTracker(
-            world.camera, lambda: [x.state() for x in world.arms.values()], world.tactile, parts=2
-        )
+        obs = SegmentTracker(world.robot(), parts=2)
         obs.start()
         yield world, obs, [a, b]
 
@@ -115,13 +114,6 @@ class _Observer:
         return [1 <= self.calls <= self.lost_frames]
 
 
-class _NoArm:
-    """An arm the loop must not move (a lost part is never pushed)."""
-
-    def __getattr__(self, name: str) -> Any:
-        raise AssertionError(f"the arm was used ({name}) while a part was lost")
-
-
 def _box() -> PartBox:
     return PartBox(_pose(0.05, 0.0, 0.025), np.array([0.06, 0.06, 0.05]), 0.05)
 
@@ -130,7 +122,7 @@ def test_the_loop_waits_at_rest_for_a_lost_part_and_goes_on_when_it_is_found() -
     # Lost on the first three frames, then found at its goal: the loop waits (no action),
     # then sees the goal reached.
     obs = _Observer(lost_frames=3)
-    res = run_to_goal(obs, [_box()], np.eye(4)[None], _NoArm(), [], max_steps=5)
+    res = run_to_goal(obs, [_box()], np.eye(4)[None], stub_robot(), max_steps=5)
     assert res.halted is None and res.waited == 3 and res.reached and not res.steps
     assert obs.calls == 1 + 3  # the first frame, then three at rest
 
@@ -139,7 +131,7 @@ def test_the_loop_stops_when_a_part_stays_lost() -> None:
     goal = np.eye(4)[None].copy()
     goal[0, 0, 3] = 0.05  # 5 cm off: a push would be planned, were the part not lost
     obs = _Observer(lost_frames=100)
-    res = run_to_goal(obs, [_box()], goal, _NoArm(), [], max_steps=10)
+    res = run_to_goal(obs, [_box()], goal, stub_robot(), max_steps=10)
     assert res.halted == "lost" and not res.reached and not res.steps
     assert res.waited == LOST_PATIENCE
 
@@ -154,9 +146,7 @@ def test_reregister_puts_drifted_tracks_back_on_the_parts() -> None:
 
     with cuboid_and_cube() as (world, a, b):
         objects = [a, b]
-        obs = SegmentTracker(
-            world.camera, lambda: [x.state() for x in world.arms.values()], world.tactile, parts=2
-        )
+        obs = SegmentTracker(world.robot(), parts=2)
         obs.start()
         order = _object_order(obs, objects)
         assert sorted(order) == [0, 1]

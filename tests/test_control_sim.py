@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from artreg.control.trials import run_trial
+from artreg.trials.control import run_trial
 
 # Each trial is ~10 s of CPU (two arms, rendering, segmentation and the tracker per frame).
 slow = pytest.mark.slow
@@ -62,9 +62,10 @@ def test_an_opened_hinge_is_folded_back_about_its_estimated_axis():
     import numpy as np
 
     from artreg.control.goal import consistent_goals, goal_poses, match_parts
+    from artreg.control.loop import run_to_goal
     from artreg.control.observer import SegmentTracker
-    from artreg.control.trials import drive
     from artreg.perception import segment
+    from artreg.pipeline import PipelineConfig, loop_settings
     from artreg.sim import AZURE_KINECT, ObjectSpec, PairSpec, World
 
     spec = PairSpec(
@@ -83,13 +84,12 @@ def test_an_opened_hinge_is_folded_back_about_its_estimated_axis():
         goal_parts = sorted(segment(world.camera.capture(), states), key=len, reverse=True)[:2]
         obj.set_joint_positions({0: np.radians(26.0)})
         world.settle()
-        observer = SegmentTracker(
-            world.camera, lambda: [arm.state() for arm in world.arms.values()], world.tactile, 2
-        )
+        observer = SegmentTracker(world.robot(), 2)
         boxes = observer.start()
         fits = goal_poses(observer.trackers, goal_parts, match_parts(goal_parts, observer.parts))
         goal = consistent_goals(fits, [t.world_T_part for t in observer.trackers])
-        res = drive(world, observer, boxes, goal, "revolute", max_steps=2)
+        settings = loop_settings(PipelineConfig(), "revolute", observer.support_height)
+        res = run_to_goal(observer, boxes, goal, world.robot(), **{**settings, "max_steps": 2})
         q = float(np.degrees(obj.joint_positions()[0]))
     assert res.steps and res.steps[0].kind == "fold"
     assert q < 10.0, f"hinge still open by {q:.1f} deg"

@@ -27,6 +27,7 @@ pytest.importorskip("open3d")
 from artreg import MultiTracker, Tracker, se3
 from artreg.control.loop import _Guarded
 from artreg.perception import segment
+from artreg.robots import Robot
 from artreg.sim import World
 from support.tabletop import cuboid_and_cube
 from support.tabletop import translation as _pose
@@ -135,16 +136,16 @@ def test_the_pipeline_survives_every_fault_and_flags_the_affected_track(scene) -
     # thirds of the cuboid: its track goes on from what is left).
     arm = world.arms["tactile"]
     home = arm.ee_pose()
-    seen = world.camera.capture()
-    in_view = int(np.sum(seen.object_ids == b.body_id))
+    seen, truth = world.camera.capture_with_truth()
+    in_view = int(np.sum(truth.object_ids == b.body_id))
     over = home.copy()
     over[:3, 3] = seen.world_T_camera[:3, 3] + 0.5 * (
         a.base_pose()[:3, 3] - seen.world_T_camera[:3, 3]
     )
     over[1, 3] += 0.02
     arm.teleport(over)
-    hidden = world.camera.capture()
-    left = int(np.sum(hidden.object_ids == b.body_id))
+    hidden, truth = world.camera.capture_with_truth()
+    left = int(np.sum(truth.object_ids == b.body_id))
     assert left == 0, f"the arm must hide the cube ({left} of {in_view} pixels left)"
     assert len(segment(hidden, pipe._arms())) == 1
     assert _frames_until(pipe, 1, True, LOST_WITHIN) <= LOST_WITHIN
@@ -177,10 +178,6 @@ def test_the_control_loop_observer_keeps_answering_through_faults(scene) -> None
 
     world, a, _ = scene
     camera = world.camera
-    obs = SegmentTracker(
-        camera, lambda: [x.state() for x in world.arms.values()], world.tactile, parts=2
-    )
-    obs.start()
 
     class Dropping:
         """A camera whose next frame fails (a driver timeout) or arrives."""
@@ -193,7 +190,9 @@ def test_the_control_loop_observer_keeps_answering_through_faults(scene) -> None
             return camera.capture()
 
     cam = Dropping()
-    obs.camera = cam
+    robot = world.robot()
+    obs = SegmentTracker(Robot(cam, robot.camera_arm, robot.tool_arm, robot.tactile), parts=2)
+    obs.start()
     loop = _Guarded(obs)  # how run_to_goal calls its observer
     spot = a.base_pose()
     poses = [loop.track()]
@@ -232,12 +231,12 @@ def test_the_control_loop_takes_a_failing_frame_as_dropped_but_not_the_first() -
 
 
 def test_the_exploration_observer_flags_a_part_gone_and_finds_it_back(scene) -> None:
-    """``TrackerObserver`` (artreg explore's pipeline) searches starts every frame; a part taken
-    out of view must still be flagged lost within 3 frames and found within 5 of its return."""
-    from artreg.interaction.explore import TrackerObserver
+    """The pair observer (exploration's) searches starts every frame; a part taken out of view
+    must still be flagged lost within 3 frames and found within 5 of its return."""
+    from artreg.interaction.observer import PairObserver
 
     world, a, b = scene
-    obs = TrackerObserver(world, a, world.tactile)
+    obs = PairObserver(world.robot())
     obs.start()
     # Part k of the observer is the object whose base is nearest its tracked origin.
     objects = [a, b]

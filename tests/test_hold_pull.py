@@ -10,6 +10,7 @@ from artreg.control import loop
 from artreg.control.push import PushControlConfig
 from artreg.interaction.actions import HOLD_WIDTH, ActionConfig, PartBox, plan_hold_pull
 from artreg.interaction.execution import ActionResult
+from support.robot import stub_robot
 
 CFG = ActionConfig()
 L, W, H = 0.12, 0.06, 0.04
@@ -129,9 +130,7 @@ def test_a_blocked_hold_pull_is_retried_nearer_the_edges_and_a_failed_hold_furth
         observer,
         [b1, b2],
         goal,
-        arm=None,  # type: ignore[arg-type]
-        sensors=[],
-        holder=object(),  # type: ignore[arg-type]
+        stub_robot(),
         joint="prismatic",
         config=PushControlConfig(tolerance=0.02),
         max_steps=4,

@@ -2,10 +2,8 @@
 
 robots, perception, tracking, interaction and control talk to hardware only through the
 ``artreg.robots`` Protocols, so none of their modules may import ``artreg.sim`` or pybullet,
-anywhere in the file. The places that wire a world to the library may: ``artreg.sim`` itself,
-the benchmark harness ``artreg.bench`` (its protocols run in pybullet, issue 6), the demo,
-the command-line entry points (``cli.py`` modules) and the trial runners listed in RUNNERS:
-there a real robot's driver would be wired in instead.
+anywhere in the file. Only the packages that wire a world to the library may (WIRING below),
+with no exceptions.
 """
 
 from __future__ import annotations
@@ -55,19 +53,14 @@ def _hits(names: set[str]) -> set[str]:
     return {n for n in names if any(n == f or n.startswith(f + ".") for f in FORBIDDEN)}
 
 
-WIRING = ("sim", "bench")  # packages allowed to drive the simulator
-# Trial runners behind CLI subcommands (they build simulated worlds for their trials).
-RUNNERS = ("interaction/explore.py", "control/trials.py")
+#: The packages that drive the simulator: the simulator itself, the benchmark harness (its
+#: protocols run in pybullet) and the simulated trials (where a real robot's driver would be
+#: wired in instead). No other module may import it, the command line's included.
+WIRING = ("sim", "bench", "trials")
 
 
 def _library_files() -> list[Path]:
-    out = []
-    for f in PACKAGE.rglob("*.py"):
-        rel = f.relative_to(PACKAGE)
-        if rel.parts[0] in WIRING or f.name in ("cli.py", "demo.py") or rel.as_posix() in RUNNERS:
-            continue
-        out.append(f)
-    return out
+    return [f for f in PACKAGE.rglob("*.py") if f.relative_to(PACKAGE).parts[0] not in WIRING]
 
 
 def test_no_library_module_imports_the_simulator():

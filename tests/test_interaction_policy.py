@@ -25,7 +25,7 @@ from artreg.interaction.joints import (
 )
 from artreg.interaction.policy import Decision, GreedyPolicy
 from artreg.interaction.session import explore_pair
-from artreg.robots import ArmState, MoveResult, TactileReading
+from artreg.robots import ArmState, MoveResult, Robot, TactileReading
 from artreg.robots.protocols import Arm, TactileSensor
 
 L, W, H = 0.12, 0.06, 0.04
@@ -220,6 +220,18 @@ class FakeObserver:
         return [T.copy() for T in self.world.poses]
 
 
+class NoCamera:
+    """Implements Camera for a robot whose frames the fake observers never ask for."""
+
+    def capture(self):
+        raise AssertionError("the fake observers read the fake world, not a camera")
+
+
+def _robot(pusher, holder):
+    """The fake arms as a Robot bundle: the holder carries the camera, the pusher the pads."""
+    return Robot(NoCamera(), holder, pusher, pusher.pads)
+
+
 def _rig(joint, yaw=0.0, hinge_side=1.0, stuck_turn=0.0, slip_after=np.inf):
     world = FakeWorld(joint, yaw, hinge_side, stuck_turn, slip_after)
     R = _pose(0, 0, yaw, 0)
@@ -241,9 +253,7 @@ def _explore(joint, **kw):
     lines = []
     res = explore_pair(
         FakeObserver(world),
-        pusher,
-        pusher.pads,
-        holder,
+        _robot(pusher, holder),
         report=lines.append,
         **{k: v for k, v in kw.items() if k in own},
     )
@@ -499,7 +509,7 @@ def test_a_hinge_whose_pivot_is_uncertain_is_turned_further_within_the_budget():
 def test_noise_and_targets_go_together():
     world, pusher, holder = _rig("revolute")
     with pytest.raises(ValueError, match="noise and targets"):
-        explore_pair(FakeObserver(world), pusher, pusher.pads, holder, noise=NOISE)
+        explore_pair(FakeObserver(world), _robot(pusher, holder), noise=NOISE)
 
 
 class TurnedAfterPullObserver(FakeObserver):
@@ -522,7 +532,7 @@ def _explore_turned(turn, slide_target):
     world, pusher, holder = _rig("prismatic")
     noise = None if slide_target is None else NOISE
     obs = TurnedAfterPullObserver(world, turn)
-    res = explore_pair(obs, pusher, pusher.pads, holder, noise=noise, slide_target=slide_target)
+    res = explore_pair(obs, _robot(pusher, holder), noise=noise, slide_target=slide_target)
     _, axis = res.estimate.in_world(res.final_pose)
     return world, res, np.degrees(np.arccos(min(abs(axis @ world.slide), 1.0)))
 
@@ -559,11 +569,9 @@ def test_slide_target_is_checked():
     world, pusher, holder = _rig("prismatic")
     for bad in (-0.1, True, "1"):
         with pytest.raises(ValueError, match="slide_target"):
-            explore_pair(
-                FakeObserver(world), pusher, pusher.pads, holder, noise=NOISE, slide_target=bad
-            )
+            explore_pair(FakeObserver(world), _robot(pusher, holder), noise=NOISE, slide_target=bad)
     with pytest.raises(ValueError, match="slide_target needs noise"):
-        explore_pair(FakeObserver(world), pusher, pusher.pads, holder, slide_target=0.1)
+        explore_pair(FakeObserver(world), _robot(pusher, holder), slide_target=0.1)
 
 
 class OffAtOneViewObserver(FakeObserver):
@@ -593,7 +601,7 @@ def test_a_view_tracked_off_is_left_out_of_the_hinge_estimate():
     the other views (the off view not used), and its world line is the fake's own hinge."""
     world, pusher, holder = _rig("revolute")
     obs = OffAtOneViewObserver(world, view=2, shift=0.04)
-    res = explore_pair(obs, pusher, pusher.pads, holder, settle_frames=2)
+    res = explore_pair(obs, _robot(pusher, holder), settle_frames=2)
     assert res.joint_type == "revolute" and len(res.rest_poses) >= 4
     assert res.used is not None and not res.used[2] and res.used.sum() == len(res.used) - 1
     point, axis = res.estimate.in_world(res.final_pose)
@@ -676,12 +684,12 @@ class FellAtViewObserver(FakeObserver):
 def test_a_view_the_models_no_longer_explain_voids_its_action_and_stops():
     world, pusher, holder = _rig("revolute")
     obs = FellAtViewObserver(world, at=3)  # the start's two views and the first push's
-    res = explore_pair(obs, pusher, pusher.pads, holder, settle_frames=2)
+    res = explore_pair(obs, _robot(pusher, holder), settle_frames=2)
     # The fake hinge's pushes turn it ("revolute" each), until the view after the second.
     assert res.fell and [s.verdict for s in res.steps] == ["revolute", "void"]
     assert len(res.rest_poses) == 2  # the start and the first push's view; not the second's
     assert not res.final
     # An observer whose every view is explained (the fakes above) explores to the end.
     world, pusher, holder = _rig("revolute")
-    plain = explore_pair(FakeObserver(world), pusher, pusher.pads, holder, settle_frames=2)
+    plain = explore_pair(FakeObserver(world), _robot(pusher, holder), settle_frames=2)
     assert not plain.fell and plain.final

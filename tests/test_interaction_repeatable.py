@@ -18,7 +18,7 @@ import sys
 # One push of revolute seed 2: ~5 s of CPU per run (segmentation, ~10 tracked frames).
 _CHILD = """
 import hashlib, json
-from artreg.interaction.explore import run_trial
+from artreg.trials.explore import run_trial
 out = run_trial("revolute", 2, max_actions=1)
 row = {k: v for k, v in out.row.items()}
 row["poses_sha1"] = hashlib.sha1(out.result.poses.tobytes()).hexdigest()

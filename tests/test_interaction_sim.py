@@ -4,8 +4,9 @@ with the right joint type.
 The truth is the simulator's joint (its type, axis and pivot). The trials run the real
 pipeline: segmentation, the ArtReg tracker on every wrist-camera frame (the ``"tracker"``
 observer), the greedy policy, pushes and hold-pulls on the simulated arms with their tactile
-pads. The observer's choice between tracked poses and simpler explanations of a view at
-rest, and the arms' free-space moves, are checked against constructed truth below.
+pads. Below them, the pair observer's first views and its check for a fallen pair, against
+the simulator's truth (the explanations of a view at rest on constructed scenes are in
+tests/test_interaction_views.py).
 """
 
 from __future__ import annotations
@@ -13,8 +14,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from artreg import Tracker, se3
-from artreg.interaction.explore import TRUE_TYPES, TrackerObserver, _largest_tilt, run_trial
+from artreg import se3
+from artreg.interaction.observer import PairObserver, split_by_colour
+from artreg.trials.explore import run_trial, sim_robot
+from artreg.trials.scenes import TRUE_TYPES, random_pair, trial_world
+from artreg.trials.truth import largest_tilt, link_of
 
 # Rates over seeds, not single trials: a trial is chaotic (a dependency release or another
 # CPU reshuffles which trials miss), so each class runs a block of seeds and asserts a count.
@@ -74,10 +78,8 @@ def _tipped_on_its_side(base: np.ndarray, height: float) -> np.ndarray:
 # ones 8.0 mm or worse, the threshold is 6 mm).
 @pytest.mark.parametrize("seed", [301, 303])
 def test_a_pair_set_down_on_its_side_is_seen_unexplained_and_one_slid_as_one_is_not(seed):
-    from artreg.interaction.explore import trial_world
-
     with trial_world("revolute-top", seed) as (world, obj, spec, _):
-        obs = TrackerObserver(world, obj, world.tactile)
+        obs = PairObserver(world.robot())
         obs.start()
         obs.track()
         assert obs.explains_view(), obs.rest_fits
@@ -93,7 +95,7 @@ def test_a_pair_set_down_on_its_side_is_seen_unexplained_and_one_slid_as_one_is_
         obj.set_pose(_tipped_on_its_side(obj.base_pose(), width / 2 + 0.01))
         world.settle()
         # The simulator's truth: the pair now lies over.
-        assert _largest_tilt({-1: np.eye(4)}, {-1: obj.link_poses()[-1]}) > 45.0
+        assert largest_tilt({-1: np.eye(4)}, {-1: obj.link_poses()[-1]}) > 45.0
         obs.track()
         assert not obs.explains_view(), obs.rest_fits
 
@@ -105,15 +107,16 @@ def test_a_pair_set_down_on_its_side_is_seen_unexplained_and_one_slid_as_one_is_
     ("joint", "seed"), [("revolute-top", 39), ("revolute-top", 88), ("rigid", 11), ("rigid", 20)]
 )
 def test_the_part_resting_on_the_other_is_the_simulators_top_link(joint, seed):
-    from artreg.interaction.explore import trial_world
     from artreg.interaction.session import resting_on_other
 
-    with trial_world(joint, seed) as (world, obj, _, _):
-        obs = TrackerObserver(world, obj, world.tactile)
+    with trial_world(joint, seed) as (world, _, _, _):
+        robot, tap = sim_robot(world)
+        obs = PairObserver(robot)
         boxes = obs.start()
         found = resting_on_other(obs, boxes)
-        # The simulator's truth: a revolute-top pair's second part (link 0) lies on the first.
-        assert found == (obs.links.index(0) if joint == "revolute-top" else None)
+        links = [link_of(tap.truths[0], p) for p in obs.parts]
+    # The simulator's truth: a revolute-top pair's second part (link 0) lies on the first.
+    assert found == (links.index(0) if joint == "revolute-top" else None)
 
 
 def test_the_largest_tilt_counts_tilts_not_turns():
@@ -126,8 +129,8 @@ def test_the_largest_tilt_counts_tilts_not_turns():
     # The base leans 40 deg more about another horizontal axis; the lid turns 70 deg about
     # the vertical and leans 25 deg.
     now = {-1: turn(1, 40.0) @ start[-1], 0: turn(0, 25.0) @ turn(2, 70.0) @ start[0]}
-    assert abs(_largest_tilt(start, now) - 40.0) < 1e-9
-    assert _largest_tilt(start, {-1: start[-1], 0: turn(2, 70.0) @ start[0]}) < 1e-5
+    assert abs(largest_tilt(start, now) - 40.0) < 1e-9
+    assert largest_tilt(start, {-1: start[-1], 0: turn(2, 70.0) @ start[0]}) < 1e-5
 
 
 def _tilt_after_settling(spec, pose):
@@ -147,8 +150,6 @@ def _tilt_after_settling(spec, pose):
 def test_a_trials_stacked_pair_rests_level(seed):
     from dataclasses import replace
 
-    from artreg.interaction.explore import random_pair
-
     spec, pose = random_pair(
         np.random.default_rng(np.random.SeedSequence([seed, 7])), "revolute-top"
     )
@@ -165,11 +166,9 @@ def test_a_trials_stacked_pair_rests_level(seed):
     ("joint", "seed"), [("revolute-top", 14), ("revolute-top", 0), ("revolute", 2)]
 )
 def test_a_view_before_any_action_leaves_both_parts_where_they_started(joint, seed):
-    from artreg.interaction.explore import trial_world
-
     with trial_world(joint, seed) as (world, obj, _, _):
         before = obj.link_poses()
-        obs = TrackerObserver(world, obj, world.tactile)
+        obs = PairObserver(world.robot())
         obs.start()
         starts = [t.world_T_part for t in obs.trackers]
         tracked = obs.track()
@@ -179,7 +178,7 @@ def test_a_view_before_any_action_leaves_both_parts_where_they_started(joint, se
         assert np.allclose(before[link], after[link], atol=1e-6)
     for T, S in zip(tracked, starts, strict=True):
         assert np.linalg.norm(T[:3, 3] - S[:3, 3]) < 1e-3
-        assert _turn_deg(T, S) < 1.0
+        assert np.degrees(np.linalg.norm(se3.minus(T, S)[3:])) < 1.0
 
 
 def _two_colour_part(rgb_a, rgb_b, n_b, rng):
@@ -197,34 +196,35 @@ def _two_colour_part(rgb_a, rgb_b, n_b, rng):
 
 
 ORANGE, YELLOW = (0.698, 0.365, 0.055), (0.941, 0.792, 0.094)  # the trials' nearest pair
+UP = np.array([0.0, 0.0, 1.0])
 
 
 def test_a_segment_of_two_near_colours_is_split_and_one_of_one_colour_is_not():
-    from artreg.interaction.explore import _split_by_colour
-
     rng = np.random.default_rng(0)
     two = _two_colour_part(YELLOW, ORANGE, 200, rng)
-    parts = _split_by_colour(two, 30)
+    parts = split_by_colour(two, 30, UP)
     assert sorted(len(p) for p in parts) == [200, 700]
     orange = min(parts, key=len)
     chroma = orange.colors / orange.colors.sum(axis=1, keepdims=True)
     assert np.allclose(chroma, np.divide(ORANGE, sum(ORANGE)))
     one = _two_colour_part(YELLOW, YELLOW, 200, rng)
-    assert _split_by_colour(one, 30) == [one]
+    assert split_by_colour(one, 30, UP) == [one]
     # Too few points of the second colour to be a part: kept whole.
-    assert len(_split_by_colour(_two_colour_part(YELLOW, ORANGE, 20, rng), 30)) == 1
+    assert len(split_by_colour(_two_colour_part(YELLOW, ORANGE, 20, rng), 30, UP)) == 1
 
 
 # An orange base under a yellow lid that perception merged into the lid's segment.
 def test_a_first_frame_merged_across_near_colours_gives_the_pairs_two_parts():
-    from artreg.interaction.explore import _majority_link, _segment_first, trial_world
+    from artreg.pipeline import capture_goal
 
     with trial_world("revolute-top", 74) as (world, _, _, _):
-        parts, frame = _segment_first(world)
-    links = [_majority_link(frame, p) for p in parts[:2]]
+        robot, tap = sim_robot(world)
+        goal = capture_goal(robot)
+    truth = tap.truths[0]
+    links = [link_of(truth, p) for p in goal.parts]
     assert sorted(links) == [-1, 0]
-    for p, link in zip(parts[:2], links, strict=True):
-        assert np.mean(frame.link_ids[p.pixels[:, 0], p.pixels[:, 1]] == link) > 0.95
+    for p, link in zip(goal.parts, links, strict=True):
+        assert np.mean(truth.link_ids[p.pixels[:, 0], p.pixels[:, 1]] == link) > 0.95
 
 
 def test_top_offset_is_checked():
@@ -259,85 +259,6 @@ def test_bad_trial_arguments_are_named():
         run_trial("rigid", 0, observer="oracle")
 
 
-def _box_surface(ex, ey, ez, step=0.004):
-    """Points on a box's top and four sides (a one-view model completed to the table), centred."""
-    xs = np.linspace(-ex / 2, ex / 2, round(ex / step) + 1)
-    ys = np.linspace(-ey / 2, ey / 2, round(ey / step) + 1)
-    zs = np.linspace(-ez / 2, ez / 2, round(ez / step) + 1)
-    top = np.array([(x, y, ez / 2) for x in xs for y in ys])
-    sides = [(x, s * ey / 2, z) for x in xs for z in zs for s in (-1, 1)]
-    sides += [(s * ex / 2, y, z) for y in ys for z in zs for s in (-1, 1)]
-    return np.concatenate([top, np.array(sides)])
-
-
-def _yaw(angle, about=(0.0, 0.0, 0.0)):
-    """World motion: a turn by `angle` about the vertical through `about`."""
-    T = se3.exp(np.r_[0.0, 0.0, 0.0, 0.0, 0.0, angle])
-    T[:3, 3] = np.asarray(about) - T[:3, :3] @ np.asarray(about)
-    return T
-
-
-def _shift(x, y):
-    T = np.eye(4)
-    T[:2, 3] = x, y
-    return T
-
-
-def _pair_observer(rng):
-    """A TrackerObserver on a constructed pair, no world: a 12 x 6 x 4 cm bar and a square
-    6 x 6 x 4 cm block beside it (whose turns by 90 degrees fit exactly as well)."""
-    models = [_box_surface(0.12, 0.06, 0.04), _box_surface(0.06, 0.06, 0.04)]
-    start = [_shift(-0.06, 0.0), _shift(0.031, 0.0)]
-    for T in start:
-        T[2, 3] = 0.02
-    obs = TrackerObserver(None, None)
-    obs.trackers = [Tracker(m, T) for m, T in zip(models, start, strict=True)]
-    obs._models = models
-    from scipy.spatial import cKDTree
-
-    obs._trees = [cKDTree(m) for m in models]
-    obs._refs = [se3.inverse(start[0]) @ start[1]]
-
-    def scene(poses):
-        return [
-            m @ T[:3, :3].T + T[:3, 3] + rng.normal(scale=5e-4, size=m.shape)
-            for m, T in zip(models, poses, strict=True)
-        ]
-
-    return obs, start, scene
-
-
-def _turn_deg(A, B):
-    return float(np.degrees(np.linalg.norm(se3.minus(A, B)[3:])))
-
-
-def test_a_symmetric_parts_wrong_turn_is_replaced_by_the_rigid_explanation():
-    obs, start, scene = _pair_observer(np.random.default_rng(0))
-    D = _shift(0.05, 0.02) @ _yaw(np.radians(20.0), (0.02, 0.01, 0.0))  # the pair moved as one
-    truth = [D @ T for T in start]
-    # The block's track fits a turn by 90 degrees of it as well as the truth: a false hinge.
-    tracked = [truth[0], truth[1] @ _yaw(np.pi / 2)]
-    chosen = obs._simplest(tracked, scene(truth), slide=False)
-    assert _turn_deg(se3.inverse(chosen[0]) @ chosen[1], obs._refs[0]) < 1e-6
-    assert np.linalg.norm(chosen[1][:3, 3] - truth[1][:3, 3]) < 1e-6
-
-
-def test_a_real_hinge_turn_is_kept():
-    obs, start, scene = _pair_observer(np.random.default_rng(1))
-    truth = [start[0], _yaw(np.radians(30.0), (0.0, 0.03, 0.0)) @ start[1]]  # hinged at a corner
-    chosen = obs._simplest(truth, scene(truth), slide=True)
-    assert chosen[1] is truth[1] and chosen[0] is truth[0]
-
-
-def test_a_slide_keeps_the_relative_orientation_and_refits_the_translation():
-    obs, start, scene = _pair_observer(np.random.default_rng(2))
-    truth = [start[0], _shift(0.05, 0.0) @ start[1]]  # pulled 5 cm along the bar's axis
-    tracked = [truth[0], _shift(0.003, -0.002) @ truth[1] @ _yaw(np.pi / 2)]
-    chosen = obs._simplest(tracked, scene(truth), slide=True)
-    assert _turn_deg(se3.inverse(chosen[0]) @ chosen[1], obs._refs[0]) < 1e-6
-    assert np.linalg.norm(chosen[1][:3, 3] - truth[1][:3, 3]) < 1e-3
-
-
 def test_a_free_move_reaches_a_hold_pose_from_the_camera_view():
     from artreg.sim import World
 
@@ -358,135 +279,3 @@ def test_a_free_move_reaches_a_hold_pose_from_the_camera_view():
         assert not res.reached and res.stopped_by == "unreachable"
         assert np.allclose(arm.state().world_T_ee, here, atol=1e-6)
         assert not np.allclose(here, start)
-
-
-def _roll(angle, about):
-    """World motion: a turn by `angle` about the horizontal x line through `about`."""
-    T = se3.exp(np.r_[0.0, 0.0, 0.0, angle, 0.0, 0.0])
-    T[:3, 3] = np.asarray(about) - T[:3, :3] @ np.asarray(about)
-    return T
-
-
-def test_a_part_tracked_rolled_over_is_stood_up_and_a_small_tilt_is_kept():
-    obs, start, scene = _pair_observer(np.random.default_rng(3))
-    obs._starts, obs._rest = start, start
-    truth = [start[0], _yaw(np.radians(30.0), (0.0, 0.03, 0.0)) @ start[1]]
-    centre0 = start[0][:3, 3]
-    rolled = [_roll(np.radians(40.0), centre0) @ truth[0], truth[1]]
-    chosen = obs._upright(rolled, scene(truth))
-    assert chosen[1] is rolled[1]  # upright already: untouched
-    assert _turn_deg(chosen[0], truth[0]) < 2.0
-    assert np.linalg.norm(chosen[0][:3, 3] - truth[0][:3, 3]) < 2e-3
-    tilted = [_roll(np.radians(obs.MAX_TILT / 2), centre0) @ truth[0], truth[1]]
-    assert obs._upright(tilted, scene(truth)) is tilted
-
-
-def test_a_part_that_stayed_goes_back_to_its_old_pose_and_one_that_moved_does_not():
-    obs, start, scene = _pair_observer(np.random.default_rng(4))
-    obs._starts, obs._rest = start, start
-    truth = [start[0], _yaw(np.radians(30.0), (0.0, 0.03, 0.0)) @ start[1]]
-    drifted = [_shift(0.004, 0.0) @ _yaw(np.radians(6.0), start[0][:3, 3]) @ truth[0], truth[1]]
-    chosen = obs._stayed(drifted, scene(truth))
-    assert chosen[0] is start[0] and chosen[1] is truth[1]
-    moved = [_shift(0.02, 0.0) @ start[0], truth[1]]
-    chosen = obs._stayed(moved, scene(moved))
-    assert chosen[0] is moved[0]
-
-
-def test_a_box_seen_from_the_side_is_rebuilt_upright_around_its_points():
-    from types import SimpleNamespace
-
-    from artreg.interaction.explore import part_box
-
-    rng = np.random.default_rng(5)
-    # A 10 x 6 x 5 cm block's -y side face and a 1 cm strip of its top: principal axes tilt.
-    u = rng.uniform(-0.05, 0.05, 400)
-    side = np.column_stack([u, np.full(400, -0.03), rng.uniform(0.0, 0.05, 400)])
-    top = np.column_stack([u[:100], rng.uniform(-0.03, -0.02, 100), np.full(100, 0.05)])
-    pts = np.concatenate([side, top]) @ _yaw(0.7)[:3, :3].T
-    c = pts.mean(axis=0)
-    _, _, Vt = np.linalg.svd(pts - c)
-    axes = Vt.T * np.sign(np.linalg.det(Vt))
-    local = (pts - c) @ axes
-    lo, hi = local.min(axis=0), local.max(axis=0)
-    part = SimpleNamespace(
-        points=pts, axes=axes, obb_center=c + axes @ ((lo + hi) / 2), obb_extents=hi - lo
-    )
-    assert abs(axes[2, 2]) < np.cos(np.radians(30.0))  # the segment's own box is tilted
-    box = part_box(part)
-    assert np.allclose(box.axis(2), [0.0, 0.0, 1.0])
-    assert box.top == pytest.approx(0.05) and box.corners()[:, 2].min() == pytest.approx(0.0)
-    inside = (pts - box.center) @ box.world_T_box[:3, :3]
-    assert np.all(np.abs(inside) <= box.extents / 2 + 1e-9)
-    # Its long side runs along the block's length.
-    assert abs(box.axis(0) @ _yaw(0.7)[:3, 0]) > 0.99
-
-
-def _stacked_observer(models, heights):
-    """A TrackerObserver on a constructed stack, no world: `models` centred over the origin
-    at `heights` (base first), at rest at their start poses."""
-    from scipy.spatial import cKDTree
-
-    start = [_shift(0.0, 0.0), _shift(0.0, 0.0)]
-    start[0][2, 3], start[1][2, 3] = heights
-    obs = TrackerObserver(None, None)
-    obs.trackers = [Tracker(m, T) for m, T in zip(models, start, strict=True)]
-    obs._models, obs._trees = models, [cKDTree(m) for m in models]
-    obs._refs = [se3.inverse(start[0]) @ start[1]]
-    obs._starts, obs._rest = start, start
-    return obs, start
-
-
-def test_a_hidden_base_stays_when_its_lid_turns_on_the_pin():
-    """A square 6 x 6 x 4 cm base, seen only by a strip of one side face, under a 12 x 6 x 4
-    cm bar on a pin at the base's centre. The bar turned 90 degrees, the base stayed (truth);
-    the base is tracked turned with the bar, which its strip fits exactly as well (a square's
-    quarter turn about its centre). "The pair kept its relative pose" fits too, but it
-    carries the base off the pose its points still fit: the hinge turn must be kept."""
-    rng = np.random.default_rng(5)
-    models = [_box_surface(0.06, 0.06, 0.04), _box_surface(0.12, 0.06, 0.04)]
-    obs, start = _stacked_observer(models, (0.02, 0.06))
-    quarter = _yaw(np.pi / 2)
-    truth = [start[0], quarter @ start[1]]
-    strip = models[0][np.isclose(models[0][:, 1], -0.03) & (models[0][:, 2] < 0.015)]
-    segs = [
-        strip + start[0][:3, 3] + rng.normal(scale=5e-4, size=strip.shape),
-        models[1] @ truth[1][:3, :3].T
-        + truth[1][:3, 3]
-        + rng.normal(scale=5e-4, size=models[1].shape),
-    ]
-    assert len(segs[0]) >= obs.MIN_POINTS
-    tracked = [quarter @ start[0], truth[1]]
-    chosen = obs._simplest(tracked, segs, slide=False)
-    assert _turn_deg(chosen[0], start[0]) < 1e-6 and np.allclose(chosen[0], start[0])
-    assert chosen[1] is truth[1]
-    # Without the preference the carried base would be chosen: both fit equally.
-    assert abs(obs._part_fit(0, start[0], segs[0]) - obs._part_fit(0, tracked[0], segs[0])) < 1e-4
-
-
-def test_a_tipped_over_stack_keeps_its_tilt_and_its_lid_is_stood_up_on_its_base():
-    """A 12 x 6 x 4 cm base under a 10 x 4 x 3 cm lid on a pin at its centre. The lid turned
-    30 degrees on the pin, then the pair tipped 25 degrees about the base's -y bottom edge
-    (truth, as revolute-top seed 4 did in the simulator). The base is tracked right; the
-    lid is tracked rolled 20 degrees further. The base's tilt fits far better than any
-    upright pose: it is kept, and the lid is stood up on the tipped base, not the table."""
-    rng = np.random.default_rng(6)
-    models = [_box_surface(0.12, 0.06, 0.04), _box_surface(0.10, 0.04, 0.03)]
-    obs, start = _stacked_observer(models, (0.02, 0.055))
-    tip = _roll(np.radians(25.0), (0.0, -0.03, 0.0))
-    truth = [tip @ start[0], tip @ _yaw(np.radians(30.0)) @ start[1]]
-    segs = [
-        m @ T[:3, :3].T + T[:3, 3] + rng.normal(scale=5e-4, size=m.shape)
-        for m, T in zip(models, truth, strict=True)
-    ]
-    tracked = [truth[0], _roll(np.radians(20.0), truth[1][:3, 3]) @ truth[1]]
-    assert np.degrees(np.arccos(tracked[1][2, 2])) > 40.0  # 45 degrees off the table's vertical
-    chosen = obs._upright(tracked, segs)
-    assert chosen[0] is tracked[0]
-    assert _turn_deg(chosen[1], truth[1]) < 2.0
-    assert np.linalg.norm(chosen[1][:3, 3] - truth[1][:3, 3]) < 2e-3
-    # Standing both on the table (the rule before) leaves the base's and the lid's poses
-    # 25 degrees off: the table's vertical is not theirs.
-    obs.MAX_TIP = 0.0
-    level = obs._upright(tracked, segs)
-    assert _turn_deg(level[0], truth[0]) > 20.0 and _turn_deg(level[1], truth[1]) > 20.0

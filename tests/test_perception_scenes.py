@@ -104,13 +104,15 @@ def random_scene(rng: np.random.Generator) -> list[tuple[object, np.ndarray]]:
 MIN_VISIBLE_PIXELS = 100
 
 
-def score(frame, labels: np.ndarray) -> tuple[int, int, np.ndarray]:
+def score(depth, truth, labels: np.ndarray) -> tuple[int, int, np.ndarray]:
     """(true part count, found part count, IoU per true part after Hungarian matching).
 
-    True parts are those with at least ``MIN_VISIBLE_PIXELS`` valid pixels.
+    `truth` is the frame's :class:`~artreg.sim.FrameTruth`. True parts are those with at least
+    ``MIN_VISIBLE_PIXELS`` valid pixels.
     """
-    valid = frame.depth > 0
-    truth = np.where(frame.object_ids >= 0, frame.object_ids * 1000 + frame.link_ids + 1, -1)
+    valid = depth > 0
+    ids, links = truth.object_ids, truth.link_ids
+    truth = np.where(ids >= 0, ids * 1000 + links + 1, -1)
     ids, seen = np.unique(truth[valid & (truth >= 0)], return_counts=True)
     ids = ids[seen >= MIN_VISIBLE_PIXELS]
     found = int(labels.max()) + 1
@@ -127,7 +129,8 @@ def score(frame, labels: np.ndarray) -> tuple[int, int, np.ndarray]:
 
 
 def render_scene(background: str, lighting: str, seed: int):
-    """Build a seeded random scene in a fresh World, let it settle and capture one frame.
+    """Build a seeded random scene in a fresh World, let it settle and capture one frame
+    and its truth.
 
     A fresh World per scene (~70 ms): pybullet reuses the ids of removed bodies, and the tiny
     renderer then still draws the removed bodies' shapes under the new ids, so removing and
@@ -138,15 +141,15 @@ def render_scene(background: str, lighting: str, seed: int):
         for spec, pose in random_scene(rng):
             world.add_object(spec, pose)
         world.settle(0.3)
-        return world.camera.capture()
+        return world.camera.capture_with_truth()
 
 
 def run_condition(background: str, lighting: str, n_scenes: int, seed: int) -> dict:
     """Segment ``n_scenes`` seeded random scenes; return the count rate and mean part IoU."""
     counts_ok, ious, failures = [], [], []
     for k in range(n_scenes):
-        frame = render_scene(background, lighting, seed * 1000 + k)
-        n_true, n_found, per_part = score(frame, segment_frame(frame).labels)
+        frame, truth = render_scene(background, lighting, seed * 1000 + k)
+        n_true, n_found, per_part = score(frame.depth, truth, segment_frame(frame).labels)
         counts_ok.append(n_true == n_found)
         ious.extend(per_part)
         if n_true != n_found:

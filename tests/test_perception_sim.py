@@ -40,22 +40,18 @@ def sim_scene_result(seed: int, background: str, lighting: str, dump=None):
     except pybullet.error:
         return None
     try:
-        frame = scene.world.camera.capture()
+        frame, seen = scene.world.camera.capture_with_truth()
         states = [a.state() for a in scene.world.arms.values()]
         parts = [b * 1000 + link + 1 for b, link in scene.parts]
     finally:
         scene.close()
-    keep = np.isin(frame.object_ids * 1000 + frame.link_ids + 1, parts)
-    truth = type(frame)(
-        frame.rgb,
-        frame.depth,
-        frame.intrinsics,
-        frame.world_T_camera,
-        object_ids=np.where(keep, frame.object_ids, -1),
-        link_ids=np.where(keep, frame.link_ids, -1),
+    # The scene's parts only (not the arms).
+    keep = np.isin(seen.object_ids * 1000 + seen.link_ids + 1, parts)
+    truth = type(seen)(
+        seen.timestamp, np.where(keep, seen.object_ids, -1), np.where(keep, seen.link_ids, -1)
     )
     labels = segment_frame(frame, states).labels
-    result = score(truth, labels)
+    result = score(frame.depth, truth, labels)
     if dump is not None and result[0] != result[1]:
         dump.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(
@@ -105,14 +101,14 @@ def _arm_scene(seed: int) -> dict:
     scene = random_scene(seed, arm_touching=True)
     try:
         world = scene.world
-        frame = world.camera.capture()
+        frame, seen = world.camera.capture_with_truth()
         states = [arm.state() for arm in world.arms.values()]
         arm_ids = list(world.arm_body_ids.values())
         touched = scene.touched.body_id
     finally:
         scene.close()
     cloud = frame.to_point_cloud()
-    truth = frame.object_ids[cloud.pixels[:, 0], cloud.pixels[:, 1]]
+    truth = seen.object_ids[cloud.pixels[:, 0], cloud.pixels[:, 1]]
     on_arm, on_object = np.isin(truth, arm_ids), truth == touched
     viewpoint = frame.world_T_camera[:3, 3]
     # The robot step alone, on the points off the table.

@@ -1,6 +1,6 @@
 """Stacked pairs: the lower part, hidden under its lid but for a strip, is a part of its own.
 
-Scenes: the revolute-top pairs of the interaction trials (``artreg.interaction.explore``:
+Scenes: the revolute-top pairs of the interaction trials (``artreg.trials.scenes``:
 ``random_pair(rng, "revolute-top")``, two colours, settled, seen by the wrist camera at half
 resolution, 320 x 240, as ``run_trial`` sees them), seeds 200-219 (the segmentation's
 leftover step was tuned on seeds 0-19 and checked on 100-129). The lower part shows 52-1813
@@ -16,9 +16,9 @@ import pytest
 
 pytest.importorskip("artreg.sim")
 
-from artreg.interaction.explore import random_pair
 from artreg.perception import segment_frame
 from artreg.sim import AZURE_KINECT, World
+from artreg.trials.scenes import random_pair
 
 SEEDS = range(200, 220)
 #: A part counts when the camera sees this many of its pixels (as in test_perception_scenes).
@@ -31,11 +31,11 @@ def _stacked(seed: int) -> dict:
     with World(seed=seed, intrinsics=AZURE_KINECT.scaled(0.5)) as world:
         obj = world.add_object(spec, pose)
         world.settle()
-        frame = world.camera.capture()
+        frame, truth = world.camera.capture_with_truth()
         labels = segment_frame(frame, [a.state() for a in world.arms.values()]).labels
         body = obj.body_id
     valid = frame.depth > 0
-    link = np.where(valid & (frame.object_ids == body), frame.link_ids, -2)
+    link = np.where(valid & (truth.object_ids == body), truth.link_ids, -2)
     links, seen = np.unique(link[link > -2], return_counts=True)
     found = int(labels.max()) + 1
     # Per segment, the link most of its pixels show (-2: table or arm).
@@ -92,8 +92,8 @@ def test_a_lower_part_seen_only_as_an_edge_on_strip_is_a_part_of_its_own():
     1-2.5 cm. It is one segment whose pixels are the cube's, and the lid's segment is the
     lid's; before the leftover step linked pixels as image neighbours the frame was one
     segment. Truth: the renderer's link masks."""
-    from artreg.interaction.explore import TRIAL_EYE
     from artreg.sim import look_at
+    from artreg.trials.scenes import TRIAL_EYE
 
     seed = 12
     rng = np.random.default_rng(np.random.SeedSequence([seed, 7]))
@@ -102,11 +102,11 @@ def test_a_lower_part_seen_only_as_an_edge_on_strip_is_a_part_of_its_own():
         assert world.point_camera(look_at(TRIAL_EYE, (0.0, 0.0, 0.0), up=(0.0, -1.0, 0.0)))
         obj = world.add_object(spec, pose)
         world.settle()
-        frame = world.camera.capture()
+        frame, truth = world.camera.capture_with_truth()
         labels = segment_frame(frame, [a.state() for a in world.arms.values()]).labels
         body = obj.body_id
-    on = (frame.depth > 0) & (frame.object_ids == body)
-    base, lid = on & (frame.link_ids == -1), on & (frame.link_ids == 0)
+    on = (frame.depth > 0) & (truth.object_ids == body)
+    base, lid = on & (truth.link_ids == -1), on & (truth.link_ids == 0)
     assert 40 <= base.sum() <= 100  # the scene still shows only a strip of the lower part
     assert labels.max() == 1  # two segments
     for mask in (base, lid):

@@ -74,10 +74,6 @@ def test_intrinsics_matrix_and_scaling():
             "world_T_camera",
         ),
         (
-            lambda: _frame(np.ones((6, 8)), object_ids=np.zeros((6, 7))),
-            "object_ids must have shape",
-        ),
-        (
             lambda: RGBDFrame(
                 np.zeros((6, 8, 3), np.uint8), np.ones((6, 8)), K, np.diag([1.0, 1, -1, 1])
             ),

@@ -30,12 +30,12 @@ def test_arm_meshes_cover_the_arm_pixels():
         cam = world.free_camera(
             look_at((0.45, 0.25, 0.45), (0.1, -0.2, 0.15)), AZURE_KINECT.scaled(0.5)
         )
-        frame = cam.capture()
+        frame, truth = cam.capture_with_truth()
         state = arm.state()
     pts, pix = frame.camera_points()
     T = frame.world_T_camera
     pts = pts @ T[:3, :3].T + T[:3, 3]
-    on_arm = frame.object_ids[pix[:, 0], pix[:, 1]] == arm.body_id
+    on_arm = truth.object_ids[pix[:, 0], pix[:, 1]] == arm.body_id
     assert on_arm.sum() > 2000
     scene = o3d.t.geometry.RaycastingScene()
     for mesh in state.link_meshes:

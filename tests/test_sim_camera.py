@@ -26,7 +26,7 @@ def scene():
         ObjectSpec("cuboid", size=(0.16, 0.07, 0.05)), _yawed(0.5, (0.02, -0.01, 0.025))
     )
     cam = world.free_camera(look_at((0.3, 0.35, 0.45), (0.0, 0.0, 0.0)), AZURE_KINECT.scaled(0.5))
-    yield world, obj, cam, cam.capture()
+    yield world, obj, cam, cam.capture_with_truth()
     world.close()
 
 
@@ -37,7 +37,7 @@ def _world_points(frame):
 
 
 def test_cloud_matches_ray_casts(scene):
-    world, obj, _, frame = scene
+    world, obj, _, (frame, truth) = scene
     pts, pix = _world_points(frame)
     k = frame.intrinsics
     # Independent truth: pybullet's ray caster along each pixel's ray (OpenCV pinhole model).
@@ -53,7 +53,7 @@ def test_cloud_matches_ray_casts(scene):
         )
     hit_ids = np.array([h[0] for h in hits])
     hit_pts = np.array([h[3] for h in hits])
-    ids = frame.object_ids[pix[:, 0], pix[:, 1]]
+    ids = truth.object_ids[pix[:, 0], pix[:, 1]]
     on_obj = ids == obj.body_id
     assert on_obj.sum() > 1000 and (ids == -1).sum() > 1000
     err = np.linalg.norm(hit_pts - pts, axis=1)
@@ -65,17 +65,17 @@ def test_cloud_matches_ray_casts(scene):
 
 
 def test_table_points_lie_on_the_plane(scene):
-    _, _, _, frame = scene
+    _, _, _, (frame, truth) = scene
     pts, pix = _world_points(frame)
-    table = frame.object_ids[pix[:, 0], pix[:, 1]] == -1
+    table = truth.object_ids[pix[:, 0], pix[:, 1]] == -1
     # An oblique plane exposes a wrong pixel convention or depth linearisation (~1 mm).
     assert np.median(np.abs(pts[table, 2])) < 1e-4
 
 
 def test_object_points_lie_on_the_box_surface(scene):
-    _, obj, _, frame = scene
+    _, obj, _, (frame, truth) = scene
     pts, pix = _world_points(frame)
-    mask = (frame.object_ids == obj.body_id) & (frame.link_ids == -1)
+    mask = (truth.object_ids == obj.body_id) & (truth.link_ids == -1)
     on = mask[pix[:, 0], pix[:, 1]]
     T = obj.link_poses()[-1]
     local = (pts[on] - T[:3, 3]) @ T[:3, :3]
@@ -87,9 +87,9 @@ def test_object_points_lie_on_the_box_surface(scene):
 
 def test_full_resolution_matches_half_resolution_geometry(scene):
     world, _, cam, _ = scene
-    full = world.free_camera(cam.world_T_camera, AZURE_KINECT).capture()
+    full, truth = world.free_camera(cam.world_T_camera, AZURE_KINECT).capture_with_truth()
     pts, pix = _world_points(full)
-    table = full.object_ids[pix[:, 0], pix[:, 1]] == -1
+    table = truth.object_ids[pix[:, 0], pix[:, 1]] == -1
     assert full.rgb.shape == (480, 640, 3)
     assert np.median(np.abs(pts[table, 2])) < 1e-4
 
@@ -131,10 +131,10 @@ def test_depth_outside_the_working_range_is_invalid():
         cam = world.free_camera(
             look_at((0.0, 0.0, 0.35), (0.0, 0.0, 0.0), up=(0, 1, 0)), AZURE_KINECT.scaled(0.25)
         )
-        frame = cam.capture()
+        frame, truth = cam.capture_with_truth()
     centre = frame.depth[frame.intrinsics.height // 2, frame.intrinsics.width // 2]
     assert centre == 0.0
-    assert frame.object_ids[frame.intrinsics.height // 2, frame.intrinsics.width // 2] >= 0
+    assert truth.object_ids[frame.intrinsics.height // 2, frame.intrinsics.width // 2] >= 0
 
 
 def test_low_light_darkens_rgb_but_not_depth():

@@ -102,8 +102,8 @@ def test_a_pair_looks_the_same_whatever_its_joint():
     for joint in ("rigid", "revolute", "prismatic"):
         with World(seed=0, arms=False, depth_noise=None) as world:
             world.add_object(PairSpec(first, second, joint=joint, gap=0.004))
-            frame = world.camera.capture()
-            images.append((frame.rgb, frame.depth, frame.link_ids))
+            frame, truth = world.camera.capture_with_truth()
+            images.append((frame.rgb, frame.depth, truth.link_ids))
     for rgb, depth, links in images[1:]:
         np.testing.assert_array_equal(rgb, images[0][0])
         np.testing.assert_allclose(depth, images[0][1], atol=1e-9)

@@ -31,14 +31,14 @@ def _closest(world, a, b, link_a=None, link_b=None, reach=0.05):
 def test_random_scenes_keep_their_promises(seed):
     with random_scene(seed, intrinsics=SMALL) as scene:
         world = scene.world
-        frame = world.camera.capture()
+        truth = world.camera.capture_with_truth()[1]
         parts = sum(2 if isinstance(s, PairSpec) else 1 for s in scene.specs)
         assert 1 <= parts <= 7 and len(scene.parts) == parts
         seen = set(
-            zip(frame.object_ids.ravel().tolist(), frame.link_ids.ravel().tolist(), strict=True)
+            zip(truth.object_ids.ravel().tolist(), truth.link_ids.ravel().tolist(), strict=True)
         )
         assert all(part in seen for part in scene.parts)  # every part is in view
-        assert not np.isin(frame.object_ids, list(world.arm_body_ids.values())).any()  # no arm
+        assert not np.isin(truth.object_ids, list(world.arm_body_ids.values())).any()  # no arm
         for i, a in enumerate(scene.objects):
             for b in scene.objects[i + 1 :]:
                 assert _closest(world, a.body_id, b.body_id) > 0.005  # separate objects apart
@@ -73,13 +73,13 @@ def test_arm_touching_scene_puts_the_pad_on_the_object_in_view(seed):
         world, obj = scene.world, scene.touched
         assert isinstance(scene.specs[0], ObjectSpec) and obj is scene.objects[0]
         arm = world.arms["tactile"]
-        frame = world.camera.capture()
+        frame = world.camera.capture_with_truth()[1]
         gap = _closest(world, arm.body_id, obj.body_id, arm.finger_joints[0])
         assert gap < 2e-3
         for other in scene.objects[1:]:  # ... and it touches nothing else
             assert _closest(world, arm.body_id, other.body_id) > 0.005
         arm.reset_joints(HOME)  # the same view without the arm
-        clear = world.camera.capture()
+        clear = world.camera.capture_with_truth()[1]
     assert (frame.object_ids == arm.body_id).sum() > 500
     seen, unoccluded = (
         (frame.object_ids == obj.body_id).sum(),

@@ -99,21 +99,22 @@ def test_an_object_added_after_a_removal_is_itself_and_the_removed_one_is_gone()
         removed = world.add_object(pair)
         old_id = removed.body_id
         world.remove_object(removed)
-        empty = world.camera.capture()
+        empty = world.camera.capture_with_truth()
         new = world.add_object(cuboid, T)
         assert new.body_id == old_id  # the case that went wrong
-        after = world.camera.capture()
+        after = world.camera.capture_with_truth()
         aabb = p.getAABB(new.body_id, physicsClientId=world.client)
     with World(**kw) as fresh:
-        truth_empty = fresh.camera.capture()
+        truth_empty = fresh.camera.capture_with_truth()
         alone = fresh.add_object(cuboid, T)
-        truth = fresh.camera.capture()
+        truth = fresh.camera.capture_with_truth()
         truth_aabb = p.getAABB(alone.body_id, physicsClientId=fresh.client)
-    assert (empty.object_ids == -1).all() and (empty.link_ids == -1).all()
+    assert (empty[1].object_ids == -1).all() and (empty[1].link_ids == -1).all()
     for when, got, want in (("removed", empty, truth_empty), ("re-added", after, truth)):
-        for field in ("rgb", "depth", "object_ids", "link_ids"):
-            a, b = getattr(got, field), getattr(want, field)
+        for k, field in ((0, "rgb"), (0, "depth"), (1, "object_ids"), (1, "link_ids")):
+            a, b = getattr(got[k], field), getattr(want[k], field)
             np.testing.assert_array_equal(a, b, err_msg=f"{when}: {field}")
-    assert set(np.unique(after.link_ids[after.object_ids == new.body_id])) == {-1}
-    assert (after.object_ids == new.body_id).sum() > 100
+    ids, links = after[1].object_ids, after[1].link_ids
+    assert set(np.unique(links[ids == new.body_id])) == {-1}
+    assert (ids == new.body_id).sum() > 100
     np.testing.assert_array_equal(aabb, truth_aabb)  # the collision shape is the new one too

@@ -16,11 +16,17 @@ from artreg import __version__
 
 # name -> (module, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
-    "demo": ("artreg.demo", "run the main job in simulation and write results into --out"),
+    "demo": ("artreg.trials.demo", "run the main job in simulation and write results into --out"),
     "bench": ("artreg.bench.cli", "benchmarks: PartNet-Mobility ADI and tracking tables"),
     "sim": ("artreg.sim.cli", "look at the simulated world: artreg sim snapshot --scene NAME"),
-    "explore": ("artreg.interaction.cli", "push and hold-pull pairs to tell how they are joined"),
-    "control": ("artreg.control.cli", "push and hold-pull objects to goal poses in simulation"),
+    "explore": (
+        "artreg.trials.explore_cli",
+        "push and hold-pull pairs to tell how they are joined",
+    ),
+    "control": (
+        "artreg.trials.control_cli",
+        "push and hold-pull objects to goal poses in simulation",
+    ),
     "track": ("artreg.track.cli", "segment and track a recording folder or a ROS bag"),
 }
 

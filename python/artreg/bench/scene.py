@@ -150,11 +150,11 @@ class ObjectScene:
         """
         if self.camera is None:
             raise ValueError("aim the camera first (ObjectScene.aim)")
-        frame = self.camera.capture()
+        frame, truth = self.camera.capture_with_truth()
         cloud = frame.to_point_cloud()
         rows, cols = cloud.pixels[:, 0], cloud.pixels[:, 1]
-        body = frame.object_ids[rows, cols] == self.sim_obj.body_id
-        link = frame.link_ids[rows, cols]
+        body = truth.object_ids[rows, cols] == self.sim_obj.body_id
+        link = truth.link_ids[rows, cols]
         segments = []
         for idx in self.link_index:
             pts = cloud.points[body & (link == idx)]

@@ -136,10 +136,10 @@ def run_table_trial(trial: TableTrial) -> list[dict[str, Any]]:
                 obj.set_pose(poses[k])
                 if len(obj.movable):
                     obj.set_joint_positions(joints[k])
-            frame = scene.world.camera.capture()
+            frame, gt = scene.world.camera.capture_with_truth()
             cloud = frame.to_point_cloud()
             r, c = cloud.pixels[:, 0], cloud.pixels[:, 1]
-            body, link = frame.object_ids[r, c], frame.link_ids[r, c]
+            body, link = gt.object_ids[r, c], gt.link_ids[r, c]
             segs = []
             for b, lk in parts:
                 pts = cloud.points[(body == b) & (link == lk)]

@@ -2,7 +2,8 @@
 planner and the closed loop, through the ``artreg.robots`` Protocols (plus grasp-and-drag
 for single objects and hinged pairs, :mod:`artreg.control.drag`, not in the paper).
 
-The simulated trials behind ``artreg control`` are in :mod:`artreg.control.trials`.
+Everything here reaches the hardware only through an :class:`artreg.robots.Robot`; the
+simulated trials behind ``artreg control`` are in :mod:`artreg.trials.control`.
 """
 
 from artreg.control.drag import execute_drag, plan_drag
@@ -14,7 +15,15 @@ from artreg.control.goal import (
     register_goal,
     relocate,
 )
-from artreg.control.loop import ControlObserver, ControlResult, ControlStep, run_to_goal
+from artreg.control.loop import (
+    ControlObserver,
+    ControlResult,
+    ControlStep,
+    LostFlagObserver,
+    ReregisterObserver,
+    SurfaceObserver,
+    run_to_goal,
+)
 from artreg.control.observer import SegmentTracker
 from artreg.control.planner import (
     HingeStop,
@@ -45,9 +54,12 @@ __all__ = [
     "ControlStep",
     "GoalFit",
     "HingeStop",
+    "LostFlagObserver",
     "Plan",
     "PushControlConfig",
+    "ReregisterObserver",
     "SegmentTracker",
+    "SurfaceObserver",
     "bearing",
     "choose_direction",
     "consistent_goals",

@@ -13,7 +13,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -39,6 +39,7 @@ from artreg.control.push import (
 from artreg.interaction.actions import ActionConfig, PartBox, PushAction, plan_hold_pull
 from artreg.interaction.execution import ActionResult, execute_hold_pull
 from artreg.robots.protocols import Arm, TactileSensor
+from artreg.robots.robot import Robot
 
 __all__ = ["ControlObserver", "ControlResult", "ControlStep", "run_to_goal"]
 
@@ -67,11 +68,41 @@ class ControlObserver(Protocol):
 
     def track(self, motions: Sequence[Array] | Mapping[int, Sequence[Array]] = ()) -> list[Array]:
         """Take a frame; each part's ``world_T_part``. `motions`: candidate world-frame
-        motions since the last frame, for every part or per part.
+        motions since the last frame, for every part or per part."""
+        ...
 
-        An observer may also say which parts it has lost (``lost``, a list of bool, as
-        :class:`~artreg.control.observer.SegmentTracker` does): the loop does not act while
-        one is lost (:func:`run_to_goal`)."""
+
+# Optional capabilities of a control observer (:class:`~artreg.control.observer.SegmentTracker`
+# has all three); the loop uses each where it is offered.
+
+
+@runtime_checkable
+class LostFlagObserver(Protocol):
+    """An observer that says which parts it has lost: the loop does not act while one is."""
+
+    @property
+    def lost(self) -> list[bool]:
+        """Per part: lost (its last frames did not explain it)."""
+        ...
+
+
+@runtime_checkable
+class SurfaceObserver(Protocol):
+    """An observer that gives the tracked parts' surface (pushes start where the pad meets
+    it, not at the boxes' faces)."""
+
+    def surface(self) -> Array:
+        """Every part's model points where it is tracked now, world frame, (M, 3)."""
+        ...
+
+
+@runtime_checkable
+class ReregisterObserver(Protocol):
+    """An observer that can register its parts afresh on a new frame (the check before the
+    loop stops)."""
+
+    def reregister(self) -> list[Array] | None:
+        """The parts' poses registered afresh, or None when that could not be done."""
         ...
 
 
@@ -126,6 +157,13 @@ class ControlResult:
         Hinged pairs: times the tracks said every part was within tolerance but the parts'
         models registered afresh on a new frame (the observer's ``reregister()``) did not,
         and the loop went on from the re-registered poses.
+    goals : (n, 4, 4) float64
+        The goal poses the loop drove to.
+    stop_reason : str
+        Why the loop stopped: "goal reached" (every tracked part within tolerance), "part
+        lost" (see `halted`), "approach blocked" (every part still off its goal out of the
+        arm's reach, or every action refused), "goal out of reach" (a slide pulled past its
+        goal: a pull cannot go back) or "budget spent".
     """
 
     reached: bool
@@ -137,6 +175,8 @@ class ControlResult:
     waited: int = 0
     halted: str | None = None
     rechecks: int = 0
+    goals: Array = field(default_factory=lambda: np.zeros((0, 4, 4)))
+    stop_reason: str = ""
 
 
 class _Guarded:
@@ -156,14 +196,18 @@ class _Guarded:
             self.dropped += 1
         return self.last
 
-    def __getattr__(self, name: str) -> Any:  # surface() and the rest, as the observer has them
-        return getattr(self.observer, name)
+
+def _inner(observer: object) -> object:
+    """The observer a :class:`_Guarded` wraps (its capabilities are the wrapped one's)."""
+    return observer.observer if isinstance(observer, _Guarded) else observer
 
 
 def _lost(observer: object, n: int) -> list[bool]:
     """Which parts the observer reports lost (none, when it does not say)."""
-    lost = getattr(observer, "lost", None)
-    return [False] * n if lost is None else [bool(x) for x in lost]
+    observer = _inner(observer)
+    if not isinstance(observer, LostFlagObserver):
+        return [False] * n
+    return [bool(x) for x in observer.lost]
 
 
 def _translation(v: Array) -> Array:
@@ -263,9 +307,9 @@ def _opens(action: PushAction, boxes: Sequence[PartBox], pivot: Array, opening: 
 
 
 def _surface(observer: object) -> Array | None:
-    """The tracked parts' points, when the observer offers them (``surface()``)."""
-    get = getattr(observer, "surface", None)
-    return None if get is None else np.asarray(get())
+    """The tracked parts' points, when the observer offers them (:class:`SurfaceObserver`)."""
+    observer = _inner(observer)
+    return np.asarray(observer.surface()) if isinstance(observer, SurfaceObserver) else None
 
 
 def _first_face(point: Array, direction: Array, boxes: Sequence[PartBox]) -> float | None:
@@ -412,9 +456,7 @@ def run_to_goal(
     observer: ControlObserver,
     boxes: Sequence[PartBox],
     goal_T_parts: ArrayLike,
-    arm: Arm,
-    sensors: Sequence[TactileSensor],
-    holder: Arm | None = None,
+    robot: Robot,
     joint: str = "rigid",
     config: PushControlConfig | None = None,
     action_config: ActionConfig | None = None,
@@ -432,10 +474,9 @@ def run_to_goal(
         Each part's box at the start, carried along by the tracked motion.
     goal_T_parts : (n, 4, 4) array_like
         Goal poses of the part frames (from :func:`artreg.control.goal.goal_poses`).
-    arm, sensors : Arm, sequence of TactileSensor
-        The tactile arm (pushes, grasps and pulls) and its pads.
-    holder : Arm, optional
-        The arm that holds during hold-pulls (required for ``joint="prismatic"``).
+    robot : Robot
+        Its tool arm pushes, grasps and pulls with its pads; its camera arm holds during
+        hold-pulls (prismatic pairs).
     joint : {"rigid", "revolute", "prismatic"}
     config : PushControlConfig, optional
     action_config : ActionConfig, optional
@@ -466,9 +507,10 @@ def run_to_goal(
         raise ValueError(f"goal_T_parts must have shape ({len(boxes)}, 4, 4), got {G.shape}")
     if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 0:
         raise ValueError(f"max_steps must be an int >= 0, got {max_steps!r}")
-    if joint == "prismatic" and holder is None:
-        raise ValueError("holder must be given for a prismatic object (hold-pull)")
-    observer = _Guarded(observer)
+    if not isinstance(robot, Robot):
+        raise TypeError(f"robot must be an artreg.robots.Robot, got {type(robot).__name__}")
+    arm, sensors, holder = robot.tool_arm, robot.tactile, robot.camera_arm
+    source, observer = observer, _Guarded(observer)
     frames = [np.array(observer.track())]
     start = frames[0].copy()
     pids = [BearingPID(config) for _ in boxes]
@@ -480,19 +522,21 @@ def run_to_goal(
     opening = 0.0  # the way a hinge is seen to open (sign of the relative yaw error)
     stop = HingeStop()  # the goal's angle as the hinge's stop shows it (a misregistered goal)
     waited, halted = 0, None
+    reason = "budget spent"
     checked, rechecks = False, 0  # the tracks re-registered since the last action ran
     while len(steps) < max_steps and attempts < 3 * max_steps:
         attempts += 1
-        if any(_lost(observer, len(boxes))):
+        if any(_lost(source, len(boxes))):
             # A part the observer cannot see is not pushed: wait at rest for it to be found
             # again (then plan from that view), or stop.
             for _ in range(LOST_PATIENCE):
                 frames.append(np.array(observer.track()))
                 waited += 1
-                if not any(_lost(observer, len(boxes))):
+                if not any(_lost(source, len(boxes))):
                     break
             else:
                 halted = "lost"
+                reason = "part lost"
                 break
         now = frames[-1]
         dist = distances_to_goal(now, G)
@@ -521,13 +565,14 @@ def run_to_goal(
             # a new frame (drags can leave a track centimetres off; the tracks agreeing with
             # the goal is no proof): the loop stops only if those poses agree too.
             checked = True
-            fresh = getattr(observer, "reregister", lambda: None)()
+            fresh = source.reregister() if isinstance(source, ReregisterObserver) else None
             if fresh is not None:
                 frames.append(np.array(fresh))
                 if np.any(distances_to_goal(frames[-1], G) > config.tolerance):
                     rechecks += 1
                     continue
         if plan.kind == "done":
+            reason = "goal reached"
             break
         i, kind = plan.part, plan.kind
         # The goal of the box centre: where the part's goal pose carries it.
@@ -597,7 +642,7 @@ def run_to_goal(
                 ),
                 box,
                 functools.partial(_onto, boxes=box),
-                _surface(observer),
+                _surface(source),
                 prefer,
             )
             if action is not None:
@@ -635,7 +680,7 @@ def run_to_goal(
                 action_config,
                 _Frames(observer, frames, push, i, len(boxes), pivot, 0.0, swing),
                 [b for k, b in enumerate(box) if k != i],
-                surface=_surface(observer),
+                surface=_surface(source),
                 prefer=prefer,
                 fallback=drag if joint in ("rigid", "revolute") and drag_fallback else None,
             )
@@ -654,24 +699,25 @@ def run_to_goal(
             # top it could press), hold and grasp zeta further inside the parts each time.
             missed = sum(s.part == i and s.stopped_by == "hold_failed" for s in steps)
             inside = replace(action_config, zeta=action_config.zeta * (1 + missed))
-            act = plan_hold_pull(hold, pull, inside, _surface(observer))
+            act = plan_hold_pull(hold, pull, inside, _surface(source))
             amount = pull_distance(now[i][:3, 3], G[i][:3, 3], act.pull_direction)
             if amount <= config.tolerance / 2:
                 # Past the goal along the axis: a pull cannot go back, so nothing helps.
                 blocked.append(i)
                 steps.append(ControlStep("hold-pull", i, dist, "overshot"))
                 if len(set(blocked)) == 2:
+                    reason = "goal out of reach"
                     break
                 continue
             act = replace(act, pull_distance=amount)
-            result = execute_hold_pull(holder, arm, sensors, act, action_config)  # type: ignore[arg-type]
+            result = execute_hold_pull(holder, arm, sensors, act, action_config)
             if result.stopped_by == "approach_blocked":
                 # Over a short pair (two cubes) the arms' wrists meet above it: once more
                 # with the hold and the grasp half as far inside their far edges.
                 near = replace(inside, zeta=inside.zeta / 2)
-                act = plan_hold_pull(hold, pull, near, _surface(observer))
+                act = plan_hold_pull(hold, pull, near, _surface(source))
                 act = replace(act, pull_distance=amount)
-                result = execute_hold_pull(holder, arm, sensors, act, action_config)  # type: ignore[arg-type]
+                result = execute_hold_pull(holder, arm, sensors, act, action_config)
             theta = 0.0
             motion = _translation(act.pull_direction * (result.travelled if result.contact else 0))
         if result.stopped_by == "approach_blocked":
@@ -682,6 +728,7 @@ def run_to_goal(
             if set(blocked) >= {j for j in range(len(boxes)) if dist[j] > config.tolerance}:
                 # Every part still off its goal is out of the arm's reach from here: nothing
                 # the arm does will change that, so stop instead of spending the budget.
+                reason = "approach blocked"
                 break
             continue
         else:
@@ -722,4 +769,6 @@ def run_to_goal(
         waited,
         halted,
         rechecks,
+        G.copy(),
+        reason,
     )

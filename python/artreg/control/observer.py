@@ -1,14 +1,13 @@
 """The control loop's eyes: segment every frame, track each part with ArtReg.
 
-Robot-agnostic (a camera, the arms' states for masking the robot out, the tactile pads):
-:class:`SegmentTracker` implements the
+Robot-agnostic (it reads the :class:`~artreg.robots.Robot`: frames, the arms' states for
+masking the robot out, the tactile pads): :class:`SegmentTracker` implements the
 :class:`~artreg.interaction.session.PartObserver` protocol for any number of parts. Before each
-update every part tries candidate starts besides its last pose: the motions the caller
-commanded (a push step, a turn about a hinge) and small turns and shifts about the part's
-own centre; a start replaces the last pose only when a trial update fits clearly better
-(inlier fraction minus mean residual over the gate, by `margin`), so near-ties keep the track.
+update every part runs the multi-start search of :mod:`artreg.observe` (the settings it
+shares with the pair observer of exploration): the motions the caller commanded (a push
+step, a turn about a hinge) and small turns and shifts about the part's own centre.
 
-Lost and found: a frame *explains* a part when, after the update, at least `MIN_POINTS` of
+Lost and found: a frame *explains* a part when, after the update, at least ``min_points`` of
 the frame's points are the part's inliers and they are at least the tracker's
 ``min_inlier_fraction`` of the points it was given. After the tracker's ``lost_after``
 unexplained frames in a row (a frame that failed to segment is no evidence either way) the
@@ -20,7 +19,7 @@ never trip.)
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -28,31 +27,13 @@ from numpy.typing import NDArray
 
 from artreg import viz
 from artreg.interaction.actions import PartBox
+from artreg.interaction.observer import support_height
+from artreg.observe import ObserverConfig, best_start
+from artreg.robots.robot import Robot
 
 __all__ = ["SegmentTracker"]
 
 Array = NDArray[np.float64]
-#: Turns (deg) and shifts (m) tried about a part's centre while the arm moves and at rest.
-MOVING = ((0.0, -8.0, 8.0), (0.0,))
-AT_REST = ((0.0, -4.0, 4.0, -10.0, 10.0), (0.0, -0.01, 0.01))
-#: Fewest inlier points that explain a part in a frame (every second point of a segment).
-MIN_POINTS = 30
-
-
-def _about(P: Array, turns: Sequence[float], shifts: Sequence[float]) -> list[Array]:
-    """World-frame motions: turns about the vertical through P's origin, then small shifts."""
-    out = []
-    for deg in turns:
-        a = np.radians(deg)
-        M = np.eye(4)
-        M[:2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
-        M[:2, 3] = P[:2, 3] - M[:2, :2] @ P[:2, 3]
-        nonzero = [s for s in shifts if s]
-        for dx, dy in [(0.0, 0.0), *((s, 0.0) for s in nonzero), *((0.0, s) for s in nonzero)]:
-            S = np.eye(4)
-            S[:2, 3] = dx, dy
-            out.append(S @ M)
-    return out
 
 
 def _to(P: Array, point: Array) -> Array:
@@ -67,29 +48,32 @@ class SegmentTracker:
 
     Parameters
     ----------
-    camera : artreg.robots.Camera
-    arm_states : callable() -> sequence of ArmState
-        The arms now (their bodies are masked out of each frame).
-    sensors : sequence of TactileSensor
-        Pads whose contact points join each update.
+    robot : Robot
+        Its camera's frames are segmented (the arms masked out); its pads' contact points
+        join each update.
     parts : int
         How many parts to track: the largest segments of the first frame.
-    margin : float
-        How much better a candidate start must fit than the last pose to replace it.
+    config : ObserverConfig
+        The multi-start search (shared with exploration's pair observer).
+    segmentation : artreg.perception.SegmentationConfig, optional
     """
 
     def __init__(
         self,
-        camera: Any,
-        arm_states: Callable[[], Sequence[Any]],
-        sensors: Sequence[Any] = (),
+        robot: Robot,
         parts: int = 1,
-        margin: float = 0.01,
+        config: ObserverConfig | None = None,
+        segmentation: Any = None,
     ) -> None:
+        if not isinstance(robot, Robot):
+            raise TypeError(f"robot must be an artreg.robots.Robot, got {type(robot).__name__}")
         if isinstance(parts, bool) or not isinstance(parts, int) or parts < 1:
             raise ValueError(f"parts must be an int >= 1, got {parts!r}")
-        self.camera, self.arm_states, self.sensors = camera, arm_states, list(sensors)
-        self.n, self.margin = parts, float(margin)
+        self.robot, self.sensors = robot, list(robot.tactile)
+        self.n = parts
+        self.config = config or ObserverConfig()
+        self.segmentation = segmentation
+        self.support_height = 0.0  # the perceived support plane's height (world z)
         self.parts: list[Any] = []
         self.frame: Any = None
         self.trackers: list[Any] = []
@@ -98,37 +82,61 @@ class SegmentTracker:
         self._misses: list[int] = []  # unexplained frames in a row, per part
         self._held: list[Array] = []  # each part's last explained pose
 
+    def _segmentation(self, frame: Any) -> Any:
+        from artreg.perception import segment_frame
+        from artreg.perception.segment import SegmentationConfig
+
+        cfg = self.segmentation or SegmentationConfig()
+        return segment_frame(frame, self.robot.arm_states(), cfg)
+
     def segment(self) -> tuple[Any, list[Any]]:
         """One frame and its `parts` largest segments, largest first."""
-        from artreg.perception import segment
-
-        frame = self.camera.capture()
-        found = segment(frame, list(self.arm_states()))
+        frame = self.robot.camera.capture()
+        found = self._segmentation(frame).parts
         if len(found) < self.n:
             raise RuntimeError(f"segmentation found {len(found)} part(s), not {self.n}")
         return frame, sorted(found, key=len, reverse=True)[: self.n]
 
     def start(self) -> list[PartBox]:
-        """Segment the first frame, start a tracker on each part; their boxes."""
+        """Segment the first frame, start a tracker on each part; their boxes.
+
+        The support plane is perception's (the frame's RANSAC plane): each part's model is
+        its segment with the outline extruded down to it.
+        """
         from artreg import Tracker
 
-        self.frame, self.parts = self.segment()
-        self.trackers = [Tracker.from_segment(p.points, support_height=0.0) for p in self.parts]
+        frame = self.robot.camera.capture()
+        seg = self._segmentation(frame)
+        if len(seg.parts) < self.n:
+            raise RuntimeError(f"segmentation found {len(seg.parts)} part(s), not {self.n}")
+        self.support_height = support_height(seg.plane)
+        self.frame, self.parts = frame, sorted(seg.parts, key=len, reverse=True)[: self.n]
+        self.trackers = [
+            Tracker.from_segment(p.points, support_height=self.support_height) for p in self.parts
+        ]
         self._misses = [0] * self.n
         self._held = [t.world_T_part for t in self.trackers]
         return [PartBox.from_part(p) for p in self.parts]
 
-    def adopt(self, trackers: Sequence[Any]) -> None:
-        """Carry on with trackers started elsewhere (e.g. by an exploration), one per part.
+    def adopt(
+        self, trackers: Sequence[Any], parts: Sequence[Any] = (), height: float = 0.0
+    ) -> None:
+        """Carry on with trackers started elsewhere (e.g. by an exploration), one per part,
+        with the segments they were started from (for :meth:`reregister`) and the support
+        plane's height.
 
         Raises
         ------
         ValueError
-            Not one tracker per part.
+            Not one tracker per part, or `parts` given but not one per tracker.
         """
         if len(trackers) != self.n:
             raise ValueError(f"trackers must hold {self.n} tracker(s), got {len(trackers)}")
+        if parts and len(parts) != self.n:
+            raise ValueError(f"parts must hold {self.n} segment(s), got {len(parts)}")
         self.trackers = list(trackers)
+        self.parts = list(parts)
+        self.support_height = float(height)
         self._misses = [0] * self.n
         self._held = [t.world_T_part for t in self.trackers]
 
@@ -140,11 +148,9 @@ class SegmentTracker:
     def _scene(self) -> tuple[list[Array] | None, Array | None]:
         """The frame's segments (every second point; None when segmentation raised) and the
         tactile contact points."""
-        from artreg.perception import segment
-
-        frame = self.camera.capture()
+        frame = self.robot.camera.capture()
         try:
-            found = segment(frame, list(self.arm_states()))
+            found = self._segmentation(frame).parts
         except Exception as exc:
             # Whatever the segmentation raises on a frame (a dark or odd frame has raised
             # IndexError, ValueError and UnboundLocalError) is that frame's failure, not the
@@ -176,38 +182,30 @@ class SegmentTracker:
         points = np.concatenate(segs)
         label = np.repeat(np.arange(len(segs)), [len(g) for g in segs])
         claimed = self._claimed(points)
+        min_points = self.config.min_points
+        turns, shifts = self.config.turns_and_shifts(moving=bool(motions))
         for i, t in enumerate(self.trackers):
             mine = motions.get(i, ()) if isinstance(motions, Mapping) else motions
-            turns, shifts = MOVING if motions else AT_REST
             P, C = t.world_T_part, t.covariance
             # Candidates are scored on the points no other part holds: a start that slides
             # this part onto its neighbour's points would otherwise fit "better".
             free = (claimed == i) | (claimed < 0)
             own = points[free]
-            best, best_score = P, -np.inf
             if self.lost[i]:
                 # Re-acquisition, on points no other part holds (never a neighbour's): the
                 # part may be back anywhere in view, so starts at each segment's free centre.
                 centres = [points[free & (label == k)] for k in range(len(segs))]
-                mine = [*mine, *(_to(P, c.mean(axis=0)) for c in centres if len(c) >= MIN_POINTS)]
-                if len(own) < MIN_POINTS:
+                mine = [*mine, *(_to(P, c.mean(axis=0)) for c in centres if len(c) >= min_points)]
+                if len(own) < min_points:
                     continue  # nothing of its own in view: it stays where it was last seen
-            elif len(own) < MIN_POINTS:
+            elif len(own) < min_points:
                 own = points
-            for M in [np.eye(4), *mine]:
-                for L in _about(M @ P, turns, shifts):
-                    start = L @ M @ P
-                    t.reset(start, t.config.initial_covariance())
-                    t.update(own)
-                    est = t.update(own)
-                    score = est.inlier_fraction - est.mean_residual / t.config.gate
-                    if score > best_score + (self.margin if np.isfinite(best_score) else 0.0):
-                        best, best_score = start, score
+            best = best_start(t, own, mine, turns, shifts, self.config.margin).start
             same = np.allclose(best, P)
             t.reset(best if not same else P, C if same else t.config.initial_covariance())
         ests = MultiTracker(self.trackers).update(segs, touch).estimates
         for k, (t, e) in enumerate(zip(self.trackers, ests, strict=True)):
-            if e.inliers >= MIN_POINTS and e.inlier_fraction >= t.config.min_inlier_fraction:
+            if e.inliers >= min_points and e.inlier_fraction >= t.config.min_inlier_fraction:
                 self._misses[k] = 0
             else:
                 self._misses[k] += 1

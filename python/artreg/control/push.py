@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from artreg.interaction.actions import ActionConfig, PartBox, PushAction, plan_push
 from artreg.interaction.execution import ActionResult, execute_push, pad_tool_pose
-from artreg.robots.protocols import Arm, TactileSensor
+from artreg.robots.protocols import Arm, ReachQueryArm, TactileSensor
 
 __all__ = [
     "BearingPID",
@@ -419,12 +419,11 @@ def try_push(
         _inside(b, far, 0.01) for b in (*boxes, *pushed)
     ):
         return ActionResult("push", False, False, 0.0, "approach_blocked")
-    reachable = getattr(arm, "reachable", None)
     result = ActionResult("push", False, False, 0.0, "approach_blocked")
     for pad in range(min(2, len(sensors))):
-        if reachable is not None:
+        if isinstance(arm, ReachQueryArm):
             T = pad_tool_pose(arm, sensors[pad], start, action.direction)
-            if not reachable(T):
+            if not arm.reachable(T):
                 continue
         result = execute_push(arm, sensors, action, action_config, on_progress, pad=pad)
         if result.stopped_by != "approach_blocked":

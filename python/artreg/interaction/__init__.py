@@ -5,8 +5,10 @@ tracked relative motion; :mod:`~artreg.interaction.actions` plans and runs push 
 hold-pull actions from part geometry through the ``artreg.robots`` Protocols;
 :mod:`~artreg.interaction.belief` keeps the kinematic belief across iterations and
 :mod:`~artreg.interaction.policy` picks the next action greedily;
-:mod:`~artreg.interaction.explore` runs whole trials in the simulator (``artreg explore``).
-Nothing here imports ``artreg.sim`` except ``explore`` (inside its functions).
+:mod:`~artreg.interaction.observer` segments and tracks a pair on a robot's camera frames,
+and :mod:`~artreg.interaction.views` explains its views at rest;
+:mod:`~artreg.interaction.session` runs one exploration. Everything here reaches the hardware
+only through an :class:`artreg.robots.Robot`; the simulated trials are in :mod:`artreg.trials`.
 """
 
 from artreg.interaction.actions import (
@@ -36,8 +38,17 @@ from artreg.interaction.joints import (
     relative_poses,
     to_urdf,
 )
+from artreg.interaction.observer import PairObserver
 from artreg.interaction.policy import Decision, GreedyPolicy
-from artreg.interaction.session import ExplorationResult, PartObserver, explore_pair
+from artreg.interaction.session import (
+    ExplorationResult,
+    LookAlikeObserver,
+    PartObserver,
+    RestingPartObserver,
+    ViewCheckObserver,
+    explore_pair,
+)
+from artreg.interaction.views import PartModels, ViewConfig
 
 __all__ = [
     "JOINT_TYPES",
@@ -52,9 +63,15 @@ __all__ = [
     "JointEstimate",
     "JointThresholds",
     "KinematicBelief",
+    "LookAlikeObserver",
+    "PairObserver",
     "PartBox",
+    "PartModels",
     "PartObserver",
     "PushAction",
+    "RestingPartObserver",
+    "ViewCheckObserver",
+    "ViewConfig",
     "axis_angle_error",
     "estimate_joint",
     "execute_hold_pull",

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from artreg.interaction.actions import ActionConfig, HoldPullAction, PushAction
-from artreg.robots.protocols import Arm, TactileSensor
+from artreg.robots.protocols import Arm, FreeSpaceArm, TactileSensor
 
 # The motion helpers (`shifted`, `travel_to`, `retreat`, `grasp_pose`, `both_pads`) are public for
 # the other actions built on them (`artreg.control.drag`).
@@ -191,9 +191,8 @@ def shifted(T: Array, offset: Array) -> Array:
 
 
 def _free_move(arm: Arm, target: Array) -> bool | None:
-    """A joint-space move where the arm offers one (``move_free``); None if it does not."""
-    move = getattr(arm, "move_free", None)
-    return None if move is None else bool(move(target).reached)
+    """A joint-space move where the arm offers one (:class:`FreeSpaceArm`); None if not."""
+    return bool(arm.move_free(target).reached) if isinstance(arm, FreeSpaceArm) else None
 
 
 def travel_to(arm: Arm, target: Array, height: float, speed: float, free: bool = False) -> bool:

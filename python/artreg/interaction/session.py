@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,9 +31,18 @@ from artreg.interaction.joints import (
     to_urdf,
 )
 from artreg.interaction.policy import Decision, GreedyPolicy
-from artreg.robots.protocols import Arm, TactileSensor
+from artreg.robots.robot import Robot
 
-__all__ = ["ExplorationResult", "PartObserver", "StepRecord", "explore_pair", "resting_on_other"]
+__all__ = [
+    "ExplorationResult",
+    "LookAlikeObserver",
+    "PartObserver",
+    "RestingPartObserver",
+    "StepRecord",
+    "ViewCheckObserver",
+    "explore_pair",
+    "resting_on_other",
+]
 
 Array = NDArray[np.float64]
 
@@ -45,19 +54,6 @@ class PartObserver(Protocol):
         """Segment the scene; return the two parts' boxes and start tracking them."""
         ...
 
-    # Optional: ``look_alikes() -> [alternatives of part 0, of part 1]``, each (M, 4, 4)
-    # part-frame transforms (identity first) to poses the part's view fits as well, such as
-    # a cube's quarter turns; a revolute estimate then picks, per view, the look-alikes that
-    # make the views one hinge (:func:`~artreg.interaction.joints.resolve_hinge_ambiguities`).
-    #
-    # Optional: ``resting_part() -> int | None``, the part resting on the other (a lid on
-    # its base), None side by side: a hold-pull of such a pair pulls round the held part
-    # (:func:`resting_on_other`).
-    #
-    # Optional: ``explains_view() -> bool``, False when the last view at rest is not what the
-    # parts' models, at their tracked poses, look like (the pair fell over, or left the
-    # view): the exploration then stops (:attr:`ExplorationResult.fell`).
-
     def track(self, motions: Sequence[Array] = ()) -> list[Array]:
         """Take a frame; return each part's ``world_T_part``.
 
@@ -65,6 +61,42 @@ class PartObserver(Protocol):
         commanded push or pull): a tracker whose part jumped tries them besides standing
         still, since a 5 cm pull outruns its gate.
         """
+        ...
+
+
+# Optional capabilities of an observer: the exploration uses each where it is offered.
+
+
+@runtime_checkable
+class LookAlikeObserver(Protocol):
+    """An observer that knows which poses each part's view fits as well as the true one."""
+
+    def look_alikes(self) -> list[Array]:
+        """Per part, (M, 4, 4) part-frame transforms (identity first) to poses its view fits
+        as well, such as a cube's quarter turns; a revolute estimate then picks, per view,
+        the look-alikes that make the views one hinge
+        (:func:`~artreg.interaction.joints.resolve_hinge_ambiguities`)."""
+        ...
+
+
+@runtime_checkable
+class RestingPartObserver(Protocol):
+    """An observer that can tell a part resting on the other (a lid on its base)."""
+
+    def resting_part(self) -> int | None:
+        """The part resting on the other at the start, None side by side: a hold-pull of
+        such a pair pulls round the held part (:func:`resting_on_other`)."""
+        ...
+
+
+@runtime_checkable
+class ViewCheckObserver(Protocol):
+    """An observer that can tell a view at rest its parts' models no longer explain."""
+
+    def explains_view(self) -> bool:
+        """False when the last view at rest is not what the parts' models, at their tracked
+        poses, look like (the pair fell over, or left the view): the exploration then
+        stops (:attr:`ExplorationResult.fell`)."""
         ...
 
 
@@ -115,7 +147,7 @@ class ExplorationResult:
     rest_poses : (I + 1, 2, 4, 4) float64
         The views at rest the estimate is fitted to: before the first action, after each
         (for a revolute estimate, with each part's look-alike pose the fit chose, if the
-        observer offers ``look_alikes``).
+        observer is a :class:`LookAlikeObserver`).
     used : (I + 1,) bool
         Which of `rest_poses` the estimate is fitted to (a hinge: the views one hinge
         explains, :func:`~artreg.interaction.joints.hinge_inliers`; other types: all).
@@ -167,17 +199,19 @@ class ExplorationResult:
 
 def resting_on_other(observer: PartObserver, boxes: Sequence[PartBox]) -> int | None:
     """The part resting on the other at the start, or None: by the observer's points
-    (``resting_part``, if it offers one) and by the boxes' footprints (:func:`are_stacked`).
+    (:class:`RestingPartObserver`, if it is one) and by the boxes' footprints
+    (:func:`are_stacked`).
 
     Either alone also holds for some pairs side by side: the boxes for seeds 11 and 30 of
     every class, the points for seeds 20, 31 and 33 (a taller part's low side face hidden).
     Both miss some stacked pairs (a base seen as a strip gets a box that can miss its lid's
     footprint): None then, and the hold-pull pulls away from the held part as side by side.
     """
-    resting = getattr(observer, "resting_part", None)
-    if not callable(resting) or len(boxes) != 2 or not are_stacked(boxes[0], boxes[1]):
+    if not isinstance(observer, RestingPartObserver):
         return None
-    part = resting()
+    if len(boxes) != 2 or not are_stacked(boxes[0], boxes[1]):
+        return None
+    part = observer.resting_part()
     return part if part in (0, 1) else None
 
 
@@ -188,9 +222,7 @@ def _moved(a: Array, b: Array, translation: float, rotation: float) -> bool:
 
 def explore_pair(
     observer: PartObserver,
-    pusher: Arm,
-    pusher_sensors: Sequence[TactileSensor],
-    holder: Arm,
+    robot: Robot,
     *,
     consistent: int = 3,
     max_actions: int = 8,
@@ -209,13 +241,10 @@ def explore_pair(
     Parameters
     ----------
     observer : PartObserver
-    pusher : Arm
-        The tactile arm: pushes, and grasps and pulls.
-    pusher_sensors : sequence of TactileSensor
-        Its pads (index 0 pushes).
-    holder : Arm
-        The camera arm: holds during hold-pulls, and must come back to where it started
-        (the view) after each.
+    robot : Robot
+        Its tool arm pushes, and grasps and pulls, with its pads (index 0 pushes); its
+        camera arm holds during hold-pulls, and comes back to where it started (the view)
+        after each.
     consistent : int
         Consistent iterations that make the belief final.
     max_actions : int
@@ -257,6 +286,9 @@ def explore_pair(
     ExplorationResult
     """
     config = ActionConfig() if config is None else config
+    if not isinstance(robot, Robot):
+        raise TypeError(f"robot must be an artreg.robots.Robot, got {type(robot).__name__}")
+    pusher, pusher_sensors, holder = robot.tool_arm, robot.tactile, robot.camera_arm
     if isinstance(settle_frames, bool) or not isinstance(settle_frames, int) or settle_frames < 1:
         raise ValueError(f"settle_frames must be an int >= 1, got {settle_frames!r}")
     boxes = observer.start()
@@ -296,8 +328,7 @@ def explore_pair(
         and slide_target >= 0
     ):
         raise ValueError(f"slide_target must be a non-negative number, got {slide_target!r}")
-    look_alikes = getattr(observer, "look_alikes", None)
-    alts = look_alikes() if callable(look_alikes) else None
+    alts = observer.look_alikes() if isinstance(observer, LookAlikeObserver) else None
     while True:
         decision = policy.decide(belief)
         if decision.kind == "stop" and belief.final and targets is not None:
@@ -355,8 +386,7 @@ def explore_pair(
         # A view the parts' models no longer explain (a push knocked the pair over: six of
         # 120 revolute-top seeds) tells nothing about the joint, and actions planned on the
         # parts' boxes no longer reach them: stop, and fit the views before.
-        explains = getattr(observer, "explains_view", None)
-        fell = callable(explains) and not explains()
+        fell = isinstance(observer, ViewCheckObserver) and not observer.explains_view()
         stack = np.array(frames)
         # A push is informative when the tracked parts moved, whichever surface of the hand
         # touched (the verdict rests on the observed motion; the pads guard the action). A

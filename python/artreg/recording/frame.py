@@ -217,8 +217,6 @@ class RecordedFrame:
             intrinsics=self.intrinsics,
             world_T_camera=self.world_T_camera,
             timestamp=self.timestamp,
-            object_ids=self.object_ids,
-            link_ids=self.link_ids,
         )
 
 

@@ -4,7 +4,16 @@ Pure numpy and typing (no simulator): ``artreg.sim`` implements these with pybul
 robot driver would implement them the same way.
 """
 
-from artreg.robots.protocols import STOP_CONDITIONS, Arm, Camera, StopCondition, TactileSensor
+from artreg.robots.protocols import (
+    STOP_CONDITIONS,
+    Arm,
+    Camera,
+    FreeSpaceArm,
+    ReachQueryArm,
+    StopCondition,
+    TactileSensor,
+)
+from artreg.robots.robot import Robot
 from artreg.robots.types import (
     ArmState,
     CameraIntrinsics,
@@ -21,10 +30,13 @@ __all__ = [
     "ArmState",
     "Camera",
     "CameraIntrinsics",
+    "FreeSpaceArm",
     "Mesh",
     "MoveResult",
     "PointCloud",
     "RGBDFrame",
+    "ReachQueryArm",
+    "Robot",
     "StopCondition",
     "TactileReading",
     "TactileSensor",

@@ -15,7 +15,15 @@ from numpy.typing import NDArray
 
 from artreg.robots.types import ArmState, MoveResult, RGBDFrame, TactileReading
 
-__all__ = ["STOP_CONDITIONS", "Arm", "Camera", "StopCondition", "TactileSensor"]
+__all__ = [
+    "STOP_CONDITIONS",
+    "Arm",
+    "Camera",
+    "FreeSpaceArm",
+    "ReachQueryArm",
+    "StopCondition",
+    "TactileSensor",
+]
 
 #: Named stop conditions every Arm understands in `move_linear`:
 #: "contact_lost" stops when the arm's tactile pads report no contact (for pushes and pulls);
@@ -78,4 +86,30 @@ class Arm(Protocol):
 
     def wrench(self) -> NDArray[np.float64]:
         """(6,) force (N), torque (N m) the environment exerts on the tool, world frame."""
+        ...
+
+
+# Optional capabilities. An arm that offers one is used through it; one that does not gets
+# the plain Arm path (straight tool lines; no reach check before a push).
+
+
+@runtime_checkable
+class FreeSpaceArm(Protocol):
+    """An arm that can move in joint space to a tool pose (a planner's free-space move).
+
+    Interaction and control travel to and from actions this way where it is offered: from a
+    far start (the camera arm's view) a straight tool line runs at the edge of the reach.
+    """
+
+    def move_free(self, world_T_ee_target: NDArray[np.float64]) -> MoveResult:
+        """Move to an IK solution of the target through free space; stop at any contact."""
+        ...
+
+
+@runtime_checkable
+class ReachQueryArm(Protocol):
+    """An arm that can say whether a tool pose is reachable (an IK query)."""
+
+    def reachable(self, world_T_ee: NDArray[np.float64]) -> bool:
+        """True when the tool can be put at `world_T_ee`; the arm does not move."""
         ...

@@ -172,9 +172,10 @@ class RGBDFrame:
         Camera pose; camera frame x right, y down, z forward (OpenCV).
     timestamp : float
         Seconds (simulated time in ``artreg.sim``).
-    object_ids, link_ids : (H, W) int32 or None
-        Ground truth from a simulator: body id per pixel (-1 = nothing or the table) and link
-        index (-1 = the body's base). None on a real camera.
+
+    A frame carries only what a real camera gives. The simulator's ground truth of a frame
+    (which body and link each pixel shows) is a separate channel for benchmarks and trial
+    scoring: :meth:`artreg.sim.SimCamera.truth`.
     """
 
     rgb: NDArray[np.uint8]
@@ -182,8 +183,6 @@ class RGBDFrame:
     intrinsics: CameraIntrinsics
     world_T_camera: NDArray[np.float64]
     timestamp: float = 0.0
-    object_ids: NDArray[np.int32] | None = None
-    link_ids: NDArray[np.int32] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.intrinsics, CameraIntrinsics):
@@ -199,10 +198,6 @@ class RGBDFrame:
         object.__setattr__(self, "depth", depth)
         object.__setattr__(self, "world_T_camera", as_pose(self.world_T_camera, "world_T_camera"))
         object.__setattr__(self, "timestamp", float(self.timestamp))
-        for name in ("object_ids", "link_ids"):
-            v = getattr(self, name)
-            if v is not None:
-                object.__setattr__(self, name, _array(v, name, (h, w), np.int32))
 
     def camera_points(self, stride: int = 1) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
         """Back-project the valid pixels into the camera frame.

@@ -15,13 +15,17 @@ Quick reference::
         obj = world.add_object(PairSpec(ObjectSpec("cuboid", color="red"),
                                         ObjectSpec("cube", color="blue"), joint="revolute"))
         world.settle()
-        frame = world.camera.capture()          # RGBDFrame, with object_ids / link_ids
+        frame = world.camera.capture()          # RGBDFrame: what a real camera gives
+        masks = world.camera.truth()            # FrameTruth: object_ids / link_ids
         cloud = frame.to_point_cloud(stride=2)  # PointCloud in the world frame
         truth = obj.link_poses()                # {-1: world_T_base, 0: world_T_link0}
 
 Ground truth and conventions others rely on:
 
-- ``RGBDFrame.object_ids`` holds pybullet body ids (``SimObject.body_id``; the arms' ids are
+- Ground truth travels apart from the frames the pipeline is given:
+  ``SimCamera.truth()`` (or ``capture_with_truth()``) returns the last frame's
+  :class:`~artreg.sim.camera.FrameTruth`. Its ``object_ids`` holds pybullet body ids
+  (``SimObject.body_id``; the arms' ids are
   ``world.arm_body_ids``); -1 for nothing and for the table. ``link_ids`` holds the link
   index (-1 = base). The tiny renderer's pixel convention and the depth linearisation are
   handled in ``artreg.sim.camera`` (the cloud matches ray casts to < 0.1 mm).
@@ -73,6 +77,7 @@ _EXPORTS = {
     "SimObject": "bodies",
     "AZURE_KINECT": "camera",
     "DepthNoise": "camera",
+    "FrameTruth": "camera",
     "LowLight": "camera",
     "SimCamera": "camera",
     "COLORS": "objects",
@@ -92,6 +97,7 @@ __all__ = [
     "SHAPES",
     "TABLE_SIZE",
     "DepthNoise",
+    "FrameTruth",
     "JointInfo",
     "LowLight",
     "ObjectSpec",
@@ -105,7 +111,7 @@ __all__ = [
 if TYPE_CHECKING:
     from artreg.sim._geometry import look_at
     from artreg.sim.bodies import JointInfo, SimObject
-    from artreg.sim.camera import AZURE_KINECT, DepthNoise, LowLight, SimCamera
+    from artreg.sim.camera import AZURE_KINECT, DepthNoise, FrameTruth, LowLight, SimCamera
     from artreg.sim.objects import COLORS, SHAPES, ObjectSpec, PairSpec
     from artreg.sim.world import DEFAULT_VIEW, TABLE_SIZE, World
 

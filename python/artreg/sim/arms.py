@@ -16,7 +16,7 @@ import xml.etree.ElementTree as ET
 from collections import deque
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 import pybullet as p
@@ -27,9 +27,6 @@ from artreg.robots.protocols import STOP_CONDITIONS, StopCondition
 from artreg.robots.types import ArmState, Mesh, MoveResult, as_pose
 from artreg.sim._geometry import pose_from_pq, pq_from_pose
 from artreg.sim.tactile import SAMPLE_STEPS, PadGeometry, TactilePad
-
-if TYPE_CHECKING:
-    from artreg.sim.world import World
 
 __all__ = ["HAND_T_CAMERA", "SimArm", "panda_urdf"]
 
@@ -143,12 +140,30 @@ def _slerp(q0: NDArray[np.float64], q1: NDArray[np.float64], s: float) -> list[f
     return (q / np.linalg.norm(q)).tolist()
 
 
+class Physics(Protocol):
+    """What an arm needs of the world it is in: its pybullet client and its clock (the
+    :class:`~artreg.sim.World` is one)."""
+
+    client: int
+    time: float
+    time_step: float
+
+    def step_n(self, n: int) -> None:
+        """Step the physics `n` times."""
+        ...
+
+    def step(self, seconds: float) -> None:
+        """Step the physics for `seconds`."""
+        ...
+
+
 class SimArm:
     """A position-controlled Panda in a ``World`` (implements ``artreg.robots.Arm``).
 
     Parameters
     ----------
-    world : World
+    world : Physics
+        The World it is in.
     name : str
         "camera" or "tactile".
     urdf : Path
@@ -158,7 +173,7 @@ class SimArm:
     """
 
     def __init__(
-        self, world: World, name: str, urdf: Path, world_T_base: NDArray[np.float64], pads: bool
+        self, world: Physics, name: str, urdf: Path, world_T_base: NDArray[np.float64], pads: bool
     ) -> None:
         self.world, self.name, self.client = world, name, world.client
         pos, orn = pq_from_pose(world_T_base)

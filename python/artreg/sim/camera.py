@@ -23,7 +23,14 @@ from numpy.typing import NDArray
 
 from artreg.robots.types import CameraIntrinsics, RGBDFrame, as_pose
 
-__all__ = ["AZURE_KINECT", "DepthNoise", "LowLight", "SimCamera", "projection_matrix"]
+__all__ = [
+    "AZURE_KINECT",
+    "DepthNoise",
+    "FrameTruth",
+    "LowLight",
+    "SimCamera",
+    "projection_matrix",
+]
 
 #: Azure-Kinect-like (NFOV depth, ~65 x 51 degrees) at 640 x 480.
 AZURE_KINECT = CameraIntrinsics(640, 480, 504.0, 504.0, 319.5, 239.5)
@@ -57,6 +64,29 @@ class LowLight:
 
     gain: float = 0.25
     noise: float = 6.0
+
+
+@dataclass(frozen=True, eq=False)
+class FrameTruth:
+    """The simulator's ground truth for one captured frame, kept apart from the frame.
+
+    The pipeline is given :class:`~artreg.robots.RGBDFrame` s, which carry nothing a real
+    camera would not; benchmarks and trial scoring ask the camera for this instead
+    (:meth:`SimCamera.truth`, :meth:`SimCamera.capture_with_truth`).
+
+    Attributes
+    ----------
+    timestamp : float
+        The frame's timestamp.
+    object_ids : (H, W) int32
+        Body id per pixel; -1 for nothing and for hidden bodies (the table).
+    link_ids : (H, W) int32
+        Link index per pixel; -1 for a body's base (and where `object_ids` is -1).
+    """
+
+    timestamp: float
+    object_ids: NDArray[np.int32]
+    link_ids: NDArray[np.int32]
 
 
 def projection_matrix(k: CameraIntrinsics, near: float, far: float) -> NDArray[np.float64]:
@@ -94,7 +124,7 @@ class SimCamera:
     clock : callable returning float
         Simulated time for the frame's timestamp.
     hidden_ids : iterable of int
-        Bodies reported as -1 in ``object_ids`` (the table).
+        Bodies reported as -1 in the truth's ``object_ids`` (the table).
     depth_range : (float, float)
         Valid depths in metres; outside it depth is 0 (the Azure Kinect NFOV: 0.25-2.88 m).
     """
@@ -129,6 +159,7 @@ class SimCamera:
         # is behind it (invalid pixels) instead of being clipped away; float32 depth still
         # resolves ~3 um at 0.7 m.
         self._near, self._far = 0.01, 1.2 * far
+        self._truth: FrameTruth | None = None
 
     @property
     def world_T_camera(self) -> NDArray[np.float64]:
@@ -162,7 +193,23 @@ class SimCamera:
         return rgb, depth, np.reshape(seg, (k.height, k.width)).astype(np.int32)
 
     def capture(self) -> RGBDFrame:
-        """Render one frame with the noise models applied and ground-truth masks attached."""
+        """Render one frame with the noise models applied (its truth: :meth:`truth`)."""
+        return self.capture_with_truth()[0]
+
+    def truth(self) -> FrameTruth:
+        """Ground truth of the last captured frame (for scoring; never given to the pipeline).
+
+        Raises
+        ------
+        RuntimeError
+            Nothing has been captured yet.
+        """
+        if self._truth is None:
+            raise RuntimeError("no frame captured yet")
+        return self._truth
+
+    def capture_with_truth(self) -> tuple[RGBDFrame, FrameTruth]:
+        """Render one frame with the noise models applied, and its ground truth."""
         world_T_camera = as_pose(self.world_T_camera, "world_T_camera")
         rgb, depth, seg = self.render()
         if self.noise is not None:
@@ -182,12 +229,12 @@ class SimCamera:
             hidden = np.isin(object_ids, list(self.hidden_ids))
             object_ids[hidden] = -1
             link_ids[hidden] = -1
-        return RGBDFrame(
+        frame = RGBDFrame(
             rgb=rgb,
             depth=depth,
             intrinsics=self.intrinsics,
             world_T_camera=world_T_camera,
             timestamp=self._clock(),
-            object_ids=object_ids,
-            link_ids=link_ids,
         )
+        self._truth = FrameTruth(frame.timestamp, object_ids, link_ids)
+        return frame, self._truth

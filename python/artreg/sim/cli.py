@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     with build_scene(
         args.scene, args.seed, background=args.background, lighting=args.lighting
     ) as scene:
-        frame = scene.world.camera.capture()
+        frame, masks = scene.world.camera.capture_with_truth()
         cloud = frame.to_point_cloud()
         truth = [
             {
@@ -87,11 +87,10 @@ def run(args: argparse.Namespace) -> int:
     if valid.any():
         lo, hi = depth[valid].min(), depth[valid].max()
         grey[valid] = np.rint(255 - 215 * (depth[valid] - lo) / max(hi - lo, 1e-9))
-    assert frame.object_ids is not None and frame.link_ids is not None
     files = [
         write_png(out / "rgb.png", frame.rgb),
         write_png(out / "depth.png", np.repeat(grey[:, :, None], 3, axis=2)),
-        write_png(out / "masks.png", _mask_image(frame.object_ids, frame.link_ids)),
+        write_png(out / "masks.png", _mask_image(masks.object_ids, masks.link_ids)),
         write_png(out / "cloud.png", _cloud_image(cloud.points, cloud.colors)),
     ]
     meta = {

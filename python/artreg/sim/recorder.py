@@ -77,7 +77,7 @@ class SimRecorder:
 
     def capture(self) -> RecordedFrame:
         """Capture one frame, write it to every sink and return it."""
-        img = self.camera.capture()
+        img, truth = self.camera.capture_with_truth()
         names: list[str] = []
         positions = []
         for arm_name, arm in self.world.arms.items():
@@ -93,7 +93,7 @@ class SimRecorder:
                     gt[f"{obj.body_id}:{link}"] = _orthonormal(T)
         pads = list(self.world.tactile)
         arms = list(self.world.arm_body_ids.values())
-        on_robot = np.isin(img.object_ids, arms) if self.robot_mask and arms else None
+        on_robot = np.isin(truth.object_ids, arms) if self.robot_mask and arms else None
         frame = RecordedFrame(
             timestamp=img.timestamp,
             world_T_camera=_orthonormal(img.world_T_camera),
@@ -105,8 +105,8 @@ class SimRecorder:
             joint_names=tuple(names),
             joint_positions=np.concatenate(positions) if positions else np.zeros(0),
             ground_truth=gt,
-            object_ids=img.object_ids if self.ground_truth else None,
-            link_ids=img.link_ids if self.ground_truth else None,
+            object_ids=truth.object_ids if self.ground_truth else None,
+            link_ids=truth.link_ids if self.ground_truth else None,
             robot_mask=on_robot,
             index=self.frames,
         )

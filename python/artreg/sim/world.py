@@ -11,6 +11,7 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
+from artreg.robots.robot import Robot
 from artreg.robots.types import CameraIntrinsics, as_pose
 from artreg.sim._geometry import look_at
 from artreg.sim.arms import HAND_T_CAMERA, SimArm, panda_urdf
@@ -194,6 +195,19 @@ class World:
         k = intrinsics if intrinsics is not None else AZURE_KINECT
         return self._camera(k, lambda: T, noise)
 
+    def robot(self) -> Robot:
+        """The world's two arms, wrist camera and tactile pads as the robot bundle the
+        library's exploration and control run on (what a real robot's driver provides).
+
+        Raises
+        ------
+        ValueError
+            This World has no arms.
+        """
+        if not self.arms:
+            raise ValueError("this World has no arms (arms=False)")
+        return Robot(self.camera, self.arms["camera"], self.arms["tactile"], self.tactile)
+
     def point_camera(self, world_T_camera: NDArray[np.float64]) -> bool:
         """Teleport the camera arm so the wrist camera sits at `world_T_camera` (by IK).
 
@@ -319,7 +333,7 @@ class World:
 
     @property
     def arm_body_ids(self) -> dict[str, int]:
-        """pybullet body id of each arm (as they appear in ``RGBDFrame.object_ids``)."""
+        """pybullet body id of each arm (as they appear in ``FrameTruth.object_ids``)."""
         return {name: arm.body_id for name, arm in self.arms.items()}
 
     def step_n(self, n: int) -> None:

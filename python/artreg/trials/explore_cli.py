@@ -35,7 +35,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the trials; print the belief after every action and a summary."""
-    from artreg.interaction.explore import run_trials
+    from artreg.trials.explore import run_trials
 
     if args.trials < 1:
         print("--trials must be >= 1")

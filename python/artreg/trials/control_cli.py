@@ -25,17 +25,31 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trials", type=int, default=1, help="number of seeded trials")
     parser.add_argument("--seed", type=int, default=0, help="seed of the first trial")
     parser.add_argument("--out", type=Path, default=Path("control_out"), help="output folder")
+    parser.add_argument(
+        "--joint-from",
+        choices=("exploration", "oracle"),
+        default="exploration",
+        help="where the loop's joint type comes from: an exploration of the pair first (the "
+        "pipeline), or the simulator's joint (an ablation, reported apart)",
+    )
     add_viz_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the trials; print a summary line; 0 when every trial reached its goal."""
-    from artreg.control.trials import run_trials
+    from artreg.trials.control import run_trials
 
     if args.trials < 1:
         raise SystemExit("--trials must be >= 1")
     with session(args.viz, Path(args.out) / "control.rrd"):
-        s = run_trials(args.object, args.condition, args.trials, args.seed, args.out)
+        s = run_trials(
+            args.object,
+            args.condition,
+            args.trials,
+            args.seed,
+            args.out,
+            joint_from=args.joint_from,
+        )
     mean, median = s["mean_xy_error_m"], s["median_xy_error_m"]
     print(
         f"{args.object} / {args.condition}: {s['success_rate']:.0%} of {s['trials']} trials "
