@@ -156,6 +156,10 @@ class ExplorationResult:
         (``explains_view``): the pair fell over, or left the view. That action's verdict is
         void, the exploration stopped there, and the estimate is fitted to the views before
         it (`rest_poses` leaves that view out; the start's view alone is given twice).
+    stop_reason : str
+        Why the exploration stopped: the policy's reason ("revolute is final", "budget of 8
+        actions spent", "16 attempts, most of them blocked", ...) or "the view no longer
+        fits the parts (fell over?)".
     """
 
     joint_type: str
@@ -167,6 +171,7 @@ class ExplorationResult:
     rest_poses: Array | None = None
     used: NDArray[np.bool_] | None = None
     fell: bool = False
+    stop_reason: str = ""
 
     def urdf(self, parent: str = "part0", child: str = "part1", name: str = "joint") -> str:
         """The estimated joint as a URDF ``<joint>`` (part 0 the parent, at the first view)."""
@@ -329,6 +334,7 @@ def explore_pair(
     ):
         raise ValueError(f"slide_target must be a non-negative number, got {slide_target!r}")
     alts = observer.look_alikes() if isinstance(observer, LookAlikeObserver) else None
+    stop_reason = ""
     while True:
         decision = policy.decide(belief)
         if decision.kind == "stop" and belief.final and targets is not None:
@@ -342,6 +348,7 @@ def explore_pair(
             if why:
                 decision = policy.refine(belief, why)
         if decision.kind == "stop":
+            stop_reason = decision.reason
             if report is not None:
                 report(f"stop: {decision.reason}")
             break
@@ -438,8 +445,9 @@ def explore_pair(
             )
         if fell:
             static.pop()
+            stop_reason = "the view no longer fits the parts (fell over?)"
             if report is not None:
-                report("stop: the parts' models no longer explain the view (fell over?)")
+                report(f"stop: {stop_reason}")
             break
     kind = belief.joint_type()
     # A pair that fell at the first action leaves the start's view alone: nothing was seen
@@ -447,7 +455,16 @@ def explore_pair(
     views = static if len(static) >= 2 else static * 2
     est, rest, used = _fit(np.array(views), kind, alts, thr, noise)
     return ExplorationResult(
-        kind, belief.final, steps, est, np.array(poses), start_boxes, rest, used, fell
+        kind,
+        belief.final,
+        steps,
+        est,
+        np.array(poses),
+        start_boxes,
+        rest,
+        used,
+        fell,
+        stop_reason,
     )
 
 

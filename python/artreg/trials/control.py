@@ -183,6 +183,7 @@ def run_trial(
             return row
         row["inferred_joint"] = found.joint_type
         row["explore_actions"] = found.result.actions if found.result is not None else 0
+        row["explore_stop"] = found.result.stop_reason if found.result is not None else None
         say(f"{len(goal.parts)} part(s) at the goal; joint {found.joint_type} ({joint_from})")
         # Ground truth of each tracked part frame, carried by its link.
         links = [link_of(tap.truths[first], p) for p in found.observer.parts]

@@ -109,6 +109,7 @@ def run_demo(joint: str, seed: int, out: Path) -> dict[str, Any]:
             "parts_seen": len(goal.parts),
             "final": bool(res.final) if res is not None else False,
             "actions": res.actions if res is not None else 0,
+            "stop_reason": res.stop_reason if res is not None else "one part: nothing to explore",
             "seconds": time.perf_counter() - t1,
         }
         if res is not None:

@@ -162,6 +162,7 @@ def run_trial(
             action_kinds=[s.decision.kind for s in res.steps],
             verdicts=[s.verdict for s in res.steps],
             stopped_by=[s.result.stopped_by for s in res.steps],
+            explore_stop=res.stop_reason,
             range=list(res.estimate.range),
             urdf=res.urdf(),
         )
