@@ -52,6 +52,7 @@ __all__ = [
     "capture_goal",
     "drive_to_goal",
     "explore_object",
+    "loop_settings",
 ]
 
 Array = NDArray[np.float64]
@@ -129,7 +130,7 @@ class ControlSettings:
 
     push_segments: int = 2
     max_steps: Mapping[str, int] = field(
-        default_factory=lambda: _frozen({"rigid": 25, "revolute": 40, "prismatic": 4})
+        default_factory=lambda: _frozen({"rigid": 25, "revolute": 40, "prismatic": 12})
     )
     tolerance: Mapping[str, float] = field(
         default_factory=lambda: _frozen({"rigid": 0.01, "revolute": 0.015, "prismatic": 0.02})
@@ -287,7 +288,6 @@ def drive_to_goal(
     off). Tolerance and budget are those of the joint type found.
     """
     config = config or PipelineConfig()
-    ctl = config.control
     joint = found.joint_type
     n = found.parts
     if len(goal.parts) != n:
@@ -296,8 +296,15 @@ def drive_to_goal(
     start_parts = found.observer.parts
     observer.adopt(found.observer.trackers, start_parts, goal.support_height)
     mapping = match_parts(goal.parts, start_parts)
-    now = [t.world_T_part for t in observer.trackers]
-    goal_T = consistent_goals(goal_poses(observer.trackers, goal.parts, mapping), now)
+    # A symmetric part's goal is ambiguous; the pair's relative yaw picks its equivalent. The
+    # reference is the relative yaw where the exploration started, not where it left the
+    # pair: its actions open a hinge by tens of degrees.
+    ref = (
+        found.result.poses[0]
+        if found.result is not None
+        else [t.world_T_part for t in observer.trackers]
+    )
+    goal_T = consistent_goals(goal_poses(observer.trackers, goal.parts, mapping), ref)
     if observer.reregister() is not None:
         log.info("tracks re-registered on the current view")
     else:
@@ -307,19 +314,22 @@ def drive_to_goal(
         # The boxes of the start, carried by each part's tracked motion since.
         first, now = found.result.poses[0], observer.track()
         boxes = [b.moved(now[k] @ se3.inverse(first[k])) for k, b in enumerate(found.result.boxes)]
-    return run_to_goal(
-        observer,
-        boxes,
-        goal_T,
-        robot,
-        joint=joint,
-        config=PushControlConfig(tolerance=ctl.tolerance[joint]),
-        action_config=ActionConfig(
+    settings = loop_settings(config, joint, goal.support_height)
+    return run_to_goal(observer, boxes, goal_T, robot, progress=progress, **settings)
+
+
+def loop_settings(config: PipelineConfig, joint: str, support_height: float) -> dict[str, Any]:
+    """The control loop's keyword arguments (:func:`~artreg.control.loop.run_to_goal`) for
+    the joint type found: tolerance, budget and action geometry, from `config`."""
+    ctl = config.control
+    return {
+        "joint": joint,
+        "config": PushControlConfig(tolerance=ctl.tolerance[joint]),
+        "action_config": ActionConfig(
             segments=ctl.push_segments,
             free_travel=joint in ctl.free_travel,
-            support_z=goal.support_height,
+            support_z=support_height,
         ),
-        max_steps=ctl.max_steps[joint],
-        progress=progress,
-        drag_fallback=ctl.drag_fallback,
-    )
+        "max_steps": ctl.max_steps[joint],
+        "drag_fallback": ctl.drag_fallback,
+    }

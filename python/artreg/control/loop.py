@@ -306,6 +306,27 @@ def _opens(action: PushAction, boxes: Sequence[PartBox], pivot: Array, opening: 
     return 1.0 if change == np.sign(opening) else 0.0
 
 
+def _slid_with(held: Array, axis: Array, moved: Array) -> list[Array]:
+    """Candidate motions of a slide's part whose neighbour was dragged (`held`, its world
+    motion; `moved`, the hand's travel): turned and carried across the slide with it (a slide
+    is rigid in rotation and across its axis), either carried along the axis too or left
+    where it was along it (the table's friction holds it while the slide gives)."""
+    turned = held[:3, :3] @ axis
+    along = turned * float(np.r_[moved[:2], 0.0] @ turned)
+    return [held, _translation(-along) @ held]
+
+
+def _slide_drag_wanted(now: Array, goal: Array, axis: Array, config: PushControlConfig) -> bool:
+    """Whether a slide's part is dragged to its goal rather than pulled: its goal lies back
+    along the slide (closing it, which a pull cannot) or off the slide's line by more than
+    half the tolerance (the whole pair must move, which a pull cannot)."""
+    err = (goal[:3, 3] - now[:3, 3]) * np.array([1.0, 1.0, 0.0])
+    along = float(err @ axis)
+    return along <= config.tolerance / 2 or float(np.linalg.norm(err - along * axis)) > (
+        config.tolerance / 2
+    )
+
+
 def _surface(observer: object) -> Array | None:
     """The tracked parts' points, when the observer offers them (:class:`SurfaceObserver`)."""
     observer = _inner(observer)
@@ -701,6 +722,40 @@ def run_to_goal(
             inside = replace(action_config, zeta=action_config.zeta * (1 + missed))
             act = plan_hold_pull(hold, pull, inside, _surface(source))
             amount = pull_distance(now[i][:3, 3], G[i][:3, 3], act.pull_direction)
+            if drag_fallback and _slide_drag_wanted(now[i], G[i], act.pull_direction, config):
+                # The part must go back along the slide (a pull cannot close it) or across it
+                # (an exploration's pushes carry the whole pair, and turn it): it is dragged
+                # to its goal, turned towards the pair's goal heading on the way.
+                turn = _pair_turn(now, G)
+                result, moved = execute_drag(arm, sensors, box[i], target, action_config, turn=turn)
+                if result.stopped_by == "approach_blocked":
+                    blocked.append(i)
+                    n_blocked += 1
+                    if len(set(blocked)) == 2:
+                        reason = "approach blocked"
+                        break
+                    continue
+                kind, theta = "drag", 0.0
+                planned = min(float(np.linalg.norm((target - box[i].center)[:2])), MAX_DRAG)
+                done = turn * min(float(np.linalg.norm(moved)) / max(planned, 1e-9), 1.0)
+                if result.contact:
+                    motion = _held_motion(moved, box[i].center, done)
+                    others = _slid_with(motion, act.pull_direction, moved)
+                blocked.clear()
+                no_drag.clear()
+                checked = False
+                seen = {k: [motion] if k == i else others for k in range(len(boxes))}
+                frames.append(np.array(observer.track({k: m for k, m in seen.items() if m})))
+                frames.append(np.array(observer.track()))
+                steps.append(ControlStep(kind, i, dist, result.stopped_by, theta))
+                if progress is not None:
+                    after = distances_to_goal(frames[-1], G)
+                    progress(
+                        f"step {len(steps)}: drag part {i} -> "
+                        f"{', '.join(f'{100 * x:.1f}' for x in after)} cm"
+                        + (f" ({result.stopped_by})" if result.stopped_by else "")
+                    )
+                continue
             if amount <= config.tolerance / 2:
                 # Past the goal along the axis: a pull cannot go back, so nothing helps.
                 blocked.append(i)
