@@ -3,8 +3,9 @@
 Every row either expects an exception of a given type whose message names what was wrong,
 or states the documented rule for an input that is accepted (README, "Robustness"). Every
 row also checks that the caller's arrays came back unchanged (values and writeable flag).
-Kinds already covered elsewhere (float32 / int arrays, wrong shapes of se3 arguments, zero
-quaternions, bad ModelIndex kinds and cells, empty models, zero gates) are not repeated.
+Kinds already covered elsewhere (other dtypes and Open3D clouds: tests/test_inputs.py; wrong
+shapes of se3 arguments, zero quaternions, bad ModelIndex kinds and cells, empty models, zero
+gates) are not repeated.
 """
 
 from __future__ import annotations
@@ -302,11 +303,11 @@ CASES: dict[str, Case] = {
         ValueError,
         ("model_normals",),
     ),
-    "tracker-model-normals-int": Case(
+    "tracker-model-normals-bool": Case(
         lambda n: Tracker(MODEL, np.eye(4), KD, model_normals=n),
-        lambda _: (np.ones((len(MODEL), 3), dtype=np.int64),),
+        lambda _: (np.ones((len(MODEL), 3), dtype=bool),),
         TypeError,
-        ("model_normals",),
+        ("model_normals", "real numbers"),
     ),
     "tracker-one-point-model-rule": Case(
         lambda m, s: Tracker(m, np.eye(4), KD).update(s),

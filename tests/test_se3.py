@@ -192,12 +192,10 @@ def test_tangent_functions_reject_bad_input(f) -> None:  # type: ignore[no-untyp
         f(np.zeros(5))
     with pytest.raises(ValueError, match=r"got \(2, 3, 6\)"):
         f(np.zeros((2, 3, 6)))
-    with pytest.raises(
-        TypeError, match="xi must be a float64 numpy array, got an array of dtype int64"
-    ):
-        f(np.zeros(6, dtype=np.int64))
-    with pytest.raises(TypeError, match="float32"):
-        f(np.zeros(6, dtype=np.float32))
+    with pytest.raises(TypeError, match=r"xi must be an array of real numbers, got .* bool"):
+        f(np.zeros(6, dtype=bool))
+    with pytest.raises(TypeError, match="complex"):
+        f(np.zeros(6, dtype=complex))
     bad = np.zeros((3, 6))
     bad[2, 4] = np.nan
     with pytest.raises(ValueError, match=r"xi must be finite .*item 2"):
@@ -212,8 +210,8 @@ def test_tangent_functions_reject_bad_input(f) -> None:  # type: ignore[no-untyp
 def test_pose_functions_reject_bad_input(f) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(ValueError, match=r"T must have shape \(4, 4\) or \(N, 4, 4\)"):
         f(np.eye(3))
-    with pytest.raises(TypeError, match="T must be a float64"):
-        f(np.eye(4, dtype=np.int32))
+    with pytest.raises(TypeError, match="T must be an array of real numbers"):
+        f(np.eye(4, dtype=np.complex64))
     scaled = np.eye(4)
     scaled[:3, :3] *= 1.01
     with pytest.raises(ValueError, match="T is not a rotation"):
@@ -249,8 +247,8 @@ def test_binary_functions_reject_bad_input() -> None:
         se3.transform_points(eye, np.zeros((4, 2)))
     with pytest.raises(ValueError, match="T has 2 items and points has 5"):
         se3.transform_points(np.tile(eye, (2, 1, 1)), np.zeros((5, 3)))
-    with pytest.raises(TypeError, match="points must be a float64"):
-        se3.transform_points(eye, np.zeros((5, 3), dtype=np.float32))
+    with pytest.raises(TypeError, match="points must be an array of real numbers"):
+        se3.transform_points(eye, np.zeros((5, 3), dtype=object))
 
 
 def test_quaternion_functions_reject_bad_input() -> None:
@@ -260,8 +258,8 @@ def test_quaternion_functions_reject_bad_input() -> None:
         se3.from_quaternion(np.zeros(3))
     with pytest.raises(ValueError, match="R is not a rotation"):
         se3.to_quaternion(np.ones((3, 3)))
-    with pytest.raises(TypeError, match="R must be a float64"):
-        se3.to_quaternion(np.eye(3, dtype=np.int8))
+    with pytest.raises(TypeError, match="R must be an array of real numbers"):
+        se3.to_quaternion(np.eye(3, dtype=bool))
 
 
 def test_empty_batches_give_empty_results() -> None:

@@ -71,7 +71,7 @@ def test_predict_grows_the_covariance_by_q_and_applies_the_increment() -> None:
 
 BAD_CONSTRUCT = [
     ({"model_points": MODEL[:, :2]}, ValueError, "model_points must have shape"),
-    ({"model_points": MODEL.astype(np.float32)}, TypeError, "model_points must be a float64"),
+    ({"model_points": MODEL.astype(bool)}, TypeError, "model_points must be an array of real"),
     (
         {"model_points": np.vstack([MODEL, [np.nan, 0, 0]])},
         ValueError,
@@ -121,7 +121,7 @@ def test_bad_config_fields_raise_at_construction(field, value, error) -> None:
     ("kwargs", "error", "message"),
     [
         ({"scene_points": MODEL[:, :2]}, ValueError, "scene_points must have shape"),
-        ({"scene_points": MODEL.astype(np.int64)}, TypeError, "scene_points must be a float64"),
+        ({"scene_points": MODEL.astype(complex)}, TypeError, "scene_points must be an array of"),
         (
             {"scene_points": np.array([[0.0, np.inf, 0.0]])},
             ValueError,

@@ -11,8 +11,9 @@ Every function takes one item (``(6,)`` tangent, ``(4, 4)`` pose, ``(3,)`` point
 with a leading axis ``(N, ...)``; two-argument functions broadcast a single item against a
 batch. Batches are computed in Rust with the GIL released.
 
-Input rules: arrays must be float64 (any other dtype raises ``TypeError``; lists and tuples
-are read as float64); any strides are accepted and inputs are never modified. Values must be
+Input rules (:mod:`artreg._inputs`): float64 arrays of any strides are read as they are,
+other real dtypes (float32, ints) are converted to float64 copies, lists and tuples are read
+as float64, and anything else raises ``TypeError``; inputs are never modified. Values must be
 finite, and a pose's rotation block must be orthonormal with ``max |R^T R - I| <= 1e-6`` and
 ``det R > 0``, and its bottom row ``[0, 0, 0, 1]`` within 1e-6; otherwise ``ValueError``
 names the argument (and the batch item).

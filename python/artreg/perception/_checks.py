@@ -3,7 +3,8 @@
 Every public function validates its inputs here so that a bad array fails early with a
 ``ValueError`` / ``TypeError`` that names the argument, and never reaches a kd-tree or
 Open3D call that would fail (or silently broadcast) far from the caller's mistake.
-The helpers return new float64 / bool arrays and never modify the caller's data.
+The helpers return new float64 / bool arrays and never modify the caller's data; an Open3D
+cloud stands for its points (:mod:`artreg._inputs`).
 """
 
 from __future__ import annotations
@@ -11,10 +12,14 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from artreg._inputs import as_cloud, is_open3d
+
 
 def _as_array(name: str, value: ArrayLike) -> np.ndarray:
     if value is None:
         raise TypeError(f"{name} must be an array, got None")
+    if is_open3d(value):  # an Open3D cloud stands for its points (artreg._inputs)
+        return as_cloud(value, name).points
     try:
         arr = np.asarray(value)
     except Exception as exc:  # pragma: no cover - numpy raises many types here
