@@ -7,7 +7,7 @@ number of links above 2 % of the object's size, and the CPU time per frame. Tune
 other than the report's (the report uses ``--seed 0``), so the settings are not fitted to
 the reported trials.
 
-Example (the settings in ``python/artreg/bench/methods.py`` were chosen this way)::
+Example (the defaults of ``python/artreg/registration.py`` were chosen this way)::
 
     nice -n 10 .venv/bin/python benches/tune_artreg_partnet.py \\
         --objects ../shared/data/partnet-mobility --seed 7 --poses 2 --points 40000 \\
@@ -31,13 +31,15 @@ from typing import Any
 
 import numpy as np
 
+from artreg import RegistrationConfig
 from artreg.bench.methods import make_method
 from artreg.bench.metrics import adi
 from artreg.bench.partnet import find_objects
 from artreg.bench.runner import plan_trials, render_trial
 
-# name -> changes to ArtRegMethod's fields: "relative"/"absolute" entries are merged into
-# the benchmark's dicts (None removes a key), other fields replace the method's.
+# name -> changes to the method's RegistrationConfig (and ArtRegMethod's own fields):
+# "relative"/"absolute" entries are merged into the benchmark's dicts (None removes a key),
+# other fields replace the config's.
 R15 = {"process_sigma_rotation": 0.15}  # the point-to-point settings' rotation noise
 # The translation P0 / process noise (x extent) before issue 6.
 P0_5: dict[str, Any] = {
@@ -81,12 +83,12 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "r03": {"absolute": {"process_sigma_rotation": 0.03}},
     "r07": {"absolute": {"process_sigma_rotation": 0.07}},
     # the coarse levels' rotation noise 0.1 / 0.07 rad (0.15): 0.128 / 0.024, 0.129 / 0.023
-    "cr10": {"coarse_absolute": {"measurement": "point", "process_sigma_rotation": 0.1}},
-    "cr07": {"coarse_absolute": {"measurement": "point", "process_sigma_rotation": 0.07}},
+    "cr10": {"coarse": {"measurement": "point", "process_sigma_rotation": 0.1}},
+    "cr07": {"coarse": {"measurement": "point", "process_sigma_rotation": 0.07}},
     # A thin link's noise clipped so its points' spread stays within this fraction of its
-    # thickness (ArtRegMethod.thin_cap, 0.3 now; "tc0" the setting before), in the plane
+    # thickness (RegistrationConfig.thin_cap, 0.3 now; "tc0" the setting before), in the plane
     # levels and with "-cN" also in the coarse levels (from level "fN"): figures in
-    # methods.py (ARTREG_THIN_CAP). Eyeglasses only (`--only Eyeglasses_101284,
+    # artreg/registration.py (_THIN_CAP). Eyeglasses only (`--only Eyeglasses_101284,
     # Eyeglasses_101293`, seed 7, 2 poses, 12 links), mean / median cm: tc0 0.077 / 0.032,
     # tc2 0.073 / 0.027, tc3 0.054 / 0.023, tc5 0.068 / 0.032, tc3-c1 0.138 / 0.015, tc3-c2
     # 0.084 / 0.021, tc3-c5 0.183 / 0.016, tc3-c1f2 0.093 / 0.015, tc3-c1f3 0.084 / 0.015,
@@ -147,7 +149,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     **{
         f"po{n}-sf{k}{p_name}": {
             "polish_levels": n,
-            "polish_absolute": {
+            "polish": {
                 "measurement": "surface",
                 "surface_neighbours": k,
                 "surface_patch": patch,
@@ -167,7 +169,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     **{
         f"{pre}sm{k}": {
             **({"polish_levels": 1} if pre else {}),
-            ("polish_absolute" if pre else "absolute"): {
+            ("polish" if pre else "absolute"): {
                 "measurement": "surface",
                 "surface_neighbours": k,
                 "surface_patch": np.inf,
@@ -177,13 +179,13 @@ VARIANTS: dict[str, dict[str, Any]] = {
         for pre in ("", "po1-")
         for k in (4, 8)
     },
-    # the surface level's rotation noise (ARTREG_POLISH_ABSOLUTE's process_sigma_rotation,
+    # the surface level's rotation noise (RegistrationConfig.polish's process_sigma_rotation,
     # before the level's factor; "po1-sf8" keeps the plane levels' 0.05 rad, the setting
     # before; "chosen" is "po1-sf8-r01" now; figures in methods.py), and with "-t2" its
     # translation noise too (2 mm before the factor, on every object; 0.01 x extent otherwise)
     **{
         f"po1-sf8-r{name}{t_name}": {
-            "polish_absolute": {
+            "polish": {
                 "measurement": "surface",
                 "surface_neighbours": 8,
                 "surface_patch": np.inf,
@@ -246,13 +248,22 @@ VARIANTS: dict[str, dict[str, Any]] = {
 
 
 def _variant(name: str, budget: int) -> Any:
+    """The benchmark's method with the variant's changes: fields of its
+    :class:`~artreg.RegistrationConfig` go there, the rest (sequence settings, normals) to
+    the method."""
     method = make_method("artreg", budget=budget)
-    changes = dict(VARIANTS[name])
-    for key in ("relative", "absolute", "sequence_relative", "sequence_absolute"):
-        if key in changes:
-            merged = {**getattr(method, key), **changes.pop(key)}
-            changes[key] = {k: v for k, v in merged.items() if v is not None}
-    return dataclasses.replace(method, **changes)
+    reg_fields = {f.name for f in dataclasses.fields(RegistrationConfig)}
+    changes, reg_changes = {}, {}
+    for key, value in VARIANTS[name].items():
+        target, holder = (
+            (reg_changes, method.registration) if key in reg_fields else (changes, method)
+        )
+        if key in ("relative", "absolute", "sequence_relative", "sequence_absolute"):
+            merged = {**getattr(holder, key), **value}
+            value = {k: v for k, v in merged.items() if v is not None}
+        target[key] = value
+    registration = dataclasses.replace(method.registration, **reg_changes)
+    return dataclasses.replace(method, registration=registration, **changes)
 
 
 def _rendered(args: argparse.Namespace) -> list[tuple[Any, Any]]:
@@ -296,11 +307,12 @@ def _diagnose(name: str, budget: int, r: Any, k: int) -> None:
     multi-start's screenings, then the rest), and at the true pose the plane rows'
     translation information along those axes (sum of n n^T over the segment's
     nearest-model-point normals) and the step one Gauss-Newton iteration of that cost takes
-    from there (cm). A diagnosis aid: it wraps ``ArtRegMethod._run_link`` for one run."""
+    from there (cm). A diagnosis aid: it wraps ``artreg.registration._run`` for one run."""
     from scipy.spatial import cKDTree
     from scipy.spatial.transform import Rotation
 
-    from artreg.bench.methods import ArtRegMethod, _segments
+    import artreg.registration as registration
+    from artreg.bench.methods import _segments
 
     model, truth = r.models[k], r.truth[-1][k]
     axes, centroid = _principal_axes(model.points), model.points.mean(axis=0)
@@ -328,22 +340,22 @@ def _diagnose(name: str, budget: int, r: Any, k: int) -> None:
         step = axes @ -np.linalg.solve(n[m].T @ n[m], n[m].T @ res[m])
         print(f"  one Gauss-Newton step from the truth, {label}: {np.round(100 * step, 3)} cm")
     runs: list[list[np.ndarray]] = []
-    original = ArtRegMethod._run_link
+    original = registration._run
 
-    def traced(sched: Any, kk: int, sg: Any, pose: Any, cov: Any) -> Any:
-        if kk == k:
+    def traced(schedule: Any, kk: int, sg: Any, part: Any) -> None:
+        mine = sg.shape == seg.shape and np.array_equal(sg, seg)  # link k's registration
+        if mine:
             runs.append([])
-        for step_ in sched:
-            pose, cov = original([step_], kk, sg, pose, cov)
-            if kk == k:
-                runs[-1].append(pose)
-        return pose, cov
+        for round_ in schedule:
+            original([round_], kk, sg, part)
+            if mine:
+                runs[-1].append(part.pose)
 
-    ArtRegMethod._run_link = staticmethod(traced)  # type: ignore[method-assign]
+    registration._run = traced  # type: ignore[assignment]
     try:
         _variant(name, budget).track(r.models, r.init, r.frames)
     finally:
-        ArtRegMethod._run_link = staticmethod(original)  # type: ignore[method-assign]
+        registration._run = original  # type: ignore[assignment]
     for i, poses in enumerate(runs):
         print(f"  run {i} ({len(poses)} rounds)")
         for j, T in enumerate(poses):

@@ -134,11 +134,12 @@ def test_artreg_point_to_plane_beats_point_to_point_on_generated_objects() -> No
         r = render_trial(dataclasses.replace(spec, max_scene_points=600))
         for kind, errs in errors.items():
             m = make_method("artreg", budget=20)
-            m = dataclasses.replace(
-                m,
-                absolute={**m.absolute, "measurement": kind},
+            assert isinstance(m, ArtRegMethod)
+            reg = dataclasses.replace(
+                m.registration,
+                absolute={**m.registration.absolute, "measurement": kind},
                 relative={
-                    **m.relative,
+                    **m.registration.relative,
                     "initial_sigma_translation": 0.05,
                     "process_sigma_translation": 0.005,
                 },
@@ -147,6 +148,7 @@ def test_artreg_point_to_plane_beats_point_to_point_on_generated_objects() -> No
                 thin_cap=0.0,
                 polish_levels=0,
             )
+            m = dataclasses.replace(m, registration=reg)
             est = m.track(r.models, r.init, r.frames)[-1]
             errs += [
                 _adi_brute(mod.points[::2], gt, e)
@@ -218,8 +220,10 @@ def test_artreg_multi_start_recovers_a_slide_past_the_single_start_capture_range
     )
     r = render_trial(spec)
     multi = make_method("artreg")  # the benchmark's settings: a multi-start
-    assert isinstance(multi, ArtRegMethod) and len(multi.starts) >= 2
-    single = dataclasses.replace(multi, starts=())
+    assert isinstance(multi, ArtRegMethod) and len(multi.registration.starts) >= 2
+    single = dataclasses.replace(
+        multi, registration=dataclasses.replace(multi.registration, starts=())
+    )
     errs = {}
     for name, method in (("single", single), ("multi", multi)):
         est = method.track(r.models, r.init, r.frames)[-1]
@@ -242,14 +246,16 @@ def test_artreg_thin_clip_bounds_a_plates_spread_by_its_thickness() -> None:
     """The clip on a thin plate's noise factor is cap x thickness over the spread of one
     round at factor 1 (translation sigma and rotation sigma x RMS distance from the frame
     origin, here a plate 1 cm thick at 0.4 m from it); a thick solid is not clipped."""
+    from artreg.registration import RegistrationConfig, _thin_clip
+
     rng = np.random.default_rng(3)
     corners, faces = _unit_cube()
     plate = corners * [0.01, 0.2, 0.8]  # the frame's origin at a corner, as at a hinge
-    pts, nrm = sample_surface(plate, faces, 20000, rng, "all")
-    method = make_method("artreg")
+    pts, _ = sample_surface(plate, faces, 20000, rng, "all")
+    config = RegistrationConfig()
     extent = 1.0
-    clip = method._thin_clip(ModelInput(pts, nrm), extent, 0.3, {})
-    cfg = method.tracker_config(extent)
+    clip = _thin_clip(pts, config, extent, 0.3, {})
+    cfg = config.tracker_config(extent)
     # RMS distance from the origin of points uniform on the box's surface, face by face in
     # closed form: on a face a coordinate either spans [0, a] (E = a^2 / 3) or is 0 or a
     size = np.array([0.01, 0.2, 0.8])
@@ -266,17 +272,17 @@ def test_artreg_thin_clip_bounds_a_plates_spread_by_its_thickness() -> None:
     # adds up to 5e-4 x 0.8 m to the 1 cm thickness along it (<= 4 %)
     assert clip == pytest.approx(0.3 * 0.01 / spread, rel=0.05)
     assert clip < 0.3  # the plane levels of such a plate are clipped
-    thick = method._thin_clip(_box_model(rng), 0.4, 0.3, {})
+    thick = _thin_clip(_box_model(rng).points, config, 0.4, 0.3, {})
     assert thick > 1.0  # the 10 cm L-solid keeps the shared schedule
 
 
-def test_artreg_polish_runs_the_last_levels_with_its_measurement() -> None:
+def test_artreg_polish_runs_the_last_levels_with_its_measurement(monkeypatch) -> None:
     """With ``polish_levels`` the last levels' trackers (and only theirs) get the polish
     settings, the coarse ones their own; the fit of a partial view still converges (exact
     points of the faces a camera sees, the mesh normals)."""
     import dataclasses
 
-    import artreg
+    import artreg.registration
     from artreg import Tracker
 
     rng = np.random.default_rng(2)
@@ -298,13 +304,12 @@ def test_artreg_polish_runs_the_last_levels_with_its_measurement() -> None:
             updates.append(self.config.measurement)
             return super().update(*args, **kwargs)
 
-    m = dataclasses.replace(make_method("artreg", budget=30), starts=(), polish_levels=2)
-    original = artreg.Tracker
-    artreg.Tracker = Recording  # type: ignore[misc]
-    try:
-        est = m.track([model], [start], [[scene]])[0][0]
-    finally:
-        artreg.Tracker = original  # type: ignore[misc]
+    m = make_method("artreg", budget=30)
+    assert isinstance(m, ArtRegMethod)
+    reg = dataclasses.replace(m.registration, starts=(), polish_levels=2)
+    m = dataclasses.replace(m, registration=reg)
+    monkeypatch.setattr(artreg.registration, "Tracker", Recording)
+    est = m.track([model], [start], [[scene]])[0][0]
     assert made == ["point", "plane", "surface"]
     # 30 rounds over 10 levels of 3: 5 coarse, 3 plane, 2 surface
     assert updates == ["point"] * 15 + ["plane"] * 9 + ["surface"] * 6
@@ -313,7 +318,7 @@ def test_artreg_polish_runs_the_last_levels_with_its_measurement() -> None:
 
 @pytest.mark.parametrize("sigma", [0.03, 0.01])
 def test_surface_rows_rotation_spread_shrinks_the_model_by_its_variance(sigma: float) -> None:
-    """Why the surface level's rotation noise is low (``ARTREG_POLISH_ABSOLUTE``): the
+    """Why the surface level's rotation noise is low (``RegistrationConfig.polish``): the
     unscented transform's predicted residual is the sigma points' mean, and a rotation
     spread of ``sigma`` per axis about the part frame's origin takes a model point ``q`` on
     average to ``(1 - sigma^2) q``, so the fit puts the model where, shrunk so about that

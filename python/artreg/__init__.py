@@ -8,13 +8,18 @@ perception (``artreg[perception]``), simulation (``artreg[sim]``) and benchmarks
 
 from artreg import se3
 from artreg._core import __version__
+from artreg.registration import RegistrationConfig, RegistrationResult, register, register_parts
 from artreg.tracking import MultiTracker, PoseEstimate, Tracker, TrackerConfig
 
 __all__ = [
     "MultiTracker",
     "PoseEstimate",
+    "RegistrationConfig",
+    "RegistrationResult",
     "Tracker",
     "TrackerConfig",
     "__version__",
+    "register",
+    "register_parts",
     "se3",
 ]

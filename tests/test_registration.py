@@ -1,0 +1,229 @@
+"""``artreg.register``: a known transform recovered from perturbed starts (as small_gicp's
+registration test, with Open3D's ICP on the same fixture as the reference), the inputs users
+have (float32, Open3D clouds), its fitness and RMSE against Open3D's evaluation, the
+benchmark's method calling it, and bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import artreg
+from artreg import RegistrationConfig, register, register_parts
+from support.scenes import l_shape
+
+o3d = pytest.importorskip("open3d")
+
+
+TRUTH = np.eye(4)
+TRUTH[:3, :3] = Rotation.from_rotvec([0.3, -0.5, 0.8]).as_matrix()
+TRUTH[:3, 3] = [0.4, -0.1, 0.7]
+
+
+@pytest.fixture(scope="module")
+def fixture() -> dict[str, np.ndarray]:
+    """An L-shaped solid (16 x 12 x 5 cm, arms 4 cm wide; no symmetry): the model is 6000
+    points of its outer surface with the faces' normals; the scene another 3000 points of
+    it, moved by TRUTH, with 1 mm noise and 5 % outliers within 30 cm."""
+    rng = np.random.default_rng(27)
+    shape = l_shape(0.16, 0.12, 0.04, 0.05)
+    model, normals = shape(rng, 6000)
+    seen, _ = shape(rng, 3000)
+    world = seen @ TRUTH[:3, :3].T + TRUTH[:3, 3]
+    scene = world + rng.normal(0.0, 0.001, world.shape)
+    outliers = TRUTH[:3, 3] + rng.uniform(-0.3, 0.3, (150, 3))
+    return {"model": model, "normals": normals, "scene": np.vstack([scene, outliers])}
+
+
+def _starts(n: int, t: float, deg: float, seed: int) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        d, ax = rng.normal(size=3), rng.normal(size=3)
+        P = np.eye(4)
+        P[:3, :3] = Rotation.from_rotvec(np.radians(deg) * ax / np.linalg.norm(ax)).as_matrix()
+        P[:3, 3] = t * d / np.linalg.norm(d)
+        out.append(TRUTH @ P)
+    return out
+
+
+def _error(T: np.ndarray) -> tuple[float, float]:
+    """Translation (m) and rotation (deg) of T against TRUTH."""
+    D = np.linalg.inv(TRUTH) @ T
+    angle = np.linalg.norm(Rotation.from_matrix(D[:3, :3]).as_rotvec())
+    return float(np.linalg.norm(D[:3, 3])), float(np.degrees(angle))
+
+
+def _pcd(points: np.ndarray, normals: np.ndarray | None = None):  # type: ignore[no-untyped-def]
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    if normals is not None:
+        pcd.normals = o3d.utility.Vector3dVector(normals)
+    return pcd
+
+
+# Starts 1-8 cm and 5-45 degrees off, two each.
+STARTS = [T for k, (t, deg) in enumerate([(0.01, 5), (0.03, 15), (0.05, 30), (0.08, 45)])
+          for T in _starts(2, t, deg, seed=k)]  # fmt: skip
+
+
+def test_register_recovers_a_known_transform_from_perturbed_starts(fixture) -> None:
+    """From every start ``register`` ends within 0.2 mm and 0.15 degrees of the truth
+    (measured 0.05 mm, 0.094 degrees from each: 1 mm noise on 3000 points). The reference,
+    Open3D's point-to-plane ICP (scene onto the model, 5 cm correspondences, 50 iterations),
+    ends within 0.5 mm and 0.3 degrees from the same starts (measured 0.10 mm, 0.16-0.22
+    degrees): the fixture's minimum is where TRUTH puts it, and register's rotation is no
+    worse than ICP's."""
+    reg = o3d.pipelines.registration
+    model, scene = _pcd(fixture["model"], fixture["normals"]), _pcd(fixture["scene"])
+    for init in STARTS:
+        r = register(fixture["model"], fixture["scene"], init, model_normals=fixture["normals"])
+        t, deg = _error(r.world_T_part)
+        assert t < 0.2e-3 and deg < 0.15, (_error(init), t, deg)
+        assert r.converged and not r.lost and r.iterations == RegistrationConfig().rounds
+        # 150 of the 3150 scene points are outliers; the rest lie within 4 mm (0.02 x extent)
+        assert 0.94 < r.fitness < 0.96
+        np.linalg.cholesky(r.covariance)
+        icp = reg.registration_icp(
+            scene,
+            model,
+            0.05,
+            np.linalg.inv(init),
+            reg.TransformationEstimationPointToPlane(),
+            reg.ICPConvergenceCriteria(max_iteration=50),
+        )
+        t_icp, deg_icp = _error(np.linalg.inv(np.asarray(icp.transformation)))
+        assert t_icp < 0.5e-3 and deg_icp < 0.3, (t_icp, deg_icp)
+        assert deg <= deg_icp, (deg, deg_icp)
+
+
+def test_fitness_and_rmse_are_open3ds_evaluation_at_the_pose(fixture) -> None:
+    r = register(fixture["model"], fixture["scene"], STARTS[0], model_normals=fixture["normals"])
+    extent = float(np.linalg.norm(np.ptp(fixture["model"], axis=0)))
+    threshold = RegistrationConfig().inlier_distance * extent
+    ev = o3d.pipelines.registration.evaluate_registration(
+        _pcd(fixture["scene"]), _pcd(fixture["model"]), threshold, np.linalg.inv(r.world_T_part)
+    )
+    assert r.fitness == pytest.approx(ev.fitness, abs=1e-12)
+    assert r.inlier_rmse == pytest.approx(ev.inlier_rmse, rel=1e-9)
+
+
+def test_open3d_clouds_and_float32_give_what_the_float64_arrays_give(fixture) -> None:
+    model, normals, scene = fixture["model"], fixture["normals"], fixture["scene"]
+    cfg = RegistrationConfig(rounds=12, starts=())
+    init = STARTS[3]
+    want = register(model, scene, init, cfg, model_normals=normals).world_T_part
+    # a legacy cloud carries its normals
+    legacy = register(_pcd(model, normals), _pcd(scene), init, cfg).world_T_part
+    np.testing.assert_array_equal(legacy, want)
+    # a tensor cloud holds float32: the same as the float32 values read as float64
+    t_model = o3d.t.geometry.PointCloud(o3d.core.Tensor(model.astype(np.float32)))
+    t_model.point.normals = o3d.core.Tensor(normals.astype(np.float32))
+    t_scene = o3d.t.geometry.PointCloud(o3d.core.Tensor(scene.astype(np.float32)))
+    as64 = [a.astype(np.float32).astype(np.float64) for a in (model, normals, scene)]
+    want32 = register(as64[0], as64[2], init, cfg, model_normals=as64[1]).world_T_part
+    np.testing.assert_array_equal(register(t_model, t_scene, init, cfg).world_T_part, want32)
+    m32, s32 = model.astype(np.float32), scene.astype(np.float32)
+    before = m32.copy(), s32.copy()
+    got = register(m32, s32, init, cfg, model_normals=normals.astype(np.float32))
+    np.testing.assert_array_equal(got.world_T_part, want32)
+    # nothing the caller gave is changed, and the result shares no memory with it
+    np.testing.assert_array_equal(m32, before[0])
+    np.testing.assert_array_equal(s32, before[1])
+    for out in (got.world_T_part, got.covariance):
+        assert not any(np.shares_memory(out, a) for a in (m32, s32, model, scene, init))
+
+
+def test_without_init_the_centroids_are_matched_first(fixture) -> None:
+    # The model is centred at its origin and the scene about TRUTH's translation: the
+    # default start is the identity rotation there, 0.8 rad from the truth's, within reach.
+    r = register(fixture["model"], fixture["scene"], model_normals=fixture["normals"])
+    t, deg = _error(r.world_T_part)
+    assert t < 0.2e-3 and deg < 0.15
+
+
+def test_too_few_rounds_are_reported_as_not_converged(fixture) -> None:
+    cfg = RegistrationConfig(rounds=2, levels=2, starts=())
+    r = register(fixture["model"], fixture["scene"], STARTS[-1], cfg)
+    assert r.iterations == 2 and not r.converged
+    assert _error(r.world_T_part)[0] > 0.2e-3
+
+
+def test_the_benchmark_method_is_register_on_a_generated_object() -> None:
+    """The PartNet benchmark's artreg method and ``register`` (the benchmark's settings, the
+    object's extent, the mesh normals) give the same poses on a generated object, per link
+    and for the whole cloud (``register_parts``)."""
+    from artreg.bench.methods import make_method
+    from artreg.bench.runner import plan_trials, render_trial
+
+    for segments in ("mask", "none"):
+        (spec,) = plan_trials(
+            ["generated:drawer:1"], ["artreg"], seed=3, poses=1, n_model_points=2000,
+            segments=segments,
+        )  # fmt: skip
+        r = render_trial(dataclasses.replace(spec, max_scene_points=500))
+        est = make_method("artreg", budget=40).track(r.models, r.init, r.frames)[0]
+        cfg = RegistrationConfig(rounds=40, extent=r.extent)
+        (frame,) = r.frames
+        if segments == "mask":
+            want = [
+                register(m.points, seg, T, cfg, model_normals=m.normals).world_T_part
+                for m, T, seg in zip(r.models, r.init, frame, strict=True)
+            ]
+        else:
+            results = register_parts(
+                [m.points for m in r.models], frame, r.init, cfg,
+                model_normals=[m.normals for m in r.models],
+            )  # fmt: skip
+            want = [x.world_T_part for x in results]
+        for a, b in zip(est, want, strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize(
+    ("args", "kwargs", "error", "words"),
+    [
+        ((np.zeros((5, 2)), np.zeros((5, 3))), {}, ValueError, ["model", "(N, 3)"]),
+        ((np.ones((5, 3)), np.ones((2, 3))), {}, ValueError, ["scene", "at least 3"]),
+        ((np.ones((5, 3)), np.full((5, 3), np.nan)), {}, ValueError, ["scene", "finite"]),
+        ((np.ones((5, 3)), np.ones((5, 3)), 2 * np.eye(4)), {}, ValueError, ["init"]),
+        ((np.ones((5, 3), bool), np.ones((5, 3))), {}, TypeError, ["model", "bool"]),
+        ((np.ones((5, 3)), "scan.pcd"), {}, TypeError, ["scene", "str"]),
+        ((np.ones((5, 3)), np.ones((5, 3)), None, {"rounds": 5}), {}, TypeError, ["config"]),
+        ((np.ones((5, 3)), np.ones((5, 3))), {"model_normals": np.ones((4, 3))}, ValueError,
+         ["model_normals", "one normal per model point"]),
+    ],
+)  # fmt: skip
+def test_bad_input_names_the_argument(args, kwargs, error, words) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(error) as info:
+        register(*args, **kwargs)
+    for w in words:
+        assert w in str(info.value), (w, str(info.value))
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "error"),
+    [
+        ("rounds", 0, ValueError),
+        ("anneal", 0.0, ValueError),
+        ("starts", (np.nan,), ValueError),
+        ("absolute", {"measurement": "planes"}, ValueError),
+        ("coarse", {"gate": "far"}, TypeError),
+        ("relative", [1.0], TypeError),
+    ],
+)
+def test_bad_settings_are_refused_when_the_config_is_made(field, value, error) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(error):
+        RegistrationConfig(**{field: value})
+
+
+def test_register_is_exported_and_the_core_does_not_import_open3d() -> None:
+    import subprocess
+    import sys
+
+    assert artreg.register is register
+    code = "import sys, artreg; print(sorted({'open3d', 'scipy'} & set(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
