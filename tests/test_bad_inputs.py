@@ -395,11 +395,23 @@ CASES: dict[str, Case] = {
         ("up", "finite"),
         kw={"up": (np.nan, 0.0, 1.0)},
     ),
-    "segment-all-duplicates-rule": Case(
-        lambda p: Tracker.from_segment(p, KD).update(p),
-        lambda _: (np.zeros((10, 3)),),
-        None,
-        rule=_finite_estimate,
+    "segment-all-duplicates": Case(
+        Tracker.from_segment,
+        lambda _: (np.zeros((10, 3)), KD),
+        ValueError,
+        ("points", "degenerate", "all 10 points are in one place"),
+    ),
+    "segment-collinear": Case(
+        Tracker.from_segment,
+        lambda _: (np.outer(np.linspace(0, 0.1, 30), [1.0, 2.0, 0.5]) + 0.3, KD),
+        ValueError,
+        ("points", "degenerate", "lie on a line"),
+    ),
+    "segment-two-distinct-points": Case(
+        Tracker.from_segment,
+        lambda _: (np.repeat([[0.0, 0.0, 0.0], [0.02, 0.01, 0.0]], 5, axis=0), KD),
+        ValueError,
+        ("points", "lie on a line"),
     ),
     "segment-readonly-fortran-rule": Case(
         lambda p: Tracker.from_segment(p, KD).model_points,

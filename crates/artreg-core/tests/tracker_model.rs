@@ -65,6 +65,43 @@ fn part_frame_is_centroid_and_principal_axes_right_handed_up() {
     assert!((g.rotation().matrix().determinant() - 1.0).abs() < 1e-12);
 }
 
+/// A segment whose frame is undefined is refused, naming `points` and saying why: all points
+/// in one place, all on a line (with a little noise across it, far below its length), or
+/// three points of which two coincide; a thin but planar strip (1 mm by 10 cm) is accepted.
+#[test]
+fn degenerate_segments_are_refused_with_the_reason() {
+    let arg = |e: &artreg_core::Error| match e {
+        artreg_core::Error::Invalid { arg, message } => (*arg, message.clone()),
+        other => panic!("unexpected error {other}"),
+    };
+    let up = [0.0, 0.0, 1.0];
+    let same = vec![[0.3, -0.2, 1.5]; 10];
+    let (a, m) = arg(&part_frame(&same, &up).expect_err("coincident"));
+    assert_eq!(a, "points");
+    assert!(m.contains("all 10 points are in one place"), "{m}");
+    let mut rng = Rng(8);
+    let line: Vec<[f64; 3]> = (0..50)
+        .map(|i| {
+            let t = 0.002 * f64::from(i);
+            [0.1 + t, 0.2 - 2.0 * t, 0.05 + 1e-9 * rng.normal()]
+        })
+        .collect();
+    let (a, m) = arg(&part_frame(&line, &up).expect_err("collinear"));
+    assert_eq!(a, "points");
+    assert!(m.contains("lie on a line"), "{m}");
+    let two = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.01, 0.02, 0.0]];
+    assert!(arg(&part_frame(&two, &up).expect_err("two distinct"))
+        .1
+        .contains("line"));
+    for completion in [Completion::None, Completion::Extrude { support: None }] {
+        assert!(model_from_segment(&line, &up, completion).is_err());
+    }
+    let strip: Vec<[f64; 3]> = (0..50)
+        .map(|i| [0.002 * f64::from(i), 0.001 * f64::from(i % 2), 0.0])
+        .collect();
+    assert!(part_frame(&strip, &up).is_ok());
+}
+
 /// Extruding the outline of a top-and-front view down to the table adds points that lie on the
 /// box's unseen side faces (within 1.5 mm for 95% of them) and covers the back face.
 #[test]

@@ -66,7 +66,43 @@ fn unit_up(up: &[f64; 3]) -> Result<Vector3<f64>> {
     Ok(u / n)
 }
 
+/// Smallest ratio of the middle to the largest principal variance of a segment: below it the
+/// points lie on a line (to 1e-6 of their length) and `Vy`, `Vz` are undefined.
+pub const MIN_SPREAD_RATIO: f64 = 1e-12;
+
+/// Refuses a segment whose frame is undefined: every point in one place, or all on a line
+/// (which is also what fewer than three distinct points are). `largest` and `middle` are the
+/// principal variances, `scale` the largest centroid coordinate (rounding in the centroid
+/// leaves variances of ~(1e-16 scale)^2 on coincident points).
+fn check_spread(largest: f64, middle: f64, scale: f64, n: usize) -> Result<()> {
+    if largest.sqrt() <= 1e-12 * scale.max(1.0) {
+        return Err(Error::Invalid {
+            arg: "points",
+            message: format!(
+                "the segment is degenerate: all {n} points are in one place, so it has no \
+                 principal axes (a part frame needs points spread over an area)"
+            ),
+        });
+    }
+    if middle <= MIN_SPREAD_RATIO * largest {
+        return Err(Error::Invalid {
+            arg: "points",
+            message: format!(
+                "the segment is degenerate: its {n} points lie on a line (spread {:.3e} m \
+                 across it against {:.3e} m along it), so the part frame's Vy and Vz are \
+                 undefined (a part frame needs points spread over an area)",
+                middle.max(0.0).sqrt(),
+                largest.sqrt()
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// The part frame of a segment: centroid and principal axes, right-handed, `Vz . up >= 0`.
+///
+/// A segment whose points are all in one place or on a line (fewer than three distinct points
+/// among them) is refused: its frame would be undefined.
 pub fn part_frame(points: &[[f64; 3]], up: &[f64; 3]) -> Result<SE3> {
     if points.len() < 3 {
         return Err(Error::Invalid {
@@ -99,6 +135,12 @@ pub fn part_frame(points: &[[f64; 3]], up: &[f64; 3]) -> Result<SE3> {
     let eig = SymmetricEigen::new(cov);
     let mut order = [0usize, 1, 2];
     order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    check_spread(
+        eig.eigenvalues[order[0]],
+        eig.eigenvalues[order[1]],
+        c.amax(),
+        points.len(),
+    )?;
     let mut vx: Vector3<f64> = eig.eigenvectors.column(order[0]).into_owned();
     let mut vz: Vector3<f64> = eig.eigenvectors.column(order[2]).into_owned();
     if vz.dot(&up) < 0.0 {
