@@ -123,3 +123,89 @@ def test_to_open3d_keeps_points_and_colours():
     assert isinstance(pcd, o3d.geometry.PointCloud)
     np.testing.assert_array_equal(np.asarray(pcd.points), cloud.points)
     np.testing.assert_array_equal(np.asarray(pcd.colors), cloud.colors)
+
+
+def _sensor_images(seed: int = 1) -> tuple[np.ndarray, np.ndarray, CameraIntrinsics, np.ndarray]:
+    """A colour image, a uint16 millimetre depth image with invalid (0) pixels, the camera
+    and its pose."""
+    rng = np.random.default_rng(seed)
+    k = CameraIntrinsics(32, 24, 30.0, 31.0, 15.3, 11.7)
+    rgb = rng.integers(0, 256, (24, 32, 3), dtype=np.uint8)
+    depth = rng.integers(400, 2500, (24, 32)).astype(np.uint16)
+    depth[rng.uniform(size=depth.shape) < 0.1] = 0
+    T = np.eye(4)
+    T[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
+    T[:3, 3] = [0.1, -0.2, 0.9]
+    return rgb, depth, k, T
+
+
+def _open3d_cloud_of(rgb, depth, k, T, o3d):  # type: ignore[no-untyped-def]
+    """Open3D's own back-projection of the same images (the independent truth)."""
+    intr = o3d.camera.PinholeCameraIntrinsic(k.width, k.height, k.fx, k.fy, k.cx, k.cy)
+    rgbd = o3d.geometry.RGBDImage.create_from_color_and_depth(
+        o3d.geometry.Image(rgb),
+        o3d.geometry.Image(depth),
+        depth_scale=1000.0,
+        depth_trunc=10.0,
+        convert_rgb_to_intensity=False,
+    )
+    pcd = o3d.geometry.PointCloud.create_from_rgbd_image(rgbd, intr, np.linalg.inv(T))
+    return rgbd, intr, np.asarray(pcd.points), np.asarray(pcd.colors)
+
+
+def test_millimetre_depth_gives_open3ds_cloud():
+    o3d = pytest.importorskip("open3d")
+    rgb, depth, k, T = _sensor_images()
+    before = depth.copy()
+    frame = RGBDFrame.from_depth_image(rgb, depth, k, T, depth_scale=1000.0, timestamp=2.5)
+    np.testing.assert_array_equal(depth, before)  # the caller's image is not changed
+    assert frame.depth.dtype == np.float64 and frame.timestamp == 2.5
+    np.testing.assert_array_equal(frame.depth, depth / 1000.0)
+    _, _, points, colours = _open3d_cloud_of(rgb, depth, k, T, o3d)
+    cloud = frame.to_point_cloud()
+    # Open3D back-projects float32 depth (metres): agreement to its rounding.
+    np.testing.assert_allclose(cloud.points, points, atol=1e-6)
+    np.testing.assert_allclose(cloud.colors, colours, atol=1e-12)
+
+
+def test_open3d_rgbd_images_legacy_and_tensor_become_the_same_frame():
+    o3d = pytest.importorskip("open3d")
+    rgb, depth, k, T = _sensor_images(2)
+    rgbd, intr, points, _ = _open3d_cloud_of(rgb, depth, k, T, o3d)
+    legacy = RGBDFrame.from_open3d(rgbd, intr, T)
+    assert legacy.intrinsics == k
+    np.testing.assert_array_equal(legacy.rgb, rgb)
+    np.testing.assert_allclose(legacy.to_point_cloud().points, points, atol=1e-6)
+    tensor = o3d.t.geometry.RGBDImage(o3d.t.geometry.Image(rgb), o3d.t.geometry.Image(depth))
+    t_frame = RGBDFrame.from_open3d(tensor, o3d.core.Tensor(k.matrix), T, depth_scale=1000.0)
+    assert t_frame.intrinsics == k
+    np.testing.assert_array_equal(t_frame.depth, depth / 1000.0)
+    np.testing.assert_array_equal(t_frame.rgb, rgb)
+    # Open3D's default RGBDImage holds intensity, not colour: the frame is grey.
+    grey = o3d.geometry.RGBDImage.create_from_color_and_depth(
+        o3d.geometry.Image(rgb), o3d.geometry.Image(depth)
+    )
+    g = RGBDFrame.from_open3d(grey, k, T)
+    assert (g.rgb[..., 0] == g.rgb[..., 1]).all() and (g.rgb[..., 1] == g.rgb[..., 2]).all()
+
+
+@pytest.mark.parametrize(
+    ("make", "error", "match"),
+    [
+        (lambda r, d, k, T: RGBDFrame(r, d, k, T), TypeError, "from_depth_image"),
+        (
+            lambda r, d, k, T: RGBDFrame.from_depth_image(r, d, k, T, depth_scale=0.0),
+            ValueError,
+            "depth_scale",
+        ),
+        (
+            lambda r, d, k, T: RGBDFrame.from_depth_image(r, d.astype(complex), k, T),
+            TypeError,
+            "depth must be an array of real numbers",
+        ),
+    ],
+)
+def test_raw_depth_mistakes_are_named(make, error, match):
+    rgb, depth, k, T = _sensor_images()
+    with pytest.raises(error, match=match):
+        make(rgb, depth, k, T)

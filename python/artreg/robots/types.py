@@ -6,6 +6,7 @@ an eye-in-hand RGB-D camera, 3-axis taxel arrays on the second arm's fingers).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -162,11 +163,16 @@ class PointCloud:
 class RGBDFrame:
     """One RGB-D image, registered: `rgb` and `depth` share `intrinsics`.
 
+    Sensors' raw depth (uint16 millimetres) goes through :meth:`from_depth_image`, Open3D's
+    ``RGBDImage`` through :meth:`from_open3d`; the constructor takes metres and refuses an
+    integer depth image (raw units read as metres would be off by the depth scale).
+
     Attributes
     ----------
     rgb : (H, W, 3) uint8
     depth : (H, W) float64
-        Metric depth along the optical axis (camera z), metres; 0.0 where invalid.
+        Metric depth along the optical axis (camera z), metres; 0.0 where invalid. Any
+        float dtype is read as float64.
     intrinsics : CameraIntrinsics
     world_T_camera : (4, 4) float64
         Camera pose; camera frame x right, y down, z forward (OpenCV).
@@ -193,7 +199,14 @@ class RGBDFrame:
         if rgb.dtype != np.uint8:
             raise TypeError(f"rgb must be uint8, got {rgb.dtype}")
         object.__setattr__(self, "rgb", _array(rgb, "rgb", (h, w, 3), np.uint8))
-        depth = _array(self.depth, "depth", (h, w), np.float64)
+        raw = np.asarray(self.depth)
+        if raw.dtype.kind in "iu":
+            raise TypeError(
+                f"depth has dtype {raw.dtype} (raw sensor units?): give metres, or use "
+                "RGBDFrame.from_depth_image(rgb, depth, intrinsics, world_T_camera, "
+                "depth_scale=1000.0) for millimetres (metres = raw / depth_scale)"
+            )
+        depth = _array(raw, "depth", (h, w), np.float64)
         if np.any(depth < 0):
             raise ValueError("depth must be >= 0 (0 marks invalid pixels)")
         object.__setattr__(self, "depth", depth)
@@ -203,6 +216,109 @@ class RGBDFrame:
             v = getattr(self, name)
             if v is not None:
                 object.__setattr__(self, name, _array(v, name, (h, w), np.int32))
+
+    @classmethod
+    def from_depth_image(
+        cls,
+        rgb: Any,
+        depth: Any,
+        intrinsics: CameraIntrinsics,
+        world_T_camera: Any,
+        *,
+        depth_scale: float = 1000.0,
+        timestamp: float = 0.0,
+    ) -> RGBDFrame:
+        """A frame from a sensor's depth image in its own units (ROS / Open3D convention).
+
+        Parameters
+        ----------
+        rgb : (H, W, 3) uint8
+        depth : (H, W) array of any real dtype
+            Raw depth, e.g. uint16 millimetres (ROS ``16UC1``, Kinect, RealSense). Pixels
+            that are 0, negative or not finite are invalid.
+        intrinsics : CameraIntrinsics
+        world_T_camera : (4, 4)
+        depth_scale : float
+            Raw units per metre: metres = raw / depth_scale (1000 for millimetres, 1 for
+            depth already in metres).
+        timestamp : float
+
+        Raises
+        ------
+        TypeError, ValueError
+            A bad dtype, shape or scale; the message names the argument.
+        """
+        if isinstance(depth_scale, bool) or not isinstance(depth_scale, int | float):
+            raise TypeError(f"depth_scale must be a number, got {type(depth_scale).__name__}")
+        if not (math.isfinite(depth_scale) and depth_scale > 0):
+            raise ValueError(f"depth_scale must be finite and > 0, got {depth_scale!r}")
+        raw = np.asarray(depth)
+        if raw.dtype.kind not in "fiu":
+            raise TypeError(f"depth must be an array of real numbers, got dtype {raw.dtype}")
+        metres = raw.astype(np.float64) / float(depth_scale)
+        metres[~np.isfinite(metres) | (metres < 0)] = 0.0
+        return cls(np.asarray(rgb), metres, intrinsics, world_T_camera, float(timestamp))
+
+    @classmethod
+    def from_open3d(
+        cls,
+        rgbd: Any,
+        intrinsic: Any,
+        world_T_camera: Any,
+        *,
+        depth_scale: float = 1000.0,
+        timestamp: float = 0.0,
+    ) -> RGBDFrame:
+        """A frame from an Open3D RGB-D image (legacy or tensor; open3d is not imported).
+
+        Parameters
+        ----------
+        rgbd : open3d.geometry.RGBDImage or open3d.t.geometry.RGBDImage
+            Its depth in metres (float, what ``create_from_color_and_depth`` makes) or in raw
+            units (integer, divided by `depth_scale`); its colour RGB (uint8, or float in
+            [0, 1]) or the intensity that ``convert_rgb_to_intensity`` leaves (grey).
+        intrinsic : open3d.camera.PinholeCameraIntrinsic, CameraIntrinsics or (3, 3) matrix
+            The camera matrix (a bare matrix takes the image's size).
+        world_T_camera : (4, 4)
+            The camera's pose: the inverse of the ``extrinsic`` Open3D's
+            ``PointCloud.create_from_rgbd_image`` takes.
+        depth_scale : float
+            Raw units per metre, for an integer depth image only.
+        timestamp : float
+        """
+        colour, depth = (
+            (rgbd.color.as_tensor().cpu().numpy(), rgbd.depth.as_tensor().cpu().numpy())
+            if hasattr(rgbd.depth, "as_tensor")
+            else (np.asarray(rgbd.color), np.asarray(rgbd.depth))
+        )
+        depth = depth.reshape(depth.shape[:2])
+        h, w = depth.shape
+        if colour.ndim == 3 and colour.shape[2] == 1:
+            colour = colour[..., 0]
+        if colour.ndim == 2:  # intensity: grey
+            colour = np.repeat(colour[..., None], 3, axis=2)
+        if colour.dtype != np.uint8:
+            colour = np.clip(np.rint(np.asarray(colour, np.float64) * 255.0), 0, 255)
+            colour = colour.astype(np.uint8)
+        if isinstance(intrinsic, CameraIntrinsics):
+            k = intrinsic
+        else:
+            matrix = np.asarray(
+                intrinsic.intrinsic_matrix
+                if hasattr(intrinsic, "intrinsic_matrix")
+                else (intrinsic.cpu().numpy() if hasattr(intrinsic, "cpu") else intrinsic),
+                dtype=np.float64,
+            )
+            if matrix.shape != (3, 3):
+                raise ValueError(f"intrinsic must be a 3x3 camera matrix, got {matrix.shape}")
+            size = (getattr(intrinsic, "width", w), getattr(intrinsic, "height", h))
+            k = CameraIntrinsics(
+                int(size[0]), int(size[1]), matrix[0, 0], matrix[1, 1], matrix[0, 2], matrix[1, 2]
+            )
+        scale = depth_scale if depth.dtype.kind in "iu" else 1.0
+        return cls.from_depth_image(
+            colour, depth, k, world_T_camera, depth_scale=scale, timestamp=timestamp
+        )
 
     def camera_points(self, stride: int = 1) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
         """Back-project the valid pixels into the camera frame.
