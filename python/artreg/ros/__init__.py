@@ -5,7 +5,8 @@ message's field names: ``rosbags`` dataclasses, ``rclpy`` or ``rospy`` messages;
 makes ``rosbags`` messages of ROS 1 or ROS 2 through a :class:`MessageFactory`):
 
 - ``sensor_msgs/PointCloud2``: :func:`pointcloud2_to_arrays` / :func:`pointcloud2_from_arrays`
-  (organised or not, with or without packed colour, either byte order, any padding);
+  (organised or not, with or without packed colour, either byte order, any padding), and
+  :func:`intrinsics_from_organised_cloud` (the pinhole camera behind an organised cloud);
 - ``sensor_msgs/Image``: :func:`depth_from_image`, :func:`rgb_from_image`,
   :func:`labels_from_image` and their inverses; ``CameraInfo``:
   :func:`intrinsics_from_camera_info` / :func:`camera_info_from_intrinsics`;
@@ -40,6 +41,7 @@ from artreg.ros.messages import MessageFactory, stamp_ns, typestore
 from artreg.ros.pointcloud import (
     CloudArrays,
     cloud_dtype,
+    intrinsics_from_organised_cloud,
     pointcloud2_from_arrays,
     pointcloud2_to_arrays,
     structured_from_pointcloud2,
@@ -77,6 +79,7 @@ __all__ = [
     "image_from_labels",
     "image_from_rgb",
     "intrinsics_from_camera_info",
+    "intrinsics_from_organised_cloud",
     "is_bag",
     "joint_state_from_arrays",
     "joint_state_to_arrays",

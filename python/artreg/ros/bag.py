@@ -2,9 +2,13 @@
 
 Reading (:class:`BagSource`) turns a bag into :class:`~artreg.recording.RecordedFrame` s, one
 per depth image (or per PointCloud2 when the bag has no depth image), with the colour image of
-the same header stamp (nearest within ``sync`` seconds), the camera intrinsics (CameraInfo),
-``world_T_camera`` from TF, the latest joint states and tactile pads at or before the stamp,
-and, in bags the simulator wrote, the ground truth. Topics get a role each:
+the same header stamp (nearest within ``sync`` seconds), the camera intrinsics (CameraInfo;
+a depth image needs it, a PointCloud2 does not: an organised one gives its own, an
+unorganised one is tracked as a cloud), ``world_T_camera`` from TF, the latest joint states
+and tactile pads at or before the stamp, and, in bags the simulator wrote, the ground truth.
+A bag that cannot be opened is a ``ValueError`` naming it; a message that cannot be decoded
+is skipped (a frame in :attr:`BagSource.skipped`, any other in :attr:`BagSource.notes`).
+Topics get a role each:
 
 =========== =========================== ==================================================
 role        message type                found by default as
@@ -22,14 +26,16 @@ robot_mask  sensor_msgs/Image (mono8)   /artreg/robot_mask (pixels on the robot)
 =========== =========================== ==================================================
 
 Ground-truth link poses travel as TF frames ``gt/<body id>:<link index>`` under the world.
-Writing (:class:`BagWriter`) stores frames under these default topics; the depth image as
-``64FC1`` by default, so a replayed bag gives bit-identical depth.
+Writing (:class:`BagWriter`) stores frames under these default topics (ROS 2 as SQLite
+``.db3`` or MCAP); the depth image as ``64FC1`` by default, so a replayed bag gives
+bit-identical depth; a frame holding only a cloud as an unorganised PointCloud2.
 """
 
 from __future__ import annotations
 
 from collections import defaultdict
 from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -140,8 +146,8 @@ def select_topics(
     ------
     TopicError
         A requested topic is not in the bag or has the wrong type for its role, a single-topic
-        role got several topics, or there is no depth image or cloud (or no CameraInfo); the
-        message lists what the bag has.
+        role got several topics, or there is no depth image or cloud (or a depth image
+        without CameraInfo); the message lists what the bag has.
     """
     roles: dict[str, list[str]] = defaultdict(list)
     if requested:
@@ -185,11 +191,15 @@ def select_topics(
             f"no depth image (sensor_msgs/Image) or PointCloud2 topic to track; "
             f"the bag has: {_listing(available)}"
         )
-    if not roles.get("info"):
-        raise TopicError(
-            f"no sensor_msgs/CameraInfo topic (intrinsics are needed; give one with "
-            f"--topics info=TOPIC); the bag has: {_listing(available)}"
-        )
+    if roles.get("depth") and not roles.get("info"):
+        if roles.get("cloud"):  # the cloud needs no intrinsics: it is the primary instead
+            roles.pop("depth")
+        else:
+            raise TopicError(
+                f"no sensor_msgs/CameraInfo topic for the depth image (its intrinsics are "
+                f"needed; give one with --topics info=TOPIC, or a PointCloud2 topic); the "
+                f"bag has: {_listing(available)}"
+            )
     if roles.get("depth"):
         roles.pop("cloud", None)  # a depth image is the primary when both are there
     return dict(roles)
@@ -275,16 +285,49 @@ class BagSource:
         self.notes: list[str] = []  # things worth saying once (e.g. no TF for the camera)
         self._on_skip = on_skip
         with self._open() as reader:
-            self.available = {t: info.msgtype or "" for t, info in reader.topics.items()}
-            self.counts = {t: info.msgcount for t, info in reader.topics.items()}
+            try:
+                self.available = {t: info.msgtype or "" for t, info in reader.topics.items()}
+                self.counts = {t: info.msgcount for t, info in reader.topics.items()}
+            except Exception as exc:  # an index that does not parse
+                raise ValueError(
+                    f"{self.path}: cannot list its topics ({type(exc).__name__}: {exc})"
+                ) from None
         self.roles = select_topics(self.available, topics)
         self.primary = "depth" if "depth" in self.roles else "cloud"
 
-    def _open(self) -> Any:
+    @contextmanager
+    def _open(self) -> Iterator[Any]:
+        """The opened reader; a bag that cannot be opened is a ValueError naming it."""
         try:
-            return self._AnyReader([self.path])
-        except Exception as exc:  # rosbags raises its own error types per format
-            raise ValueError(f"path: cannot open {self.path} as a ROS bag: {exc}") from None
+            reader = self._AnyReader([self.path])
+            reader.open()
+        except Exception as exc:  # rosbags raises its own error types per format (and YAML's)
+            raise ValueError(
+                f"{self.path}: cannot open it as a ROS bag ({type(exc).__name__}: {exc})"
+            ) from None
+        try:
+            yield reader
+        finally:
+            reader.close()
+
+    def _messages(self, reader: Any, connections: Sequence[Any]) -> Iterator[tuple[Any, bytes]]:
+        """``(connection, raw bytes)`` of the bag's messages on `connections`, in time order.
+
+        Storage that fails part-way (a truncated or damaged file) ends the messages there,
+        with a note; failing before the first message is a ValueError naming the bag.
+        """
+        n = 0
+        try:
+            for conn, _, raw in reader.messages(connections=connections):
+                yield conn, raw
+                n += 1
+        except Exception as exc:  # sqlite3, mcap and rosbag1 errors alike
+            why = f"{type(exc).__name__}: {exc}"
+            if n == 0:
+                raise ValueError(f"{self.path}: no message can be read ({why})") from None
+            note = f"{self.path} cannot be read past message {n} ({why}): the rest is missing"
+            if note not in self.notes:
+                self.notes.append(note)
 
     def __len__(self) -> int:
         """Messages on the primary topic (frames, before any is skipped)."""
@@ -312,8 +355,10 @@ class BagSource:
             for t in self.roles.get(r, [])
         }
         conns = [c for c in reader.connections if c.topic in small | images]
-        for conn, _, raw in reader.messages(connections=conns):
+        read: dict[str, int] = defaultdict(int)
+        for conn, raw in self._messages(reader, conns):
             topic = conn.topic
+            read[topic] += 1
             try:
                 msg = reader.deserialize(raw, conn.msgtype)
                 if topic in images:
@@ -337,6 +382,14 @@ class BagSource:
                     state["stamps"][topic].append(None)
         for lat in [state["info"], *state["joints"].values(), *state["tactile"].values()]:
             lat.sort()
+        # A damaged file can lose messages without an error: say so when its index listed more.
+        for topic in sorted({c.topic for c in conns}):
+            listed = int(self.counts.get(topic) or 0)
+            if read[topic] < listed:
+                self.notes.append(
+                    f"{self.path}: {topic}: {read[topic]} of the {listed} messages the bag "
+                    "lists could be read (the file is damaged)"
+                )
         return state
 
     def _partners(self, stamps: dict[str, list[int | None]]) -> dict[tuple[str, int], list[int]]:
@@ -381,7 +434,7 @@ class BagSource:
             counters: dict[str, int] = defaultdict(int)
             held: dict[tuple[str, int], Any] = {}
             pending: dict[int, Any] = {}
-            for conn, _, raw in reader.messages(connections=conns):
+            for conn, raw in self._messages(reader, conns):
                 topic = conn.topic
                 k = counters[topic]
                 counters[topic] += 1
@@ -426,7 +479,7 @@ class BagSource:
             k = state["info"].at(stamp) or (
                 state["info"].values[0] if state["info"].values else None
             )
-            if k is None:
+            if k is None and self.primary == "depth":
                 raise ValueError("no CameraInfo message")
             age = self.sync_ns
             joints = [v for v in (lat.at(stamp, age) for lat in state["joints"].values()) if v]
@@ -483,11 +536,20 @@ class BagWriter:
     depth_encoding : {"64FC1", "32FC1", "16UC1"}
         ``64FC1`` (default) keeps the depth exact.
     cloud : bool
-        Also write ``/camera/depth/points`` (float32 x, y, z, packed rgb).
+        Also write ``/camera/depth/points`` (float32 x, y, z, packed rgb) beside the images.
+        A frame that holds only a cloud (no image) is always written as that topic, an
+        unorganised cloud in the camera frame (and CameraInfo only if it has intrinsics).
+    storage : {"sqlite3", "mcap"}
+        A ROS 2 bag's storage (``.db3`` files, the default before ROS 2 Iron, or ``.mcap``).
     """
 
     def __init__(
-        self, path: str | Path, *, depth_encoding: str = "64FC1", cloud: bool = False
+        self,
+        path: str | Path,
+        *,
+        depth_encoding: str = "64FC1",
+        cloud: bool = False,
+        storage: str = "sqlite3",
     ) -> None:
         try:
             from rosbags.rosbag1 import Writer as Writer1
@@ -503,12 +565,18 @@ class BagWriter:
             raise ValueError(
                 f"depth_encoding must be 64FC1, 32FC1 or 16UC1, got {depth_encoding!r}"
             )
+        if storage not in ("sqlite3", "mcap"):
+            raise ValueError(f"storage must be 'sqlite3' or 'mcap', got {storage!r}")
         self.ros_version = 1 if self.path.suffix == ".bag" else 2
         self.factory = MessageFactory(self.ros_version)
         self.depth_encoding, self.cloud = depth_encoding, bool(cloud)
-        self._writer: Any = (
-            Writer1(self.path) if self.ros_version == 1 else Writer2(self.path, version=9)
-        )
+        if self.ros_version == 1:
+            self._writer: Any = Writer1(self.path)
+        else:
+            from rosbags.rosbag2 import StoragePlugin
+
+            plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+            self._writer = Writer2(self.path, version=9, storage_plugin=plugin)
         self._writer.open()
         self._conns: dict[str, Any] = {}
         self.frames = 0
@@ -537,12 +605,19 @@ class BagWriter:
             )
             self._put(TOPICS["info"], info, t)
         if frame.has_image:
-            rgb, depth = frame.rgb, frame.depth
-        elif frame.intrinsics is not None:
-            rgbd = frame.to_rgbd()
-            rgb, depth = rgbd.rgb, rgbd.depth
+            self._write_images(frame, t)
         else:
-            raise ValueError("frame: a cloud-only frame needs intrinsics to be written as images")
+            assert frame.points is not None  # a frame has an image or a cloud
+            msg = pointcloud2_from_arrays(
+                frame.points, frame.point_colors, frame_id=CAMERA_FRAME, stamp_ns=t, factory=f
+            )
+            self._put(TOPICS["cloud"], msg, t)
+        self._write_state(frame, t)
+        self.frames += 1
+
+    def _write_images(self, frame: RecordedFrame, t: int) -> None:
+        """The colour and depth images (and with ``cloud`` their organised cloud)."""
+        f, rgb, depth = self.factory, frame.rgb, frame.depth
         assert rgb is not None and depth is not None
         self._put(
             TOPICS["color"], image_from_rgb(rgb, frame_id=CAMERA_FRAME, stamp_ns=t, factory=f), t
@@ -553,6 +628,10 @@ class BagWriter:
         self._put(TOPICS["depth"], msg, t)
         if self.cloud and frame.intrinsics is not None:
             self._put(TOPICS["cloud"], _organised_cloud(depth, rgb, frame.intrinsics, t, f), t)
+
+    def _write_state(self, frame: RecordedFrame, t: int) -> None:
+        """What a frame carries beside the camera: joints, tactile pads, masks."""
+        f = self.factory
         if frame.joint_names:
             js = joint_state_from_arrays(
                 frame.joint_names, frame.joint_positions, stamp_ns=t, factory=f
@@ -573,7 +652,6 @@ class BagWriter:
                     image_from_labels(labels, frame_id=CAMERA_FRAME, stamp_ns=t, factory=f),
                     t,
                 )
-        self.frames += 1
 
     def close(self) -> None:
         """Finish the bag (writes its index / metadata)."""

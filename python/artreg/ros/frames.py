@@ -23,7 +23,7 @@ from artreg.ros.image import (
     rgb_from_image,
 )
 from artreg.ros.messages import stamp_ns
-from artreg.ros.pointcloud import pointcloud2_to_arrays
+from artreg.ros.pointcloud import intrinsics_from_organised_cloud, pointcloud2_to_arrays
 
 __all__ = ["frame_from_messages"]
 
@@ -51,7 +51,11 @@ def frame_from_messages(
     primary : sensor_msgs/Image (depth) or sensor_msgs/PointCloud2
         A cloud in the camera frame: organised with the camera's size it becomes the depth
         image (z; NaN -> 0), otherwise a cloud-only frame (projected when segmented).
-    info : sensor_msgs/CameraInfo or CameraIntrinsics
+        Without `info` an organised cloud that is a pinhole image gives its own intrinsics
+        (:func:`artreg.ros.intrinsics_from_organised_cloud`); any other cloud becomes a
+        cloud-only frame without intrinsics (segmented as a cloud).
+    info : sensor_msgs/CameraInfo, CameraIntrinsics or None
+        Needed for a depth image.
     color : sensor_msgs/Image, optional
         Registered with the depth image; grey without it (or the cloud's own colours).
     world_T_camera : (4, 4), optional
@@ -74,22 +78,30 @@ def frame_from_messages(
     ValueError, TypeError
         A message that does not convert (the message says which field).
     """
-    k = info if isinstance(info, CameraIntrinsics) else intrinsics_from_camera_info(info)
+    is_image = hasattr(primary, "encoding")
+    if info is None and is_image:
+        raise ValueError("info: a depth image needs its CameraInfo (the camera intrinsics)")
+    cloud = None if is_image else pointcloud2_to_arrays(primary)
+    if info is None:
+        assert cloud is not None
+        k = intrinsics_from_organised_cloud(cloud.points)
+    else:
+        k = info if isinstance(info, CameraIntrinsics) else intrinsics_from_camera_info(info)
     kw: dict[str, Any] = {
         "timestamp": stamp_ns(primary.header) / 1e9,
         "intrinsics": k,
         "index": index,
         "world_T_camera": np.eye(4) if world_T_camera is None else world_T_camera,
     }
-    if hasattr(primary, "encoding"):  # an Image
+    if cloud is None:  # an Image
         kw["depth"] = depth_from_image(primary)
         shape = kw["depth"].shape
         kw["rgb"] = (
             np.full((*shape, 3), _GREY, np.uint8) if color is None else rgb_from_image(color)
         )
     else:
-        pts, cols = pointcloud2_to_arrays(primary)
-        if pts.ndim == 3 and pts.shape[:2] == (k.height, k.width):
+        pts, cols = cloud
+        if k is not None and pts.ndim == 3 and pts.shape[:2] == (k.height, k.width):
             z = pts[..., 2]
             kw["depth"] = np.where(np.isfinite(z) & (z > 0), z, 0.0)
             if color is not None:

@@ -17,12 +17,14 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from artreg.robots.types import CameraIntrinsics
 from artreg.ros.messages import MessageFactory
 
 __all__ = [
     "DATATYPES",
     "CloudArrays",
     "cloud_dtype",
+    "intrinsics_from_organised_cloud",
     "message_bytes",
     "pointcloud2_from_arrays",
     "pointcloud2_to_arrays",
@@ -278,3 +280,42 @@ def pointcloud2_from_arrays(
         data=np.frombuffer(rec.tobytes(), dtype=np.uint8).copy(),
         is_dense=bool(np.isfinite(pts).all()),
     )
+
+
+def intrinsics_from_organised_cloud(
+    points: NDArray[np.float64], tolerance: float = 0.05
+) -> CameraIntrinsics | None:
+    """The pinhole camera an organised camera-frame cloud was projected from, or None.
+
+    A depth camera's organised cloud (``height > 1``) holds at row ``v``, column ``u`` the
+    point ``(x, y, z)`` with ``u = fx x / z + cx`` and ``v = fy y / z + cy``; a least-squares
+    line through ``(x / z, u)`` and one through ``(y / z, v)`` over the valid points give the
+    intrinsics. A grid that is not a pinhole image (a lidar's rings, points behind the
+    sensor) leaves residuals and gives None.
+
+    Parameters
+    ----------
+    points : ndarray, (H, W, 3)
+        The organised cloud (NaN where invalid), camera frame (OpenCV axes).
+    tolerance : float
+        Largest residual (pixels) of a point against the fitted projection.
+    """
+    if points.ndim != 3 or points.shape[2] != 3 or min(points.shape[:2]) < 2:
+        return None
+    h, w = points.shape[:2]
+    v, u = np.mgrid[0:h, 0:w]
+    z = points[..., 2]
+    ok = np.isfinite(points).all(axis=2) & (z > 0)
+    if ok.sum() < 3:
+        return None
+    fit = []
+    for ratio, pixel in ((points[..., 0][ok] / z[ok], u[ok]), (points[..., 1][ok] / z[ok], v[ok])):
+        if np.ptp(ratio) <= 0:
+            return None
+        design = np.column_stack([ratio, np.ones_like(ratio)])
+        (f, c), *_ = np.linalg.lstsq(design, pixel.astype(np.float64), rcond=None)
+        if not (f > 0 and np.abs(design @ (f, c) - pixel).max() <= tolerance):
+            return None
+        fit.append((float(f), float(c)))
+    (fx, cx), (fy, cy) = fit
+    return CameraIntrinsics(w, h, fx, fy, cx, cy)

@@ -3,18 +3,25 @@
 The same code runs live (frames straight from a camera or the simulator) and on replay (a
 recording folder or a bag), so a replay of recorded frames gives the live trajectories.
 
-Per frame: :func:`artreg.perception.segment_frame` on the frame's RGB-D image; on the first
-frame with parts, one :class:`~artreg.Tracker` per part from its segment (model completed
-down to the fitted support plane); afterwards a :class:`~artreg.MultiTracker` update with
-every segment's points and the tactile contact points. A frame without parts, or one the
-segmentation raises on, is a predict-only frame. The robot's body is removed through the
-frame's ``robot_mask`` (a recording has joint positions, not the robot's meshes, so the
-recorder masks the robot's pixels); frames without one are segmented whole.
+A frame is a :class:`~artreg.recording.RecordedFrame`, an :class:`~artreg.robots.RGBDFrame`
+(a camera's), or a bare cloud: an (N, 3) array or an Open3D point cloud in the world frame
+(non-finite points dropped; its time is the frame's number).
+
+Per frame: :func:`artreg.perception.segment_frame` on the frame's RGB-D image (a cloud with
+camera intrinsics is projected into one); a cloud without intrinsics (an unorganised
+PointCloud2, a bare cloud) is segmented as a cloud (support plane, Euclidean clusters). On
+the first frame with parts, one :class:`~artreg.Tracker` per part from its segment (model
+completed down to the fitted support plane); afterwards a :class:`~artreg.MultiTracker`
+update with every segment's points and the tactile contact points. A frame without parts,
+or one the segmentation raises on, is a predict-only frame. The robot's body is removed
+through the frame's ``robot_mask`` (a recording has joint positions, not the robot's
+meshes, so the recorder masks the robot's pixels); frames without one are segmented whole.
 
 With simulator ground truth in the frames (link poses and masks), each part is tied on its
-first frame to the link most of its pixels show, and every later frame is scored as
-ARCHITECTURE.md's tracking error: the distance from the estimated origin to the first-frame
-part frame carried by the link's true motion, in 3D and in the table plane (XY).
+first frame to the link most of its pixels show, and every later frame is scored as the
+tracking error of docs/architecture.md ("Metrics"): the distance from the estimated origin
+to the first-frame part frame carried by the link's true motion, in 3D and in the table
+plane (XY).
 """
 
 from __future__ import annotations
@@ -26,7 +33,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from artreg import se3
+from artreg._inputs import as_cloud, is_open3d
 from artreg.recording.frame import RecordedFrame
+from artreg.robots.types import RGBDFrame
+from artreg.track._cloud import segment_cloud  # becomes artreg.perception's (issue 26)
 
 __all__ = ["FrameResult", "FrameTracker", "PartState", "TrackConfig"]
 
@@ -83,6 +93,9 @@ class PartState:
         NaN on predict-only frames and on the first frame (no measurement update).
     gt_error, gt_error_xy : float or None
         Distance to the ground truth (m), when the frame carries it.
+    gt_world_T_part : (4, 4) or None
+        The true pose of the part frame (its first-frame pose carried by its link's true
+        motion), when the frame carries ground truth.
     """
 
     world_T_part: Array
@@ -92,6 +105,7 @@ class PartState:
     mean_residual: float
     gt_error: float | None = None
     gt_error_xy: float | None = None
+    gt_world_T_part: Array | None = None
 
 
 @dataclass(frozen=True)
@@ -148,32 +162,82 @@ class FrameTracker:
         """Whether the parts have been found (the trackers exist)."""
         return bool(self.trackers)
 
-    def _score(self, frame: RecordedFrame, i: int, T: Array) -> tuple[float | None, float | None]:
+    def _state(self, frame: RecordedFrame, i: int, row: tuple[Any, ...]) -> PartState:
+        """Part ``i``'s state, with its ground truth when the frame has it."""
+        T, P, lost, frac, res = row
         key, rel = self.links[i], self._gt_T_part[i]
         if key is None or rel is None or key not in frame.ground_truth:
-            return None, None
+            return PartState(T, P, bool(lost), float(frac), float(res))
         truth = frame.ground_truth[key] @ rel
         d = T[:3, 3] - truth[:3, 3]
-        return float(np.linalg.norm(d)), float(np.linalg.norm(d[:2]))
+        e, exy = float(np.linalg.norm(d)), float(np.linalg.norm(d[:2]))
+        return PartState(T, P, bool(lost), float(frac), float(res), e, exy, truth)
 
-    def step(self, frame: RecordedFrame) -> FrameResult:
-        """Segment and track one frame.
+    def _as_frame(self, frame: Any) -> tuple[RecordedFrame, bool]:
+        """The frame as a RecordedFrame, and whether it was a bare cloud."""
+        if isinstance(frame, RecordedFrame):
+            return frame, False
+        if isinstance(frame, RGBDFrame):
+            rec = RecordedFrame(
+                timestamp=frame.timestamp,
+                world_T_camera=frame.world_T_camera,
+                intrinsics=frame.intrinsics,
+                rgb=frame.rgb,
+                depth=frame.depth,
+                index=self.frames,
+            )
+            return rec, False
+        if not (is_open3d(frame) or isinstance(frame, np.ndarray)):
+            raise TypeError(
+                "frame must be a RecordedFrame, an RGBDFrame or a cloud (an (N, 3) array or "
+                f"an Open3D PointCloud), got {type(frame).__name__}"
+            )
+        cloud = as_cloud(frame, "frame")
+        pts = np.asarray(cloud.points)
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            raise ValueError(f"frame: a cloud must have shape (N, 3), got {pts.shape}")
+        ok = np.isfinite(pts).all(axis=1)
+        colours = None if cloud.colors is None else cloud.colors[ok]
+        rec = RecordedFrame(
+            timestamp=float(self.frames),
+            world_T_camera=np.eye(4),
+            points=pts[ok],
+            point_colors=colours,
+            index=self.frames,
+        )
+        return rec, True
+
+    def _segment(self, frame: RecordedFrame, bare: bool) -> tuple[list[Any], Any]:
+        """The frame's parts and support plane: from its image, or from its cloud."""
+        from artreg.perception import segment_frame
+
+        if frame.has_image or frame.intrinsics is not None:
+            seg = segment_frame(frame.to_rgbd(), None, self._seg_config)
+            return seg.parts, seg.plane
+        assert frame.points is not None  # a frame has an image or points
+        T = frame.world_T_camera
+        world = frame.points @ T[:3, :3].T + T[:3, 3]
+        # A bare cloud's sensor position is unknown: the plane faces where most points are.
+        cloud = segment_cloud(world, frame.point_colors, viewpoint=None if bare else T[:3, 3])
+        return cloud.parts, cloud.plane
+
+    def step(self, frame: RecordedFrame | RGBDFrame | Any) -> FrameResult:
+        """Segment and track one frame (see the module docstring for what a frame is).
 
         Raises
         ------
         TypeError
-            `frame` is not a RecordedFrame.
+            `frame` is none of the above.
+        ValueError
+            A bare cloud of the wrong shape.
         """
-        from artreg.perception import segment_frame
         from artreg.tracking import MultiTracker, Tracker
 
-        if not isinstance(frame, RecordedFrame):
-            raise TypeError(f"frame must be a RecordedFrame, got {type(frame).__name__}")
+        frame, bare = self._as_frame(frame)
         self.frames += 1
         note = None
         try:
-            seg = segment_frame(frame.to_rgbd(), None, self._seg_config)
-            segments, plane = seg.parts, seg.plane
+            segments, plane = self._segment(frame, bare)
         except (IndexError, ValueError) as exc:
             segments, plane, note = [], None, f"segmentation failed: {exc}"
         if self.config.max_parts is not None:
@@ -182,22 +246,27 @@ class FrameTracker:
             if not segments or plane is None:
                 return FrameResult(frame.index, frame.timestamp, segments, [], note or "no parts")
             for p in segments:
-                trk = Tracker.from_segment(
-                    p.points,
-                    self._trk_config,
-                    up=plane.normal,
-                    support_height=-float(plane.d),
-                )
+                try:
+                    trk = Tracker.from_segment(
+                        p.points,
+                        self._trk_config,
+                        up=plane.normal,
+                        support_height=-float(plane.d),
+                    )
+                except ValueError as exc:  # e.g. a degenerate segment: no frame to track
+                    note = f"a segment of {len(p.points)} points was not tracked: {exc}"
+                    continue
                 self.trackers.append(trk)
                 key = _majority_link(frame, p.pixels)
                 self.links.append(key)
                 gt = frame.ground_truth.get(key) if key is not None else None
                 self._gt_T_part.append(None if gt is None else se3.inverse(gt) @ trk.world_T_part)
-            states = []
-            for i, t in enumerate(self.trackers):
-                T = t.world_T_part
-                e, exy = self._score(frame, i, T)
-                states.append(PartState(T, t.covariance, False, np.nan, np.nan, e, exy))
+            if not self.trackers:
+                return FrameResult(frame.index, frame.timestamp, segments, [], note)
+            states = [
+                self._state(frame, i, (t.world_T_part, t.covariance, False, np.nan, np.nan))
+                for i, t in enumerate(self.trackers)
+            ]
             return FrameResult(
                 frame.index, frame.timestamp, segments, states, note, list(self.links)
             )
@@ -219,8 +288,5 @@ class FrameTracker:
                 t.predict()
             rows = [(t.world_T_part, t.covariance, t.lost, np.nan, np.nan) for t in self.trackers]
             note = note or "no parts: predicted"
-        states = []
-        for i, (T, P, lost, frac, res) in enumerate(rows):
-            e, exy = self._score(frame, i, T)
-            states.append(PartState(T, P, bool(lost), float(frac), float(res), e, exy))
+        states = [self._state(frame, i, row) for i, row in enumerate(rows)]
         return FrameResult(frame.index, frame.timestamp, segments, states, note, list(self.links))
