@@ -206,7 +206,12 @@ def load_object(folder: str | Path, scale: float = 1.0) -> ArticulatedObject:
         raise ValueError(f"folder: {urdf} has a bad value ({exc})") from None
     meta: dict = {}
     if (folder / "meta.json").is_file():
-        meta = json.loads((folder / "meta.json").read_text())
+        try:
+            meta = json.loads((folder / "meta.json").read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise ValueError(f"folder: {folder / 'meta.json'} is not valid JSON ({exc})") from None
+        if not isinstance(meta, dict):
+            raise ValueError(f"folder: {folder / 'meta.json'} must hold a JSON object")
     category = str(meta.get("model_cat") or folder.name.split("_")[0]).lower()
     return ArticulatedObject(
         folder.name, category, urdf, float(scale), tuple(links), tuple(joints), meta

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import zipfile
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -98,7 +97,9 @@ class Recording:
             raise
         except FileNotFoundError:
             raise CorruptFrameError(f"{rel}: file missing") from None
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+        except Exception as exc:
+            # Whatever a damaged file makes numpy's reader raise (zipfile, zlib, the .npy
+            # header's parser, ...): the try holds nothing but reading this one file.
             raise CorruptFrameError(f"{rel}: unreadable ({type(exc).__name__}: {exc})") from None
 
     def __iter__(self) -> Iterator[RecordedFrame]:
