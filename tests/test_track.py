@@ -118,7 +118,7 @@ def test_a_corrupt_frame_is_skipped_and_reported(run, tmp_path, capsys):
     doc = _replay(rec, tmp_path / "out")
     assert doc["frames_tracked"] == FRAMES - 1
     assert [s["index"] for s in doc["skipped"]] == [2]
-    assert "skipped frame 2" in capsys.readouterr().out
+    assert "skipped frame 2" in capsys.readouterr().err
     assert [r["frame"] for r in doc["parts"][0]["trajectory"]] == [0, 1, 3, 4, 5]
 
 
@@ -162,3 +162,39 @@ def test_viz_rerun_without_rerun_says_how_to_install_and_still_plots(
     assert "pip install 'artreg[rerun]'" in capsys.readouterr().err
     assert not (tmp_path / "track.rrd").exists()
     assert (tmp_path / "trajectories.png").exists() and (tmp_path / "part_1.csv").exists()
+
+
+def test_evo_ape_reads_the_tum_trajectories(run, tmp_path):
+    """``evo_ape tum gt_part_<i>.tum part_<i>.tum`` on a replay's output: its translation
+    errors (no alignment) are the ground-truth errors trajectories.json reports, frame by
+    frame, computed by evo from the two TUM files alone."""
+    import io
+    import os
+    import subprocess
+    import zipfile
+
+    evo_ape = Path(sys.executable).with_name("evo_ape")
+    if not evo_ape.exists():
+        pytest.skip("evo is not installed (the dev extra)")
+    doc = _replay(run["out"] / "bag2", tmp_path)
+    env = {**os.environ, "HOME": str(tmp_path)}  # evo keeps its settings in ~/.evo
+    for part in doc["parts"]:
+        i = part["part"]
+        est, gt = tmp_path / f"part_{i}.tum", tmp_path / f"gt_part_{i}.tum"
+        assert len(est.read_text().splitlines()) == FRAMES + 1  # a header, a line a frame
+        results = tmp_path / f"ape_{i}.zip"
+        out = subprocess.run(
+            [str(evo_ape), "tum", str(gt), str(est), "--save_results", str(results)],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=120,
+            check=True,
+        )
+        assert "APE w.r.t. translation part" in out.stdout
+        with zipfile.ZipFile(results) as z:
+            errors = np.load(io.BytesIO(z.read("error_array.npy")))
+            stamps = np.load(io.BytesIO(z.read("timestamps.npy")))
+        rows = part["trajectory"]
+        np.testing.assert_allclose(stamps, [r["time"] for r in rows], atol=1e-9)
+        np.testing.assert_allclose(errors, [r["gt_error_m"] for r in rows], rtol=1e-9, atol=1e-12)

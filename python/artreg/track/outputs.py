@@ -8,12 +8,18 @@
                 "trajectory": [{"frame", "time", "world_T_part" (4x4), "position" (3),
                                 "quaternion_xyzw" (4), "covariance" (6x6), "lost",
                                 "inlier_fraction", "mean_residual", "gt_error_m",
-                                "gt_error_xy_m"}, ...]}]}
+                                "gt_error_xy_m", "gt_world_T_part" (4x4 or null)}, ...]}],
+     "notes": [...]}
 
 ``part_<i>.csv``: one row per frame, columns ``frame, time, x, y, z, qx, qy, qz, qw, lost,
 inlier_fraction, mean_residual, gt_error_m, gt_error_xy_m, cov_0_0 ... cov_5_5`` (the 6x6
 covariance row-major; right tangent at the pose, translation first). Missing values are
 empty (CSV) or null (JSON).
+
+``part_<i>.tum`` and, when the data has ground truth, ``gt_part_<i>.tum``: the estimated and
+the true trajectory of the part frame in the TUM format evo and the TUM RGB-D tools read,
+one line a frame, ``timestamp tx ty tz qx qy qz qw`` (seconds, metres, a unit quaternion),
+e.g. ``evo_ape tum gt_part_0.tum part_0.tum``.
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ import numpy as np
 from artreg import se3
 from artreg.track.pipeline import FrameResult
 
-__all__ = ["part_rows", "plot_trajectories", "write_csv", "write_json"]
+__all__ = ["part_rows", "plot_trajectories", "write_csv", "write_json", "write_tum"]
 
 _COLUMNS = [
     "frame",
@@ -75,6 +81,9 @@ def part_rows(results: Sequence[FrameResult]) -> list[list[dict[str, Any]]]:
                     "mean_residual": _num(s.mean_residual),
                     "gt_error_m": _num(s.gt_error),
                     "gt_error_xy_m": _num(s.gt_error_xy),
+                    "gt_world_T_part": None
+                    if s.gt_world_T_part is None
+                    else np.asarray(s.gt_world_T_part).tolist(),
                 }
             )
     return parts
@@ -98,8 +107,10 @@ def write_json(
     source: str,
     skipped: Sequence[Any],
     links: Sequence[str | None],
+    notes: Sequence[str] = (),
 ) -> dict[str, Any]:
-    """Write ``trajectories.json``; returns what it wrote."""
+    """Write ``trajectories.json``; returns what it wrote. ``notes``: what the reader had to
+    say about its input (messages it could not decode, a missing TF, ...)."""
     parts = part_rows(results)
     doc = {
         "input": source,
@@ -116,6 +127,7 @@ def write_json(
             }
             for i, rows in enumerate(parts)
         ],
+        "notes": list(notes),
     }
     path.write_text(json.dumps(doc, indent=1))
     return doc
@@ -137,6 +149,32 @@ def write_csv(folder: Path, results: Sequence[FrameResult]) -> list[Path]:
                 vals += [r[k] for k in ("gt_error_m", "gt_error_xy_m")]
                 w.writerow(["" if v is None else repr(v) for v in [*vals, *cov.tolist()]])
         out.append(path)
+    return out
+
+
+def _tum_line(time: float, T: Any) -> str:
+    T = np.asarray(T, dtype=np.float64)
+    q = se3.to_quaternion(T[:3, :3])
+    return " ".join(repr(float(v)) for v in (time, *T[:3, 3], *q))
+
+
+def write_tum(folder: Path, results: Sequence[FrameResult]) -> list[Path]:
+    """Write ``part_<i>.tum`` per part and ``gt_part_<i>.tum`` where the frames carry its
+    ground truth (see the module docstring); returns the files."""
+    out = []
+    header = "# timestamp tx ty tz qx qy qz qw\n"
+    for i, rows in enumerate(part_rows(results)):
+        est = folder / f"part_{i}.tum"
+        est.write_text(
+            header + "".join(_tum_line(r["time"], r["world_T_part"]) + "\n" for r in rows)
+        )
+        out.append(est)
+        truth = [r for r in rows if r["gt_world_T_part"] is not None]
+        if truth:
+            gt = folder / f"gt_part_{i}.tum"
+            lines = "".join(_tum_line(r["time"], r["gt_world_T_part"]) + "\n" for r in truth)
+            gt.write_text(header + lines)
+            out.append(gt)
     return out
 
 
