@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from artreg import MultiTracker, Tracker, TrackerConfig, se3
-from artreg._inputs import as_cloud, as_core_array
+from artreg._inputs import as_cloud, as_core_array, is_open3d
 
 o3d = pytest.importorskip("open3d")
 
@@ -71,6 +71,12 @@ def test_open3d_clouds_go_wherever_a_cloud_goes() -> None:
     np.testing.assert_array_equal(got32.world_T_part, want32)
     multi = MultiTracker([Tracker(BOX, np.eye(4), KD)]).update([_legacy(scene)])
     np.testing.assert_array_equal(multi.estimates[0].world_T_part, want)
+    for whole in (_legacy(scene), scene.astype(np.float32).astype(np.float64)):  # one cloud
+        got = MultiTracker([Tracker(BOX, np.eye(4), KD)]).update(whole).estimates[0]
+        ref = want if is_open3d(whole) else want32
+        np.testing.assert_array_equal(got.world_T_part, ref)
+    f32 = MultiTracker([Tracker(BOX, np.eye(4), KD)]).update(scene.astype(np.float32))
+    np.testing.assert_array_equal(f32.estimates[0].world_T_part, want32)
     seg = Tracker.from_segment(_legacy(BOX), KD).model_points
     np.testing.assert_array_equal(seg, Tracker.from_segment(BOX, KD).model_points)
     T = se3.exp([0.1, 0.0, 0.0, 0.0, 0.0, 0.3])

@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from artreg import _core
-from artreg._inputs import as_core_array
+from artreg._inputs import as_core_array, is_open3d
 
 __all__ = ["MultiEstimate", "MultiTracker", "PoseEstimate", "Tracker", "TrackerConfig"]
 
@@ -563,8 +563,8 @@ class MultiTracker:
         MultiEstimate
             ``(estimates, unclaimed, unclaimed_tactile)``.
         """
-        if isinstance(segments, np.ndarray):
-            segs = [segments]
+        if isinstance(segments, np.ndarray) or is_open3d(segments):
+            segs = [_points(segments, "segments")]
         elif not isinstance(segments, Sequence) or isinstance(segments, str | bytes):
             raise TypeError(
                 f"segments must be a sequence of (N, 3) arrays or one array, "
