@@ -5,6 +5,7 @@
 #   scripts/dev.sh test-latest   the same checks in .venv-latest, at the newest versions
 #                                the wheel's ranges allow (drift check; not part of CI)
 #   scripts/dev.sh setup         set up only (the locked venv and the installed wheel)
+#   scripts/dev.sh docs          set up, then build the docs site into artreg-out/site
 #   scripts/dev.sh lock          refresh requirements/lock.txt to the newest versions
 # Set-up is idempotent: a venv in .venv, system libraries Open3D needs, every Python
 # dependency at the version (and hash) requirements/lock.txt pins, and a release abi3 wheel
@@ -78,6 +79,12 @@ print("versions: " + ", ".join(f"{n} {md.version(n)}" for n in names))
 PY
 }
 
+# The docs site (mkdocs.yml): --strict, so a broken link or reference fails the build.
+docs() {
+  NO_MKDOCS_2_WARNING=1 "$VENV/bin/mkdocs" build --strict --quiet
+  echo "docs built into $ROOT/artreg-out/site (open index.html)"
+}
+
 run_tests() {
   step "cargo fmt --check"
   cargo fmt --all -- --check
@@ -107,6 +114,8 @@ print(f"artreg {artreg.__version__} imports in a fresh venv with numpy only")
 PY
   "$fresh/bin/artreg" --help >/dev/null  # the CLI lists its commands without the extras
   rm -rf "$fresh"
+  step "mkdocs build --strict (the docs site)"
+  docs
   step "pytest (against the installed wheel)"
   (cd "$ROOT" && "$VENV/bin/pytest" -q --durations=15)
 }
@@ -125,6 +134,10 @@ case "${1:-}" in
   setup)
     setup locked
     ;;
+  docs)
+    setup locked
+    docs
+    ;;
   test-latest)
     VENV=${ARTREG_VENV:-$ROOT/.venv-latest}
     PY=$VENV/bin/python
@@ -137,7 +150,7 @@ case "${1:-}" in
     lock
     ;;
   *)
-    echo "usage: scripts/dev.sh demo [ARGS] | test | test-latest | setup | lock" >&2
+    echo "usage: scripts/dev.sh demo [ARGS] | test | test-latest | setup | docs | lock" >&2
     exit 2
     ;;
 esac

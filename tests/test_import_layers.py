@@ -1,4 +1,4 @@
-"""Data flows one way (ARCHITECTURE.md): the library never imports the simulator.
+"""Data flows one way (docs/architecture.md): the library never imports the simulator.
 
 robots, perception, tracking, interaction and control talk to hardware only through the
 ``artreg.robots`` Protocols, so none of their modules may import ``artreg.sim`` or pybullet,

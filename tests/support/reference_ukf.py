@@ -1,4 +1,5 @@
-"""A NumPy/SciPy reference of the ArtReg tracker's filter step (ARCHITECTURE.md, "The tracker").
+"""A NumPy/SciPy reference of the ArtReg tracker's filter step (docs/architecture.md, "The
+tracker").
 
 Written independently of the Rust core (SE(3) from SciPy rotations, SciPy's kd-tree), for two
 uses: the tests check that the Rust tracker computes the same estimates, and the benchmark

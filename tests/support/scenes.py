@@ -198,7 +198,7 @@ def make_scene(
 
 
 def adi(model: Array, T_gt: Array, T_est: Array) -> float:
-    """ADI error (ARCHITECTURE.md, Metrics): mean over model points of the distance to the
+    """ADI error (docs/architecture.md, Metrics): mean over model points of the distance to the
     nearest estimated model point."""
     gt, est = transform(T_gt, model), transform(T_est, model)
     d, _ = cKDTree(est).query(gt)

@@ -3,7 +3,7 @@
 //! `phi(x, xi)` ([`Retraction::retract`]) and `phi^-1_x(y)` ([`Retraction::lift`]).
 //!
 //! Paper: "ArtReg", Sec. 3.3, eq. (2) (sigma points and weights), (3)-(6) (prediction),
-//! (7)-(11) (update) and Algorithm 1. Where ARCHITECTURE.md refines the paper it is followed:
+//! (7)-(11) (update) and Algorithm 1. Where docs/architecture.md refines the paper it is followed:
 //!
 //! * the cross-covariance uses the tangent sigma vectors `xi_i` (not the manifold points),
 //! * the gain comes from the push-through identity, so no `n x n` innovation covariance is
@@ -271,7 +271,8 @@ where
     Ok((x_pred, symmetrise(&(p_s + p_n))))
 }
 
-/// What the push-through identity yields for one linearisation (ARCHITECTURE.md, "The tracker").
+/// What the push-through identity yields for one linearisation (docs/architecture.md, "The
+/// tracker").
 #[derive(Debug, Clone)]
 pub struct Gain<const D: usize> {
     /// `K nu`, the tangent correction.
@@ -288,7 +289,7 @@ pub struct Gain<const D: usize> {
 }
 
 /// Everything the push-through identity needs from one linearisation, as sums over the
-/// measurement (ARCHITECTURE.md, "Never form the 3Q x 3Q matrix"): with `Z = [h_i - y_hat]`
+/// measurement (docs/architecture.md, "Never form the 3Q x 3Q matrix"): with `Z = [h_i - y_hat]`
 /// (n x S), `R = diag(r)` and `nu = y - y_hat`,
 /// `G = Z^T R^-1 Z` (S x S), `g = Z^T R^-1 nu` (S) and `nu^T R^-1 nu`.
 ///
@@ -348,7 +349,7 @@ pub fn innovation_from_matrix(
     )
 }
 
-/// Kalman gain terms without the `n x n` matrix `P_yy` (ARCHITECTURE.md, "Never form the 3Q x
+/// Kalman gain terms without the `n x n` matrix `P_yy` (docs/architecture.md, "Never form the 3Q x
 /// 3Q matrix"). With `Z = [h_i - y_hat]` (n x S), `R = diag(r)`, `W = diag(Wc)`:
 ///
 /// ```text
@@ -512,7 +513,7 @@ pub struct UpdateOutcome<X, const D: usize> {
 }
 
 /// The measurement update with `iterations >= 1` re-linearisations on the same data
-/// (ARCHITECTURE.md, "Iterations").
+/// (docs/architecture.md, "Iterations").
 ///
 /// Iteration `j` draws sigma points about the current iterate `X_j` with the prior `P-`,
 /// asks `measure` for the measurement there (the tracker re-gates and re-matches), and sets

@@ -1,4 +1,4 @@
-"""Error metrics of the benchmarks (ARCHITECTURE.md, Metrics).
+"""Error metrics of the benchmarks (docs/architecture.md, Metrics).
 
 - ADI (Hinterstoisser et al. 2012; the paper's Eq. for err_adi): for every model point moved
   by the true pose, the distance to the nearest model point moved by the estimate, averaged.

@@ -7,7 +7,7 @@ random value), renders the wrist camera at 5 Hz and gives every method each part
 (from the simulator's mask). A part's model is its segment in the first frame expressed in
 its true link frame at t = 0 (a one-view model, as the tracker builds it from its first
 segment), so the error of a part is the distance of the estimated link origin from the true
-one (ARCHITECTURE.md, tracking error), in the table plane (the paper's) and in 3D.
+one (docs/architecture.md, tracking error), in the table plane (the paper's) and in 3D.
 
 Objects are teleported along their trajectories (no physics): the table is about the
 tracking, and teleporting keeps every method's input identical and the run fast.

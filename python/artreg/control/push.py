@@ -1,4 +1,4 @@
-"""The goal-driven push controller (paper Sec. 3.5; ARCHITECTURE.md "Interaction and control").
+"""The goal-driven push controller (paper Sec. 3.5; docs/architecture.md "Interaction and control").
 
 One push step: from the part's oriented bounding box and its goal position, choose the push
 direction ``d`` among +-Vx, +-Vy (the one most nearly towards the goal), measure the signed

@@ -14,7 +14,7 @@ The revolute axis is the principal direction of the rotation vectors ``theta_k a
 pivot the least-squares solution of the stacked ``(I - R_k) c = t_k`` (screw-axis fitting with
 zero pitch); the prismatic axis is the principal direction of the translations. Uncertainties
 come from the residuals of those fits (a jackknife over the frames; the tracker's covariance is
-overconfident by design, ARCHITECTURE.md) and, given a per-part pose noise, from propagating
+overconfident by design, docs/architecture.md) and, given a per-part pose noise, from propagating
 that noise through the fit to first order; the larger of the two is reported, as covariances
 in part 1's frame. The propagation also covers what residuals cannot see: a fit with no
 redundancy (two frames, or one slid frame) and a hinge seen over so small an arc that its

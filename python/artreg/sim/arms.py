@@ -1,6 +1,6 @@
 """Two simulated arms: a Panda carrying the wrist camera, and a Panda with tactile fingers.
 
-pybullet_data ships no UR5 or Robotiq gripper (ARCHITECTURE.md), so the tactile arm of the
+pybullet_data ships no UR5 or Robotiq gripper (docs/architecture.md), so the tactile arm of the
 paper (UR5 + Robotiq 2F-140 with XELA / Contactile arrays) is a second Franka Panda whose
 fingers are replaced at load time by flat 10 cm fingers opening to 14 cm (the 2F-140's
 stroke), carrying a 3 x 5 cm pad with a 4 x 4 array (left) and a 4 x 6 array (right) at the

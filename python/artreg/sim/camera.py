@@ -1,6 +1,6 @@
 """Simulated RGB-D camera: pybullet's tiny renderer, made metric and exact.
 
-Three details make the cloud agree with ray casts to well under 0.1 mm (ARCHITECTURE.md,
+Three details make the cloud agree with ray casts to well under 0.1 mm (docs/architecture.md,
 "pybullet facts"): the projection matrix is built from the OpenCV intrinsics; the tiny
 renderer samples pixel (u, v) at x_ndc = 2u/W - 1, y_ndc = 1 - 2(v + 1)/H, which the
 projection absorbs; and the depth buffer d is linearised as z = f n / (f - (f - n) d).

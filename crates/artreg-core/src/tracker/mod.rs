@@ -1,5 +1,5 @@
 //! The ArtReg tracker of one part: a UKF on SE(3) whose measurement model matches scene points
-//! to their nearest model points (paper Sec. 3.3, eq. 12, Algorithm 1; ARCHITECTURE.md, "The
+//! to their nearest model points (paper Sec. 3.3, eq. 12, Algorithm 1; docs/architecture.md, "The
 //! tracker"), point to point or point to plane ([`MeasurementKind`]).
 //!
 //! * [`model`]: the part model and frame from a first-frame segment, with completion.
@@ -307,7 +307,7 @@ pub struct Tracker {
     normals: Option<Vec<[f64; 3]>>,
 }
 
-/// Per-point measurement variance `r = sigma^2 + s^2 / 12` (ARCHITECTURE.md, "Measurement
+/// Per-point measurement variance `r = sigma^2 + s^2 / 12` (docs/architecture.md, "Measurement
 /// noise"): a nearest-neighbour residual is quantised by the model spacing `s` (the variance of
 /// a uniform error over a cell of side `s`), whatever the sensor.
 pub fn point_variance(sigma: f64, spacing: f64) -> f64 {
@@ -529,7 +529,7 @@ impl Tracker {
         self.correct_checked(scene_points, tactile_points)
     }
 
-    /// Lost and found (ARCHITECTURE.md, "Lost and found"): a lost track only re-acquires when
+    /// Lost and found (docs/architecture.md, "Lost and found"): a lost track only re-acquires when
     /// at least `f_min` of the points lie within the gate of its prediction; a found track is
     /// updated with whatever inliers it has and counts its low frames.
     fn correct_checked(

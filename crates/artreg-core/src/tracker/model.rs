@@ -1,4 +1,4 @@
-//! The part model from a first-frame segment (ARCHITECTURE.md, "The object model"): model
+//! The part model from a first-frame segment (docs/architecture.md, "The object model"): model
 //! points in the part frame, whose origin is the segment's centroid and whose axes are its
 //! principal axes (major `Vx`, middle `Vy`, minor `Vz`), made right-handed with `Vz` pointing
 //! away from the support plane; the initial pose is that frame.

@@ -1,6 +1,6 @@
 //! Several objects or parts: one independent filter each (paper Sec. 3.3), fed by a point-level
-//! assignment (ARCHITECTURE.md, "Several objects / parts"): every scene point goes to the single
-//! part whose predicted model is nearest, if within that part's gate. A segment that merges two
+//! assignment (docs/architecture.md, "Several objects / parts"): every scene point goes to the
+//! single part whose predicted model is nearest, if within that part's gate. A segment that merges two
 //! touching parts is therefore split between their filters, the number of segments need not
 //! match the number of parts, and points no part claims are returned.
 //!
