@@ -219,6 +219,15 @@ def test_bad_settings_are_refused_when_the_config_is_made(field, value, error) -
         RegistrationConfig(**{field: value})
 
 
+def test_module_docstring_example_runs() -> None:
+    import doctest
+
+    import artreg.registration
+
+    result = doctest.testmod(artreg.registration)
+    assert result.attempted > 0 and result.failed == 0
+
+
 def test_register_is_exported_and_the_core_does_not_import_open3d() -> None:
     import subprocess
     import sys
