@@ -299,10 +299,11 @@ class RegistrationConfig:
             if not isinstance(value, Mapping):
                 raise TypeError(f"{name} must be a mapping, got {type(value).__name__}")
             object.__setattr__(self, name, dict(value))  # a copy: the caller's stays theirs
-        # Every phase's settings make a valid tracker (its errors name the field); on a
-        # 1 cm object, so that a grid search the settings ask for stays tiny.
+        # Every phase's settings make a valid tracker (the core's errors name the field); on
+        # a 1 cm object, so that a grid search the settings ask for stays tiny.
         for overrides in ({}, self.coarse, self.polish):
-            Tracker(np.zeros((1, 3)), np.eye(4), self.tracker_config(0.01, overrides=overrides))
+            cfg = self.tracker_config(0.01, overrides=overrides)
+            _core.Tracker(np.zeros((1, 3)), np.eye(4), np.eye(6), cfg._native(), None)
 
     def tracker_config(
         self, extent: float, factor: float = 1.0, overrides: Mapping[str, Any] | None = None
