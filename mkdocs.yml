@@ -29,6 +29,7 @@ nav:
       - Evaluate with evo: tutorials/evaluate-with-evo.md
   - Recording format: recording-format.md
   - API reference:
+      - The pipeline: reference/pipeline.md
       - Tracking and registration: reference/tracking.md
       - SE(3): reference/se3.md
       - Perception: reference/perception.md
@@ -39,6 +40,7 @@ nav:
       - Interaction: reference/interaction.md
       - Control: reference/control.md
       - Simulation: reference/sim.md
+      - Simulated trials: reference/trials.md
       - Benchmarks: reference/bench.md
   - Architecture: architecture.md
 plugins:

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from artreg import se3
+from artreg.control.loop import STOP_REASONS
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -84,6 +85,12 @@ def _segment_a_frame(ns: dict[str, Any]) -> None:
 def _your_own_robot(ns: dict[str, Any]) -> None:
     assert isinstance(ns["camera"], ns["Camera"]) and isinstance(ns["pad"], ns["TactileSensor"])
     np.testing.assert_allclose(ns["frame"].to_point_cloud().points[:, 2], 0.0, atol=1e-12)
+    # The pipeline's three calls ran on the simulated robot: the goal frame shows the pair's
+    # two parts (a static scene), and the stages ended with one of their documented outcomes
+    # (which one is a chaotic trajectory's: the rates are tests/test_control_sim.py's).
+    assert len(ns["goal"].parts) == 2 and ns["found"].parts == 2
+    assert ns["found"].joint_type in ("rigid", "revolute", "prismatic")
+    assert ns["result"].stop_reason in STOP_REASONS and len(ns["result"].distances) == 2
 
 
 def _replay_a_bag(ns: dict[str, Any]) -> None:
@@ -119,13 +126,15 @@ CHECKS: dict[str, Callable[[dict[str, Any]], None]] = {
     "getting-started": _getting_started,
 }
 NEEDS = {
+    "your-own-robot": ["pybullet"],
     "segment-a-frame": ["pybullet"],
     "replay-a-bag": ["pybullet", "rosbags"],
     "evaluate-with-evo": ["pybullet", "evo"],
 }
 
 
-SLOW = ("replay-a-bag", "evaluate-with-evo")  # a simulated push recorded and tracked (~15 s)
+# A simulated push recorded and tracked (~15 s); an exploration and a control run (~30 s).
+SLOW = ("replay-a-bag", "evaluate-with-evo", "your-own-robot")
 
 
 @pytest.mark.parametrize(

@@ -119,8 +119,8 @@ class ControlSettings:
         The loop drives the tracked parts to within this of their goal (m): a single object
         to 1 cm, so the tracker's error and a last push's slide still land inside the 2 cm
         success radius; a hinged pair to 1.5 cm (both parts inside 1 cm at once costs many
-        pushes that trade one part's error for the other's); a slide to 2 cm (a pull cannot
-        be undone, and at 1 cm the extra pulls cost trials).
+        pushes that trade one part's error for the other's); a slide to 1 cm (a part past
+        its goal along the slide is dragged back).
     drag_fallback : bool
         Grasp and drag a part where no push towards its goal can be run (and hinged pairs
         while far from the goal).
@@ -133,7 +133,7 @@ class ControlSettings:
         default_factory=lambda: _frozen({"rigid": 25, "revolute": 40, "prismatic": 12})
     )
     tolerance: Mapping[str, float] = field(
-        default_factory=lambda: _frozen({"rigid": 0.01, "revolute": 0.015, "prismatic": 0.02})
+        default_factory=lambda: _frozen({"rigid": 0.01, "revolute": 0.015, "prismatic": 0.01})
     )
     drag_fallback: bool = True
     free_travel: tuple[str, ...] = ("revolute",)

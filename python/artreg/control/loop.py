@@ -41,9 +41,26 @@ from artreg.interaction.execution import ActionResult, execute_hold_pull
 from artreg.robots.protocols import Arm, TactileSensor
 from artreg.robots.robot import Robot
 
-__all__ = ["ControlObserver", "ControlResult", "ControlStep", "run_to_goal"]
+__all__ = [
+    "STOP_REASONS",
+    "ControlObserver",
+    "ControlResult",
+    "ControlStep",
+    "LostFlagObserver",
+    "ReregisterObserver",
+    "SurfaceObserver",
+    "run_to_goal",
+]
 
 Array = NDArray[np.float64]
+#: Why the loop stops (:attr:`ControlResult.stop_reason`).
+STOP_REASONS = (
+    "goal reached",
+    "part lost",
+    "approach blocked",
+    "goal out of reach",
+    "budget spent",
+)
 #: Frames at rest the loop waits for a lost part to be found again before it stops.
 LOST_PATIENCE = 5
 #: With drags on, a hinged pair's part farther than this from its goal is grasped and
