@@ -195,11 +195,9 @@ def control_layout(rng: np.random.Generator, kind: str, com: bool) -> dict[str, 
     # random direction (prismatic: the same place, the slide closed further).
     goal_mid = rng.uniform([-0.05, -0.1], [0.1, 0.0])
     if kind == "prismatic":
-        # The held first part where the camera arm reaches (x <= 0, sim docs), the slide
-        # opening towards (+x, -y): the tactile arm (at +x, -y) grasps and pulls there,
-        # clear of the holding camera arm, which comes from (-x, +y).
-        yaw = float(rng.uniform(-np.pi / 2 + 0.2, -0.2))
-        goal_mid = rng.uniform([-0.10, -0.02], [-0.04, 0.06]) + _rot(yaw) @ mid
+        # Where (and at any heading) the exploration trials put their pairs, near the
+        # table's centre: the slide is explored there before it is set to its goal opening.
+        goal_mid = rng.uniform(-0.05, 0.05, 2)
         start_mid, start_yaw = goal_mid, yaw
         q_goal, q_start = float(rng.uniform(0.05, 0.09)), float(rng.uniform(0.0, 0.02))
     else:
