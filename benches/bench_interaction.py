@@ -41,7 +41,7 @@ def main() -> None:
         "--out",
         type=Path,
         nargs="+",
-        default=[Path("bench-out/interaction")],
+        default=[Path("artreg-out/bench/interaction")],
         help="where to write (one directory); with --report, the runs to pool (one or more)",
     )
     ap.add_argument(

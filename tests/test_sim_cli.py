@@ -51,4 +51,4 @@ def test_snapshot_writes_the_camera_view(tmp_path, capsys):
 
 def test_snapshot_rejects_an_unknown_scene(tmp_path, capsys):
     assert main(["sim", "snapshot", "--scene", "kitchen", "--out", str(tmp_path)]) == 2
-    assert "--scene must be one of" in capsys.readouterr().out
+    assert "--scene must be one of" in capsys.readouterr().err

@@ -64,3 +64,57 @@ def test_a_rerun_session_logs_what_the_runners_give_it(tmp_path):
         "/plots/tactile/left",
         "/plots/parts/0/sigma_mm",
     } <= paths
+
+
+def test_the_camera_is_logged_with_its_pose_pinhole_and_images(tmp_path):
+    pytest.importorskip("rerun")
+    from rerun.chunk import RrdReader
+
+    T = np.eye(4)
+    T[:3, 3] = [0.1, -0.2, 0.8]
+    frame = RGBDFrame(np.zeros((12, 16, 3), np.uint8), np.full((12, 16), 0.7), K, T, timestamp=0.5)
+    with viz.session("rerun:save", tmp_path / "cam.rrd") as log:
+        log.frame(frame)
+    chunks = list(RrdReader(tmp_path / "cam.rrd").stream())
+    paths = {c.entity_path for c in chunks}
+    assert {"/world/camera", "/world/camera/image", "/world/camera/image/depth"} <= paths
+
+
+@pytest.mark.parametrize(
+    ("text", "target"),
+    [
+        ("none", None),
+        (None, None),
+        ("rerun", ("save", None)),
+        ("rerun:save", ("save", None)),
+        ("rerun:spawn", ("spawn", None)),
+        ("rerun:connect", ("connect", None)),
+        (
+            "rerun:connect:rerun+http://10.0.0.2:9876/proxy",
+            ("connect", "rerun+http://10.0.0.2:9876/proxy"),
+        ),
+    ],
+)
+def test_viz_values_name_rerun_s_sinks(text, target):
+    assert viz.parse_viz(text) == target
+
+
+@pytest.mark.parametrize("text", ["matplotlib", "rerun:show", "rerun:spawn:host", "Rerun"])
+def test_an_unknown_viz_value_lists_the_forms(text):
+    with pytest.raises(ValueError, match="rerun:connect"):
+        viz.parse_viz(text)
+
+
+def test_spawn_and_connect_stream_instead_of_writing_a_file(tmp_path, monkeypatch):
+    rr = pytest.importorskip("rerun")
+    calls = []
+    monkeypatch.setattr(rr.RecordingStream, "spawn", lambda self, **kw: calls.append("spawn"))
+    monkeypatch.setattr(
+        rr.RecordingStream, "connect_grpc", lambda self, url=None, **kw: calls.append(url)
+    )
+    with viz.session("rerun:spawn", tmp_path / "a.rrd") as log:
+        assert log.path is None
+    with viz.session("rerun:connect:rerun+http://h:1/proxy", tmp_path / "b.rrd"):
+        pass
+    assert calls == ["spawn", "rerun+http://h:1/proxy"]
+    assert not any(tmp_path.iterdir())

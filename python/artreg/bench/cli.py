@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 from pathlib import Path
 
 __all__ = ["configure", "run"]
@@ -29,27 +30,35 @@ def configure(parser: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--objects",
         default="generated",
-        help="'generated' (default), a folder of object folders, or one object folder",
+        help="'generated' (objects built by the benchmark), a folder of object folders, or one "
+        "object folder",
     )
     p.add_argument(
         "--methods", default="artreg,filterreg,icp-p2p,icp-p2l,pf", help="comma-separated methods"
     )
+    p.add_argument("--poses", type=int, default=10, help="joint configurations per object")
     p.add_argument(
-        "--poses", type=int, default=10, help="joint configurations per object (default 10)"
+        "--protocol",
+        choices=("static", "sequence"),
+        default="static",
+        help="static: one frame per joint configuration, fitted from the links' poses at "
+        "the joints' zero; sequence: the joints move there over several frames, tracked "
+        "frame to frame on the same budget",
     )
-    p.add_argument("--protocol", choices=("static", "sequence"), default="static")
     p.add_argument(
         "--segments",
         choices=("mask", "none"),
         default="mask",
         help="per-link segments from the sim mask, or the whole cloud",
     )
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--seed", type=int, default=0, help="seeds the joint configurations, noise and objects"
+    )
     p.add_argument(
         "--out",
         type=Path,
-        default=Path("bench-out/partnet"),
-        help="output folder (default bench-out/partnet)",
+        default=Path("artreg-out/bench/partnet"),
+        help="output folder",
     )
     p.add_argument(
         "--executor",
@@ -63,18 +72,18 @@ def configure(parser: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--scale", type=float, default=1.0, help="object scale (1.0: the paper's protocol)"
     )
-    p.add_argument(
-        "--points", type=int, default=10000, help="model points per link (default 10000)"
-    )
+    p.add_argument("--points", type=int, default=10000, help="model points per link")
     p.add_argument(
         "--scene-points", type=int, default=2000, help="at most this many scene points per segment"
     )
     p.add_argument("--budget", type=int, default=50, help="rounds per link per frame, every method")
     p.set_defaults(bench_run=_run_partnet)
     t = sub.add_parser("tracking", help="Table-1-like tracking tables in the simulated world")
-    t.add_argument("--out", type=Path, default=Path("bench-out/tracking"), help="output folder")
-    t.add_argument("--seed", type=int, default=0)
-    t.add_argument("--trials", type=int, default=5, help="trials per scenario (default 5)")
+    t.add_argument(
+        "--out", type=Path, default=Path("artreg-out/bench/tracking"), help="output folder"
+    )
+    t.add_argument("--seed", type=int, default=0, help="first trial's seed")
+    t.add_argument("--trials", type=int, default=5, help="trials per scenario")
     t.set_defaults(bench_run=_run_tracking)
 
 
@@ -113,7 +122,7 @@ def _run_partnet(args: argparse.Namespace) -> int:
             budget=args.budget,
         )
     except ValueError as exc:
-        print(f"artreg bench partnet: {exc}")
+        print(f"artreg bench partnet: {exc}", file=sys.stderr)
         return 2
     workers = args.workers or min(len(specs), os.cpu_count() or 1)
     args.out.mkdir(parents=True, exist_ok=True)

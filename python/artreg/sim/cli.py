@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -23,12 +24,22 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--scene",
         default="random",
         help="random, single, clutter, arm-touch, pair-rigid, pair-revolute, "
-        "pair-revolute-top, pair-prismatic (default: random)",
+        "pair-revolute-top, pair-prismatic",
     )
-    snap.add_argument("--out", type=Path, default=Path("snapshot"), help="output folder")
-    snap.add_argument("--seed", type=int, default=0)
-    snap.add_argument("--background", choices=("plain", "challenging"), default="plain")
-    snap.add_argument("--lighting", choices=("normal", "low"), default="normal")
+    snap.add_argument("--out", type=Path, default=Path("artreg-out/snapshot"), help="output folder")
+    snap.add_argument("--seed", type=int, default=0, help="random seed of the scene")
+    snap.add_argument(
+        "--background",
+        choices=("plain", "challenging"),
+        default="plain",
+        help="challenging: a strongly patterned table",
+    )
+    snap.add_argument(
+        "--lighting",
+        choices=("normal", "low"),
+        default="normal",
+        help="low: darker, noisier colour (depth unaffected)",
+    )
 
 
 def _cloud_image(points: np.ndarray, colors: np.ndarray, mm_per_px: float = 1.5) -> np.ndarray:
@@ -63,7 +74,10 @@ def run(args: argparse.Namespace) -> int:
     from artreg.sim.scenes import SCENES, build_scene
 
     if args.scene not in SCENES:
-        print(f"artreg sim snapshot: --scene must be one of {', '.join(sorted(SCENES))}")
+        print(
+            f"artreg sim snapshot: --scene must be one of {', '.join(sorted(SCENES))}",
+            file=sys.stderr,
+        )
         return 2
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)

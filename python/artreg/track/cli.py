@@ -33,7 +33,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``artreg track`` options."""
     from artreg.viz import add_viz_argument
 
-    parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.epilog = EXIT_CODES
     parser.add_argument(
         "--input",
@@ -51,14 +50,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--out",
         type=Path,
         default=Path("artreg-out/track"),
-        help="output folder (default: %(default)s)",
+        help="output folder",
     )
     parser.add_argument("--world-frame", help="TF frame of the poses (default: the TF root)")
     parser.add_argument(
         "--stride",
         type=int,
         default=2,
-        help="every n-th segment point goes to the tracker (default: %(default)s)",
+        help="every n-th segment point goes to the tracker",
     )
     parser.add_argument("--max-parts", type=int, help="track at most this many (largest) parts")
     parser.add_argument("--max-frames", type=int, help="stop after this many frames")

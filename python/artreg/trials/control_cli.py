@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from artreg.cli import positive_int, require
 from artreg.viz import add_viz_argument, session
 
 OBJECTS = ("single", "revolute", "prismatic")
@@ -21,10 +22,18 @@ CONDITIONS = ("standard", "com", "background", "lowlight")
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``artreg control`` options."""
     parser.add_argument("--object", choices=OBJECTS, default="single", help="object type")
-    parser.add_argument("--condition", choices=CONDITIONS, default="standard")
-    parser.add_argument("--trials", type=int, default=1, help="number of seeded trials")
+    parser.add_argument(
+        "--condition",
+        choices=CONDITIONS,
+        default="standard",
+        help="com: the part's centre of mass shifted (pushes turn it); background: a strongly "
+        "patterned table; lowlight: darker, noisier colour",
+    )
+    parser.add_argument("--trials", type=positive_int, default=1, help="number of seeded trials")
     parser.add_argument("--seed", type=int, default=0, help="seed of the first trial")
-    parser.add_argument("--out", type=Path, default=Path("control_out"), help="output folder")
+    parser.add_argument(
+        "--out", type=Path, default=Path("artreg-out/control"), help="output folder"
+    )
     parser.add_argument(
         "--joint-from",
         choices=("exploration", "oracle"),
@@ -39,8 +48,8 @@ def run(args: argparse.Namespace) -> int:
     """Run the trials; print a summary line; 0 when every trial reached its goal."""
     from artreg.trials.control import run_trials
 
-    if args.trials < 1:
-        raise SystemExit("--trials must be >= 1")
+    require("pybullet", "open3d", "matplotlib")  # the trials plot every trial
+
     with session(args.viz, Path(args.out) / "control.rrd"):
         s = run_trials(
             args.object,

@@ -28,6 +28,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from artreg.cli import require
 from artreg.viz import add_viz_argument, session
 
 DEFAULT_OUT = Path("artreg-out/demo")
@@ -52,6 +53,7 @@ def _stage(title: str) -> float:
 def run(args: argparse.Namespace) -> int:
     """Run the three stages in one world; write ``results.json`` and PNGs into ``args.out``
     (and ``demo.rrd`` with ``--viz rerun``)."""
+    require("pybullet", "open3d", "matplotlib")  # the stages plot their PNGs at the end
     args.out.mkdir(parents=True, exist_ok=True)
     with session(args.viz, args.out / "demo.rrd"):
         results = run_demo(args.joint, args.seed, args.out)

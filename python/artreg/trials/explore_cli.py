@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from artreg.cli import positive_int, require
 from artreg.viz import add_viz_argument, session
 
 JOINTS = ("rigid", "revolute", "revolute-top", "prismatic")
@@ -20,26 +21,28 @@ JOINTS = ("rigid", "revolute", "revolute-top", "prismatic")
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``explore`` options."""
     parser.add_argument("--joint", choices=JOINTS, required=True, help="the pairs' joint")
-    parser.add_argument("--trials", type=int, default=5, help="number of trials (default 5)")
-    parser.add_argument("--seed", type=int, default=0, help="first trial's seed (default 0)")
-    parser.add_argument("--out", type=Path, default=Path("explore-out"), help="output folder")
+    parser.add_argument("--trials", type=positive_int, default=5, help="number of trials")
+    parser.add_argument("--seed", type=int, default=0, help="first trial's seed")
+    parser.add_argument(
+        "--out", type=Path, default=Path("artreg-out/explore"), help="output folder"
+    )
     parser.add_argument(
         "--observer",
         choices=("tracker", "groundtruth"),
         default="tracker",
-        help="part poses from segmentation + the ArtReg tracker (default), or the "
+        help="part poses from segmentation + the ArtReg tracker, or the "
         "simulator's poses with tracker-like noise (a stand-in that isolates the policy)",
     )
     add_viz_argument(parser)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the trials; print the belief after every action and a summary."""
+    """Run the trials; print the belief after every action and a summary; 0 when every
+    trial found the right joint type."""
     from artreg.trials.explore import run_trials
 
-    if args.trials < 1:
-        print("--trials must be >= 1")
-        return 2
+    require("pybullet", "open3d", "matplotlib")  # the trials plot every trial
+
     with session(args.viz, args.out / "explore.rrd"):
         summary = run_trials(args.joint, args.trials, args.seed, args.out, args.observer)
     print(
@@ -50,4 +53,4 @@ def run(args: argparse.Namespace) -> int:
     if summary["fell_seen"]:
         print(f"{summary['fell_seen']} pair(s) seen to fall over: fitted to the views before")
     print(f"wrote {args.out / 'results.json'}")
-    return 0
+    return 0 if summary["accuracy"] == 1.0 else 1

@@ -1,11 +1,17 @@
 """Live visualisation with rerun: one small interface every runner calls.
 
-:class:`RerunLog` writes a ``.rrd`` file (open it with ``rerun FILE.rrd``; no viewer is
-started here) with, on the timelines ``frame`` (sequence) and ``time`` (seconds):
+:class:`RerunLog` writes a ``.rrd`` file (open it with ``rerun FILE.rrd``), or streams to a
+viewer it spawns or to one already running (rerun's own save / spawn / connect sinks; on the
+command line ``--viz rerun``, ``rerun:spawn``, ``rerun:connect[:URL]``), with, on the
+timelines ``frame`` (sequence) and ``time`` (seconds):
 
 =============================== ============ ============================================
 entity path                     archetype    what
 =============================== ============ ============================================
+``world/camera``                Transform3D  the camera's pose (``world_T_camera``)
+``world/camera/image``          Pinhole      its intrinsics (OpenCV axes: x right, y down)
+``world/camera/image``          Image        the colour image
+``world/camera/image/depth``    DepthImage   the depth image, metres
 ``world/cloud``                 Points3D     the frame's valid pixels, coloured
 ``world/segments/<i>``          Points3D     segment i's points, one colour per segment
 ``world/parts/<i>``             Transform3D  part i's pose (``world_T_part``)
@@ -36,7 +42,19 @@ from numpy.typing import NDArray
 
 from artreg import se3
 
-__all__ = ["INSTALL_HINT", "NullLog", "RerunLog", "RerunUnavailable", "active", "session"]
+__all__ = [
+    "INSTALL_HINT",
+    "SINKS",
+    "NullLog",
+    "RerunLog",
+    "RerunUnavailable",
+    "active",
+    "parse_viz",
+    "session",
+]
+
+#: Where a rerun log goes: a ``.rrd`` file, a viewer it starts, or a viewer already running.
+SINKS = ("save", "spawn", "connect")
 
 INSTALL_HINT = (
     "--viz rerun needs the rerun extra: pip install 'artreg[rerun]' (or pip install rerun-sdk); "
@@ -80,34 +98,59 @@ class NullLog:
 
 
 class RerunLog(NullLog):
-    """Writes a rerun recording to `path` (see the module docstring for what is logged).
+    """A rerun recording: into `path`, or streamed to a viewer (see the module docstring for
+    what is logged).
 
     Parameters
     ----------
     path : str or Path
-        The ``.rrd`` file (its folder is created).
+        The ``.rrd`` file (its folder is created) for the ``save`` sink; unused otherwise.
     app_id : str
         rerun application id.
     max_points : int
         Clouds are subsampled to about this many points (the file stays small).
+    sink : {"save", "spawn", "connect"}
+        Write `path`; start a viewer and stream to it; or stream to a running viewer.
+    url : str, optional
+        The running viewer's address for ``connect`` (rerun's default when None,
+        ``rerun+http://127.0.0.1:9876/proxy``).
 
     Raises
     ------
     RerunUnavailable
         rerun-sdk is not installed (the message says how to install it).
+    ValueError
+        An unknown `sink`, or a `url` without ``connect``.
     """
 
-    def __init__(self, path: str | Path, app_id: str = "artreg", max_points: int = 20000) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        app_id: str = "artreg",
+        max_points: int = 20000,
+        *,
+        sink: str = "save",
+        url: str | None = None,
+    ) -> None:
+        if sink not in SINKS:
+            raise ValueError(f"sink must be one of {SINKS}, got {sink!r}")
+        if url is not None and sink != "connect":
+            raise ValueError(f"url is for the 'connect' sink, got sink={sink!r}")
         try:
             import rerun as rr
         except ImportError:
             raise RerunUnavailable(INSTALL_HINT) from None
         self._rr = rr
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         self.max_points = int(max_points)
         self._rec = rr.RecordingStream(app_id)
-        self._rec.save(str(self.path))
+        if sink == "save":
+            self.path = Path(path)
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._rec.save(str(self.path))
+        elif sink == "spawn":
+            self._rec.spawn()
+        else:
+            self._rec.connect_grpc(url)
         self._rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         self._frame = -1
 
@@ -144,6 +187,7 @@ class RerunLog(NullLog):
         rr = self._rr
         self._time(getattr(frame, "timestamp", None))
         rgbd = frame.to_rgbd() if hasattr(frame, "to_rgbd") else frame
+        self._camera(rgbd)
         cloud = rgbd.to_point_cloud(stride=2)
         pts, cols = self._thin(cloud.points, cloud.colors)
         self._rec.log("world/cloud", rr.Points3D(pts, colors=cols, radii=0.001))
@@ -154,6 +198,30 @@ class RerunLog(NullLog):
                 rr.Points3D(p, colors=_PALETTE[i % len(_PALETTE)], radii=0.0015),
             )
         self.tactile(tactile, tactile_names)
+
+    def _camera(self, rgbd: Any) -> None:
+        """The camera's pose, pinhole, colour and depth images (a frame that has them)."""
+        rr = self._rr
+        K = getattr(rgbd, "intrinsics", None)
+        if K is None or getattr(rgbd, "rgb", None) is None:
+            return
+        T = np.asarray(rgbd.world_T_camera, dtype=np.float64)
+        q = se3.to_quaternion(T[:3, :3])
+        self._rec.log(
+            "world/camera", rr.Transform3D(translation=T[:3, 3], quaternion=rr.Quaternion(xyzw=q))
+        )
+        self._rec.log(
+            "world/camera/image",
+            rr.Pinhole(
+                focal_length=[K.fx, K.fy],
+                principal_point=[K.cx, K.cy],
+                width=K.width,
+                height=K.height,
+                camera_xyz=rr.ViewCoordinates.RDF,
+            ),
+        )
+        self._rec.log("world/camera/image", rr.Image(np.asarray(rgbd.rgb)))
+        self._rec.log("world/camera/image/depth", rr.DepthImage(np.asarray(rgbd.depth), meter=1.0))
 
     def parts(
         self,
@@ -234,15 +302,42 @@ def active() -> NullLog:
     return _ACTIVE
 
 
+def parse_viz(kind: str | None) -> tuple[str, str | None] | None:
+    """``--viz``'s value as (sink, url); None for no visualisation.
+
+    ``none`` (or None) -> None; ``rerun`` or ``rerun:save`` -> a ``.rrd`` file;
+    ``rerun:spawn`` -> a viewer started for the run; ``rerun:connect`` or
+    ``rerun:connect:URL`` -> a viewer already running (rerun's default address, or URL).
+
+    Raises
+    ------
+    ValueError
+        Anything else; the message lists the forms.
+    """
+    if kind in (None, "none"):
+        return None
+    head, _, rest = str(kind).partition(":")
+    sink, _, url = rest.partition(":")
+    sink = sink or "save"
+    if head != "rerun" or sink not in SINKS or (url and sink != "connect"):
+        raise ValueError(
+            f"kind must be 'none', 'rerun', 'rerun:save', 'rerun:spawn' or "
+            f"'rerun:connect[:URL]', got {kind!r}"
+        )
+    return sink, url or None
+
+
 @contextlib.contextmanager
 def session(kind: str | None, path: str | Path) -> Iterator[NullLog]:
     """Make a log for ``--viz kind`` the :func:`active` one for the ``with`` block.
 
     Parameters
     ----------
-    kind : {"rerun", "none", None}
+    kind : str or None
+        ``none``, ``rerun`` (``rerun:save``), ``rerun:spawn`` or ``rerun:connect[:URL]``
+        (:func:`parse_viz`).
     path : str or Path
-        The ``.rrd`` file.
+        The ``.rrd`` file of the ``save`` sink.
 
     Yields
     ------
@@ -250,12 +345,11 @@ def session(kind: str | None, path: str | Path) -> Iterator[NullLog]:
     printed to stderr).
     """
     global _ACTIVE
-    if kind not in (None, "none", "rerun"):
-        raise ValueError(f"kind must be 'rerun' or 'none', got {kind!r}")
+    target = parse_viz(kind)
     log: NullLog = NullLog()
-    if kind == "rerun":
+    if target is not None:
         try:
-            log = RerunLog(path)
+            log = RerunLog(path, sink=target[0], url=target[1])
         except RerunUnavailable as exc:
             print(str(exc), file=sys.stderr)
     previous, _ACTIVE = _ACTIVE, log
