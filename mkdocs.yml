@@ -10,6 +10,9 @@ repo_name: artreg/artreg
 docs_dir: docs
 site_dir: artreg-out/site
 strict: true
+# Developer notes (docs/notes/) are built but kept out of the navigation.
+not_in_nav: |
+  /notes/
 theme:
   name: material
   features:
