@@ -1,4 +1,4 @@
-"""Trials give the same results on a local process pool and on a Dask LocalCluster.
+"""PartNet trials give the same records on a local process pool and on a Dask LocalCluster.
 
 Same seeds and one thread per worker make every trial repeat its computation exactly; what
 is left is the last bit of some float sums, which numpy's vector loops round according to
@@ -12,10 +12,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from artreg.bench.runner import make_executor, plan_trials, run_trials
+from artreg.bench.runner import plan_trials, run_trial, trial_tasks
+from artreg.sweep import run_sweep
 
 
-def _run(executor_spec: str) -> list[dict]:
+def _run(executor: str) -> list[dict]:
     specs = plan_trials(
         ["generated:blade:1", "generated:eyeglasses:1"],
         ["icp-p2l", "pf"],
@@ -25,11 +26,8 @@ def _run(executor_spec: str) -> list[dict]:
         max_scene_points=200,
         budget=6,
     )
-    executor, close = make_executor(executor_spec, max_workers=1)
-    try:
-        return [r for recs in run_trials(specs, executor) for r in recs]
-    finally:
-        close()
+    run = run_sweep(run_trial, trial_tasks(specs), name="bench", executor=executor, workers=2)
+    return [r for recs in run.records for r in recs]
 
 
 def test_local_and_dask_give_identical_results() -> None:
@@ -44,8 +42,3 @@ def test_local_and_dask_give_identical_results() -> None:
         np.testing.assert_allclose(
             a["est_world_T_links"], b["est_world_T_links"], rtol=1e-9, atol=1e-12
         )
-
-
-def test_unknown_executor_is_rejected() -> None:
-    with pytest.raises(ValueError, match="executor"):
-        make_executor("spark")

@@ -68,9 +68,11 @@ def _trace_truth(monkeypatch: pytest.MonkeyPatch) -> list[tuple[str, str]]:
 @pytest.mark.slow
 def test_explore_control_and_demo_read_no_simulator_truth_in_the_library(tmp_path, monkeypatch):
     calls = _trace_truth(monkeypatch)
+    # The trials run in this process (the serial executor), where the calls are traced.
+    serial = ["--trials", "1", "--seed", "300", "--executor", "serial"]
     runs = [
-        ["explore", "--joint", "prismatic", "--trials", "1", "--seed", "300"],
-        ["control", "--object", "revolute", "--trials", "1", "--seed", "300"],
+        ["explore", "--joint", "prismatic", *serial],
+        ["control", "--object", "revolute", *serial],
         ["demo", "--joint", "rigid", "--seed", "300"],
     ]
     for args in runs:

@@ -9,17 +9,12 @@ Table-1-like tracking tables (single, multiple and articulated objects in the si
 from __future__ import annotations
 
 import argparse
-import json
 import os
 from pathlib import Path
 
+from artreg.sweep.cli import JOURNAL, add_sweep_arguments
+
 __all__ = ["configure", "run"]
-
-
-def _executor_arg(value: str) -> str:
-    if value == "local" or value == "dask" or value.startswith("dask:"):
-        return value
-    raise argparse.ArgumentTypeError("must be 'local', 'dask' or 'dask:ADDRESS'")
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -52,15 +47,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="output folder (default bench-out/partnet)",
     )
     p.add_argument(
-        "--executor",
-        type=_executor_arg,
-        default="local",
-        help="local (process pool) or dask[:ADDRESS]",
-    )
-    p.add_argument(
-        "--workers", type=int, default=None, help="worker processes (default: CPU count)"
-    )
-    p.add_argument(
         "--scale", type=float, default=1.0, help="object scale (1.0: the paper's protocol)"
     )
     p.add_argument(
@@ -70,11 +56,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--scene-points", type=int, default=2000, help="at most this many scene points per segment"
     )
     p.add_argument("--budget", type=int, default=50, help="rounds per link per frame, every method")
+    add_sweep_arguments(p, workers_default="the CPU count")
     p.set_defaults(bench_run=_run_partnet)
     t = sub.add_parser("tracking", help="Table-1-like tracking tables in the simulated world")
     t.add_argument("--out", type=Path, default=Path("bench-out/tracking"), help="output folder")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--trials", type=int, default=5, help="trials per scenario (default 5)")
+    add_sweep_arguments(t)
     t.set_defaults(bench_run=_run_tracking)
 
 
@@ -95,7 +83,8 @@ def _sources(objects: str, seed: int) -> list[str]:
 def _run_partnet(args: argparse.Namespace) -> int:
     from artreg.bench import report
     from artreg.bench.methods import NOT_RUN
-    from artreg.bench.runner import make_executor, plan_trials, run_trials
+    from artreg.bench.runner import plan_trials, run_trial, trial_tasks
+    from artreg.sweep import run_sweep
 
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     try:
@@ -116,19 +105,6 @@ def _run_partnet(args: argparse.Namespace) -> int:
         print(f"artreg bench partnet: {exc}")
         return 2
     workers = args.workers or min(len(specs), os.cpu_count() or 1)
-    args.out.mkdir(parents=True, exist_ok=True)
-    executor, close = make_executor(args.executor, max_workers=workers)
-    records: list[dict] = []
-    # Each finished trial is appended here, so a long run that is stopped keeps its trials.
-    partial = args.out / "results.partial.jsonl"
-    try:
-        with partial.open("w") as f:
-            for recs in run_trials(specs, executor, progress=True):
-                records += recs
-                f.writelines(json.dumps(r) + "\n" for r in recs)
-                f.flush()
-    finally:
-        close()
     settings = {
         "objects": args.objects,
         "methods": methods,
@@ -140,15 +116,28 @@ def _run_partnet(args: argparse.Namespace) -> int:
         "n_model_points": args.points,
         "max_scene_points": args.scene_points,
         "budget": args.budget,
-        "executor": args.executor,
-        "workers": workers,
     }
+    # Each finished trial goes into the journal as it arrives: a long run that stops keeps
+    # its trials, and --resume runs the others. Object folders must be at the same path on
+    # every worker (checked there); generated objects are made by the worker itself.
+    run = run_sweep(
+        run_trial,
+        trial_tasks(specs),
+        name="bench partnet",
+        settings=settings,
+        executor=args.executor,
+        workers=workers,
+        journal=args.out / JOURNAL,
+        resume=args.resume,
+        paths=[s for s in sources if not s.startswith("generated:")],
+    )
+    records = [r for recs in run.records for r in recs]
+    settings.update(executor=args.executor, workers=workers)
     path = report.write_results(args.out / "results.json", records, settings)
     doc = report.load_results(path)
     report.write_report(args.out / "report.md", doc, NOT_RUN)
     report.write_plots(args.out, doc)
     _print_summary(report.summarise(records))
-    partial.unlink()
     print(f"wrote {path}, {args.out / 'report.md'} and plots")
     return 0
 
@@ -166,4 +155,11 @@ def _print_summary(summary: dict) -> None:
 def _run_tracking(args: argparse.Namespace) -> int:
     from artreg.bench.tracking_tables import run_tables
 
-    return run_tables(out=args.out, seed=args.seed, trials=args.trials)
+    return run_tables(
+        out=args.out,
+        seed=args.seed,
+        trials=args.trials,
+        executor=args.executor,
+        workers=args.workers or 1,
+        resume=args.resume,
+    )

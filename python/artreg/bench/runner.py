@@ -2,8 +2,8 @@
 
 A trial is one object at one sampled joint configuration; it renders its frames, runs every
 method on the same inputs and returns one record per method. Trials share nothing, so they
-run on any :class:`concurrent.futures.Executor` - a local process pool or a Dask cluster -
-and give the same records (timings aside) whatever ran them.
+run as a sweep (:mod:`artreg.sweep`, :func:`trial_tasks`) on a local process pool or a Dask
+cluster and give the same records (timings aside) whatever ran them.
 
 Protocols (paper Sec. 4.5):
 
@@ -18,29 +18,28 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import os
 import tempfile
 import time
 import zlib
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor
+from collections.abc import Iterator, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
+from artreg.sweep import Task
+
 __all__ = [
     "SEQUENCE_FRAMES",
     "SEQUENCE_RATE_HZ",
     "RenderedTrial",
     "TrialSpec",
-    "make_executor",
     "object_folder",
     "plan_trials",
     "render_trial",
     "run_trial",
-    "run_trials",
+    "trial_tasks",
 ]
 
 SEQUENCE_FRAMES = 10
@@ -265,72 +264,6 @@ def run_trial(spec: TrialSpec) -> list[dict[str, Any]]:
     return records
 
 
-def _single_thread() -> None:
-    # Workers share few cores; one thread each keeps Open3D's reductions in a fixed order,
-    # so a trial gives the same numbers whichever worker runs it.
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ[var] = "1"
-
-
-def make_executor(
-    spec: str = "local", max_workers: int | None = None
-) -> tuple[Executor, Callable[[], None]]:
-    """An executor from ``local`` or ``dask[:ADDRESS]``, and the function that shuts it down.
-
-    ``dask`` alone starts a :class:`distributed.LocalCluster` (one thread per worker);
-    ``dask:tcp://host:8786`` connects to a running scheduler. Needs the ``dask`` extra.
-    """
-    if spec == "local":
-        import multiprocessing
-
-        pool = ProcessPoolExecutor(
-            max_workers=max_workers or max(1, (os.cpu_count() or 1)),
-            mp_context=multiprocessing.get_context("spawn"),
-            initializer=_single_thread,
-        )
-        return pool, lambda: pool.shutdown(wait=True)
-    if spec == "dask" or spec.startswith("dask:"):
-        try:
-            from distributed import Client, LocalCluster
-        except ImportError as exc:
-            raise ValueError(
-                "executor 'dask' needs the dask extra: pip install 'artreg[dask]'"
-            ) from exc
-        address = spec[len("dask:") :] if spec.startswith("dask:") else None
-        cluster = None
-        if address:
-            client = Client(address)
-        else:
-            env = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-            cluster = LocalCluster(
-                n_workers=max_workers or max(1, (os.cpu_count() or 1)),
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=None,
-                env=env,
-            )
-            client = Client(cluster)
-
-        def close() -> None:
-            client.close()
-            if cluster is not None:
-                cluster.close()
-
-        return client.get_executor(pure=False), close
-    raise ValueError(f"executor must be 'local' or 'dask[:ADDRESS]', got {spec!r}")
-
-
-def run_trials(
-    specs: Sequence[TrialSpec], executor: Executor | None = None, progress: bool = False
-) -> Iterator[list[dict[str, Any]]]:
-    """Run trials on ``executor`` (here when None); yield their records in ``specs`` order."""
-    if executor is None:
-        results: Iterator[list[dict[str, Any]]] = map(run_trial, specs)
-    else:
-        futures = [executor.submit(run_trial, s) for s in specs]
-        results = (f.result() for f in futures)
-    if progress:
-        from tqdm import tqdm
-
-        results = tqdm(results, total=len(specs), desc="trials", unit="trial")
-    yield from results
+def trial_tasks(specs: Sequence[TrialSpec]) -> list[Task]:
+    """The sweep tasks of `specs` (:func:`run_trial` each), in their order."""
+    return [Task(f"{s.source} pose {s.pose_index}", (s,)) for s in specs]

@@ -220,20 +220,32 @@ def run_tables(
     trials: int = 5,
     methods: Sequence[str] = ("artreg", "filterreg", "icp-p2p", "icp-p2l", "pf"),
     rounds: int = 5,
+    executor: str = "local",
+    workers: int = 1,
+    resume: bool = False,
 ) -> int:
-    """Run every scenario ``trials`` times, write ``tracking.json`` and ``tracking.md``."""
-    from tqdm import tqdm
+    """Run every scenario ``trials`` times as a sweep (:func:`artreg.sweep.run_sweep`'s
+    `executor`, `workers`, `resume`); write ``tracking.json`` and ``tracking.md``."""
+    from artreg.sweep import Task, run_sweep
+    from artreg.sweep.cli import JOURNAL
 
+    out = Path(out)
     specs = [
         TableTrial(sc, seed * 1000 + k, tuple(methods), rounds)
         for sc in SCENARIOS
         for k in range(trials)
     ]
-    records = [
-        r for t in tqdm(specs, desc="tracking trials", unit="trial") for r in run_table_trial(t)
-    ]
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    run = run_sweep(
+        run_table_trial,
+        [Task(f"{t.scenario} seed {t.seed}", (t,)) for t in specs],
+        name="bench tracking",
+        settings={"methods": list(methods), "rounds": rounds},
+        executor=executor,
+        workers=workers,
+        journal=out / JOURNAL,
+        resume=resume,
+    )
+    records = [r for recs in run.records for r in recs]
     doc = {"schema": "artreg.bench.tracking/results", "schema_version": 1, "records": records}
     (out / "tracking.json").write_text(json.dumps(doc, indent=1, allow_nan=False))
     text = _report(records, rounds, trials)

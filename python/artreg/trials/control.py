@@ -23,7 +23,6 @@ whole), ``prismatic`` (a slide, moved and set to its goal opening). Conditions:
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -322,26 +321,51 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def trial_task(object_kind: str, condition: str, seed: int, joint_from: str) -> dict[str, Any]:
+    """One trial of a batch, on a worker: its row, the lines it reported, its PNG."""
+    from artreg.trials.batch import made_files, trial_result
+
+    lines: list[str] = []
+    with made_files() as (folder, files):
+        row = run_trial(object_kind, condition, seed, folder, lines.append, joint_from)
+    return trial_result(row, lines, files)
+
+
 def run_trials(
     object_kind: str,
     condition: str,
     trials: int,
     seed: int,
     out: str | Path,
-    echo: Callable[[str], None] = print,
+    echo: Callable[[str], None] | None = None,
     joint_from: str = "exploration",
+    executor: str = "local",
+    workers: int = 1,
+    resume: bool = False,
 ) -> dict[str, Any]:
-    """Run `trials` seeded trials; write ``results.json`` and one PNG per trial into `out`."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    rows = []
-    for i in range(trials):
-        echo(f"trial {i} (seed {seed + i}, {object_kind}, {condition})")
-        rows.append(
-            run_trial(object_kind, condition, seed + i, out, lambda s: echo("  " + s), joint_from)
-        )
-        summary = summarise(rows)
-        (out / "results.json").write_text(
-            json.dumps({"summary": summary, "trials": rows}, indent=1)
-        )
-    return summarise(rows)
+    """Run `trials` seeded trials (seeds `seed`, `seed` + 1, ...) as a sweep; write
+    ``results.json`` and one PNG per trial into `out`; return the summary.
+
+    `executor`, `workers` and `resume` are :func:`artreg.sweep.run_sweep`'s. The rows are
+    the same on every executor but for ``cpu_seconds`` (and the summary's
+    ``mean_cpu_seconds``): the CPU time a trial took where it ran.
+    """
+    from artreg.sweep import Task
+    from artreg.trials.batch import run_batch
+
+    tasks = [
+        Task(f"{object_kind} {condition} seed {s}", (object_kind, condition, s, joint_from))
+        for s in range(seed, seed + trials)
+    ]
+    return run_batch(
+        trial_task,
+        tasks,
+        name=f"control {object_kind} {condition}",
+        settings={"object": object_kind, "condition": condition, "joint_from": joint_from},
+        out=Path(out),
+        summarise=summarise,
+        echo=echo,
+        executor=executor,
+        workers=workers,
+        resume=resume,
+    )

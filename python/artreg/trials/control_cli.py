@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from artreg.sweep.cli import add_sweep_arguments, sweep_options
 from artreg.viz import add_viz_argument, session
 
 OBJECTS = ("single", "revolute", "prismatic")
@@ -33,6 +34,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "pipeline), or the simulator's joint (an ablation, reported apart)",
     )
     add_viz_argument(parser)
+    add_sweep_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -41,6 +43,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.trials < 1:
         raise SystemExit("--trials must be >= 1")
+    sweep = sweep_options(args)
+    if isinstance(sweep, str):
+        raise SystemExit(sweep)
     with session(args.viz, Path(args.out) / "control.rrd"):
         s = run_trials(
             args.object,
@@ -49,6 +54,7 @@ def run(args: argparse.Namespace) -> int:
             args.seed,
             args.out,
             joint_from=args.joint_from,
+            **sweep,
         )
     mean, median = s["mean_xy_error_m"], s["median_xy_error_m"]
     print(

@@ -15,7 +15,6 @@ and the joint fit from tracking errors).
 
 from __future__ import annotations
 
-import json
 import logging
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -215,31 +214,66 @@ def plot_trial(outcome: TrialOutcome, path: Path) -> None:
     plt.close(fig)
 
 
+def trial_task(
+    joint: str, seed: int, observer: str, max_actions: int | None, png: str
+) -> dict[str, Any]:
+    """One trial of a batch, on a worker: its row, the beliefs it reported, its PNG `png`."""
+    from artreg.trials.batch import made_files, trial_result
+
+    lines: list[str] = []
+    outcome = run_trial(joint, seed, observer, report=lines.append, max_actions=max_actions)
+    with made_files() as (folder, files):
+        plot_trial(outcome, folder / png)
+    return trial_result(outcome.row, lines, files)
+
+
+def _verdict(row: dict[str, Any]) -> str:
+    fell = ", then the view no longer fit the parts (fell over?)" if row.get("fell_seen") else ""
+    return f"inferred {row['inferred_joint']} in {row['actions']} actions{fell}"
+
+
 def run_trials(
     joint: str,
     trials: int,
     seed: int,
     out: Path,
     observer: str = "tracker",
-    echo: Callable[[str], None] = print,
+    echo: Callable[[str], None] | None = None,
+    max_actions: int | None = None,
+    executor: str = "local",
+    workers: int = 1,
+    resume: bool = False,
 ) -> dict[str, Any]:
-    """Run `trials` seeded trials, write ``results.json`` and one PNG per trial into `out`."""
-    out.mkdir(parents=True, exist_ok=True)
-    rows = []
-    for i in range(trials):
-        s = seed + i
-        echo(f"trial {i} (seed {s}, {joint})")
-        outcome = run_trial(joint, s, observer, report=lambda line: echo("  " + line))
-        rows.append(outcome.row)
-        plot_trial(outcome, out / f"trial_{i:03d}.png")
-        row = outcome.row
-        fell = (
-            ", then the view no longer fit the parts (fell over?)" if row.get("fell_seen") else ""
+    """Run `trials` seeded trials (seeds `seed`, `seed` + 1, ...) as a sweep; write
+    ``results.json`` and one PNG per trial into `out`; return the summary.
+
+    `executor`, `workers` and `resume` are :func:`artreg.sweep.run_sweep`'s; the
+    ``results.json`` is the same on every executor. `echo` gets the beliefs after every
+    action of a trial, as the trial arrives (default: printed above the progress bar).
+    """
+    from artreg.sweep import Task
+    from artreg.trials.batch import run_batch
+
+    tasks = [
+        Task(
+            f"{joint} seed {seed + i}",
+            (joint, seed + i, observer, max_actions, f"trial_{i:03d}.png"),
         )
-        echo(f"  -> inferred {row['inferred_joint']} in {row['actions']} actions{fell}")
-    summary = summarise(rows)
-    (out / "results.json").write_text(json.dumps({"summary": summary, "trials": rows}, indent=1))
-    return summary
+        for i in range(trials)
+    ]
+    return run_batch(
+        trial_task,
+        tasks,
+        name=f"explore {joint}",
+        settings={"joint": joint, "observer": observer, "max_actions": max_actions},
+        out=Path(out),
+        summarise=summarise,
+        verdict=_verdict,
+        executor=executor,
+        workers=workers,
+        resume=resume,
+        echo=echo,
+    )
 
 
 def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from artreg.sweep.cli import add_sweep_arguments, sweep_options
 from artreg.viz import add_viz_argument, session
 
 JOINTS = ("rigid", "revolute", "revolute-top", "prismatic")
@@ -30,7 +31,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="part poses from segmentation + the ArtReg tracker (default), or the "
         "simulator's poses with tracker-like noise (a stand-in that isolates the policy)",
     )
+    parser.add_argument(
+        "--max-actions",
+        type=int,
+        default=None,
+        help="at most this many actions a trial (default: the pipeline's budget)",
+    )
     add_viz_argument(parser)
+    add_sweep_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -40,8 +48,23 @@ def run(args: argparse.Namespace) -> int:
     if args.trials < 1:
         print("--trials must be >= 1")
         return 2
+    if args.max_actions is not None and args.max_actions < 1:
+        print("--max-actions must be >= 1")
+        return 2
+    sweep = sweep_options(args)
+    if isinstance(sweep, str):
+        print(sweep)
+        return 2
     with session(args.viz, args.out / "explore.rrd"):
-        summary = run_trials(args.joint, args.trials, args.seed, args.out, args.observer)
+        summary = run_trials(
+            args.joint,
+            args.trials,
+            args.seed,
+            args.out,
+            args.observer,
+            max_actions=args.max_actions,
+            **sweep,
+        )
     print(
         f"{args.joint}: {summary['accuracy']:.0%} right over {summary['trials']} trials, "
         f"{summary['mean_actions']:.2f} actions on average, {summary['final']} final; "
