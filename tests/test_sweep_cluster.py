@@ -37,13 +37,6 @@ def cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
         yield a
 
 
-@pytest.fixture(scope="module")
-def one_worker(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("explore-1")
-    assert main([*EXPLORE, "--workers", "1", "--out", str(out)]) == 0
-    return out
-
-
 def _journal_workers(out: Path) -> set[str]:
     import json
 
@@ -52,22 +45,32 @@ def _journal_workers(out: Path) -> set[str]:
 
 
 @pytest.mark.slow
-def test_explore_on_two_local_workers_writes_the_one_worker_results(one_worker, tmp_path):
-    assert main([*EXPLORE, "--workers", "2", "--out", str(tmp_path)]) == 0
-    assert len(_journal_workers(tmp_path)) == 2
-    assert (tmp_path / "results.json").read_bytes() == (one_worker / "results.json").read_bytes()
-    assert sorted(p.name for p in tmp_path.glob("trial_*.png")) == [
+def test_explore_writes_the_same_results_on_one_or_two_workers_and_on_the_cluster(
+    cluster, tmp_path
+):
+    # One test, so that pytest-xdist runs these four sweeps on one of its workers.
+    one, two, dask = tmp_path / "one", tmp_path / "two", tmp_path / "dask"
+    assert main([*EXPLORE, "--workers", "1", "--out", str(one)]) == 0
+    expected = (one / "results.json").read_bytes()
+    assert main([*EXPLORE, "--workers", "2", "--out", str(two)]) == 0
+    assert len(_journal_workers(two)) == 2
+    assert (two / "results.json").read_bytes() == expected
+    assert sorted(p.name for p in two.glob("trial_*.png")) == [
         f"trial_{i:03d}.png" for i in range(4)
     ]
-
-
-@pytest.mark.slow
-def test_explore_on_the_cluster_writes_the_local_results(cluster, one_worker, tmp_path):
     executor = f"dask:{cluster}"
-    assert main([*EXPLORE, "--executor", executor, "--workers", "2", "--out", str(tmp_path)]) == 0
-    workers = _journal_workers(tmp_path)
+    assert main([*EXPLORE, "--executor", executor, "--workers", "2", "--out", str(dask)]) == 0
+    workers = _journal_workers(dask)
     assert len(workers) == 2 and all(w.startswith("tcp://127.0.0.1:") for w in workers)
-    assert (tmp_path / "results.json").read_bytes() == (one_worker / "results.json").read_bytes()
+    assert (dask / "results.json").read_bytes() == expected
+    # As if the cluster's run had stopped before its last trial: --resume (on the local
+    # pool, this time) runs that one and writes the same file again.
+    journal = dask / "sweep.jsonl"
+    journal.write_text("".join(journal.read_text().splitlines(keepends=True)[:-1]))
+    (dask / "results.json").unlink()
+    assert main([*EXPLORE, "--resume", "--out", str(dask)]) == 0
+    assert (dask / "results.json").read_bytes() == expected
+    assert len(journal.read_text().splitlines()) == 1 + 4
 
 
 @pytest.mark.slow

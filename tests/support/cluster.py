@@ -44,6 +44,7 @@ def local_cluster(folder: Path, workers: int = 2, pythonpath: str = "") -> Itera
         **os.environ,
         "PYTHONPATH": os.pathsep.join(filter(None, [pythonpath, os.environ.get("PYTHONPATH", "")])),
     }
+    folder.mkdir(parents=True, exist_ok=True)
     file = folder / "scheduler.json"
     common = ["--host", "127.0.0.1", "--no-dashboard"]
     procs: list[subprocess.Popen[bytes]] = []

@@ -15,6 +15,7 @@ import contextlib
 import logging
 import multiprocessing
 import os
+import time
 import uuid
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -94,8 +95,6 @@ class Serial(Backend):
     and for ``--viz rerun``, whose recording lives in this process)."""
 
     def run(self, fn: Callable[..., Any], tasks: Sequence[Task], version: str) -> Iterator[Done]:
-        import time
-
         for task in tasks:
             t0 = time.perf_counter()
             try:
@@ -209,7 +208,7 @@ class DaskCluster(Backend):
     sweep waits until `workers` workers have joined.
     """
 
-    def __init__(self, address: str | None, workers: int = 1, version: str = "") -> None:
+    def __init__(self, address: str | None, workers: int = 1) -> None:
         super().__init__()
         try:
             from distributed import Client, LocalCluster
@@ -251,7 +250,7 @@ class DaskCluster(Backend):
                 ) from exc
         self._keys: dict[str, str] = {}  # Dask key -> task key
         try:
-            self.client.register_plugin(SweepWorkerPlugin(version or __version__), name=PLUGIN)
+            self.client.register_plugin(SweepWorkerPlugin(__version__), name=PLUGIN)
         except Exception as exc:
             self.close()
             if isinstance(exc, worker.WorkerMismatch):

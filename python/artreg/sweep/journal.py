@@ -142,9 +142,3 @@ class Journal:
     def close(self) -> None:
         """Close the file (every entry is on disk already)."""
         self._file.close()
-
-    def __enter__(self) -> Journal:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()

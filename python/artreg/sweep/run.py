@@ -6,12 +6,13 @@ import json
 import logging
 import sys
 import time
+from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from artreg.sweep.backends import Task, open_backend, parse_executor
+from artreg.sweep.backends import Serial, Task, open_backend, parse_executor
 from artreg.sweep.journal import Journal, JournalEntry
 
 __all__ = ["SweepRun", "echo", "run_sweep"]
@@ -150,7 +151,7 @@ def run_sweep(
     start = time.perf_counter()
     keys = [t.key for t in tasks]
     if len(set(keys)) != len(keys):
-        dup = sorted({k for k in keys if keys.count(k) > 1})
+        dup = sorted(k for k, n in Counter(keys).items() if n > 1)
         raise ValueError(f"tasks: keys must be unique, repeated {dup[:5]}")
     if resume and journal is None:
         raise ValueError("resume needs a journal to resume from")
@@ -160,7 +161,8 @@ def run_sweep(
     book = Journal(journal, name, __version__, settings or {}, resume) if journal else None
     entries: dict[str, JournalEntry] = {}
     if book is not None:
-        entries = {k: e for k, e in book.entries.items() if k in set(keys)}
+        wanted = set(keys)
+        entries = {k: e for k, e in book.entries.items() if k in wanted}
         if len(entries) < len(book.entries):
             log.info(
                 "%s: %d finished tasks are not in this sweep (kept in the journal only)",
@@ -170,7 +172,8 @@ def run_sweep(
     resumed = len(entries)
     todo = [t for t in tasks if t.key not in entries]
     try:
-        backend = open_backend(executor, workers)
+        # Nothing left to run (a finished sweep resumed): no workers to start.
+        backend = open_backend(executor, workers) if todo else Serial()
     except BaseException:
         if book is not None:
             book.close()
@@ -193,8 +196,8 @@ def run_sweep(
         if book is not None:
             book.close()
     if backend.lost:
-        log.warning("%s: %d worker losses, every task rerun: %s", name, len(backend.lost),
-                    "; ".join(backend.lost))  # fmt: skip
+        log.warning("%s: %d worker losses, their tasks ran again: %s", name,
+                    len(backend.lost), "; ".join(backend.lost))  # fmt: skip
     return SweepRun(
         records=[entries[k]["record"] for k in keys],
         entries=entries,
