@@ -11,12 +11,14 @@ run is a fresh ``artreg`` process, timed from its start to its exit:
 - local, W workers: ``--executor local --workers W``; the pool's processes start (and load
   pybullet, Open3D, artreg) inside the timed run;
 - dask, W workers: ``dask scheduler`` and W ``dask worker --nthreads 1`` processes on
-  localhost (tests/support/cluster.py), started before the timed run as a cluster would be
-  up; ``--executor dask:ADDRESS --workers W``. A new cluster for every run, so the workers
-  load their modules on their first task, inside the timed run, as the pool's do.
+  localhost (tests/support/cluster.py), started and joined before the timed run, as a
+  cluster would be up; ``--executor dask:ADDRESS --workers W``. A new cluster for every
+  run, so the workers load artreg's modules on their first task, inside the timed run, as
+  the pool's do.
 
-CPU time is that of every process of the run (the command, its pool, or the scheduler and
-workers from start to stop): on a shared machine the wall time includes the wait for a core.
+CPU time is that of every process of the run: the command and its pool, or the command and
+the cluster from its start to its stop (the scheduler's and the nannies' start-up
+included). On a shared machine the wall time includes the wait for a core.
 """
 
 from __future__ import annotations

@@ -19,6 +19,7 @@ from artreg.sweep import (
     WorkerMismatch,
     run_sweep,
 )
+from artreg.sweep.journal import JournalError
 from artreg.sweep.worker import check_worker
 from support import sweep_tasks
 from support.sweep_tasks import calls_of
@@ -101,11 +102,11 @@ def test_resume_drops_a_torn_last_line_and_refuses_another_sweeps_journal(tmp_pa
                     resume=True, executor="serial")  # fmt: skip
     assert run.resumed == 2 and calls_of(calls, "sq2") == 2
     assert len(journal.read_text().splitlines()) == 4  # header + 3 whole entries
-    with pytest.raises(ValueError, match=r"another sweep \(a: 1 -> 2\)"):
+    with pytest.raises(JournalError, match=r"another sweep \(a: 1 -> 2\)"):
         run_sweep(sweep_tasks.square, tasks, name="sq", settings={"a": 2}, journal=journal,
                   resume=True, executor="serial")  # fmt: skip
     journal.write_text("not json\n")
-    with pytest.raises(ValueError, match=r"sweep.jsonl:1: not a sweep journal"):
+    with pytest.raises(JournalError, match=r"sweep.jsonl:1: not a sweep journal"):
         run_sweep(sweep_tasks.square, tasks, name="sq", journal=journal, resume=True)
 
 

@@ -39,7 +39,8 @@ def _stop(procs: list[subprocess.Popen[bytes]]) -> None:
 
 @contextlib.contextmanager
 def local_cluster(folder: Path, workers: int = 2, pythonpath: str = "") -> Iterator[str]:
-    """Start a scheduler and `workers` workers; yield the scheduler's address; stop them."""
+    """Start a scheduler and `workers` workers; once all have joined, yield the scheduler's
+    address; stop them."""
     env = {
         **os.environ,
         "PYTHONPATH": os.pathsep.join(filter(None, [pythonpath, os.environ.get("PYTHONPATH", "")])),
@@ -75,6 +76,10 @@ def local_cluster(folder: Path, workers: int = 2, pythonpath: str = "") -> Itera
                     env=env, stdout=log, stderr=subprocess.STDOUT,
                 )
             )  # fmt: skip
+        from distributed import Client
+
+        with Client(address, timeout=STARTUP_S) as client:  # up when every worker has joined
+            client.wait_for_workers(workers, timeout=STARTUP_S)
         yield address
     finally:
         _stop(procs[1:])  # the workers first, so none reconnects to a scheduler going away

@@ -12,7 +12,7 @@ import argparse
 import os
 from pathlib import Path
 
-from artreg.sweep.cli import JOURNAL, add_sweep_arguments
+from artreg.sweep.cli import JOURNAL, SWEEP_ERRORS, add_sweep_arguments
 
 __all__ = ["configure", "run"]
 
@@ -120,17 +120,21 @@ def _run_partnet(args: argparse.Namespace) -> int:
     # Each finished trial goes into the journal as it arrives: a long run that stops keeps
     # its trials, and --resume runs the others. Object folders must be at the same path on
     # every worker (checked there); generated objects are made by the worker itself.
-    run = run_sweep(
-        run_trial,
-        trial_tasks(specs),
-        name="bench partnet",
-        settings=settings,
-        executor=args.executor,
-        workers=workers,
-        journal=args.out / JOURNAL,
-        resume=args.resume,
-        paths=[s for s in sources if not s.startswith("generated:")],
-    )
+    try:
+        run = run_sweep(
+            run_trial,
+            trial_tasks(specs),
+            name="bench partnet",
+            settings=settings,
+            executor=args.executor,
+            workers=workers,
+            journal=args.out / JOURNAL,
+            resume=args.resume,
+            paths=[s for s in sources if not s.startswith("generated:")],
+        )
+    except SWEEP_ERRORS as exc:
+        print(f"artreg bench partnet: {exc}")
+        return 2
     records = [r for recs in run.records for r in recs]
     settings.update(executor=args.executor, workers=workers)
     path = report.write_results(args.out / "results.json", records, settings)
@@ -155,11 +159,15 @@ def _print_summary(summary: dict) -> None:
 def _run_tracking(args: argparse.Namespace) -> int:
     from artreg.bench.tracking_tables import run_tables
 
-    return run_tables(
-        out=args.out,
-        seed=args.seed,
-        trials=args.trials,
-        executor=args.executor,
-        workers=args.workers or 1,
-        resume=args.resume,
-    )
+    try:
+        return run_tables(
+            out=args.out,
+            seed=args.seed,
+            trials=args.trials,
+            executor=args.executor,
+            workers=args.workers or 1,
+            resume=args.resume,
+        )
+    except SWEEP_ERRORS as exc:
+        print(f"artreg bench tracking: {exc}")
+        return 2

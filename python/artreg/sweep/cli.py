@@ -5,12 +5,25 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from artreg.sweep.backends import parse_executor
+from artreg.sweep.backends import SweepError, parse_executor
+from artreg.sweep.journal import JournalError
+from artreg.sweep.worker import WorkerMismatch
 
-__all__ = ["JOURNAL", "add_sweep_arguments", "sweep_options"]
+__all__ = ["JOURNAL", "SWEEP_ERRORS", "add_sweep_arguments", "sweep_options"]
 
 #: The journal's file name in a command's ``--out`` folder.
 JOURNAL = "sweep.jsonl"
+#: What a sweep raises for a reason its user can act on (a failed trial, a worker of another
+#: artreg, a journal of another sweep, no scheduler, data a worker cannot see): a command
+#: prints the message, which names the task, worker or file, instead of a traceback.
+SWEEP_ERRORS = (
+    SweepError,
+    WorkerMismatch,
+    JournalError,
+    ConnectionError,
+    TimeoutError,
+    FileNotFoundError,
+)
 
 
 def _executor(value: str) -> str:
@@ -60,17 +73,16 @@ def add_sweep_arguments(parser: argparse.ArgumentParser, workers_default: str = 
     )
 
 
-def sweep_options(args: argparse.Namespace, workers: int = 1) -> dict[str, Any] | str:
-    """``executor``, ``workers`` and ``resume`` for a batch runner from parsed options (with
-    `workers` when ``--workers`` was not given), or the message of a wrong combination.
+def sweep_options(args: argparse.Namespace) -> dict[str, Any]:
+    """``executor``, ``workers`` and ``resume`` for a batch runner from parsed options.
 
     ``--viz rerun`` records what runs in this process, so it runs the trials here (the
-    ``serial`` executor), and cannot be combined with other workers.
+    ``serial`` executor); combined with other workers it raises ValueError.
     """
-    n = args.workers or workers
+    n = args.workers or 1
     executor = args.executor
     if getattr(args, "viz", "none") == "rerun":
         if executor not in ("local", "serial") or n != 1:
-            return "--viz rerun records this process: run it with --workers 1 --executor local"
+            raise ValueError("--viz rerun records this process: use --workers 1 --executor local")
         executor = "serial"
     return {"executor": executor, "workers": n, "resume": args.resume}

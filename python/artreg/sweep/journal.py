@@ -16,7 +16,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import IO, Any
 
-__all__ = ["FORMAT", "Journal", "JournalEntry"]
+__all__ = ["FORMAT", "Journal", "JournalEntry", "JournalError"]
 
 log = logging.getLogger(__name__)
 #: The header's format marker (and its version).
@@ -24,6 +24,10 @@ FORMAT = "artreg.sweep/journal"
 FORMAT_VERSION = 1
 
 JournalEntry = dict[str, Any]
+
+
+class JournalError(ValueError):
+    """A journal that cannot be resumed: not a journal, or another sweep's."""
 
 
 def _header(name: str, version: str, settings: Mapping[str, Any]) -> dict[str, Any]:
@@ -102,12 +106,12 @@ class Journal:
         except json.JSONDecodeError:
             header = None
         if not isinstance(header, dict) or header.get("format") != FORMAT:
-            raise ValueError(f"{self.path}:1: not a sweep journal (no {FORMAT} header)")
+            raise JournalError(f"{self.path}:1: not a sweep journal (no {FORMAT} header)")
         if header != self.header:
             top = {k: v for k, v in header.items() if k != "settings"}
             diff = _differences(top, {k: v for k, v in self.header.items() if k != "settings"})
             diff += _differences(header.get("settings") or {}, self.header["settings"])
-            raise ValueError(
+            raise JournalError(
                 f"{self.path} is the journal of another sweep ({'; '.join(diff)}): "
                 "run without --resume to start afresh, or give another --out"
             )
@@ -121,7 +125,7 @@ class Journal:
                 if n == len(lines):  # the last line of a run killed while writing it
                     log.warning("%s:%d: a torn last line, dropped", self.path, n)
                     continue
-                raise ValueError(f"{self.path}:{n}: not a journal entry") from None
+                raise JournalError(f"{self.path}:{n}: not a journal entry") from None
             entries[str(key)] = entry
         log.info("%s: %d finished tasks to resume", self.path, len(entries))
         return entries

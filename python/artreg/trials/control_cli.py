@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from artreg.sweep.cli import add_sweep_arguments, sweep_options
+from artreg.sweep.cli import SWEEP_ERRORS, add_sweep_arguments, sweep_options
 from artreg.viz import add_viz_argument, session
 
 OBJECTS = ("single", "revolute", "prismatic")
@@ -43,19 +43,23 @@ def run(args: argparse.Namespace) -> int:
 
     if args.trials < 1:
         raise SystemExit("--trials must be >= 1")
-    sweep = sweep_options(args)
-    if isinstance(sweep, str):
-        raise SystemExit(sweep)
-    with session(args.viz, Path(args.out) / "control.rrd"):
-        s = run_trials(
-            args.object,
-            args.condition,
-            args.trials,
-            args.seed,
-            args.out,
-            joint_from=args.joint_from,
-            **sweep,
-        )
+    try:
+        sweep = sweep_options(args)
+    except ValueError as exc:
+        raise SystemExit(str(exc)) from None
+    try:
+        with session(args.viz, Path(args.out) / "control.rrd"):
+            s = run_trials(
+                args.object,
+                args.condition,
+                args.trials,
+                args.seed,
+                args.out,
+                joint_from=args.joint_from,
+                **sweep,
+            )
+    except SWEEP_ERRORS as exc:
+        raise SystemExit(f"artreg control: {exc}") from None
     mean, median = s["mean_xy_error_m"], s["median_xy_error_m"]
     print(
         f"{args.object} / {args.condition}: {s['success_rate']:.0%} of {s['trials']} trials "

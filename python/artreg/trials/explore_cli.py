@@ -10,9 +10,10 @@ parts per trial into ``--out``.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
-from artreg.sweep.cli import add_sweep_arguments, sweep_options
+from artreg.sweep.cli import SWEEP_ERRORS, add_sweep_arguments, sweep_options
 from artreg.viz import add_viz_argument, session
 
 JOINTS = ("rigid", "revolute", "revolute-top", "prismatic")
@@ -51,20 +52,25 @@ def run(args: argparse.Namespace) -> int:
     if args.max_actions is not None and args.max_actions < 1:
         print("--max-actions must be >= 1")
         return 2
-    sweep = sweep_options(args)
-    if isinstance(sweep, str):
-        print(sweep)
+    try:
+        sweep = sweep_options(args)
+    except ValueError as exc:
+        print(exc)
         return 2
-    with session(args.viz, args.out / "explore.rrd"):
-        summary = run_trials(
-            args.joint,
-            args.trials,
-            args.seed,
-            args.out,
-            args.observer,
-            max_actions=args.max_actions,
-            **sweep,
-        )
+    try:
+        with session(args.viz, args.out / "explore.rrd"):
+            summary = run_trials(
+                args.joint,
+                args.trials,
+                args.seed,
+                args.out,
+                args.observer,
+                max_actions=args.max_actions,
+                **sweep,
+            )
+    except SWEEP_ERRORS as exc:
+        print(f"artreg explore: {exc}", file=sys.stderr)
+        return 2
     print(
         f"{args.joint}: {summary['accuracy']:.0%} right over {summary['trials']} trials, "
         f"{summary['mean_actions']:.2f} actions on average, {summary['final']} final; "
