@@ -5,6 +5,7 @@
 #   scripts/dev.sh test-latest   the same checks in .venv-latest, at the newest versions
 #                                the wheel's ranges allow (drift check; not part of CI)
 #   scripts/dev.sh setup         set up only (the locked venv and the installed wheel)
+#   scripts/dev.sh docs          set up, then build the docs site into artreg-out/site
 #   scripts/dev.sh lock          refresh requirements/lock.txt to the newest versions
 #   scripts/dev.sh lock-keep     update the lock to pyproject.toml, keeping the other pins
 # Set-up is idempotent: a venv in .venv, system libraries Open3D needs, every Python
@@ -81,6 +82,12 @@ print("versions: " + ", ".join(f"{n} {md.version(n)}" for n in names))
 PY
 }
 
+# The docs site (mkdocs.yml): --strict, so a broken link or reference fails the build.
+docs() {
+  NO_MKDOCS_2_WARNING=1 "$VENV/bin/mkdocs" build --strict --quiet
+  echo "docs built into $ROOT/artreg-out/site (open index.html)"
+}
+
 run_tests() {
   step "cargo fmt --check"
   cargo fmt --all -- --check
@@ -110,6 +117,8 @@ print(f"artreg {artreg.__version__} imports in a fresh venv with numpy only")
 PY
   "$fresh/bin/artreg" --help >/dev/null  # the CLI lists its commands without the extras
   rm -rf "$fresh"
+  step "mkdocs build --strict (the docs site)"
+  docs
   # Two workers (the CI machine's two cores); worksteal keeps the long simulated trials from
   # piling up on one of them.
   step "pytest (against the installed wheel, 2 workers)"
@@ -130,6 +139,10 @@ case "${1:-}" in
   setup)
     setup locked
     ;;
+  docs)
+    setup locked
+    docs
+    ;;
   test-latest)
     VENV=${ARTREG_VENV:-$ROOT/.venv-latest}
     PY=$VENV/bin/python
@@ -146,7 +159,7 @@ case "${1:-}" in
     lock ""
     ;;
   *)
-    echo "usage: scripts/dev.sh demo [ARGS] | test | test-latest | setup | lock | lock-keep" >&2
+    echo "usage: scripts/dev.sh demo [ARGS] | test | test-latest | setup | docs | lock | lock-keep" >&2
     exit 2
     ;;
 esac
