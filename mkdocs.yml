@@ -28,6 +28,7 @@ nav:
       - Replay a bag: tutorials/replay-a-bag.md
       - Evaluate with evo: tutorials/evaluate-with-evo.md
   - Recording format: recording-format.md
+  - Sweeps on a cluster: sweeps.md
   - API reference:
       - The pipeline: reference/pipeline.md
       - Tracking and registration: reference/tracking.md
@@ -41,6 +42,7 @@ nav:
       - Control: reference/control.md
       - Simulation: reference/sim.md
       - Simulated trials: reference/trials.md
+      - Sweeps: reference/sweep.md
       - Benchmarks: reference/bench.md
   - Architecture: architecture.md
 plugins:

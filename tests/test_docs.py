@@ -116,6 +116,17 @@ def _getting_started(ns: dict[str, Any]) -> None:
     assert np.linalg.norm(D[:3, 3]) < 1e-3 and _angle_deg(D[:3, :3]) < 0.5
 
 
+def _sweeps(ns: dict[str, Any]) -> None:
+    import json
+    import math
+
+    assert ns["run"].records == [math.factorial(n) for n in range(12)]
+    lines = Path("out/sweep.jsonl").read_text().splitlines()
+    assert len(lines) == 1 + 12  # the header, then one line per task, written once
+    assert {json.loads(x)["key"] for x in lines[1:]} == {f"n={n}" for n in range(12)}
+    assert ns["again"].resumed == 12 and ns["again"].records == ns["run"].records
+
+
 CHECKS: dict[str, Callable[[dict[str, Any]], None]] = {
     "track-a-cloud": _track_a_cloud,
     "register-a-model": _register_a_model,
@@ -124,6 +135,7 @@ CHECKS: dict[str, Callable[[dict[str, Any]], None]] = {
     "replay-a-bag": _replay_a_bag,
     "evaluate-with-evo": _evaluate_with_evo,
     "getting-started": _getting_started,
+    "sweeps": _sweeps,
 }
 NEEDS = {
     "your-own-robot": ["pybullet"],
