@@ -156,3 +156,18 @@ def test_a_worker_of_another_version_or_with_threads_is_refused() -> None:
         check_worker("0.0.0", where="w")
     with pytest.raises(WorkerMismatch, match="runs 4 tasks at once"):
         check_worker(__version__, nthreads=4, where="w")
+
+
+def test_control_resumes_only_a_journal_of_the_same_joint_source(tmp_path: Path) -> None:
+    # The oracle's joint is an ablation: its trials must never complete an exploration run's.
+    from artreg.cli import main
+    from artreg.trials.control import run_trials
+
+    out = tmp_path / "control"
+    run_trials("revolute", "standard", 0, 0, out, joint_from="exploration", executor="serial")
+    header = json.loads((out / "sweep.jsonl").read_text().splitlines()[0])
+    assert header["settings"]["joint_from"] == "exploration"
+    args = ["control", "--object", "revolute", "--trials", "1", "--out", str(out), "--resume"]
+    with pytest.raises(SystemExit, match=r"joint_from: 'exploration' -> 'oracle'"):
+        main([*args, "--joint-from", "oracle"])
+    assert not list(out.glob("*.png"))  # refused before any trial ran
