@@ -25,7 +25,7 @@ import numpy as np
 
 from artreg import se3
 from artreg.interaction import explore, session
-from artreg.interaction.joints import JointThresholds, line_distance
+from artreg.interaction.joints import line_distance
 
 TARGET = 0.01  # issue 7's pivot target (m)
 
@@ -41,7 +41,7 @@ def _error(T: np.ndarray, G: np.ndarray) -> tuple[float, float]:
 def _pivot(fit, views: np.ndarray, fitted: tuple, look_alikes, line: tuple) -> float:
     """Pivot error (m) of the joint `fit` (``session._fit``) makes of `views`."""
     _, kind, _, noise = fitted
-    est, rest, _ = fit(views, kind, look_alikes, JointThresholds(), noise)
+    est, rest, _ = fit(views, kind, look_alikes, noise)
     p, a = est.in_world(rest[-1, 0])
     return float(line_distance(p, a, *line))
 
@@ -69,9 +69,9 @@ def main() -> None:
             record["views"].append((np.array(out), np.array(truth)))
         return out
 
-    def recorded_fit(static, kind, alts, thr, noise, robust=True):
+    def recorded_fit(static, kind, alts, noise, robust=True):
         record["fit"] = (static.copy(), kind, alts, noise)
-        return fit(static, kind, alts, thr, noise, robust)
+        return fit(static, kind, alts, noise, robust)
 
     def recorded_score(joint, obj, res, at_start=None):
         info = obj.joint_info()[0] if at_start is None else at_start

@@ -352,11 +352,14 @@ def test_rigid_pairs_stay_rigid_however_part1_moves(seed):
     assert est.range == (0.0, 0.0) and not est.axis.any()
 
 
-def test_thresholds_decide_what_counts_as_motion():
-    motions = np.stack([np.eye(4), _rotation_about([0, 0, 1.0], np.zeros(3), np.radians(3))])
-    assert estimate_joint(motions).type == "rigid"
-    loose = JointThresholds(min_rotation=np.radians(2.0))
-    assert estimate_joint(motions, loose).type == "revolute"
+def test_the_noise_decides_what_counts_as_motion():
+    """Two views 3 degrees apart about a pin 7 cm from part 2: a turn under 0.3 degree of
+    noise, no motion under 3 degrees (the BIC's penalty against a few noise sigmas)."""
+    rel0 = se3.exp(np.r_[0.07, 0.0, 0.0, 0.0, 0.0, 0.3])
+    turn = _rotation_about([0, 0, 1.0], np.zeros(3), np.radians(3))
+    views = np.stack([rel0, turn @ rel0])
+    assert estimate_joint(views, noise=(3e-4, np.radians(0.3))).type == "revolute"
+    assert estimate_joint(views, noise=(3e-3, np.radians(3.0))).type == "rigid"
 
 
 def test_line_distance_closed_forms():
@@ -406,9 +409,12 @@ def test_urdf_joint_reproduces_the_revolute_motion():
     axis, pivot, _, rel = _revolute_case(11)
     est = estimate_joint(rel)
     xml = to_urdf(est, rel[0], parent="base", child="lid", name="hinge")
-    j = ET.fromstring(xml)
+    robot = ET.fromstring(xml)
+    assert [link.get("name") for link in robot.findall("link")] == ["base", "lid", "lid_axis"]
+    j, offset = robot.findall("joint")
     assert j.get("type") == "revolute" and j.get("name") == "hinge"
-    assert j.find("parent").get("link") == "base" and j.find("child").get("link") == "lid"
+    assert j.find("parent").get("link") == "base" and j.find("child").get("link") == "lid_axis"
+    assert offset.get("type") == "fixed" and offset.find("child").get("link") == "lid"
     o = j.find("origin")
     xyz = np.array(o.get("xyz").split(), float)
     r, p_, y = np.array(o.get("rpy").split(), float)
@@ -435,10 +441,10 @@ def test_urdf_joint_reproduces_the_revolute_motion():
 def test_urdf_for_rigid_and_prismatic():
     rel = np.stack([np.eye(4), np.eye(4)])
     rel[:, :3, 3] = [0.1, 0, 0]
-    fixed = ET.fromstring(to_urdf(estimate_joint(rel), rel[0]))
+    fixed = ET.fromstring(to_urdf(estimate_joint(rel), rel[0])).find("joint")
     assert fixed.get("type") == "fixed" and fixed.find("axis") is None
     rel[1, :3, 3] = [0.1, 0.05, 0]
-    slide = ET.fromstring(to_urdf(estimate_joint(rel), rel[0]))
+    slide = ET.fromstring(to_urdf(estimate_joint(rel), rel[0])).find("joint")
     assert slide.get("type") == "prismatic"
 
     def vec(tag):
@@ -449,12 +455,16 @@ def test_urdf_for_rigid_and_prismatic():
 
 
 def test_bad_input_names_the_argument():
-    with pytest.raises(ValueError, match="part1_T_part2"):
+    with pytest.raises(ValueError, match="track"):
         estimate_joint(np.eye(4))
     with pytest.raises(ValueError, match="at least 2"):
         estimate_joint(np.eye(4)[None])
-    with pytest.raises(TypeError, match="thresholds"):
-        estimate_joint(np.stack([np.eye(4)] * 2), thresholds=0.1)
+    with pytest.raises(ValueError, match="noise"):
+        estimate_joint(np.stack([np.eye(4)] * 2), noise=[0.1])
+    with pytest.raises(ValueError, match="rigid transforms"):
+        estimate_joint(np.stack([np.eye(4), 2 * np.eye(4)]))
+    with pytest.raises(ValueError, match="finite"):
+        estimate_joint(np.full((3, 3), np.nan))
     with pytest.raises(ValueError, match="min_rotation"):
         JointThresholds(min_rotation=-1.0)
     with pytest.raises(ValueError, match="world_T_part1 and world_T_part2"):
@@ -468,6 +478,8 @@ def test_bad_input_names_the_argument():
     est = estimate_joint(np.stack([np.eye(4)] * 2))
     with pytest.raises(ValueError, match="child"):
         to_urdf(est, np.eye(4), child="a<b")
+    with pytest.raises(ValueError, match="part1_T_part2"):
+        to_urdf(est, np.eye(3))
     two, turned = np.stack([np.eye(4)] * 2), _quarter_turns(np.zeros(3))
     with pytest.raises(ValueError, match="alternatives2 must start with the identity"):
         resolve_hinge_ambiguities(two, turned, turned[::-1])

@@ -17,7 +17,6 @@ from artreg import se3
 from artreg.interaction.actions import PartBox
 from artreg.interaction.belief import KinematicBelief
 from artreg.interaction.joints import (
-    JointThresholds,
     estimate_joint,
     hinge_inliers,
     line_distance,
@@ -272,7 +271,7 @@ def test_prismatic_is_found_by_the_hold_pull(yaw):
     axis0 = res.estimate.axis
     assert abs(axis0 @ np.array([1.0, 0, 0])) > 0.999  # part 0's x is the slide
     assert res.estimate.range[1] - res.estimate.range[0] == pytest.approx(0.05, abs=0.002)
-    joint = ET.fromstring(res.urdf())
+    joint = ET.fromstring(res.urdf()).find("joint")
     assert joint.get("type") == "prismatic"
     urdf_axis = np.array(joint.find("axis").get("xyz").split(), float)
     assert abs(urdf_axis[0]) == pytest.approx(1.0, abs=1e-6)  # along the slide, either sign
@@ -598,11 +597,12 @@ def test_a_view_tracked_off_is_left_out_of_the_hinge_estimate():
     assert res.used is not None and not res.used[2] and res.used.sum() == len(res.used) - 1
     point, axis = res.estimate.in_world(res.final_pose)
     assert line_distance(point, axis, world.pivot, [0.0, 0.0, 1.0]) < 1e-6
-    # Least squares over every view puts the pivot off.
+    # The robust fit over every view finds the view off too (an outlier of its mixture).
     rest = res.rest_poses
     plain = estimate_joint(relative_poses(rest[:, 0], rest[:, 1]), kind="revolute")
+    assert not plain.inliers[2] and plain.inliers.sum() == len(rest) - 1
     p, a = plain.in_world(res.final_pose)
-    assert line_distance(p, a, world.pivot, [0.0, 0.0, 1.0]) > 5e-3
+    assert line_distance(p, a, world.pivot, [0.0, 0.0, 1.0]) < 1e-6
 
 
 def _hinge_views(seed, arc_deg, k=8, off=(), noise=NOISE):
@@ -627,14 +627,13 @@ def _hinge_views(seed, arc_deg, k=8, off=(), noise=NOISE):
 def test_the_hinge_estimate_leaves_out_views_off_it_only_when_that_fixes_the_pivot_better():
     from artreg.interaction.session import _fit
 
-    thr = JointThresholds()
     small = NOISE / 4  # 0.5 mm, 0.5 degree
     static, pivot = _hinge_views(0, 100.0, off=(3, 6), noise=small)
-    est, _, used = _fit(static, "revolute", None, thr, small)
+    est, _, used = _fit(static, "revolute", None, small)
     assert np.array_equal(np.flatnonzero(~used), [3, 6])
     point, axis = est.in_world(static[-1, 0])
     assert line_distance(point, axis, pivot, [0.0, 0.0, 1.0]) < 2e-3
-    everything = estimate_joint(relative_poses(static[:, 0], static[:, 1]), thr, "revolute", small)
+    everything = estimate_joint(relative_poses(static[:, 0], static[:, 1]), "revolute", small)
     assert est.pivot_std < everything.pivot_std
     # Over an 8-degree arc the hinge hardly fixes the pivot (sd centimetres): the view off
     # is found, but leaving it out does not always fix the pivot better. The estimate is
@@ -642,12 +641,12 @@ def test_the_hinge_estimate_leaves_out_views_off_it_only_when_that_fixes_the_piv
     left_out = set()
     for seed in range(6):
         static, _ = _hinge_views(seed, 8.0, off=(3,))
-        est, _, used = _fit(static, "revolute", None, thr, NOISE)
+        est, _, used = _fit(static, "revolute", None, NOISE)
         rel = relative_poses(static[:, 0], static[:, 1])
         keep = hinge_inliers(rel)
         assert np.array_equal(np.flatnonzero(~keep), [3])
-        all_views = estimate_joint(rel, thr, "revolute", NOISE)
-        fewer = estimate_joint(rel[keep], thr, "revolute", NOISE)
+        all_views = estimate_joint(rel, "revolute", NOISE)
+        fewer = estimate_joint(rel[keep], "revolute", NOISE)
         assert est.pivot_std == min(all_views.pivot_std, fewer.pivot_std)
         assert np.array_equal(
             used, keep if fewer.pivot_std < all_views.pivot_std else np.ones_like(keep)

@@ -20,6 +20,10 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("artreg.bench.cli", "benchmarks: PartNet-Mobility ADI and tracking tables"),
     "sim": ("artreg.sim.cli", "look at the simulated world: artreg sim snapshot --scene NAME"),
     "explore": ("artreg.interaction.cli", "push and hold-pull pairs to tell how they are joined"),
+    "joints": (
+        "artreg.interaction.joints.cli",
+        "fit joints (type, axis, URDF) to pose track files",
+    ),
     "control": ("artreg.control.cli", "push and hold-pull objects to goal poses in simulation"),
     "track": ("artreg.track.cli", "segment and track a recording folder or a ROS bag"),
 }

@@ -17,7 +17,7 @@ from artreg.interaction.actions import (
     plan_hold_pull,
     plan_push,
 )
-from artreg.interaction.belief import Iteration, KinematicBelief
+from artreg.interaction.belief import Iteration, JointThresholds, KinematicBelief
 from artreg.interaction.execution import (
     ActionResult,
     ContactWatch,
@@ -28,13 +28,17 @@ from artreg.interaction.execution import (
 from artreg.interaction.joints import (
     JOINT_TYPES,
     JointEstimate,
-    JointThresholds,
+    JointTree,
+    ModelScore,
+    UrdfJoint,
     axis_angle_error,
     estimate_joint,
+    estimate_tree,
     line_distance,
     point_line_distance,
     relative_poses,
     to_urdf,
+    tree_urdf,
 )
 from artreg.interaction.policy import Decision, GreedyPolicy
 from artreg.interaction.session import ExplorationResult, PartObserver, explore_pair
@@ -51,12 +55,16 @@ __all__ = [
     "Iteration",
     "JointEstimate",
     "JointThresholds",
+    "JointTree",
     "KinematicBelief",
+    "ModelScore",
     "PartBox",
     "PartObserver",
     "PushAction",
+    "UrdfJoint",
     "axis_angle_error",
     "estimate_joint",
+    "estimate_tree",
     "execute_hold_pull",
     "execute_push",
     "explore_pair",
@@ -67,4 +75,5 @@ __all__ = [
     "point_line_distance",
     "relative_poses",
     "to_urdf",
+    "tree_urdf",
 ]

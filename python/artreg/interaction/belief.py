@@ -2,8 +2,9 @@
 
 An *iteration* is one action (a push or a hold-pull) together with the observation of the
 parts before, during (pushes only: the camera arm stands still) and after it. Each iteration
-gives a *verdict* from the relative motion of the two parts it saw (``estimate_joint`` on
-part 2's poses in part 1's frame):
+gives a *verdict* from the relative motion of the two parts it saw (the joint type
+``estimate_joint`` chooses for part 2's poses in part 1's frame, the same model selection
+as an offline fit; the noise, given the observer's, decides what counts as motion):
 
 * ``"revolute"``: part 2 turned relative to part 1 (for a push: the pushed part moved alone);
 * ``"prismatic"``: part 2 slid relative to part 1 without turning;
@@ -35,14 +36,41 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from artreg.interaction.joints import JointThresholds, estimate_joint
+from artreg.interaction.joints import estimate_joint
 
-__all__ = ["BELIEFS", "Iteration", "KinematicBelief", "verdict"]
+__all__ = ["BELIEFS", "Iteration", "JointThresholds", "KinematicBelief", "verdict"]
 
 Verdict = Literal["revolute", "prismatic", "none", "void"]
 Belief = Literal["undecided", "rigid", "revolute", "prismatic"]
 BELIEFS: tuple[str, ...] = ("undecided", "rigid", "revolute", "prismatic")
 ACTIONS = ("push", "hold-pull")
+
+
+@dataclass(frozen=True)
+class JointThresholds:
+    """When the parts count as having moved at all (the exploration's bookkeeping of an
+    action: whether it was informative, or cut short), not how they are joined (the verdict's
+    model selection decides that).
+
+    Attributes
+    ----------
+    min_rotation : float
+        Radians: the scale of a turn that counts (a third of it makes an action
+        informative). The default, 5 degrees, is well above the tracker's orientation noise
+        and well below the ~30+ degrees a 10 cm push turns a hinged part.
+    min_translation : float
+        Metres: the same for a displacement. The default, 1.5 cm, is a third of the 5 cm
+        hold-pull.
+    """
+
+    min_rotation: float = float(np.radians(5.0))
+    min_translation: float = 0.015
+
+    def __post_init__(self) -> None:
+        for name in ("min_rotation", "min_translation"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a positive number, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -74,7 +102,7 @@ class Iteration:
 def verdict(
     part1_T_part2: ArrayLike,
     moved: bool = True,
-    thresholds: JointThresholds | None = None,
+    noise: ArrayLike | None = None,
 ) -> tuple[Verdict, float, float]:
     """The verdict of one iteration from its relative poses (first = before the action).
 
@@ -85,14 +113,17 @@ def verdict(
     moved : bool
         Whether the action moved anything at all (and touched the part); False gives
         ``"void"``.
-    thresholds : JointThresholds, optional
+    noise : (2,) or (6,) array_like, optional
+        The observer's pose noise (:func:`~artreg.interaction.joints.estimate_joint`); two
+        views cannot estimate it, so without it the models' prior noise decides.
 
     Returns
     -------
     verdict, rotation, translation
-        The verdict, and the largest relative rotation (rad) and displacement (m).
+        The verdict (the model :func:`~artreg.interaction.joints.estimate_joint` chooses;
+        rigid is ``"none"``), and the largest relative rotation (rad) and displacement (m).
     """
-    est = estimate_joint(part1_T_part2, thresholds)
+    est = estimate_joint(part1_T_part2, noise=noise)
     if not moved:
         return "void", est.max_rotation, est.max_translation
     kind: Verdict = "none" if est.type == "rigid" else est.type
@@ -108,10 +139,17 @@ class KinematicBelief:
         Consecutive consistent informative iterations that make the belief final (the
         paper's three).
     thresholds : JointThresholds, optional
-        What counts as relative motion.
+        When an action counts as having moved the parts at all (:class:`JointThresholds`).
+    noise : (2,) or (6,) array_like, optional
+        The observer's pose noise, for the verdicts (:func:`verdict`).
     """
 
-    def __init__(self, consistent: int = 3, thresholds: JointThresholds | None = None) -> None:
+    def __init__(
+        self,
+        consistent: int = 3,
+        thresholds: JointThresholds | None = None,
+        noise: ArrayLike | None = None,
+    ) -> None:
         if isinstance(consistent, bool) or not isinstance(consistent, (int, np.integer)):
             raise TypeError(f"consistent must be an int, got {type(consistent).__name__}")
         if consistent < 1:
@@ -121,6 +159,7 @@ class KinematicBelief:
             raise TypeError(f"thresholds must be a JointThresholds, got {kind}")
         self.consistent = int(consistent)
         self.thresholds = thresholds or JointThresholds()
+        self.noise = None if noise is None else np.array(noise, dtype=np.float64)
         self._history: list[Iteration] = []
 
     @property
@@ -156,7 +195,7 @@ class KinematicBelief:
             raise ValueError(f"action must be one of {ACTIONS}, got {action!r}")
         if isinstance(part, bool) or not isinstance(part, (int, np.integer)) or part < 0:
             raise ValueError(f"part must be an int >= 0, got {part!r}")
-        kind, rot, trans = verdict(part1_T_part2, moved, self.thresholds)
+        kind, rot, trans = verdict(part1_T_part2, moved, self.noise)
         self._history.append(Iteration(action, int(part), kind, rot, trans, ""))
         b = self.belief
         self._history[-1] = Iteration(action, int(part), kind, rot, trans, b)

@@ -23,7 +23,6 @@ from artreg.interaction.belief import KinematicBelief
 from artreg.interaction.execution import ActionResult, execute_hold_pull, execute_push
 from artreg.interaction.joints import (
     JointEstimate,
-    JointThresholds,
     estimate_joint,
     hinge_inliers,
     relative_poses,
@@ -137,7 +136,7 @@ class ExplorationResult:
     fell: bool = False
 
     def urdf(self, parent: str = "part0", child: str = "part1", name: str = "joint") -> str:
-        """The estimated joint as a URDF ``<joint>`` (part 0 the parent, at the first view)."""
+        """The estimated joint as a URDF ``<robot>`` (part 0 the parent, at the first view)."""
         rest = self.poses[:1] if self.rest_poses is None else self.rest_poses[:1]
         ref = relative_poses(rest[:, 0], rest[:, 1])[0]
         return to_urdf(self.estimate, ref, parent=parent, child=child, name=name)
@@ -283,7 +282,7 @@ def explore_pair(
     grasps = [plan_hold_pull(boxes[1 - i], boxes[i], config).grasp_point for i in (0, 1)]
     pull = int(np.argmin([np.linalg.norm((g - ee)[:2]) for g in grasps]))
     policy = GreedyPolicy(first=first, heading=heading, pull=pull, max_actions=max_actions)
-    belief = KinematicBelief(consistent)
+    belief = KinematicBelief(consistent, noise=noise)
     steps: list[StepRecord] = []
     thr = belief.thresholds
     if slide_target is not None and noise is None:
@@ -301,13 +300,11 @@ def explore_pair(
     while True:
         decision = policy.decide(belief)
         if decision.kind == "stop" and belief.final and targets is not None:
-            why, widened = _uncertain(
-                np.array(static), belief.joint_type(), alts, thr, noise, targets
-            )
+            why, widened = _uncertain(np.array(static), belief.joint_type(), alts, noise, targets)
             if why:
                 decision = policy.refine(belief, why, widened)
         if decision.kind == "stop" and belief.final and slide_target is not None:
-            why = _slide_uncertain(np.array(static), belief, thr, noise, slide_target)
+            why = _slide_uncertain(np.array(static), belief, noise, slide_target)
             if why:
                 decision = policy.refine(belief, why)
         if decision.kind == "stop":
@@ -415,7 +412,7 @@ def explore_pair(
     # A pair that fell at the first action leaves the start's view alone: nothing was seen
     # move, so the fit is of that view against itself (a rigid joint over no range).
     views = static if len(static) >= 2 else static * 2
-    est, rest, used = _fit(np.array(views), kind, alts, thr, noise)
+    est, rest, used = _fit(np.array(views), kind, alts, noise)
     return ExplorationResult(
         kind, belief.final, steps, est, np.array(poses), start_boxes, rest, used, fell
     )
@@ -425,7 +422,6 @@ def _fit(
     static: Array,
     kind: str,
     alts: list[Array] | None,
-    thr: JointThresholds,
     noise: Array | None,
     robust: bool = True,
 ) -> tuple[JointEstimate, Array, NDArray[np.bool_]]:
@@ -441,7 +437,7 @@ def _fit(
             c0, c1 = resolve_hinge_ambiguities(rel, *alts)
             rest = np.stack([rest[:, 0] @ alts[0][c0], rest[:, 1] @ alts[1][c1]], axis=1)
             rel = relative_poses(rest[:, 0], rest[:, 1])
-    est = estimate_joint(rel, thr, kind=kind, noise=noise)
+    est = estimate_joint(rel, kind=kind, noise=noise)
     if robust and kind == "revolute" and len(rest) >= 3:
         # A view whose track went wrong (a base tracked from a strip of side face, a lid
         # from a few points) moves every view's pivot in a least-squares fit. The views
@@ -451,7 +447,7 @@ def _fit(
         # mm off and its sd to 25 cm; seed 13: 10.0 -> 0.9 mm, sd 8.7 -> 5.0 mm).
         keep = hinge_inliers(rel)
         if not keep.all():
-            fewer = estimate_joint(rel[keep], thr, kind=kind, noise=noise)
+            fewer = estimate_joint(rel[keep], kind=kind, noise=noise)
             if fewer.pivot_std < est.pivot_std:
                 est, used = fewer, keep
     return est, rest, used
@@ -460,7 +456,6 @@ def _fit(
 def _slide_uncertain(
     static: Array,
     belief: KinematicBelief,
-    thr: JointThresholds,
     noise: Array | None,
     slide_target: float,
 ) -> str:
@@ -471,7 +466,7 @@ def _slide_uncertain(
     slid = [it for it in belief.history if it.action == "hold-pull" and it.verdict == "prismatic"]
     if len(slid) != 1:
         return ""
-    est, _, _ = _fit(static, "prismatic", None, thr, noise)
+    est, _, _ = _fit(static, "prismatic", None, noise)
     # NaN (unknown) is not good enough either.
     if est.axis_std_deg <= np.degrees(slide_target):
         return ""
@@ -482,7 +477,6 @@ def _uncertain(
     static: Array,
     kind: str,
     alts: list[Array] | None,
-    thr: JointThresholds,
     noise: Array | None,
     targets: tuple[float | None, float | None],
 ) -> tuple[str, bool]:
@@ -499,7 +493,7 @@ def _uncertain(
     # uncertainty stays up and the hinge is turned further; the estimate of the views the
     # robust fit keeps can meet the target from fewer, wrong, views (revolute-top seed 11:
     # 3 fewer pushes, pivot 3.1 -> 13.0 mm when this check used the robust fit).
-    est, rest, _ = _fit(static, kind, alts, thr, noise, robust=False)
+    est, rest, _ = _fit(static, kind, alts, noise, robust=False)
     rel = relative_poses(rest[:, 0], rest[:, 1])
     turns = se3.log(se3.compose(rel, se3.inverse(rel[0])))[:, 3:] @ est.axis
     widened = bool(turns[-1] > turns[:-1].max() or turns[-1] < turns[:-1].min())
