@@ -3,8 +3,10 @@
 Tracks from tests/support/joint_tracks.py: drawers pulled 5-40 cm, doors turned 10-90 degrees
 at 0.2-1 m, rigid pairs; 150-300 frames; positions 1-3 mm, orientations 5-30 degrees drifting
 with outliers, a few position outliers. The truth is the simulated joint. Seeds 0-999 are the
-estimator's development range (benches/bench_joint_selection.py); these are seeds 10000-10199,
-not looked at while tuning.
+estimator's development range (benches/bench_joint_selection.py); 10000-10199 were this test's
+first range, run once before the last change of the estimator (its drawers at 96 % with full
+poses), so they are development seeds too; the test asserts on 20000-20199, not looked at
+while tuning.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import pytest
 from artreg.interaction.joints import axis_angle_error, estimate_joint, line_distance
 from support.joint_tracks import KINDS, simulate
 
-SEEDS = range(10_000, 10_200)
+SEEDS = range(20_000, 20_200)
 
 
 @pytest.fixture(scope="module")

@@ -293,23 +293,20 @@ def estimate_joint(
             fits[k] = fit
     if not fits:  # a hinge asked of a track that cannot show one: the rigid fit
         fits["rigid"] = models.fit_model("rigid", source, given, rng)  # type: ignore[assignment]
-    rho_p = models.position_correlation(list(fits.values()))
-    temper = ((1 - rho_p) / (1 + rho_p), 1.0)
+    temper = (models.position_fraction(list(fits.values())), 1.0)
     lls = {k: models.log_likelihood(fit, temper) for k, fit in fits.items()}
     orient_sigma = {k: f.noise.orientation for k, f in fits.items()}
     if dense:
-        # Each model's orientation frames are counted by the effective number of a
-        # first-order autoregressive error, K (1 - rho) / (1 + rho), with rho the lag-1
-        # autocorrelation of the orientation residuals under the model that leaves them
-        # least correlated (the same count for every model, so the scores compare): a
-        # drifting orientation is few observations, and agreeing by chance with a turn the
-        # positions hardly fix is not evidence of it.
+        # Each model's orientation frames are counted by their effective number
+        # (models.effective_fraction) under the model that leaves them least correlated
+        # (the same count for every model, so the scores compare): a drifting orientation
+        # is few observations, and agreeing by chance with a turn the positions hardly fix
+        # is not evidence of it.
         assert data.R is not None
         given_o = {
             k: models.orientations_given_positions(f, data.R, given) for k, f in fits.items()
         }
-        rho_o = min(models._autocorrelation(g[1], g[2]) for g in given_o.values())
-        temper = (temper[0], (1 - rho_o) / (1 + rho_o))
+        temper = (temper[0], max(models.effective_fraction(g[1], g[2]) for g in given_o.values()))
         for k, g in given_o.items():
             lls[k] += temper[1] * float(g[0].sum())
             orient_sigma[k] = g[3].orientation
@@ -331,8 +328,7 @@ def estimate_joint(
         # orientations counted by their own residuals' correlation (a drift, fewer frames).
         assert data.R is not None
         _, res_o, w_o, _, _, _ = models.orientations_given_positions(final, data.R, given)
-        rho_o = models._autocorrelation(res_o, w_o)
-        weight = (1 - rho_o) / (1 + rho_o)
+        weight = models.effective_fraction(res_o, w_o)
         refit = models.fit_model(
             chosen,
             data,
@@ -342,8 +338,7 @@ def estimate_joint(
             start=final,
         )
         final = refit if refit is not None else final
-    rho = models.own_correlations(final)
-    own = ((1 - rho[0]) / (1 + rho[0]), (1 - rho[1]) / (1 + rho[1]))
+    own = models.own_fractions(final)
     return _estimate(final, data, scores, own, given.fixed)
 
 

@@ -32,10 +32,10 @@ held fixed when given.
 
 Correlated noise. Trackers' orientation errors drift: hundreds of frames of a slowly wandering
 error are far fewer independent observations. Each channel's log-likelihood is therefore
-counted with the effective number of frames of a first-order autoregressive error, ``K (1 -
-rho) / (1 + rho)`` with ``rho`` the lag-1 autocorrelation of its residuals, taken from the
-model that leaves them least correlated (the same for every model, so the scores stay
-comparable). Without this, an orientation drifting with a drawer's pull reads as a turn.
+counted with its effective number of frames, ``K / tau`` with ``tau`` the integrated
+autocorrelation time of its residuals (:func:`effective_fraction`), taken from the model that
+leaves them least correlated (the same for every model, so the scores stay comparable).
+Without this, an orientation drifting with a drawer's pull reads as a turn.
 """
 
 from __future__ import annotations
@@ -609,14 +609,26 @@ def _recentre(params: dict[str, Array], q: Array, w: Array) -> tuple[dict[str, A
     return out, np.angle(np.exp(1j * (q - m)))
 
 
-def _autocorrelation(res: Array, w: Array) -> float:
-    """Lag-1 autocorrelation (frame order) of residual vectors, inlier-weighted; 0 if few."""
-    if len(res) < MIN_FRAMES_CORRELATION:
-        return 0.0
-    ww = w[1:] * w[:-1]
-    num = (ww * np.einsum("kj,kj->k", res[1:], res[:-1])).sum()
-    den = 0.5 * ((w[1:] * (res[1:] ** 2).sum(-1)).sum() + (w[:-1] * (res[:-1] ** 2).sum(-1)).sum())
-    return float(np.clip(num / max(den, 1e-300), 0.0, 0.99))
+def effective_fraction(res: Array, w: Array) -> float:
+    """The share of a channel's frames that count as independent observations: ``1 / tau``
+    with ``tau`` the integrated autocorrelation time of the residuals, estimated by batch
+    means (the variance of the means of consecutive batches of inlier frames, against that of
+    one frame; Flegal & Jones 2010). A drifting error has its variance at low frequencies,
+    where a turn's evidence lies, and batch means see it where a lag-1 correlation of a drift
+    under white noise does not. 1 for fewer than `MIN_FRAMES_CORRELATION` inlier frames.
+    """
+    r = res[w > 0.5]
+    n = len(r)
+    if n < MIN_FRAMES_CORRELATION:
+        return 1.0
+    batches = int(np.clip(n // 15, 5, 20))
+    size = n // batches
+    r = r[: batches * size] - r[: batches * size].mean(axis=0)
+    per_frame = float((r**2).sum(-1).mean())
+    means = r.reshape(batches, size, -1).mean(axis=1)
+    long_run = size * float((means**2).sum(-1).sum() / (batches - 1))
+    tau = max(long_run / max(per_frame, 1e-300), 1.0)
+    return 1.0 / tau
 
 
 def _robust_scores(
@@ -770,18 +782,19 @@ def fit_model(
     )
 
 
-def position_correlation(fits: list[ModelFit]) -> float:
-    """Lag-1 autocorrelation of the position residuals, the least over the models (the
-    model that explains the path leaves them white)."""
-    return min(_autocorrelation(f.res_p, f.w_p) for f in fits)
+def position_fraction(fits: list[ModelFit]) -> float:
+    """:func:`effective_fraction` of the position residuals, the largest over the models
+    (the model that explains the path leaves them white)."""
+    return max(effective_fraction(f.res_p, f.w_p) for f in fits)
 
 
-def own_correlations(fit: ModelFit) -> tuple[float, float]:
-    """Lag-1 autocorrelation of a model's own residuals (for its parameters' uncertainty)."""
-    ro = 0.0
+def own_fractions(fit: ModelFit) -> tuple[float, float]:
+    """:func:`effective_fraction` of a model's own residuals, per channel (for its
+    parameters' uncertainty)."""
+    fo = 1.0
     if fit.res_o is not None and fit.w_o is not None:
-        ro = _autocorrelation(fit.res_o, fit.w_o)
-    return _autocorrelation(fit.res_p, fit.w_p), ro
+        fo = effective_fraction(fit.res_o, fit.w_o)
+    return effective_fraction(fit.res_p, fit.w_p), fo
 
 
 def log_likelihood(fit: ModelFit, temper: tuple[float, float]) -> float:
