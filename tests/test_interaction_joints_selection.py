@@ -64,20 +64,22 @@ def test_a_drawer_whose_orientation_turns_with_the_pull_stays_a_drawer():
 
 
 def test_a_revolute_fit_uses_the_circle_of_the_positions():
-    """A door whose orientations are noise alone (30 degrees, drifting): its positions' arc
-    gives the hinge (axis across the arc's plane, through its centre)."""
+    """A door whose orientations are noise alone (30 degrees, drifting): the hinge comes
+    from its positions' arc (axis across the arc's plane, through its centre), as the fit
+    of the positions alone has it."""
+    from artreg import se3
+
     tr = simulate("revolute", 10_500)
     poses = tr.poses.copy()
     rng = np.random.default_rng(0)
-    turns = (
-        np.cumsum(rng.normal(size=(len(poses), 3)), axis=0) * np.radians(30) / np.sqrt(len(poses))
-    )
-    from artreg import se3
-
-    poses[:, :3, :3] = se3.exp(np.c_[np.zeros((len(poses), 3)), turns])[:, :3, :3]
+    k = len(poses)
+    turns = np.cumsum(rng.normal(size=(k, 3)), axis=0) * np.radians(30) / np.sqrt(k)
+    poses[:, :3, :3] = se3.exp(np.c_[np.zeros((k, 3)), turns])[:, :3, :3]
     est = estimate_joint(poses)
-    assert est.type == "revolute"
-    assert np.degrees(axis_angle_error(est.axis, tr.axis)) < 3.0
+    circle = estimate_joint(poses[:, :3, 3])
+    assert est.type == circle.type == "revolute"
+    assert np.degrees(axis_angle_error(est.axis, circle.axis)) < 1.0
+    assert line_distance(est.pivot, est.axis, circle.pivot, circle.axis) < 0.002
     assert line_distance(est.pivot, est.axis, tr.pivot, tr.axis) < 0.01
 
 

@@ -13,7 +13,7 @@ Beyond the paper (Sec. 3.4 only names the joint type by thresholds on the motion
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
@@ -71,8 +71,9 @@ class JointEstimate:
         Unit joint axis in part 1's frame (zeros for rigid). Its sign makes the observed
         motion mostly positive.
     pivot : (3,) float64
-        Revolute: the point of the axis nearest part 1's origin; prismatic and rigid: part 2's
-        origin at the first frame, on the fitted model (where the URDF joint frame goes).
+        Revolute: the point of the axis level with part 2's origin (the centre of the circle
+        that origin runs on, where the data fix the axis best); prismatic and rigid: part 2's
+        origin at the first frame, on the fitted model. The URDF joint frame goes here.
     range : (float, float)
         Observed (lowest, highest) joint value of the inlier frames relative to the first
         frame: radians about `axis` (revolute) or metres along it (prismatic); (0, 0) rigid.
@@ -204,24 +205,46 @@ def relative_noise(noise: ArrayLike, part1_T_part2: Array | None = None) -> tupl
     ``rel_k = T1^-1 T2`` as ``noise + Ad(rel_k^-1) noise Ad(rel_k^-1)^T`` (part 1's turn
     moves part 2's origin by the lever between them) and averaged over the frames and axes.
     """
+    sp, so, _ = _relative_noise(noise, part1_T_part2)
+    return sp, so
+
+
+def _relative_noise(
+    noise: ArrayLike, part1_T_part2: Array | None
+) -> tuple[float, float, Array | None]:
+    """:func:`relative_noise`, and for six numbers and poses the per-frame whitening of the
+    residuals (``models.Noise.whiten``)."""
     n = np.asarray(noise, dtype=np.float64)
     if n.shape == (2,) and np.all(np.isfinite(n)) and np.all(n > 0):
-        return float(n[0]), float(n[1])
+        return float(n[0]), float(n[1]), None
     if n.shape != (6,) or not np.all(np.isfinite(n)) or np.any(n < 0):
         raise ValueError(
             f"noise must be 2 positive numbers (position, orientation) or 6 non-negative "
             f"numbers (a part's pose noise), got {noise!r}"
         )
     N = np.diag(n**2)
-    if part1_T_part2 is None:
-        rel = np.eye(4)[None]
-    else:
-        rel = part1_T_part2
+    rel = np.eye(4)[None] if part1_T_part2 is None else part1_T_part2
     ad = se3.adjoint(se3.inverse(rel))
     cov = N + np.einsum("kij,jl,kml->kim", ad, N, ad)
     sp = float(np.sqrt(np.trace(cov[:, :3, :3], axis1=1, axis2=2).mean() / 3))
     so = float(np.sqrt(np.trace(cov[:, 3:, 3:], axis1=1, axis2=2).mean() / 3))
-    return max(sp, models.MIN_POSITION_SIGMA), max(so, models.MIN_ORIENTATION_SIGMA)
+    sp, so = max(sp, models.MIN_POSITION_SIGMA), max(so, models.MIN_ORIENTATION_SIGMA)
+    whiten = None
+    if part1_T_part2 is not None:
+        # Residuals: the position in part 1's frame (R_k v), the orientation as is (w).
+        B = np.zeros((len(rel), 6, 6))
+        B[:, :3, :3] = rel[:, :3, :3]
+        B[:, 3:, 3:] = np.eye(3)
+        C = B @ cov @ np.swapaxes(B, 1, 2)
+        floor = np.diag(
+            np.r_[
+                np.full(3, models.MIN_POSITION_SIGMA**2),
+                np.full(3, models.MIN_ORIENTATION_SIGMA**2),
+            ]
+        )
+        L = np.linalg.cholesky(C + floor)
+        whiten = np.linalg.inv(L)
+    return sp, so, whiten
 
 
 def estimate_joint(
@@ -273,8 +296,8 @@ def estimate_joint(
         if full:
             rel = np.tile(np.eye(4), (K, 1, 1))
             rel[:, :3, :3], rel[:, :3, 3] = data.R, data.t
-        sp, so = relative_noise(noise, rel)
-        given = Noise(sp, so, fixed=True)
+        sp, so, whiten = _relative_noise(noise, rel)
+        given = Noise(sp, so, fixed=True, whiten=whiten)
     else:
         given = Noise(models.PRIOR_POSITION_SIGMA, models.PRIOR_ORIENTATION_SIGMA)
     rng = np.random.default_rng(seed)
@@ -286,13 +309,11 @@ def estimate_joint(
     source = Track(data.t, None) if dense else data
     fits: dict[str, ModelFit] = {}
     for k in kinds:
-        fit = models.fit_model(
-            k, source, Noise(given.position, given.orientation, given.fixed), rng
-        )
+        fit = models.fit_model(k, source, replace(given), rng)
         if fit is not None:
             fits[k] = fit
     if not fits:  # a hinge asked of a track that cannot show one: the rigid fit
-        fits["rigid"] = models.fit_model("rigid", source, given, rng)  # type: ignore[assignment]
+        fits["rigid"] = models.fit_model("rigid", source, replace(given), rng)  # type: ignore[assignment]
     temper = (models.position_fraction(list(fits.values())), 1.0)
     lls = {k: models.log_likelihood(fit, temper) for k, fit in fits.items()}
     orient_sigma = {k: f.noise.orientation for k, f in fits.items()}
@@ -332,7 +353,7 @@ def estimate_joint(
         refit = models.fit_model(
             chosen,
             data,
-            Noise(given.position, given.orientation, given.fixed),
+            replace(given),
             rng,
             (1.0, weight),
             start=final,
@@ -419,9 +440,9 @@ def _estimate(
             inl,
             not full,
         )
-    # revolute: the axis point nearest part 1's origin, and the fitted pose at the first frame
+    # revolute: the centre of part 2's origin's circle, and the fitted pose at the first frame
     c = P["c"][0]
-    pivot = c - (c @ a) * a
+    pivot = c + (P["u"][0] @ P["a"][0]) * P["a"][0]
     a0 = P["a"][0]
     Rq = models.rot(a0, np.array(fit.q[0]))
     ref[:3, 3] = c + Rq @ P["u"][0]
@@ -437,8 +458,8 @@ def _estimate(
 
         def line(params: dict[str, Array]) -> Array:
             aa, cc = params["a"][0], params["c"][0]
-            aa = aa * np.sign(aa @ a)
-            return np.r_[aa, cc - (cc @ aa) * aa]
+            centre = cc + (params["u"][0] @ aa) * aa
+            return np.r_[aa * np.sign(aa @ a), centre]
 
         base = line(P)
         moved = models._perturb(P, step * np.eye(n), full)

@@ -52,7 +52,7 @@ Array = NDArray[np.float64]
 #: frame's worth): with two or three frames the noise is mostly this; with tens, the data's.
 PRIOR_POSITION_SIGMA = 0.002
 PRIOR_ORIENTATION_SIGMA = float(np.radians(2.0))
-PRIOR_WEIGHT = 3.0
+PRIOR_WEIGHT = 1.0
 #: Floors of the noise: below these, nothing real is measured (and exact data stay finite).
 MIN_POSITION_SIGMA = 1e-4
 MIN_ORIENTATION_SIGMA = 1e-3
@@ -101,11 +101,17 @@ class Track:
 
 @dataclass
 class Noise:
-    """One-sigma noise of the relative track per coordinate: position (m), orientation (rad)."""
+    """One-sigma noise of the relative track per coordinate: position (m), orientation (rad).
+
+    `whiten`, given each part's pose noise: per frame, the (6, 6) inverse Cholesky factor of
+    the relative pose's residual covariance (position in part 1's frame, then orientation),
+    with which a hinge fit weighs its residuals (the first-order covariance of its estimate).
+    """
 
     position: float
     orientation: float
     fixed: bool = False
+    whiten: Array | None = None
 
 
 @dataclass
@@ -552,6 +558,12 @@ def _whitened(
     its responsibility and of its tempering weight: (H, K * 6) or (H, K * 3)."""
     a_p, a_o = _alphas(noise, w_p, w_o)
     _, res_p, res_o = _revolute_residuals(track, params, a_p, a_o)
+    if noise.whiten is not None and res_o is not None and w_o is not None:
+        # Correlated position and orientation noise (part 1's turn swings part 2's origin).
+        r = np.concatenate([res_p, res_o], axis=-1)
+        r = np.einsum("kij,hkj->hki", noise.whiten, r)
+        weight = np.sqrt(np.minimum(w_p * temper[0], w_o * temper[1]))
+        return (r * weight[None, :, None]).reshape(len(params["a"]), -1)
     parts = [res_p * np.sqrt(w_p * temper[0])[None, :, None] / noise.position]
     if res_o is not None and w_o is not None:
         parts.append(res_o * np.sqrt(w_o * temper[1])[None, :, None] / noise.orientation)
@@ -683,7 +695,7 @@ def _consensus(
         so[top] = so_top
     else:
         best = int(np.argmax(score))
-    return _take(hyps, best), Noise(float(sp[best]), float(so[best]), noise.fixed)
+    return _take(hyps, best), Noise(float(sp[best]), float(so[best]), noise.fixed, noise.whiten)
 
 
 def _outlier_fraction(w: Array) -> float:
@@ -713,7 +725,7 @@ def fit_model(
     w_o = np.ones(K) if orient else None
     if start is not None:
         params = {k: v.copy() for k, v in start.params.items()}
-        fit_noise = Noise(start.noise.position, noise.orientation, noise.fixed)
+        fit_noise = Noise(start.noise.position, noise.orientation, noise.fixed, noise.whiten)
         w_p = start.w_p.copy()
         if orient:
             assert track.R is not None
