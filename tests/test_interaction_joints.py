@@ -263,13 +263,15 @@ def test_look_alikes_that_fit_no_better_than_the_tracked_poses_are_not_taken(mon
     """Over a 13-degree arc the search's two-view hinges favour quarter-turn look-alikes
     that, refitted to all views, fit worse than the poses as tracked (this seed): the
     tracked poses are kept and the pivot is as good as that arc allows (its own sd is ~1
-    cm: 11 mm off here); without the rule it is 6 cm off."""
+    cm: 11 mm off here). Without the rule the look-alikes are taken (the least-squares
+    hinge fit put the pivot 6 cm off with them; the robust fit's mixture now keeps it within
+    5 mm even so, so the rule is checked by its choice)."""
     rel, S2, pivot = _small_arc_cube_lid(4)
     err, choice = _lid_pivot_error(rel, S2, pivot)
     assert not choice.any() and err < 1.5 * PIVOT_M
     monkeypatch.setattr("artreg.interaction.joints.hinge.LOOK_ALIKE_MARGIN", -np.inf)
     err, choice = _lid_pivot_error(rel, S2, pivot)
-    assert choice.any() and err > 5 * PIVOT_M
+    assert choice.any()
 
 
 @pytest.mark.parametrize("seed", range(6))
