@@ -131,8 +131,6 @@ class ModelFit:
     gamma_o: float
     frame_ll_p: Array = field(default_factory=lambda: np.zeros(0))
     frame_ll_o: Array = field(default_factory=lambda: np.zeros(0))
-    frame_ll_q: Array = field(default_factory=lambda: np.zeros(0))
-    info_share_p: Array = field(default_factory=lambda: np.zeros(0))
 
 
 # ---------------------------------------------------------------------------- rotations
@@ -436,9 +434,9 @@ def _score(
     w_p: Array,
     w_o: Array | None,
 ) -> tuple[Any, ...]:
-    """Per-frame log-likelihood terms of (H) hypotheses: position, orientation, range; and
-    the residuals, ``q``, responsibilities and each frame's share of ``q``'s information that
-    the position carries."""
+    """Per-frame log-likelihood terms of (H) hypotheses: position (with the latent joint
+    value's range), orientation; and the residuals, ``q``, responsibilities and each frame's
+    share of ``q``'s information that the position carries."""
     a_p, a_o = _alphas(noise, w_p, w_o)
     q, res_p, res_o = _residuals(kind, track, params, a_p, a_o)
     H, K = q.shape
@@ -485,8 +483,7 @@ def _score(
         )
     else:
         ll_o, r_o = np.zeros((H, K)), None
-    ll_q = np.zeros((H, K))  # counted in ll_p
-    return ll_p, ll_o, ll_q, q, res_p, res_o, r_p, r_o, share
+    return ll_p, ll_o, q, res_p, res_o, r_p, r_o, share
 
 
 def _range(q: Array, tau: Array, located: NDArray[np.bool_]) -> tuple[Array, Array]:
@@ -745,7 +742,7 @@ def fit_model(
             return None
         params, fit_noise = _consensus(kind, track, hyps, noise)
     for _ in range(EM_ROUNDS):
-        ll_p, ll_o, ll_q, q, res_p, res_o, r_p, r_o, share = _score(
+        ll_p, ll_o, q, res_p, res_o, r_p, r_o, share = _score(
             kind, track, params, fit_noise, gam, w_p, w_o
         )
         w_p, w_o = r_p[0], (r_o[0] if r_o is not None else None)
@@ -769,7 +766,7 @@ def fit_model(
             params = _hinge_step(track, params, fit_noise, w_p, w_o, temper, iterations=1)[0]
         else:
             params = _refit_closed_form(kind, track, w_p, w_o, params)
-    ll_p, ll_o, ll_q, q, res_p, res_o, r_p, r_o, share = _score(
+    ll_p, ll_o, q, res_p, res_o, r_p, r_o, share = _score(
         kind, track, params, fit_noise, gam, w_p, w_o
     )
     w_p, w_o = r_p[0], (r_o[0] if r_o is not None else None)
@@ -789,8 +786,6 @@ def fit_model(
         gam[1],
         ll_p[0],
         ll_o[0],
-        ll_q[0],
-        share[0],
     )
 
 
@@ -810,14 +805,9 @@ def own_fractions(fit: ModelFit) -> tuple[float, float]:
 
 
 def log_likelihood(fit: ModelFit, temper: tuple[float, float]) -> float:
-    """The model's log-likelihood with each channel's frames counted by `temper` (module doc):
-    the range term goes with the channels that locate ``q``, by their shares."""
-    wq = temper[0] * fit.info_share_p + temper[1] * (1.0 - fit.info_share_p)
-    return float(
-        temper[0] * fit.frame_ll_p.sum()
-        + temper[1] * fit.frame_ll_o.sum()
-        + (wq * fit.frame_ll_q).sum()
-    )
+    """The model's log-likelihood with each channel's frames counted by `temper` (the share
+    of them that are independent, :func:`effective_fraction`)."""
+    return float(temper[0] * fit.frame_ll_p.sum() + temper[1] * fit.frame_ll_o.sum())
 
 
 def orientations_given_positions(
