@@ -110,6 +110,8 @@ def refit(path: Path) -> dict[str, Any]:
         "old_verdicts": list(row.get("verdicts", [])),
         "old_axis": row.get("axis_error_deg"),
         "old_pivot": row.get("pivot_error_m"),
+        "old_final": bool(row.get("final")),
+        "new_final": False,
     }
     if "static" not in z:
         out.update(new_type=None, new_verdicts=[], new_axis=None, new_pivot=None, offline=None)
@@ -128,6 +130,7 @@ def refit(path: Path) -> dict[str, Any]:
         belief.update(str(kind), int(part), rel, True)
         verdicts.append(belief.history[-1].verdict)
     kind = belief.joint_type()
+    out["new_final"] = belief.final
     views = static if len(static) >= 2 else np.concatenate([static, static])
     est, rest, _ = session._fit(views, kind, alts, noise)
     offline = estimate_joint(relative_poses(views[:, 0], views[:, 1]), noise=noise)
@@ -145,9 +148,9 @@ def refit(path: Path) -> dict[str, Any]:
 
 def _table(rows: list[dict[str, Any]]) -> str:
     lines = [
-        "| class | trials | verdicts changed | type right old / new | offline type right "
-        "| axis <= 5 deg old / new | pivot <= 1 cm old / new |",
-        "|---|---:|---:|---:|---:|---:|---:|",
+        "| class | trials | verdicts changed | type right old / new | final old / new "
+        "| offline type right | axis <= 5 deg old / new | pivot <= 1 cm old / new |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for joint in JOINTS:
         rs = [r for r in rows if r["joint"] == joint]
@@ -167,7 +170,8 @@ def _table(rows: list[dict[str, Any]]) -> str:
 
         lines.append(
             f"| {joint} | {len(rs)} | {changed}/{n_verdicts} | {right('old_type')} / "
-            f"{right('new_type')} | {right('offline')} | {within('old_axis', 5.0)} / "
+            f"{right('new_type')} | {sum(r['old_final'] for r in rs)} / "
+            f"{sum(r['new_final'] for r in rs)} | {right('offline')} | {within('old_axis', 5.0)} / "
             f"{within('new_axis', 5.0)} | {within('old_pivot', 0.01)} / "
             f"{within('new_pivot', 0.01)} |"
         )

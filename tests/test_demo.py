@@ -27,7 +27,11 @@ def test_the_demo_runs_the_whole_pipeline_and_finds_the_true_joint(tmp_path) -> 
     res = json.loads((tmp_path / "results.json").read_text())
     assert res["explore"]["true_joint"] == res["scene"]["joint"] == "revolute"
     assert res["explore"]["inferred_joint"] == "revolute"
-    joint = ET.parse(tmp_path / "joint.urdf").getroot()  # a URDF <joint> fragment
-    assert joint.tag == "joint" and joint.get("type") == "revolute"
+    robot = ET.parse(tmp_path / "joint.urdf").getroot()  # a URDF <robot>: two parts, a hinge
+    assert robot.tag == "robot" and {link.get("name") for link in robot.findall("link")} >= {
+        "part0",
+        "part1",
+    }
+    assert robot.find("joint").get("type") == "revolute"
     # Scored by the simulator's truth, whatever the outcome: one error per part.
     assert len(res["control"]["xy_error_m"]) == 2
