@@ -495,7 +495,10 @@ def _range(q: Array, tau: Array, located: NDArray[np.bool_]) -> tuple[Array, Arr
     located[~located.any(axis=1)] = True
     lo = np.where(located, q, np.inf).min(axis=1, keepdims=True)
     hi = np.where(located, q, -np.inf).max(axis=1, keepdims=True)
-    return lo, hi
+    # The extreme frames are blurred by their noise: the range's maximum-likelihood ends lie
+    # about one located-q deviation beyond them (at the observed extremes, the end frames
+    # would have half their mass outside; with two views, both).
+    return lo - typical, hi + typical
 
 
 def _refit_closed_form(
