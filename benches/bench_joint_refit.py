@@ -41,14 +41,15 @@ JOINTS = ("rigid", "revolute", "revolute-top", "prismatic")
 
 def record(joint: str, seed: int, out: Path) -> dict[str, Any]:
     """Run trial `seed` of `joint` and save its tracks and outcome to ``out/JOINT-SEED.npz``."""
-    from artreg.interaction import explore, session
+    from artreg.interaction import session
+    from artreg.trials import explore
 
     seen: dict[str, Any] = {}
     fit, score = session._fit, explore._score
 
-    def recorded_fit(static, kind, alts, thr, noise, robust=True):
+    def recorded_fit(static, kind, alts, noise, robust=True):
         seen["fit"] = (np.array(static), alts, noise)  # the last call is the final fit
-        return fit(static, kind, alts, thr, noise, robust)
+        return fit(static, kind, alts, noise, robust)
 
     def recorded_score(joint_, obj, res, at_start=None):
         info = obj.joint_info()[0] if at_start is None else at_start
