@@ -190,12 +190,36 @@ def chordal_mean(R: Array, w: Array | None = None) -> Array:
     return U @ D @ Vt
 
 
+def cross(a: Array, b: Array) -> Array:
+    """``a x b`` for broadcasting (..., 3) arrays: ``np.cross``'s arithmetic without its axis
+    handling, which dominates for the fits' small arrays."""
+    a, b = np.asarray(a), np.asarray(b)
+    return np.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        -1,
+    )
+
+
 def basis(a: Array) -> tuple[Array, Array]:
     """Two unit vectors completing unit `a` (..., 3) to a right-handed frame."""
     helper = np.where(np.abs(a[..., :1]) < 0.9, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-    e1 = np.cross(a, helper)
+    e1 = cross(a, helper)
     e1 /= np.linalg.norm(e1, axis=-1, keepdims=True)
-    return e1, np.cross(a, e1)
+    return e1, cross(a, e1)
+
+
+def _row_nanmedian(x: Array) -> Array:
+    """``np.nanmedian(x, axis=1, keepdims=True)`` for (H, K) `x` (NaN for an all-NaN row),
+    by one sort: numpy's own goes through masked arrays for short rows, slowly."""
+    s = np.sort(x, axis=1)  # NaNs last
+    n = (~np.isnan(x)).sum(axis=1)
+    lo = np.maximum((n - 1) // 2, 0)[:, None]
+    hi = (n // 2)[:, None]
+    return 0.5 * (np.take_along_axis(s, lo, 1) + np.take_along_axis(s, hi, 1))
 
 
 def _erf(x: Array) -> Array:
@@ -294,7 +318,7 @@ def _revolute_residuals(
     a, c, u = params["a"], params["c"], params["u"]
     ua = np.einsum("hj,hj->h", u, a)
     u_perp = u - ua[:, None] * a
-    v_perp = np.cross(a, u_perp)
+    v_perp = cross(a, u_perp)
     d = track.t[None] - (c + ua[:, None] * a)[:, None]  # (H, K, 3)
     B = -alpha_p * np.einsum("hkj,hj->hk", d, u_perp)
     C = -alpha_p * np.einsum("hkj,hj->hk", d, v_perp)
@@ -385,13 +409,13 @@ def _hypotheses(kind: str, track: Track, rng: np.random.Generator) -> dict[str, 
     if len(ijl):
         p1, p2, p3 = t[ijl[:, 0]], t[ijl[:, 1]], t[ijl[:, 2]]
         e, f = p2 - p1, p3 - p1
-        n = np.cross(e, f)
+        n = cross(e, f)
         nn = np.einsum("hj,hj->h", n, n)
         ok = nn > 1e-18
         if ok.any():
             e, f, n, nn, p1 = e[ok], f[ok], n[ok], nn[ok], p1[ok]
             ee, ff = np.einsum("hj,hj->h", e, e), np.einsum("hj,hj->h", f, f)
-            centre = p1 + np.cross(ee[:, None] * f - ff[:, None] * e, n) / (2 * nn[:, None])
+            centre = p1 + cross(ee[:, None] * f - ff[:, None] * e, n) / (2 * nn[:, None])
             a = n / np.sqrt(nn)[:, None]
             h = {"a": a, "c": centre, "u": p1 - centre}
             if R is not None:
@@ -490,7 +514,7 @@ def _range(q: Array, tau: Array, located: NDArray[np.bool_]) -> tuple[Array, Arr
     """The joint's range per hypothesis, (H, 1) each: the lowest and highest ``q`` of the
     inlier frames whose ``q`` is located about as well as most frames' (an outlier position
     leaves a frame's ``q`` to a poor orientation, which would stretch the range)."""
-    typical = np.nanmedian(np.where(located, tau, np.nan), axis=1, keepdims=True)
+    typical = _row_nanmedian(np.where(located, tau, np.nan))
     located = located & (tau <= 3.0 * typical)
     located[~located.any(axis=1)] = True
     lo = np.where(located, q, np.inf).min(axis=1, keepdims=True)
