@@ -29,8 +29,8 @@ def tracks():
 @pytest.mark.parametrize("mode", ["poses", "positions"])
 def test_the_type_is_right_in_99_percent_of_tracks_and_the_joint_within_target(tracks, mode):
     """Issue 25's targets: the type right in at least 99 % of the tracks (all three kinds
-    pooled; each kind at least 98 %: on these seeds drawers with full poses and doors are at
-    98.5 %, at the first measurement, see BENCHMARKS.md), the median axis error at most 3
+    pooled; each kind at least 98 %: on these seeds doors are at 98.5 % with full poses and
+    98.0 % with positions, see BENCHMARKS.md), the median axis error at most 3
     degrees and the median pivot error at most 1 cm."""
     total = 0
     for kind in KINDS:
