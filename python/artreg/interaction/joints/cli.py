@@ -25,9 +25,22 @@ __all__ = ["configure", "run"]
 
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``joints`` arguments to ``parser``."""
-    parser.add_argument("--poses", nargs="+", type=Path, required=True, metavar="FILE")
-    parser.add_argument("--format", choices=("auto", "tum", "xyzq", "xyz"), default="auto")
-    parser.add_argument("--out", type=Path, default=Path("joints-out"))
+    parser.add_argument(
+        "--poses",
+        nargs="+",
+        type=Path,
+        required=True,
+        metavar="FILE",
+        help="one pose track file per part, all in one static frame (a camera, the world)",
+    )
+    parser.add_argument(
+        "--format",
+        choices=("auto", "tum", "xyzq", "xyz"),
+        default="auto",
+        help="tum: t x y z qx qy qz qw; xyzq: x y z qx qy qz qw; xyz: positions only; "
+        "auto: told by the columns",
+    )
+    parser.add_argument("--out", type=Path, default=Path("artreg-out/joints"), help="output folder")
     parser.add_argument(
         "--first-parent",
         action="store_true",
