@@ -3,9 +3,9 @@
 The trials (inputs and ground truth of :func:`artreg.bench.runner.render_trial`) are
 rendered once and cached in ``--cache``; each named variant of :class:`ArtRegMethod`'s
 settings then runs on the same inputs and prints mean / median ADI per category, the
-number of links above 2 % of the object's size, and the CPU time per frame. Tune on seeds
-other than the report's (the report uses ``--seed 0``), so the settings are not fitted to
-the reported trials.
+number of links above 2 % of the object's size, and the CPU time per frame. It refuses the
+report split's objects (:data:`artreg.splits.PARTNET_REPORT`), so the settings are never
+fitted to the objects the published figures are measured on.
 
 Example (the defaults of ``python/artreg/registration.py`` were chosen this way)::
 
@@ -36,6 +36,7 @@ from artreg.bench.methods import make_method
 from artreg.bench.metrics import adi
 from artreg.bench.partnet import find_objects
 from artreg.bench.runner import plan_trials, render_trial
+from artreg.splits import refuse_report
 
 # name -> changes to the method's RegistrationConfig (and ArtRegMethod's own fields):
 # "relative"/"absolute" entries are merged into the benchmark's dicts (None removes a key),
@@ -274,6 +275,7 @@ def _rendered(args: argparse.Namespace) -> list[tuple[Any, Any]]:
     only = {s for s in args.only.split(",") if s}
     # with --only, render just those objects (the cache then holds only them)
     sources = [str(p) for p in find_objects(args.objects) if not only or Path(p).name in only]
+    refuse_report(names=[Path(p).name for p in sources])
     specs = plan_trials(
         sources,
         ["artreg"],

@@ -165,8 +165,8 @@ _THIN_CAP = 0.3
 # 0.0053 against these 0.159 / 0.0046, 88 links lower and 96 higher, p = 0.095 for these
 # lower) at 13 % more CPU a frame. It keeps Table_22339's base where these push it ~0.3 cm
 # off in some poses (seed 7, 10 poses: 0.024 cm nearest plane, 0.057 these, 0.028 it). Both
-# were run on seed 0 (the report's; BENCHMARKS.md), where it is worse (0.160 / 0.006 against
-# 0.126 / 0.004 cm).
+# were run on seed 0 (then the published run; development data by artreg.splits), where it
+# is worse (0.160 / 0.006 against 0.126 / 0.004 cm).
 # Its rotation noise is 0.01 rad (x the level's factor 0.1: 1 mrad), not the plane levels'
 # 0.05 (issue 6, the converged floor of Box_100189's lid on seed 0, ~0.03 mm above
 # point-to-plane ICP's). The unscented transform's predicted residual is the mean over the
