@@ -65,7 +65,8 @@ def test_bad_arguments_exit_with_a_message(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     assert main(["bench", "partnet", "--methods", "nope", "--out", str(tmp_path)]) == 2
-    assert "methods" in capsys.readouterr().out
+    captured = capsys.readouterr()
+    assert "methods" in captured.err and captured.out == ""
 
 
 def test_generated_objects_leave_no_folder_behind(

@@ -158,7 +158,9 @@ def test_a_worker_of_another_version_or_with_threads_is_refused() -> None:
         check_worker(__version__, nthreads=4, where="w")
 
 
-def test_control_resumes_only_a_journal_of_the_same_joint_source(tmp_path: Path) -> None:
+def test_control_resumes_only_a_journal_of_the_same_joint_source(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     # The oracle's joint is an ablation: its trials must never complete an exploration run's.
     from artreg.cli import main
     from artreg.trials.control import run_trials
@@ -168,6 +170,6 @@ def test_control_resumes_only_a_journal_of_the_same_joint_source(tmp_path: Path)
     header = json.loads((out / "sweep.jsonl").read_text().splitlines()[0])
     assert header["settings"]["joint_from"] == "exploration"
     args = ["control", "--object", "revolute", "--trials", "1", "--out", str(out), "--resume"]
-    with pytest.raises(SystemExit, match=r"joint_from: 'exploration' -> 'oracle'"):
-        main([*args, "--joint-from", "oracle"])
+    assert main([*args, "--joint-from", "oracle"]) == 2
+    assert "joint_from: 'exploration' -> 'oracle'" in capsys.readouterr().err
     assert not list(out.glob("*.png"))  # refused before any trial ran

@@ -10,6 +10,7 @@ worker of another artreg, or one that cannot see the data, must be refused by na
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -50,16 +51,20 @@ def test_explore_writes_the_same_results_on_one_or_two_workers_and_on_the_cluste
 ):
     # One test, so that pytest-xdist runs these four sweeps on one of its workers.
     one, two, dask = tmp_path / "one", tmp_path / "two", tmp_path / "dask"
-    assert main([*EXPLORE, "--workers", "1", "--out", str(one)]) == 0
+    # The exit code is the command's verdict (0: every trial's type right, else 1); the
+    # same trials give the same verdict on any executor.
+    status = main([*EXPLORE, "--workers", "1", "--out", str(one)])
     expected = (one / "results.json").read_bytes()
-    assert main([*EXPLORE, "--workers", "2", "--out", str(two)]) == 0
+    right = json.loads(expected)["summary"]["accuracy"] == 1.0
+    assert status == (0 if right else 1)
+    assert main([*EXPLORE, "--workers", "2", "--out", str(two)]) == status
     assert len(_journal_workers(two)) == 2
     assert (two / "results.json").read_bytes() == expected
     assert sorted(p.name for p in two.glob("trial_*.png")) == [
         f"trial_{i:03d}.png" for i in range(4)
     ]
     executor = f"dask:{cluster}"
-    assert main([*EXPLORE, "--executor", executor, "--workers", "2", "--out", str(dask)]) == 0
+    assert main([*EXPLORE, "--executor", executor, "--workers", "2", "--out", str(dask)]) == status
     workers = _journal_workers(dask)
     assert len(workers) == 2 and all(w.startswith("tcp://127.0.0.1:") for w in workers)
     assert (dask / "results.json").read_bytes() == expected
@@ -68,7 +73,7 @@ def test_explore_writes_the_same_results_on_one_or_two_workers_and_on_the_cluste
     journal = dask / "sweep.jsonl"
     journal.write_text("".join(journal.read_text().splitlines(keepends=True)[:-1]))
     (dask / "results.json").unlink()
-    assert main([*EXPLORE, "--resume", "--out", str(dask)]) == 0
+    assert main([*EXPLORE, "--resume", "--out", str(dask)]) == status
     assert (dask / "results.json").read_bytes() == expected
     assert len(journal.read_text().splitlines()) == 1 + 4
 
