@@ -118,3 +118,133 @@ def test_a_drag_turn_out_of_range_is_refused_by_name():
     for bad in (np.nan, 1.0):
         with pytest.raises(ValueError, match="turn"):
             execute_drag(None, [], box, [0.1, 0.0, 0.0], turn=bad)  # type: ignore[arg-type]
+
+
+class _FingerArm:
+    """A kinematic arm whose descent stops short when an open finger (7 cm either side of
+    the tool along its y axis) would come down inside `neighbour`'s footprint, as the
+    simulated hand's stalls on a slide pair's other part."""
+
+    def __init__(self, neighbour: PartBox) -> None:
+        from artreg.robots.types import ArmState
+
+        self._state = ArmState
+        self.neighbour = neighbour
+        self.T = _pose(0.3, 0.3, 0.0, 0.4)
+        self.descents: list[np.ndarray] = []
+
+    def state(self):
+        return self._state("fake", np.zeros(9), [], [], self.T.copy())
+
+    def _finger_on_neighbour(self, T) -> bool:
+        inv = np.linalg.inv(self.neighbour.world_T_box)
+        for side in (-0.07, 0.07):
+            p = inv @ np.r_[T[:3, 3] + side * T[:3, 1], 1.0]
+            if np.all(np.abs(p[:2]) <= self.neighbour.extents[:2] / 2):
+                return True
+        return False
+
+    def move_linear(self, world_T_ee_target, speed=0.05, stop=None):
+        from artreg.robots.types import MoveResult
+
+        T = np.asarray(world_T_ee_target, dtype=np.float64)
+        if T[2, 3] < 0.05:
+            self.descents.append(T[:3, 1].copy())
+            if self._finger_on_neighbour(T):
+                return MoveResult(False, None, self.T.copy(), 0.0, 0.0)
+        d = float(np.linalg.norm(T[:3, 3] - self.T[:3, 3]))
+        self.T = T.copy()
+        return MoveResult(True, None, self.T.copy(), d, 0.0)
+
+    def open_gripper(self) -> None:
+        pass
+
+    def close_until_contact(self, max_force=10.0) -> bool:
+        return True
+
+    def hold(self, force_n) -> bool:
+        return True
+
+    def wrench(self):
+        return np.zeros(6)
+
+
+class _TouchingPad:
+    def read(self):
+        from artreg.robots.types import TactileReading
+
+        return TactileReading(0.0, np.zeros((1, 3)), [[0.0, 0.0, 1.0]], [[2.0, 0.0, 0.0]], True)
+
+
+@pytest.mark.parametrize("yaw", [0.0, 30.0])
+def test_a_drag_whose_fingers_would_land_on_the_neighbour_grasps_across_the_other_axis(yaw):
+    # A slide pair side by side across their short axes: closing across the short axis puts
+    # a finger on the neighbour (the descent stalls), so the drag must close across the
+    # long axis, which the open hand spans (10 cm < GRASP_WIDTH), and then drag.
+    from artreg.control.drag import GRASP_WIDTH
+
+    T = _pose(0.0, 0.0, yaw)
+    box = PartBox(T, np.array([0.10, 0.06, 0.04]), top_z=0.04)
+    neighbour = PartBox(
+        _pose(*(T[:2, 3] + 0.065 * T[:2, 1]), yaw), np.array([0.10, 0.06, 0.04]), 0.04
+    )
+    arm = _FingerArm(neighbour)
+    result, moved = execute_drag(arm, [_TouchingPad()] * 2, box, [0.1, 0.0, 0.0])
+    assert result.stopped_by is None and result.contact
+    assert abs(float(arm.descents[-1] @ T[:3, 0])) == pytest.approx(1.0)  # across the long axis
+    assert [abs(float(d @ T[:3, 1])) for d in arm.descents[:2]] == pytest.approx([1.0, 1.0])
+    assert np.linalg.norm(moved) > 0.05
+    # A part too long for the open hand across its long axis: nothing else to try.
+    wide = PartBox(T, np.array([GRASP_WIDTH + 0.01, 0.06, 0.04]), top_z=0.04)
+    arm = _FingerArm(neighbour)
+    result, moved = execute_drag(arm, [_TouchingPad()] * 2, wide, [0.1, 0.0, 0.0])
+    assert result.stopped_by == "approach_blocked" and not result.contact
+    assert len(arm.descents) == 2 and not np.any(moved)
+
+
+class _RecordingArm:
+    """A kinematic arm that goes wherever it is told and records how."""
+
+    def __init__(self, T, free: bool) -> None:
+        self.T, self.moves = np.array(T, dtype=np.float64), []
+        if free:
+            self.move_free = self._move_free
+
+    def state(self):
+        from artreg.robots.types import ArmState
+
+        return ArmState("fake", np.zeros(9), [], [], self.T.copy())
+
+    def move_linear(self, world_T_ee_target, speed=0.05, stop=None):
+        return self._go("linear", world_T_ee_target)
+
+    def _move_free(self, world_T_ee_target):
+        return self._go("free", world_T_ee_target)
+
+    def _go(self, how, T):
+        from artreg.robots.types import MoveResult
+
+        self.moves.append((how, np.array(T, dtype=np.float64)))
+        self.T = np.array(T, dtype=np.float64)
+        return MoveResult(True, None, self.T.copy(), 0.0, 0.0)
+
+
+@pytest.mark.parametrize("free", [True, False])
+def test_an_arm_an_action_left_away_from_home_is_put_back_from_above(free):
+    from artreg.control.loop import HOME_TOLERANCE, _back_home
+
+    home = _pose(0.15, -0.25, 90.0, 0.38)
+    near = home.copy()
+    near[:3, 3] += [0.6 * HOME_TOLERANCE, 0.0, 0.0]  # within the tolerance: left alone
+    arm = _RecordingArm(near, free)
+    _back_home(arm, home)
+    assert arm.moves == []
+    away = _pose(0.17, -0.26, 80.0, 0.30)  # below home and turned: up first, then home
+    arm = _RecordingArm(away, free)
+    _back_home(arm, home)
+    (how_up, up), (how, last) = arm.moves
+    assert how_up == "linear" and up[2, 3] == pytest.approx(home[2, 3])
+    np.testing.assert_allclose(up[:2, 3], away[:2, 3])
+    assert how == ("free" if free else "linear")
+    np.testing.assert_allclose(last, home)
+    np.testing.assert_allclose(arm.T, home)

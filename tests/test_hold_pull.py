@@ -107,6 +107,14 @@ class _Still:
         return [T.copy() for T in self.poses]
 
 
+def _run_slide(observer, boxes, goal, tolerance, **kwargs):
+    """The control loop on a slide pair, four actions at most, with no robot to move."""
+    config = PushControlConfig(tolerance=tolerance)
+    return loop.run_to_goal(
+        observer, boxes, goal, stub_robot(), joint="prismatic", config=config, max_steps=4, **kwargs
+    )
+
+
 def test_a_blocked_hold_pull_is_retried_nearer_the_edges_and_a_failed_hold_further_inside(
     monkeypatch,
 ):
@@ -126,15 +134,7 @@ def test_a_blocked_hold_pull_is_retried_nearer_the_edges_and_a_failed_hold_furth
         return ActionResult("hold-pull", True, True, action.pull_distance, None, 8.0)
 
     monkeypatch.setattr(loop, "execute_hold_pull", execute)
-    res = loop.run_to_goal(
-        observer,
-        [b1, b2],
-        goal,
-        stub_robot(),
-        joint="prismatic",
-        config=PushControlConfig(tolerance=0.02),
-        max_steps=4,
-    )
+    res = _run_slide(observer, [b1, b2], goal, 0.02)
     assert res.reached and [s.stopped_by for s in res.steps] == ["hold_failed", None]
     # Closed form: the hold zeta' inside part 1's far (-x) edge, the grasp zeta' inside part
     # 2's far (+x) edge, with zeta' = zeta, then zeta / 2 (the arms met), then 2 zeta (the
@@ -143,6 +143,41 @@ def test_a_blocked_hold_pull_is_retried_nearer_the_edges_and_a_failed_hold_furth
         assert action.hold_point[0] == pytest.approx(0.02 - (L / 2 - zeta))
         assert action.grasp_point[0] == pytest.approx(0.15 + (L / 2 - zeta))
     assert actions[-1].pull_distance == pytest.approx(0.05)
+
+
+@pytest.mark.parametrize("drag_fallback", [True, False])
+def test_a_slide_part_whose_hold_pulls_are_both_blocked_is_dragged_instead(
+    monkeypatch, drag_fallback
+):
+    # Part 2 5 cm short of its goal along the slide: a pull would do, but the arms cannot
+    # make it (both hold-pulls approach-blocked). With the drag fallback the loop grasps the
+    # part and drags it to the goal (the drag moves it, as the simulator's would); without
+    # it, the part is out of reach and the loop stops saying so.
+    b1, b2 = _pair(0.0)
+    observer = _Still([b1.world_T_box.copy(), b2.world_T_box.copy()])
+    goal = np.array([b1.world_T_box, _frame(0.02 + 0.18, -0.01, 0.0)])
+    pulls, drags = [], []
+
+    def hold_pull(holder, arm, sensors, action, config):
+        pulls.append(action)
+        return ActionResult("hold-pull", False, False, 0.0, "approach_blocked")
+
+    def drag(arm, sensors, box, target, config=None, max_distance=0.06, across=None, turn=0.0):
+        drags.append(np.asarray(target, dtype=np.float64))
+        moved = np.asarray(target, dtype=np.float64) - box.center
+        moved[2] = 0.0
+        observer.poses[1][:3, 3] += moved
+        return ActionResult("drag", True, True, float(np.linalg.norm(moved)), None), moved
+
+    monkeypatch.setattr(loop, "execute_hold_pull", hold_pull)
+    monkeypatch.setattr(loop, "execute_drag", drag)
+    res = _run_slide(observer, [b1, b2], goal, 0.01, drag_fallback=drag_fallback)
+    assert len(pulls) == 2  # the planned hold-pull and its retry nearer the edges
+    if drag_fallback:
+        assert res.reached and [(s.kind, s.part) for s in res.steps] == [("drag", 1)]
+        np.testing.assert_allclose(drags[0][:2], goal[1][:2, 3], atol=1e-9)
+    else:
+        assert not res.reached and not drags and res.stop_reason == "approach blocked"
 
 
 @pytest.mark.slow

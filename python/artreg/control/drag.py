@@ -88,6 +88,27 @@ def plan_drag(
     return point, closing, direction, distance
 
 
+#: Widest part the open gripper closes across (m): its inner faces are 14 cm apart
+#: (:class:`artreg.interaction.approach.HandGeometry`), less a centimetre a side for a
+#: one-view box's error.
+GRASP_WIDTH = 0.12
+
+
+def _closings(box: PartBox, closing: Array) -> list[Array]:
+    """The planned closing, its other wrist turn, then across the box's other horizontal
+    axis if the part fits the hand that way: a finger coming down on a neighbour beside
+    the planned axis (a slide pair's parts lie along either) stops the descent short, and
+    the other axis keeps both fingers on the part's own sides."""
+    ways = [closing, -closing]
+    k = int(np.argmax([abs(float(box.axis(j)[:2] @ closing[:2])) for j in (0, 1)]))
+    other = box.axis(1 - k).copy()
+    other[2] = 0.0
+    n = float(np.linalg.norm(other))
+    if n > 1e-9 and box.extents[1 - k] <= GRASP_WIDTH:
+        ways += [other / n, -other / n]
+    return ways
+
+
 def execute_drag(
     arm: Arm,
     sensors: Sequence[TactileSensor],
@@ -143,11 +164,12 @@ def execute_drag(
         return ActionResult("drag", done, contact, travelled, stopped), travelled * direction
 
     arm.open_gripper()
-    grasp = grasp_pose(point, closing)
-    if not travel_to(arm, grasp, height, speed, free):
-        grasp = grasp_pose(point, -closing)  # the other wrist turn
-        if not travel_to(arm, grasp, height, speed, free):
-            return finish("approach_blocked", 0.0, False)
+    for way in _closings(box, closing):
+        grasp = grasp_pose(point, way)
+        if travel_to(arm, grasp, height, speed, free):
+            break
+    else:
+        return finish("approach_blocked", 0.0, False)
     if not arm.close_until_contact(max_force=config.grip_force):
         return finish("grasp_failed", 0.0, False)
     start = arm.state().world_T_ee[:3, 3].copy()

@@ -38,7 +38,7 @@ from artreg.control.push import (
 )
 from artreg.interaction.actions import ActionConfig, PartBox, PushAction, plan_hold_pull
 from artreg.interaction.execution import ActionResult, execute_hold_pull
-from artreg.robots.protocols import Arm, TactileSensor
+from artreg.robots.protocols import Arm, FreeSpaceArm, TactileSensor
 from artreg.robots.robot import Robot
 
 __all__ = [
@@ -490,6 +490,32 @@ def _fold(
     return result, part, np.eye(4)
 
 
+#: An arm farther than this from its home at the start of the loop (m) is moved back there.
+HOME_TOLERANCE = 0.01
+
+
+def _back_home(arm: Arm, home: Array) -> None:
+    """Put `arm` back at the pose it had when the loop began, if an action left it away.
+
+    Every action returns to where its arm was when it started; a return that stopped short
+    (straight tool lines at the edge of the reach) would otherwise make the next action's
+    start a little further off, and over a trial the arms drifted up and into poses from
+    which no grasp could be reached. Up first (clear of the parts), then a free-space move
+    where the arm offers one, else a straight line.
+    """
+    here = arm.state().world_T_ee
+    if np.linalg.norm(here[:3, 3] - home[:3, 3]) <= HOME_TOLERANCE and (
+        np.linalg.norm(se3.log(se3.inverse(home) @ here)[3:]) <= np.radians(2.0)
+    ):
+        return
+    up = here.copy()
+    up[2, 3] = max(here[2, 3], home[2, 3])
+    arm.move_linear(up)
+    if isinstance(arm, FreeSpaceArm) and arm.move_free(home).reached:
+        return
+    arm.move_linear(home)
+
+
 def run_to_goal(
     observer: ControlObserver,
     boxes: Sequence[PartBox],
@@ -554,8 +580,10 @@ def run_to_goal(
     pids = [BearingPID(config) for _ in boxes]
     pair_pid = BearingPID(config)
     steps: list[ControlStep] = []
+    homes = [(a, a.state().world_T_ee.copy()) for a in (arm, holder)]
     blocked: list[int] = []
     no_drag: set[int] = set()  # pair parts whose drag was refused since the last action ran
+    no_pull: set[int] = set()  # slide parts whose hold-pull was refused since then
     attempts = n_blocked = 0
     opening = 0.0  # the way a hinge is seen to open (sign of the relative yaw error)
     stop = HingeStop()  # the goal's angle as the hinge's stop shows it (a misregistered goal)
@@ -564,6 +592,8 @@ def run_to_goal(
     checked, rechecks = False, 0  # the tracks re-registered since the last action ran
     while len(steps) < max_steps and attempts < 3 * max_steps:
         attempts += 1
+        for a, home in homes:
+            _back_home(a, home)
         if any(_lost(source, len(boxes))):
             # A part the observer cannot see is not pushed: wait at rest for it to be found
             # again (then plan from that view), or stop.
@@ -739,10 +769,13 @@ def run_to_goal(
             inside = replace(action_config, zeta=action_config.zeta * (1 + missed))
             act = plan_hold_pull(hold, pull, inside, _surface(source))
             amount = pull_distance(now[i][:3, 3], G[i][:3, 3], act.pull_direction)
-            if drag_fallback and _slide_drag_wanted(now[i], G[i], act.pull_direction, config):
+            if drag_fallback and (
+                i in no_pull or _slide_drag_wanted(now[i], G[i], act.pull_direction, config)
+            ):
                 # The part must go back along the slide (a pull cannot close it) or across it
-                # (an exploration's pushes carry the whole pair, and turn it): it is dragged
-                # to its goal, turned towards the pair's goal heading on the way.
+                # (an exploration's pushes carry the whole pair, and turn it), or the arms
+                # cannot make the hold-pull from here: it is dragged to its goal, turned
+                # towards the pair's goal heading on the way.
                 turn = _pair_turn(now, G)
                 result, moved = execute_drag(arm, sensors, box[i], target, action_config, turn=turn)
                 if result.stopped_by == "approach_blocked":
@@ -760,6 +793,7 @@ def run_to_goal(
                     others = _slid_with(motion, act.pull_direction, moved)
                 blocked.clear()
                 no_drag.clear()
+                no_pull.clear()
                 checked = False
                 seen = {k: [motion] if k == i else others for k in range(len(boxes))}
                 frames.append(np.array(observer.track({k: m for k, m in seen.items() if m})))
@@ -790,6 +824,11 @@ def run_to_goal(
                 act = plan_hold_pull(hold, pull, near, _surface(source))
                 act = replace(act, pull_distance=amount)
                 result = execute_hold_pull(holder, arm, sensors, act, action_config)
+            if result.stopped_by == "approach_blocked" and drag_fallback:
+                # Neither hold-pull could be made: the next round drags the part instead.
+                no_pull.add(i)
+                n_blocked += 1
+                continue
             theta = 0.0
             motion = _translation(act.pull_direction * (result.travelled if result.contact else 0))
         if result.stopped_by == "approach_blocked":
@@ -806,6 +845,7 @@ def run_to_goal(
         else:
             blocked.clear()  # something moved: what was out of reach may not be now
             no_drag.clear()
+            no_pull.clear()
             checked = False
         # Two frames at rest after the action: the first with the commanded motion as a
         # candidate start (a push or pull can outrun the tracker's gate), the second settles.
