@@ -95,17 +95,16 @@ GRASP_WIDTH = 0.12
 
 
 def _closings(box: PartBox, closing: Array) -> list[Array]:
-    """The planned closing, its other wrist turn, then across the box's other horizontal
-    axis if the part fits the hand that way: a finger coming down on a neighbour beside
-    the planned axis (a slide pair's parts lie along either) stops the descent short, and
-    the other axis keeps both fingers on the part's own sides."""
+    """The planned closing, its other wrist turn, then across it (horizontally) if the part
+    fits the open hand that way: a finger coming down on a neighbour beside the planned
+    axis (a slide pair's parts lie along either) stops the descent short, and the other
+    way keeps both fingers on the part's own sides."""
     ways = [closing, -closing]
-    k = int(np.argmax([abs(float(box.axis(j)[:2] @ closing[:2])) for j in (0, 1)]))
-    other = box.axis(1 - k).copy()
-    other[2] = 0.0
-    n = float(np.linalg.norm(other))
-    if n > 1e-9 and box.extents[1 - k] <= GRASP_WIDTH:
-        ways += [other / n, -other / n]
+    other = np.array([-closing[1], closing[0], 0.0])
+    # The box's width along `other`: its extents projected (a one-view box may be tilted).
+    width = sum(abs(float(box.axis(j) @ other)) * float(box.extents[j]) for j in range(3))
+    if width <= GRASP_WIDTH:
+        ways += [other, -other]
     return ways
 
 
