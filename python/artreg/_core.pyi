@@ -83,7 +83,7 @@ class ModelIndex:
 # --- tracker (crates/artreg-py/src/tracker.rs) -------------------------------------------
 from typing import final  # noqa: E402
 
-_Estimate = tuple[_F64, _F64, float, float, float, bool, int, int, int]
+_Estimate = tuple[_F64, _F64, float, float, float, bool, int, int, int, _F64, _F64]
 
 @final
 class Tracker:

@@ -87,8 +87,11 @@ class TrackerConfig:
     initial_sigma_translation, initial_sigma_rotation : float
         Initial covariance ``P0`` when a tracker is made without one.
     sensor_sigma : float
-        Standard deviation of a camera point per coordinate. The measurement variance of a
-        point is ``sensor_sigma^2 + s^2 / 12`` with ``s`` the model's mean point spacing.
+        Standard deviation of a camera point per coordinate. With ``measurement="quadric"`` a
+        row's variance is ``sensor_sigma^2`` plus the model's own error there (how badly its
+        local surface fits the model points, shared by the scene points matched to the same
+        model point); in the other modes ``sensor_sigma^2 + s^2 / 12`` with ``s`` the model's
+        mean point spacing.
     gate : float
         Camera points farther than this from the model at the current iterate are outliers.
     tactile_sigma, tactile_gate : float
@@ -110,8 +113,17 @@ class TrackerConfig:
     grid_cell : float
         Grid cell side (m); the grid reaches one gate beyond the model. 5 mm was fastest for
         models of ~2000 points, 2-3 mm for ~20,000 (BENCHMARKS.md, "Tracker").
-    measurement : {"point", "plane"}
-        What each inlier measures. ``"point"`` (paper eq. 12): its position against the
+    measurement : {"quadric", "point", "plane", "surface"}
+        What each inlier measures. ``"quadric"`` (the default): its signed distance from the
+        model's local surface at its match, a quadric fitted to the match's 20 nearest model
+        points (with ``model_normals`` as their normal), 1 row per point, with a robust
+        (Student's t) weight against outliers within the gate. A point sliding along the
+        surface does not change it, so the covariance does not claim what the view cannot
+        see: a slab's slide along the only face in view, a cylinder's turn about its axis; a
+        tactile contact on a face the camera cannot see (the slab's edge) then fixes that
+        direction. Its covariance was checked against the errors by NEES over seeded
+        sequences (``tests/test_tracker_consistency.py``; BENCHMARKS.md, "Covariance
+        consistency"). ``"point"`` (paper eq. 12): its position against the
         matched model point, 3 rows per point. ``"plane"``: its signed distance from the
         model's tangent plane at the match (ICP's point-to-plane residual), 1 row per point,
         with the model normal (PCA of 12 model points, computed once) of the match at the
@@ -156,7 +168,7 @@ class TrackerConfig:
     kappa: float = 0.0
     search: str = "grid"
     grid_cell: float = 0.005
-    measurement: str = "point"
+    measurement: str = "quadric"
     surface_neighbours: int = 8
     surface_patch: float = 1.0
     surface_sigma_matches: bool = False
@@ -243,8 +255,10 @@ class PoseEstimate:
     world_T_part : ndarray, shape (4, 4)
         Posterior pose.
     covariance : ndarray, shape (6, 6)
-        Posterior covariance (right tangent at the pose, ``(v, w)``). Overconfident by design:
-        the residuals (3Q, or Q in plane mode) are treated as independent.
+        Posterior covariance (right tangent at the pose, ``(v, w)``). With the default
+        ``measurement="quadric"`` its NEES over seeded sequences lies in or below the
+        chi-square band (BENCHMARKS.md, "Covariance consistency"); the other modes treat every
+        residual as independent and are overconfident, most along what the view cannot see.
     inlier_fraction : float
         Points within their gate (camera and tactile) over all points given, at the last
         linearisation.
@@ -252,14 +266,31 @@ class PoseEstimate:
         Mean distance of the inliers to their matched model points (m), at the last
         linearisation.
     nis : float
-        Normalised innovation squared divided by its dimension (``3Q``, or ``Q`` with
-        ``measurement="plane"``); not a loss test.
+        Normalised innovation squared divided by its dimension (``3Q`` with
+        ``measurement="point"``, else ``Q``); not a loss test.
     lost : bool
         The track is lost: its measurements are ignored until points return near its prediction.
     inliers, tactile_inliers : int
         Camera and tactile points used.
     iterations : int
         Linearisations run (0 when there was nothing to update with).
+    information : ndarray, shape (6, 6)
+        What this frame's measurements told the filter: ``inv(P+) - inv(P-)`` (the update's
+        information matrix, as small_gicp's ``H``; ``(v, w)``), zero without an update.
+    weak_directions : ndarray, shape (k, 6)
+        What the view and the contacts of this frame could not see: an orthonormal basis of
+        the tangent directions ``u`` (``(v, w)``, right perturbations of the pose: ``v`` in the
+        part frame, ``w`` about the part's axes) along which the update removed less than
+        half of the predicted variance of the component ``u . xi`` of the pose
+        (:meth:`constrained` below 0.5), weakest first. A slab sliding along the one face in
+        view gives ``x``, ``y`` and the turn about ``z`` (the axes ``(1, 0, 0, 0, 0, 0)``,
+        ``(0, 1, 0, 0, 0, 0)``, ``(0, 0, 0, 0, 0, 1)`` for a part whose ``z`` is that face's
+        normal); a cylinder, its turn about its axis. Equally unseen directions come out as
+        the coordinate axes they contain (the basis is taken axis by axis). Empty when every
+        direction was constrained; all six axes without an update (lost, or no inliers).
+        Compared with what was known before the frame, so translation and rotation need no
+        common unit: the span of the generalised eigenvectors of ``P+ x = lambda P- x`` with
+        ``lambda > 0.5``.
     """
 
     world_T_part: Array
@@ -271,6 +302,36 @@ class PoseEstimate:
     inliers: int
     tactile_inliers: int
     iterations: int
+    information: Array
+    weak_directions: Array
+
+    def constrained(self, direction: ArrayLike) -> float:
+        """How much this frame's measurements removed of the predicted variance along a
+        tangent direction: 0 (nothing seen) to 1 (pinned).
+
+        Parameters
+        ----------
+        direction : array_like, shape (6,)
+            A right-tangent direction ``(v, w)`` at the pose (``v`` in the part frame); e.g.
+            a world-frame translation ``d`` is ``(R.T @ d, 0, 0, 0)`` with ``R`` the pose's
+            rotation. Its length does not matter.
+
+        Returns
+        -------
+        float
+            ``1 - (u' P+ u) / (u' P- u)`` with ``P- = inv(inv(P+) - information)``, the
+            predicted covariance.
+        """
+        u = np.asarray(as_core_array(direction, "direction"), dtype=np.float64)
+        if u.shape != (6,):
+            raise ValueError(f"direction must have shape (6,), got {u.shape}")
+        if not np.all(np.isfinite(u)):
+            raise ValueError("direction must be finite")
+        if not np.any(u):
+            raise ValueError("direction must not be zero")
+        prior_info = np.linalg.inv(self.covariance) - self.information
+        prior = u @ np.linalg.solve(prior_info, u)
+        return float(np.clip(1.0 - (u @ self.covariance @ u) / prior, 0.0, 1.0))
 
 
 class MultiEstimate(NamedTuple):

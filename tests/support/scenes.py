@@ -137,11 +137,13 @@ class Scene:
         sigma: float = 0.001,
         outliers: float = 0.1,
         window: tuple[Array, Array] | None = None,
+        isotropic: bool = False,
     ) -> Array:
         """The camera's points of frame ``k``: about ``n`` visible surface points with noise
         ``sigma`` along the viewing ray, a fraction ``outliers`` of them replaced by clutter
         within 10 cm of the object; ``window = (lo, hi)`` keeps only world points inside that
-        box (an occluder or the edge of the image)."""
+        box (an occluder or the edge of the image); ``isotropic`` draws the noise in every
+        coordinate instead (the tracker's own noise model)."""
         T = self.poses[k]
         p, nrm = self.sampler(self.rng, 6 * n)
         w, wn = transform(T, p), nrm @ T[:3, :3].T
@@ -152,8 +154,11 @@ class Scene:
             lo, hi = window
             w = w[np.all((w >= lo) & (w <= hi), axis=1)]
         w = w[:n]
-        ray = (w - self.camera) / np.linalg.norm(w - self.camera, axis=1, keepdims=True)
-        w = w + ray * self.rng.normal(0.0, sigma, size=(len(w), 1))
+        if isotropic:
+            w = w + self.rng.normal(0.0, sigma, size=w.shape)
+        else:
+            ray = (w - self.camera) / np.linalg.norm(w - self.camera, axis=1, keepdims=True)
+            w = w + ray * self.rng.normal(0.0, sigma, size=(len(w), 1))
         bad = self.rng.uniform(size=len(w)) < outliers
         w[bad] = T[:3, 3] + self.rng.uniform(-0.1, 0.1, size=(int(bad.sum()), 3))
         return w

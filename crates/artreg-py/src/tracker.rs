@@ -140,6 +140,7 @@ fn config_from(dict: &Bound<'_, PyDict>) -> PyResult<TrackerConfig> {
         .extract()
         .map_err(|_| PyTypeError::new_err("measurement must be a str"))?;
     let measurement = match measurement.as_str() {
+        "quadric" => MeasurementKind::Quadric,
         "point" => MeasurementKind::Point,
         "plane" => MeasurementKind::Plane,
         "surface" => MeasurementKind::Surface {
@@ -154,7 +155,7 @@ fn config_from(dict: &Bound<'_, PyDict>) -> PyResult<TrackerConfig> {
         },
         other => {
             return Err(PyValueError::new_err(format!(
-                "measurement must be 'point', 'plane' or 'surface', got {other:?}"
+                "measurement must be 'quadric', 'point', 'plane' or 'surface', got {other:?}"
             )))
         }
     };
@@ -182,7 +183,8 @@ fn config_from(dict: &Bound<'_, PyDict>) -> PyResult<TrackerConfig> {
 }
 
 /// `(world_T_part, covariance, inlier_fraction, mean_residual, nis, lost, inliers,
-/// tactile_inliers, iterations)`, the fields of `artreg.PoseEstimate` in order.
+/// tactile_inliers, iterations, information, weak_directions)`, the fields of
+/// `artreg.PoseEstimate` in order.
 type EstimateTuple<'py> = (
     Bound<'py, PyArray2<f64>>,
     Bound<'py, PyArray2<f64>>,
@@ -193,9 +195,14 @@ type EstimateTuple<'py> = (
     usize,
     usize,
     usize,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
 );
 
 fn estimate_out<'py>(py: Python<'py>, e: &PoseEstimate) -> EstimateTuple<'py> {
+    let weak = Array2::from_shape_fn((e.weak_directions.len(), 6), |(i, j)| {
+        e.weak_directions[i][j]
+    });
     (
         array_out(py, &e.world_T_part.to_matrix()),
         array_out(py, &e.covariance),
@@ -206,6 +213,8 @@ fn estimate_out<'py>(py: Python<'py>, e: &PoseEstimate) -> EstimateTuple<'py> {
         e.inliers,
         e.tactile_inliers,
         e.iterations,
+        array_out(py, &e.information),
+        weak.into_pyarray(py),
     )
 }
 
@@ -464,6 +473,7 @@ fn tracker_default_config<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> 
     d.set_item("search", search)?;
     d.set_item("grid_cell", cell)?;
     let (measurement, neighbours, patch, sigma_matches) = match c.measurement {
+        MeasurementKind::Quadric => ("quadric", 8, 1.0, false),
         MeasurementKind::Point => ("point", 8, 1.0, false),
         MeasurementKind::Plane => ("plane", 8, 1.0, false),
         MeasurementKind::Surface {

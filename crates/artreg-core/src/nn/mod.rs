@@ -301,7 +301,7 @@ impl ModelIndex {
 }
 
 /// The direction of least spread of `points` (unit, largest-magnitude component positive).
-fn pca_normal(points: impl Iterator<Item = [f64; 3]> + Clone) -> [f64; 3] {
+pub(crate) fn pca_normal(points: impl Iterator<Item = [f64; 3]> + Clone) -> [f64; 3] {
     use nalgebra::{Matrix3, SymmetricEigen, Vector3};
     let (sum, n) = points
         .clone()

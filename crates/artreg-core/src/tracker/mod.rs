@@ -1,6 +1,6 @@
 //! The ArtReg tracker of one part: a UKF on SE(3) whose measurement model matches scene points
 //! to their nearest model points (paper Sec. 3.3, eq. 12, Algorithm 1; ARCHITECTURE.md, "The
-//! tracker"), point to point or point to plane ([`MeasurementKind`]).
+//! tracker"), by default as distances from the model's local surfaces ([`MeasurementKind`]).
 //!
 //! * [`model`]: the part model and frame from a first-frame segment, with completion.
 //! * [`multi`]: several parts at once, points assigned to the nearest predicted part.
@@ -16,6 +16,7 @@
 
 pub mod model;
 pub mod multi;
+pub mod quadric;
 
 use nalgebra::{DMatrix, DVector, Matrix6, Vector3};
 
@@ -52,8 +53,8 @@ pub struct TrackerConfig {
     pub lost_rotation_variance: f64,
     /// Nearest-neighbour structure for the model.
     pub search: SearchKind,
-    /// What each inlier measures: its position (3 rows, paper eq. 12) or its distance to the
-    /// model's tangent plane (1 row).
+    /// What each inlier measures: its distance from the model's local surface (1 row, the
+    /// default), its position (3 rows, paper eq. 12) or its distance to a tangent plane (1 row).
     pub measurement: MeasurementKind,
 }
 
@@ -61,6 +62,17 @@ pub struct TrackerConfig {
 ///
 /// With `q_i = sigma_i^-1 s` the scene point `s` in the model frame under sigma point `i` and
 /// `m_{c_i}` its nearest model point:
+///
+/// * `Quadric` (the default): `h_i = height(q_i - m_c)`, the signed distance of the scene point
+///   from the local quadric surface fitted around `sigma_0`'s match `c` ([`quadric`]), observed
+///   as 0, 1 row per point, with no search at the other sigma points. Its information is what
+///   the surface constrains: a point sliding along a face, or along a cylinder or sphere, does
+///   not change it (to first order), so a slab seen through a window of its top face reports
+///   its slide as unobserved, and a contact on its edge (a row along the edge's normal) fixes
+///   it. Its variance is the sensor's plus the fit's error shared by the points matched to the
+///   same model point, and a robust weight keeps outliers within the gate from outvoting the
+///   surface ([`Tracker::quadric_rows`]). Chosen over the others on the accuracy benchmark and
+///   on NEES (BENCHMARKS.md, "Covariance consistency").
 ///
 /// * `Point` (paper eq. 12): `h_i = sigma_i m_{c_i}`, observed as `s`, 3 rows per point. The
 ///   matched point is a sample of the surface, so on a face sampled at spacing `s` the
@@ -107,14 +119,18 @@ pub struct TrackerConfig {
 ///   `h_i = n_c . (m_{c_i} - q_i)` along `sigma_0`'s normal, as `Plane` does with nearest
 ///   points (12 more searches per point).
 ///
-/// The per-point variance is the same in all (`point_variance`), and tactile contacts get
-/// plane rows too in `Plane` and `Surface` modes (a contact point lies on the surface; where on the surface
-/// the model was sampled says nothing about the pose). Gating, the inlier fraction and the
-/// mean residual use the point distance in both modes.
+/// The per-point variance is the same in `Point`, `Plane` and `Surface` (`point_variance`), and
+/// tactile contacts get the surface's or plane's rows too in the modes that have them (a
+/// contact point lies on the surface; where on the surface the model was sampled says nothing
+/// about the pose). Gating, the inlier fraction and the mean residual use the point distance
+/// in every mode.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum MeasurementKind {
-    /// Point to point: 3 rows per inlier (paper eq. 12).
+    /// Point to local surface: 1 row per inlier, the distance from a quadric fitted to the
+    /// match's neighbourhood.
     #[default]
+    Quadric,
+    /// Point to point: 3 rows per inlier (paper eq. 12).
     Point,
     /// Point to plane: 1 row per inlier, along the model normal.
     Plane,
@@ -133,6 +149,16 @@ pub enum MeasurementKind {
 
 /// Largest `neighbours` of [`MeasurementKind::Surface`].
 pub const MAX_SURFACE_NEIGHBOURS: usize = 64;
+
+/// Degrees of freedom of the Student's t weight of [`MeasurementKind::Quadric`]'s rows: a row
+/// at 1, 3 and 10 of its standard deviations keeps 1, 0.27 and 0.03 of its information (2 was
+/// more accurate than 4 and 8 with 10-30 % outliers within the gate, BENCHMARKS.md).
+pub const ROBUST_DOF: f64 = 2.0;
+
+/// A direction of the last update whose posterior variance is above this fraction of its
+/// predicted variance is reported as weakly constrained ([`PoseEstimate::weak_directions`]):
+/// the frame's data removed less than half of what was not known before it.
+pub const WEAK_VARIANCE_RATIO: f64 = 0.5;
 
 impl Default for TrackerConfig {
     /// Tuned on the seeded partial-cloud benchmark (BENCHMARKS.md, "Tracker"): `Q` of 3 mm and
@@ -153,7 +179,7 @@ impl Default for TrackerConfig {
             lost_translation_variance: 0.05 * 0.05,
             lost_rotation_variance: 0.5 * 0.5,
             search: SearchKind::Grid { cell: 0.005 },
-            measurement: MeasurementKind::Point,
+            measurement: MeasurementKind::Quadric,
         }
     }
 }
@@ -274,9 +300,19 @@ pub struct PoseEstimate {
     pub inlier_fraction: f64,
     /// Mean distance of the inliers to their matched model points at the last linearisation (m).
     pub mean_residual: f64,
-    /// NIS over its dimension (3 rows per inlier, 1 in plane mode) at the last linearisation
-    /// (overconfident by design: not a loss test).
+    /// NIS over its dimension (3 rows per inlier in point mode, else 1) at the last
+    /// linearisation; not a loss test.
     pub nis: f64,
+    /// What the frame's measurements told the filter: `P+^-1 - P-^-1` (6x6, `(v, w)`, the
+    /// information matrix of the update, as small_gicp's `H`); zero without an update.
+    pub information: Matrix6<f64>,
+    /// An orthonormal basis `x` (unit tangent directions, `(v, w)`, right tangent at the pose so
+    /// `v` in the part frame) of the directions along which the frame's measurements removed
+    /// less than half of the predicted variance of the component `x . xi` of the state
+    /// ([`WEAK_VARIANCE_RATIO`]), weakest first: what this view (and touch) could not see, e.g.
+    /// a slab's slide along its only visible face, or a cylinder's turn about its axis (see
+    /// `degeneracy` in the source). All six axes when no update happened.
+    pub weak_directions: Vec<nalgebra::Vector6<f64>>,
     /// The track is lost (its measurements are ignored until it is re-acquired).
     pub lost: bool,
     /// Camera points used.
@@ -305,6 +341,9 @@ pub struct Tracker {
     /// Unit normals given with the model (plane mode, [`Tracker::with_normals`]); `None`: the
     /// index's PCA normals.
     normals: Option<Vec<[f64; 3]>>,
+    /// The model's local surfaces, one per model point ([`MeasurementKind::Quadric`]; empty in
+    /// the other modes).
+    patches: Vec<quadric::Patch>,
 }
 
 /// Per-point measurement variance `r = sigma^2 + s^2 / 12` (ARCHITECTURE.md, "Measurement
@@ -391,7 +430,15 @@ impl Tracker {
             hi = hi.sup(&v);
         }
         let spacing = index.mean_spacing();
-        if config.measurement != MeasurementKind::Point && normals.is_none() {
+        let patches = match config.measurement {
+            MeasurementKind::Quadric => quadric::fit(&index, normals.as_deref()),
+            _ => Vec::new(),
+        };
+        if matches!(
+            config.measurement,
+            MeasurementKind::Plane | MeasurementKind::Surface { .. }
+        ) && normals.is_none()
+        {
             // Once, here, rather than in the first update.
             index.normals();
         }
@@ -409,6 +456,7 @@ impl Tracker {
             low_frames: 0,
             last: None,
             normals,
+            patches,
         })
     }
 
@@ -564,6 +612,7 @@ impl Tracker {
             self.low_frames = 0;
         }
         let mut stats = GateStats::default();
+        let predicted = self.covariance;
         let outcome = self.measurement_update(scene_points, tactile_points, &mut stats)?;
         let used = stats.camera + stats.tactile;
         let fraction = if total == 0 {
@@ -593,9 +642,15 @@ impl Tracker {
         } else {
             outcome.nis / outcome.dim as f64
         };
-        Ok(self.record(fraction, mean_residual, nis, stats, outcome.iterations))
+        let mut est = self.record(fraction, mean_residual, nis, stats, outcome.iterations);
+        if outcome.iterations > 0 {
+            (est.information, est.weak_directions) = degeneracy(&predicted, &outcome.p);
+            self.last = Some(est.clone());
+        }
+        Ok(est)
     }
 
+    /// The estimate of a frame without an update's information (every direction weak).
     fn record(
         &mut self,
         inlier_fraction: f64,
@@ -610,6 +665,8 @@ impl Tracker {
             inlier_fraction,
             mean_residual,
             nis,
+            information: Matrix6::zeros(),
+            weak_directions: (0..6).map(nalgebra::Vector6::ith_axis).map(|a| *a).collect(),
             lost: self.lost,
             inliers: stats.camera,
             tactile_inliers: stats.tactile,
@@ -626,8 +683,13 @@ impl Tracker {
         tactile_points: &[[f64; 3]],
         stats: &mut GateStats,
     ) -> Result<ukf::UpdateOutcome<SE3, 6>> {
-        let r_camera = point_variance(self.config.sensor_sigma, self.spacing);
-        let r_tactile = point_variance(self.config.tactile_sigma, self.spacing);
+        // The surface rows' own share of the model's error comes with each row (quadric_rows).
+        let spacing = match self.config.measurement {
+            MeasurementKind::Quadric => 0.0,
+            _ => self.spacing,
+        };
+        let r_camera = point_variance(self.config.sensor_sigma, spacing);
+        let r_tactile = point_variance(self.config.tactile_sigma, spacing);
         let mut inliers = Inliers::default();
         iterated_update(
             &self.pose,
@@ -679,7 +741,7 @@ impl Tracker {
                 if let Some(nn) = self.index.nearest_within(&q, gate * gate) {
                     stats.residual_sum += nn.dist_sq.sqrt();
                     out.points.push(*p);
-                    out.inv_sd.push(1.0 / r.sqrt());
+                    out.variance.push(r);
                     out.matched0.push(match self.config.measurement {
                         MeasurementKind::Surface {
                             neighbours, patch, ..
@@ -757,21 +819,24 @@ impl Tracker {
         // Each sigma point as (R, t) and its inverse (R^T, -R^T t), row-major arrays.
         let inv: Vec<Rigid> = sp.points.iter().map(|x| rigid(&x.inverse())).collect();
         let matches = match self.config.measurement {
-            // one fixed plane per point: no search at the other sigma points
-            MeasurementKind::Surface {
+            // one fixed surface or plane per point: no search at the other sigma points
+            MeasurementKind::Quadric
+            | MeasurementKind::Surface {
                 sigma_matches: false,
                 ..
             } => Vec::new(),
             _ => self.matches(&inv, inliers),
         };
         let mut acc = Sums::new();
+        let inv_sd: Vec<f64> = inliers.variance.iter().map(|r| 1.0 / r.sqrt()).collect();
         let points = inliers
             .points
             .iter()
-            .zip(&inliers.inv_sd)
+            .zip(&inv_sd)
             .zip(&inliers.matched0)
             .zip(matches.chunks_exact(S - 1));
         match self.config.measurement {
+            MeasurementKind::Quadric => self.quadric_rows(&inv, inliers, &mut acc),
             MeasurementKind::Point => {
                 let fwd: Vec<Rigid> = sp.points.iter().map(rigid).collect();
                 // d[k][i]: coordinate k of d_i.
@@ -813,7 +878,7 @@ impl Tracker {
             } => {
                 let normals = self.plane_normals();
                 let mut d = [0.0f64; S];
-                let rows = inliers.points.iter().zip(&inliers.inv_sd);
+                let rows = inliers.points.iter().zip(&inv_sd);
                 for ((s, &w), &c) in rows.zip(&inliers.matched0) {
                     let (n, m) = (&normals[c], &model[c]);
                     for (di, x) in d.iter_mut().zip(&inv) {
@@ -825,6 +890,35 @@ impl Tracker {
             }
         }
         acc.finish(&self.weights.wm)
+    }
+
+    /// [`MeasurementKind::Quadric`]'s rows, one per inlier: `d_i = h(sigma_i^-1 s)`, the signed
+    /// distance from the local surface of the point's match at `sigma_0` ([`quadric::Patch`]),
+    /// observed as 0. The row's variance is `r + g v`: the sensor's `r`, and the patch's shared
+    /// error `v` times the `g` inliers matched to the same model point (they share it, see
+    /// [`quadric`]). A robust weight then divides it: Student's t with [`ROBUST_DOF`] degrees of
+    /// freedom at the residual `d_0` of the iterate, `min(1, (nu + 1) / (nu + d_0^2 / r'))`, so
+    /// that an outlier within the gate (clutter, a point of another part) moves the pose by its
+    /// few sigma rather than by its distance (the iterations make this iteratively reweighted
+    /// least squares).
+    fn quadric_rows(&self, inv: &[Rigid], inliers: &Inliers, acc: &mut Sums) {
+        let model = self.index.points();
+        let mut shared = vec![0u32; model.len()];
+        for &c in &inliers.matched0 {
+            shared[c] += 1;
+        }
+        let mut d = [0.0f64; S];
+        let rows = inliers.points.iter().zip(&inliers.variance);
+        for ((s, &r), &c) in rows.zip(&inliers.matched0) {
+            let (patch, m) = (&self.patches[c], &model[c]);
+            for (di, x) in d.iter_mut().zip(inv) {
+                let q = apply(x, s);
+                *di = patch.height(&[q[0] - m[0], q[1] - m[1], q[2] - m[2]]);
+            }
+            let r = r + f64::from(shared[c]) * patch.variance;
+            let w = ((ROBUST_DOF + 1.0) / (ROBUST_DOF + d[0] * d[0] / r)).min(1.0);
+            acc.push(&d, (w / r).sqrt());
+        }
     }
 
     /// Each inlier's matches at the sigma points `1..S` (`S - 1` model indices per inlier, in
@@ -856,6 +950,85 @@ impl Tracker {
         }
         out
     }
+}
+
+/// The information `P+^-1 - P-^-1` of an update from the predicted covariance `P-` and the
+/// posterior `P+`, and its weak directions ([`PoseEstimate::weak_directions`]).
+///
+/// With `P- = L L^T`, `S = L^-1 P+ L^-T` is the posterior in the prior's whitened coordinates:
+/// its eigenvalues `lambda` are the posterior-to-prior variance ratios of the components
+/// `x . xi` of the state along `x = L^-T u` (`u` its eigenvectors), which solve
+/// `P+ x = lambda P- x`; unit-free, so translation and rotation are compared by what was known
+/// of each. Those with `lambda` above [`WEAK_VARIANCE_RATIO`] span the weak subspace: every
+/// direction in it has a ratio above it too (a weighted mean of theirs). The subspace's
+/// basis is made canonical ([`axis_basis`]), so that equally unseen directions (a slab's two
+/// slides and its turn) come out as the axes they are rather than as some mix of them. The
+/// information is `L^-T (S^-1 - I) L^-1`, symmetric by construction.
+fn degeneracy(
+    predicted: &Matrix6<f64>,
+    posterior: &Matrix6<f64>,
+) -> (Matrix6<f64>, Vec<nalgebra::Vector6<f64>>) {
+    let Some(chol) = ukf::symmetrise(predicted).cholesky() else {
+        return (Matrix6::zeros(), Vec::new());
+    };
+    let Some(l_inv) = chol.l().try_inverse() else {
+        return (Matrix6::zeros(), Vec::new());
+    };
+    let whitened = ukf::symmetrise(&(l_inv * posterior * l_inv.transpose()));
+    let eig = nalgebra::SymmetricEigen::new(whitened);
+    let mut weak = Vec::new();
+    let mut gain = Matrix6::zeros();
+    for k in 0..6 {
+        let (ratio, u) = (eig.eigenvalues[k], eig.eigenvectors.column(k).into_owned());
+        // 1 / ratio - 1 >= 0: a posterior never above the prior (the push-through form).
+        gain += u * u.transpose() * (1.0 / ratio.max(f64::MIN_POSITIVE) - 1.0).max(0.0);
+        if ratio > WEAK_VARIANCE_RATIO {
+            weak.push(l_inv.transpose() * u);
+        }
+    }
+    let information = ukf::symmetrise(&(l_inv.transpose() * gain * l_inv));
+    let ratio = |x: &nalgebra::Vector6<f64>| {
+        (x.transpose() * posterior * x)[0] / (x.transpose() * predicted * x)[0]
+    };
+    let mut basis = axis_basis(&weak);
+    basis.sort_by(|a, b| ratio(b).total_cmp(&ratio(a)));
+    (information, basis)
+}
+
+/// An orthonormal basis of the span of `vectors` (linearly independent), chosen axis by axis:
+/// each next vector is the unit projection onto what is left of the span of the coordinate
+/// axis the span holds most of (the lowest such axis on ties). A span that contains axes
+/// returns them.
+fn axis_basis(vectors: &[nalgebra::Vector6<f64>]) -> Vec<nalgebra::Vector6<f64>> {
+    // The span's projector, from a Gram-Schmidt basis.
+    let mut onb: Vec<nalgebra::Vector6<f64>> = Vec::new();
+    for v in vectors {
+        let mut w = v / v.norm();
+        for b in &onb {
+            w -= b * b.dot(&w);
+        }
+        let n = w.norm();
+        if n > 1e-9 {
+            onb.push(w / n);
+        }
+    }
+    let mut projector: Matrix6<f64> = onb.iter().map(|b| b * b.transpose()).sum();
+    let mut out = Vec::with_capacity(onb.len());
+    for _ in 0..onb.len() {
+        // the axis with the largest share in what is left (projector diagonal), lowest first
+        let i = (0..6).fold(0, |best, i| {
+            if projector[(i, i)] > projector[(best, best)] + 1e-12 {
+                i
+            } else {
+                best
+            }
+        });
+        let v = projector.column(i).into_owned();
+        let v = v / v.norm();
+        projector -= v * v.transpose();
+        out.push(v);
+    }
+    out
 }
 
 /// Sigma points of the SE(3) tracker (`2M + 1`, `M = 6`).
@@ -949,12 +1122,13 @@ const BLOCK_ROWS: usize = 256;
 /// f64 kernel, which then needs no masked (edge) tiles: fewer instructions despite the padding.
 const LANES: usize = 16;
 
-/// The inliers of one iterate: world points, `r^-1/2`, their match at `sigma_0` and their
+/// The inliers of one iterate: world points, their variance `r` (the sensor's; plus the model
+/// spacing's outside [`MeasurementKind::Quadric`]), their match at `sigma_0` and their
 /// [`Locality`] key.
 #[derive(Debug, Default)]
 struct Inliers {
     points: Vec<[f64; 3]>,
-    inv_sd: Vec<f64>,
+    variance: Vec<f64>,
     matched0: Vec<usize>,
     keys: Vec<u16>,
 }
@@ -962,7 +1136,7 @@ struct Inliers {
 impl Inliers {
     fn clear(&mut self) {
         self.points.clear();
-        self.inv_sd.clear();
+        self.variance.clear();
         self.matched0.clear();
         self.keys.clear();
     }
@@ -1158,6 +1332,7 @@ mod tests {
         for search in [SearchKind::KdTree, SearchKind::Grid { cell: 0.005 }] {
             let cfg = TrackerConfig {
                 search,
+                measurement: MeasurementKind::Point,
                 ..TrackerConfig::default()
             };
             let trk = Tracker::new(&model, pose, diag6(0.004, 0.04), cfg).unwrap();

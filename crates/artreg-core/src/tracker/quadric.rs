@@ -1,0 +1,259 @@
+//! The model's local surfaces for [`MeasurementKind::Quadric`](super::MeasurementKind): at
+//! every model point, a quadric height field fitted to its [`NEIGHBOURS`] nearest model points,
+//! and how well it fits them.
+//!
+//! With `m` the model point, `n` its unit normal and `t1`, `t2` a tangent basis, a point `q`
+//! of the model frame has local coordinates `(a, b, z) = (t1, t2, n) . (q - m)`. The fit is
+//!
+//! ```text
+//! z = c0 + c1 a + c2 b + c3 a^2 + c4 a b + c5 b^2
+//! ```
+//!
+//! by least squares over the neighbourhood, and [`Patch::height`] is the signed distance of `q`
+//! from that surface along `n`, `c0 + c1 a + ... + c5 b^2 - z`, observed as 0. To first order
+//! it is the distance from the surface's tangent plane at the foot of `q`, not at `m`: it does
+//! not change when `q` slides along the surface, which a plane through `m` does on a curved
+//! face (on a cylinder of radius `R`, a point `u` along the surface from its match moves the
+//! plane row by `u / R` per unit of slide, which measures the unobservable turn about the
+//! axis). The linear terms absorb the tilt of a normal taken at the neighbourhood's centroid.
+//!
+//! [`Patch::variance`] is the fit's error that the rows share: the residual variance `v` of the
+//! fit (`RSS / (k - p)`, `p` its parameters) times `p`. A row's prediction of the surface is
+//! off by about `v p / k` near the middle of the fit, and about `k g` scene points share that
+//! fit's error when the scene is `g` times as dense as the model; so each of them carries
+//! `v p g` of error common to them all, which the tracker adds to the row's variance with `g`
+//! the count of points matched to that model point (ARCHITECTURE.md, "Measurement noise"). On
+//! an exact flat face `v = 0`; at an edge, where no quadric fits two faces, and on a noisy
+//! model, `v` is large and the rows count for less.
+
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+
+use crate::nn::{pca_normal, ModelIndex};
+
+/// Model points (the point itself included) in the fit of one [`Patch`]: enough for the six
+/// parameters of a quadric with a margin against noise (14 degrees of freedom), few enough to
+/// stay within about two spacings of the point.
+pub const NEIGHBOURS: usize = 20;
+
+/// Least leading diagonal of the Cholesky factor of the fit's normal equations, per root of a
+/// neighbour, in coordinates scaled to the neighbourhood's radius: below it the neighbourhood
+/// does not span the quadric's terms (points on a line or a curve) and fewer are fitted.
+const MIN_PIVOT: f64 = 1e-3;
+
+/// One model point's local surface (model frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Patch {
+    /// Rows `t1`, `t2`, `n`: the tangent basis and the unit normal.
+    pub frame: [[f64; 3]; 3],
+    /// `c0 .. c5` of the height field (metres, per metre, per metre squared).
+    pub coef: [f64; 6],
+    /// The fit's shared error, `p x RSS / (k - p)` (m^2).
+    pub variance: f64,
+}
+
+impl Patch {
+    /// Signed distance of `q - m` (model frame, `m` the patch's model point) from the fitted
+    /// surface along the normal.
+    #[inline(always)]
+    pub fn height(&self, d: &[f64; 3]) -> f64 {
+        let f = &self.frame;
+        let a = f[0][0] * d[0] + f[0][1] * d[1] + f[0][2] * d[2];
+        let b = f[1][0] * d[0] + f[1][1] * d[1] + f[1][2] * d[2];
+        let z = f[2][0] * d[0] + f[2][1] * d[1] + f[2][2] * d[2];
+        let c = &self.coef;
+        c[0] + a * (c[1] + c[3] * a + c[4] * b) + b * (c[2] + c[5] * b) - z
+    }
+}
+
+/// The patches of every model point of `index`, in order; `normals` (unit, one per point, any
+/// sign) replace the PCA normal of each neighbourhood.
+pub fn fit(index: &ModelIndex, normals: Option<&[[f64; 3]]>) -> Vec<Patch> {
+    let points = index.points();
+    let k = NEIGHBOURS.min(points.len());
+    let mut found = Vec::with_capacity(k);
+    points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            index.k_nearest(p, k, &mut found);
+            let hood: Vec<[f64; 3]> = found.iter().map(|&(_, j)| points[j as usize]).collect();
+            let n = match normals {
+                Some(n) => n[i],
+                None => pca_normal(hood.iter().copied()),
+            };
+            fit_one(p, &Vector3::from(n), &hood)
+        })
+        .collect()
+}
+
+/// The patch of the model point `m` with normal `n` over its neighbourhood `hood`.
+fn fit_one(m: &[f64; 3], n: &Vector3<f64>, hood: &[[f64; 3]]) -> Patch {
+    let n = n.normalize();
+    // A tangent basis from the axis least aligned with n.
+    let axis = if n.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let t1 = n.cross(&axis).normalize();
+    let t2 = n.cross(&t1);
+    let frame = Matrix3::from_rows(&[t1.transpose(), t2.transpose(), n.transpose()]);
+    let local: Vec<Vector3<f64>> = hood
+        .iter()
+        .map(|p| frame * (Vector3::from(*p) - Vector3::from(*m)))
+        .collect();
+    let radius = local
+        .iter()
+        .map(|v| v.x.hypot(v.y))
+        .fold(0.0, f64::max)
+        .max(f64::MIN_POSITIVE);
+    // The quadric, else a plane, else a constant height: the most terms the points span,
+    // keeping at least 2 degrees of freedom for the residual.
+    let k = local.len();
+    let (coef, params, rss) = [6usize, 3, 1]
+        .into_iter()
+        .filter(|&p| k >= p + 2 || p == 1)
+        .find_map(|p| solve(&local, radius, p))
+        .unwrap_or(([0.0; 6], 1, 0.0));
+    let dof = k.saturating_sub(params).max(1);
+    let r = frame;
+    Patch {
+        frame: [
+            [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
+            [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
+            [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+        ],
+        coef,
+        variance: params as f64 * rss / dof as f64,
+    }
+}
+
+/// Least squares of `z` on the first `p` terms of `1, a, b, a^2, a b, b^2` (coordinates scaled
+/// by `radius` for conditioning): `(c0 .. c5, p, RSS)`, or `None` when the points do not span
+/// those terms.
+fn solve(local: &[Vector3<f64>], radius: f64, p: usize) -> Option<([f64; 6], usize, f64)> {
+    let terms = |v: &Vector3<f64>| -> SVector<f64, 6> {
+        let (a, b) = (v.x / radius, v.y / radius);
+        SVector::<f64, 6>::new(1.0, a, b, a * a, a * b, b * b)
+    };
+    let mut ata = SMatrix::<f64, 6, 6>::zeros();
+    let mut atz = SVector::<f64, 6>::zeros();
+    for v in local {
+        let t = terms(v);
+        ata += t * t.transpose();
+        atz += t * v.z;
+    }
+    let ata = ata.view((0, 0), (p, p)).into_owned();
+    let atz = atz.rows(0, p).into_owned();
+    let chol = ata.clone().cholesky()?;
+    let floor = MIN_PIVOT * (local.len() as f64).sqrt();
+    if (0..p).any(|i| chol.l_dirty()[(i, i)] < floor) {
+        return None;
+    }
+    let c = chol.solve(&atz);
+    let rss: f64 = local
+        .iter()
+        .map(|v| {
+            let t = terms(v);
+            let e = v.z - (0..p).map(|i| c[i] * t[i]).sum::<f64>();
+            e * e
+        })
+        .sum();
+    let (s1, s2) = (1.0 / radius, 1.0 / (radius * radius));
+    let scale = [1.0, s1, s1, s2, s2, s2];
+    let mut coef = [0.0; 6];
+    for i in 0..p {
+        coef[i] = c[i] * scale[i];
+    }
+    Some((coef, p, rss))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nn::SearchKind;
+
+    fn index(points: &[[f64; 3]]) -> ModelIndex {
+        ModelIndex::build(points, &SearchKind::KdTree).unwrap()
+    }
+
+    /// A cylinder's side sampled on a lattice: every patch away from the ends fits it exactly
+    /// (to the fourth-order term), and its height is the distance from the cylinder for points
+    /// along the surface, however far from the patch's own point they slide.
+    #[test]
+    fn a_cylinder_patch_measures_the_distance_from_the_cylinder() {
+        let r = 0.035;
+        let mut pts = Vec::new();
+        for i in 0..90 {
+            for j in 0..30 {
+                let phi = i as f64 * std::f64::consts::TAU / 90.0;
+                pts.push([r * phi.cos(), r * phi.sin(), -0.06 + 0.004 * j as f64]);
+            }
+        }
+        let idx = index(&pts);
+        let patches = fit(&idx, None);
+        let k = 45 * 30 + 15; // phi = pi, z = 0
+        let m = pts[k];
+        let p = &patches[k];
+        // a circle's fourth-order term over the ~9 mm neighbourhood: a few micrometres
+        assert!(p.variance < 1e-10, "{}", p.variance);
+        for (dphi, dr) in [(0.0, 0.0), (0.05, 0.001), (-0.08, -0.002), (0.03, 0.0)] {
+            let phi = std::f64::consts::PI + dphi;
+            let q = [(r + dr) * phi.cos(), (r + dr) * phi.sin(), 0.001];
+            let d = [q[0] - m[0], q[1] - m[1], q[2] - m[2]];
+            // outward normal along -x here; the sign of the patch is free
+            let h = p.height(&d).abs();
+            assert!(
+                (h - dr.abs()).abs() < 2e-5,
+                "dphi {dphi}: height {h} vs {dr}"
+            );
+        }
+    }
+
+    /// Where a neighbourhood spans two faces of a box (an edge), no quadric fits and the
+    /// patch's variance is large; inside a face it is zero.
+    #[test]
+    fn an_edge_patch_has_a_large_variance() {
+        let mut pts = Vec::new();
+        for i in 0..=20 {
+            for j in 0..=20 {
+                let (a, b) = (0.004 * i as f64, 0.004 * j as f64);
+                pts.push([a, b, 0.0]);
+                if i > 0 {
+                    pts.push([0.0, b, -a]);
+                }
+            }
+        }
+        let patches = fit(&index(&pts), None);
+        let inside = pts
+            .iter()
+            .position(|p| (p[0] - 0.04).abs() < 1e-9 && (p[1] - 0.04).abs() < 1e-9)
+            .unwrap();
+        let edge = pts
+            .iter()
+            .position(|p| p[0] == 0.0 && (p[1] - 0.04).abs() < 1e-9 && p[2] == 0.0)
+            .unwrap();
+        assert!(patches[inside].variance < 1e-14);
+        assert!(
+            patches[edge].variance > 1e-6,
+            "{}",
+            patches[edge].variance
+        );
+    }
+
+    /// Degenerate neighbourhoods fall back to fewer terms instead of wild coefficients: points
+    /// on a line give a constant or a plane, a two-point model a constant.
+    #[test]
+    fn degenerate_neighbourhoods_fit_fewer_terms() {
+        let line: Vec<[f64; 3]> = (0..30).map(|i| [0.003 * i as f64, 0.0, 0.0]).collect();
+        for p in fit(&index(&line), None) {
+            assert!(p.coef.iter().all(|c| c.is_finite()));
+            assert_eq!(&p.coef[3..], &[0.0; 3]);
+            assert!(p.variance.is_finite());
+        }
+        let two = [[0.0, 0.0, 0.0], [0.01, 0.0, 0.0]];
+        for p in fit(&index(&two), None) {
+            assert!(p.coef.iter().all(|c| c.is_finite()) && p.variance.is_finite());
+        }
+    }
+}
