@@ -21,12 +21,17 @@ def _unit_cube() -> tuple[np.ndarray, np.ndarray]:
     return corners, faces
 
 
-def _box_model(rng: np.random.Generator) -> ModelInput:
-    """An L-shaped solid (no symmetry) as a model cloud with face normals, ~0.4 m across."""
+def _l_solid() -> tuple[np.ndarray, np.ndarray]:
+    """An L-shaped solid (no symmetry), ~0.4 m across: vertices and triangles."""
     corners, faces = _unit_cube()
     a = corners * [0.4, 0.1, 0.1]
     b = corners * [0.1, 0.3, 0.1] + [0.0, 0.1, 0.0]
-    pts, nrm = sample_surface(np.vstack([a, b]), np.vstack([faces, faces + 8]), 4000, rng, "all")
+    return np.vstack([a, b]), np.vstack([faces, faces + 8])
+
+
+def _box_model(rng: np.random.Generator, n: int = 4000) -> ModelInput:
+    """The L-shaped solid as a model cloud with face normals, centred on its points' mean."""
+    pts, nrm = sample_surface(*_l_solid(), n, rng, "all")
     return ModelInput(pts - pts.mean(axis=0), nrm)
 
 
@@ -77,9 +82,12 @@ def test_methods_take_whole_clouds_and_reject_bad_frames() -> None:
 def test_artreg_tracks_a_turning_one_view_model_frame_to_frame() -> None:
     # The tracking tables' setting: the model is the first frame's view of the object, and
     # as the object turns the camera sees faces that model lacks. A persistent filter keeps
-    # the motion it has seen; point-to-plane ICP, restarted from the last pose, drifts.
+    # the motion it has seen; point-to-plane ICP, restarted from the last pose, drifts. Each
+    # frame samples the surface afresh, as a camera does (frames drawn from the model's own
+    # points would match point to point exactly, which no camera gives).
     rng = np.random.default_rng(11)
     full = _box_model(rng)
+    centre = sample_surface(*_l_solid(), 4000, np.random.default_rng(11), "all")[0].mean(axis=0)
     view = np.ones(3) / np.sqrt(3)
     first = full.normals @ view > 0.2
     model = ModelInput(full.points[first], full.normals[first])
@@ -89,19 +97,23 @@ def test_artreg_tracks_a_turning_one_view_model_frame_to_frame() -> None:
     truths, frames, T = [], [], start
     for _ in range(12):
         T = T @ step
-        world = full.points @ T[:3, :3].T + T[:3, 3]
-        facing = (full.normals @ T[:3, :3].T) @ view > 0.2
+        pts, nrm = sample_surface(*_l_solid(), 4000, rng, "all")
+        world = (pts - centre) @ T[:3, :3].T + T[:3, 3]
+        facing = (nrm @ T[:3, :3].T) @ view > 0.2
         idx = rng.choice(np.flatnonzero(facing), 600, replace=False)
         truths.append(T)
         frames.append([world[idx] + rng.normal(0.0, 0.001, (600, 3))])
     assert adi(full.points, truths[-1], start) > 0.05  # it travels far
-    worst = {}
+    errors = {}
     for name in ("artreg", "icp-p2l"):
         est = make_method(name, budget=5, seed=0).track([model], [start], frames)
         assert len(est) == len(frames)
-        worst[name] = max(adi(full.points, t, e[0]) for t, e in zip(truths, est, strict=True))
-    assert worst["artreg"] < 0.0015, worst  # 1.5 sensor sigmas at every frame
-    assert worst["artreg"] < worst["icp-p2l"], worst
+        errors[name] = [adi(full.points, t, e[0]) for t, e in zip(truths, est, strict=True)]
+    # Within a sensor sigma on average (the last frames see one face of the model, which
+    # leaves its slide along that face to the face's outline: a few mm at worst)...
+    assert np.mean(errors["artreg"]) < 0.001, errors
+    # ... and never as far off as ICP gets.
+    assert max(errors["artreg"]) < max(errors["icp-p2l"]), errors
 
 
 def _adi_brute(points: np.ndarray, gt: np.ndarray, est: np.ndarray) -> float:

@@ -40,7 +40,14 @@ CASES = [
 
 @pytest.mark.parametrize(("seed", "shape", "iterations", "tactile", "increment"), CASES)
 @pytest.mark.parametrize(
-    ("search", "measurement"), [("kdtree", "point"), ("grid", "point"), ("grid", "plane")]
+    ("search", "measurement"),
+    [
+        ("kdtree", "point"),
+        ("grid", "point"),
+        ("grid", "plane"),
+        ("kdtree", "quadric"),
+        ("grid", "quadric"),
+    ],
 )
 def test_rust_tracker_equals_the_numpy_reference(
     seed: int,
@@ -64,7 +71,6 @@ def test_rust_tracker_equals_the_numpy_reference(
         iterations=iterations,
         measurement=measurement,
     )
-    rows = 3 if measurement == "point" else 1
     for k in range(1, 6):
         cloud = sc.view(k, n=600)
         touch = scenes.transform(sc.poses[k], sc.model[:8]) if tactile else None
@@ -75,6 +81,36 @@ def test_rust_tracker_equals_the_numpy_reference(
         np.testing.assert_allclose(
             est.covariance, P_ref, rtol=1e-8, atol=1e-8 * np.abs(P_ref).max()
         )
-        assert est.nis == pytest.approx(
-            rt.nis / (rows * (est.inliers + est.tactile_inliers)), rel=1e-8
+        assert est.nis == pytest.approx(rt.nis / rt.dim, rel=1e-8)
+        if measurement != "quadric":  # 3 rows per point, or 1; quadric adds boundary rows
+            assert rt.dim == (3 if measurement == "point" else 1) * (
+                est.inliers + est.tactile_inliers
+            )
+
+
+@pytest.mark.parametrize("shape", ["box", "cylinder"])
+def test_rust_tracker_equals_the_reference_on_a_model_with_a_boundary(shape: str) -> None:
+    """Half of the model (a one-view model's open edge): the quadric rows of the points
+    matched on its boundary gain their tangential rows, in both implementations alike."""
+    sc = scenes.make_scene(4, shape, frames=6)
+    model = sc.model[sc.model[:, 0] > -0.01]
+    rng = np.random.default_rng(4)
+    T0 = sc.poses[0] @ ref.exp(rng.normal(0, [0.003] * 3 + [0.02] * 3))
+    cfg = TrackerConfig(search="kdtree")
+    trk = Tracker(model, T0, cfg)
+    rt = ref.ReferenceTracker(
+        model, T0, cfg.initial_covariance(), cfg.process_covariance(), measurement="quadric"
+    )
+    assert np.any(rt.patches[4] != 0), "no boundary found"
+    boundary_rows = 0
+    for k in range(1, 6):
+        cloud = sc.view(k, n=600)
+        est = trk.update(cloud)
+        T_ref, P_ref = rt.update(cloud)
+        np.testing.assert_allclose(est.world_T_part, T_ref, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(
+            est.covariance, P_ref, rtol=1e-8, atol=1e-8 * np.abs(P_ref).max()
         )
+        assert est.nis == pytest.approx(rt.nis / rt.dim, rel=1e-8)
+        boundary_rows += rt.dim - est.inliers
+    assert boundary_rows > 20, boundary_rows

@@ -7,7 +7,15 @@ world-frame increment), gating at sigma_0, per-point noise ``sigma^2 + s^2/12``,
 push-through gain and the iterated update; it has no lost/found logic. ``measurement="plane"``
 replaces each inlier's 3 rows (paper eq. 12) by the point-to-plane row
 ``n_c0 . (m_c - sigma^-1 s)`` with the PCA normal of the model point matched at sigma_0
-(the Rust ``MeasurementKind::Plane``).
+(the Rust ``MeasurementKind::Plane``). ``measurement="quadric"`` (the Rust default) gives each
+inlier one row, its signed distance from a quadric height field fitted (by SVD least squares)
+to the 20 model points nearest its match at sigma_0, with the variance
+``sigma^2 + g p v + e^2`` (``v`` the fit's residual variance, ``p`` its terms, ``g`` the inliers
+matched to the same model point, ``e`` how far the point lies beyond the disc of the fit's
+points in the tangent plane) divided by the Student's t weight (2 degrees of freedom) of its
+residual at sigma_0; a match on the model's boundary (its neighbours leave a gap of over 153
+degrees around it, as two of them do) adds the row ``o . (sigma^-1 s - m)`` along the
+outward tangent ``o``, variance ``sigma^2 + (1 + g) s^2 / 12``.
 """
 
 from __future__ import annotations
@@ -74,6 +82,63 @@ def pca_normals(model: Array, k: int = 12) -> Array:
     return vecs[:, :, 0]
 
 
+QUADRIC_NEIGHBOURS = 20
+ROBUST_DOF = 2.0
+BOUNDARY_GAP = 0.85 * np.pi
+BOUNDARY_RUN = 2
+
+
+def quadric_patches(model: Array, normals: Array | None = None):
+    """Per model point: ``(frame rows t1, t2, n; coefficients c0..c5 of
+    z = c0 + c1 a + c2 b + c3 a^2 + c4 a b + c5 b^2; p v)``, fitted to its 20 nearest model
+    points (itself included) in the local coordinates ``(a, b, z) = frame (p - m)``; the most
+    terms (6, 3 or 1) the neighbourhood spans."""
+    k = min(QUADRIC_NEIGHBOURS, len(model))
+    _, idx = cKDTree(model).query(model, k=k)
+    idx = idx.reshape(len(model), k)
+    frames = np.empty((len(model), 3, 3))
+    coefs = np.zeros((len(model), 6))
+    shared = np.empty(len(model))
+    support = np.empty((len(model), 3))
+    outward = np.zeros((len(model), 3))
+    for i, hood in enumerate(model[idx]):
+        if normals is None:
+            d = hood - hood.mean(axis=0)
+            n = np.linalg.eigh(d.T @ d)[1][:, 0]
+        else:
+            n = normals[i] / np.linalg.norm(normals[i])
+        # any tangent basis: the fitted surface does not depend on it
+        t1 = np.linalg.svd(np.eye(3) - np.outer(n, n))[0][:, 0]
+        frame = np.array([t1, np.cross(n, t1), n])
+        a, b, z = ((hood - model[i]) @ frame.T).T
+        terms = np.c_[np.ones(k), a, b, a * a, a * b, b * b]
+        radius = max(np.hypot(a, b).max(), 1e-300)
+        for p in (6, 3, 1):
+            if k < p + 2 and p > 1:
+                continue
+            X = terms[:, :p] / np.array([1, radius, radius, radius**2, radius**2, radius**2])[:p]
+            if p == 1 or np.linalg.svd(X, compute_uv=False)[-1] > 1e-3:
+                break
+        c, *_ = np.linalg.lstsq(terms[:, :p], z, rcond=None)
+        e = z - terms[:, :p] @ c
+        frames[i], coefs[i, :p] = frame, c
+        shared[i] = p * (e @ e) / max(k - p, 1)
+        centre = np.array([a.mean(), b.mean()])
+        support[i] = [*centre, np.hypot(a - centre[0], b - centre[1]).max()]
+        off = (a != 0) | (b != 0)
+        if off.sum() >= 2:
+            ang = np.sort(np.arctan2(b[off], a[off]))
+            gaps = np.diff(np.r_[ang, ang[0] + 2 * np.pi])
+            j = int(np.argmax(gaps))
+            if gaps[j] > BOUNDARY_GAP:
+                mid = ang[j] + 0.5 * gaps[j]
+                outward[i] = np.cos(mid) * frame[0] + np.sin(mid) * frame[1]
+    # a boundary runs along an edge: keep those with BOUNDARY_RUN boundary neighbours alike
+    along = np.einsum("nkj,nj->nk", outward[idx], outward) > 0.5
+    outward[along.sum(axis=1) < 1 + BOUNDARY_RUN] = 0.0
+    return frames, coefs, shared, support, outward
+
+
 def push_through(xi: Array, wm: Array, wc: Array, h: Array, y: Array, r: Array, shift: Array):
     """Gain terms without the 3Q x 3Q matrix. ``h``: (3Q, 13), ``xi``: (13, 6).
 
@@ -132,9 +197,12 @@ class ReferenceTracker:
         self.sensor_sigma, self.gate = sensor_sigma, gate
         self.tactile_sigma, self.tactile_gate = tactile_sigma, tactile_gate
         self.iterations = iterations
+        self.measurement = measurement
         self.normals = pca_normals(self.model) if measurement == "plane" else None
+        self.patches = quadric_patches(self.model) if measurement == "quadric" else None
         self.lam, self.wm, self.wc = weights()
         self.nis = 0.0
+        self.dim = 0
 
     def update(self, scene: Array, tactile: Array | None = None, increment: Array | None = None):
         if increment is not None:
@@ -146,7 +214,7 @@ class ReferenceTracker:
         points = np.vstack([scene, tactile])
         is_tactile = np.r_[np.zeros(len(scene), bool), np.ones(len(tactile), bool)]
         gates = np.where(is_tactile, self.tactile_gate, self.gate)
-        s2 = self.spacing**2 / 12.0
+        s2 = 0.0 if self.measurement == "quadric" else self.spacing**2 / 12.0
         variances = np.where(is_tactile, self.tactile_sigma**2, self.sensor_sigma**2) + s2
         L = np.linalg.cholesky((6 + self.lam) * P_prior)
         xi = np.vstack([np.zeros(6), L.T, -L.T])  # rows: xi_i
@@ -159,7 +227,32 @@ class ReferenceTracker:
             if not inl.any():
                 break
             pts = points[inl]
-            if self.normals is None:
+            if self.patches is not None:
+                frames, coefs, shared, support, outward = self.patches
+                c = idx0[inl]
+                h = np.empty((len(pts), 13))
+                for i, S in enumerate(sigmas):
+                    d = act(inv(S), pts) - self.model[c]
+                    a, b, z = np.einsum("nij,nj->in", frames[c], d)
+                    terms = np.c_[np.ones(len(a)), a, b, a * a, a * b, b * b]
+                    h[:, i] = np.sum(coefs[c] * terms, axis=1) - z
+                    if i == 0:
+                        off = np.hypot(a - support[c, 0], b - support[c, 1]) - support[c, 2]
+                        beyond = np.maximum(off, 0.0)
+                g = np.bincount(c, minlength=len(self.model))[c]
+                r = variances[inl] + g * shared[c] + beyond**2
+                edge = np.flatnonzero(np.any(outward[c] != 0, axis=1))
+                if len(edge):
+                    rows = np.empty((len(edge), 13))
+                    for i, S in enumerate(sigmas):
+                        d = act(inv(S), pts[edge]) - self.model[c[edge]]
+                        rows[:, i] = np.sum(outward[c[edge]] * d, axis=1)
+                    h = np.vstack([h, rows])
+                    r = np.r_[r, variances[inl][edge] + (1 + g[edge]) * self.spacing**2 / 12]
+                w = np.minimum((ROBUST_DOF + 1) / (ROBUST_DOF + h[:, 0] ** 2 / r), 1.0)
+                r = r / w
+                y = np.zeros(len(h))
+            elif self.normals is None:
                 h = np.empty((3 * len(pts), 13))
                 for i, S in enumerate(sigmas):
                     idx = idx0[inl] if i == 0 else self.tree.query(act(inv(S), pts))[1]
@@ -178,6 +271,7 @@ class ReferenceTracker:
             delta = np.linalg.solve(P_prior, log(inv(T_prior) @ x))
             shift = self.wc * (xi @ delta)
             correction, P_post, self.nis = push_through(xi, self.wm, self.wc, h, y, r, shift)
+            self.dim = len(y)
             x = T_prior @ exp(correction)
         self.T, self.P = x, P_post
         return self.T, self.P

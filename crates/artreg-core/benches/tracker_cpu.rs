@@ -6,8 +6,9 @@
 //! process's CPU time (all threads) and the wall time per frame.
 //!
 //! Data: `support/box_scene.rs` (box model of 2000 / 20,000 points, scene of the visible faces
-//! with 1 mm noise), one iteration, the tracker converged on a static object, so every call
-//! does the same work. The searches are those of the update: at the sigma points of the
+//! with 1 mm noise), one iteration (the default measurement), the tracker converged on a static
+//! object, so every call does the same work; then the default update (3 iterations) at
+//! Q = |O| = 2000 with each measurement model side by side. The searches are those of the update: at the sigma points of the
 //! tracker's predicted `P- = P + Q`, with the tracker's index (grid margin = the gate).
 //!
 //!     cargo bench -p artreg-core --bench tracker_cpu -- [--repeat 20] [--quick]
@@ -20,7 +21,7 @@ use std::time::Instant;
 
 use artreg_core::lie::LieGroup;
 use artreg_core::nn::{ModelIndex, Nearest, SearchKind};
-use artreg_core::tracker::{diag6, multi, Tracker, TrackerConfig};
+use artreg_core::tracker::{diag6, multi, MeasurementKind, Tracker, TrackerConfig};
 use artreg_core::ukf::{sigma_points, SigmaWeights};
 use artreg_core::SE3;
 use nalgebra::Vector6;
@@ -167,17 +168,29 @@ fn main() {
     }
     let model = surface(2000, 0.0, false);
     let pts = scene(2000, &pose());
-    let mut trk3 = tracker(&model, grid5, 3);
-    let u3 = median(
-        || {
-            black_box(trk3.update(&pts, &[], None).unwrap());
-        },
-        repeat,
-    );
-    println!(
-        "\nQ = |O| = 2000, grid 5 mm, 3 iterations: {:.3} ms",
-        u3 * 1e3
-    );
+    // The default update (3 iterations) with each measurement model, side by side.
+    println!("\nQ = |O| = 2000, grid 5 mm, 3 iterations (the default config but the measurement):");
+    for (name, measurement) in [
+        ("quadric (default)", MeasurementKind::Quadric),
+        ("point", MeasurementKind::Point),
+        ("plane", MeasurementKind::Plane),
+    ] {
+        let cfg = TrackerConfig {
+            measurement,
+            ..TrackerConfig::default()
+        };
+        let mut trk3 = Tracker::new(&model, pose(), diag6(0.003, 0.03), cfg).unwrap();
+        for _ in 0..5 {
+            trk3.update(&pts, &[], None).unwrap();
+        }
+        let u3 = median(
+            || {
+                black_box(trk3.update(&pts, &[], None).unwrap());
+            },
+            repeat,
+        );
+        println!("  {name}: {:.3} ms", u3 * 1e3);
+    }
 
     // Seven parts, 0.25 m apart, 2000 scene points each, one iteration (rayon over parts).
     let mut parts = Vec::new();

@@ -894,15 +894,30 @@ impl Tracker {
 
     /// [`MeasurementKind::Quadric`]'s rows, one per inlier: `d_i = h(sigma_i^-1 s)`, the signed
     /// distance from the local surface of the point's match at `sigma_0` ([`quadric::Patch`]),
-    /// observed as 0. The row's variance is `r + g v`: the sensor's `r`, and the patch's shared
-    /// error `v` times the `g` inliers matched to the same model point (they share it, see
-    /// [`quadric`]). A robust weight then divides it: Student's t with [`ROBUST_DOF`] degrees of
+    /// observed as 0. The row's variance is `r + g v + e^2`: the sensor's `r`, the patch's
+    /// shared error `v` times the `g` inliers matched to the same model point (they share it,
+    /// see [`quadric`]), and the square of how far `e` the point lies beyond the patch's
+    /// support ([`quadric::Patch::beyond`]: a one-view model's edge with the face it lacks in
+    /// view). A robust weight then divides it: Student's t with [`ROBUST_DOF`] degrees of
     /// freedom at the residual `d_0` of the iterate, `min(1, (nu + 1) / (nu + d_0^2 / r'))`, so
     /// that an outlier within the gate (clutter, a point of another part) moves the pose by its
     /// few sigma rather than by its distance (the iterations make this iteratively reweighted
     /// least squares).
+    ///
+    /// A point matched on the boundary of the model's sampled surface (a one-view model's open
+    /// edge, [`quadric::Patch::outward`]) adds a second row, `o . (sigma_i^-1 s - m_c)` along
+    /// the outward tangent `o`, observed as 0: where the surface ends is where the scene's
+    /// surface ends, which a surface row cannot say (with only one face of a one-view model in
+    /// view, it alone holds the slide along that face). Its variance is `r + (1 + g) s^2 / 12`:
+    /// the point's place in its match's cell of the spacing `s`, and the match's own place
+    /// short of the true edge, shared by the `g` points matched to it. A complete model has no
+    /// such boundary.
     fn quadric_rows(&self, inv: &[Rigid], inliers: &Inliers, acc: &mut Sums) {
         let model = self.index.points();
+        // A boundary row's match is one of the model's samples of the edge: `s^2 / 12` for where
+        // the scene point falls in its cell, and the same for where the sample falls short of
+        // the true edge, shared by the `g` points matched to it.
+        let quantum = self.spacing * self.spacing / 12.0;
         let mut shared = vec![0u32; model.len()];
         for &c in &inliers.matched0 {
             shared[c] += 1;
@@ -915,9 +930,19 @@ impl Tracker {
                 let q = apply(x, s);
                 *di = patch.height(&[q[0] - m[0], q[1] - m[1], q[2] - m[2]]);
             }
-            let r = r + f64::from(shared[c]) * patch.variance;
-            let w = ((ROBUST_DOF + 1.0) / (ROBUST_DOF + d[0] * d[0] / r)).min(1.0);
-            acc.push(&d, (w / r).sqrt());
+            let q = apply(&inv[0], s);
+            let beyond = patch.beyond(&[q[0] - m[0], q[1] - m[1], q[2] - m[2]]);
+            let g = f64::from(shared[c]);
+            let r_height = r + g * patch.variance + beyond * beyond;
+            acc.push(&d, robust_inv_sd(d[0], r_height));
+            let o = &patch.outward;
+            if o[0] != 0.0 || o[1] != 0.0 || o[2] != 0.0 {
+                for (di, x) in d.iter_mut().zip(inv) {
+                    let q = apply(x, s);
+                    *di = o[0] * (q[0] - m[0]) + o[1] * (q[1] - m[1]) + o[2] * (q[2] - m[2]);
+                }
+                acc.push(&d, robust_inv_sd(d[0], r + (1.0 + g) * quantum));
+            }
         }
     }
 
@@ -1029,6 +1054,14 @@ fn axis_basis(vectors: &[nalgebra::Vector6<f64>]) -> Vec<nalgebra::Vector6<f64>>
         out.push(v);
     }
     out
+}
+
+/// `sqrt(w / r)`: the whitening of a row of variance `r` and residual `d0` at the iterate,
+/// with the Student's t weight `w = min(1, (nu + 1) / (nu + d0^2 / r))` ([`ROBUST_DOF`]).
+#[inline]
+fn robust_inv_sd(d0: f64, r: f64) -> f64 {
+    let w = ((ROBUST_DOF + 1.0) / (ROBUST_DOF + d0 * d0 / r)).min(1.0);
+    (w / r).sqrt()
 }
 
 /// Sigma points of the SE(3) tracker (`2M + 1`, `M = 6`).
@@ -1312,6 +1345,51 @@ mod tests {
         assert!(rel(fused.nu_r_nu, want.nu_r_nu, want.nu_r_nu) < 1e-9);
     }
 
+    /// The gain, posterior and NIS of the push-through identity from the sums `fused` equal the
+    /// naive n x n solve (`K = P_xy P_yy^-1`, paper eqs. 8-10) of the measurement `h` (n x 13,
+    /// observed as 0) with the per-row variances `r`, to 1e-9 relative.
+    fn assert_gain_equals_the_naive_solve(
+        trk: &Tracker,
+        sp: &SigmaPoints<SE3, 6>,
+        fused: &ukf::Innovation,
+        h: &DMatrix<f64>,
+        r: &[f64],
+        p_prior: &Matrix6<f64>,
+    ) {
+        use nalgebra::SVector;
+        let gain = ukf::gain_from_innovation(&sp.xi, &trk.weights, fused, None).unwrap();
+        let wm = DVector::from_column_slice(&trk.weights.wm);
+        let y_hat = h * &wm;
+        let mut z = h.clone();
+        for mut c in z.column_iter_mut() {
+            c -= &y_hat;
+        }
+        let wc = DMatrix::from_diagonal(&DVector::from_column_slice(&trk.weights.wc));
+        let p_yy = &z * &wc * z.transpose() + DMatrix::from_diagonal(&DVector::from_column_slice(r));
+        let xi = DMatrix::from_fn(6, 13, |i, j| sp.xi[j][i]);
+        let p_xy = &xi * &wc * z.transpose();
+        let p_yy_inv = p_yy.clone().cholesky().unwrap().inverse();
+        let k = &p_xy * &p_yy_inv;
+        let nu = -y_hat;
+        let k_nu: SVector<f64, 6> = SVector::from_iterator((&k * &nu).iter().copied());
+        let kpk = &k * &p_yy * k.transpose();
+        let p_minus = &xi * &wc * xi.transpose();
+        let post = Matrix6::from_fn(|i, j| p_minus[(i, j)] - kpk[(i, j)]);
+        let nis = (nu.transpose() * &p_yy_inv * &nu)[(0, 0)];
+        assert!(
+            (gain.correction - k_nu).norm() < 1e-9 * k_nu.norm(),
+            "K nu {} vs {}",
+            gain.correction,
+            k_nu
+        );
+        assert!(
+            (gain.posterior - post).norm() < 1e-9 * p_prior.norm(),
+            "P+ {:e}",
+            (gain.posterior - post).norm() / p_prior.norm()
+        );
+        assert!((gain.nis - nis).abs() < 1e-9 * nis, "NIS {} vs {nis}", gain.nis);
+    }
+
     /// The sums accumulated point by point ([`Tracker::innovation`]) equal those of the 3Q x 13
     /// matrix of the measurement model built column by column (`h_i = sigma_i p_c`, matches by
     /// `nearest_many`), as the tracker formed it before, for both search structures.
@@ -1370,7 +1448,6 @@ mod tests {
     /// (`K = P_xy P_yy^-1`, paper eqs. 8-10) to 1e-9 relative.
     #[test]
     fn plane_rows_and_gain_equal_the_naive_solve() {
-        use nalgebra::{Matrix6, SVector};
         // 150 random model points on the two large faces of a 12 x 8 x 5 cm box, the scene 90
         // other random points of those faces (a different sampling), moved and jittered.
         let mut state = 7u64;
@@ -1430,47 +1507,12 @@ mod tests {
                     h[(j, col)] = nrm.dot(&(m - Vector3::from(queries[j])));
                 }
             }
-            let y = vec![0.0; n];
             let r = vec![r0; n];
-            let (want, _) = innovation_from_matrix(&trk.weights, h.clone(), &y, &r);
+            let (want, _) = innovation_from_matrix(&trk.weights, h.clone(), &vec![0.0; n], &r);
             assert_sums_equal(&fused, &want, search);
-            let rel = |a: f64, b: f64, scale: f64| (a - b).abs() / scale;
-
-            // The naive Q x Q solve.
-            let gain = ukf::gain_from_innovation(&sp.xi, &trk.weights, &fused, None).unwrap();
-            let wm = DVector::from_column_slice(&trk.weights.wm);
-            let y_hat = &h * &wm;
-            let mut z = h.clone();
-            for mut c in z.column_iter_mut() {
-                c -= &y_hat;
-            }
-            let wc = DMatrix::from_diagonal(&DVector::from_column_slice(&trk.weights.wc));
-            let p_yy = &z * &wc * z.transpose() + DMatrix::identity(n, n) * r0;
-            let xi = DMatrix::from_fn(6, 13, |i, j| sp.xi[j][i]);
-            let p_xy = &xi * &wc * z.transpose();
-            let p_yy_inv = p_yy.clone().cholesky().unwrap().inverse();
-            let k = &p_xy * &p_yy_inv;
-            let nu = -y_hat;
-            let k_nu: SVector<f64, 6> = SVector::from_iterator((&k * &nu).iter().copied());
-            let kpk = &k * &p_yy * k.transpose();
-            let p_minus = &xi * &wc * xi.transpose();
-            let post = Matrix6::from_fn(|i, j| p_minus[(i, j)] - kpk[(i, j)]);
-            let nis = (nu.transpose() * &p_yy_inv * &nu)[(0, 0)];
-            assert!(
-                (gain.correction - k_nu).norm() < 1e-9 * k_nu.norm(),
-                "{search:?}: K nu"
-            );
-            assert!(
-                (gain.posterior - post).norm() < 1e-9 * p_prior.norm(),
-                "{search:?}: P+ {:e}",
-                (gain.posterior - post).norm() / p_prior.norm()
-            );
-            assert!(
-                rel(gain.nis, nis, nis) < 1e-9,
-                "{search:?}: NIS {} vs {nis}",
-                gain.nis
-            );
+            assert_gain_equals_the_naive_solve(&trk, &sp, &fused, &h, &r, &p_prior);
             // The data are informative: the posterior is well inside the prior.
+            let gain = ukf::gain_from_innovation(&sp.xi, &trk.weights, &fused, None).unwrap();
             assert!(gain.posterior.trace() < 0.5 * p_prior.trace());
         }
     }
@@ -1559,5 +1601,107 @@ mod tests {
             let (want, _) = innovation_from_matrix(&trk.weights, h, &vec![0.0; n], &vec![r0; n]);
             assert_sums_equal(&fused, &want, SearchKind::KdTree);
         }
+    }
+
+    /// Quadric mode: the rows accumulated point by point equal the matrix of
+    /// `h_i = height(sigma_i^-1 s - m_c0)` built column by column (and of `o . (sigma_i^-1 s -
+    /// m_c0)` for the points matched on the model's boundary), with each height row's variance
+    /// `r + g v + e^2` (the inliers `g` sharing its model point counted here by a map, `e` how
+    /// far it lies beyond its patch) divided by its Student's t weight at `h_0`; and the push-through gain of those sums equals the naive
+    /// Q x Q solve. A curved model (a cylinder's half) and a moved, noisy scene, so that rows,
+    /// shares and weights all differ.
+    #[test]
+    fn quadric_rows_and_gain_equal_the_naive_solve() {
+        use std::collections::HashMap;
+        let mut model = Vec::new();
+        for i in 0..40 {
+            for j in 0..15 {
+                let phi = std::f64::consts::PI * i as f64 / 39.0;
+                model.push([0.04 * phi.cos(), 0.04 * phi.sin(), -0.035 + 0.005 * j as f64]);
+            }
+        }
+        let pose = SE3::exp(&Vector6::new(0.3, -0.1, 0.5, 0.2, 0.1, -0.4));
+        let truth = pose.plus(&Vector6::new(0.002, -0.001, 0.001, 0.01, -0.02, 0.005));
+        // The scene: every other model point, moved off the surface by up to 1.5 mm; a few
+        // within the gate but far off the surface (the weights' business); and a few past the
+        // model's end along the surface (beyond their patches, matched on its boundary).
+        let mut scene = jittered(&model, &truth, 0.003);
+        scene.retain({
+            let mut k = 0;
+            move |_| {
+                k += 1;
+                k % 2 == 0
+            }
+        });
+        for k in 0..10 {
+            let off = Vector3::new(0.0, 0.052 + 0.0005 * k as f64, -0.02 + 0.004 * k as f64);
+            let past = Vector3::new(0.04 * (0.3 * k as f64).cos(), 0.04 * (0.3 * k as f64).sin(), 0.045);
+            for p in [truth.act(&off), truth.act(&past)] {
+                scene.push([p.x, p.y, p.z]);
+            }
+        }
+        let p_prior = diag6(0.004, 0.04);
+        let cfg = TrackerConfig {
+            search: SearchKind::KdTree,
+            ..TrackerConfig::default()
+        };
+        assert_eq!(cfg.measurement, MeasurementKind::Quadric);
+        let trk = Tracker::new(&model, pose, p_prior, cfg).unwrap();
+        let sp = sigma_points(&pose, &p_prior, &trk.weights).unwrap();
+        let mut inl = Inliers::default();
+        let r0 = 1.3e-6;
+        trk.gate(&sp, &scene, &[], [r0, r0], &mut inl);
+        let n = inl.points.len();
+        assert!(n > 200, "{n} inliers");
+        let fused = trk.innovation(&sp, &inl);
+
+        let mut shared: HashMap<usize, f64> = HashMap::new();
+        for &c in &inl.matched0 {
+            *shared.entry(c).or_default() += 1.0;
+        }
+        // Rows as (13 values, variance before the weight): the height rows, then the boundary
+        // rows (the sums do not depend on the order).
+        let mut rows: Vec<([f64; 13], f64)> = Vec::new();
+        let mut boundary = Vec::new();
+        let mut beyond = 0;
+        let quantum = trk.spacing * trk.spacing / 12.0;
+        for j in 0..n {
+            let c = inl.matched0[j];
+            let (patch, m) = (&trk.patches[c], Vector3::from(trk.index.points()[c]));
+            let o = Vector3::from(patch.outward);
+            let (mut height, mut along) = ([0.0; 13], [0.0; 13]);
+            for (col, sigma) in sp.points.iter().enumerate() {
+                let d = sigma.inverse().act(&Vector3::from(inl.points[j])) - m;
+                height[col] = patch.height(&[d.x, d.y, d.z]);
+                along[col] = o.dot(&d);
+            }
+            let d0 = sp.points[0].inverse().act(&Vector3::from(inl.points[j])) - m;
+            let e = patch.beyond(&[d0.x, d0.y, d0.z]);
+            beyond += usize::from(e > 0.0);
+            rows.push((height, r0 + shared[&c] * patch.variance + e * e));
+            if o != Vector3::zeros() {
+                boundary.push((along, r0 + (1.0 + shared[&c]) * quantum));
+            }
+        }
+        let n_boundary = boundary.len();
+        rows.extend(boundary);
+        let mut h = DMatrix::<f64>::zeros(rows.len(), 13);
+        let mut r = vec![0.0; rows.len()];
+        let mut downweighted = 0;
+        for (j, (values, var)) in rows.iter().enumerate() {
+            for (col, v) in values.iter().enumerate() {
+                h[(j, col)] = *v;
+            }
+            let w = ((ROBUST_DOF + 1.0) / (ROBUST_DOF + values[0].powi(2) / var)).min(1.0);
+            downweighted += usize::from(w < 1.0);
+            r[j] = var / w;
+        }
+        assert!(shared.values().any(|&g| g > 1.0), "no model point is shared");
+        assert!(downweighted > 5, "{downweighted} rows downweighted");
+        assert!(beyond > 5, "{beyond} rows beyond their patch");
+        assert!(n_boundary > 5, "{n_boundary} boundary rows");
+        let (want, _) = innovation_from_matrix(&trk.weights, h.clone(), &vec![0.0; rows.len()], &r);
+        assert_sums_equal(&fused, &want, SearchKind::KdTree);
+        assert_gain_equals_the_naive_solve(&trk, &sp, &fused, &h, &r, &p_prior);
     }
 }

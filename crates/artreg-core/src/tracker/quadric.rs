@@ -49,7 +49,21 @@ pub struct Patch {
     pub coef: [f64; 6],
     /// The fit's shared error, `p x RSS / (k - p)` (m^2).
     pub variance: f64,
+    /// Where the fit's points lie in the tangent plane: the disc of centre `(a, b)` =
+    /// `support[0..2]` (their mean) and radius `support[2]` (the farthest of them from it).
+    pub support: [f64; 3],
+    /// At the boundary of the sampled surface (the edge of a one-view model), the unit tangent
+    /// pointing out of it (model frame); zero inside. A point is on the boundary when, seen
+    /// from it in the tangent plane, its neighbours leave a gap wider than [`BOUNDARY_GAP`]
+    /// (PCL's boundary test); the direction is the gap's middle.
+    pub outward: [f64; 3],
 }
+
+/// The widest angle between consecutive neighbours of a boundary point around it, in the
+/// tangent plane: a straight edge leaves 180 degrees at its outermost points, a corner more;
+/// inside a face 19 random neighbours leave about 65 degrees (99 % below 125, on a sphere of
+/// 4000 random points).
+pub const BOUNDARY_GAP: f64 = 0.85 * std::f64::consts::PI;
 
 impl Patch {
     /// Signed distance of `q - m` (model frame, `m` the patch's model point) from the fitted
@@ -63,6 +77,19 @@ impl Patch {
         let c = &self.coef;
         c[0] + a * (c[1] + c[3] * a + c[4] * b) + b * (c[2] + c[5] * b) - z
     }
+
+    /// How far `q - m` lies beyond the patch's support disc along the tangent plane (m; 0
+    /// inside): the surface there is extrapolated. Beyond the model's sampled surface (the
+    /// edge of a one-view model, with the face it lacks in view) it may turn by any angle, so
+    /// the height `e` beyond is known to about `e`, which the tracker adds as `e^2` to the
+    /// row's variance.
+    #[inline]
+    pub fn beyond(&self, d: &[f64; 3]) -> f64 {
+        let f = &self.frame;
+        let a = f[0][0] * d[0] + f[0][1] * d[1] + f[0][2] * d[2] - self.support[0];
+        let b = f[1][0] * d[0] + f[1][1] * d[1] + f[1][2] * d[2] - self.support[1];
+        (a.hypot(b) - self.support[2]).max(0.0)
+    }
 }
 
 /// The patches of every model point of `index`, in order; `normals` (unit, one per point, any
@@ -71,11 +98,13 @@ pub fn fit(index: &ModelIndex, normals: Option<&[[f64; 3]]>) -> Vec<Patch> {
     let points = index.points();
     let k = NEIGHBOURS.min(points.len());
     let mut found = Vec::with_capacity(k);
-    points
+    let mut hoods = Vec::with_capacity(points.len());
+    let mut patches: Vec<Patch> = points
         .iter()
         .enumerate()
         .map(|(i, p)| {
             index.k_nearest(p, k, &mut found);
+            hoods.push(found.iter().map(|&(_, j)| j).collect::<Vec<u32>>());
             let hood: Vec<[f64; 3]> = found.iter().map(|&(_, j)| points[j as usize]).collect();
             let n = match normals {
                 Some(n) => n[i],
@@ -83,8 +112,31 @@ pub fn fit(index: &ModelIndex, normals: Option<&[[f64; 3]]>) -> Vec<Patch> {
             };
             fit_one(p, &Vector3::from(n), &hood)
         })
-        .collect()
+        .collect();
+    // A boundary runs along the edge: a lone gap (random sampling leaves one in a few hundred
+    // points inside a face) is no boundary, and on a sphere or a cylinder one such row would
+    // measure the turn nothing else sees.
+    let outward: Vec<Vector3<f64>> = patches.iter().map(|p| Vector3::from(p.outward)).collect();
+    for (patch, hood) in patches.iter_mut().zip(&hoods) {
+        let o = Vector3::from(patch.outward);
+        if o == Vector3::zeros() {
+            continue;
+        }
+        let along = hood
+            .iter()
+            .filter(|&&j| outward[j as usize].dot(&o) > 0.5)
+            .count();
+        // itself, and at least BOUNDARY_RUN others
+        if along < 1 + BOUNDARY_RUN {
+            patch.outward = [0.0; 3];
+        }
+    }
+    patches
 }
+
+/// Fewest other boundary points (outward within 60 degrees) among a boundary point's
+/// neighbours: an edge sampled at the model's spacing has several.
+pub const BOUNDARY_RUN: usize = 2;
 
 /// The patch of the model point `m` with normal `n` over its neighbourhood `hood`.
 fn fit_one(m: &[f64; 3], n: &Vector3<f64>, hood: &[[f64; 3]]) -> Patch {
@@ -116,6 +168,16 @@ fn fit_one(m: &[f64; 3], n: &Vector3<f64>, hood: &[[f64; 3]]) -> Patch {
         .find_map(|p| solve(&local, radius, p))
         .unwrap_or(([0.0; 6], 1, 0.0));
     let dof = k.saturating_sub(params).max(1);
+    let centre = local.iter().fold((0.0, 0.0), |(a, b), v| (a + v.x, b + v.y));
+    let centre = (centre.0 / k as f64, centre.1 / k as f64);
+    let reach = local
+        .iter()
+        .map(|v| (v.x - centre.0).hypot(v.y - centre.1))
+        .fold(0.0, f64::max);
+    let outward = match widest_gap(&local) {
+        Some((gap, middle)) if gap > BOUNDARY_GAP => t1 * middle.cos() + t2 * middle.sin(),
+        _ => Vector3::zeros(),
+    };
     let r = frame;
     Patch {
         frame: [
@@ -125,7 +187,34 @@ fn fit_one(m: &[f64; 3], n: &Vector3<f64>, hood: &[[f64; 3]]) -> Patch {
         ],
         coef,
         variance: params as f64 * rss / dof as f64,
+        support: [centre.0, centre.1, reach],
+        outward: [outward.x, outward.y, outward.z],
     }
+}
+
+/// The widest angle between consecutive neighbours around the patch's point in the tangent
+/// plane (`local`: tangent coordinates, the point itself at the origin and skipped) and the
+/// angle of its middle; `None` with fewer than two neighbours off the point.
+fn widest_gap(local: &[Vector3<f64>]) -> Option<(f64, f64)> {
+    let mut angles: Vec<f64> = local
+        .iter()
+        .filter(|v| v.x != 0.0 || v.y != 0.0)
+        .map(|v| v.y.atan2(v.x))
+        .collect();
+    if angles.len() < 2 {
+        return None;
+    }
+    angles.sort_by(f64::total_cmp);
+    let tau = std::f64::consts::TAU;
+    let last = angles[angles.len() - 1];
+    // the gap from the last angle round to the first, then between neighbours
+    let mut best = (angles[0] + tau - last, last);
+    for w in angles.windows(2) {
+        if w[1] - w[0] > best.0 {
+            best = (w[1] - w[0], w[0]);
+        }
+    }
+    Some((best.0, best.1 + 0.5 * best.0))
 }
 
 /// Least squares of `z` on the first `p` terms of `1, a, b, a^2, a b, b^2` (coordinates scaled
@@ -239,6 +328,38 @@ mod tests {
             "{}",
             patches[edge].variance
         );
+    }
+
+    /// At the edge of a sampled half-plane: the edge's points are boundaries pointing out of
+    /// it, the others are not; the support disc ends about where the points do, so a point
+    /// along the plane past it is `beyond` by its distance past the disc, one inside by 0,
+    /// whatever its height.
+    #[test]
+    fn the_edge_of_a_half_plane() {
+        let mut pts = Vec::new();
+        for i in 0..=10 {
+            for j in -10..=10 {
+                pts.push([-0.004 * i as f64, 0.004 * j as f64, 0.0]);
+            }
+        }
+        let patches = fit(&index(&pts), None);
+        for (p, patch) in pts.iter().zip(&patches) {
+            let o = Vector3::from(patch.outward);
+            // the edge x = 0 (not its ends, which are corners of the lattice) points along +x
+            if p[0] == 0.0 && p[1].abs() < 0.03 {
+                assert!(o.x > 0.99, "{p:?}: {o}");
+            }
+            // inside, at least two spacings from every side
+            if p[0] < -0.007 && p[0] > -0.033 && p[1].abs() < 0.033 {
+                assert_eq!(o, Vector3::zeros(), "{p:?}");
+            }
+        }
+        let k = pts.iter().position(|p| p[0] == 0.0 && p[1] == 0.0).unwrap();
+        let p = &patches[k];
+        assert_eq!(p.beyond(&[-0.004, 0.0, 0.003]), 0.0);
+        let at = |x: f64| p.beyond(&[x, 0.0, 0.0]);
+        assert!(at(0.01) > 0.0);
+        assert!((at(0.02) - at(0.01) - 0.01).abs() < 1e-4, "{} {}", at(0.01), at(0.02));
     }
 
     /// Degenerate neighbourhoods fall back to fewer terms instead of wild coefficients: points
