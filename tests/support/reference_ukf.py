@@ -14,8 +14,9 @@ to the 20 model points nearest its match at sigma_0, with the variance
 matched to the same model point, ``e`` how far the point lies beyond the disc of the fit's
 points in the tangent plane) divided by the Student's t weight (2 degrees of freedom) of its
 residual at sigma_0; a match on the model's boundary (its neighbours leave a gap of over 153
-degrees around it, as two of them do) adds the row ``o . (sigma^-1 s - m)`` along the
-outward tangent ``o``, variance ``sigma^2 + (1 + g) s^2 / 12``.
+degrees around it, as they do for seven more of a run linked through neighbours) adds the row
+``o . (sigma^-1 s - m)`` along the outward tangent ``o``, variance
+``sigma^2 + (1 + g) s^2 / 12``.
 """
 
 from __future__ import annotations
@@ -85,7 +86,7 @@ def pca_normals(model: Array, k: int = 12) -> Array:
 QUADRIC_NEIGHBOURS = 20
 ROBUST_DOF = 2.0
 BOUNDARY_GAP = 0.85 * np.pi
-BOUNDARY_RUN = 2
+BOUNDARY_RUN = 8
 
 
 def quadric_patches(model: Array, normals: Array | None = None):
@@ -133,9 +134,18 @@ def quadric_patches(model: Array, normals: Array | None = None):
             if gaps[j] > BOUNDARY_GAP:
                 mid = ang[j] + 0.5 * gaps[j]
                 outward[i] = np.cos(mid) * frame[0] + np.sin(mid) * frame[1]
-    # a boundary runs along an edge: keep those with BOUNDARY_RUN boundary neighbours alike
-    along = np.einsum("nkj,nj->nk", outward[idx], outward) > 0.5
-    outward[along.sum(axis=1) < 1 + BOUNDARY_RUN] = 0.0
+    # a boundary runs along an edge: keep the runs of BOUNDARY_RUN or more boundary points
+    # linked to neighbours pointing the same way
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    is_b = np.any(outward != 0, axis=1)
+    rows = np.repeat(np.arange(len(model)), k)
+    alike = (np.einsum("nkj,nj->nk", outward[idx], outward) > 0.5).ravel() & is_b[rows]
+    graph = coo_matrix((np.ones(alike.sum()), (rows[alike], idx.ravel()[alike])), (len(model),) * 2)
+    _, label = connected_components(graph, directed=False)
+    size = np.bincount(label[is_b], minlength=len(model))
+    outward[is_b & (size[label] < BOUNDARY_RUN)] = 0.0
     return frames, coefs, shared, support, outward
 
 

@@ -666,7 +666,10 @@ impl Tracker {
             mean_residual,
             nis,
             information: Matrix6::zeros(),
-            weak_directions: (0..6).map(nalgebra::Vector6::ith_axis).map(|a| *a).collect(),
+            weak_directions: (0..6)
+                .map(nalgebra::Vector6::ith_axis)
+                .map(|a| *a)
+                .collect(),
             lost: self.lost,
             inliers: stats.camera,
             tactile_inliers: stats.tactile,
@@ -1365,7 +1368,8 @@ mod tests {
             c -= &y_hat;
         }
         let wc = DMatrix::from_diagonal(&DVector::from_column_slice(&trk.weights.wc));
-        let p_yy = &z * &wc * z.transpose() + DMatrix::from_diagonal(&DVector::from_column_slice(r));
+        let p_yy =
+            &z * &wc * z.transpose() + DMatrix::from_diagonal(&DVector::from_column_slice(r));
         let xi = DMatrix::from_fn(6, 13, |i, j| sp.xi[j][i]);
         let p_xy = &xi * &wc * z.transpose();
         let p_yy_inv = p_yy.clone().cholesky().unwrap().inverse();
@@ -1387,7 +1391,11 @@ mod tests {
             "P+ {:e}",
             (gain.posterior - post).norm() / p_prior.norm()
         );
-        assert!((gain.nis - nis).abs() < 1e-9 * nis, "NIS {} vs {nis}", gain.nis);
+        assert!(
+            (gain.nis - nis).abs() < 1e-9 * nis,
+            "NIS {} vs {nis}",
+            gain.nis
+        );
     }
 
     /// The sums accumulated point by point ([`Tracker::innovation`]) equal those of the 3Q x 13
@@ -1617,7 +1625,11 @@ mod tests {
         for i in 0..40 {
             for j in 0..15 {
                 let phi = std::f64::consts::PI * i as f64 / 39.0;
-                model.push([0.04 * phi.cos(), 0.04 * phi.sin(), -0.035 + 0.005 * j as f64]);
+                model.push([
+                    0.04 * phi.cos(),
+                    0.04 * phi.sin(),
+                    -0.035 + 0.005 * j as f64,
+                ]);
             }
         }
         let pose = SE3::exp(&Vector6::new(0.3, -0.1, 0.5, 0.2, 0.1, -0.4));
@@ -1635,7 +1647,11 @@ mod tests {
         });
         for k in 0..10 {
             let off = Vector3::new(0.0, 0.052 + 0.0005 * k as f64, -0.02 + 0.004 * k as f64);
-            let past = Vector3::new(0.04 * (0.3 * k as f64).cos(), 0.04 * (0.3 * k as f64).sin(), 0.045);
+            let past = Vector3::new(
+                0.04 * (0.3 * k as f64).cos(),
+                0.04 * (0.3 * k as f64).sin(),
+                0.045,
+            );
             for p in [truth.act(&off), truth.act(&past)] {
                 scene.push([p.x, p.y, p.z]);
             }
@@ -1696,7 +1712,10 @@ mod tests {
             downweighted += usize::from(w < 1.0);
             r[j] = var / w;
         }
-        assert!(shared.values().any(|&g| g > 1.0), "no model point is shared");
+        assert!(
+            shared.values().any(|&g| g > 1.0),
+            "no model point is shared"
+        );
         assert!(downweighted > 5, "{downweighted} rows downweighted");
         assert!(beyond > 5, "{beyond} rows beyond their patch");
         assert!(n_boundary > 5, "{n_boundary} boundary rows");

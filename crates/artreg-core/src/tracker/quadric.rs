@@ -113,30 +113,49 @@ pub fn fit(index: &ModelIndex, normals: Option<&[[f64; 3]]>) -> Vec<Patch> {
             fit_one(p, &Vector3::from(n), &hood)
         })
         .collect();
-    // A boundary runs along the edge: a lone gap (random sampling leaves one in a few hundred
-    // points inside a face) is no boundary, and on a sphere or a cylinder one such row would
-    // measure the turn nothing else sees.
+    // A boundary runs along the edge: a few gaps together (random sampling leaves one in a
+    // few hundred points inside a face, now and then side by side) are no boundary, and on a
+    // sphere or a cylinder their rows would measure the turn nothing else sees. Boundary
+    // points are linked to their neighbours pointing the same way (within 60 degrees); the
+    // runs of fewer than BOUNDARY_RUN are dropped.
     let outward: Vec<Vector3<f64>> = patches.iter().map(|p| Vector3::from(p.outward)).collect();
-    for (patch, hood) in patches.iter_mut().zip(&hoods) {
-        let o = Vector3::from(patch.outward);
-        if o == Vector3::zeros() {
+    let mut root: Vec<usize> = (0..patches.len()).collect();
+    fn find(root: &mut [usize], mut i: usize) -> usize {
+        while root[i] != i {
+            root[i] = root[root[i]];
+            i = root[i];
+        }
+        i
+    }
+    for (i, hood) in hoods.iter().enumerate() {
+        if outward[i] == Vector3::zeros() {
             continue;
         }
-        let along = hood
-            .iter()
-            .filter(|&&j| outward[j as usize].dot(&o) > 0.5)
-            .count();
-        // itself, and at least BOUNDARY_RUN others
-        if along < 1 + BOUNDARY_RUN {
+        for &j in hood {
+            let j = j as usize;
+            if outward[j].dot(&outward[i]) > 0.5 {
+                let (a, b) = (find(&mut root, i), find(&mut root, j));
+                root[a] = b;
+            }
+        }
+    }
+    let mut size = vec![0usize; patches.len()];
+    for (i, o) in outward.iter().enumerate() {
+        if *o != Vector3::zeros() {
+            let r = find(&mut root, i);
+            size[r] += 1;
+        }
+    }
+    for (i, patch) in patches.iter_mut().enumerate() {
+        if outward[i] != Vector3::zeros() && size[find(&mut root, i)] < BOUNDARY_RUN {
             patch.outward = [0.0; 3];
         }
     }
     patches
 }
 
-/// Fewest other boundary points (outward within 60 degrees) among a boundary point's
-/// neighbours: an edge sampled at the model's spacing has several.
-pub const BOUNDARY_RUN: usize = 2;
+/// Fewest boundary points in a run ([`fit`]): an open edge of a one-view model has dozens.
+pub const BOUNDARY_RUN: usize = 8;
 
 /// The patch of the model point `m` with normal `n` over its neighbourhood `hood`.
 fn fit_one(m: &[f64; 3], n: &Vector3<f64>, hood: &[[f64; 3]]) -> Patch {
@@ -168,7 +187,9 @@ fn fit_one(m: &[f64; 3], n: &Vector3<f64>, hood: &[[f64; 3]]) -> Patch {
         .find_map(|p| solve(&local, radius, p))
         .unwrap_or(([0.0; 6], 1, 0.0));
     let dof = k.saturating_sub(params).max(1);
-    let centre = local.iter().fold((0.0, 0.0), |(a, b), v| (a + v.x, b + v.y));
+    let centre = local
+        .iter()
+        .fold((0.0, 0.0), |(a, b), v| (a + v.x, b + v.y));
     let centre = (centre.0 / k as f64, centre.1 / k as f64);
     let reach = local
         .iter()
@@ -323,11 +344,7 @@ mod tests {
             .position(|p| p[0] == 0.0 && (p[1] - 0.04).abs() < 1e-9 && p[2] == 0.0)
             .unwrap();
         assert!(patches[inside].variance < 1e-14);
-        assert!(
-            patches[edge].variance > 1e-6,
-            "{}",
-            patches[edge].variance
-        );
+        assert!(patches[edge].variance > 1e-6, "{}", patches[edge].variance);
     }
 
     /// At the edge of a sampled half-plane: the edge's points are boundaries pointing out of
@@ -359,7 +376,12 @@ mod tests {
         assert_eq!(p.beyond(&[-0.004, 0.0, 0.003]), 0.0);
         let at = |x: f64| p.beyond(&[x, 0.0, 0.0]);
         assert!(at(0.01) > 0.0);
-        assert!((at(0.02) - at(0.01) - 0.01).abs() < 1e-4, "{} {}", at(0.01), at(0.02));
+        assert!(
+            (at(0.02) - at(0.01) - 0.01).abs() < 1e-4,
+            "{} {}",
+            at(0.01),
+            at(0.02)
+        );
     }
 
     /// Degenerate neighbourhoods fall back to fewer terms instead of wild coefficients: points
