@@ -11,13 +11,14 @@ Prints markdown tables (pasted into BENCHMARKS.md, section "Tracker"):
   L-shaped prism; one view with hidden-point removal, 1000 points, 1 mm noise along the ray,
   10% outliers within 10 cm, 2 mm and ~0.015 rad of motion per frame); mean and final ADI and
   translation error against ground truth, and the median CPU time per frame (this thread;
-  every library is held to one thread); artreg with point (paper eq. 12) and plane
-  measurement; ``--methods`` keeps the methods whose names contain one of the words, and
-  ``--model-points`` sets the model size (the scenes' default is 2000);
+  every library is held to one thread); artreg with its default (quadric) measurement, point
+  (paper eq. 12, the default before issue 24) and plane; ``--methods`` keeps the methods
+  whose names contain one of the words, and ``--model-points`` sets the model size (the
+  scenes' default is 2000);
 * speed: artreg's update time against Q (one iteration, model of 2000 points, grid and
-  kd-tree, point and plane measurement), the Python call overhead, and the NumPy reference,
-  Open3D ICP and FilterReg on the same Q = 2000 cloud (the 13 x Q searches alone are timed in Rust:
-  ``cargo bench -p artreg-core --bench tracker_cpu``);
+  kd-tree, the default, point and plane measurement), the Python call overhead, and the NumPy
+  reference, Open3D ICP and FilterReg on the same Q = 2000 cloud (the 13 x Q searches alone
+  are timed in Rust: ``cargo bench -p artreg-core --bench tracker_cpu``);
 * multi: 7 parts x 2000 points with MultiTracker on 1 and 2 threads (separate processes, since
   rayon's pool size is fixed at start-up), point and plane measurement;
 * calls: N calls of one method and nothing printed, for instruction counts under valgrind
@@ -69,7 +70,7 @@ Step = Callable[[np.ndarray], np.ndarray]
 
 
 def artreg_method(
-    iterations: int, measurement: str = "point"
+    iterations: int, measurement: str = TrackerConfig.measurement
 ) -> Callable[[scenes.Scene, np.ndarray], Step]:
     def make(sc: scenes.Scene, T0: np.ndarray) -> Step:
         trk = Tracker(sc.model, T0, TrackerConfig(iterations=iterations, measurement=measurement))
@@ -82,7 +83,12 @@ def reference_method(iterations: int) -> Callable[[scenes.Scene, np.ndarray], St
     def make(sc: scenes.Scene, T0: np.ndarray) -> Step:
         cfg = TrackerConfig()
         rt = ref.ReferenceTracker(
-            sc.model, T0, cfg.initial_covariance(), cfg.process_covariance(), iterations=iterations
+            sc.model,
+            T0,
+            cfg.initial_covariance(),
+            cfg.process_covariance(),
+            iterations=iterations,
+            measurement=cfg.measurement,
         )
         return lambda cloud: rt.update(cloud)[0]
 
@@ -141,6 +147,7 @@ def filterreg_method(sc: scenes.Scene, T0: np.ndarray) -> Step:
 METHODS: dict[str, Callable[[scenes.Scene, np.ndarray], Step]] = {
     "artreg (3 iterations)": artreg_method(3),
     "artreg (1 iteration)": artreg_method(1),
+    "artreg point (3 iterations, the default before issue 24)": artreg_method(3, "point"),
     "artreg plane (3 iterations)": artreg_method(3, "plane"),
     "artreg plane (1 iteration)": artreg_method(1, "plane"),
     "NumPy reference (3 iterations)": reference_method(3),
@@ -232,26 +239,33 @@ def speed(repeat: int) -> None:
     sc = scenes.make_scene(0, "box", frames=2, model_points=2000)
     big = np.vstack([sc.view(0, n=1000, outliers=0.0) for _ in range(12)])
     print("\n### One update (one iteration), model of 2000 points, static box\n")
-    print("| Q | grid (ms) | kd-tree (ms) | grid, plane (ms) | grid, per point (us) |")
-    print("|---:|---:|---:|---:|---:|")
+    print(
+        "| Q | grid (ms) | kd-tree (ms) | grid, point (ms) | grid, plane (ms) "
+        "| grid, per point (us) |"
+    )
+    print("|---:|---:|---:|---:|---:|---:|")
+    default = TrackerConfig.measurement
     for q in [500, 1000, 2000, 5000, 10000]:
         cloud = big[:q]
         out = []
-        for search, measurement in [("grid", "point"), ("kdtree", "point"), ("grid", "plane")]:
+        for search, measurement in [
+            ("grid", default),
+            ("kdtree", default),
+            ("grid", "point"),
+            ("grid", "plane"),
+        ]:
             cfg = TrackerConfig(iterations=1, search=search, measurement=measurement)
             trk = Tracker(sc.model, sc.poses[0], cfg)
             out.append(timed(lambda trk=trk, cloud=cloud: trk.update(cloud), repeat))
-        print(
-            f"| {q} | {1e3 * out[0]:.3f} | {1e3 * out[1]:.3f} | {1e3 * out[2]:.3f} "
-            f"| {1e6 * out[0] / q:.3f} |"
-        )
+        times = " | ".join(f"{1e3 * t:.3f}" for t in out)
+        print(f"| {q} | {times} | {1e6 * out[0] / q:.3f} |")
     cloud = big[:2000]
     trk = Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=1))
     t_update = timed(lambda: trk.update(cloud), repeat)
     trk3 = Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=3))
     t3 = timed(lambda: trk3.update(cloud), repeat)
-    plane = Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=1, measurement="plane"))
-    t_plane = timed(lambda: plane.update(cloud), repeat)
+    point3 = Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=3, measurement="point"))
+    t_point3 = timed(lambda: point3.update(cloud), repeat)
     # The overhead of the Python layer, bounded from above by a call whose core work is nearly
     # nil: a lost track whose points are all far from its model (the core only runs a bounding
     # box test per point), with the same Q = 2000 arrays in and the same estimate out.
@@ -266,6 +280,7 @@ def speed(repeat: int) -> None:
         TrackerConfig().initial_covariance(),
         TrackerConfig().process_covariance(),
         iterations=1,
+        measurement=default,
     )
     t_ref = timed(lambda: rt.update(cloud), max(3, repeat // 10))
     # The peers on the same cloud, as in the accuracy table (each iterates to convergence from
@@ -278,7 +293,8 @@ def speed(repeat: int) -> None:
     # `cargo bench -p artreg-core --bench tracker_cpu`.
     print(
         f"\nQ = |O| = 2000: artreg update {1e3 * t_update:.3f} ms (1 iteration), "
-        f"{1e3 * t3:.3f} ms (3 iterations), plane mode {1e3 * t_plane:.3f} ms (1 iteration); "
+        f"{1e3 * t3:.3f} ms (3 iterations, the default), point mode (the default before issue "
+        f"24) {1e3 * t_point3:.3f} ms (3 iterations, {t_point3 / t3:.2f}x); "
         f"NumPy reference {1e3 * t_ref:.2f} ms "
         f"(1 iteration, {t_ref / t_update:.1f}x the update)"
         + "".join(f"; {name} {1e3 * t:.2f} ms ({t / t_update:.1f}x)" for name, t in peers.items())
@@ -294,13 +310,14 @@ def calls(method: str, n: int) -> None:
     """``n`` calls of one method on the speed part's Q = 2000 cloud (for instruction counts
     under valgrind, ``benches/callgrind_tracker.sh`` with ``VS_ICP=1``): ``icp`` (Open3D
     point-to-plane, from the truth, as in the speed table) or an artreg update with one
-    iteration in ``point`` or ``plane`` mode."""
+    iteration with the ``default`` measurement or the one named (``point``, ``plane``, ...)."""
     sc = scenes.make_scene(0, "box", frames=2, model_points=2000)
     cloud = np.vstack([sc.view(0, n=1000, outliers=0.0) for _ in range(12)])[:2000]
     if method == "icp":
         step = icp_method(sc, sc.poses[0])
     else:
-        trk = Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=1, measurement=method))
+        m = TrackerConfig.measurement if method == "default" else method
+        trk = Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=1, measurement=m))
         step = trk.update
     for _ in range(n):
         step(cloud)
@@ -361,7 +378,9 @@ def main() -> None:
     )
     ap.add_argument("--part", choices=["all", "accuracy", "speed", "multi", "calls"], default="all")
     ap.add_argument(
-        "--calls", default="icp:1", help="--part calls: METHOD:N, METHOD icp, point or plane"
+        "--calls",
+        default="icp:1",
+        help="--part calls: METHOD:N, METHOD icp, default or a measurement",
     )
     ap.add_argument("--scenario", choices=sorted(SCENARIOS), default="default")
     ap.add_argument(

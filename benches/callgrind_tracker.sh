@@ -3,12 +3,16 @@
 # artreg-core of any commits: 100 updates of Q = |O| = 2000 on the box scene of
 # crates/artreg-core/benches/support/box_scene.rs, one iteration, counted as the difference of
 # 110 and 10 updates so the model's index build drops out. Cell 0 = kd-tree. MEASUREMENTS picks
-# the measurement model(s): "point" (paper eq. 12, the default) and/or "plane" (commits from
-# e46328f on).
+# the measurement model(s): "default" (the commit's own default: point, paper eq. 12, until
+# issue 24, quadric since), or by name "point", "plane" (commits from e46328f on) or "quadric"
+# (from issue 24 on). ITERATIONS (default 1) sets the linearisations per update; the
+# default update runs 3.
 #
 #   benches/callgrind_tracker.sh [commit ...]          (default: HEAD)
 #   CELLS="0.002 0.005 0" benches/callgrind_tracker.sh 74c7827 HEAD
 #   CELLS=0.005 MEASUREMENTS="point plane" benches/callgrind_tracker.sh HEAD
+#   ITERATIONS=3 CELLS=0.005 benches/callgrind_tracker.sh cb2738f HEAD   (the default update,
+#       before and after issue 24)
 #   VS_ICP=1 benches/callgrind_tracker.sh        (also: Open3D point-to-plane ICP against the
 #       work tree's installed artreg, each called from Python on bench_tracker.py's speed cloud,
 #       all threads counted, the difference of 22 and 2 calls; minutes under valgrind)
@@ -22,7 +26,8 @@ set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 work=$(mktemp -d /tmp/artreg-callgrind.XXXXXX)
 cells=${CELLS:-"0.002 0.005 0"}
-measurements=${MEASUREMENTS:-point}
+measurements=${MEASUREMENTS:-default}
+iterations=${ITERATIONS:-1}
 if [ -n "${CACHE:-}" ]; then
     vg_cache=(--cache-sim=yes --I1=32768,8,64 --D1=32768,8,64 --LL=1048576,8,64)
 else
@@ -73,12 +78,14 @@ nalgebra = "0.35"
 [profile.release]
 lto = "thin"
 TOML
-    # The point driver names no measurement field, so it builds for commits before it existed.
-    if [ "$measurement" = plane ]; then
-        field="measurement: artreg_core::tracker::MeasurementKind::Plane,"
-    else
-        field=""
-    fi
+    # The default driver names no measurement field, so it builds for commits before it existed.
+    case "$measurement" in
+        default) field="" ;;
+        point) field="measurement: artreg_core::tracker::MeasurementKind::Point," ;;
+        plane) field="measurement: artreg_core::tracker::MeasurementKind::Plane," ;;
+        quadric) field="measurement: artreg_core::tracker::MeasurementKind::Quadric," ;;
+        *) echo "unknown measurement $measurement" >&2; exit 1 ;;
+    esac
     cat > "$drv/src/main.rs" <<RS
 use artreg_core::lie::LieGroup;
 use artreg_core::nn::SearchKind;
@@ -92,7 +99,7 @@ fn main() {
     let n: usize = a[2].parse().unwrap();
     let pose = SE3::exp(&nalgebra::Vector6::new(0.4, 0.1, 0.05, 0.2, -0.1, 0.7));
     let search = if cell > 0.0 { SearchKind::Grid { cell } } else { SearchKind::KdTree };
-    let cfg = TrackerConfig { iterations: 1, search, $field ..TrackerConfig::default() };
+    let cfg = TrackerConfig { iterations: $iterations, search, $field ..TrackerConfig::default() };
     let model = box_scene::surface(2000, 0.0, false);
     let mut trk = Tracker::new(&model, pose, diag6(0.003, 0.03), cfg).unwrap();
     let pts = box_scene::scene(2000, &pose);
@@ -109,7 +116,7 @@ RS
         }
         a=$(ir 10)
         b=$(ir 110)
-        echo "$rev $measurement cell=$cell: $(report "$a" "$b" 100) per update"
+        echo "$rev $measurement cell=$cell iterations=$iterations: $(report "$a" "$b" 100) per update"
     done
     done
 done

@@ -2,10 +2,14 @@
 
 Each part has its own filter. A frame's update predicts (random walk, plus a known
 world-frame motion when given) and then matches the scene points -- and tactile contact
-points, with their own noise and gate -- to the nearest points of the part's model, for
-every sigma point; the Kalman gain comes from the exact push-through identity, so a frame of
-thousands of points costs about as much as its nearest-neighbour searches. The numerical
-work is Rust (``artreg._core``) and runs with the GIL released.
+points, with their own noise and gate -- to the nearest points of the part's model, and
+measures each point's distance from the model's local surface there (by default; see
+``TrackerConfig.measurement``) at every sigma point; the Kalman gain comes from the exact
+push-through identity, so a frame of thousands of points costs about as much as one
+nearest-neighbour search per point and linearisation. The covariance matches the errors
+(NEES over seeded sequences), and says which directions a frame could not see
+(``PoseEstimate.weak_directions``). The numerical work is Rust (``artreg._core``) and runs
+with the GIL released.
 
 Conventions: metres, radians, float64 arrays of shape ``(N, 3)``; poses are 4x4
 ``world_T_part``; covariances are 6x6 in the right tangent space at the estimate, ordered
@@ -117,13 +121,17 @@ class TrackerConfig:
         What each inlier measures. ``"quadric"`` (the default): its signed distance from the
         model's local surface at its match, a quadric fitted to the match's 20 nearest model
         points (with ``model_normals`` as their normal), 1 row per point, with a robust
-        (Student's t) weight against outliers within the gate. A point sliding along the
-        surface does not change it, so the covariance does not claim what the view cannot
+        (Student's t) weight against outliers within the gate, and a second row across the
+        edge for points matched on the open edge of a one-view model. A point sliding along
+        the surface does not change it, so the covariance does not claim what the view cannot
         see: a slab's slide along the only face in view, a cylinder's turn about its axis; a
         tactile contact on a face the camera cannot see (the slab's edge) then fixes that
         direction. Its covariance was checked against the errors by NEES over seeded
         sequences (``tests/test_tracker_consistency.py``; BENCHMARKS.md, "Covariance
-        consistency"). ``"point"`` (paper eq. 12): its position against the
+        consistency"); a straight edge or a rim in view still claims a little of the slide
+        along it (its quadrics tilt along it at random), so a box seen only through its top
+        face between hidden ends, or a cylinder's turn with its rims in view, is reported
+        better known than it is. ``"point"`` (paper eq. 12): its position against the
         matched model point, 3 rows per point. ``"plane"``: its signed distance from the
         model's tangent plane at the match (ICP's point-to-plane residual), 1 row per point,
         with the model normal (PCA of 12 model points, computed once) of the match at the
@@ -357,9 +365,10 @@ class Tracker:
         Initial covariance (symmetric positive definite); default ``config.initial_covariance()``.
     model_normals : array_like, shape (N, 3), optional
         Unit surface normals of the model points (part frame, same order, any sign; normalised
-        here) for ``measurement="plane"``, e.g. the exact normals of a mesh the model was
-        sampled from. Default: PCA normals of each point's 12 nearest model points, which blur
-        at edges and thin features. Unused in point mode.
+        here) for the ``"quadric"``, ``"plane"`` and ``"surface"`` measurements, e.g. the
+        exact normals of a mesh the model was sampled from. Default: PCA normals of the
+        neighbourhood (20 model points for ``"quadric"``, 12 for the others), which blur at
+        edges and thin features. Unused in point mode.
 
     Raises
     ------

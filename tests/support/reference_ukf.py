@@ -114,13 +114,21 @@ def quadric_patches(model: Array, normals: Array | None = None):
         a, b, z = ((hood - model[i]) @ frame.T).T
         terms = np.c_[np.ones(k), a, b, a * a, a * b, b * b]
         radius = max(np.hypot(a, b).max(), 1e-300)
+        scale = np.array([1, radius, radius, radius**2, radius**2, radius**2])
         for p in (6, 3, 1):
             if k < p + 2 and p > 1:
                 continue
-            X = terms[:, :p] / np.array([1, radius, radius, radius**2, radius**2, radius**2])[:p]
+            X = terms[:, :p] / scale[:p]
             if p == 1 or np.linalg.svd(X, compute_uv=False)[-1] > 1e-3:
                 break
-        c, *_ = np.linalg.lstsq(terms[:, :p], z, rcond=None)
+        # a ridge of 1e-4 per point on the curvature terms (scaled coordinates), as the core's,
+        # weighted (1, 1/2, 1) on (a^2, a b, b^2): the curvature matrix's Frobenius norm, the
+        # same in any tangent basis
+        ridge = (np.sqrt(1e-4 * k * np.array([1, 0.5, 1])) * np.eye(6)[3:, :].T).T[
+            : max(p - 3, 0), :p
+        ]
+        c, *_ = np.linalg.lstsq(np.vstack([X, ridge]), np.r_[z, np.zeros(len(ridge))], rcond=None)
+        c = c / scale[:p]
         e = z - terms[:, :p] @ c
         frames[i], coefs[i, :p] = frame, c
         shared[i] = p * (e @ e) / max(k - p, 1)

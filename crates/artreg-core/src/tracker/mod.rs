@@ -4,12 +4,14 @@
 //!
 //! * [`model`]: the part model and frame from a first-frame segment, with completion.
 //! * [`multi`]: several parts at once, points assigned to the nearest predicted part.
+//! * [`quadric`]: the model's local surfaces, the default measurement's.
 //!
 //! One filter step ([`Tracker::update`]) is a prediction (random walk plus an optional known
 //! world-frame increment, `P- = P + Q` once per frame) and an iterated measurement update:
 //! at each iterate the inlier set is fixed from `sigma_0` (points within the camera or tactile
-//! gate of the model), every sigma point matches the same inliers, and the gain comes from the
-//! push-through identity ([`crate::ukf::push_through_gain`]).
+//! gate of the model), every sigma point measures the same inliers, and the gain comes from
+//! the push-through identity ([`crate::ukf::push_through_gain`]). The estimate carries the
+//! update's information and its weakly constrained directions ([`PoseEstimate`]).
 
 // `world_T_part` is the project-wide name of a pose (frames in the name, as in the maths).
 #![allow(non_snake_case)]

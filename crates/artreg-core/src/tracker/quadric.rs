@@ -40,6 +40,13 @@ pub const NEIGHBOURS: usize = 20;
 /// does not span the quadric's terms (points on a line or a curve) and fewer are fitted.
 const MIN_PIVOT: f64 = 1e-3;
 
+/// The ridge on the fit's curvature terms, per neighbour, in coordinates scaled to the
+/// neighbourhood's radius (their squares average ~0.1-0.2 there): it shrinks a well-spanned
+/// curvature by about 0.1 %. (1e-3 shrank it by 1-2 %: a cylinder's patches were then no
+/// longer cylinders, and a turn about the axis of a flat cylinder seen on its round side was
+/// measured, its variance 30 % below the prediction's.)
+const RIDGE: f64 = 1e-4;
+
 /// One model point's local surface (model frame).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Patch {
@@ -253,14 +260,22 @@ fn solve(local: &[Vector3<f64>], radius: f64, p: usize) -> Option<([f64; 6], usi
         ata += t * t.transpose();
         atz += t * v.z;
     }
-    let ata = ata.view((0, 0), (p, p)).into_owned();
+    let mut ata = ata.view((0, 0), (p, p)).into_owned();
     let atz = atz.rows(0, p).into_owned();
     let chol = ata.clone().cholesky()?;
     let floor = MIN_PIVOT * (local.len() as f64).sqrt();
     if (0..p).any(|i| chol.l_dirty()[(i, i)] < floor) {
         return None;
     }
-    let c = chol.solve(&atz);
+    // A ridge on the curvature terms: a neighbourhood that barely spans them (points near a
+    // line, as on an extruded wall) would otherwise fit curvatures so ill-determined that
+    // rounding in the model's coordinates moves the tracked pose (1e-16 m in, 1e-4 out).
+    // Its weights (1, 1/2, 1) on (a^2, a b, b^2) penalise the curvature matrix's Frobenius
+    // norm, which does not depend on the tangent basis (so neither does the fitted surface).
+    for (i, w) in (3..p).zip([1.0, 0.5, 1.0]) {
+        ata[(i, i)] += w * RIDGE * local.len() as f64;
+    }
+    let c = ata.cholesky()?.solve(&atz);
     let rss: f64 = local
         .iter()
         .map(|v| {
