@@ -13,7 +13,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -39,10 +39,28 @@ from artreg.control.push import (
 from artreg.interaction.actions import ActionConfig, PartBox, PushAction, plan_hold_pull
 from artreg.interaction.execution import ActionResult, execute_hold_pull
 from artreg.robots.protocols import Arm, TactileSensor
+from artreg.robots.robot import Robot
 
-__all__ = ["ControlObserver", "ControlResult", "ControlStep", "run_to_goal"]
+__all__ = [
+    "STOP_REASONS",
+    "ControlObserver",
+    "ControlResult",
+    "ControlStep",
+    "LostFlagObserver",
+    "ReregisterObserver",
+    "SurfaceObserver",
+    "run_to_goal",
+]
 
 Array = NDArray[np.float64]
+#: Why the loop stops (:attr:`ControlResult.stop_reason`).
+STOP_REASONS = (
+    "goal reached",
+    "part lost",
+    "approach blocked",
+    "goal out of reach",
+    "budget spent",
+)
 #: Frames at rest the loop waits for a lost part to be found again before it stops.
 LOST_PATIENCE = 5
 #: With drags on, a hinged pair's part farther than this from its goal is grasped and
@@ -67,11 +85,41 @@ class ControlObserver(Protocol):
 
     def track(self, motions: Sequence[Array] | Mapping[int, Sequence[Array]] = ()) -> list[Array]:
         """Take a frame; each part's ``world_T_part``. `motions`: candidate world-frame
-        motions since the last frame, for every part or per part.
+        motions since the last frame, for every part or per part."""
+        ...
 
-        An observer may also say which parts it has lost (``lost``, a list of bool, as
-        :class:`~artreg.control.observer.SegmentTracker` does): the loop does not act while
-        one is lost (:func:`run_to_goal`)."""
+
+# Optional capabilities of a control observer (:class:`~artreg.control.observer.SegmentTracker`
+# has all three); the loop uses each where it is offered.
+
+
+@runtime_checkable
+class LostFlagObserver(Protocol):
+    """An observer that says which parts it has lost: the loop does not act while one is."""
+
+    @property
+    def lost(self) -> list[bool]:
+        """Per part: lost (its last frames did not explain it)."""
+        ...
+
+
+@runtime_checkable
+class SurfaceObserver(Protocol):
+    """An observer that gives the tracked parts' surface (pushes start where the pad meets
+    it, not at the boxes' faces)."""
+
+    def surface(self) -> Array:
+        """Every part's model points where it is tracked now, world frame, (M, 3)."""
+        ...
+
+
+@runtime_checkable
+class ReregisterObserver(Protocol):
+    """An observer that can register its parts afresh on a new frame (the check before the
+    loop stops)."""
+
+    def reregister(self) -> list[Array] | None:
+        """The parts' poses registered afresh, or None when that could not be done."""
         ...
 
 
@@ -126,6 +174,13 @@ class ControlResult:
         Hinged pairs: times the tracks said every part was within tolerance but the parts'
         models registered afresh on a new frame (the observer's ``reregister()``) did not,
         and the loop went on from the re-registered poses.
+    goals : (n, 4, 4) float64
+        The goal poses the loop drove to.
+    stop_reason : str
+        Why the loop stopped: "goal reached" (every tracked part within tolerance), "part
+        lost" (see `halted`), "approach blocked" (every part still off its goal out of the
+        arm's reach, or every action refused), "goal out of reach" (a slide pulled past its
+        goal: a pull cannot go back) or "budget spent".
     """
 
     reached: bool
@@ -137,6 +192,8 @@ class ControlResult:
     waited: int = 0
     halted: str | None = None
     rechecks: int = 0
+    goals: Array = field(default_factory=lambda: np.zeros((0, 4, 4)))
+    stop_reason: str = ""
 
 
 class _Guarded:
@@ -156,14 +213,18 @@ class _Guarded:
             self.dropped += 1
         return self.last
 
-    def __getattr__(self, name: str) -> Any:  # surface() and the rest, as the observer has them
-        return getattr(self.observer, name)
+
+def _inner(observer: object) -> object:
+    """The observer a :class:`_Guarded` wraps (its capabilities are the wrapped one's)."""
+    return observer.observer if isinstance(observer, _Guarded) else observer
 
 
 def _lost(observer: object, n: int) -> list[bool]:
     """Which parts the observer reports lost (none, when it does not say)."""
-    lost = getattr(observer, "lost", None)
-    return [False] * n if lost is None else [bool(x) for x in lost]
+    observer = _inner(observer)
+    if not isinstance(observer, LostFlagObserver):
+        return [False] * n
+    return [bool(x) for x in observer.lost]
 
 
 def _translation(v: Array) -> Array:
@@ -262,10 +323,31 @@ def _opens(action: PushAction, boxes: Sequence[PartBox], pivot: Array, opening: 
     return 1.0 if change == np.sign(opening) else 0.0
 
 
+def _slid_with(held: Array, axis: Array, moved: Array) -> list[Array]:
+    """Candidate motions of a slide's part whose neighbour was dragged (`held`, its world
+    motion; `moved`, the hand's travel): turned and carried across the slide with it (a slide
+    is rigid in rotation and across its axis), either carried along the axis too or left
+    where it was along it (the table's friction holds it while the slide gives)."""
+    turned = held[:3, :3] @ axis
+    along = turned * float(np.r_[moved[:2], 0.0] @ turned)
+    return [held, _translation(-along) @ held]
+
+
+def _slide_drag_wanted(now: Array, goal: Array, axis: Array, config: PushControlConfig) -> bool:
+    """Whether a slide's part is dragged to its goal rather than pulled: its goal lies back
+    along the slide (closing it, which a pull cannot) or off the slide's line by more than
+    half the tolerance (the whole pair must move, which a pull cannot)."""
+    err = (goal[:3, 3] - now[:3, 3]) * np.array([1.0, 1.0, 0.0])
+    along = float(err @ axis)
+    return along <= config.tolerance / 2 or float(np.linalg.norm(err - along * axis)) > (
+        config.tolerance / 2
+    )
+
+
 def _surface(observer: object) -> Array | None:
-    """The tracked parts' points, when the observer offers them (``surface()``)."""
-    get = getattr(observer, "surface", None)
-    return None if get is None else np.asarray(get())
+    """The tracked parts' points, when the observer offers them (:class:`SurfaceObserver`)."""
+    observer = _inner(observer)
+    return np.asarray(observer.surface()) if isinstance(observer, SurfaceObserver) else None
 
 
 def _first_face(point: Array, direction: Array, boxes: Sequence[PartBox]) -> float | None:
@@ -412,9 +494,7 @@ def run_to_goal(
     observer: ControlObserver,
     boxes: Sequence[PartBox],
     goal_T_parts: ArrayLike,
-    arm: Arm,
-    sensors: Sequence[TactileSensor],
-    holder: Arm | None = None,
+    robot: Robot,
     joint: str = "rigid",
     config: PushControlConfig | None = None,
     action_config: ActionConfig | None = None,
@@ -432,10 +512,9 @@ def run_to_goal(
         Each part's box at the start, carried along by the tracked motion.
     goal_T_parts : (n, 4, 4) array_like
         Goal poses of the part frames (from :func:`artreg.control.goal.goal_poses`).
-    arm, sensors : Arm, sequence of TactileSensor
-        The tactile arm (pushes, grasps and pulls) and its pads.
-    holder : Arm, optional
-        The arm that holds during hold-pulls (required for ``joint="prismatic"``).
+    robot : Robot
+        Its tool arm pushes, grasps and pulls with its pads; its camera arm holds during
+        hold-pulls (prismatic pairs).
     joint : {"rigid", "revolute", "prismatic"}
     config : PushControlConfig, optional
     action_config : ActionConfig, optional
@@ -466,9 +545,10 @@ def run_to_goal(
         raise ValueError(f"goal_T_parts must have shape ({len(boxes)}, 4, 4), got {G.shape}")
     if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 0:
         raise ValueError(f"max_steps must be an int >= 0, got {max_steps!r}")
-    if joint == "prismatic" and holder is None:
-        raise ValueError("holder must be given for a prismatic object (hold-pull)")
-    observer = _Guarded(observer)
+    if not isinstance(robot, Robot):
+        raise TypeError(f"robot must be an artreg.robots.Robot, got {type(robot).__name__}")
+    arm, sensors, holder = robot.tool_arm, robot.tactile, robot.camera_arm
+    source, observer = observer, _Guarded(observer)
     frames = [np.array(observer.track())]
     start = frames[0].copy()
     pids = [BearingPID(config) for _ in boxes]
@@ -480,19 +560,21 @@ def run_to_goal(
     opening = 0.0  # the way a hinge is seen to open (sign of the relative yaw error)
     stop = HingeStop()  # the goal's angle as the hinge's stop shows it (a misregistered goal)
     waited, halted = 0, None
+    reason = "budget spent"
     checked, rechecks = False, 0  # the tracks re-registered since the last action ran
     while len(steps) < max_steps and attempts < 3 * max_steps:
         attempts += 1
-        if any(_lost(observer, len(boxes))):
+        if any(_lost(source, len(boxes))):
             # A part the observer cannot see is not pushed: wait at rest for it to be found
             # again (then plan from that view), or stop.
             for _ in range(LOST_PATIENCE):
                 frames.append(np.array(observer.track()))
                 waited += 1
-                if not any(_lost(observer, len(boxes))):
+                if not any(_lost(source, len(boxes))):
                     break
             else:
                 halted = "lost"
+                reason = "part lost"
                 break
         now = frames[-1]
         dist = distances_to_goal(now, G)
@@ -521,13 +603,14 @@ def run_to_goal(
             # a new frame (drags can leave a track centimetres off; the tracks agreeing with
             # the goal is no proof): the loop stops only if those poses agree too.
             checked = True
-            fresh = getattr(observer, "reregister", lambda: None)()
+            fresh = source.reregister() if isinstance(source, ReregisterObserver) else None
             if fresh is not None:
                 frames.append(np.array(fresh))
                 if np.any(distances_to_goal(frames[-1], G) > config.tolerance):
                     rechecks += 1
                     continue
         if plan.kind == "done":
+            reason = "goal reached"
             break
         i, kind = plan.part, plan.kind
         # The goal of the box centre: where the part's goal pose carries it.
@@ -597,7 +680,7 @@ def run_to_goal(
                 ),
                 box,
                 functools.partial(_onto, boxes=box),
-                _surface(observer),
+                _surface(source),
                 prefer,
             )
             if action is not None:
@@ -635,7 +718,7 @@ def run_to_goal(
                 action_config,
                 _Frames(observer, frames, push, i, len(boxes), pivot, 0.0, swing),
                 [b for k, b in enumerate(box) if k != i],
-                surface=_surface(observer),
+                surface=_surface(source),
                 prefer=prefer,
                 fallback=drag if joint in ("rigid", "revolute") and drag_fallback else None,
             )
@@ -654,24 +737,59 @@ def run_to_goal(
             # top it could press), hold and grasp zeta further inside the parts each time.
             missed = sum(s.part == i and s.stopped_by == "hold_failed" for s in steps)
             inside = replace(action_config, zeta=action_config.zeta * (1 + missed))
-            act = plan_hold_pull(hold, pull, inside, _surface(observer))
+            act = plan_hold_pull(hold, pull, inside, _surface(source))
             amount = pull_distance(now[i][:3, 3], G[i][:3, 3], act.pull_direction)
+            if drag_fallback and _slide_drag_wanted(now[i], G[i], act.pull_direction, config):
+                # The part must go back along the slide (a pull cannot close it) or across it
+                # (an exploration's pushes carry the whole pair, and turn it): it is dragged
+                # to its goal, turned towards the pair's goal heading on the way.
+                turn = _pair_turn(now, G)
+                result, moved = execute_drag(arm, sensors, box[i], target, action_config, turn=turn)
+                if result.stopped_by == "approach_blocked":
+                    blocked.append(i)
+                    n_blocked += 1
+                    if len(set(blocked)) == 2:
+                        reason = "approach blocked"
+                        break
+                    continue
+                kind, theta = "drag", 0.0
+                planned = min(float(np.linalg.norm((target - box[i].center)[:2])), MAX_DRAG)
+                done = turn * min(float(np.linalg.norm(moved)) / max(planned, 1e-9), 1.0)
+                if result.contact:
+                    motion = _held_motion(moved, box[i].center, done)
+                    others = _slid_with(motion, act.pull_direction, moved)
+                blocked.clear()
+                no_drag.clear()
+                checked = False
+                seen = {k: [motion] if k == i else others for k in range(len(boxes))}
+                frames.append(np.array(observer.track({k: m for k, m in seen.items() if m})))
+                frames.append(np.array(observer.track()))
+                steps.append(ControlStep(kind, i, dist, result.stopped_by, theta))
+                if progress is not None:
+                    after = distances_to_goal(frames[-1], G)
+                    progress(
+                        f"step {len(steps)}: drag part {i} -> "
+                        f"{', '.join(f'{100 * x:.1f}' for x in after)} cm"
+                        + (f" ({result.stopped_by})" if result.stopped_by else "")
+                    )
+                continue
             if amount <= config.tolerance / 2:
                 # Past the goal along the axis: a pull cannot go back, so nothing helps.
                 blocked.append(i)
                 steps.append(ControlStep("hold-pull", i, dist, "overshot"))
                 if len(set(blocked)) == 2:
+                    reason = "goal out of reach"
                     break
                 continue
             act = replace(act, pull_distance=amount)
-            result = execute_hold_pull(holder, arm, sensors, act, action_config)  # type: ignore[arg-type]
+            result = execute_hold_pull(holder, arm, sensors, act, action_config)
             if result.stopped_by == "approach_blocked":
                 # Over a short pair (two cubes) the arms' wrists meet above it: once more
                 # with the hold and the grasp half as far inside their far edges.
                 near = replace(inside, zeta=inside.zeta / 2)
-                act = plan_hold_pull(hold, pull, near, _surface(observer))
+                act = plan_hold_pull(hold, pull, near, _surface(source))
                 act = replace(act, pull_distance=amount)
-                result = execute_hold_pull(holder, arm, sensors, act, action_config)  # type: ignore[arg-type]
+                result = execute_hold_pull(holder, arm, sensors, act, action_config)
             theta = 0.0
             motion = _translation(act.pull_direction * (result.travelled if result.contact else 0))
         if result.stopped_by == "approach_blocked":
@@ -682,6 +800,7 @@ def run_to_goal(
             if set(blocked) >= {j for j in range(len(boxes)) if dist[j] > config.tolerance}:
                 # Every part still off its goal is out of the arm's reach from here: nothing
                 # the arm does will change that, so stop instead of spending the budget.
+                reason = "approach blocked"
                 break
             continue
         else:
@@ -722,4 +841,6 @@ def run_to_goal(
         waited,
         halted,
         rechecks,
+        G.copy(),
+        reason,
     )

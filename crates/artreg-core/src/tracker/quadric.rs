@@ -22,7 +22,7 @@
 //! off by about `v p / k` near the middle of the fit, and about `k g` scene points share that
 //! fit's error when the scene is `g` times as dense as the model; so each of them carries
 //! `v p g` of error common to them all, which the tracker adds to the row's variance with `g`
-//! the count of points matched to that model point (ARCHITECTURE.md, "Measurement noise"). On
+//! the count of points matched to that model point (docs/architecture.md, "Measurement noise"). On
 //! an exact flat face `v = 0`; at an edge, where no quadric fits two faces, and on a noisy
 //! model, `v` is large and the rows count for less.
 
