@@ -166,7 +166,12 @@ SCENARIOS = {
 
 
 def accuracy(
-    seeds: int, frames: int, scenario: str = "default", methods: str = "", model_points: int = 0
+    seeds: int,
+    frames: int,
+    scenario: str = "default",
+    methods: str = "",
+    model_points: int = 0,
+    first_seed: int = 0,
 ) -> None:
     speed_m, turn, outliers = SCENARIOS[scenario]
     chosen = {
@@ -179,7 +184,7 @@ def accuracy(
     }
     extra = {"model_points": model_points} if model_points else {}
     for shape in SHAPES:
-        for seed in range(seeds):
+        for seed in range(first_seed, first_seed + seeds):
             sc = scenes.make_scene(seed, shape, frames=frames, step=speed_m, turn=turn, **extra)
             clouds = [sc.view(k, outliers=outliers) for k in range(frames)]
             T0 = init_pose(sc, seed)
@@ -196,7 +201,8 @@ def accuracy(
                 rows[name]["final"].append(adis[-1])
     print(
         f"\n### Accuracy ({scenario}: {speed_m * 1e3:g} mm and {turn:g} rad per frame, "
-        f"{outliers:.0%} outliers): {len(SHAPES)} shapes x {seeds} seeds x {frames - 1} frames"
+        f"{outliers:.0%} outliers): {len(SHAPES)} shapes x {seeds} seeds "
+        f"({first_seed}-{first_seed + seeds - 1}) x {frames - 1} frames"
         f"{f', models of {model_points} points' if model_points else ''}\n"
     )
     print(
@@ -389,6 +395,12 @@ def main() -> None:
     ap.add_argument(
         "--model-points", type=int, default=0, help="model size (default: the scene generator's)"
     )
+    ap.add_argument(
+        "--first-seed",
+        type=int,
+        default=0,
+        help="accuracy: the first seed (0-5 were looked at while developing; 100+ report)",
+    )
     args = ap.parse_args()
     global stat
     stat = args.stat
@@ -405,7 +417,9 @@ def main() -> None:
     if args.part in ("all", "multi"):
         multi(args.repeat)
     if args.part in ("all", "accuracy"):
-        accuracy(args.seeds, args.frames, args.scenario, args.methods, args.model_points)
+        accuracy(
+            args.seeds, args.frames, args.scenario, args.methods, args.model_points, args.first_seed
+        )
 
 
 if __name__ == "__main__":
