@@ -24,6 +24,16 @@ previous round reported on; the edge-on step was tuned on 80000-82099, the lefto
 (stacked strips) and the foot band on 80000-82099 and 85000-87099, reported on 93000-95099);
 ``--dump DIR`` writes every miscounted sim scene (RGB, depth, truth, labels) for a look.
 
+    .venv/bin/python benches/bench_perception.py --frames [--baseline DIR] [--repeat 15]
+
+Frames: the whole ``segment_frame`` on three simulated 640 x 480 frames (the tests'
+generator, seed 50003, one per condition) and the three real Kinect frames of
+``/work/shared/data/real-kinect`` (``tests/support/real_kinect.py``; skipped without them):
+median wall and process-CPU ms per frame over ``--repeat`` runs after a warm-up, and the
+part count. With ``--baseline DIR`` (a directory holding another build's ``artreg`` package,
+e.g. ``pip install --no-deps --target DIR main.whl``) each side runs in its own subprocess
+on the same saved frames, alternated ``--rounds`` times, and the table puts them side by side.
+
 Stacked: the revolute-top pairs of the interaction trials at 320 x 240
 (``tests/test_perception_stacked.py``; tuned on seeds 0-19 and 100-129, the test uses
 200-219).
@@ -32,10 +42,13 @@ Stacked: the revolute-top pairs of the interaction trials at 320 x 240
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -53,7 +66,7 @@ def _machine() -> str:
     return (
         f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores (shared; "
         f"1-min load {load:.1f} at start), Python {platform.python_version()}, numpy "
-        f"{np.__version__}; kd-tree queries single-threaded (workers=1)"
+        f"{np.__version__}; one thread"
     )
 
 
@@ -262,6 +275,95 @@ def table_noise(n_scenes: int) -> None:
     )
 
 
+def _frames_file(path: Path) -> list[str]:
+    """Save the --frames frames (simulated, then real) to ``path`` (.npz); return names."""
+    from support import real_kinect
+
+    frames = {
+        f"sim {bg}, {light} light": render_scene(bg, light, 50003) for bg, light in CONDITIONS
+    }
+    for p in real_kinect.frame_paths():
+        frames[f"Kinect {p.stem.removeprefix('frame_')}"] = real_kinect.load_frame(p)
+    arrays = {}
+    for i, f in enumerate(frames.values()):
+        k = f.intrinsics
+        arrays[f"rgb{i}"], arrays[f"depth{i}"] = f.rgb, f.depth
+        arrays[f"pose{i}"] = f.world_T_camera
+        arrays[f"intr{i}"] = np.array([k.width, k.height, k.fx, k.fy, k.cx, k.cy])
+    np.savez(path, **arrays)
+    return list(frames)
+
+
+def _frames_worker(path: Path, repeat: int) -> None:
+    """Segment every frame of ``path``; print ``[{cpu_ms, wall_ms, parts}, ...]`` as JSON."""
+    from artreg.robots import CameraIntrinsics, RGBDFrame
+
+    data = np.load(path)
+    out = []
+    for i in range(len([k for k in data.files if k.startswith("rgb")])):
+        w, h, fx, fy, cx, cy = data[f"intr{i}"]
+        intr = CameraIntrinsics(width=int(w), height=int(h), fx=fx, fy=fy, cx=cx, cy=cy)
+        frame = RGBDFrame(
+            rgb=data[f"rgb{i}"],
+            depth=data[f"depth{i}"],
+            intrinsics=intr,
+            world_T_camera=data[f"pose{i}"],
+        )
+        parts = len(segment_frame(frame).parts)  # warm-up
+        cpu, wall = [], []
+        for _ in range(repeat):
+            t0, c0 = time.perf_counter(), time.process_time()
+            segment_frame(frame)
+            wall.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
+        out.append(
+            {
+                "cpu_ms": 1000 * statistics.median(cpu),
+                "wall_ms": 1000 * statistics.median(wall),
+                "parts": parts,
+            }
+        )
+    print(json.dumps(out))
+
+
+def _run_worker(path: Path, repeat: int, pythonpath: str | None) -> list[dict]:
+    env = dict(os.environ)
+    if pythonpath is not None:
+        env["PYTHONPATH"] = pythonpath
+    cmd = [sys.executable, __file__, "--frames-worker", str(path), "--repeat", str(repeat)]
+    done = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def frames_table(repeat: int, baseline: Path | None, rounds: int) -> None:
+    """Whole-pipeline time and part count per frame, optionally beside a baseline build."""
+    print(f"Machine: {_machine()}\n")
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "frames.npz"
+        names = _frames_file(path)
+        sides = {"now": None} if baseline is None else {"before": str(baseline), "now": None}
+        runs: dict[str, list[list[dict]]] = {k: [] for k in sides}
+        for _ in range(rounds if baseline is not None else 1):
+            for side, pp in sides.items():
+                runs[side].append(_run_worker(path, repeat, pp))
+    cols = " | ".join(f"{s}: CPU ms | {s}: wall ms | {s}: parts" for s in sides)
+    ratio = " | CPU ratio now/before" if baseline is not None else ""
+    print(f"{len(names)} frames, {repeat} runs each, median; rounds alternated: {rounds}\n")
+    print(f"| frame | {cols}{ratio} |")
+    print("|---|" + "---:|" * (3 * len(sides) + (baseline is not None)))
+    for i, name in enumerate(names):
+        row, cpu = [], {}
+        for side in sides:
+            # The median over the rounds of each round's median.
+            cpu[side] = statistics.median(r[i]["cpu_ms"] for r in runs[side])
+            wall = statistics.median(r[i]["wall_ms"] for r in runs[side])
+            parts = "/".join(sorted({str(r[i]["parts"]) for r in runs[side]}))
+            row += [f"{cpu[side]:.1f}", f"{wall:.1f}", parts]
+        if baseline is not None:
+            row.append(f"{cpu['now'] / cpu['before']:.2f}")
+        print(f"| {name} | " + " | ".join(row) + " |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeat", type=int, default=15)
@@ -275,8 +377,16 @@ def main() -> None:
     ap.add_argument("--dump", type=Path, help="write each miscounted sim scene here (.npz)")
     ap.add_argument("--stacked", action="store_true", help="stacked pairs (--scenes seeds)")
     ap.add_argument("--first-seed", type=int, help="first seed of --stacked (300), --arm (0)")
+    ap.add_argument("--frames", action="store_true", help="whole pipeline per frame, real too")
+    ap.add_argument("--baseline", type=Path, help="--frames: another build's package dir")
+    ap.add_argument("--rounds", type=int, default=2, help="--frames: alternations")
+    ap.add_argument("--frames-worker", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args()
-    if args.stacked:
+    if args.frames_worker is not None:
+        _frames_worker(args.frames_worker, args.repeat)
+    elif args.frames:
+        frames_table(args.repeat, args.baseline, args.rounds)
+    elif args.stacked:
         stacked(args.scenes, 300 if args.first_seed is None else args.first_seed)
     elif args.total:
         total(args.repeat)

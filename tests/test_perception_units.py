@@ -569,14 +569,12 @@ RED, GREEN, BLUE = (0.8, 0.1, 0.1), (0.1, 0.8, 0.1), (0.1, 0.1, 0.8)
 
 
 def _two_regions():
-    """A red region (label 0) and a green one (label 1), 10 cm apart: (kd-tree over their
-    nodes, labels, colours)."""
-    from scipy.spatial import cKDTree
-
+    """A red region (label 0) and a green one (label 1), 10 cm apart: (their nodes, labels,
+    colours)."""
     reg_pts = np.vstack([_patch(0.0, 0.06, 0.0, 0.06), _patch(0.16, 0.22, 0.0, 0.06)])
     n0 = len(_patch(0.0, 0.06, 0.0, 0.06))
     reg_labels = np.r_[np.zeros(n0, np.intp), np.ones(len(reg_pts) - n0, np.intp)]
-    return cKDTree(reg_pts), reg_labels, np.where(reg_labels[:, None] == 0, RED, GREEN)
+    return reg_pts, reg_labels, np.where(reg_labels[:, None] == 0, RED, GREEN)
 
 
 def test_leftover_pieces_under_min_size_join_the_one_region_of_their_colour():
@@ -587,7 +585,7 @@ def test_leftover_pieces_under_min_size_join_the_one_region_of_their_colour():
     from artreg.perception.regions import leftover_parts
 
     red, green, blue = RED, GREEN, BLUE
-    tree, reg_labels, reg_cols = _two_regions()
+    ref_pts, reg_labels, reg_cols = _two_regions()
     # A column of 6 nodes 3 mm apart, 1.5 cm beside the red region's edge.
     column = np.c_[np.full(6, -0.015), np.linspace(0.01, 0.025, 6), np.full(6, 0.05)]
     kw = dict(
@@ -603,7 +601,7 @@ def test_leftover_pieces_under_min_size_join_the_one_region_of_their_colour():
 
     def run(colour, n=6, **extra):
         cols = np.tile(colour, (n, 1))
-        return leftover_parts(column[:n], cols, tree, reg_labels, reg_cols, **{**kw, **extra})
+        return leftover_parts(column[:n], cols, ref_pts, reg_labels, reg_cols, **{**kw, **extra})
 
     assert (run(red, min_adopt=3) == 0).all()
     assert (run(red, n=2, min_adopt=3) == -1).all()
@@ -622,7 +620,7 @@ def test_leftover_parts_keep_a_strip_of_its_own_colour_and_join_its_pieces():
     from artreg.perception.regions import leftover_parts
 
     red, blue = RED, BLUE
-    tree, reg_labels, reg_cols = _two_regions()
+    ref_pts, reg_labels, reg_cols = _two_regions()
     strips = {
         "blue left of red": (_patch(-0.012, -0.003, 0.0, 0.06), blue),
         "blue right of red": (_patch(0.063, 0.072, 0.0, 0.06), blue),
@@ -642,7 +640,7 @@ def test_leftover_parts_keep_a_strip_of_its_own_colour_and_join_its_pieces():
         brightness_weight=0.05,
     )
     before = (pts.copy(), cols.copy())
-    out = leftover_parts(pts, cols, tree, reg_labels, reg_cols, **kw)
+    out = leftover_parts(pts, cols, ref_pts, reg_labels, reg_cols, **kw)
     np.testing.assert_array_equal(pts, before[0])  # the inputs are left alone
     np.testing.assert_array_equal(cols, before[1])
     assert (which == 3).sum() < 30  # the speck is under min_size
@@ -650,7 +648,7 @@ def test_leftover_parts_keep_a_strip_of_its_own_colour_and_join_its_pieces():
     assert (out[which >= 2] == -1).all()
     # With no region at all, every piece of min_size is a part (numbered from 0).
     no_regions = np.full(len(reg_labels), -1, dtype=np.intp)
-    out_alone = leftover_parts(pts, cols, tree, no_regions, reg_cols, **kw)
+    out_alone = leftover_parts(pts, cols, ref_pts, no_regions, reg_cols, **kw)
     assert set(out_alone[which == 0]) == set(out_alone[which == 1]) == {0}
     assert set(out_alone[which == 2]) == {1} and (out_alone[which == 3] == -1).all()
     # A blue strip between the red and the green region (both within reach) is theirs.
@@ -658,7 +656,7 @@ def test_leftover_parts_keep_a_strip_of_its_own_colour_and_join_its_pieces():
     out = leftover_parts(
         between,
         np.tile(blue, (len(between), 1)),
-        tree,
+        ref_pts,
         reg_labels,
         reg_cols,
         **{**kw, "touch_radius": 0.02},

@@ -144,6 +144,7 @@ def depth_boundaries(
     jump_factor: float,
     valley_depth: float,
     valley_stencil: int,
+    valley_noise: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> NDArray[np.bool_]: ...
 def plane_inlier_counts(
     points: Any, normals: Any, offsets: Any, threshold: float
@@ -158,4 +159,65 @@ def segment_gaps(
     cy: float,
     tolerance: float,
     samples: int,
+    tolerance_noise: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> NDArray[np.bool_]: ...
+def cloud_knn_within(
+    reference: Any, queries: Any, k: int, radius: float, cell: float | None = None
+) -> tuple[NDArray[np.int64], _F64]: ...
+def cloud_pairs(points: Any, radius: float) -> NDArray[np.int64]: ...
+def spread_labels(labels: Any, edges: Any, steps: int) -> NDArray[np.int64]: ...
+def frame_split(
+    depth: Any,
+    fx: float,
+    fy: float,
+    cx: float,
+    cy: float,
+    normal: Any,
+    offset: float,
+    plane_distance: float,
+    table_sigmas: float,
+    min_band: float,
+    foot_sigmas: float,
+    max_height: float,
+    stride: int,
+    bins: int,
+    min_samples: int,
+    fallback_sigma: float,
+) -> dict[str, Any]: ...
+def frame_points(
+    depth: Any, fx: float, fy: float, cx: float, cy: float, world_t_camera: Any, pixels: Any
+) -> _F64: ...
+def voxel_means(
+    points: Any,
+    colors: Any,
+    depth: Any,
+    voxel_size: float,
+    edge_noise: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> tuple[NDArray[np.int64], NDArray[np.int64], _F64, _F64]: ...
+def region_graph(
+    points: Any,
+    colors: Any,
+    scale: Any,
+    viewpoint: Any,
+    *,
+    k: int,
+    cell: float,
+    max_edge: float,
+    outlier_std_ratio: float,
+    min_normal_cos: float,
+    max_tangent_offset: float,
+    convex_margin: float,
+    concave_tolerance: float,
+    colour_threshold: float,
+    brightness_weight: float,
+    min_facing: float,
+    depth: Any | None = None,
+    fx: float = 0.0,
+    fy: float = 0.0,
+    cx: float = 0.0,
+    cy: float = 0.0,
+    camera_t_world: Any | None = None,
+    gap_tolerance: float = 0.0,
+    gap_noise: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    samples: int = 5,
+) -> dict[str, Any]: ...

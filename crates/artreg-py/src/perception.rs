@@ -1,6 +1,8 @@
-//! `artreg._core.cloud_knn`, `cloud_normals`, `graph_components`, `depth_boundaries`,
-//! `plane_inlier_counts`, `segment_gaps`: perception's neighbour graph, normals, connected
-//! components, boundary pixels, RANSAC scores and free-space test.
+//! `artreg._core.cloud_knn`, `cloud_knn_within`, `cloud_pairs`, `cloud_normals`,
+//! `graph_components`, `spread_labels`, `depth_boundaries`, `plane_inlier_counts`,
+//! `segment_gaps`, `frame_split`, `frame_points`, `voxel_means`, `region_graph`: perception's
+//! neighbour searches, normals, graph work, image tests, RANSAC scores, the frame's first
+//! split by the support plane, noise-scaled voxels and the region-growing graph.
 //!
 //! Thin wrappers over `artreg_core::perception`: arrays are checked here (float64 `(N, 3)`,
 //! finite, within `arrays::MAX_COORDINATE`; int64 neighbour indices), the work runs with the
@@ -8,7 +10,9 @@
 //! Python caller is `artreg.perception.segment`.
 
 use artreg_core::perception::{
-    boundary_mask, components, knn_self, pca_normals, plane_inlier_counts, segment_gaps, Pinhole,
+    back_project, boundary_mask, components, knn_self, knn_within, pairs_within, pca_normals,
+    plane_inlier_counts, region_graph, segment_gaps, split_frame, spread_labels, voxel_means,
+    DepthView, GraphParams, NoiseScaled, Pinhole, RangeNoise, SplitParams,
 };
 use numpy::ndarray::Array2;
 use numpy::{
@@ -16,6 +20,7 @@ use numpy::{
 };
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 use crate::arrays::{f64_array, matrix, points_n3, shape_str};
 
@@ -51,15 +56,19 @@ fn cloud_knn<'py>(
         .detach(|| knn_self(&pts, k, cell))
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
     let idx: Vec<i64> = idx.into_iter().map(i64::from).collect();
-    let shape = (n, k + 1);
-    Ok((
+    Ok(knn_out(py, (n, k + 1), idx, dist))
+}
+
+/// Neighbour indices and distances, row-major ``shape``, as numpy arrays.
+fn knn_out<'py>(py: Python<'py>, shape: (usize, usize), idx: Vec<i64>, dist: Vec<f64>) -> Knn<'py> {
+    (
         Array2::from_shape_vec(shape, idx)
-            .expect("N x (k + 1) values by construction")
+            .expect("rows x columns values by construction")
             .into_pyarray(py),
         Array2::from_shape_vec(shape, dist)
-            .expect("N x (k + 1) values by construction")
+            .expect("rows x columns values by construction")
             .into_pyarray(py),
-    ))
+    )
 }
 
 /// Unit normals facing ``viewpoint`` and surface variation, by PCA of given neighbourhoods.
@@ -191,11 +200,33 @@ fn image(obj: &Bound<'_, PyAny>, arg: &str) -> PyResult<(usize, usize, Vec<f64>)
     Ok((h, w, out))
 }
 
+/// A noise-scaled length from Python: ``floor`` and ``(factor, a, b)``, or an error naming
+/// `arg` when a value is negative or not finite.
+fn noise_scaled(floor: f64, noise: (f64, f64, f64), arg: &str) -> PyResult<NoiseScaled> {
+    let (factor, a, b) = noise;
+    if [floor, factor, a, b]
+        .iter()
+        .any(|v| !(v.is_finite() && *v >= 0.0))
+    {
+        return Err(PyValueError::new_err(format!(
+            "{arg}: the floor and (factor, a, b) must be finite and >= 0, got {floor}, \
+             ({factor}, {a}, {b})"
+        )));
+    }
+    Ok(NoiseScaled {
+        floor,
+        factor,
+        noise: RangeNoise { a, b },
+    })
+}
+
 /// Which segments ``start[i] -> end[i]`` (camera frame, float64 ``(E, 3)``) pass in front of
 /// a farther surface or a hole of ``depth`` (float64 ``(H, W)``); see
-/// ``artreg.perception.gaps.crosses_gap``, which checks the arguments and calls this.
-/// Returns bool ``(E,)``. Runs with the GIL released.
+/// ``artreg.perception.gaps.crosses_gap``, which checks the arguments and calls this. The
+/// tolerance at a sample of depth z is ``max(tolerance, factor * (a + b z^2))`` with
+/// ``tolerance_noise = (factor, a, b)``. Returns bool ``(E,)``. Runs with the GIL released.
 #[pyfunction(name = "segment_gaps")]
+#[pyo3(signature = (start, end, depth, fx, fy, cx, cy, tolerance, samples, tolerance_noise = (0.0, 0.0, 0.0)))]
 fn segment_gaps_py<'py>(
     py: Python<'py>,
     start: &Bound<'py, PyAny>,
@@ -207,7 +238,9 @@ fn segment_gaps_py<'py>(
     cy: f64,
     tolerance: f64,
     samples: usize,
+    tolerance_noise: (f64, f64, f64),
 ) -> PyResult<Bound<'py, PyArray1<bool>>> {
+    let tolerance = noise_scaled(tolerance, tolerance_noise, "tolerance")?;
     let a = self::points(start, "start")?;
     let b = self::points(end, "end")?;
     let (h, w, d) = image(depth, "depth")?;
@@ -220,8 +253,11 @@ fn segment_gaps_py<'py>(
 
 /// Boundary pixels of a depth image (see ``artreg.perception.gaps.boundary_pixels``, which
 /// checks the arguments and calls this): ``depth`` float64 ``(H, W)`` (any strides), ``keep``
-/// bool ``(H, W)``; returns bool ``(H, W)``. Runs with the GIL released.
+/// bool ``(H, W)``; the valley threshold at a pixel of depth z is
+/// ``max(valley_depth, factor * (a + b z^2))`` with ``valley_noise = (factor, a, b)``. Returns
+/// bool ``(H, W)``. Runs with the GIL released.
 #[pyfunction]
+#[pyo3(signature = (depth, keep, fx, fy, cx, cy, jump_factor, valley_depth, valley_stencil, valley_noise = (0.0, 0.0, 0.0)))]
 fn depth_boundaries<'py>(
     py: Python<'py>,
     depth: &Bound<'py, PyAny>,
@@ -233,7 +269,9 @@ fn depth_boundaries<'py>(
     jump_factor: f64,
     valley_depth: f64,
     valley_stencil: usize,
+    valley_noise: (f64, f64, f64),
 ) -> PyResult<Bound<'py, PyArray2<bool>>> {
+    let valley = noise_scaled(valley_depth, valley_noise, "valley_depth")?;
     let (h, w, depth) = image(depth, "depth")?;
     let Ok(k) = keep.cast::<numpy::PyArray2<bool>>() else {
         return Err(PyTypeError::new_err(
@@ -266,7 +304,7 @@ fn depth_boundaries<'py>(
                 w,
                 camera,
                 jump_factor,
-                valley_depth,
+                valley,
                 valley_stencil,
             )
         })
@@ -308,9 +346,364 @@ fn plane_inlier_counts_py<'py>(
         .into_pyarray(py))
 }
 
-/// Adds `cloud_knn`, `cloud_normals`, `graph_components`, `depth_boundaries`,
-/// `plane_inlier_counts` and `segment_gaps`.
+/// Reads a 1-D int64 array, or raises naming `arg`.
+fn int_vector(obj: &Bound<'_, PyAny>, arg: &str) -> PyResult<Vec<i64>> {
+    let Ok(array) = obj.cast::<numpy::PyArray1<i64>>() else {
+        return Err(PyTypeError::new_err(format!(
+            "{arg} must be an int64 numpy array of shape (N,)"
+        )));
+    };
+    Ok(array.readonly().as_array().iter().copied().collect())
+}
+
+/// Reads a 1-D float64 array of `n` finite values, or raises naming `arg`.
+fn vector(obj: &Bound<'_, PyAny>, arg: &str, n: usize) -> PyResult<Vec<f64>> {
+    let array = f64_array(obj, arg)?;
+    let view = array.as_array();
+    if view.shape() != [n] {
+        return Err(PyValueError::new_err(format!(
+            "{arg} must have shape ({n},), got {}",
+            shape_str(view.shape())
+        )));
+    }
+    let out: Vec<f64> = view.iter().copied().collect();
+    if out.iter().any(|v| !v.is_finite()) {
+        return Err(PyValueError::new_err(format!("{arg} must be finite")));
+    }
+    Ok(out)
+}
+
+fn rows_out<'py>(py: Python<'py>, rows: &[[f64; 3]]) -> Bound<'py, PyArray2<f64>> {
+    let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+    Array2::from_shape_vec((rows.len(), 3), flat)
+        .expect("N x 3 values by construction")
+        .into_pyarray(py)
+}
+
+fn pairs_out<'py>(py: Python<'py>, pairs: &[[u32; 2]]) -> Bound<'py, PyArray2<i64>> {
+    let flat: Vec<i64> = pairs.iter().flatten().map(|&v| i64::from(v)).collect();
+    Array2::from_shape_vec((pairs.len(), 2), flat)
+        .expect("P x 2 values by construction")
+        .into_pyarray(py)
+}
+
+/// The ``k`` nearest points of ``reference`` (float64 ``(N, 3)``) closer than ``radius`` to
+/// each of ``queries`` (float64 ``(Q, 3)``), exact, ties to the lower index: what
+/// ``scipy.spatial.cKDTree(reference).query(queries, k, distance_upper_bound=radius)`` gives,
+/// but with -1 (not N) for the slots beyond the points in reach. ``cell`` (default ``radius``)
+/// is the search grid's cell: any positive value gives the same answer, about twice the
+/// reference's spacing is fastest. Returns ``(indices int64 (Q, k), distances float64 (Q,
+/// k))``, infinite where -1. Runs with the GIL released.
+#[pyfunction]
+#[pyo3(signature = (reference, queries, k, radius, cell = None))]
+fn cloud_knn_within<'py>(
+    py: Python<'py>,
+    reference: &Bound<'py, PyAny>,
+    queries: &Bound<'py, PyAny>,
+    k: i64,
+    radius: f64,
+    cell: Option<f64>,
+) -> PyResult<Knn<'py>> {
+    let reference = self::points(reference, "reference")?;
+    let queries = self::points(queries, "queries")?;
+    let k = usize::try_from(k)
+        .map_err(|_| PyValueError::new_err(format!("k must be positive, got {k}")))?;
+    let (idx, dist) = py
+        .detach(|| knn_within(&reference, &queries, k, radius, cell))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let idx: Vec<i64> = idx
+        .into_iter()
+        .map(|j| if j == u32::MAX { -1 } else { i64::from(j) })
+        .collect();
+    Ok(knn_out(py, (queries.len(), k), idx, dist))
+}
+
+/// Every pair ``(i, j)``, ``i < j``, of ``points`` (float64 ``(N, 3)``) at most ``radius``
+/// apart, sorted: int64 ``(P, 2)`` (``cKDTree.query_pairs(radius, output_type="ndarray")``
+/// in order). Runs with the GIL released.
+#[pyfunction]
+fn cloud_pairs<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    radius: f64,
+) -> PyResult<Bound<'py, PyArray2<i64>>> {
+    let pts = self::points(points, "points")?;
+    let pairs = py
+        .detach(|| pairs_within(&pts, radius))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(pairs_out(py, &pairs))
+}
+
+/// Labels (int64 ``(N,)``, -1: none) spread into unlabelled nodes along ``edges`` (int64
+/// ``(E, 2)``), one hop per step, for at most ``steps`` steps
+/// (``artreg.perception.regions.propagate`` documents the order). Returns a new int64
+/// ``(N,)`` array; the input is not changed.
+#[pyfunction(name = "spread_labels")]
+fn spread_labels_py<'py>(
+    py: Python<'py>,
+    labels: &Bound<'py, PyAny>,
+    edges: &Bound<'py, PyAny>,
+    steps: usize,
+) -> PyResult<Bound<'py, PyArray1<i64>>> {
+    let mut out = int_vector(labels, "labels")?;
+    let (_, _, flat) = indices(edges, "edges", Some(2), 2, out.len())?;
+    let pairs: Vec<[u32; 2]> = flat.chunks_exact(2).map(|e| [e[0], e[1]]).collect();
+    py.detach(|| spread_labels(&mut out, &pairs, steps))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(out.into_pyarray(py))
+}
+
+/// Sorts a frame's pixels by their height above the support plane (``normal . x + offset =
+/// 0`` in the camera frame, ``normal`` towards the camera), with the table's depth noise
+/// measured on the pixels within ``plane_distance`` (``artreg.perception.noise``). ``depth``
+/// float64 ``(H, W)``. Returns a dict: ``table`` bool ``(H, W)``, ``kept`` and ``foot``
+/// int64 row-major pixel indices, ``pixel_noise`` and ``block_noise`` ``(a, b)`` (sigma = a +
+/// b z^2 of one pixel and of a 3 x 3 mean; without a measurement ``(fallback_sigma, 0)`` and
+/// ``(0, 0)``) and ``measured``. Runs with the GIL released.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn frame_split<'py>(
+    py: Python<'py>,
+    depth: &Bound<'py, PyAny>,
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    normal: &Bound<'py, PyAny>,
+    offset: f64,
+    plane_distance: f64,
+    table_sigmas: f64,
+    min_band: f64,
+    foot_sigmas: f64,
+    max_height: f64,
+    stride: usize,
+    bins: usize,
+    min_samples: usize,
+    fallback_sigma: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (h, w, d) = image(depth, "depth")?;
+    let normal = matrix::<3>(normal, &[3], "normal")?;
+    let params = SplitParams {
+        plane_distance,
+        table_sigmas,
+        min_band,
+        foot_sigmas,
+        max_height,
+        stride,
+        bins,
+        min_samples,
+        fallback_sigma,
+    };
+    let camera = Pinhole { fx, fy, cx, cy };
+    let split = py
+        .detach(|| split_frame(&d, h, w, camera, normal, offset, params))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let out = PyDict::new(py);
+    out.set_item(
+        "table",
+        Array2::from_shape_vec((h, w), split.table)
+            .expect("H x W values by construction")
+            .into_pyarray(py),
+    )?;
+    let ids = |v: Vec<u32>| v.into_iter().map(i64::from).collect::<Vec<_>>();
+    out.set_item("kept", ids(split.kept).into_pyarray(py))?;
+    out.set_item("foot", ids(split.foot).into_pyarray(py))?;
+    let (pixel, block) = split.noise;
+    out.set_item("pixel_noise", (pixel.a, pixel.b))?;
+    out.set_item("block_noise", (block.a, block.b))?;
+    out.set_item("measured", split.measured)?;
+    Ok(out)
+}
+
+/// World points (float64 ``(N, 3)``) of the row-major ``pixels`` (int64 ``(N,)``) of
+/// ``depth`` (float64 ``(H, W)``), through the pinhole and ``world_T_camera`` (float64
+/// ``(4, 4)``). Runs with the GIL released.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn frame_points<'py>(
+    py: Python<'py>,
+    depth: &Bound<'py, PyAny>,
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    world_t_camera: &Bound<'py, PyAny>,
+    pixels: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let (_, w, d) = image(depth, "depth")?;
+    let m = matrix::<16>(world_t_camera, &[4, 4], "world_T_camera")?;
+    let rot = [[m[0], m[1], m[2]], [m[4], m[5], m[6]], [m[8], m[9], m[10]]];
+    let trans = [m[3], m[7], m[11]];
+    let ids = int_vector(pixels, "pixels")?;
+    if ids.iter().any(|&v| v < 0 || v > i64::from(u32::MAX)) {
+        return Err(PyValueError::new_err(
+            "pixels must be row-major indices >= 0",
+        ));
+    }
+    let ids: Vec<u32> = ids.into_iter().map(|v| v as u32).collect();
+    let camera = Pinhole { fx, fy, cx, cy };
+    let pts = py
+        .detach(|| back_project(&d, w, camera, rot, trans, &ids))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(rows_out(py, &pts))
+}
+
+/// Voxel means of ``points`` and ``colors`` (float64 ``(N, 3)``) with voxels whose edge grows
+/// with the depth noise: a point at depth ``depth[i]`` (float64 ``(N,)``) goes to level
+/// ``l``, edge ``voxel_size * sqrt(2)^l``, the least reaching ``max(voxel_size, factor * (a +
+/// b z^2))`` with ``edge_noise = (factor, a, b)``. Returns ``(group int64 (N,), level int64
+/// (M,), points float64 (M, 3), colors float64 (M, 3))``, voxels in key order. Runs with the
+/// GIL released.
+#[pyfunction(name = "voxel_means")]
+#[pyo3(signature = (points, colors, depth, voxel_size, edge_noise = (0.0, 0.0, 0.0)))]
+fn voxel_means_py<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    colors: &Bound<'py, PyAny>,
+    depth: &Bound<'py, PyAny>,
+    voxel_size: f64,
+    edge_noise: (f64, f64, f64),
+) -> PyResult<VoxelsOut<'py>> {
+    let pts = self::points(points, "points")?;
+    let cols = self::points(colors, "colors")?;
+    let z = vector(depth, "depth", pts.len())?;
+    let edge = noise_scaled(voxel_size, edge_noise, "voxel_size")?;
+    let v = py
+        .detach(|| voxel_means(&pts, &cols, &z, voxel_size, edge))
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok((
+        v.group
+            .into_iter()
+            .map(i64::from)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+        v.level
+            .into_iter()
+            .map(i64::from)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+        rows_out(py, &v.points),
+        rows_out(py, &v.colours),
+    ))
+}
+
+type VoxelsOut<'py> = (
+    Bound<'py, PyArray1<i64>>,
+    Bound<'py, PyArray1<i64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+);
+
+/// The region-growing graph of a downsampled cloud (``artreg.perception.segment`` calls it):
+/// k nearest neighbours, statistical outliers, PCA normals, and per edge the geometry, colour
+/// and (with ``depth``, the crop's pinhole and ``camera_T_world``) free-space tests; see
+/// ``artreg_core::perception::region_graph``. Returns a dict of numpy arrays: ``edges`` int64
+/// ``(E, 2)``, ``geometric``, ``coloured``, ``free`` bool ``(E,)``, ``convexity`` float64
+/// ``(E,)``, ``keep``, ``grows`` bool ``(N,)``. Runs with the GIL released.
+#[pyfunction(name = "region_graph")]
+#[pyo3(signature = (
+    points, colors, scale, viewpoint, *, k, cell, max_edge, outlier_std_ratio,
+    min_normal_cos, max_tangent_offset, convex_margin, concave_tolerance, colour_threshold,
+    brightness_weight, min_facing, depth = None, fx = 0.0, fy = 0.0, cx = 0.0, cy = 0.0,
+    camera_t_world = None, gap_tolerance = 0.0, gap_noise = (0.0, 0.0, 0.0), samples = 5
+))]
+#[allow(clippy::too_many_arguments)]
+fn region_graph_py<'py>(
+    py: Python<'py>,
+    points: &Bound<'py, PyAny>,
+    colors: &Bound<'py, PyAny>,
+    scale: &Bound<'py, PyAny>,
+    viewpoint: &Bound<'py, PyAny>,
+    k: usize,
+    cell: f64,
+    max_edge: f64,
+    outlier_std_ratio: f64,
+    min_normal_cos: f64,
+    max_tangent_offset: f64,
+    convex_margin: f64,
+    concave_tolerance: f64,
+    colour_threshold: f64,
+    brightness_weight: f64,
+    min_facing: f64,
+    depth: Option<&Bound<'py, PyAny>>,
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    camera_t_world: Option<&Bound<'py, PyAny>>,
+    gap_tolerance: f64,
+    gap_noise: (f64, f64, f64),
+    samples: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let pts = self::points(points, "points")?;
+    let cols = self::points(colors, "colors")?;
+    let scale = vector(scale, "scale", pts.len())?;
+    let view = matrix::<3>(viewpoint, &[3], "viewpoint")?;
+    if view.iter().any(|v| !v.is_finite()) {
+        return Err(PyValueError::new_err("viewpoint must be finite"));
+    }
+    let params = GraphParams {
+        k,
+        cell,
+        max_edge,
+        outlier_std_ratio,
+        min_normal_cos,
+        max_tangent_offset,
+        convex_margin,
+        concave_tolerance,
+        colour_threshold,
+        brightness_weight,
+        min_facing,
+    };
+    let image_view = match (depth, camera_t_world) {
+        (Some(d), Some(t)) => {
+            let (h, w, d) = image(d, "depth")?;
+            let m = matrix::<16>(t, &[4, 4], "camera_T_world")?;
+            Some((h, w, d, m))
+        }
+        (None, None) => None,
+        _ => {
+            return Err(PyValueError::new_err(
+                "depth and camera_T_world go together",
+            ))
+        }
+    };
+    let tolerance = noise_scaled(gap_tolerance, gap_noise, "gap_tolerance")?;
+    let graph = py
+        .detach(|| {
+            let dv = image_view.as_ref().map(|(h, w, d, m)| DepthView {
+                depth: d,
+                h: *h,
+                w: *w,
+                camera: Pinhole { fx, fy, cx, cy },
+                rot: [[m[0], m[1], m[2]], [m[4], m[5], m[6]], [m[8], m[9], m[10]]],
+                trans: [m[3], m[7], m[11]],
+                tolerance,
+                samples,
+            });
+            region_graph(&pts, &cols, &scale, view, params, dv.as_ref())
+        })
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let out = PyDict::new(py);
+    out.set_item("edges", pairs_out(py, &graph.edges))?;
+    out.set_item("geometric", graph.geometric.into_pyarray(py))?;
+    out.set_item("coloured", graph.coloured.into_pyarray(py))?;
+    out.set_item("free", graph.free.into_pyarray(py))?;
+    out.set_item("convexity", graph.convexity.into_pyarray(py))?;
+    out.set_item("keep", graph.keep.into_pyarray(py))?;
+    out.set_item("grows", graph.grows.into_pyarray(py))?;
+    Ok(out)
+}
+
+/// Adds the perception functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(cloud_knn_within, m)?)?;
+    m.add_function(wrap_pyfunction!(cloud_pairs, m)?)?;
+    m.add_function(wrap_pyfunction!(spread_labels_py, m)?)?;
+    m.add_function(wrap_pyfunction!(frame_split, m)?)?;
+    m.add_function(wrap_pyfunction!(frame_points, m)?)?;
+    m.add_function(wrap_pyfunction!(voxel_means_py, m)?)?;
+    m.add_function(wrap_pyfunction!(region_graph_py, m)?)?;
     m.add_function(wrap_pyfunction!(cloud_knn, m)?)?;
     m.add_function(wrap_pyfunction!(cloud_normals, m)?)?;
     m.add_function(wrap_pyfunction!(graph_components, m)?)?;

@@ -109,13 +109,18 @@ def part_frames(
     norm = np.linalg.norm(up_v)
     if norm == 0:
         raise ValueError("up must be a non-zero vector")
-    up_v /= norm
+    return _part_frames(pts, st, up_v / norm, rest_angle)
+
+
+def _part_frames(pts, st, up_v, rest_angle) -> list[PartFrame]:
+    """:func:`part_frames` of checked arguments (``up_v`` a unit vector)."""
     first = st[:-1]
-    counts = np.diff(st).astype(np.float64)
-    group = np.repeat(np.arange(len(first)), np.diff(st))
+    sizes = np.diff(st)
+    counts = sizes.astype(np.float64)
     spans = list(pairwise(st.tolist()))
     centroid = np.add.reduceat(pts, first, axis=0) / counts[:, None]
-    q = pts - centroid[group]
+    # (Repeating the parts' rows: a fancy index of a (G, 3) array by N rows costs ~10x.)
+    q = pts - np.repeat(centroid, sizes, axis=0)
     # One small matrix product per part (a loop over the parts, not the points): cheaper
     # than any (N, 3, 3) temporary.
     cov = np.stack([q[a:b].T @ q[a:b] for a, b in spans]) / counts[:, None, None]
@@ -136,7 +141,7 @@ def part_frames(
         w2, v2 = np.linalg.eigh(basis.T @ cov @ basis)
         vx[rest] = (v2[:, :, 1] @ basis.T)[rest]
         w[rest] = np.stack([w2[:, 1], w2[:, 0], cov @ up_v @ up_v], axis=1)[rest]
-    along = np.einsum("ij,ij->i", q, vx[group])
+    along = np.einsum("ij,ij->i", q, np.repeat(vx, sizes, axis=0))
     vx[np.add.reduceat(along * along * along, first) < 0] *= -1.0
     vy = np.cross(vz, vx)
     axes = np.stack([vx, vy, vz], axis=2)

@@ -29,6 +29,7 @@ def crosses_gap(
     *,
     tolerance: float = 0.003,
     samples: int = 5,
+    tolerance_noise: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> NDArray[np.bool_]:
     """Which segments ``start[i] -> end[i]`` pass in front of a farther surface or a hole.
 
@@ -46,6 +47,10 @@ def crosses_gap(
         How far behind a sample the seen surface must lie to count as a gap, metres.
     samples : int
         Interior samples per segment (the end points themselves are not tested).
+    tolerance_noise : (float, float, float)
+        ``(factor, a, b)``: at a sample of depth z the tolerance is
+        ``max(tolerance, factor * (a + b z^2))`` (``a + b z^2`` the depth noise there, see
+        :class:`artreg.perception.noise.RangeNoise`); zeros keep it fixed.
 
     Returns
     -------
@@ -75,6 +80,7 @@ def crosses_gap(
         float(cy),
         tol,
         positive_int("samples", samples),
+        tuple(float(v) for v in tolerance_noise),
     )
 
 
@@ -89,6 +95,7 @@ def boundary_pixels(
     jump_factor: float = 5.0,
     valley_depth: float = 0.003,
     valley_stencil: int = 4,
+    valley_noise: tuple[float, float, float] = (0.0, 0.0, 0.0),
 ) -> NDArray[np.bool_]:
     """Kept pixels on a silhouette, a depth discontinuity or a depth valley.
 
@@ -116,6 +123,13 @@ def boundary_pixels(
         Pinhole intrinsics.
     jump_factor : float
         Discontinuity threshold in pixel footprints.
+    valley_depth : float
+        Valley threshold, metres.
+    valley_stencil : int
+        Pixels between a valley and the two it is compared with.
+    valley_noise : (float, float, float)
+        ``(factor, a, b)``: at a pixel of depth z the valley threshold is
+        ``max(valley_depth, factor * (a + b z^2))``; zeros keep it fixed.
 
     Returns
     -------
@@ -130,4 +144,7 @@ def boundary_pixels(
     st = positive_int("valley_stencil", valley_stencil)
     # One pass in Rust on squared lengths (the NumPy formulation it replaced made a dozen
     # full-size temporaries: ~5x the CPU time on a 640 x 480 crop).
-    return depth_boundaries(d, k, float(fx), float(fy), float(cx), float(cy), factor, valley, st)
+    noise = tuple(float(v) for v in valley_noise)
+    return depth_boundaries(
+        d, k, float(fx), float(fy), float(cx), float(cy), factor, valley, st, noise
+    )

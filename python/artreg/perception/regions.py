@@ -1,19 +1,24 @@
-"""Region growing as connected components of a kd-tree neighbour graph (paper Sec. 3.4.1).
+"""Region growing as connected components of a neighbour graph (paper Sec. 3.4.1).
 
 PCL's region growing (Rusu 2008) grows from seeds across neighbours that pass a smoothness
 and a colour test, then merges regions of similar colour. Growing from seeds across passing
 edges until no seed is left is exactly the connected components of the graph of passing
-edges, so the whole step is a handful of vectorised edge tests and one
-``scipy.sparse.csgraph.connected_components`` call: no per-point Python loop.
+edges, so the whole step is one pass of edge tests and one union-find, in Rust
+(``artreg._core.region_graph`` builds the k-nearest-neighbour graph of the voxels and tests
+every edge; ``graph_components`` labels the components): no per-point Python loop. The
+functions here work on regions: absorbing, merging, adopting and spreading labels.
 
-Geometry test of an edge (i, j), with unit offset x = (p_j - p_i) / |p_j - p_i|:
+Geometry test of an edge (i, j), with unit offset x = (p_i - p_j) / |p_i - p_j|:
 
 - smooth: the normals agree within ``max_normal_angle`` and x lies in the tangent plane
-  (|n . x| small), which cuts steps between parallel faces; or
-- convex: (n_i - n_j) . (p_i - p_j) > 0 by a margin (the LCCP criterion, Stein et al. 2014):
+  (|n . x| small, n the mean normal), which cuts steps between parallel faces; or
+- convex: (n_i - n_j) . x > 0 by a margin (the LCCP criterion, Stein et al. 2014):
   the faces of one box meet at convex edges, while two touching parts meet in a concave
   crease, which is what keeps touching parts of one colour apart; so a smooth edge that
   turns concave by more than a tolerance is cut too.
+
+Colour test: the distance of :mod:`artreg.perception.colour` between the ends' colours.
+Free-space test: :func:`artreg.perception.gaps.crosses_gap`.
 """
 
 from __future__ import annotations
@@ -22,9 +27,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
-from artreg._core import graph_components
+from artreg._core import cloud_knn_within, cloud_pairs, graph_components, spread_labels
 from artreg.perception.colour import colour_features, feature_distance
 from artreg.perception.downsample import group_means
 
@@ -56,72 +60,12 @@ def knn_edges(
     return np.stack([src[ok], dst[ok]], axis=1).astype(np.intp)
 
 
-def geometry_test(
-    points: NDArray[np.float64],
-    normals: NDArray[np.float64],
-    edges: NDArray[np.intp],
-    *,
-    max_normal_angle: float,
-    max_tangent_offset: float,
-    convex_margin: float,
-    concave_tolerance: float,
-) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
-    """Edges passing the smoothness-or-convexity test (see the module docstring).
-
-    Parameters
-    ----------
-    points, normals : ndarray, shape (N, 3)
-    edges : ndarray, shape (E, 2)
-    max_normal_angle : float
-        Radians between the two normals for a smooth edge.
-    max_tangent_offset : float
-        Largest |n . x| (sine of the edge's elevation off the tangent plane) for a smooth edge.
-    convex_margin : float
-        Least (n_i - n_j) . x_ij for a convex edge, with x_ij the unit offset i - j.
-    concave_tolerance : float
-        Edges with (n_i - n_j) . x_ij below minus this are cut even when smooth: where a
-        part meets a taller one, estimated normals turn gradually across the crease, each
-        step small enough to look smooth, but every step turns the concave way.
-
-    Returns
-    -------
-    passed : ndarray of bool, shape (E,)
-    convexity : ndarray, shape (E,)
-        (n_i - n_j) . x_ij per edge (> 0 convex, < 0 concave).
-    """
-    i, j = edges[:, 0], edges[:, 1]
-    ni, nj = normals[i], normals[j]
-    x = points[i] - points[j]
-    x /= np.maximum(np.linalg.norm(x, axis=1, keepdims=True), 1e-12)
-    cos = np.einsum("ij,ij->i", ni, nj)
-    navg = ni + nj
-    navg /= np.maximum(np.linalg.norm(navg, axis=1, keepdims=True), 1e-12)
-    smooth = (cos >= np.cos(max_normal_angle)) & (
-        np.abs(np.einsum("ij,ij->i", navg, x)) <= max_tangent_offset
-    )
-    c = np.einsum("ij,ij->i", ni - nj, x)
-    return (smooth & (c >= -concave_tolerance)) | (c > convex_margin), c
-
-
-def colour_test(
-    features: NDArray[np.float64],
-    edges: NDArray[np.intp],
-    *,
-    threshold: float,
-    brightness_weight: float,
-) -> NDArray[np.bool_]:
-    """Edges whose end colours (features of :func:`colour_features`) are within threshold."""
-    return (
-        feature_distance(features[edges[:, 0]], features[edges[:, 1]], brightness_weight)
-        <= threshold
-    )
-
-
 def components(n: int, edges: NDArray[np.intp], keep: NDArray[np.bool_]) -> NDArray[np.intp]:
     """Connected-component label of each of ``n`` nodes over the kept edges, numbered by
     their lowest node (as ``scipy.sparse.csgraph.connected_components``; union-find in Rust,
     without the sparse matrix: ~10x cheaper on the pipeline's ~25k edges)."""
-    return graph_components(n, edges[keep].astype(np.int64, copy=False)).astype(np.intp)
+    kept = np.compress(keep, edges, axis=0).astype(np.int64, copy=False)
+    return graph_components(n, kept).astype(np.intp)
 
 
 def compact(labels: NDArray[np.intp]) -> NDArray[np.intp]:
@@ -147,7 +91,8 @@ def _region_pairs(labels, edges, mask=None, weights=None):
     if mask is None:
         la, lb = labels[edges[:, 0]], labels[edges[:, 1]]
     else:
-        la, lb = labels[edges[mask, 0]], labels[edges[mask, 1]]
+        masked = np.compress(mask, edges, axis=0)
+        la, lb = labels[masked[:, 0]], labels[masked[:, 1]]
     ok = np.flatnonzero((la != lb) & (la >= 0) & (lb >= 0))
     la, lb = la[ok], lb[ok]
     lo, hi = np.minimum(la, lb), np.maximum(la, lb)
@@ -197,7 +142,9 @@ def merge_similar_colour(
     a_all, b_all, n_all = _region_pairs(labels, edges)
     total = n_all[np.searchsorted(a_all * r + b_all, a * r + b)]
     valid = labels >= 0
-    mean = colour_features(group_means(colors[valid], labels[valid]), floor=1e-3)
+    mean = colour_features(
+        group_means(np.compress(valid, colors, axis=0), labels[valid]), floor=1e-3
+    )
     close = (feature_distance(mean[a], mean[b], brightness_weight) <= threshold) & (
         n_cand >= np.maximum(min_fraction * total, min_edges)
     )
@@ -293,7 +240,9 @@ def distinct_small(
     if not cand.any():
         return out
     a, b, _ = _region_pairs(labels, edges)
-    mean = colour_features(group_means(colors[valid], labels[valid]), floor=1e-3)
+    mean = colour_features(
+        group_means(np.compress(valid, colors, axis=0), labels[valid]), floor=1e-3
+    )
     # Only big neighbours count: specks around a sliver are its own part's noise.
     big = sizes >= max_size
     near = feature_distance(mean[a], mean[b], brightness_weight) <= threshold
@@ -374,7 +323,7 @@ def adopt_edge_on(
     n_comp = int(comp.max()) + 1
     sizes = np.bincount(comp[on])
     need = np.maximum(attach_ratio * np.sqrt(sizes), 1.0)
-    comp_mean = colour_features(group_means(colors[on], comp[on]), floor=1e-3)
+    comp_mean = colour_features(group_means(np.compress(on, colors, axis=0), comp[on]), floor=1e-3)
     convex = allowed & (convexity > convex_margin)
     ec = np.concatenate([comp[i[convex]], comp[j[convex]]])
     other = np.concatenate([j[convex], i[convex]])
@@ -393,7 +342,9 @@ def adopt_edge_on(
         ci, ri = np.nonzero(attached)
         if ci.size == 0:
             break
-        reg_mean = colour_features(group_means(colors[lab], out[lab]), floor=1e-3)
+        reg_mean = colour_features(
+            group_means(np.compress(lab, colors, axis=0), out[lab]), floor=1e-3
+        )
         far = feature_distance(comp_mean[ci], reg_mean[ri], brightness_weight) > threshold
         attached[ci[far], ri[far]] = False
         adopt = np.flatnonzero((attached.sum(axis=1) == 1) & ~done)
@@ -440,26 +391,21 @@ def propagate(
 ) -> NDArray[np.intp]:
     """Spread labels into unlabelled nodes along ``allowed`` edges, one hop per step.
 
-    Every step is one vectorised pass over the edges (a breadth-first front from all labelled
-    nodes at once); where two fronts meet, the first to arrive keeps the node.
+    Every step is one pass over the edges (a breadth-first front from all labelled nodes at
+    once, reading the labels as they were before the step): an unlabelled second end takes
+    its edge's first end's label, then an unlabelled first end its second end's; a later
+    write wins. Where two fronts meet, the first to arrive keeps the node (Rust:
+    ``artreg._core.spread_labels``).
     """
-    out = labels.copy()
-    e = edges[allowed]
-    for _ in range(steps):
-        li, lj = out[e[:, 0]], out[e[:, 1]]
-        to_j = (li >= 0) & (lj < 0)
-        to_i = (lj >= 0) & (li < 0)
-        if not (to_i.any() or to_j.any()):
-            break
-        out[e[to_j, 1]] = li[to_j]
-        out[e[to_i, 0]] = lj[to_i]
-    return out
+    e = np.compress(allowed, edges, axis=0).astype(np.int64, copy=False)
+    out = spread_labels(np.asarray(labels, dtype=np.int64), e, int(steps))
+    return out.astype(np.intp, copy=False)
 
 
 def leftover_parts(
     points: NDArray[np.float64],
     colors: NDArray[np.float64],
-    region_tree: cKDTree,
+    region_points: NDArray[np.float64],
     region_labels: NDArray[np.intp],
     region_colors: NDArray[np.float64],
     *,
@@ -468,12 +414,12 @@ def leftover_parts(
     join_radius: float,
     adopt: bool = False,
     links: NDArray[np.intp] | None = None,
+    scale: NDArray[np.float64] | None = None,
     min_size: int,
     min_adopt: int | None = None,
     colour_threshold: float,
     threshold: float,
     brightness_weight: float,
-    workers: int = 1,
 ) -> NDArray[np.intp]:
     """Parts of their own among the nodes every other step left unlabelled.
 
@@ -502,15 +448,18 @@ def leftover_parts(
     ----------
     points, colors : ndarray, shape (M, 3)
         The unlabelled nodes.
-    region_tree : scipy.spatial.cKDTree
-        Over the nodes of the existing regions (and possibly unlabelled ones, label -1).
+    region_points : ndarray, shape (T, 3)
+        The nodes of the existing regions (and possibly unlabelled ones, label -1).
     region_labels : ndarray of intp, shape (T,)
-        Label of each of ``region_tree``'s points (-1: none).
+        Label of each of ``region_points`` (-1: none).
     region_colors : ndarray, shape (T, 3)
-        RGB of each of ``region_tree``'s points.
+        RGB of each of ``region_points``.
     links : ndarray of intp, shape (P, 2), optional
         Node pairs linked whatever their distance (see above), e.g. from
         :func:`pixel_links`.
+    scale : ndarray, shape (M,), optional
+        Each node's voxel scale: two nodes are linked within ``radius`` times the larger
+        (default 1).
 
     Returns
     -------
@@ -522,13 +471,19 @@ def leftover_parts(
     smallest = min(min_size, min_adopt) if adopt and min_adopt is not None else min_size
     if len(points) < smallest:
         return out
-    pairs = cKDTree(points).query_pairs(radius, output_type="ndarray")
+    if scale is None:
+        pairs = cloud_pairs(points, radius)
+    else:
+        # Within the largest reach, then each pair within its own.
+        pairs = cloud_pairs(points, radius * float(scale.max()))
+        d = np.take(points, pairs[:, 0], axis=0) - np.take(points, pairs[:, 1], axis=0)
+        reach = radius * np.maximum(scale[pairs[:, 0]], scale[pairs[:, 1]])
+        pairs = pairs[np.einsum("ij,ij->i", d, d) <= reach * reach]
     if links is not None and len(links):
         pairs = np.concatenate([pairs, np.asarray(links, dtype=pairs.dtype).reshape(-1, 2)])
     feats = colour_features(colors)
-    ok = feature_distance(feats[pairs[:, 0]], feats[pairs[:, 1]], brightness_weight) <= (
-        colour_threshold
-    )
+    fa, fb = np.take(feats, pairs[:, 0], axis=0), np.take(feats, pairs[:, 1], axis=0)
+    ok = feature_distance(fa, fb, brightness_weight) <= colour_threshold
     comp = components(len(points), pairs, ok)
     sizes = np.bincount(comp)
     sel = np.flatnonzero(sizes[comp] >= smallest)
@@ -540,22 +495,20 @@ def leftover_parts(
     similar = sizes[kept] < min_size
     lab = region_labels >= 0
     start = int(region_labels.max()) + 1 if lab.any() else 0
-    comp_mean = colour_features(group_means(colors[sel], comp_sel), floor=1e-3)
+    comp_mean = colour_features(group_means(np.take(colors, sel, axis=0), comp_sel), floor=1e-3)
     if lab.any():
-        # The 8 nearest tree points within reach: enough to find the regions a component
-        # meets (each of its nodes asks), without a tree over the labelled nodes alone.
-        k = min(8, region_tree.n)
-        dist, near = region_tree.query(
-            points[sel], k=k, distance_upper_bound=touch_radius, workers=workers
-        )
-        dist, near = dist.reshape(len(sel), k), near.reshape(len(sel), k)
-        hit = np.isfinite(dist)
+        # The 8 nearest region points within reach: enough to find the regions a component
+        # meets (each of its nodes asks), without a search over the labelled nodes alone.
+        queries = np.take(points, sel, axis=0)
+        near, _ = cloud_knn_within(region_points, queries, 8, touch_radius, radius)
+        hit = near >= 0
         who = np.broadcast_to(comp_sel[:, None], hit.shape)[hit]
         reg = region_labels[near[hit]]
         who, reg = who[reg >= 0], reg[reg >= 0]
         key = np.unique(who.astype(np.int64) * start + reg)
         pc, pr = key // start, key % start
-        reg_mean = colour_features(group_means(region_colors[lab], region_labels[lab]), floor=1e-3)
+        reg_cols = np.compress(lab, region_colors, axis=0)
+        reg_mean = colour_features(group_means(reg_cols, region_labels[lab]), floor=1e-3)
         close = feature_distance(comp_mean[pc], reg_mean[pr], brightness_weight) <= threshold
         similar[pc[close]] = True
         # A component between two regions is not a part hidden under one: it is their side
@@ -570,7 +523,7 @@ def leftover_parts(
         own = close & (touches[pc] == 1)
         mapping[pc[own]] = pr[own]
     mapping[new] = start + join_pieces(
-        points[sel], comp_sel, comp_mean, new, join_radius, brightness_weight
+        np.take(points, sel, axis=0), comp_sel, comp_mean, new, join_radius, brightness_weight
     )
     out[sel] = mapping[comp_sel]
     return out
@@ -613,7 +566,8 @@ def pixel_links(
         inside = np.flatnonzero((r < h) & (c >= 0) & (c < w))
         other = index[r[inside], c[inside]]
         a, b = inside[other >= 0], other[other >= 0]
-        near = np.einsum("ij,ij->i", points[a] - points[b], points[a] - points[b])
+        d = np.take(points, a, axis=0) - np.take(points, b, axis=0)
+        near = np.einsum("ij,ij->i", d, d)
         ok = (near <= max_distance**2) & (nodes[a] != nodes[b])
         out.append(np.stack([nodes[a[ok]], nodes[b[ok]]], axis=1))
     return np.concatenate(out)
@@ -624,15 +578,13 @@ def join_pieces(points, comp, comp_mean, new, join_radius, brightness_weight, th
     ``join_radius`` apart are one part (the part under a lid can show on both sides of it)."""
     if new.size < 2:
         return np.arange(new.size)
-    from scipy.spatial import cKDTree
-
-    trees = [cKDTree(points[comp == c]) for c in new]
+    pieces = [np.compress(comp == c, points, axis=0) for c in new]
     a, b = np.triu_indices(new.size, 1)
     near = feature_distance(comp_mean[new[a]], comp_mean[new[b]], brightness_weight) <= threshold
-    # A short loop over the few candidate pairs of pieces (each query is vectorised).
+    # A short loop over the few candidate pairs of pieces (each query is one Rust call).
     for k in np.flatnonzero(near):
-        d, _ = trees[a[k]].query(trees[b[k]].data, k=1, distance_upper_bound=join_radius)
-        near[k] = bool(np.isfinite(d).any())
+        hit, _ = cloud_knn_within(pieces[a[k]], pieces[b[k]], 1, join_radius)
+        near[k] = bool((hit >= 0).any())
     graph = coo_matrix((np.ones(int(near.sum())), (a[near], b[near])), shape=(new.size,) * 2)
     _, group = connected_components(graph, directed=False)
     # Number the groups in order of their first piece.

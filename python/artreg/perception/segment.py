@@ -1,25 +1,32 @@
 """From one RGB-D frame to parts with frames (paper Sec. 3.4.1, the whole pipeline).
 
-Stages: support plane (RANSAC on a pixel sample, applied to every pixel; points kept from
-3.5 sigma of the measured table noise above it, 2.5 sigma at a part's foot) -> robot bodies
-(ray cast against the posed link meshes) -> boundary pixels (silhouettes, depth jumps and
-depth valleys, i.e. narrow gaps and concave creases, left out of growing) -> voxel
-downsampling (3 mm; voxel means) -> k nearest neighbours (an exact grid search in Rust) ->
-statistical outliers -> normals (Rust) ->
-region growing (connected components of the edges passing the geometry, free-space and
-colour tests; faces seen edge-on do not grow) -> small-region absorption (slivers of their
-own colour kept) -> colour merging -> edge-on faces grown among themselves: a side face
-joins its region, an isolated edge-on area is a part of its own (a stacked or toppled
-pair's lower part) -> leftovers: the voxels still unlabelled (outliers included) re-linked
-within 7.5 mm, a piece of another colour than the one region it touches is a part (the strip
-a lid leaves of the part under it) -> labels spread into the rest of the edge-on faces ->
-labels carried back to every full-resolution pixel through its voxel, boundary pixels to
-the nearest labelled voxel; the pixels farther than that from every region (a strip seen
-only as depth jumps) go through the leftover step again, with the voxels' leftover parts,
-so that pieces of one part on both sides of its lid are joined; what is still left, linked
-as image neighbours too (a face seen edge-on steps in depth from pixel to pixel), may make
-new parts -> the part's foot: pixels of the band's upper sigma within 3 mm of a part's
-voxels -> one :class:`Part` per region.
+Stages: support plane (RANSAC on a pixel sample, applied to every pixel; the table's depth
+noise measured against depth on it, :mod:`artreg.perception.noise`; points kept from 3.5
+sigma of that noise above it, 2.5 sigma at a part's foot) -> robot bodies (ray cast against
+the posed link meshes) -> boundary pixels (silhouettes, depth jumps and depth valleys, i.e.
+narrow gaps and concave creases, left out of growing) -> voxel downsampling (voxel means;
+3 mm, larger where the depth is noisier) -> the region-growing graph in one Rust pass: k
+nearest neighbours, statistical outliers, normals, and the geometry, free-space and colour
+test of every edge ->
+region growing (connected components of the edges passing all three; faces seen edge-on do
+not grow) -> small-region absorption (slivers of their own colour kept) -> colour merging
+-> edge-on faces grown among themselves: a side face joins its region, an isolated edge-on
+area is a part of its own (a stacked or toppled pair's lower part) -> leftovers: the voxels
+still unlabelled (outliers included) re-linked within 2.5 voxels, a piece of another colour
+than the one region it touches is a part (the strip a lid leaves of the part under it) ->
+labels spread into the rest of the edge-on faces -> labels carried back to every
+full-resolution pixel through its voxel, boundary pixels to the nearest labelled voxel; the
+pixels farther than that from every region (a strip seen only as depth jumps) go through the
+leftover step again, with the voxels' leftover parts, so that pieces of one part on both
+sides of its lid are joined; what is still left, linked as image neighbours too (a face
+seen edge-on steps in depth from pixel to pixel), may make new parts -> the part's foot:
+pixels of the band's upper sigmas within a voxel of a part's voxels -> one :class:`Part`
+per region.
+
+Every length that noise can defeat (the band, the valley and free-space depths, the voxel
+edge) is the larger of its tuned value and a multiple of the noise measured at the pixel's
+depth, so the simulator's frames keep the tuned values and a noisier sensor's far pixels get
+larger ones (BENCHMARKS.md, Perception: real Kinect frames).
 """
 
 from __future__ import annotations
@@ -31,20 +38,23 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import uniform_filter
-from scipy.spatial import cKDTree
 
-from artreg._core import cloud_knn
+from artreg._core import cloud_knn_within, frame_points, frame_split, region_graph, voxel_means
 from artreg.perception import regions
 from artreg.perception._checks import as_matching, as_points, as_vector3
 from artreg.perception.colour import colour_features
-from artreg.perception.downsample import group_means, voxel_index
-from artreg.perception.frames import part_frames
-from artreg.perception.gaps import boundary_pixels, crosses_gap
-from artreg.perception.normals import estimate_normals
-from artreg.perception.outliers import inliers_from_distances
+from artreg.perception.downsample import group_means
+from artreg.perception.frames import _part_frames
+from artreg.perception.gaps import boundary_pixels
+from artreg.perception.noise import RangeNoise
 from artreg.perception.parts import Part
 from artreg.perception.plane import Plane, fit_plane
 from artreg.perception.robot import robot_points_mask
+
+#: The table's noise is measured in this many depth bins of at least ``_NOISE_MIN_SAMPLES``
+#: sample blocks each (fewer blocks in all: no measurement, the fixed lengths apply).
+_NOISE_BINS = 8
+_NOISE_MIN_SAMPLES = 50
 
 
 @dataclass(frozen=True)
@@ -55,12 +65,12 @@ class SegmentationConfig:
     ----------
     plane_distance : float
         RANSAC inlier distance; points nearer the table than this are the table's in the
-        returned ``table`` mask, and it caps the band below.
+        returned ``table`` mask, and the table's noise is measured on them.
     table_sigmas : float
-        Points are kept from this many standard deviations of the table's own noise above
-        the plane (measured per frame, robustly, on the plane's inliers; a band of at most
-        ``plane_distance``): 4.5 sigma leaves ~1e-5 of the table's points, while a fixed
-        6 mm band cut a 6 mm strip off the foot of every part.
+        Points are kept from this many standard deviations of the table's own single-pixel
+        noise at their depth above the plane (measured per frame, robustly, in depth bins:
+        :mod:`artreg.perception.noise`). 3.5 sigma leaves ~2e-4 of the table's points, while
+        a fixed 6 mm band cut a 6 mm strip off the foot of every part.
     min_table_band : float
         The band is at least this (metres), for noise-free depth.
     foot_sigmas : float
@@ -68,7 +78,7 @@ class SegmentationConfig:
         within ``foot_distance`` of its voxels (the part's foot; the arm's target keeps
         >= 97 % of a touched object's pixels, and the band held 2-3 % of them).
     foot_distance : float
-        See ``foot_sigmas``.
+        See ``foot_sigmas`` (times the scale of the nearest voxel).
     plane_iterations : int
         RANSAC hypotheses.
     plane_stride : int
@@ -84,12 +94,25 @@ class SegmentationConfig:
         row or column) is in a gap or a concave crease.
     valley_stencil : int
         Stencil half-width of the valley test, pixels.
+    valley_noise_factor : float
+        The valley test's depth is at least this many single-pixel noise sigmas at the
+        pixel's depth (3.4: ``valley_depth`` in sigmas of the simulator's 0.9 mm, so its
+        frames keep 3 mm; a Kinect's 2.7 mm at 1.5 m asks for 9 mm, where its 5 mm disparity
+        steps made valleys all over a flat box).
     voxel_size : float
-        Downsampling voxel edge (region growing runs on one point per voxel).
+        Downsampling voxel edge (region growing runs on one point per voxel) where the
+        depth is precise; see ``node_noise_factor``.
+    node_noise_factor : float
+        A voxel's edge is at least this many 3 x 3-mean noise sigmas at its depth, in steps
+        of sqrt(2) from ``voxel_size`` (Rust: ``artreg._core.voxel_means``);
+        the lengths counted in voxels (``max_edge_length``, ``leftover_radius``,
+        ``foot_distance``) grow with it. On the simulator's frames (0.3 mm) the edge stays
+        ``voxel_size``; on the Kinect frames (1.5-2.4 mm) it is 6-8.5 mm, where 3 mm nodes
+        were too noisy for their normals.
     neighbours : int
         k of the neighbour graph (normals, outliers and edges).
     max_edge_length : float
-        Longest neighbour edge, as a multiple of ``voxel_size``.
+        Longest neighbour edge, as a multiple of the larger of its two voxels' edges.
     outlier_std_ratio : float
         Statistical outlier threshold (standard deviations).
     max_normal_angle : float
@@ -111,6 +134,10 @@ class SegmentationConfig:
         in shading by up to ~2x).
     gap_tolerance : float
         Free-space test: how far behind an edge the seen surface must be.
+    gap_noise_factor : float
+        The free-space test's depth is at least this many 3 x 3-mean noise sigmas at the
+        sample's depth (5: ``gap_tolerance`` in sigmas of the simulator's 0.3 mm; both the
+        sample, between two voxel means, and the seen depth, a 3 x 3 mean, are that noisy).
     min_region_points : int
         Regions with fewer voxels are absorbed by a neighbour (or dropped).
     min_facing : float
@@ -130,7 +157,8 @@ class SegmentationConfig:
         How many voxel hops labels spread into the faces seen edge-on.
     leftover_radius : float
         The leftover step (:func:`artreg.perception.regions.leftover_parts`) links unlabelled
-        voxels this close (2.5 voxels: a side face at half the wrist camera's resolution is
+        voxels this close, times the larger voxel's scale (2.5 voxels: a side face at half
+        the wrist camera's resolution is
         sparser than the neighbour graph's longest edge) and, among the voxels, looks this
         far for the regions a piece touches (``2 * fill_distance`` for the pixels left over
         after filling).
@@ -158,8 +186,12 @@ class SegmentationConfig:
         reach back farther than ``fill_distance`` from the face that the camera sees.
     seed : int
         RANSAC seed.
-    workers : int
-        Threads for kd-tree queries (-1: all cores).
+
+    Notes
+    -----
+    The pipeline runs on one thread: its neighbour searches, graph and image tests are in
+    the Rust core (``artreg._core``), and the NumPy products it makes are (N, 3) by (3, 3),
+    which one BLAS thread serves best (see ``_one_blas_thread``).
     """
 
     plane_distance: float = 0.006
@@ -174,7 +206,9 @@ class SegmentationConfig:
     jump_factor: float = 5.0
     valley_depth: float = 0.003
     valley_stencil: int = 4
+    valley_noise_factor: float = 3.4
     voxel_size: float = 0.003
+    node_noise_factor: float = 3.5
     neighbours: int = 8
     max_edge_length: float = 1.5
     outlier_std_ratio: float = 3.0
@@ -187,6 +221,7 @@ class SegmentationConfig:
     brightness_weight: float = 0.2
     merge_brightness_weight: float = 0.05
     gap_tolerance: float = 0.0015
+    gap_noise_factor: float = 5.0
     min_region_points: int = 50
     min_facing: float = 0.6
     min_alone: int = 130
@@ -201,7 +236,6 @@ class SegmentationConfig:
     min_part_points: int = 30
     min_adopt_points: int = 3
     seed: int = 0
-    workers: int = 1
 
 
 @dataclass(frozen=True, eq=False)
@@ -220,6 +254,8 @@ class Segmentation:
         Pixels within ``plane_distance`` of the plane.
     timings : dict of str to float
         Seconds spent per stage.
+    noise : RangeNoise or None
+        The depth noise measured on the plane (None without a plane).
     """
 
     parts: list[Part]
@@ -227,6 +263,7 @@ class Segmentation:
     plane: Plane | None
     table: NDArray[np.bool_]
     timings: dict[str, float] = field(default_factory=dict)
+    noise: RangeNoise | None = None
 
 
 def _check_frame(frame) -> None:
@@ -273,22 +310,34 @@ def label_regions(
     ndarray of intp, shape (N,)
         Region index (0 = largest) or -1.
     """
+    pts = as_points("points", points, allow_empty=True)
     return _label_regions(
-        points, colors, viewpoint, config, depth_view=depth_view, timings=timings
+        pts, colors, viewpoint, config, np.ones(len(pts)), depth_view=depth_view, timings=timings
     )[0]
 
 
 def _leftover(
-    config, points, colors, tree, tree_labels, tree_colors, touch_radius, adopt, links=None
+    config,
+    points,
+    colors,
+    ref_points,
+    ref_labels,
+    ref_colors,
+    touch_radius,
+    adopt,
+    *,
+    scale,
+    links=None,
 ):
     """:func:`regions.leftover_parts` with the configured sizes and thresholds."""
     return regions.leftover_parts(
         points,
         colors,
-        tree,
-        tree_labels,
-        tree_colors,
+        ref_points,
+        ref_labels,
+        ref_colors,
         radius=config.leftover_radius,
+        scale=scale,
         touch_radius=touch_radius,
         join_radius=config.leftover_join_radius,
         adopt=adopt,
@@ -298,7 +347,6 @@ def _leftover(
         colour_threshold=config.colour_threshold,
         threshold=config.leftover_colour_threshold,
         brightness_weight=config.merge_brightness_weight,
-        workers=config.workers,
     )
 
 
@@ -307,11 +355,12 @@ def _edge_on_strips(
     labels,
     points,
     colors,
+    scale,
     group,
     pixel_points,
     pixels,
     shape,
-    ref_tree,
+    ref_points,
     ref_labels,
     ref_cols,
 ):
@@ -328,15 +377,13 @@ def _edge_on_strips(
 
     Parameters
     ----------
-    labels, points, colors : ndarray, (M,), (M, 3), (M, 3)
+    labels, points, colors, scale : ndarray, (M,), (M, 3), (M, 3), (M,)
         The leftover nodes (voxels of the pixels left over after filling), their labels
-        from :func:`regions.leftover_parts`, their means.
+        from :func:`regions.leftover_parts`, their means and voxel scales.
     group, pixel_points, pixels : ndarray, (P,), (P, 3), (P, 2)
         Each leftover pixel's node, point and (row, column) in an image of ``shape``.
-    ref_tree : scipy.spatial.cKDTree
-        Over the regions' voxels.
-    ref_labels, ref_cols : ndarray
-        Their labels and colours.
+    ref_points, ref_labels, ref_cols : ndarray
+        The regions' voxels, their labels and colours.
 
     Returns
     -------
@@ -354,17 +401,17 @@ def _edge_on_strips(
     # The parts the leftover step just made count as regions: a strip of one of them is
     # not a second part.
     made = np.flatnonzero(labels >= 0)
-    tree = cKDTree(np.concatenate([ref_tree.data, points[made]])) if made.size else ref_tree
     new = _leftover(
         config,
         points[todo],
         colors[todo],
-        tree,
+        np.concatenate([ref_points, points[made]]),
         np.concatenate([ref_labels, labels[made]]),
         np.concatenate([ref_cols, colors[made]]),
         2.0 * config.fill_distance,
         adopt=False,
         links=links,
+        scale=scale[todo],
     )
     out = labels.copy()
     out[todo] = new
@@ -392,71 +439,57 @@ def _edge_on_strips(
     return out
 
 
-def _label_regions(points, colors, viewpoint, config, *, depth_view, timings):
-    """:func:`label_regions`, and which nodes are in regions :func:`regions.leftover_parts`
-    made (see :func:`segment_frame`)."""
+def _label_regions(
+    points, colors, viewpoint, config, scale, *, depth_view, timings, gap_noise=(0.0, 0.0, 0.0)
+):
+    """:func:`label_regions` of nodes of voxel scale ``scale`` (edge / ``voxel_size``), and
+    which nodes are in regions :func:`regions.leftover_parts` made (see
+    :func:`segment_frame`). ``gap_noise`` is the free-space test's ``(factor, a, b)``."""
     pts = as_points("points", points, allow_empty=True)
     cols = as_matching("colors", colors, pts.shape[0], 3)
     view = as_vector3("viewpoint", viewpoint)
     t = timings if timings is not None else {}
     n = pts.shape[0]
-    k = config.neighbours
-    if n <= k:
+    if n <= config.neighbours:
         return np.full(n, -1, dtype=np.intp), np.zeros(n, dtype=bool)
 
     t0 = time.perf_counter()
-    # Exact k nearest on a grid in Rust (~2x faster than cKDTree's queries here); a cell of
+    image = {}
+    if depth_view is not None:
+        depth, fx, fy, cx, cy, cam_T_world = depth_view
+        image = dict(depth=depth, fx=fx, fy=fy, cx=cx, cy=cy, camera_t_world=cam_T_world)
+    # Neighbours, outliers, normals and the edge tests in one Rust pass. The grid cell of
     # 1.5 voxels holds the k = 8 nearest of most voxels within the 27 cells around them.
-    nbr, dist = cloud_knn(pts, k, 1.5 * config.voxel_size)
-    t["neighbours"] = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
-    keep = inliers_from_distances(dist[:, 1:], config.outlier_std_ratio)
-    t["outliers"] = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
-    normals, _ = estimate_normals(pts, nbr, view)
-    t["normals"] = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
-    edges = regions.knn_edges(nbr, dist, config.max_edge_length * config.voxel_size)
-    edges = edges[keep[edges[:, 0]] & keep[edges[:, 1]]]
-    geometric, convexity = regions.geometry_test(
+    g = region_graph(
         pts,
-        normals,
-        edges,
-        max_normal_angle=config.max_normal_angle,
+        cols,
+        scale,
+        view,
+        k=config.neighbours,
+        cell=1.5 * config.voxel_size * float(np.median(scale)),
+        max_edge=config.max_edge_length * config.voxel_size,
+        outlier_std_ratio=config.outlier_std_ratio,
+        min_normal_cos=float(np.cos(config.max_normal_angle)),
         max_tangent_offset=config.max_tangent_offset,
         convex_margin=config.convex_margin,
         concave_tolerance=config.concave_tolerance,
+        colour_threshold=config.colour_threshold,
+        brightness_weight=config.brightness_weight,
+        min_facing=config.min_facing,
+        gap_tolerance=config.gap_tolerance,
+        gap_noise=gap_noise,
+        **image,
     )
-    feats = colour_features(cols)
-    coloured = regions.colour_test(
-        feats, edges, threshold=config.colour_threshold, brightness_weight=config.brightness_weight
-    )
-    free = np.ones(len(edges), dtype=bool)
-    if depth_view is not None:
-        # Only edges that every other test lets through can still join two parts.
-        depth, fx, fy, cx, cy, cam_T_world = depth_view
-        test = np.flatnonzero(geometric)
-        free[test] = ~crosses_gap(
-            pts[edges[test, 0]],
-            pts[edges[test, 1]],
-            depth,
-            fx,
-            fy,
-            cx,
-            cy,
-            cam_T_world,
-            tolerance=config.gap_tolerance,
-        )
+    edges = g["edges"].astype(np.intp, copy=False)
+    geometric, coloured, free = g["geometric"], g["coloured"], g["free"]
+    convexity, keep, grows = g["convexity"], g["keep"], g["grows"]
+    t["graph"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
     # Faces seen edge-on (|cos(normal, line of sight)| < min_facing) do not grow regions:
     # sparse and noisy, they are also where two parts' flush side walls meet, which would join
     # parts that their top faces show apart. They take their labels afterwards, spreading
     # from the faces that do grow. Every part resting on the table shows the camera a face.
-    sight = view - pts
-    facing = np.abs(np.einsum("ij,ij->i", normals, sight)) / np.linalg.norm(sight, axis=1)
-    grows = keep & (facing >= config.min_facing)
     joined = geometric & free & coloured & grows[edges[:, 0]] & grows[edges[:, 1]]
     labels = regions.components(n, edges, joined)
     labels[~grows] = -1
@@ -505,11 +538,12 @@ def _label_regions(points, colors, viewpoint, config, *, depth_view, timings):
         config,
         pts[todo],
         cols[todo],
-        cKDTree(pts, balanced_tree=False),
+        pts,
         labels,
         cols,
         config.leftover_radius,
         adopt=False,
+        scale=scale[todo],
     )
     first_new = int(labels.max()) + 1  # leftover_parts numbers its regions from here
     labels[todo] = new
@@ -536,12 +570,20 @@ def build_parts(
     on = np.flatnonzero(labels >= 0)
     if on.size == 0:
         return []
-    idx = on[np.argsort(labels[on], kind="stable")]
-    p, c, px = points[idx], colors[idx], pixels[idx]
+    lab = labels[on]
+    # A stable sort by label: a radix sort when the labels fit 16 bits (~10x a timsort).
+    key = lab.astype(np.int16) if lab.max() < 2**15 else lab
+    idx = on[np.argsort(key, kind="stable")]
+    # (np.take: a fancy index of an (N, 3) array costs ~7x more.)
+    p, c, px = (np.take(a, idx, axis=0) for a in (points, colors, pixels))
     # Label order; the labels are 0..L-1 (a missing one has no part).
     starts = np.flatnonzero(np.diff(labels[idx], prepend=-1))
     bounds = np.r_[starts, idx.size]
-    frames = part_frames(p, bounds, up)
+    up_v = as_vector3("up", up)
+    norm = float(np.linalg.norm(up_v))
+    if norm == 0:
+        raise ValueError("up must be a non-zero vector")
+    frames = _part_frames(as_points("points", p), bounds, up_v / norm, 30.0)
     mean_colors = np.add.reduceat(c, starts, axis=0) / np.diff(bounds)[:, None]
     return [
         Part(
@@ -594,10 +636,15 @@ def segment_frame(
     frame, robot_state=None, config: SegmentationConfig = SegmentationConfig()
 ) -> Segmentation:
     """Segment an RGB-D frame into parts; see :func:`segment` (this also returns labels,
-    the plane, the table mask and per-stage timings).
+    the plane, the table mask, the measured depth noise and per-stage timings).
     """
     with _one_blas_thread():
         return _segment_frame(frame, robot_state, config)
+
+
+def _voxel_scale(levels):
+    """Voxel edge over ``voxel_size`` of each level (``artreg_core::perception::level_size``)."""
+    return np.sqrt(2.0) ** np.asarray(levels, dtype=np.float64)
 
 
 def _segment_frame(frame, robot_state, config: SegmentationConfig) -> Segmentation:
@@ -616,7 +663,7 @@ def _segment_frame(frame, robot_state, config: SegmentationConfig) -> Segmentati
     empty = Segmentation([], labels_img, None, np.zeros((h, w), dtype=bool), timings)
 
     # The plane is fitted on every `plane_stride`-th pixel, then applied to all pixels in the
-    # image domain: back-projecting all 307k pixels would cost more than the whole rest.
+    # image domain (Rust: the heights, the noise and the masks in one pass).
     t0 = time.perf_counter()
     s = config.plane_stride
     rows, cols = np.nonzero(depth[::s, ::s] > 0)
@@ -632,29 +679,42 @@ def _segment_frame(frame, robot_state, config: SegmentationConfig) -> Segmentati
         viewpoint=trans,
         seed=config.seed,
     )
-    # Height above the plane of every pixel: z (n_c . ray(u, v)) + d_c in the camera frame.
-    n_c = rot.T @ plane.normal
-    d_c = plane.d + plane.normal @ trans
-    ray_x = (np.arange(w) - intr.cx) / intr.fx
-    ray_y = (np.arange(h) - intr.cy) / intr.fy
-    height = depth * (n_c[0] * ray_x[None, :] + n_c[1] * ray_y[:, None] + n_c[2]) + d_c
-    valid = depth > 0
-    table = valid & (np.abs(height) < config.plane_distance)
-    # The table's noise along the normal, from the sample's inliers (median absolute
-    # deviation / 0.6745: the standard deviation of a Gaussian, robust to the few object
-    # points inside the inlier distance).
+    # Without enough table to measure its noise against depth, the spread of the sample's
+    # inliers (median absolute deviation / 0.6745: a Gaussian's sigma, robust to the few
+    # object points within the inlier distance) is the noise at every depth.
     resid = np.abs(sample[plane.inliers] @ plane.normal + plane.d)
-    sigma = float(np.median(resid)) / 0.6745 if resid.size else config.plane_distance
-    band = min(max(config.table_sigmas * sigma, config.min_table_band), config.plane_distance)
-    keep_img = valid & (height > band) & (height < config.max_height)
-    # Pixels in the upper part of the band are a part's foot or the table's noise: they take
-    # no part in segmentation, and join a part only when they touch it (see below).
-    f_rows, f_cols = np.nonzero(valid & (height > config.foot_sigmas * sigma) & (height <= band))
-    f_pts = _back_project(depth, intr, f_rows, f_cols) @ rot.T + trans
-    rows, cols = np.nonzero(keep_img)
-    pts = _back_project(depth, intr, rows, cols) @ rot.T + trans
-    cols_rgb = rgb[rows, cols].astype(np.float64) / 255.0
-    pix = np.stack([rows, cols], axis=1).astype(np.int64)
+    fallback = float(np.median(resid)) / 0.6745 if resid.size else config.plane_distance
+    split = frame_split(
+        depth,
+        intr.fx,
+        intr.fy,
+        intr.cx,
+        intr.cy,
+        rot.T @ plane.normal,
+        float(plane.d + plane.normal @ trans),
+        config.plane_distance,
+        config.table_sigmas,
+        config.min_table_band,
+        config.foot_sigmas,
+        config.max_height,
+        s,
+        _NOISE_BINS,
+        _NOISE_MIN_SAMPLES,
+        fallback,
+    )
+    table = split["table"]
+    noise = RangeNoise(split["pixel_noise"], split["block_noise"], split["measured"])
+    kept, foot = split["kept"], split["foot"]
+    pts = frame_points(depth, intr.fx, intr.fy, intr.cx, intr.cy, world_T_camera, kept)
+    f_pts = frame_points(depth, intr.fx, intr.fy, intr.cx, intr.cy, world_T_camera, foot)
+    pix = np.stack(np.divmod(kept, w), axis=1)
+    f_pix = np.stack(np.divmod(foot, w), axis=1)
+    rgb_flat = rgb.reshape(-1, 3)
+    # (np.take throughout: fancy indexing of (N, k) arrays costs 5-10x more in NumPy 2.)
+    cols_rgb = np.take(rgb_flat, kept, axis=0) / 255.0
+    keep_img = np.zeros(h * w, dtype=bool)
+    keep_img[kept] = True
+    keep_img = keep_img.reshape(h, w)
     timings["plane"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -664,20 +724,23 @@ def _segment_frame(frame, robot_state, config: SegmentationConfig) -> Segmentati
             robot_state,
             margin=config.robot_margin,
             viewpoint=trans,
-            pixels=np.concatenate([pix, np.stack([f_rows, f_cols], axis=1)]),
+            pixels=np.concatenate([pix, f_pix]),
         )
         on_robot, foot_on_robot = on_robot[: len(pts)], on_robot[len(pts) :]
-        keep_img[pix[on_robot, 0], pix[on_robot, 1]] = False
-        pts, cols_rgb, pix = pts[~on_robot], cols_rgb[~on_robot], pix[~on_robot]
-        f_rows, f_cols, f_pts = (
-            f_rows[~foot_on_robot],
-            f_cols[~foot_on_robot],
-            f_pts[~foot_on_robot],
+        keep_img.ravel()[kept[on_robot]] = False
+        off = ~on_robot
+        pts, cols_rgb, pix = (np.compress(off, a, axis=0) for a in (pts, cols_rgb, pix))
+        kept = kept[off]
+        f_off = ~foot_on_robot
+        f_pix, f_pts, foot = (
+            np.compress(f_off, f_pix, axis=0),
+            np.compress(f_off, f_pts, axis=0),
+            foot[f_off],
         )
     timings["robot"] = time.perf_counter() - t0
     if len(pts) <= config.neighbours:
         timings["total"] = time.perf_counter() - t_all
-        return Segmentation([], labels_img, plane, table, timings)
+        return Segmentation([], labels_img, plane, table, timings, noise)
 
     t0 = time.perf_counter()
     # Image work from here on is cropped to the kept pixels' bounding box (+1 pixel), a
@@ -696,16 +759,25 @@ def _segment_frame(frame, robot_state, config: SegmentationConfig) -> Segmentati
         jump_factor=config.jump_factor,
         valley_depth=config.valley_depth,
         valley_stencil=config.valley_stencil,
-    )[pix[:, 0] - r0, pix[:, 1] - c0]
+        valley_noise=(config.valley_noise_factor, *noise.pixel),
+    ).ravel()[(pix[:, 0] - r0) * crop_depth.shape[1] + (pix[:, 1] - c0)]
     inner = np.flatnonzero(~rim)
     timings["boundaries"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    group = voxel_index(pts[inner], config.voxel_size)
     # Voxel means: averaging a voxel's pixels divides the depth noise and the low-light colour
-    # noise by the square root of their number before any normal or colour is compared.
-    vox_pts = group_means(pts[inner], group)
-    vox_cols = group_means(cols_rgb[inner], group)
+    # noise before any normal or colour is compared; where the noise averages away less, the
+    # voxels are larger.
+    z_px = depth.ravel()[kept]
+    node_edge = (config.node_noise_factor, *noise.block)
+    group, vox_level, vox_pts, vox_cols = voxel_means(
+        np.take(pts, inner, axis=0),
+        np.take(cols_rgb, inner, axis=0),
+        z_px[inner],
+        config.voxel_size,
+        node_edge,
+    )
+    vox_scale = _voxel_scale(vox_level)
     timings["downsample"] = time.perf_counter() - t0
 
     # The free-space test reads a 3x3 box-filtered depth: it divides the per-pixel noise by
@@ -714,7 +786,14 @@ def _segment_frame(frame, robot_state, config: SegmentationConfig) -> Segmentati
     cam_T_world = np.linalg.inv(world_T_camera)
     depth_view = (smooth_depth, intr.fx, intr.fy, ccx, ccy, cam_T_world)
     vox_labels, born = _label_regions(
-        vox_pts, vox_cols, trans, config, depth_view=depth_view, timings=timings
+        vox_pts,
+        vox_cols,
+        trans,
+        config,
+        vox_scale,
+        depth_view=depth_view,
+        timings=timings,
+        gap_noise=(config.gap_noise_factor, *noise.block),
     )
 
     t0 = time.perf_counter()
@@ -724,13 +803,14 @@ def _segment_frame(frame, robot_state, config: SegmentationConfig) -> Segmentati
     # seen edge-on, too sparse to grow), take the label of the nearest labelled voxel in reach.
     labelled = np.flatnonzero(vox_labels >= 0)
     todo = np.flatnonzero(point_labels < 0)
-    fill_tree = cKDTree(vox_pts[labelled]) if labelled.size else None
-    if fill_tree is not None and todo.size:
-        dist, near = fill_tree.query(
-            pts[todo], distance_upper_bound=config.fill_distance, workers=config.workers
-        )
-        hit = np.isfinite(dist)
-        point_labels[todo[hit]] = vox_labels[labelled[near[hit]]]
+    lab_pts = np.take(vox_pts, labelled, axis=0)
+    # (The searches' grid: twice the voxel spacing, whatever their reach.)
+    cell = 2.0 * config.voxel_size * float(np.median(vox_scale))
+    if labelled.size and todo.size:
+        queries = np.take(pts, todo, axis=0)
+        near, _ = cloud_knn_within(lab_pts, queries, 1, config.fill_distance, cell)
+        hit = near[:, 0] >= 0
+        point_labels[todo[hit]] = vox_labels[labelled[near[hit, 0]]]
     # What is still unlabelled lies farther than `fill_distance` from every region: a strip
     # of a stacked pair's lower part made of boundary pixels (its side faces seen edge-on
     # are all depth jumps) is one; it is a part of its own when it has the voxels for one.
@@ -742,48 +822,54 @@ def _segment_frame(frame, robot_state, config: SegmentationConfig) -> Segmentati
     rest = np.flatnonzero(born_label[point_labels])  # label -1 reads the last entry
     ref = labelled[~born[labelled]]
     if ref.size and rest.size >= min(config.min_part_points, config.min_adopt_points):
-        rest_group = voxel_index(pts[rest], config.voxel_size)
-        rest_pts = group_means(pts[rest], rest_group)
-        rest_cols = group_means(cols_rgb[rest], rest_group)
-        ref_tree = fill_tree if ref.size == labelled.size else cKDTree(vox_pts[ref])
+        rest_px_pts = np.take(pts, rest, axis=0)
+        rest_group, rest_level, rest_pts, rest_cols = voxel_means(
+            rest_px_pts, np.take(cols_rgb, rest, axis=0), z_px[rest], config.voxel_size, node_edge
+        )
+        rest_scale = _voxel_scale(rest_level)
+        ref_pts, ref_cols = np.take(vox_pts, ref, axis=0), np.take(vox_cols, ref, axis=0)
         rest_labels = _leftover(
             config,
             rest_pts,
             rest_cols,
-            ref_tree,
+            ref_pts,
             vox_labels[ref],
-            vox_cols[ref],
+            ref_cols,
             2.0 * config.fill_distance,
             adopt=True,
+            scale=rest_scale,
         )
         rest_labels = _edge_on_strips(
             config,
             rest_labels,
             rest_pts,
             rest_cols,
+            rest_scale,
             rest_group,
-            pts[rest],
-            pix[rest] - [r0, c0],
+            rest_px_pts,
+            np.take(pix, rest, axis=0) - [r0, c0],
             crop_depth.shape,
-            ref_tree,
+            ref_pts,
             vox_labels[ref],
-            vox_cols[ref],
+            ref_cols,
         )
         point_labels[rest] = rest_labels[rest_group]
     # The foot of every part: a band of ~3 mm above the table that the table's own noise
-    # reaches too. Its pixels within `foot_distance` of a part's voxels are that part's (a
-    # table pixel beside a part's foot is farther from its voxels, which are >= 3.5 sigma
-    # above the table, than the foot's own pixels are).
-    if fill_tree is not None and len(f_pts):
-        dist, near = fill_tree.query(
-            f_pts, distance_upper_bound=config.foot_distance, workers=config.workers
-        )
+    # reaches too. Its pixels within `foot_distance` (times the voxel's scale) of a part's
+    # voxels are that part's (a table pixel beside a part's foot is farther from its voxels,
+    # which are >= 3.5 sigma above the table, than the foot's own pixels are).
+    if labelled.size and len(f_pts):
+        reach = config.foot_distance * float(vox_scale[labelled].max())
+        near, dist = cloud_knn_within(lab_pts, f_pts, 1, reach, cell)
+        near, dist = near[:, 0], dist[:, 0]
+        hit = np.flatnonzero(near >= 0)
         # (Not from the regions the leftover step replaced: their numbers are stale.)
-        hit = np.isfinite(dist)
-        hit[hit] = ~born[labelled[near[hit]]]
-        pts = np.concatenate([pts, f_pts[hit]])
-        cols_rgb = np.concatenate([cols_rgb, rgb[f_rows[hit], f_cols[hit]] / 255.0])
-        pix = np.concatenate([pix, np.stack([f_rows[hit], f_cols[hit]], axis=1)])
+        vox = labelled[near[hit]]
+        hit = hit[(dist[hit] < config.foot_distance * vox_scale[vox]) & ~born[vox]]
+        pts = np.concatenate([pts, np.take(f_pts, hit, axis=0)])
+        cols_rgb = np.concatenate([cols_rgb, np.take(rgb_flat, foot[hit], axis=0) / 255.0])
+        pix = np.concatenate([pix, np.take(f_pix, hit, axis=0)])
+        kept = np.concatenate([kept, foot[hit]])
         point_labels = np.concatenate([point_labels, vox_labels[labelled[near[hit]]]])
     # Largest first, without the numbers of the regions replaced above.
     point_labels = regions.compact(point_labels)
@@ -792,10 +878,10 @@ def _segment_frame(frame, robot_state, config: SegmentationConfig) -> Segmentati
     t0 = time.perf_counter()
     parts = build_parts(pts, cols_rgb, pix, point_labels, plane.normal)
     on = point_labels >= 0
-    labels_img[pix[on, 0], pix[on, 1]] = point_labels[on]
+    labels_img.ravel()[kept[on]] = point_labels[on]
     timings["parts"] = time.perf_counter() - t0
     timings["total"] = time.perf_counter() - t_all
-    return Segmentation(parts, labels_img, plane, table, timings)
+    return Segmentation(parts, labels_img, plane, table, timings, noise)
 
 
 def segment(
