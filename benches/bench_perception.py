@@ -280,7 +280,7 @@ def _frames_file(path: Path) -> list[str]:
     from support import real_kinect
 
     frames = {
-        f"sim {bg}, {light} light": render_scene(bg, light, 50003) for bg, light in CONDITIONS
+        f"sim {bg}, {light} light": render_scene(bg, light, 50003)[0] for bg, light in CONDITIONS
     }
     for p in real_kinect.frame_paths():
         frames[f"Kinect {p.stem.removeprefix('frame_')}"] = real_kinect.load_frame(p)
@@ -295,11 +295,12 @@ def _frames_file(path: Path) -> list[str]:
 
 
 def _frames_worker(path: Path, repeat: int) -> None:
-    """Segment every frame of ``path``; print ``[{cpu_ms, wall_ms, parts}, ...]`` as JSON."""
+    """Segment every frame of ``path``; print ``[{cpu_ms, wall_ms, parts}, ...]`` as JSON and
+    save the label images beside it (``<path>.labels-<pid>.npz``, named in the JSON)."""
     from artreg.robots import CameraIntrinsics, RGBDFrame
 
     data = np.load(path)
-    out = []
+    out, labels = [], {}
     for i in range(len([k for k in data.files if k.startswith("rgb")])):
         w, h, fx, fy, cx, cy = data[f"intr{i}"]
         intr = CameraIntrinsics(width=int(w), height=int(h), fx=fx, fy=fy, cx=cx, cy=cy)
@@ -309,7 +310,8 @@ def _frames_worker(path: Path, repeat: int) -> None:
             intrinsics=intr,
             world_T_camera=data[f"pose{i}"],
         )
-        parts = len(segment_frame(frame).parts)  # warm-up
+        seg = segment_frame(frame)  # warm-up
+        parts, labels[f"labels{i}"] = len(seg.parts), seg.labels
         cpu, wall = [], []
         for _ in range(repeat):
             t0, c0 = time.perf_counter(), time.process_time()
@@ -323,16 +325,22 @@ def _frames_worker(path: Path, repeat: int) -> None:
                 "parts": parts,
             }
         )
-    print(json.dumps(out))
+    saved = path.with_name(f"{path.stem}.labels-{os.getpid()}.npz")
+    np.savez(saved, **labels)
+    print(json.dumps({"frames": out, "labels": str(saved)}))
 
 
-def _run_worker(path: Path, repeat: int, pythonpath: str | None) -> list[dict]:
+def _run_worker(path: Path, repeat: int, pythonpath: str | None) -> dict:
     env = dict(os.environ)
     if pythonpath is not None:
         env["PYTHONPATH"] = pythonpath
     cmd = [sys.executable, __file__, "--frames-worker", str(path), "--repeat", str(repeat)]
     done = subprocess.run(cmd, env=env, check=True, capture_output=True, text=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def _index(key: str) -> int:
+    return int(key.removeprefix("labels"))
 
 
 def frames_table(repeat: int, baseline: Path | None, rounds: int) -> None:
@@ -342,25 +350,32 @@ def frames_table(repeat: int, baseline: Path | None, rounds: int) -> None:
         path = Path(tmp) / "frames.npz"
         names = _frames_file(path)
         sides = {"now": None} if baseline is None else {"before": str(baseline), "now": None}
-        runs: dict[str, list[list[dict]]] = {k: [] for k in sides}
+        runs: dict[str, list[dict]] = {k: [] for k in sides}
         for _ in range(rounds if baseline is not None else 1):
             for side, pp in sides.items():
                 runs[side].append(_run_worker(path, repeat, pp))
+        # Pixels whose label differs between the sides (labels are numbered largest first,
+        # so the same segmentation gives the same image).
+        differ = []
+        if baseline is not None:
+            a, b = (np.load(runs[s][0]["labels"]) for s in ("before", "now"))
+            differ = [float((a[k] != b[k]).mean()) for k in sorted(a.files, key=_index)]
     cols = " | ".join(f"{s}: CPU ms | {s}: wall ms | {s}: parts" for s in sides)
-    ratio = " | CPU ratio now/before" if baseline is not None else ""
-    print(f"{len(names)} frames, {repeat} runs each, median; rounds alternated: {rounds}\n")
-    print(f"| frame | {cols}{ratio} |")
-    print("|---|" + "---:|" * (3 * len(sides) + (baseline is not None)))
+    extra = " | CPU ratio now/before | pixels labelled differently" if baseline else ""
+    before = f"; before: the package in {baseline}" if baseline else ""
+    print(f"{len(names)} frames, {repeat} runs each, median; rounds: {rounds}{before}\n")
+    print(f"| frame | {cols}{extra} |")
+    print("|---|" + "---:|" * (3 * len(sides) + 2 * (baseline is not None)))
     for i, name in enumerate(names):
         row, cpu = [], {}
         for side in sides:
             # The median over the rounds of each round's median.
-            cpu[side] = statistics.median(r[i]["cpu_ms"] for r in runs[side])
-            wall = statistics.median(r[i]["wall_ms"] for r in runs[side])
-            parts = "/".join(sorted({str(r[i]["parts"]) for r in runs[side]}))
+            cpu[side] = statistics.median(r["frames"][i]["cpu_ms"] for r in runs[side])
+            wall = statistics.median(r["frames"][i]["wall_ms"] for r in runs[side])
+            parts = "/".join(sorted({str(r["frames"][i]["parts"]) for r in runs[side]}))
             row += [f"{cpu[side]:.1f}", f"{wall:.1f}", parts]
         if baseline is not None:
-            row.append(f"{cpu['now'] / cpu['before']:.2f}")
+            row += [f"{cpu['now'] / cpu['before']:.2f}", f"{100 * differ[i]:.2f} %"]
         print(f"| {name} | " + " | ".join(row) + " |")
 
 

@@ -6,16 +6,19 @@ posed link meshes), :func:`statistical_inliers` (outliers), :func:`voxel_groups`
 (downsampling that keeps pixel indices), :func:`estimate_normals`, :func:`label_regions`
 (region growing and colour merging), :func:`part_frame` / :func:`part_frames` (principal
 axes and oriented bounding box, of one part or many) and :class:`PartCountBelief` (how
-many parts, across frames).
+many parts, across frames). :class:`RangeNoise` is the depth noise against range that
+:func:`segment_frame` measures on the support plane and scales its lengths by.
 
 Needs the ``perception`` extra (scipy; open3d for the robot-body distance queries). The
-neighbour graph, normals, components, boundary pixels and RANSAC scores run in the Rust core
-(``artreg._core``, ``crates/artreg-core/src/perception.rs``).
+frame split, voxel means, the region-growing graph (neighbours, outliers, normals, edge
+tests), components, boundary pixels and RANSAC scores run in the Rust core (``artreg._core``,
+``crates/artreg-core/src/perception/``).
 """
 
 from artreg.perception.colour import colour_distance
 from artreg.perception.downsample import group_means, voxel_groups, voxel_index
 from artreg.perception.frames import PartFrame, part_frame, part_frames
+from artreg.perception.noise import RangeNoise
 from artreg.perception.normals import estimate_normals
 from artreg.perception.outliers import statistical_inliers
 from artreg.perception.parts import Part, PartCountBelief
@@ -35,6 +38,7 @@ __all__ = [
     "PartCountBelief",
     "PartFrame",
     "Plane",
+    "RangeNoise",
     "Segmentation",
     "SegmentationConfig",
     "above_plane_mask",
