@@ -15,11 +15,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from artreg.perception import segment_frame
 from support import real_kinect
 
-pytest.importorskip("open3d")
-
-from artreg.perception import segment_frame  # noqa: E402
+pytest.importorskip("open3d")  # reads the .pcd files
 
 # (first row, last row, first column, last column), inclusive, per frame (oldest first).
 BOXES = {

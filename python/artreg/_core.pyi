@@ -37,6 +37,13 @@ __all__ = [  # noqa: RUF022 (grouped by section, not sorted)
     "depth_boundaries",
     "plane_inlier_counts",
     "segment_gaps",
+    "cloud_knn_within",
+    "cloud_pairs",
+    "spread_labels",
+    "frame_split",
+    "frame_points",
+    "voxel_means",
+    "region_graph",
 ]
 
 _F64 = NDArray[np.float64]
@@ -144,7 +151,7 @@ def depth_boundaries(
     jump_factor: float,
     valley_depth: float,
     valley_stencil: int,
-    valley_noise: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    valley_noise: tuple[float, float, float] = ...,
 ) -> NDArray[np.bool_]: ...
 def plane_inlier_counts(
     points: Any, normals: Any, offsets: Any, threshold: float
@@ -159,7 +166,7 @@ def segment_gaps(
     cy: float,
     tolerance: float,
     samples: int,
-    tolerance_noise: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    tolerance_noise: tuple[float, float, float] = ...,
 ) -> NDArray[np.bool_]: ...
 def cloud_knn_within(
     reference: Any, queries: Any, k: int, radius: float, cell: float | None = None
@@ -192,7 +199,7 @@ def voxel_means(
     colors: Any,
     depth: Any,
     voxel_size: float,
-    edge_noise: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    edge_noise: tuple[float, float, float] = ...,
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], _F64, _F64]: ...
 def region_graph(
     points: Any,
@@ -218,6 +225,6 @@ def region_graph(
     cy: float = 0.0,
     camera_t_world: Any | None = None,
     gap_tolerance: float = 0.0,
-    gap_noise: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    gap_noise: tuple[float, float, float] = ...,
     samples: int = 5,
 ) -> dict[str, Any]: ...

@@ -80,7 +80,7 @@ def crosses_gap(
         float(cy),
         tol,
         positive_int("samples", samples),
-        tuple(float(v) for v in tolerance_noise),
+        _noise_triple("tolerance_noise", tolerance_noise),
     )
 
 
@@ -144,7 +144,16 @@ def boundary_pixels(
     st = positive_int("valley_stencil", valley_stencil)
     # One pass in Rust on squared lengths (the NumPy formulation it replaced made a dozen
     # full-size temporaries: ~5x the CPU time on a 640 x 480 crop).
-    noise = tuple(float(v) for v in valley_noise)
+    noise = _noise_triple("valley_noise", valley_noise)
     return depth_boundaries(
         d, k, float(fx), float(fy), float(cx), float(cy), factor, valley, st, noise
     )
+
+
+def _noise_triple(name: str, value: tuple[float, float, float]) -> tuple[float, float, float]:
+    """``(factor, a, b)`` as floats, or a ValueError naming ``name``."""
+    try:
+        factor, a, b = (float(v) for v in value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be three numbers (factor, a, b), got {value!r}") from exc
+    return factor, a, b

@@ -575,7 +575,9 @@ def build_parts(
     key = lab.astype(np.int16) if lab.max() < 2**15 else lab
     idx = on[np.argsort(key, kind="stable")]
     # (np.take: a fancy index of an (N, 3) array costs ~7x more.)
-    p, c, px = (np.take(a, idx, axis=0) for a in (points, colors, pixels))
+    p = np.take(points, idx, axis=0)
+    c = np.take(colors, idx, axis=0)
+    px = np.take(pixels, idx, axis=0)
     # Label order; the labels are 0..L-1 (a missing one has no part).
     starts = np.flatnonzero(np.diff(labels[idx], prepend=-1))
     bounds = np.r_[starts, idx.size]
@@ -862,15 +864,15 @@ def _segment_frame(frame, robot_state, config: SegmentationConfig) -> Segmentati
         reach = config.foot_distance * float(vox_scale[labelled].max())
         near, dist = cloud_knn_within(lab_pts, f_pts, 1, reach, cell)
         near, dist = near[:, 0], dist[:, 0]
-        hit = np.flatnonzero(near >= 0)
+        on_foot = np.flatnonzero(near >= 0)
         # (Not from the regions the leftover step replaced: their numbers are stale.)
-        vox = labelled[near[hit]]
-        hit = hit[(dist[hit] < config.foot_distance * vox_scale[vox]) & ~born[vox]]
-        pts = np.concatenate([pts, np.take(f_pts, hit, axis=0)])
-        cols_rgb = np.concatenate([cols_rgb, np.take(rgb_flat, foot[hit], axis=0) / 255.0])
-        pix = np.concatenate([pix, np.take(f_pix, hit, axis=0)])
-        kept = np.concatenate([kept, foot[hit]])
-        point_labels = np.concatenate([point_labels, vox_labels[labelled[near[hit]]]])
+        vox = labelled[near[on_foot]]
+        on_foot = on_foot[(dist[on_foot] < config.foot_distance * vox_scale[vox]) & ~born[vox]]
+        pts = np.concatenate([pts, np.take(f_pts, on_foot, axis=0)])
+        cols_rgb = np.concatenate([cols_rgb, np.take(rgb_flat, foot[on_foot], axis=0) / 255.0])
+        pix = np.concatenate([pix, np.take(f_pix, on_foot, axis=0)])
+        kept = np.concatenate([kept, foot[on_foot]])
+        point_labels = np.concatenate([point_labels, vox_labels[labelled[near[on_foot]]]])
     # Largest first, without the numbers of the regions replaced above.
     point_labels = regions.compact(point_labels)
     timings["relabel"] = time.perf_counter() - t0
