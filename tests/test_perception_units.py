@@ -137,6 +137,32 @@ def test_cloud_knn_matches_a_kd_tree_whatever_the_cell():
         np.testing.assert_allclose(d, dist, rtol=1e-12, atol=0.0)
 
 
+def test_radius_searches_match_a_kd_tree():
+    """``cloud_knn_within`` is cKDTree's bounded query (-1 for N) and ``cloud_pairs`` its
+    ``query_pairs``, sorted, whatever the grid cell; bad arguments are ValueErrors, including
+    a k whose results could not be allocated."""
+    from scipy.spatial import cKDTree
+
+    from artreg._core import cloud_knn_within, cloud_pairs
+
+    rng = np.random.default_rng(15)
+    ref = rng.uniform(-0.1, 0.1, size=(2000, 3))
+    queries = rng.uniform(-0.12, 0.12, size=(500, 3))
+    tree = cKDTree(ref)
+    dist, idx = tree.query(queries, k=4, distance_upper_bound=0.01)
+    idx = np.where(idx == len(ref), -1, idx)
+    for cell in (None, 0.002, 0.05):
+        near, d = cloud_knn_within(ref, queries, 4, 0.01, cell)
+        np.testing.assert_array_equal(near, idx)
+        np.testing.assert_allclose(d, dist, rtol=1e-12, atol=0.0)
+    want = tree.query_pairs(0.008, output_type="ndarray")
+    want = want[np.lexsort((want[:, 1], want[:, 0]))]
+    np.testing.assert_array_equal(cloud_pairs(ref, 0.008), want)
+    for k, radius in ((0, 0.01), (4, float("nan")), (4, -1.0), (10**12, 0.01)):
+        with pytest.raises(ValueError, match=r"^(k|radius):"):
+            cloud_knn_within(ref, queries, k, radius)
+
+
 @pytest.mark.parametrize(
     ("args", "error", "words"),
     [

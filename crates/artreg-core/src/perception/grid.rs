@@ -444,6 +444,9 @@ fn grid_for(points: &[[f64; 3]], cell: f64) -> Option<Grid> {
     (!points.is_empty()).then(|| Grid::build(points, cell))
 }
 
+/// Most results (queries x k) [`knn_within`] returns.
+pub const MAX_RESULTS: usize = 1 << 28;
+
 /// The `k` nearest points of `reference` closer than `radius` to each of `queries` (exact;
 /// ties to the lower index), as a kd-tree query with a distance bound gives.
 ///
@@ -453,8 +456,9 @@ fn grid_for(points: &[[f64; 3]], cell: f64) -> Option<Grid> {
 /// twice the reference's point spacing is fastest when `radius` is much larger.
 ///
 /// # Errors
-/// [`Error::Invalid`] if `k` is 0 or `radius` (or `cell`) is not a positive finite length;
-/// [`Error::NonFinite`] if a coordinate is NaN or infinite.
+/// [`Error::Invalid`] if `k` is 0, `queries x k` exceeds [`MAX_RESULTS`], or `radius` (or
+/// `cell`) is not a positive finite length; [`Error::NonFinite`] if a coordinate is NaN or
+/// infinite.
 pub fn knn_within(
     reference: &[[f64; 3]],
     queries: &[[f64; 3]],
@@ -466,6 +470,17 @@ pub fn knn_within(
         return Err(Error::Invalid {
             arg: "k",
             message: "must be >= 1".to_owned(),
+        });
+    }
+    // Q x k results are allocated up front: a k far beyond the reference's size would ask
+    // for terabytes (and abort) instead of failing.
+    if queries.len().checked_mul(k).is_none_or(|m| m > MAX_RESULTS) {
+        return Err(Error::Invalid {
+            arg: "k",
+            message: format!(
+                "{k} neighbours for {} queries exceed {MAX_RESULTS} results",
+                queries.len()
+            ),
         });
     }
     check_radius(radius)?;
