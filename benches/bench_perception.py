@@ -26,8 +26,8 @@ previous round reported on; the edge-on step was tuned on 80000-82099, the lefto
 
     .venv/bin/python benches/bench_perception.py --frames [--baseline DIR] [--repeat 15]
 
-Frames: the whole ``segment_frame`` on three simulated 640 x 480 frames (the tests'
-generator, seed 50003, one per condition) and the three real Kinect frames of
+Frames: the whole ``segment_frame`` on simulated 640 x 480 frames (the tests' generator,
+seeds 50003 to 50002 + ``--sim-frames`` in each condition) and the three real Kinect frames of
 ``/work/shared/data/real-kinect`` (``tests/support/real_kinect.py``; skipped without them):
 median wall and process-CPU ms per frame over ``--repeat`` runs after a warm-up, and the
 part count. With ``--baseline DIR`` (a directory holding another build's ``artreg`` package,
@@ -275,12 +275,15 @@ def table_noise(n_scenes: int) -> None:
     )
 
 
-def _frames_file(path: Path) -> list[str]:
-    """Save the --frames frames (simulated, then real) to ``path`` (.npz); return names."""
+def _frames_file(path: Path, sim_frames: int) -> list[str]:
+    """Save the --frames frames (simulated: seeds 50003, 50004, ... per condition; then
+    real) to ``path`` (.npz); return their names."""
     from support import real_kinect
 
     frames = {
-        f"sim {bg}, {light} light": render_scene(bg, light, 50003)[0] for bg, light in CONDITIONS
+        f"sim {bg}, {light} light, seed {seed}": render_scene(bg, light, seed)[0]
+        for bg, light in CONDITIONS
+        for seed in range(50003, 50003 + sim_frames)
     }
     for p in real_kinect.frame_paths():
         frames[f"Kinect {p.stem.removeprefix('frame_')}"] = real_kinect.load_frame(p)
@@ -343,12 +346,12 @@ def _index(key: str) -> int:
     return int(key.removeprefix("labels"))
 
 
-def frames_table(repeat: int, baseline: Path | None, rounds: int) -> None:
+def frames_table(repeat: int, baseline: Path | None, rounds: int, sim_frames: int) -> None:
     """Whole-pipeline time and part count per frame, optionally beside a baseline build."""
     print(f"Machine: {_machine()}\n")
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "frames.npz"
-        names = _frames_file(path)
+        names = _frames_file(path, sim_frames)
         sides = {"now": None} if baseline is None else {"before": str(baseline), "now": None}
         runs: dict[str, list[dict]] = {k: [] for k in sides}
         for _ in range(rounds if baseline is not None else 1):
@@ -395,12 +398,13 @@ def main() -> None:
     ap.add_argument("--frames", action="store_true", help="whole pipeline per frame, real too")
     ap.add_argument("--baseline", type=Path, help="--frames: another build's package dir")
     ap.add_argument("--rounds", type=int, default=2, help="--frames: alternations")
+    ap.add_argument("--sim-frames", type=int, default=1, help="--frames: scenes a condition")
     ap.add_argument("--frames-worker", type=Path, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.frames_worker is not None:
         _frames_worker(args.frames_worker, args.repeat)
     elif args.frames:
-        frames_table(args.repeat, args.baseline, args.rounds)
+        frames_table(args.repeat, args.baseline, args.rounds, args.sim_frames)
     elif args.stacked:
         stacked(args.scenes, 300 if args.first_seed is None else args.first_seed)
     elif args.total:
