@@ -4,8 +4,12 @@ Paper Sec. 4.3: "A single RGB-D image is captured at the goal position and the p
 segmentation is performed to record the number of parts to track and the pose is recorded as
 the target pose." The goal frame's part frames (principal axes) are ambiguous in sign and, for
 near-square parts, in order, so a goal pose is not the goal segment's frame: it is the pose
-that registers the part's tracker model (built at the start) onto its goal segment, tried from
-the segment's frame turned by 0, 90, 180 and 270 deg about its Vz; the best fit wins.
+that registers the part's tracker model (built at the start) onto its goal segment with the
+static fit (:func:`artreg.register`), tried from the segment's frame turned by 0, 90, 180 and
+270 deg about its Vz; the best fit wins. The static fit, not a few tracker updates: a one-view
+model slides along a long part's axis under tracker updates (prismatic control seed 301: goal
+fits 1.3 cm apart at equal residuals, 1.9 cm off the simulator's), and the static fit's
+annealed, multi-start rounds settle it to 0.2-0.5 mm.
 
 Which goal segment belongs to which tracked part is an explicit mapping (goal index ->
 current index), given by the caller or matched here by colour and size.
@@ -32,9 +36,6 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
-#: Updates per candidate start: enough for the few-millimetre offsets between a one-view
-#: model's centroid and the goal view's.
-_ITERATIONS = 6
 #: Turns whose fit scores within this of the best are equally good explanations of the goal
 #: segment (a symmetric part: a cube fits four ways, a cuboid or an oval two).
 _TIE = 0.05
@@ -49,8 +50,9 @@ class GoalFit:
     world_T_part : (4, 4) float64
         Goal pose of the part frame (the tracker's model frame).
     inlier_fraction : float
+        Share of the goal segment's points within the static fit's inlier distance.
     mean_residual : float
-        Metres.
+        RMS distance of those inliers, metres.
     alternatives : tuple of (4, 4) float64
         Every pose that fit as well (the best first): the part's symmetric equivalents.
     """
@@ -91,17 +93,15 @@ def register_goal(tracker: Tracker, goal_points: Array, goal_T_segment: Array) -
     G = np.asarray(goal_T_segment, dtype=np.float64)
     if G.shape != (4, 4):
         raise ValueError(f"goal_T_segment must be a (4, 4) pose, got shape {G.shape}")
-    saved = (tracker.world_T_part, tracker.covariance)
+    from artreg.registration import register
+
+    model = tracker.model_points
     fits: list[tuple[float, GoalFit]] = []
-    try:
-        for deg in (0.0, 90.0, 180.0, 270.0):
-            tracker.reset(_turn(G, deg), tracker.config.initial_covariance())
-            for _ in range(_ITERATIONS):
-                est = tracker.update(pts)
-            score = est.inlier_fraction - est.mean_residual / tracker.config.gate
-            fits.append((score, GoalFit(est.world_T_part, est.inlier_fraction, est.mean_residual)))
-    finally:
-        tracker.reset(*saved)
+    for deg in (0.0, 90.0, 180.0, 270.0):
+        fit = register(model, pts, init=_turn(G, deg))
+        # Inliers first, then how tightly they fit, on the tracker's gate scale.
+        score = fit.fitness - fit.inlier_rmse / tracker.config.gate
+        fits.append((score, GoalFit(fit.world_T_part, fit.fitness, fit.inlier_rmse)))
     fits.sort(key=lambda f: -f[0])
     best = fits[0][1]
     ties = tuple(f.world_T_part for score, f in fits if score >= fits[0][0] - _TIE)

@@ -19,7 +19,7 @@ from artreg.interaction.actions import (
     plan_hold_pull,
     plan_push,
 )
-from artreg.interaction.belief import Iteration, KinematicBelief
+from artreg.interaction.belief import Iteration, JointThresholds, KinematicBelief
 from artreg.interaction.execution import (
     ActionResult,
     ContactWatch,
@@ -30,13 +30,17 @@ from artreg.interaction.execution import (
 from artreg.interaction.joints import (
     JOINT_TYPES,
     JointEstimate,
-    JointThresholds,
+    JointTree,
+    ModelScore,
+    UrdfJoint,
     axis_angle_error,
     estimate_joint,
+    estimate_tree,
     line_distance,
     point_line_distance,
     relative_poses,
     to_urdf,
+    tree_urdf,
 )
 from artreg.interaction.observer import PairObserver
 from artreg.interaction.policy import Decision, GreedyPolicy
@@ -62,18 +66,22 @@ __all__ = [
     "Iteration",
     "JointEstimate",
     "JointThresholds",
+    "JointTree",
     "KinematicBelief",
     "LookAlikeObserver",
+    "ModelScore",
     "PairObserver",
     "PartBox",
     "PartModels",
     "PartObserver",
     "PushAction",
     "RestingPartObserver",
+    "UrdfJoint",
     "ViewCheckObserver",
     "ViewConfig",
     "axis_angle_error",
     "estimate_joint",
+    "estimate_tree",
     "execute_hold_pull",
     "execute_push",
     "explore_pair",
@@ -84,4 +92,5 @@ __all__ = [
     "point_line_distance",
     "relative_poses",
     "to_urdf",
+    "tree_urdf",
 ]

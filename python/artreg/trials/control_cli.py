@@ -10,8 +10,11 @@ of each trial's trajectory into --out.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
+from artreg.cli import positive_int, require
+from artreg.sweep.cli import SWEEP_ERRORS, add_sweep_arguments, sweep_options
 from artreg.viz import add_viz_argument, session
 
 OBJECTS = ("single", "revolute", "prismatic")
@@ -21,10 +24,18 @@ CONDITIONS = ("standard", "com", "background", "lowlight")
 def configure(parser: argparse.ArgumentParser) -> None:
     """Add the ``artreg control`` options."""
     parser.add_argument("--object", choices=OBJECTS, default="single", help="object type")
-    parser.add_argument("--condition", choices=CONDITIONS, default="standard")
-    parser.add_argument("--trials", type=int, default=1, help="number of seeded trials")
+    parser.add_argument(
+        "--condition",
+        choices=CONDITIONS,
+        default="standard",
+        help="com: the part's centre of mass shifted (pushes turn it); background: a strongly "
+        "patterned table; lowlight: darker, noisier colour",
+    )
+    parser.add_argument("--trials", type=positive_int, default=1, help="number of seeded trials")
     parser.add_argument("--seed", type=int, default=0, help="seed of the first trial")
-    parser.add_argument("--out", type=Path, default=Path("control_out"), help="output folder")
+    parser.add_argument(
+        "--out", type=Path, default=Path("artreg-out/control"), help="output folder"
+    )
     parser.add_argument(
         "--joint-from",
         choices=("exploration", "oracle"),
@@ -33,23 +44,33 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "pipeline), or the simulator's joint (an ablation, reported apart)",
     )
     add_viz_argument(parser)
+    add_sweep_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the trials; print a summary line; 0 when every trial reached its goal."""
     from artreg.trials.control import run_trials
 
-    if args.trials < 1:
-        raise SystemExit("--trials must be >= 1")
-    with session(args.viz, Path(args.out) / "control.rrd"):
-        s = run_trials(
-            args.object,
-            args.condition,
-            args.trials,
-            args.seed,
-            args.out,
-            joint_from=args.joint_from,
-        )
+    require("pybullet", "open3d", "matplotlib")  # the trials plot every trial
+    try:
+        sweep = sweep_options(args)
+    except ValueError as exc:
+        print(f"artreg control: {exc}", file=sys.stderr)
+        return 2
+    try:
+        with session(args.viz, Path(args.out) / "control.rrd"):
+            s = run_trials(
+                args.object,
+                args.condition,
+                args.trials,
+                args.seed,
+                args.out,
+                joint_from=args.joint_from,
+                **sweep,
+            )
+    except SWEEP_ERRORS as exc:
+        print(f"artreg control: {exc}", file=sys.stderr)
+        return 2
     mean, median = s["mean_xy_error_m"], s["median_xy_error_m"]
     print(
         f"{args.object} / {args.condition}: {s['success_rate']:.0%} of {s['trials']} trials "
