@@ -10,6 +10,9 @@ repo_name: artreg/artreg
 docs_dir: docs
 site_dir: artreg-out/site
 strict: true
+# Developer notes (docs/notes/) are built but kept out of the navigation.
+not_in_nav: |
+  /notes/
 theme:
   name: material
   features:
@@ -28,6 +31,7 @@ nav:
       - Replay a bag: tutorials/replay-a-bag.md
       - Evaluate with evo: tutorials/evaluate-with-evo.md
   - Recording format: recording-format.md
+  - Sweeps on a cluster: sweeps.md
   - API reference:
       - The pipeline: reference/pipeline.md
       - Tracking and registration: reference/tracking.md
@@ -41,6 +45,7 @@ nav:
       - Control: reference/control.md
       - Simulation: reference/sim.md
       - Simulated trials: reference/trials.md
+      - Sweeps: reference/sweep.md
       - Benchmarks: reference/bench.md
   - Architecture: architecture.md
 plugins:

@@ -399,7 +399,7 @@ def main() -> None:
         "--first-seed",
         type=int,
         default=0,
-        help="accuracy: the first seed (0-5 were looked at while developing; 100+ report)",
+        help="accuracy: the first seed (below 10000 development, artreg.splits)",
     )
     args = ap.parse_args()
     global stat

@@ -34,8 +34,10 @@ def test_the_demo_runs_the_whole_pipeline_finds_the_joint_and_brings_the_parts_b
             assert (out / name).stat().st_size > 0, (joint, seed, name)
         res = json.loads((out / "results.json").read_text())
         if res["explore"]["inferred_joint"] in ("revolute", "prismatic"):
-            robot = ET.parse(out / "joint.urdf").getroot()
-            assert robot.find(".//joint") is not None or robot.tag == "joint"
+            robot = ET.parse(out / "joint.urdf").getroot()  # a URDF <robot>: two parts, a joint
+            assert robot.tag == "robot", (joint, seed)
+            assert {link.get("name") for link in robot.findall("link")} >= {"part0", "part1"}
+            assert robot.find("joint").get("type") == res["explore"]["inferred_joint"]
         results.append(res)
     summary = [
         (r["scene"]["joint"], r["seed"], r["explore"]["inferred_joint"], r["control"]["xy_error_m"])

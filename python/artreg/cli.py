@@ -31,6 +31,10 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
         "artreg.trials.explore_cli",
         "push and hold-pull pairs to tell how they are joined",
     ),
+    "joints": (
+        "artreg.interaction.joints.cli",
+        "fit joints (type, axis, URDF) to pose track files",
+    ),
     "control": (
         "artreg.trials.control_cli",
         "push and hold-pull objects to goal poses in simulation",

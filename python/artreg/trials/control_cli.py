@@ -10,9 +10,11 @@ of each trial's trajectory into --out.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from artreg.cli import positive_int, require
+from artreg.sweep.cli import SWEEP_ERRORS, add_sweep_arguments, sweep_options
 from artreg.viz import add_viz_argument, session
 
 OBJECTS = ("single", "revolute", "prismatic")
@@ -42,6 +44,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "pipeline), or the simulator's joint (an ablation, reported apart)",
     )
     add_viz_argument(parser)
+    add_sweep_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -49,16 +52,25 @@ def run(args: argparse.Namespace) -> int:
     from artreg.trials.control import run_trials
 
     require("pybullet", "open3d", "matplotlib")  # the trials plot every trial
-
-    with session(args.viz, Path(args.out) / "control.rrd"):
-        s = run_trials(
-            args.object,
-            args.condition,
-            args.trials,
-            args.seed,
-            args.out,
-            joint_from=args.joint_from,
-        )
+    try:
+        sweep = sweep_options(args)
+    except ValueError as exc:
+        print(f"artreg control: {exc}", file=sys.stderr)
+        return 2
+    try:
+        with session(args.viz, Path(args.out) / "control.rrd"):
+            s = run_trials(
+                args.object,
+                args.condition,
+                args.trials,
+                args.seed,
+                args.out,
+                joint_from=args.joint_from,
+                **sweep,
+            )
+    except SWEEP_ERRORS as exc:
+        print(f"artreg control: {exc}", file=sys.stderr)
+        return 2
     mean, median = s["mean_xy_error_m"], s["median_xy_error_m"]
     print(
         f"{args.object} / {args.condition}: {s['success_rate']:.0%} of {s['trials']} trials "

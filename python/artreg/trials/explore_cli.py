@@ -10,9 +10,11 @@ parts per trial into ``--out``.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from artreg.cli import positive_int, require
+from artreg.sweep.cli import SWEEP_ERRORS, add_sweep_arguments, sweep_options
 from artreg.viz import add_viz_argument, session
 
 JOINTS = ("rigid", "revolute", "revolute-top", "prismatic")
@@ -33,7 +35,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="part poses from segmentation + the ArtReg tracker, or the "
         "simulator's poses with tracker-like noise (a stand-in that isolates the policy)",
     )
+    parser.add_argument(
+        "--max-actions",
+        type=positive_int,
+        default=None,
+        help="at most this many actions a trial (default: the pipeline's budget)",
+    )
     add_viz_argument(parser)
+    add_sweep_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -42,9 +51,25 @@ def run(args: argparse.Namespace) -> int:
     from artreg.trials.explore import run_trials
 
     require("pybullet", "open3d", "matplotlib")  # the trials plot every trial
-
-    with session(args.viz, args.out / "explore.rrd"):
-        summary = run_trials(args.joint, args.trials, args.seed, args.out, args.observer)
+    try:
+        sweep = sweep_options(args)
+    except ValueError as exc:
+        print(f"artreg explore: {exc}", file=sys.stderr)
+        return 2
+    try:
+        with session(args.viz, args.out / "explore.rrd"):
+            summary = run_trials(
+                args.joint,
+                args.trials,
+                args.seed,
+                args.out,
+                args.observer,
+                max_actions=args.max_actions,
+                **sweep,
+            )
+    except SWEEP_ERRORS as exc:
+        print(f"artreg explore: {exc}", file=sys.stderr)
+        return 2
     print(
         f"{args.joint}: {summary['accuracy']:.0%} right over {summary['trials']} trials, "
         f"{summary['mean_actions']:.2f} actions on average, {summary['final']} final; "
