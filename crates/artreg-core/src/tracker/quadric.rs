@@ -110,7 +110,7 @@ pub fn fit(index: &ModelIndex, normals: Option<&[[f64; 3]]>) -> Vec<Patch> {
         .iter()
         .enumerate()
         .map(|(i, p)| {
-            index.k_nearest(p, k, &mut found);
+            neighbourhood(index, p, k, &mut found);
             hoods.push(found.iter().map(|&(_, j)| j).collect::<Vec<u32>>());
             let hood: Vec<[f64; 3]> = found.iter().map(|&(_, j)| points[j as usize]).collect();
             let n = match normals {
@@ -159,6 +159,37 @@ pub fn fit(index: &ModelIndex, normals: Option<&[[f64; 3]]>) -> Vec<Patch> {
         }
     }
     patches
+}
+
+/// Points within this relative difference of squared distance from the `k`-th neighbour are
+/// tied with it ([`neighbourhood`]): far above the rounding of the model's coordinates
+/// (~1e-15 relative at a few spacings from a point of a decimetre-sized part), far below any
+/// real difference in distance.
+const TIE: f64 = 1e-9;
+
+/// The `k` nearest model points to `p` (itself included) and every point tied with the `k`-th,
+/// nearest first, in `found`. A lattice-like model (a completed or a rendered face) has many
+/// points at exactly the `k`-th distance; which of them a search keeps is decided by the last
+/// bit of their coordinates, and a patch fitted to an arbitrary subset of a symmetric ring is
+/// tilted and its boundary test swayed: the tracked pose then moved by 1e-5 m when the first
+/// frame's camera pose moved by 1e-16 (a bag's quaternion round trip). Keeping the whole ring
+/// makes the patch the same whichever way the rounding falls.
+fn neighbourhood(index: &ModelIndex, p: &[f64; 3], k: usize, found: &mut Vec<(f64, u32)>) {
+    let n = index.points().len();
+    let mut want = k;
+    loop {
+        index.k_nearest(p, (want + 1).min(n), found);
+        if found.len() <= k {
+            return;
+        }
+        let edge = found[k - 1].0 * (1.0 + TIE);
+        if found[found.len() - 1].0 > edge || found.len() == n {
+            let keep = found.partition_point(|e| e.0 <= edge);
+            found.truncate(keep.max(k));
+            return;
+        }
+        want = 2 * want;
+    }
 }
 
 /// Fewest boundary points in a run ([`fit`]): an open edge of a one-view model has dozens.
