@@ -85,6 +85,7 @@ def pca_normals(model: Array, k: int = 12) -> Array:
 
 
 QUADRIC_NEIGHBOURS = 20
+QUADRIC_TIE = 1e-9  # the core's quadric::TIE
 ROBUST_DOF = 2.0
 BOUNDARY_GAP = 0.85 * np.pi
 BOUNDARY_RUN = 8
@@ -93,17 +94,20 @@ BOUNDARY_RUN = 8
 def quadric_patches(model: Array, normals: Array | None = None):
     """Per model point: ``(frame rows t1, t2, n; coefficients c0..c5 of
     z = c0 + c1 a + c2 b + c3 a^2 + c4 a b + c5 b^2; p v)``, fitted to its 20 nearest model
-    points (itself included) in the local coordinates ``(a, b, z) = frame (p - m)``; the most
+    points (itself included) and every point tied with the 20th (within ``QUADRIC_TIE`` of
+    its squared distance), in the local coordinates ``(a, b, z) = frame (p - m)``; the most
     terms (6, 3 or 1) the neighbourhood spans."""
-    k = min(QUADRIC_NEIGHBOURS, len(model))
-    _, idx = cKDTree(model).query(model, k=k)
-    idx = idx.reshape(len(model), k)
+    tree = cKDTree(model)
+    d, _ = tree.query(model, k=min(QUADRIC_NEIGHBOURS, len(model)))
+    reach = np.sqrt(d.reshape(len(model), -1)[:, -1] ** 2 * (1 + QUADRIC_TIE))
+    hoods = [np.asarray(sorted(h), dtype=np.intp) for h in tree.query_ball_point(model, reach)]
     frames = np.empty((len(model), 3, 3))
     coefs = np.zeros((len(model), 6))
     shared = np.empty(len(model))
     support = np.empty((len(model), 3))
     outward = np.zeros((len(model), 3))
-    for i, hood in enumerate(model[idx]):
+    for i, hood in enumerate(model[h] for h in hoods):
+        k = len(hood)
         if normals is None:
             d = hood - hood.mean(axis=0)
             n = np.linalg.eigh(d.T @ d)[1][:, 0]
@@ -149,9 +153,10 @@ def quadric_patches(model: Array, normals: Array | None = None):
     from scipy.sparse.csgraph import connected_components
 
     is_b = np.any(outward != 0, axis=1)
-    rows = np.repeat(np.arange(len(model)), k)
-    alike = (np.einsum("nkj,nj->nk", outward[idx], outward) > 0.5).ravel() & is_b[rows]
-    graph = coo_matrix((np.ones(alike.sum()), (rows[alike], idx.ravel()[alike])), (len(model),) * 2)
+    rows = np.repeat(np.arange(len(model)), [len(h) for h in hoods])
+    cols = np.concatenate(hoods)
+    alike = (np.einsum("nj,nj->n", outward[cols], outward[rows]) > 0.5) & is_b[rows]
+    graph = coo_matrix((np.ones(alike.sum()), (rows[alike], cols[alike])), (len(model),) * 2)
     _, label = connected_components(graph, directed=False)
     size = np.bincount(label[is_b], minlength=len(model))
     outward[is_b & (size[label] < BOUNDARY_RUN)] = 0.0
