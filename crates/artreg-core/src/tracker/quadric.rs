@@ -188,7 +188,7 @@ fn neighbourhood(index: &ModelIndex, p: &[f64; 3], k: usize, found: &mut Vec<(f6
             found.truncate(keep.max(k));
             return;
         }
-        want = 2 * want;
+        want *= 2;
     }
 }
 
