@@ -25,9 +25,10 @@ use super::{Tracker, TrackerConfig};
 /// 2000-point tabletop segment adds a few thousand.
 pub const MAX_COMPLETION_POINTS: usize = 1 << 18;
 
-/// An extruded point within this many segment spacings of a segment point is left out
-/// ([`complete_by_extrusion`]): the segment shows the surface there.
-pub const SEEN_SIDE: f64 = 2.0;
+/// An extruded point (below the first of its line) within this many segment spacings of a
+/// segment point is left out ([`complete_by_extrusion`]): the segment shows the surface
+/// there. Not a whole number: a line's points lie whole spacings from its top.
+pub const SEEN_SIDE: f64 = 1.5;
 
 /// Largest outline grid [`complete_by_extrusion`] may use (cells of three spacings): a
 /// segment spread over a huge area at a fine spacing is refused rather than flooding it (a
@@ -166,7 +167,8 @@ pub fn part_frame(points: &[[f64; 3]], up: &[f64; 3]) -> Result<SE3> {
 /// The outline is read off a 2-D occupancy grid of cell `3 s` in the plane: an occupied cell
 /// next to an empty cell that connects to the outside is on the outline, and a vertical line of
 /// points at spacing `s` runs from its outermost segment point down to the plane, less the
-/// points within [`SEEN_SIDE`] spacings of a segment point: where the view saw the side, the
+/// points below the first within [`SEEN_SIDE`] spacings of a segment point: where the view saw
+/// the side, the
 /// line would be a second sheet beside it (the line is vertical, the side seen may slant or
 /// be noisy), and a local surface fitted across the two sheets lies between them (the quadric
 /// measurement's bias: a still part tracked 1.35 mm off across such a side, 0.34 mm without).
@@ -292,12 +294,13 @@ pub fn complete_by_extrusion(
                 });
             }
             let q = v - up * (k * s);
-            k += 1.0;
             let q = [q.x, q.y, q.z];
+            // The first point, one spacing below the outline's, is always near the segment.
             let reach = SEEN_SIDE * s;
-            if index.nearest_within(&q, reach * reach).is_none() {
+            if k == 1.0 || index.nearest_within(&q, reach * reach).is_none() {
                 out.push(q);
             }
+            k += 1.0;
         }
     }
     Ok(out)
