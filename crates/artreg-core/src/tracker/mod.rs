@@ -1,21 +1,24 @@
 //! The ArtReg tracker of one part: a UKF on SE(3) whose measurement model matches scene points
-//! to their nearest model points (paper Sec. 3.3, eq. 12, Algorithm 1; docs/architecture.md, "The
-//! tracker"), point to point or point to plane ([`MeasurementKind`]).
+//! to their nearest model points (paper Sec. 3.3, eq. 12, Algorithm 1; docs/architecture.md,
+//! "The tracker"), by default as distances from the model's local surfaces ([`MeasurementKind`]).
 //!
 //! * [`model`]: the part model and frame from a first-frame segment, with completion.
 //! * [`multi`]: several parts at once, points assigned to the nearest predicted part.
+//! * [`quadric`]: the model's local surfaces, the default measurement's.
 //!
 //! One filter step ([`Tracker::update`]) is a prediction (random walk plus an optional known
 //! world-frame increment, `P- = P + Q` once per frame) and an iterated measurement update:
 //! at each iterate the inlier set is fixed from `sigma_0` (points within the camera or tactile
-//! gate of the model), every sigma point matches the same inliers, and the gain comes from the
-//! push-through identity ([`crate::ukf::push_through_gain`]).
+//! gate of the model), every sigma point measures the same inliers, and the gain comes from
+//! the push-through identity ([`crate::ukf::push_through_gain`]). The estimate carries the
+//! update's information and its weakly constrained directions ([`PoseEstimate`]).
 
 // `world_T_part` is the project-wide name of a pose (frames in the name, as in the maths).
 #![allow(non_snake_case)]
 
 pub mod model;
 pub mod multi;
+pub mod quadric;
 
 use nalgebra::{DMatrix, DVector, Matrix6, Vector3};
 
@@ -52,8 +55,8 @@ pub struct TrackerConfig {
     pub lost_rotation_variance: f64,
     /// Nearest-neighbour structure for the model.
     pub search: SearchKind,
-    /// What each inlier measures: its position (3 rows, paper eq. 12) or its distance to the
-    /// model's tangent plane (1 row).
+    /// What each inlier measures: its distance from the model's local surface (1 row, the
+    /// default), its position (3 rows, paper eq. 12) or its distance to a tangent plane (1 row).
     pub measurement: MeasurementKind,
 }
 
@@ -61,6 +64,17 @@ pub struct TrackerConfig {
 ///
 /// With `q_i = sigma_i^-1 s` the scene point `s` in the model frame under sigma point `i` and
 /// `m_{c_i}` its nearest model point:
+///
+/// * `Quadric` (the default): `h_i = height(q_i - m_c)`, the signed distance of the scene point
+///   from the local quadric surface fitted around `sigma_0`'s match `c` ([`quadric`]), observed
+///   as 0, 1 row per point, with no search at the other sigma points. Its information is what
+///   the surface constrains: a point sliding along a face, or along a cylinder or sphere, does
+///   not change it (to first order), so a slab seen through a window of its top face reports
+///   its slide as unobserved, and a contact on its edge (a row along the edge's normal) fixes
+///   it. Its variance is the sensor's plus the fit's error shared by the points matched to the
+///   same model point, and a robust weight keeps outliers within the gate from outvoting the
+///   surface ([`Tracker::quadric_rows`]). Chosen over the others on the accuracy benchmark and
+///   on NEES (BENCHMARKS.md, "Covariance consistency").
 ///
 /// * `Point` (paper eq. 12): `h_i = sigma_i m_{c_i}`, observed as `s`, 3 rows per point. The
 ///   matched point is a sample of the surface, so on a face sampled at spacing `s` the
@@ -107,14 +121,18 @@ pub struct TrackerConfig {
 ///   `h_i = n_c . (m_{c_i} - q_i)` along `sigma_0`'s normal, as `Plane` does with nearest
 ///   points (12 more searches per point).
 ///
-/// The per-point variance is the same in all (`point_variance`), and tactile contacts get
-/// plane rows too in `Plane` and `Surface` modes (a contact point lies on the surface; where on the surface
-/// the model was sampled says nothing about the pose). Gating, the inlier fraction and the
-/// mean residual use the point distance in both modes.
+/// The per-point variance is the same in `Point`, `Plane` and `Surface` (`point_variance`), and
+/// tactile contacts get the surface's or plane's rows too in the modes that have them (a
+/// contact point lies on the surface; where on the surface the model was sampled says nothing
+/// about the pose). Gating, the inlier fraction and the mean residual use the point distance
+/// in every mode.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum MeasurementKind {
-    /// Point to point: 3 rows per inlier (paper eq. 12).
+    /// Point to local surface: 1 row per inlier, the distance from a quadric fitted to the
+    /// match's neighbourhood.
     #[default]
+    Quadric,
+    /// Point to point: 3 rows per inlier (paper eq. 12).
     Point,
     /// Point to plane: 1 row per inlier, along the model normal.
     Plane,
@@ -133,6 +151,16 @@ pub enum MeasurementKind {
 
 /// Largest `neighbours` of [`MeasurementKind::Surface`].
 pub const MAX_SURFACE_NEIGHBOURS: usize = 64;
+
+/// Degrees of freedom of the Student's t weight of [`MeasurementKind::Quadric`]'s rows: a row
+/// at 1, 3 and 10 of its standard deviations keeps 1, 0.27 and 0.03 of its information (2 was
+/// more accurate than 4 and 8 with 10-30 % outliers within the gate, BENCHMARKS.md).
+pub const ROBUST_DOF: f64 = 2.0;
+
+/// A direction of the last update whose posterior variance is above this fraction of its
+/// predicted variance is reported as weakly constrained ([`PoseEstimate::weak_directions`]):
+/// the frame's data removed less than half of what was not known before it.
+pub const WEAK_VARIANCE_RATIO: f64 = 0.5;
 
 impl Default for TrackerConfig {
     /// Tuned on the seeded partial-cloud benchmark (BENCHMARKS.md, "Tracker"): `Q` of 3 mm and
@@ -153,7 +181,7 @@ impl Default for TrackerConfig {
             lost_translation_variance: 0.05 * 0.05,
             lost_rotation_variance: 0.5 * 0.5,
             search: SearchKind::Grid { cell: 0.005 },
-            measurement: MeasurementKind::Point,
+            measurement: MeasurementKind::Quadric,
         }
     }
 }
@@ -274,9 +302,19 @@ pub struct PoseEstimate {
     pub inlier_fraction: f64,
     /// Mean distance of the inliers to their matched model points at the last linearisation (m).
     pub mean_residual: f64,
-    /// NIS over its dimension (3 rows per inlier, 1 in plane mode) at the last linearisation
-    /// (overconfident by design: not a loss test).
+    /// NIS over its dimension (3 rows per inlier in point mode, else 1) at the last
+    /// linearisation; not a loss test.
     pub nis: f64,
+    /// What the frame's measurements told the filter: `P+^-1 - P-^-1` (6x6, `(v, w)`, the
+    /// information matrix of the update, as small_gicp's `H`); zero without an update.
+    pub information: Matrix6<f64>,
+    /// An orthonormal basis `x` (unit tangent directions, `(v, w)`, right tangent at the pose so
+    /// `v` in the part frame) of the directions along which the frame's measurements removed
+    /// less than half of the predicted variance of the component `x . xi` of the state
+    /// ([`WEAK_VARIANCE_RATIO`]), weakest first: what this view (and touch) could not see, e.g.
+    /// a slab's slide along its only visible face, or a cylinder's turn about its axis (see
+    /// `degeneracy` in the source). All six axes when no update happened.
+    pub weak_directions: Vec<nalgebra::Vector6<f64>>,
     /// The track is lost (its measurements are ignored until it is re-acquired).
     pub lost: bool,
     /// Camera points used.
@@ -305,6 +343,9 @@ pub struct Tracker {
     /// Unit normals given with the model (plane mode, [`Tracker::with_normals`]); `None`: the
     /// index's PCA normals.
     normals: Option<Vec<[f64; 3]>>,
+    /// The model's local surfaces, one per model point ([`MeasurementKind::Quadric`]; empty in
+    /// the other modes).
+    patches: Vec<quadric::Patch>,
 }
 
 /// Per-point measurement variance `r = sigma^2 + s^2 / 12` (docs/architecture.md, "Measurement
@@ -391,7 +432,15 @@ impl Tracker {
             hi = hi.sup(&v);
         }
         let spacing = index.mean_spacing();
-        if config.measurement != MeasurementKind::Point && normals.is_none() {
+        let patches = match config.measurement {
+            MeasurementKind::Quadric => quadric::fit(&index, normals.as_deref()),
+            _ => Vec::new(),
+        };
+        if matches!(
+            config.measurement,
+            MeasurementKind::Plane | MeasurementKind::Surface { .. }
+        ) && normals.is_none()
+        {
             // Once, here, rather than in the first update.
             index.normals();
         }
@@ -409,6 +458,7 @@ impl Tracker {
             low_frames: 0,
             last: None,
             normals,
+            patches,
         })
     }
 
@@ -564,6 +614,7 @@ impl Tracker {
             self.low_frames = 0;
         }
         let mut stats = GateStats::default();
+        let predicted = self.covariance;
         let outcome = self.measurement_update(scene_points, tactile_points, &mut stats)?;
         let used = stats.camera + stats.tactile;
         let fraction = if total == 0 {
@@ -593,9 +644,15 @@ impl Tracker {
         } else {
             outcome.nis / outcome.dim as f64
         };
-        Ok(self.record(fraction, mean_residual, nis, stats, outcome.iterations))
+        let mut est = self.record(fraction, mean_residual, nis, stats, outcome.iterations);
+        if outcome.iterations > 0 {
+            (est.information, est.weak_directions) = degeneracy(&predicted, &outcome.p);
+            self.last = Some(est.clone());
+        }
+        Ok(est)
     }
 
+    /// The estimate of a frame without an update's information (every direction weak).
     fn record(
         &mut self,
         inlier_fraction: f64,
@@ -610,6 +667,11 @@ impl Tracker {
             inlier_fraction,
             mean_residual,
             nis,
+            information: Matrix6::zeros(),
+            weak_directions: (0..6)
+                .map(nalgebra::Vector6::ith_axis)
+                .map(|a| *a)
+                .collect(),
             lost: self.lost,
             inliers: stats.camera,
             tactile_inliers: stats.tactile,
@@ -626,8 +688,13 @@ impl Tracker {
         tactile_points: &[[f64; 3]],
         stats: &mut GateStats,
     ) -> Result<ukf::UpdateOutcome<SE3, 6>> {
-        let r_camera = point_variance(self.config.sensor_sigma, self.spacing);
-        let r_tactile = point_variance(self.config.tactile_sigma, self.spacing);
+        // The surface rows' own share of the model's error comes with each row (quadric_rows).
+        let spacing = match self.config.measurement {
+            MeasurementKind::Quadric => 0.0,
+            _ => self.spacing,
+        };
+        let r_camera = point_variance(self.config.sensor_sigma, spacing);
+        let r_tactile = point_variance(self.config.tactile_sigma, spacing);
         let mut inliers = Inliers::default();
         iterated_update(
             &self.pose,
@@ -679,7 +746,7 @@ impl Tracker {
                 if let Some(nn) = self.index.nearest_within(&q, gate * gate) {
                     stats.residual_sum += nn.dist_sq.sqrt();
                     out.points.push(*p);
-                    out.inv_sd.push(1.0 / r.sqrt());
+                    out.variance.push(r);
                     out.matched0.push(match self.config.measurement {
                         MeasurementKind::Surface {
                             neighbours, patch, ..
@@ -757,21 +824,24 @@ impl Tracker {
         // Each sigma point as (R, t) and its inverse (R^T, -R^T t), row-major arrays.
         let inv: Vec<Rigid> = sp.points.iter().map(|x| rigid(&x.inverse())).collect();
         let matches = match self.config.measurement {
-            // one fixed plane per point: no search at the other sigma points
-            MeasurementKind::Surface {
+            // one fixed surface or plane per point: no search at the other sigma points
+            MeasurementKind::Quadric
+            | MeasurementKind::Surface {
                 sigma_matches: false,
                 ..
             } => Vec::new(),
             _ => self.matches(&inv, inliers),
         };
         let mut acc = Sums::new();
+        let inv_sd: Vec<f64> = inliers.variance.iter().map(|r| 1.0 / r.sqrt()).collect();
         let points = inliers
             .points
             .iter()
-            .zip(&inliers.inv_sd)
+            .zip(&inv_sd)
             .zip(&inliers.matched0)
             .zip(matches.chunks_exact(S - 1));
         match self.config.measurement {
+            MeasurementKind::Quadric => self.quadric_rows(&inv, inliers, &mut acc),
             MeasurementKind::Point => {
                 let fwd: Vec<Rigid> = sp.points.iter().map(rigid).collect();
                 // d[k][i]: coordinate k of d_i.
@@ -813,7 +883,7 @@ impl Tracker {
             } => {
                 let normals = self.plane_normals();
                 let mut d = [0.0f64; S];
-                let rows = inliers.points.iter().zip(&inliers.inv_sd);
+                let rows = inliers.points.iter().zip(&inv_sd);
                 for ((s, &w), &c) in rows.zip(&inliers.matched0) {
                     let (n, m) = (&normals[c], &model[c]);
                     for (di, x) in d.iter_mut().zip(&inv) {
@@ -825,6 +895,60 @@ impl Tracker {
             }
         }
         acc.finish(&self.weights.wm)
+    }
+
+    /// [`MeasurementKind::Quadric`]'s rows, one per inlier: `d_i = h(sigma_i^-1 s)`, the signed
+    /// distance from the local surface of the point's match at `sigma_0` ([`quadric::Patch`]),
+    /// observed as 0. The row's variance is `r + g v + e^2`: the sensor's `r`, the patch's
+    /// shared error `v` times the `g` inliers matched to the same model point (they share it,
+    /// see [`quadric`]), and the square of how far `e` the point lies beyond the patch's
+    /// support ([`quadric::Patch::beyond`]: a one-view model's edge with the face it lacks in
+    /// view). A robust weight then divides it: Student's t with [`ROBUST_DOF`] degrees of
+    /// freedom at the residual `d_0` of the iterate, `min(1, (nu + 1) / (nu + d_0^2 / r'))`, so
+    /// that an outlier within the gate (clutter, a point of another part) moves the pose by its
+    /// few sigma rather than by its distance (the iterations make this iteratively reweighted
+    /// least squares).
+    ///
+    /// A point matched on the boundary of the model's sampled surface (a one-view model's open
+    /// edge, [`quadric::Patch::outward`]) adds a second row, `o . (sigma_i^-1 s - m_c)` along
+    /// the outward tangent `o`, observed as 0: where the surface ends is where the scene's
+    /// surface ends, which a surface row cannot say (with only one face of a one-view model in
+    /// view, it alone holds the slide along that face). Its variance is `r + (1 + g) s^2 / 12`:
+    /// the point's place in its match's cell of the spacing `s`, and the match's own place
+    /// short of the true edge, shared by the `g` points matched to it. A complete model has no
+    /// such boundary.
+    fn quadric_rows(&self, inv: &[Rigid], inliers: &Inliers, acc: &mut Sums) {
+        let model = self.index.points();
+        // A boundary row's match is one of the model's samples of the edge: `s^2 / 12` for where
+        // the scene point falls in its cell, and the same for where the sample falls short of
+        // the true edge, shared by the `g` points matched to it.
+        let quantum = self.spacing * self.spacing / 12.0;
+        let mut shared = vec![0u32; model.len()];
+        for &c in &inliers.matched0 {
+            shared[c] += 1;
+        }
+        let mut d = [0.0f64; S];
+        let rows = inliers.points.iter().zip(&inliers.variance);
+        for ((s, &r), &c) in rows.zip(&inliers.matched0) {
+            let (patch, m) = (&self.patches[c], &model[c]);
+            for (di, x) in d.iter_mut().zip(inv) {
+                let q = apply(x, s);
+                *di = patch.height(&[q[0] - m[0], q[1] - m[1], q[2] - m[2]]);
+            }
+            let q = apply(&inv[0], s);
+            let beyond = patch.beyond(&[q[0] - m[0], q[1] - m[1], q[2] - m[2]]);
+            let g = f64::from(shared[c]);
+            let r_height = r + g * patch.variance + beyond * beyond;
+            acc.push(&d, robust_inv_sd(d[0], r_height));
+            let o = &patch.outward;
+            if o[0] != 0.0 || o[1] != 0.0 || o[2] != 0.0 {
+                for (di, x) in d.iter_mut().zip(inv) {
+                    let q = apply(x, s);
+                    *di = o[0] * (q[0] - m[0]) + o[1] * (q[1] - m[1]) + o[2] * (q[2] - m[2]);
+                }
+                acc.push(&d, robust_inv_sd(d[0], r + (1.0 + g) * quantum));
+            }
+        }
     }
 
     /// Each inlier's matches at the sigma points `1..S` (`S - 1` model indices per inlier, in
@@ -856,6 +980,93 @@ impl Tracker {
         }
         out
     }
+}
+
+/// The information `P+^-1 - P-^-1` of an update from the predicted covariance `P-` and the
+/// posterior `P+`, and its weak directions ([`PoseEstimate::weak_directions`]).
+///
+/// With `P- = L L^T`, `S = L^-1 P+ L^-T` is the posterior in the prior's whitened coordinates:
+/// its eigenvalues `lambda` are the posterior-to-prior variance ratios of the components
+/// `x . xi` of the state along `x = L^-T u` (`u` its eigenvectors), which solve
+/// `P+ x = lambda P- x`; unit-free, so translation and rotation are compared by what was known
+/// of each. Those with `lambda` above [`WEAK_VARIANCE_RATIO`] span the weak subspace: every
+/// direction in it has a ratio above it too (a weighted mean of theirs). The subspace's
+/// basis is made canonical ([`axis_basis`]), so that equally unseen directions (a slab's two
+/// slides and its turn) come out as the axes they are rather than as some mix of them. The
+/// information is `L^-T (S^-1 - I) L^-1`, symmetric by construction.
+fn degeneracy(
+    predicted: &Matrix6<f64>,
+    posterior: &Matrix6<f64>,
+) -> (Matrix6<f64>, Vec<nalgebra::Vector6<f64>>) {
+    let Some(chol) = ukf::symmetrise(predicted).cholesky() else {
+        return (Matrix6::zeros(), Vec::new());
+    };
+    let Some(l_inv) = chol.l().try_inverse() else {
+        return (Matrix6::zeros(), Vec::new());
+    };
+    let whitened = ukf::symmetrise(&(l_inv * posterior * l_inv.transpose()));
+    let eig = nalgebra::SymmetricEigen::new(whitened);
+    let mut weak = Vec::new();
+    let mut gain = Matrix6::zeros();
+    for k in 0..6 {
+        let (ratio, u) = (eig.eigenvalues[k], eig.eigenvectors.column(k).into_owned());
+        // 1 / ratio - 1 >= 0: a posterior never above the prior (the push-through form).
+        gain += u * u.transpose() * (1.0 / ratio.max(f64::MIN_POSITIVE) - 1.0).max(0.0);
+        if ratio > WEAK_VARIANCE_RATIO {
+            weak.push(l_inv.transpose() * u);
+        }
+    }
+    let information = ukf::symmetrise(&(l_inv.transpose() * gain * l_inv));
+    let ratio = |x: &nalgebra::Vector6<f64>| {
+        (x.transpose() * posterior * x)[0] / (x.transpose() * predicted * x)[0]
+    };
+    let mut basis = axis_basis(&weak);
+    basis.sort_by(|a, b| ratio(b).total_cmp(&ratio(a)));
+    (information, basis)
+}
+
+/// An orthonormal basis of the span of `vectors` (linearly independent), chosen axis by axis:
+/// each next vector is the unit projection onto what is left of the span of the coordinate
+/// axis the span holds most of (the lowest such axis on ties). A span that contains axes
+/// returns them.
+fn axis_basis(vectors: &[nalgebra::Vector6<f64>]) -> Vec<nalgebra::Vector6<f64>> {
+    // The span's projector, from a Gram-Schmidt basis.
+    let mut onb: Vec<nalgebra::Vector6<f64>> = Vec::new();
+    for v in vectors {
+        let mut w = v / v.norm();
+        for b in &onb {
+            w -= b * b.dot(&w);
+        }
+        let n = w.norm();
+        if n > 1e-9 {
+            onb.push(w / n);
+        }
+    }
+    let mut projector: Matrix6<f64> = onb.iter().map(|b| b * b.transpose()).sum();
+    let mut out = Vec::with_capacity(onb.len());
+    for _ in 0..onb.len() {
+        // the axis with the largest share in what is left (projector diagonal), lowest first
+        let i = (0..6).fold(0, |best, i| {
+            if projector[(i, i)] > projector[(best, best)] + 1e-12 {
+                i
+            } else {
+                best
+            }
+        });
+        let v = projector.column(i).into_owned();
+        let v = v / v.norm();
+        projector -= v * v.transpose();
+        out.push(v);
+    }
+    out
+}
+
+/// `sqrt(w / r)`: the whitening of a row of variance `r` and residual `d0` at the iterate,
+/// with the Student's t weight `w = min(1, (nu + 1) / (nu + d0^2 / r))` ([`ROBUST_DOF`]).
+#[inline]
+fn robust_inv_sd(d0: f64, r: f64) -> f64 {
+    let w = ((ROBUST_DOF + 1.0) / (ROBUST_DOF + d0 * d0 / r)).min(1.0);
+    (w / r).sqrt()
 }
 
 /// Sigma points of the SE(3) tracker (`2M + 1`, `M = 6`).
@@ -949,12 +1160,13 @@ const BLOCK_ROWS: usize = 256;
 /// f64 kernel, which then needs no masked (edge) tiles: fewer instructions despite the padding.
 const LANES: usize = 16;
 
-/// The inliers of one iterate: world points, `r^-1/2`, their match at `sigma_0` and their
+/// The inliers of one iterate: world points, their variance `r` (the sensor's; plus the model
+/// spacing's outside [`MeasurementKind::Quadric`]), their match at `sigma_0` and their
 /// [`Locality`] key.
 #[derive(Debug, Default)]
 struct Inliers {
     points: Vec<[f64; 3]>,
-    inv_sd: Vec<f64>,
+    variance: Vec<f64>,
     matched0: Vec<usize>,
     keys: Vec<u16>,
 }
@@ -962,7 +1174,7 @@ struct Inliers {
 impl Inliers {
     fn clear(&mut self) {
         self.points.clear();
-        self.inv_sd.clear();
+        self.variance.clear();
         self.matched0.clear();
         self.keys.clear();
     }
@@ -1138,6 +1350,56 @@ mod tests {
         assert!(rel(fused.nu_r_nu, want.nu_r_nu, want.nu_r_nu) < 1e-9);
     }
 
+    /// The gain, posterior and NIS of the push-through identity from the sums `fused` equal the
+    /// naive n x n solve (`K = P_xy P_yy^-1`, paper eqs. 8-10) of the measurement `h` (n x 13,
+    /// observed as 0) with the per-row variances `r`, to 1e-9 relative.
+    fn assert_gain_equals_the_naive_solve(
+        trk: &Tracker,
+        sp: &SigmaPoints<SE3, 6>,
+        fused: &ukf::Innovation,
+        h: &DMatrix<f64>,
+        r: &[f64],
+        p_prior: &Matrix6<f64>,
+    ) {
+        use nalgebra::SVector;
+        let gain = ukf::gain_from_innovation(&sp.xi, &trk.weights, fused, None).unwrap();
+        let wm = DVector::from_column_slice(&trk.weights.wm);
+        let y_hat = h * &wm;
+        let mut z = h.clone();
+        for mut c in z.column_iter_mut() {
+            c -= &y_hat;
+        }
+        let wc = DMatrix::from_diagonal(&DVector::from_column_slice(&trk.weights.wc));
+        let p_yy =
+            &z * &wc * z.transpose() + DMatrix::from_diagonal(&DVector::from_column_slice(r));
+        let xi = DMatrix::from_fn(6, 13, |i, j| sp.xi[j][i]);
+        let p_xy = &xi * &wc * z.transpose();
+        let p_yy_inv = p_yy.clone().cholesky().unwrap().inverse();
+        let k = &p_xy * &p_yy_inv;
+        let nu = -y_hat;
+        let k_nu: SVector<f64, 6> = SVector::from_iterator((&k * &nu).iter().copied());
+        let kpk = &k * &p_yy * k.transpose();
+        let p_minus = &xi * &wc * xi.transpose();
+        let post = Matrix6::from_fn(|i, j| p_minus[(i, j)] - kpk[(i, j)]);
+        let nis = (nu.transpose() * &p_yy_inv * &nu)[(0, 0)];
+        assert!(
+            (gain.correction - k_nu).norm() < 1e-9 * k_nu.norm(),
+            "K nu {} vs {}",
+            gain.correction,
+            k_nu
+        );
+        assert!(
+            (gain.posterior - post).norm() < 1e-9 * p_prior.norm(),
+            "P+ {:e}",
+            (gain.posterior - post).norm() / p_prior.norm()
+        );
+        assert!(
+            (gain.nis - nis).abs() < 1e-9 * nis,
+            "NIS {} vs {nis}",
+            gain.nis
+        );
+    }
+
     /// The sums accumulated point by point ([`Tracker::innovation`]) equal those of the 3Q x 13
     /// matrix of the measurement model built column by column (`h_i = sigma_i p_c`, matches by
     /// `nearest_many`), as the tracker formed it before, for both search structures.
@@ -1158,6 +1420,7 @@ mod tests {
         for search in [SearchKind::KdTree, SearchKind::Grid { cell: 0.005 }] {
             let cfg = TrackerConfig {
                 search,
+                measurement: MeasurementKind::Point,
                 ..TrackerConfig::default()
             };
             let trk = Tracker::new(&model, pose, diag6(0.004, 0.04), cfg).unwrap();
@@ -1195,7 +1458,6 @@ mod tests {
     /// (`K = P_xy P_yy^-1`, paper eqs. 8-10) to 1e-9 relative.
     #[test]
     fn plane_rows_and_gain_equal_the_naive_solve() {
-        use nalgebra::{Matrix6, SVector};
         // 150 random model points on the two large faces of a 12 x 8 x 5 cm box, the scene 90
         // other random points of those faces (a different sampling), moved and jittered.
         let mut state = 7u64;
@@ -1255,47 +1517,12 @@ mod tests {
                     h[(j, col)] = nrm.dot(&(m - Vector3::from(queries[j])));
                 }
             }
-            let y = vec![0.0; n];
             let r = vec![r0; n];
-            let (want, _) = innovation_from_matrix(&trk.weights, h.clone(), &y, &r);
+            let (want, _) = innovation_from_matrix(&trk.weights, h.clone(), &vec![0.0; n], &r);
             assert_sums_equal(&fused, &want, search);
-            let rel = |a: f64, b: f64, scale: f64| (a - b).abs() / scale;
-
-            // The naive Q x Q solve.
-            let gain = ukf::gain_from_innovation(&sp.xi, &trk.weights, &fused, None).unwrap();
-            let wm = DVector::from_column_slice(&trk.weights.wm);
-            let y_hat = &h * &wm;
-            let mut z = h.clone();
-            for mut c in z.column_iter_mut() {
-                c -= &y_hat;
-            }
-            let wc = DMatrix::from_diagonal(&DVector::from_column_slice(&trk.weights.wc));
-            let p_yy = &z * &wc * z.transpose() + DMatrix::identity(n, n) * r0;
-            let xi = DMatrix::from_fn(6, 13, |i, j| sp.xi[j][i]);
-            let p_xy = &xi * &wc * z.transpose();
-            let p_yy_inv = p_yy.clone().cholesky().unwrap().inverse();
-            let k = &p_xy * &p_yy_inv;
-            let nu = -y_hat;
-            let k_nu: SVector<f64, 6> = SVector::from_iterator((&k * &nu).iter().copied());
-            let kpk = &k * &p_yy * k.transpose();
-            let p_minus = &xi * &wc * xi.transpose();
-            let post = Matrix6::from_fn(|i, j| p_minus[(i, j)] - kpk[(i, j)]);
-            let nis = (nu.transpose() * &p_yy_inv * &nu)[(0, 0)];
-            assert!(
-                (gain.correction - k_nu).norm() < 1e-9 * k_nu.norm(),
-                "{search:?}: K nu"
-            );
-            assert!(
-                (gain.posterior - post).norm() < 1e-9 * p_prior.norm(),
-                "{search:?}: P+ {:e}",
-                (gain.posterior - post).norm() / p_prior.norm()
-            );
-            assert!(
-                rel(gain.nis, nis, nis) < 1e-9,
-                "{search:?}: NIS {} vs {nis}",
-                gain.nis
-            );
+            assert_gain_equals_the_naive_solve(&trk, &sp, &fused, &h, &r, &p_prior);
             // The data are informative: the posterior is well inside the prior.
+            let gain = ukf::gain_from_innovation(&sp.xi, &trk.weights, &fused, None).unwrap();
             assert!(gain.posterior.trace() < 0.5 * p_prior.trace());
         }
     }
@@ -1384,5 +1611,118 @@ mod tests {
             let (want, _) = innovation_from_matrix(&trk.weights, h, &vec![0.0; n], &vec![r0; n]);
             assert_sums_equal(&fused, &want, SearchKind::KdTree);
         }
+    }
+
+    /// Quadric mode: the rows accumulated point by point equal the matrix of
+    /// `h_i = height(sigma_i^-1 s - m_c0)` built column by column (and of `o . (sigma_i^-1 s -
+    /// m_c0)` for the points matched on the model's boundary), with each height row's variance
+    /// `r + g v + e^2` (the inliers `g` sharing its model point counted here by a map, `e` how
+    /// far it lies beyond its patch) divided by its Student's t weight at `h_0`; and the push-through gain of those sums equals the naive
+    /// Q x Q solve. A curved model (a cylinder's half) and a moved, noisy scene, so that rows,
+    /// shares and weights all differ.
+    #[test]
+    fn quadric_rows_and_gain_equal_the_naive_solve() {
+        use std::collections::HashMap;
+        let mut model = Vec::new();
+        for i in 0..40 {
+            for j in 0..15 {
+                let phi = std::f64::consts::PI * i as f64 / 39.0;
+                model.push([
+                    0.04 * phi.cos(),
+                    0.04 * phi.sin(),
+                    -0.035 + 0.005 * j as f64,
+                ]);
+            }
+        }
+        let pose = SE3::exp(&Vector6::new(0.3, -0.1, 0.5, 0.2, 0.1, -0.4));
+        let truth = pose.plus(&Vector6::new(0.002, -0.001, 0.001, 0.01, -0.02, 0.005));
+        // The scene: every other model point, moved off the surface by up to 1.5 mm; a few
+        // within the gate but far off the surface (the weights' business); and a few past the
+        // model's end along the surface (beyond their patches, matched on its boundary).
+        let mut scene = jittered(&model, &truth, 0.003);
+        scene.retain({
+            let mut k = 0;
+            move |_| {
+                k += 1;
+                k % 2 == 0
+            }
+        });
+        for k in 0..10 {
+            let off = Vector3::new(0.0, 0.052 + 0.0005 * k as f64, -0.02 + 0.004 * k as f64);
+            let past = Vector3::new(
+                0.04 * (0.3 * k as f64).cos(),
+                0.04 * (0.3 * k as f64).sin(),
+                0.045,
+            );
+            for p in [truth.act(&off), truth.act(&past)] {
+                scene.push([p.x, p.y, p.z]);
+            }
+        }
+        let p_prior = diag6(0.004, 0.04);
+        let cfg = TrackerConfig {
+            search: SearchKind::KdTree,
+            ..TrackerConfig::default()
+        };
+        assert_eq!(cfg.measurement, MeasurementKind::Quadric);
+        let trk = Tracker::new(&model, pose, p_prior, cfg).unwrap();
+        let sp = sigma_points(&pose, &p_prior, &trk.weights).unwrap();
+        let mut inl = Inliers::default();
+        let r0 = 1.3e-6;
+        trk.gate(&sp, &scene, &[], [r0, r0], &mut inl);
+        let n = inl.points.len();
+        assert!(n > 200, "{n} inliers");
+        let fused = trk.innovation(&sp, &inl);
+
+        let mut shared: HashMap<usize, f64> = HashMap::new();
+        for &c in &inl.matched0 {
+            *shared.entry(c).or_default() += 1.0;
+        }
+        // Rows as (13 values, variance before the weight): the height rows, then the boundary
+        // rows (the sums do not depend on the order).
+        let mut rows: Vec<([f64; 13], f64)> = Vec::new();
+        let mut boundary = Vec::new();
+        let mut beyond = 0;
+        let quantum = trk.spacing * trk.spacing / 12.0;
+        for j in 0..n {
+            let c = inl.matched0[j];
+            let (patch, m) = (&trk.patches[c], Vector3::from(trk.index.points()[c]));
+            let o = Vector3::from(patch.outward);
+            let (mut height, mut along) = ([0.0; 13], [0.0; 13]);
+            for (col, sigma) in sp.points.iter().enumerate() {
+                let d = sigma.inverse().act(&Vector3::from(inl.points[j])) - m;
+                height[col] = patch.height(&[d.x, d.y, d.z]);
+                along[col] = o.dot(&d);
+            }
+            let d0 = sp.points[0].inverse().act(&Vector3::from(inl.points[j])) - m;
+            let e = patch.beyond(&[d0.x, d0.y, d0.z]);
+            beyond += usize::from(e > 0.0);
+            rows.push((height, r0 + shared[&c] * patch.variance + e * e));
+            if o != Vector3::zeros() {
+                boundary.push((along, r0 + (1.0 + shared[&c]) * quantum));
+            }
+        }
+        let n_boundary = boundary.len();
+        rows.extend(boundary);
+        let mut h = DMatrix::<f64>::zeros(rows.len(), 13);
+        let mut r = vec![0.0; rows.len()];
+        let mut downweighted = 0;
+        for (j, (values, var)) in rows.iter().enumerate() {
+            for (col, v) in values.iter().enumerate() {
+                h[(j, col)] = *v;
+            }
+            let w = ((ROBUST_DOF + 1.0) / (ROBUST_DOF + values[0].powi(2) / var)).min(1.0);
+            downweighted += usize::from(w < 1.0);
+            r[j] = var / w;
+        }
+        assert!(
+            shared.values().any(|&g| g > 1.0),
+            "no model point is shared"
+        );
+        assert!(downweighted > 5, "{downweighted} rows downweighted");
+        assert!(beyond > 5, "{beyond} rows beyond their patch");
+        assert!(n_boundary > 5, "{n_boundary} boundary rows");
+        let (want, _) = innovation_from_matrix(&trk.weights, h.clone(), &vec![0.0; rows.len()], &r);
+        assert_sums_equal(&fused, &want, SearchKind::KdTree);
+        assert_gain_equals_the_naive_solve(&trk, &sp, &fused, &h, &r, &p_prior);
     }
 }
