@@ -42,7 +42,14 @@ def test_run_writes_valid_results_report_and_plots(run_dir: Path) -> None:
         assert pair[0]["joint_values"] == pair[1]["joint_values"]
         assert pair[0]["gt_world_T_links"] == pair[1]["gt_world_T_links"]
     text = (run_dir / "report.md").read_text()
-    assert "| all | icp-p2p |" in text and "| all | ancsh | 0 | not run |" in text
+    assert "Split `generated`, sensor `kinect`" in text  # the CLI's default profile
+    assert "\n| icp-p2p | " in text and "| ancsh: not run |" in text
+    for r in recs:  # a moving link is one the sampled joint values carried off its start
+        assert r["noise"] == "kinect" and r["moving"].count(False) == 1
+        for mv, T0, T in zip(
+            r["moving"], r["init_world_T_links"], r["gt_world_T_links"], strict=True
+        ):
+            assert mv == (not np.allclose(T0, T, atol=1e-9))
     for png in ("adi_violin.png", "adi_vs_joint.png"):
         assert (run_dir / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 

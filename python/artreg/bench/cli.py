@@ -2,7 +2,10 @@
 
 ``partnet`` runs the PartNet-Mobility protocol (ADI per link against the baselines) on the
 built-in generated objects or on a folder of PartNet-Mobility objects and writes
-``results.json``, ``report.md`` and PNG plots into ``--out``. ``tracking`` writes the
+``results.json``, ``report.md`` and PNG plots into ``--out``; ``--objects development|report``
+takes a split of :mod:`artreg.splits` from ``--data``, and ``--noise`` names the camera's
+sensor profile (``kinect`` by default: what a real depth camera gives; ``none`` is the
+paper's exact depth). ``tracking`` writes the
 Table-1-like tracking tables (single, multiple and articulated objects in the simulated world).
 """
 
@@ -25,8 +28,24 @@ def configure(parser: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--objects",
         default="generated",
-        help="'generated' (objects built by the benchmark), a folder of object folders, or one "
+        help="'generated' (objects built by the benchmark), 'development' or 'report' (that "
+        "split of artreg.splits, read from --data), a folder of object folders, or one "
         "object folder",
+    )
+    p.add_argument(
+        "--data",
+        type=Path,
+        default=None,
+        help="the PartNet-Mobility folder the development and report splits are read from "
+        "(when not given: $ARTREG_PARTNET_DATA, else ../shared/data/partnet-mobility)",
+    )
+    p.add_argument(
+        "--noise",
+        choices=("none", "kinect"),
+        default="kinect",
+        help="the camera's sensor profile: kinect (axial noise growing with depth, lateral "
+        "noise at depth edges, grazing-angle holes, flying pixels, 1 mm steps; "
+        "artreg.sim.KinectNoise) or none (exact depth, the paper's protocol)",
     )
     p.add_argument(
         "--methods", default="artreg,filterreg,icp-p2p,icp-p2l,pf", help="comma-separated methods"
@@ -80,13 +99,28 @@ def run(args: argparse.Namespace) -> int:
     return int(args.bench_run(args))
 
 
-def _sources(objects: str, seed: int) -> list[str]:
+def _sources(objects: str, seed: int, data: Path) -> list[str]:
     from artreg.bench.generated import CATEGORIES
     from artreg.bench.partnet import find_objects
+    from artreg.splits import PARTNET_DEVELOPMENT, PARTNET_REPORT
 
     if objects == "generated":
         return [f"generated:{c}:{seed}" for c in CATEGORIES]
+    split = {"development": PARTNET_DEVELOPMENT, "report": PARTNET_REPORT}.get(objects)
+    if split is not None:
+        missing = [n for n in split if not (data / n).is_dir()]
+        if missing:
+            raise ValueError(f"--data {data}: lacks the {objects} split's objects {missing}")
+        return [str(data / n) for n in split]
     return [str(p) for p in find_objects(objects)]
+
+
+def _split(objects: str, sources: list[str]) -> str:
+    from artreg.splits import object_split
+
+    if objects == "generated":
+        return "generated"
+    return object_split(Path(s).name for s in sources)
 
 
 def _run_partnet(args: argparse.Namespace) -> int:
@@ -97,7 +131,10 @@ def _run_partnet(args: argparse.Namespace) -> int:
 
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     try:
-        sources = _sources(args.objects, args.seed)
+        data = args.data or Path(
+            os.environ.get("ARTREG_PARTNET_DATA", "../shared/data/partnet-mobility")
+        )
+        sources = _sources(args.objects, args.seed, data)
         specs = plan_trials(
             sources,
             methods,
@@ -109,6 +146,7 @@ def _run_partnet(args: argparse.Namespace) -> int:
             n_model_points=args.points,
             max_scene_points=args.scene_points,
             budget=args.budget,
+            noise=args.noise,
         )
     except ValueError as exc:
         print(f"artreg bench partnet: {exc}", file=sys.stderr)
@@ -116,6 +154,8 @@ def _run_partnet(args: argparse.Namespace) -> int:
     workers = args.workers or min(len(specs), os.cpu_count() or 1)
     settings = {
         "objects": args.objects,
+        "split": _split(args.objects, sources),
+        "noise": args.noise,
         "methods": methods,
         "poses": args.poses,
         "protocol": args.protocol,
@@ -156,13 +196,21 @@ def _run_partnet(args: argparse.Namespace) -> int:
 
 
 def _print_summary(summary: dict) -> None:
-    print(f"{'category':<14} {'method':<10} {'n':>4} {'mean cm':>9} {'median cm':>10}")
+    from artreg.bench.report import headline_lines
+
+    print("\n".join(headline_lines(summary)))
+    methods = summary["methods"]
+    print("\nmoving links per category, mean / median ADI (cm):")
+    print(f"{'category':<16}" + "".join(f" {m:>17}" for m in methods))
     for cat in summary["categories"]:
-        for m in summary["methods"]:
-            row = summary["table"][cat][m]
-            print(
-                f"{cat:<14} {m:<10} {row['n']:>4} {row['mean_cm']:>9.3f} {row['median_cm']:>10.3f}"
+        row = summary["table"][cat]
+        cells = []
+        for m in methods:
+            mv = row[m]["moving"]
+            cells.append(
+                f" {mv['mean_cm']:>8.3f} /{mv['median_cm']:>7.3f}" if mv["n"] else f" {'n/a':>17}"
             )
+        print(f"{cat:<16}" + "".join(cells))
 
 
 def _run_tracking(args: argparse.Namespace) -> int:

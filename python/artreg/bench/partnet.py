@@ -163,6 +163,19 @@ class ArticulatedObject:
         """The links that have geometry (the ones a benchmark tracks), in file order."""
         return tuple(link for link in self.links if link.visuals)
 
+    def moves(self, link: str) -> bool:
+        """Whether `link` moves with some joint: a movable joint on its path to the root
+        (the base and everything fixed to it do not)."""
+        parent = {j.child: j for j in self.joints}
+        seen = set()
+        while link in parent and link not in seen:
+            seen.add(link)
+            joint = parent[link]
+            if joint.movable:
+                return True
+            link = joint.parent
+        return False
+
 
 def load_object(folder: str | Path, scale: float = 1.0) -> ArticulatedObject:
     """Read one object folder holding ``mobility.urdf`` (or a single ``*.urdf``).

@@ -20,9 +20,12 @@ from typing import Any, cast
 import numpy as np
 
 __all__ = [
+    "BOOTSTRAP_RESAMPLES",
     "PAPER",
     "SCHEMA",
     "SCHEMA_VERSION",
+    "cluster_bootstrap",
+    "headline_lines",
     "load_results",
     "summarise",
     "validate_results",
@@ -31,8 +34,10 @@ __all__ = [
     "write_results",
 ]
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: records say which links move (``moving``) and the sensor (``noise``)
 SCHEMA = "artreg.bench.partnet/results"
+#: Resamples of the cluster bootstrap over objects.
+BOOTSTRAP_RESAMPLES = 2000
 
 # The paper's Sec. 4.5 figures for ArtReg (cm): over all objects and per category where given.
 PAPER: dict[str, dict[str, float]] = {
@@ -52,6 +57,8 @@ RECORD_FIELDS: dict[str, type | tuple[type, ...]] = {
     "protocol": str,
     "segments": str,
     "adi_m": list,
+    "moving": list,
+    "noise": str,
     "adi_mean_m": float,
     "time_s": float,
     "converged": bool,
@@ -100,6 +107,9 @@ def validate_results(doc: dict[str, Any]) -> None:
         adi = rec["adi_m"]
         if not adi or not all(isinstance(a, float) and math.isfinite(a) and a >= 0 for a in adi):
             raise ValueError(f"doc: records[{i}]['adi_m'] must be non-negative finite floats")
+        moving = rec["moving"]
+        if len(moving) != len(adi) or not all(isinstance(m, bool) for m in moving):
+            raise ValueError(f"doc: records[{i}]['moving'] must be one bool per link")
 
 
 def load_results(path: str | Path) -> dict[str, Any]:
@@ -109,70 +119,206 @@ def load_results(path: str | Path) -> dict[str, Any]:
     return doc
 
 
-def _samples(records: Sequence[dict[str, Any]]) -> dict[tuple[str, str, int, str], float]:
-    """(object, method, pose, link) -> ADI metres: one sample per link, as the paper counts."""
+def _samples(
+    records: Sequence[dict[str, Any]],
+) -> dict[tuple[str, str, int, str], tuple[float, bool]]:
+    """(object, method, pose, link) -> (ADI metres, whether the link moves): one sample per
+    link, as the paper counts."""
     out = {}
     for r in records:
-        for link, a in zip(r.get("links") or range(len(r["adi_m"])), r["adi_m"], strict=True):
-            out[(r["object"], r["method"], r["pose_index"], str(link))] = a
+        links = r.get("links") or [str(k) for k in range(len(r["adi_m"]))]
+        for link, a, moving in zip(links, r["adi_m"], r["moving"], strict=True):
+            out[(r["object"], r["method"], r["pose_index"], str(link))] = (a, moving)
     return out
 
 
-def summarise(records: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Mean / median ADI (cm) per category and method, and the paired tests.
+def cluster_bootstrap(
+    groups: Sequence[Any], n_boot: int = BOOTSTRAP_RESAMPLES, level: float = 0.95, seed: int = 0
+) -> tuple[float, float]:
+    """Percentile confidence interval of a pooled mean whose samples come in clusters.
 
-    A sample is one link in one trial (the paper's ADI is per link). Categories are the
-    paper's where the object has one (else its own), plus "all".
+    The statistic is the mean over every sample of every group; a resample draws as many
+    groups as there are, with replacement, and pools all their samples. With one group per
+    object this is the object-level interval: links of one object are not independent.
+
+    Parameters
+    ----------
+    groups : sequence of 1-D array_like
+        The samples of each cluster (each non-empty, finite).
+    n_boot : int
+        Resamples.
+    level : float
+        Coverage in (0, 1).
+    seed : int
+        Seeds the resampling.
+
+    Returns
+    -------
+    (lo, hi) : float
     """
-    from scipy import stats
+    arrays = [np.asarray(g, dtype=np.float64) for g in groups]
+    if not arrays or any(a.ndim != 1 or a.size == 0 for a in arrays):
+        raise ValueError("groups must be a non-empty sequence of non-empty 1-D arrays")
+    if not all(np.all(np.isfinite(a)) for a in arrays):
+        raise ValueError("groups must hold finite numbers")
+    if isinstance(n_boot, bool) or not isinstance(n_boot, int) or n_boot < 1:
+        raise ValueError(f"n_boot must be a positive int, got {n_boot!r}")
+    if not 0 < level < 1:
+        raise ValueError(f"level must be in (0, 1), got {level!r}")
+    sums = np.array([a.sum() for a in arrays])
+    counts = np.array([a.size for a in arrays], dtype=np.float64)
+    g = len(arrays)
+    pick = np.random.default_rng(seed).integers(0, g, (n_boot, g))
+    times = np.zeros((n_boot, g))
+    np.add.at(times, (np.repeat(np.arange(n_boot), g), pick.ravel()), 1.0)
+    stat = (times @ sums) / (times @ counts)
+    lo, hi = np.quantile(stat, [(1 - level) / 2, (1 + level) / 2])
+    return float(lo), float(hi)
 
+
+def _stats(v: np.ndarray) -> dict[str, Any]:
+    """n, mean and median (cm) of ADI samples in metres."""
+    if len(v) == 0:
+        return {"n": 0, "mean_cm": None, "median_cm": None}
+    return {"n": len(v), "mean_cm": float(100 * v.mean()), "median_cm": float(100 * np.median(v))}
+
+
+def summarise(records: Sequence[dict[str, Any]], seed: int = 0) -> dict[str, Any]:
+    """What a run says, moving links first (see the module doc).
+
+    A sample is one link in one trial. *Moving* links are every link a movable joint moves
+    (every method starts the base, which nothing moves, at its true pose); *static* links are
+    the rest. Returns ``headline`` (per method: moving and static links' n / mean / median
+    ADI in cm, the moving mean's 95 % interval over objects, the converged rate, the median
+    time per frame), ``differences`` (artreg minus each baseline, moving-link mean, with its
+    paired interval over objects), ``table`` (per category and method, moving and static),
+    ``objects`` (per object and method, the moving links' mean) and ``all_links`` (the
+    paper's count, every link). Intervals are cluster bootstraps over objects
+    (:func:`cluster_bootstrap`, seeded by `seed`).
+    """
     methods = list(dict.fromkeys(r["method"] for r in records))
     cat_of = {r["object"]: (r.get("paper_category") or r["category"]) for r in records}
     samples = _samples(records)
+    objects = sorted(cat_of)
     cats = ["all", *sorted(set(cat_of.values()))]
 
-    def keys(cat: str, method: str) -> list[tuple[str, int, str]]:
-        return sorted(
-            (o, p, lk)
-            for (o, m, p, lk) in samples
-            if m == method and (cat == "all" or cat_of[o] == cat)
+    def values(method: str, moving: bool | None, cat: str = "all", obj: str | None = None):
+        return np.array(
+            [
+                a
+                for (o, m, _, _), (a, mv) in sorted(samples.items())
+                if m == method
+                and (moving is None or mv == moving)
+                and (cat == "all" or cat_of[o] == cat)
+                and (obj is None or o == obj)
+            ]
         )
 
-    table: dict[str, dict[str, dict[str, float]]] = {}
-    tests: dict[str, dict[str, dict[str, float]]] = {}
-    for cat in cats:
-        table[cat] = {}
-        for m in methods:
-            v = np.array([samples[(o, m, p, lk)] for o, p, lk in keys(cat, m)]) * 100
-            table[cat][m] = {
-                "n": len(v),
-                "mean_cm": float(v.mean()),
-                "median_cm": float(np.median(v)),
-            }
-        if "artreg" not in methods:
-            continue
-        tests[cat] = {}
-        ours_keys = keys(cat, "artreg")
+    def by_object(method: str) -> list[np.ndarray]:
+        return [v for o in objects if len(v := values(method, True, obj=o))]
+
+    headline = {}
+    for m in methods:
+        recs = [r for r in records if r["method"] == m]
+        moving = _stats(values(m, True))
+        groups = by_object(m)
+        moving["objects"] = len(groups)
+        moving["mean_ci_cm"] = (
+            [100 * x for x in cluster_bootstrap(groups, seed=seed)] if groups else None
+        )
+        headline[m] = {
+            "moving": moving,
+            "static": _stats(values(m, False)),
+            "converged": float(np.mean([r["converged"] for r in recs])),
+            "time_per_frame_s": float(np.median([r["time_per_frame_s"] for r in recs])),
+        }
+    differences = {}
+    if "artreg" in methods:
         for m in methods:
             if m == "artreg":
                 continue
-            paired = [k for k in ours_keys if (k[0], m, k[1], k[2]) in samples]
-            a = np.array([samples[(o, "artreg", p, lk)] for o, p, lk in paired])
-            b = np.array([samples[(o, m, p, lk)] for o, p, lk in paired])
-            res: dict[str, float] = {"n": len(paired)}
-            if len(paired) >= 2 and np.any(a != b):
-                res["wilcoxon_p"] = float(stats.wilcoxon(a, b, alternative="less").pvalue)
-                res["welch_p"] = float(
-                    stats.ttest_ind(a, b, equal_var=False, alternative="less").pvalue
+            groups, lower = [], 0
+            for o in objects:
+                keys = [k for k, (_, mv) in samples.items() if k[0] == o and k[1] == m and mv]
+                pairs = [(o, "artreg", p, lk) for (_, _, p, lk) in keys]
+                if not keys or not all(k in samples for k in pairs):
+                    continue
+                d = np.array(
+                    [samples[a][0] - samples[b][0] for a, b in zip(pairs, keys, strict=True)]
                 )
-            tests[cat][m] = res
-    return {"methods": methods, "categories": cats, "table": table, "tests": tests}
+                groups.append(d)
+                lower += int(d.mean() < 0)
+            if groups:
+                diff = np.concatenate(groups)
+                differences[m] = {
+                    "objects": len(groups),
+                    "artreg_lower_objects": lower,
+                    "mean_diff_cm": float(100 * diff.mean()),
+                    "ci_cm": [100 * x for x in cluster_bootstrap(groups, seed=seed)],
+                }
+    table = {
+        cat: {
+            m: {"moving": _stats(values(m, True, cat)), "static": _stats(values(m, False, cat))}
+            for m in methods
+        }
+        for cat in cats
+    }
+    per_object = {
+        o: {"category": cat_of[o], **{m: _stats(values(m, True, obj=o)) for m in methods}}
+        for o in objects
+    }
+    all_links = {cat: {m: _stats(values(m, None, cat)) for m in methods} for cat in cats}
+    return {
+        "methods": methods,
+        "categories": cats,
+        "headline": headline,
+        "differences": differences,
+        "table": table,
+        "objects": per_object,
+        "all_links": all_links,
+        "bootstrap": {"resamples": BOOTSTRAP_RESAMPLES, "level": 0.95, "seed": seed},
+    }
 
 
-def _fmt_p(p: float | None) -> str:
-    if p is None:
-        return "n/a"
-    return f"{p:.1e}" if p < 1e-3 else f"{p:.3f}"
+def _cm(x: float | None, digits: int = 3) -> str:
+    return "n/a" if x is None else f"{x:.{digits}f}"
+
+
+def _mean_median(st: dict[str, Any]) -> str:
+    return f"{_cm(st['mean_cm'])} / {_cm(st['median_cm'])}"
+
+
+def headline_lines(s: dict[str, Any]) -> list[str]:
+    """The headline as a Markdown table: moving links per method, side by side."""
+    lines = [
+        "| method | moving links: mean ADI (cm) [95 % CI over objects] | median (cm) "
+        "| static links: mean / median (cm) | converged | time per frame (s) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for m in s["methods"]:
+        h = s["headline"][m]
+        mv = h["moving"]
+        ci = mv["mean_ci_cm"]
+        ci_txt = f" [{ci[0]:.3f}, {ci[1]:.3f}]" if ci else ""
+        lines.append(
+            f"| {m} | {_cm(mv['mean_cm'])}{ci_txt} | {_cm(mv['median_cm'])} | "
+            f"{_mean_median(h['static'])} | {100 * h['converged']:.0f} % | "
+            f"{h['time_per_frame_s']:.3f} |"
+        )
+    return lines
+
+
+def _section(title: str, text: str, columns: Sequence[str]) -> list[str]:
+    """A report section's heading, text and table header."""
+    return [
+        "",
+        f"## {title}",
+        "",
+        text,
+        "",
+        "| " + " | ".join(columns) + " |",
+        "|---" * len(columns) + "|",
+    ]
 
 
 def write_report(
@@ -180,12 +326,15 @@ def write_report(
 ) -> Path:
     """Write ``report.md`` from a results document; return its path."""
     records = doc["records"]
-    s = summarise(records)
     st = doc.get("settings", {})
+    s = summarise(records)
+    methods = s["methods"]
+    n_obj = len(s["objects"])
     lines = [
         "# PartNet-Mobility benchmark",
         "",
-        f"Protocol `{st.get('protocol')}`, segments `{st.get('segments')}`, "
+        f"Split `{st.get('split')}`, sensor `{st.get('noise', 'none')}`, "
+        f"protocol `{st.get('protocol')}`, segments `{st.get('segments')}`, "
         f"objects `{st.get('objects')}`, "
         f"{st.get('poses')} poses per object, seed {st.get('seed')}, scale {st.get('scale')}, "
         f"{st.get('n_model_points')} model points per link, at most "
@@ -194,53 +343,70 @@ def write_report(
         f"Machine: {doc['machine']['processor']}, {doc['machine']['platform']}, "
         f"{st.get('workers')} worker processes x 1 thread.",
         "",
-        "ADI per link (cm); a sample is one link in one trial. "
-        "Paper: ArtReg's figures from Sec. 4.5.",
+        "## Moving links (the headline)",
         "",
-        "| category | method | n | mean ADI (cm) | median ADI (cm) | paper mean / median (cm) |",
-        "|---|---|---|---|---|---|",
+        "ADI per link (cm); a sample is one link in one trial. Moving links: every link a "
+        "joint moves (the base starts at its true pose and is a static link). The interval "
+        f"is a cluster bootstrap over the {n_obj} objects ({s['bootstrap']['resamples']} "
+        "resamples, seeded): an object's links are not independent samples. Converged: every "
+        "link of the trial within 2 % of the object's size. Time: median wall time per frame "
+        "in this run.",
+        "",
+        *headline_lines(s),
     ]
-    for cat in s["categories"]:
-        for m in s["methods"]:
-            row = s["table"][cat][m]
-            paper = ""
-            if m == "artreg" and cat in PAPER:
-                pp = PAPER[cat]
-                paper = " / ".join(f"{pp[k]:g}" for k in ("mean_cm", "median_cm") if k in pp)
-            lines.append(
-                f"| {cat} | {m} | {row['n']} | {row['mean_cm']:.3f} | "
-                f"{row['median_cm']:.3f} | {paper} |"
-            )
-    for name, why in (not_run or {}).items():
-        lines.append(f"| all | {name} | 0 | not run | not run | {why} |")
-    if s["tests"]:
+    if s["differences"]:
         lines += [
             "",
-            "artreg against each baseline, one-sided (artreg lower): paired Wilcoxon signed-rank "
-            "(the main test); Welch's t-test beside it, as the paper reports.",
+            "artreg minus each baseline, mean ADI over moving links (negative: artreg lower), "
+            "paired by link, with its cluster-bootstrap interval over objects:",
             "",
-            "| category | baseline | n pairs | Wilcoxon p | Welch p |",
-            "|---|---|---|---|---|",
+            "| baseline | difference (cm) [95 % CI] | objects where artreg's mean is lower |",
+            "|---|---|---|",
         ]
-        for cat, per in s["tests"].items():
-            for m, res in per.items():
-                lines.append(
-                    f"| {cat} | {m} | {res['n']} | {_fmt_p(res.get('wilcoxon_p'))} | "
-                    f"{_fmt_p(res.get('welch_p'))} |"
-                )
-    conv = {m: np.mean([r["converged"] for r in records if r["method"] == m]) for m in s["methods"]}
-    tpf = {
-        m: np.median([r["time_per_frame_s"] for r in records if r["method"] == m])
-        for m in s["methods"]
-    }
-    lines += [
-        "",
-        "| method | converged (every link within 2 % of the object's size) "
-        "| median time per frame (s) |",
-        "|---|---|---|",
-        *[f"| {m} | {100 * conv[m]:.0f} % | {tpf[m]:.3f} |" for m in s["methods"]],
-        "",
-    ]
+        for m, d in s["differences"].items():
+            lines.append(
+                f"| {m} | {d['mean_diff_cm']:.3f} [{d['ci_cm'][0]:.3f}, {d['ci_cm'][1]:.3f}] | "
+                f"{d['artreg_lower_objects']} / {d['objects']} |"
+            )
+    lines += _section(
+        "Per category, moving links",
+        "Mean / median ADI (cm), moving links (their count in brackets).",
+        ["category", *methods],
+    )
+    for cat in s["categories"]:
+        row = s["table"][cat]
+        n = row[methods[0]]["moving"]["n"]
+        lines.append(
+            f"| {cat} ({n}) | " + " | ".join(_mean_median(row[m]["moving"]) for m in methods) + " |"
+        )
+    lines += _section(
+        "Per object, moving links",
+        "Mean ADI (cm) over the object's moving links in every trial.",
+        ["object", "category", *methods],
+    )
+    for o, row in s["objects"].items():
+        lines.append(
+            f"| {o} | {row['category']} | "
+            + " | ".join(_cm(row[m]["mean_cm"]) for m in methods)
+            + " |"
+        )
+    lines += _section(
+        "Every link (the paper's count)",
+        "Mean / median ADI (cm) over every link, static ones included (the paper's figures "
+        "for ArtReg beside ours).",
+        ["category", *methods, "paper ArtReg mean / median (cm)"],
+    )
+    for cat in s["categories"]:
+        pp = PAPER.get(cat, {})
+        paper = " / ".join(f"{pp[k]:g}" for k in ("mean_cm", "median_cm") if k in pp)
+        lines.append(
+            f"| {cat} | "
+            + " | ".join(_mean_median(s["all_links"][cat][m]) for m in methods)
+            + f" | {paper} |"
+        )
+    for name, why in (not_run or {}).items():
+        lines.append(f"| {name}: not run | {why} |")
+    lines.append("")
     path = Path(path)
     path.write_text("\n".join(lines))
     return path

@@ -5,6 +5,11 @@ method on the same inputs and returns one record per method. Trials share nothin
 run as a sweep (:mod:`artreg.sweep`, :func:`trial_tasks`) on a local process pool or a Dask
 cluster and give the same records (timings aside) whatever ran them.
 
+The camera's depth comes from a named sensor profile (``noise``,
+:data:`artreg.sim.SENSOR_PROFILES`): ``"none"`` is the paper's exact depth, ``"kinect"`` the
+Kinect-like model of :class:`artreg.sim.KinectNoise`, drawn from a generator seeded by the
+trial.
+
 Protocols (paper Sec. 4.5):
 
 - ``static``: each movable joint at a seeded fraction in [0, 1] of its range; one frame;
@@ -71,6 +76,7 @@ class TrialSpec:
     n_model_points: int = 10000
     max_scene_points: int = 2000
     budget: int = 50
+    noise: str = "none"
 
 
 @contextlib.contextmanager
@@ -128,7 +134,9 @@ def plan_trials(
         raise ValueError(f"poses must be a positive int, got {poses!r}")
     from artreg.bench.methods import METHODS
     from artreg.bench.partnet import load_object
+    from artreg.sim.sensor import sensor_profile
 
+    sensor_profile(kwargs.get("noise", "none"))  # ValueError naming `noise`
     bad = [m for m in methods if m not in METHODS]
     if bad or not methods:
         raise ValueError(f"methods must be a non-empty subset of {METHODS}, got {list(methods)}")
@@ -192,6 +200,7 @@ def render_trial(spec: TrialSpec) -> RenderedTrial:
     from artreg.bench.methods import ModelInput
     from artreg.bench.partnet import load_object
     from artreg.bench.scene import ObjectScene
+    from artreg.sim.sensor import sensor_profile
 
     clouds = _clouds(spec.source, spec.scale, spec.n_model_points, spec.seed)
     models = [ModelInput(c.points, c.normals) for c in clouds]
@@ -201,7 +210,12 @@ def render_trial(spec: TrialSpec) -> RenderedTrial:
         trial_seed = [spec.seed, _name_seed(obj.name), spec.pose_index]
         scene = ObjectScene(obj, seed=int(np.random.SeedSequence(trial_seed).generate_state(1)[0]))
         try:
-            scene.aim([c.points for c in clouds])  # leaves the joints at 0
+            # leaves the joints at 0; the sensor's draws have their own stream of the trial's
+            scene.aim(
+                [c.points for c in clouds],
+                noise=sensor_profile(spec.noise),
+                rng=np.random.default_rng([*trial_seed, 1]),
+            )
             init = scene.link_poses()
             frames, truth = _frames(spec, scene, models, np.random.default_rng(trial_seed))
             values = scene.set_joint_fractions(list(spec.fractions))
@@ -242,6 +256,8 @@ def run_trial(spec: TrialSpec) -> list[dict[str, Any]]:
                 "joint_values": values,
                 "joint_types": [j.type for j in obj.movable_joints],
                 "links": [link.name for link in obj.mesh_links],
+                "moving": [obj.moves(link.name) for link in obj.mesh_links],
+                "noise": spec.noise,
                 "method": name,
                 "protocol": spec.protocol,
                 "segments": spec.segments,

@@ -110,8 +110,17 @@ class ObjectScene:
         poses = self.sim_obj.link_poses()
         return [np.asarray(poses[i], dtype=np.float64) for i in self.link_index]
 
-    def aim(self, model_points: Sequence[np.ndarray]) -> None:
-        """Place the camera so the object at the current joint values fills the view."""
+    def aim(
+        self,
+        model_points: Sequence[np.ndarray],
+        noise: Any = None,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        """Place the camera so the object at the current joint values fills the view.
+
+        ``noise`` is the camera's depth model (None: exact depth, the paper's protocol;
+        e.g. :class:`artreg.sim.KinectNoise`), drawing from ``rng`` (default seeded 0).
+        """
         poses = self.link_poses()
         pts = np.concatenate(
             [m @ T[:3, :3].T + T[:3, 3] for m, T in zip(model_points, poses, strict=True)]
@@ -130,14 +139,13 @@ class ObjectScene:
 
         T = look_at(centre + dist * d, centre)
         # The dataset's objects are 1-2 m across, so the camera stands 2-5 m away: beyond the
-        # wrist camera's 2.88 m range that World.free_camera uses. Exact depth, no noise, as
-        # in the paper's protocol.
+        # wrist camera's 2.88 m range that World.free_camera uses.
         self.camera = SimCamera(
             self.world.client,
             self.intrinsics,
             lambda: T,
-            rng=np.random.default_rng(0),
-            noise=None,
+            rng=np.random.default_rng(0) if rng is None else rng,
+            noise=noise,
             hidden_ids=(self.world.table_id,),
             depth_range=(0.05, dist + 2.0 * radius),
         )

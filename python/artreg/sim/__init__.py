@@ -56,6 +56,8 @@ Ground truth and conventions others rely on:
   origin; pressing down reads +z), ``joint_torques()``, ``teleport(T)`` (IK, no physics).
 - Depth noise of ``world.camera``: ``DepthNoise()`` (sigma = 0.5 mm + 1 mm/m^2 z^2, along the
   ray); ``World(depth_noise=None)`` gives exact depth. Depth outside 0.25-2.88 m is 0.
+  ``KinectNoise()`` (``artreg.sim.sensor``) adds depth-edge, grazing-angle, flying-pixel and
+  quantisation effects; ``sensor_profile("none" | "kinect")`` names the benchmarks' profiles.
 - ``World(arms=False)``: no arms; ``world.camera`` is then a free camera at DEFAULT_VIEW.
 - ``artreg.sim.scenes``: ``random_scene(seed, n_parts=None, pairs=True, arm_touching=False,
   **world_kw) -> Scene`` (``scene.world``, ``.specs``, ``.objects``, ``.parts`` as (body id,
@@ -79,6 +81,9 @@ _EXPORTS = {
     "DepthNoise": "camera",
     "FrameTruth": "camera",
     "LowLight": "camera",
+    "KinectNoise": "sensor",
+    "SENSOR_PROFILES": "sensor",
+    "sensor_profile": "sensor",
     "SimCamera": "camera",
     "COLORS": "objects",
     "SHAPES": "objects",
@@ -94,11 +99,13 @@ __all__ = [
     "AZURE_KINECT",
     "COLORS",
     "DEFAULT_VIEW",
+    "SENSOR_PROFILES",
     "SHAPES",
     "TABLE_SIZE",
     "DepthNoise",
     "FrameTruth",
     "JointInfo",
+    "KinectNoise",
     "LowLight",
     "ObjectSpec",
     "PairSpec",
@@ -106,6 +113,7 @@ __all__ = [
     "SimObject",
     "World",
     "look_at",
+    "sensor_profile",
 ]
 
 if TYPE_CHECKING:
@@ -113,6 +121,7 @@ if TYPE_CHECKING:
     from artreg.sim.bodies import JointInfo, SimObject
     from artreg.sim.camera import AZURE_KINECT, DepthNoise, FrameTruth, LowLight, SimCamera
     from artreg.sim.objects import COLORS, SHAPES, ObjectSpec, PairSpec
+    from artreg.sim.sensor import SENSOR_PROFILES, KinectNoise, sensor_profile
     from artreg.sim.world import DEFAULT_VIEW, TABLE_SIZE, World
 
 

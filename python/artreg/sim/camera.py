@@ -22,6 +22,7 @@ import pybullet as p
 from numpy.typing import NDArray
 
 from artreg.robots.types import CameraIntrinsics, RGBDFrame, as_pose
+from artreg.sim.sensor import KinectNoise
 
 __all__ = [
     "AZURE_KINECT",
@@ -56,6 +57,16 @@ class DepthNoise:
     def sigma(self, z: NDArray[np.float64]) -> NDArray[np.float64]:
         """Standard deviation (m) of the depth noise at depth `z` (m)."""
         return self.sigma_base + self.sigma_quad * np.asarray(z) ** 2
+
+    def apply(
+        self, depth: NDArray[np.float64], intrinsics: CameraIntrinsics, rng: np.random.Generator
+    ) -> NDArray[np.float64]:
+        """The noisy depth image of the exact `depth` (a new array; 0 = nothing stays 0)."""
+        del intrinsics  # independent per pixel
+        out = np.array(depth, dtype=np.float64)
+        valid = out > 0
+        out[valid] += rng.normal(0.0, 1.0, int(valid.sum())) * self.sigma(out[valid])
+        return out
 
 
 @dataclass(frozen=True)
@@ -118,8 +129,10 @@ class SimCamera:
         Gives ``world_T_camera`` at capture time (the wrist mount follows the arm).
     rng : numpy.random.Generator
         Source of depth and colour noise.
-    noise : DepthNoise or None
-        None renders exact depth.
+    noise : DepthNoise, KinectNoise or None
+        The depth sensor's model (:class:`DepthNoise`, or :class:`artreg.sim.KinectNoise`
+        for edges, grazing angles, flying pixels and quantisation too); None renders exact
+        depth.
     low_light : LowLight or None
     clock : callable returning float
         Simulated time for the frame's timestamp.
@@ -135,7 +148,7 @@ class SimCamera:
         intrinsics: CameraIntrinsics,
         pose: Callable[[], NDArray[np.float64]],
         rng: np.random.Generator,
-        noise: DepthNoise | None = None,
+        noise: DepthNoise | KinectNoise | None = None,
         low_light: LowLight | None = None,
         clock: Callable[[], float] = lambda: 0.0,
         hidden_ids: Iterable[int] = (),
@@ -213,10 +226,7 @@ class SimCamera:
         world_T_camera = as_pose(self.world_T_camera, "world_T_camera")
         rgb, depth, seg = self.render()
         if self.noise is not None:
-            valid = depth > 0
-            depth[valid] += self.rng.normal(0.0, 1.0, int(valid.sum())) * self.noise.sigma(
-                depth[valid]
-            )
+            depth = self.noise.apply(depth, self.intrinsics, self.rng)
         lo, hi = self.depth_range
         depth[(depth < lo) | (depth > hi)] = 0.0
         if self.low_light is not None:

@@ -19,6 +19,7 @@ from artreg.sim.bodies import SimObject
 from artreg.sim.camera import AZURE_KINECT, DepthNoise, LowLight, SimCamera
 from artreg.sim.objects import FRICTION, ObjectSpec, PairSpec, part_meshes, write_urdf
 from artreg.sim.png import write_png
+from artreg.sim.sensor import KinectNoise
 from artreg.sim.tactile import TactilePad
 
 __all__ = ["CAMERA_ARM_BASE", "DEFAULT_VIEW", "TABLE_SIZE", "TACTILE_ARM_BASE", "World"]
@@ -162,7 +163,9 @@ class World:
             )
         return table
 
-    def _camera(self, intrinsics: CameraIntrinsics, pose, noise: DepthNoise | None) -> SimCamera:
+    def _camera(
+        self, intrinsics: CameraIntrinsics, pose, noise: DepthNoise | KinectNoise | None
+    ) -> SimCamera:
         return SimCamera(
             self.client,
             intrinsics,
@@ -178,7 +181,7 @@ class World:
         self,
         world_T_camera: NDArray[np.float64],
         intrinsics: CameraIntrinsics | None = None,
-        noise: DepthNoise | None = None,
+        noise: DepthNoise | KinectNoise | None = None,
     ) -> SimCamera:
         """A camera at a fixed pose, not on an arm (for benchmarks and tests).
 
@@ -188,8 +191,8 @@ class World:
             OpenCV axes (x right, y down, z forward).
         intrinsics : CameraIntrinsics or None
             Defaults to the wrist camera's (Azure-Kinect-like, 640 x 480).
-        noise : DepthNoise or None
-            Depth noise; exact depth by default.
+        noise : DepthNoise, KinectNoise or None
+            The depth sensor's model; exact depth by default.
         """
         T = as_pose(world_T_camera, "world_T_camera").copy()
         k = intrinsics if intrinsics is not None else AZURE_KINECT
