@@ -346,3 +346,37 @@ def test_surface_rows_rotation_spread_shrinks_the_model_by_its_variance(sigma: f
     trk = Tracker(model, np.eye(4), config=cfg, covariance=cov, model_normals=normals)
     moved = np.asarray(trk.update(scene).world_T_part)[2, 3]
     assert moved == pytest.approx(-(sigma**2) * d, rel=0.1), moved
+
+
+def test_baselines_get_artregs_starts_and_continue_the_best_fitting_one() -> None:
+    """Every baseline's static fit screens artreg's starts for 3 rounds of its schedule and
+    runs the rest (of the same 50 rounds) from the start whose pose the segment fits."""
+    from artreg import RegistrationConfig
+    from artreg.bench.methods import _PerLink
+    from artreg.registration import _starts
+
+    rng = np.random.default_rng(3)
+    model = _box_model(rng)
+    init = np.eye(4)
+    shifted = _starts(model.points, init, RegistrationConfig().starts)
+    assert len(shifted) == 5
+    truth = shifted[3]  # the segment lies where the third shifted start puts the model
+    scene = (model.points @ truth[:3, :3].T + truth[:3, 3])[model.normals[:, 2] > 0.5]
+    calls: list[tuple[np.ndarray, range, int]] = []
+
+    class Still(_PerLink):  # a method whose rounds do not move the pose
+        def _register(self, k, scene, world_T_part, rounds, total):
+            calls.append((world_T_part.copy(), rounds, total))
+            return world_T_part
+
+    (out,) = Still().track([model], [init], [[scene]])
+    assert [c[1] for c in calls] == [range(3)] * 5 + [range(3, 38)]
+    assert all(c[2] == 38 for c in calls)  # 5 x 3 + 35 = 50 rounds, as artreg spends them
+    for (pose, _, _), start in zip(calls, shifted, strict=False):
+        np.testing.assert_array_equal(pose, start)
+    np.testing.assert_array_equal(calls[-1][0], truth)
+    np.testing.assert_array_equal(out[0], truth)
+    # Two frames (the sequence protocol): no screening, the whole budget a frame.
+    calls.clear()
+    Still().track([model], [init], [[scene], [scene]])
+    assert [c[1] for c in calls] == [range(50)] * 2

@@ -5,8 +5,23 @@ the initial ``world_T_part`` of each link, and per frame either one segment per 
 the whole object cloud (then each link registers against all of it). None is told a
 joint's axis or type.
 
-Budget (one for all): ``budget`` = 50 *rounds* per link per frame, a round being one pass
-of correspondence search over the frame's points followed by one estimate update:
+The same effort for every method (issue 29):
+
+- **Rounds.** ``budget`` = 50 *rounds* per link per frame, a round being one pass of
+  correspondence search over the frame's points followed by one estimate update.
+- **Starts.** In the static protocol (one frame, per-link segments) every method spends its
+  rounds the way artreg's static fit does (:class:`~artreg.RegistrationConfig` ``starts``,
+  ``screen_rounds``): the link's start pose and the poses shifted by +-0.25 and +-0.5 of the
+  link's length along its model's first principal axis each run the first 3 rounds of the
+  method's own schedule; the one with the best fit score (artreg's: the fraction of segment
+  points on the model's surface, then their mean distance, from the segment and the model
+  alone, no ground truth) runs the other 35. With a whole cloud or several frames no
+  method multi-starts (neither does artreg).
+- **Compute.** The rule is equal rounds and equal starts, not equal time; every run records
+  each method's time per frame side by side. A round costs what the method's update costs:
+  ICP's is one kd-tree query of the segment (the cheapest), artreg's an unscented update of
+  13 sigma points, FilterReg's a permutohedral-lattice filter, the particle filter's one
+  query per particle and scene point. ICP and FilterReg also stop early once converged.
 
 ================  ==========================================================================
 ``artreg``        :func:`artreg.register`: ``budget`` filter updates on the frame (its
@@ -16,11 +31,12 @@ of correspondence search over the frame's points followed by one estimate update
 ``icp-p2l``       The same with point-to-plane (model normals from the meshes).
 ``filterreg``     probreg FilterReg, scene onto model (3000 model points), point-to-point,
                   sigma^2 from (0.02 extent)^2 learned from the data, w = 0.05 outliers,
-                  ``maxiter = budget``.
-``pf``            Particle filter on SE(3): 100 particles, ``budget`` rounds of
-                  perturb-weigh-resample with noise annealed from 2 % of the extent and 0.1 rad
-                  to 0.2 % and 0.01 rad, truncated Gaussian likelihood of nearest-model-point
-                  distances (model kd-tree), 150 scene points a round.
+                  ``maxiter`` = the rounds (each stretch of them restarts sigma^2).
+``pf``            Particle filter on SE(3): 200 particles and 300 scene points a round (what
+                  it was tuned with), ``budget`` rounds of perturb-weigh-resample with noise
+                  annealed from 2 % of the extent and 0.1 rad to 0.2 % and 0.01 rad,
+                  truncated Gaussian likelihood of nearest-model-point distances (model
+                  kd-tree). About 25x artreg's time per frame.
 ================  ==========================================================================
 
 Distances in the settings are fractions of the object's size ``extent`` (the largest
@@ -30,6 +46,7 @@ model-cloud bounding-box diagonal), so the same settings serve a 10 cm and a 2 m
 from __future__ import annotations
 
 import dataclasses
+import itertools
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -134,17 +151,52 @@ def _symmetric(P: np.ndarray) -> np.ndarray:
 
 
 class _PerLink:
-    """Shared loop: each link is registered independently, frame after frame."""
+    """Shared loop: each link is registered independently, frame after frame.
+
+    A method's ``budget`` rounds of one frame are a schedule (its coarse-to-fine stages,
+    annealing, ...) of which :meth:`_register` runs a stretch. With one frame and per-link
+    segments (the static protocol) every link gets artreg's multi-start
+    (:class:`~artreg.RegistrationConfig` ``starts`` / ``screen_rounds``, the same rule to
+    spend the same rounds): the link's start and the starts shifted along its model's first
+    principal axis each run the schedule's first ``screen_rounds`` rounds, the one with the
+    best fit score (artreg's, computed from the segment and the model alone) runs the rest.
+    """
 
     name = "per-link"
     min_points = 10  # fewer scene points than this: keep the previous estimate
+    budget = 50
+    multistart = True  # False: the single start (the setting before issue 29)
 
-    def _register(self, k: int, scene: np.ndarray, world_T_part: np.ndarray) -> np.ndarray:
+    def _register(
+        self, k: int, scene: np.ndarray, world_T_part: np.ndarray, rounds: range, total: int
+    ) -> np.ndarray:
+        """Run rounds ``rounds`` of the ``total``-round schedule of link ``k`` on ``scene``."""
         raise NotImplementedError
 
     def _prepare(self, models: Sequence[ModelInput]) -> None:
         self.models = list(models)
         self.extent = _extent(models)
+
+    def _fit(self, k: int, scene: np.ndarray, world_T_part: np.ndarray, starts: bool) -> np.ndarray:
+        """The budget of one frame on link ``k``: multi-start screening first if ``starts``."""
+        cfg = _MULTISTART
+        n_starts = 1 + len(cfg.starts)
+        if not (starts and self.multistart and 2 * n_starts * cfg.screen_rounds <= self.budget):
+            return self._register(k, scene, world_T_part, range(self.budget), self.budget)
+        from artreg import _core
+        from artreg.registration import _fit_score, _starts
+
+        total = self.budget - (n_starts - 1) * cfg.screen_rounds
+        model = self.models[k]
+        index = _core.ModelIndex(model.points, "kdtree")
+        best: tuple[tuple[float, float], np.ndarray] | None = None
+        for start in _starts(model.points, world_T_part, cfg.starts):
+            pose = self._register(k, scene, start, range(cfg.screen_rounds), total)
+            score = _fit_score(index, model.normals, scene, pose, self.extent, cfg)
+            if best is None or score > best[0]:
+                best = (score, pose)
+        assert best is not None
+        return self._register(k, scene, best[1], range(cfg.screen_rounds, total), total)
 
     def track(
         self,
@@ -155,13 +207,29 @@ class _PerLink:
         """See :meth:`Method.track`."""
         poses = _check_inputs(models, init_poses)
         self._prepare(models)
+        frames = list(frames)
+        # artreg's static fit multi-starts on per-link segments of a single frame only
+        starts = len(frames) == 1 and not isinstance(frames[0], np.ndarray)
         out = []
         for frame in frames:
             for k, scene in enumerate(_segments(frame, len(models))):
                 if len(scene) >= self.min_points:
-                    poses[k] = self._register(k, scene, poses[k])
+                    poses[k] = self._fit(k, scene, poses[k], starts)
             out.append([T.copy() for T in poses])
         return out
+
+
+# The multi-start every method gets: artreg's own (starts, screening rounds, fit score).
+_MULTISTART = RegistrationConfig()
+
+
+def _stretch(total: int, stages: int, rounds: range) -> list[int]:
+    """Rounds of each of ``stages`` equal stages of a ``total``-round schedule that fall in
+    ``rounds``."""
+    edges = np.linspace(0, total, stages + 1).round().astype(int)
+    return [
+        max(0, min(b, rounds.stop) - max(a, rounds.start)) for a, b in itertools.pairwise(edges)
+    ]
 
 
 @dataclass
@@ -191,7 +259,9 @@ class IcpMethod(_PerLink):
             pc.normals = o3d.utility.Vector3dVector(m.normals)
             self._targets.append(pc)
 
-    def _register(self, k: int, scene: np.ndarray, world_T_part: np.ndarray) -> np.ndarray:
+    def _register(
+        self, k: int, scene: np.ndarray, world_T_part: np.ndarray, rounds: range, total: int
+    ) -> np.ndarray:
         import open3d as o3d
 
         reg = o3d.pipelines.registration
@@ -202,10 +272,10 @@ class IcpMethod(_PerLink):
         )
         source = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(scene))
         part_T_world = _inverse(world_T_part)
-        per_stage = np.diff(np.linspace(0, self.budget, len(self.icp_schedule) + 1).round()).astype(
-            int
-        )
+        per_stage = _stretch(total, len(self.icp_schedule), rounds)
         for frac, iters in zip(self.icp_schedule, per_stage, strict=True):
+            if iters == 0:
+                continue
             criteria = reg.ICPConvergenceCriteria(
                 relative_fitness=1e-7, relative_rmse=1e-7, max_iteration=int(iters)
             )
@@ -247,7 +317,9 @@ class FilterRegMethod(_PerLink):
             for m in models
         ]
 
-    def _register(self, k: int, scene: np.ndarray, world_T_part: np.ndarray) -> np.ndarray:
+    def _register(
+        self, k: int, scene: np.ndarray, world_T_part: np.ndarray, rounds: range, total: int
+    ) -> np.ndarray:
         from probreg import filterreg
 
         model_w = self._model_pts[k] @ world_T_part[:3, :3].T + world_T_part[:3, 3]
@@ -258,7 +330,7 @@ class FilterRegMethod(_PerLink):
             update_sigma2=True,
             w=self.w,
             objective_type="pt2pt",
-            maxiter=self.budget,
+            maxiter=len(rounds),  # a stretch restarts sigma^2 from sigma0
             tol=self.tol,
             min_sigma2=(1e-3 * self.extent) ** 2,
         )
@@ -285,10 +357,11 @@ class ParticleFilterMethod(_PerLink):
     """
 
     budget: int = 50
-    # 200 particles x 300 points cost ~100 s a trial on the dataset's 40000-point models
-    # (vs ~12 s for artreg): capped so the PF costs about what the others do.
-    n_particles: int = 100
-    n_scene: int = 150
+    # The counts the schedules below were tuned with (issue 29: the filter runs at them, not
+    # at the 100 x 150 it once ran at to cost less). ~35 s a frame on a two-link dishwasher
+    # with 40000-point models, artreg ~1.3 s.
+    n_particles: int = 200
+    n_scene: int = 300
     # Tuned on the generated objects (3 poses each, mean / median ADI) with 200 particles x
     # 300 points: these 1.20 / 1.06 cm; (0.05, 0.002), (0.25, 0.01), (0.05, 0.004) 2.48 /
     # 1.54; wider or sharper schedules 1.86-2.10; 100 x 200 with the latter 2.72 / 1.84.
@@ -303,14 +376,15 @@ class ParticleFilterMethod(_PerLink):
         self._trees = [cKDTree(m.points) for m in models]
         self._rng = np.random.default_rng(self.seed)
 
-    def _register(self, k: int, scene: np.ndarray, world_T_part: np.ndarray) -> np.ndarray:
+    def _register(
+        self, k: int, scene: np.ndarray, world_T_part: np.ndarray, rounds: range, total: int
+    ) -> np.ndarray:
         rng, n, ext = self._rng, self.n_particles, self.extent
         pts = scene[rng.choice(len(scene), min(self.n_scene, len(scene)), replace=False)]
         R = np.broadcast_to(world_T_part[:3, :3], (n, 3, 3)).copy()
         t = np.broadcast_to(world_T_part[:3, 3], (n, 3)).copy()
         w = np.full(n, 1.0 / n)
-        steps = max(self.budget, 1)
-        anneal = np.linspace(0.0, 1.0, steps)
+        anneal = np.linspace(0.0, 1.0, max(total, 1))[rounds.start : rounds.stop]
 
         def geo(pair: tuple[float, float], a: float) -> float:
             return pair[0] * (pair[1] / pair[0]) ** a
@@ -335,8 +409,7 @@ class ParticleFilterMethod(_PerLink):
             # systematic resampling
             idx = np.searchsorted(np.cumsum(w), (rng.random() + np.arange(n)) / n)
             idx = np.minimum(idx, n - 1)
-            R, t, w_last = R[idx], t[idx], w
-        del w_last
+            R, t = R[idx], t[idx]
         out = np.eye(4)
         out[:3, :3] = Rotation.from_matrix(R).mean().as_matrix()
         out[:3, 3] = t.mean(axis=0)
