@@ -380,3 +380,14 @@ def test_baselines_get_artregs_starts_and_continue_the_best_fitting_one() -> Non
     calls.clear()
     Still().track([model], [init], [[scene], [scene]])
     assert [c[1] for c in calls] == [range(50)] * 2
+
+
+@pytest.mark.parametrize(("total", "stages", "cut"), [(38, 5, 3), (50, 5, 0), (7, 3, 5), (4, 5, 2)])
+def test_a_stretch_of_a_schedule_counts_the_rounds_of_each_stage_in_it(total, stages, cut):
+    from artreg.bench.methods import _stretch
+
+    edges = np.linspace(0, total, stages + 1).round().astype(int)
+    stage_of = np.searchsorted(edges, np.arange(total), side="right") - 1  # brute force
+    for rounds in (range(cut), range(cut, total)):
+        expected = [int(np.sum(stage_of[list(rounds)] == s)) for s in range(stages)]
+        assert _stretch(total, stages, rounds) == expected
