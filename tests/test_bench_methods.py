@@ -274,6 +274,16 @@ def test_artreg_thin_clip_bounds_a_plates_spread_by_its_thickness() -> None:
     assert clip < 0.3  # the plane levels of such a plate are clipped
     thick = _thin_clip(_box_model(rng).points, config, 0.4, 0.3, {})
     assert thick > 1.0  # the 10 cm L-solid keeps the shared schedule
+    # A single flat sheet (zero thickness) is not frozen: it keeps the shared schedule, and
+    # artreg registers it (its clip once set its process noise to 0, a ValueError).
+    sheet = np.column_stack([rng.random(3000) * 0.5, rng.random(3000) * 0.3, np.zeros(3000)])
+    assert _thin_clip(sheet, config, 0.6, 0.3, {}) == np.inf
+    from artreg import register
+
+    moved = np.eye(4)
+    moved[:3, 3] = [0.01, -0.005, 0.004]
+    res = register(sheet, sheet @ moved[:3, :3].T + moved[:3, 3], np.eye(4), config)
+    assert np.all(np.isfinite(res.world_T_part))
 
 
 def test_artreg_polish_runs_the_last_levels_with_its_measurement(monkeypatch) -> None:

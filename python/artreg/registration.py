@@ -651,6 +651,10 @@ def _thin_clip(
     thickness = float(np.ptp(centred @ np.linalg.svd(centred, full_matrices=False)[2][2]))
     reach = float(np.sqrt((points**2).sum(axis=1).mean()))
     spread = float(np.hypot(cfg.process_sigma_translation, cfg.process_sigma_rotation * reach))
+    # A single flat sheet (a mesh's back panel) has no other face to smear over; without
+    # this its clip would be 0 and so would its process noise (issue 29: Refrigerator_10144).
+    if thickness <= 1e-9 * extent:
+        return np.inf
     return cap * thickness / spread if spread > 0 else np.inf
 
 
