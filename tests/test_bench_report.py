@@ -31,6 +31,8 @@ def _records() -> list[dict]:
                         "links": names,
                         "moving": [n != "base" for n in names],
                         "adi_m": adi,
+                        # B's arm is out of view: 4 points in its segment
+                        "scene_points": [4 if n == "arm" else 500 for n in names],
                         "converged": bool(max(adi) < 0.03),
                         "time_per_frame_s": 1.0 if m == "artreg" else 0.5 + pose,
                     }
@@ -56,6 +58,14 @@ def test_moving_and_static_links_are_reported_apart() -> None:
         assert h["static"]["mean_cm"] == pytest.approx(100 * np.mean(static))
         assert h["converged"] == pytest.approx(np.mean([r["converged"] for r in mine]))
         assert h["moving"]["objects"] == 3
+        seen = [
+            a
+            for r in mine
+            for a, n in zip(r["adi_m"], r["links"], strict=True)
+            if n not in ("base", "arm")
+        ]
+        assert h["moving_seen"]["n"] == 6
+        assert h["moving_seen"]["mean_cm"] == pytest.approx(100 * np.mean(seen))
         box = [a for r in mine if r["object"] == "B" for a in r["adi_m"][1:]]
         assert s["table"]["box"][m]["moving"]["mean_cm"] == pytest.approx(100 * np.mean(box))
         assert s["objects"]["B"][m]["mean_cm"] == pytest.approx(100 * np.mean(box))

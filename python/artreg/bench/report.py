@@ -24,6 +24,7 @@ __all__ = [
     "PAPER",
     "SCHEMA",
     "SCHEMA_VERSION",
+    "SEEN_POINTS",
     "cluster_bootstrap",
     "headline_lines",
     "load_results",
@@ -119,16 +120,24 @@ def load_results(path: str | Path) -> dict[str, Any]:
     return doc
 
 
+#: A link with fewer scene points than this in its segment is one no method registers (the
+#: baselines keep the start pose below 10 points, artreg below 3).
+SEEN_POINTS = 10
+
+
 def _samples(
     records: Sequence[dict[str, Any]],
-) -> dict[tuple[str, str, int, str], tuple[float, bool]]:
-    """(object, method, pose, link) -> (ADI metres, whether the link moves): one sample per
-    link, as the paper counts."""
+) -> dict[tuple[str, str, int, str], tuple[float, bool, bool]]:
+    """(object, method, pose, link) -> (ADI metres, whether the link moves, whether its
+    segment has at least :data:`SEEN_POINTS` points): one sample per link, as the paper
+    counts. Without per-link segments every link counts as seen."""
     out = {}
     for r in records:
         links = r.get("links") or [str(k) for k in range(len(r["adi_m"]))]
-        for link, a, moving in zip(links, r["adi_m"], r["moving"], strict=True):
-            out[(r["object"], r["method"], r["pose_index"], str(link))] = (a, moving)
+        pts = r.get("scene_points") or []
+        seen = [p >= SEEN_POINTS for p in pts] if len(pts) == len(links) else [True] * len(links)
+        for link, a, moving, sn in zip(links, r["adi_m"], r["moving"], seen, strict=True):
+            out[(r["object"], r["method"], r["pose_index"], str(link))] = (a, moving, sn)
     return out
 
 
@@ -189,11 +198,12 @@ def summarise(records: Sequence[dict[str, Any]], seed: int = 0) -> dict[str, Any
     A sample is one link in one trial. *Moving* links are every link a movable joint moves
     (every method starts the base, which nothing moves, at its true pose); *static* links are
     the rest. Returns ``headline`` (per method: moving and static links' n / mean / median
-    ADI in cm, the moving mean's 95 % interval over objects, the converged rate, the median
-    time per frame), ``differences`` (artreg minus each baseline, moving-link mean, with its
-    paired interval over objects), ``table`` (per category and method, moving and static),
-    ``objects`` (per object and method, the moving links' mean) and ``all_links`` (the
-    paper's count, every link). Intervals are cluster bootstraps over objects
+    ADI in cm, the moving mean's 95 % interval over objects, the moving links the camera
+    sees (``moving_seen``: at least :data:`SEEN_POINTS` segment points), the converged rate,
+    the median time per frame), ``differences`` (artreg minus each baseline, moving-link
+    mean, with its paired interval over objects), ``table`` (per category and method,
+    moving and static), ``objects`` (per object and method, the moving links' mean) and
+    ``all_links`` (the paper's count, every link). Intervals are cluster bootstraps over objects
     (:func:`cluster_bootstrap`, seeded by `seed`).
     """
     methods = list(dict.fromkeys(r["method"] for r in records))
@@ -202,13 +212,16 @@ def summarise(records: Sequence[dict[str, Any]], seed: int = 0) -> dict[str, Any
     objects = sorted(cat_of)
     cats = ["all", *sorted(set(cat_of.values()))]
 
-    def values(method: str, moving: bool | None, cat: str = "all", obj: str | None = None):
+    def values(
+        method: str, moving: bool | None, cat: str = "all", obj: str | None = None, seen=False
+    ):
         return np.array(
             [
                 a
-                for (o, m, _, _), (a, mv) in sorted(samples.items())
+                for (o, m, _, _), (a, mv, sn) in sorted(samples.items())
                 if m == method
                 and (moving is None or mv == moving)
+                and (sn or not seen)
                 and (cat == "all" or cat_of[o] == cat)
                 and (obj is None or o == obj)
             ]
@@ -228,6 +241,7 @@ def summarise(records: Sequence[dict[str, Any]], seed: int = 0) -> dict[str, Any
         )
         headline[m] = {
             "moving": moving,
+            "moving_seen": _stats(values(m, True, seen=True)),
             "static": _stats(values(m, False)),
             "converged": float(np.mean([r["converged"] for r in recs])),
             "time_per_frame_s": float(np.median([r["time_per_frame_s"] for r in recs])),
@@ -239,7 +253,7 @@ def summarise(records: Sequence[dict[str, Any]], seed: int = 0) -> dict[str, Any
                 continue
             groups, lower = [], 0
             for o in objects:
-                keys = [k for k, (_, mv) in samples.items() if k[0] == o and k[1] == m and mv]
+                keys = [k for k, (_, mv, _) in samples.items() if k[0] == o and k[1] == m and mv]
                 pairs = [(o, "artreg", p, lk) for (_, _, p, lk) in keys]
                 if not keys or not all(k in samples for k in pairs):
                     continue
@@ -292,8 +306,9 @@ def headline_lines(s: dict[str, Any]) -> list[str]:
     """The headline as a Markdown table: moving links per method, side by side."""
     lines = [
         "| method | moving links: mean ADI (cm) [95 % CI over objects] | median (cm) "
+        f"| seen moving links (>= {SEEN_POINTS} points): mean / median (cm) "
         "| static links: mean / median (cm) | converged | time per frame (s) |",
-        "|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|",
     ]
     for m in s["methods"]:
         h = s["headline"][m]
@@ -302,6 +317,7 @@ def headline_lines(s: dict[str, Any]) -> list[str]:
         ci_txt = f" [{ci[0]:.3f}, {ci[1]:.3f}]" if ci else ""
         lines.append(
             f"| {m} | {_cm(mv['mean_cm'])}{ci_txt} | {_cm(mv['median_cm'])} | "
+            f"{_mean_median(h['moving_seen'])} ({h['moving_seen']['n']}) | "
             f"{_mean_median(h['static'])} | {100 * h['converged']:.0f} % | "
             f"{h['time_per_frame_s']:.3f} |"
         )
@@ -348,7 +364,9 @@ def write_report(
         "ADI per link (cm); a sample is one link in one trial. Moving links: every link a "
         "joint moves (the base starts at its true pose and is a static link). The interval "
         f"is a cluster bootstrap over the {n_obj} objects ({s['bootstrap']['resamples']} "
-        "resamples, seeded): an object's links are not independent samples. Converged: every "
+        "resamples, seeded): an object's links are not independent samples. Seen moving "
+        "links: those whose segment has enough points for any method to register (a link "
+        "the camera does not see keeps its start pose in every method). Converged: every "
         "link of the trial within 2 % of the object's size. Time: median wall time per frame "
         "in this run.",
         "",
