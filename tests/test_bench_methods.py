@@ -286,6 +286,16 @@ def test_artreg_thin_clip_bounds_a_plates_spread_by_its_thickness() -> None:
     assert clip < 0.3  # the plane levels of such a plate are clipped
     thick = _thin_clip(_box_model(rng).points, config, 0.4, 0.3, {})
     assert thick > 1.0  # the 10 cm L-solid keeps the shared schedule
+    # A single flat sheet (zero thickness) is not frozen: it keeps the shared schedule, and
+    # artreg registers it (its clip once set its process noise to 0, a ValueError).
+    sheet = np.column_stack([rng.random(3000) * 0.5, rng.random(3000) * 0.3, np.zeros(3000)])
+    assert _thin_clip(sheet, config, 0.6, 0.3, {}) == np.inf
+    from artreg import register
+
+    moved = np.eye(4)
+    moved[:3, 3] = [0.01, -0.005, 0.004]
+    res = register(sheet, sheet @ moved[:3, :3].T + moved[:3, 3], np.eye(4), config)
+    assert np.all(np.isfinite(res.world_T_part))
 
 
 def test_artreg_polish_runs_the_last_levels_with_its_measurement(monkeypatch) -> None:
@@ -358,3 +368,48 @@ def test_surface_rows_rotation_spread_shrinks_the_model_by_its_variance(sigma: f
     trk = Tracker(model, np.eye(4), config=cfg, covariance=cov, model_normals=normals)
     moved = np.asarray(trk.update(scene).world_T_part)[2, 3]
     assert moved == pytest.approx(-(sigma**2) * d, rel=0.1), moved
+
+
+def test_baselines_get_artregs_starts_and_continue_the_best_fitting_one() -> None:
+    """Every baseline's static fit screens artreg's starts for 3 rounds of its schedule and
+    runs the rest (of the same 50 rounds) from the start whose pose the segment fits."""
+    from artreg import RegistrationConfig
+    from artreg.bench.methods import _PerLink
+    from artreg.registration import _starts
+
+    rng = np.random.default_rng(3)
+    model = _box_model(rng)
+    init = np.eye(4)
+    shifted = _starts(model.points, init, RegistrationConfig().starts)
+    assert len(shifted) == 5
+    truth = shifted[3]  # the segment lies where the third shifted start puts the model
+    scene = (model.points @ truth[:3, :3].T + truth[:3, 3])[model.normals[:, 2] > 0.5]
+    calls: list[tuple[np.ndarray, range, int]] = []
+
+    class Still(_PerLink):  # a method whose rounds do not move the pose
+        def _register(self, k, scene, world_T_part, rounds, total):
+            calls.append((world_T_part.copy(), rounds, total))
+            return world_T_part
+
+    (out,) = Still().track([model], [init], [[scene]])
+    assert [c[1] for c in calls] == [range(3)] * 5 + [range(3, 38)]
+    assert all(c[2] == 38 for c in calls)  # 5 x 3 + 35 = 50 rounds, as artreg spends them
+    for (pose, _, _), start in zip(calls, shifted, strict=False):
+        np.testing.assert_array_equal(pose, start)
+    np.testing.assert_array_equal(calls[-1][0], truth)
+    np.testing.assert_array_equal(out[0], truth)
+    # Two frames (the sequence protocol): no screening, the whole budget a frame.
+    calls.clear()
+    Still().track([model], [init], [[scene], [scene]])
+    assert [c[1] for c in calls] == [range(50)] * 2
+
+
+@pytest.mark.parametrize(("total", "stages", "cut"), [(38, 5, 3), (50, 5, 0), (7, 3, 5), (4, 5, 2)])
+def test_a_stretch_of_a_schedule_counts_the_rounds_of_each_stage_in_it(total, stages, cut):
+    from artreg.bench.methods import _stretch
+
+    edges = np.linspace(0, total, stages + 1).round().astype(int)
+    stage_of = np.searchsorted(edges, np.arange(total), side="right") - 1  # brute force
+    for rounds in (range(cut), range(cut, total)):
+        expected = [int(np.sum(stage_of[list(rounds)] == s)) for s in range(stages)]
+        assert _stretch(total, stages, rounds) == expected
