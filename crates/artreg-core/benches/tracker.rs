@@ -1,7 +1,9 @@
 //! criterion benches of the tracker: one update (one iteration) for Q in {500, 2000, 10000}
 //! scene points and models of {2000, 20000} points, with the kd-tree and the exact grid (5 mm
 //! cells, the default); and
-//! the `13 x Q` nearest-neighbour queries of that update alone (the floor of its cost).
+//! the `13 x Q` nearest-neighbour queries of that update alone (the floor of its cost); and
+//! the update at the settings people run (`TrackerConfig::default()`: three iterations,
+//! quadric rows) at Q = |O| = 2000, beside the point rows and one iteration of each.
 //!
 //! Data: a 12 x 8 x 5 cm box, model points uniform on its surface, scene = the three faces a
 //! camera sees, 1 mm noise, the tracker converged on a static object (every call does the same
@@ -10,7 +12,7 @@
 
 use artreg_core::lie::LieGroup;
 use artreg_core::nn::{ModelIndex, Nearest, SearchKind};
-use artreg_core::tracker::{diag6, Tracker, TrackerConfig};
+use artreg_core::tracker::{diag6, MeasurementKind, Tracker, TrackerConfig};
 use artreg_core::ukf::{sigma_points, SigmaWeights, UkfParams};
 use artreg_core::SE3;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
@@ -57,6 +59,35 @@ fn bench_update(c: &mut Criterion) {
     g.finish();
 }
 
+fn bench_default(c: &mut Criterion) {
+    let pose = SE3::exp(&Vector6::new(0.4, 0.1, 0.05, 0.2, -0.1, 0.7));
+    let model = surface(2000, 0.0, false);
+    let pts = scene(2000, &pose);
+    let d = TrackerConfig::default();
+    let mut g = c.benchmark_group("tracker_update_default");
+    g.throughput(Throughput::Elements(2000));
+    for (measurement, m) in [
+        ("quadric", MeasurementKind::Quadric),
+        ("point", MeasurementKind::Point),
+    ] {
+        for iterations in [d.iterations, 1] {
+            let cfg = TrackerConfig {
+                measurement: m,
+                iterations,
+                ..TrackerConfig::default()
+            };
+            let mut trk = Tracker::new(&model, pose, diag6(0.003, 0.03), cfg).unwrap();
+            for _ in 0..5 {
+                trk.update(&pts, &[], None).unwrap();
+            }
+            g.bench_function(format!("{measurement}/iterations{iterations}"), |b| {
+                b.iter(|| black_box(trk.update(&pts, &[], None).unwrap()))
+            });
+        }
+    }
+    g.finish();
+}
+
 fn bench_searches(c: &mut Criterion) {
     let pose = SE3::exp(&Vector6::new(0.4, 0.1, 0.05, 0.2, -0.1, 0.7));
     let w = SigmaWeights::new(&UkfParams::default(), 6).unwrap();
@@ -93,5 +124,5 @@ fn bench_searches(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_update, bench_searches);
+criterion_group!(benches, bench_update, bench_default, bench_searches);
 criterion_main!(benches);
