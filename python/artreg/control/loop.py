@@ -557,7 +557,9 @@ def run_to_goal(
         the way towards the goal's heading of the line between the parts,
         :func:`_pair_turn`) and push only nearer. Before a pair's loop stops, the parts are
         registered afresh on a new frame (the observer's ``reregister()``, when it has
-        one), and it stops only if those poses are within tolerance too.
+        one), and it stops only if those poses are within tolerance too. Slides: a part
+        whose goal lies back along the slide or off its line, or whose hold-pulls the arms
+        cannot make, is dragged.
 
     Returns
     -------
