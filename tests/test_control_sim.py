@@ -17,8 +17,8 @@ slow = pytest.mark.slow
 # Margins: a row whose true rate is 90 % fails "at least 3 of 5" with probability 0.9 %; a
 # loop that reaches half of its goals passes one row with probability 50 %, all four with
 # 6 %. The slide row is nearer its margin: end to end (its joint from the exploration) it
-# reached the goal in 8-9 of 12 development trials (seeds 700-711), and at a true 70 % it
-# fails with probability 16 %.
+# reached the goal in 8 of 12 development trials (seeds 700-711, `artreg control --object
+# prismatic --trials 12 --seed 700`), and at a true 67 % it fails with probability 21 %.
 CONTROL_ROWS = [
     ("single", "standard"),
     ("single", "com"),  # a shifted centre of mass: pushes turn, the loop drags where they cannot
