@@ -413,3 +413,28 @@ def test_a_stretch_of_a_schedule_counts_the_rounds_of_each_stage_in_it(total, st
     for rounds in (range(cut), range(cut, total)):
         expected = [int(np.sum(stage_of[list(rounds)] == s)) for s in range(stages)]
         assert _stretch(total, stages, rounds) == expected
+
+
+def test_the_sequence_measurement_reaches_artreg_s_tracker_config() -> None:
+    from artreg import TrackerConfig
+
+    default = make_method("artreg").sequence_config(1.0).measurement
+    assert default == TrackerConfig().measurement
+    for kind in ("quadric", "point", "plane"):
+        m = make_method("artreg", sequence_measurement=kind)
+        assert m.sequence_config(1.0).measurement == kind
+    # the other methods take the argument and ignore it
+    assert isinstance(
+        make_method("icp-p2l", sequence_measurement="point"), type(make_method("icp-p2l"))
+    )
+    with pytest.raises(ValueError, match="sequence_measurement"):
+        make_method("artreg", sequence_measurement="surface")
+    # the CLI offers exactly these
+    from artreg.bench.methods import SEQUENCE_MEASUREMENTS
+    from artreg.cli import build_parser
+
+    args = build_parser().parse_args(["bench", "partnet"])
+    assert args.sequence_measurement is None
+    for kind in SEQUENCE_MEASUREMENTS:
+        args = build_parser().parse_args(["bench", "partnet", "--sequence-measurement", kind])
+        assert args.sequence_measurement == kind

@@ -128,3 +128,30 @@ def test_runs_of_other_methods_merge_into_one(run_dir: Path) -> None:
     assert sorted(records, key=key) == sorted(doc["records"], key=key)
     with pytest.raises(ValueError, match="not in the run"):
         merge_mod.drop(rest, "pf")
+
+
+def test_the_sequence_measurement_is_checked_used_and_recorded(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(ValueError, match="sequence_measurement"):
+        plan_trials(["generated:drawer:3"], ["artreg"], poses=1, sequence_measurement="nope")
+    with pytest.raises(SystemExit) as exc:  # argparse: a usage error, exit 2
+        main(["bench", "partnet", "--sequence-measurement", "nope", "--out", str(tmp_path)])
+    assert exc.value.code == 2 and "--sequence-measurement" in capsys.readouterr().err
+    # The same frames tracked with two measurements: the option reaches the tracker.
+    kw = dict(poses=1, protocol="sequence", n_model_points=600, max_scene_points=150, budget=10)
+    est = {}
+    for kind in ("point", "quadric"):
+        (spec,) = plan_trials(["generated:drawer:3"], ["artreg"], sequence_measurement=kind, **kw)
+        (rec,) = run_trial(spec)
+        assert rec["spec"]["sequence_measurement"] == kind
+        est[kind] = np.array(rec["est_world_T_links"])
+    assert np.abs(est["point"] - est["quadric"]).max() > 1e-6
+    out = tmp_path / "run"
+    argv = ["bench", "partnet", "--objects", "generated", "--methods", "icp-p2p"]
+    argv += ["--poses", "1", "--points", "300", "--scene-points", "50", "--budget", "2"]
+    argv += ["--protocol", "sequence", "--sequence-measurement", "plane", "--workers", "1"]
+    assert main([*argv, "--out", str(out)]) == 0
+    doc = report.load_results(out / "results.json")
+    assert doc["settings"]["sequence_measurement"] == "plane"
+    assert "protocol `sequence` (artreg measurement `plane`)" in (out / "report.md").read_text()

@@ -120,9 +120,14 @@ class TrackerConfig:
     measurement : {"quadric", "point", "plane", "surface"}
         What each inlier measures. ``"quadric"`` (the default): its signed distance from the
         model's local surface at its match, a quadric fitted to the match's 20 nearest model
-        points (with ``model_normals`` as their normal), 1 row per point, with a robust
+        points on its side of the surface (not the far face of a thin sheet: a blade, a door
+        panel), with ``model_normals`` as their normal, 1 row per point, with a robust
         (Student's t) weight against outliers within the gate, and a second row across the
-        edge for points matched on the open edge of a one-view model. A point sliding along
+        edge for points matched on the open edge of a one-view model. With more than one
+        ``iterations``, the first re-linearisation takes ``"point"`` rows, to bring the
+        iterate within reach of the surfaces' matches (a part sliding along itself, a
+        blade out of its handle, is otherwise left behind); the estimate and its covariance
+        come from the quadric rows at that iterate. A point sliding along
         the surface does not change it, so the covariance does not claim what the view cannot
         see: a slab's slide along the only face in view, a cylinder's turn about its axis; a
         tactile contact on a face the camera cannot see (the slab's edge) then fixes that

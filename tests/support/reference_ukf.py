@@ -89,6 +89,8 @@ QUADRIC_TIE = 1e-9  # the core's quadric::TIE
 ROBUST_DOF = 2.0
 BOUNDARY_GAP = 0.85 * np.pi
 BOUNDARY_RUN = 8
+SHEET_PARALLEL = 0.866  # the core's quadric::PARALLEL
+SHEET_SLOPE = 0.268  # the core's quadric::SIDE_SLOPE
 
 
 def quadric_patches(model: Array, normals: Array | None = None):
@@ -96,11 +98,50 @@ def quadric_patches(model: Array, normals: Array | None = None):
     z = c0 + c1 a + c2 b + c3 a^2 + c4 a b + c5 b^2; p v)``, fitted to its 20 nearest model
     points (itself included) and every point tied with the 20th (within ``QUADRIC_TIE`` of
     its squared distance), in the local coordinates ``(a, b, z) = frame (p - m)``; the most
-    terms (6, 3 or 1) the neighbourhood spans."""
+    terms (6, 3 or 1) the neighbourhood spans. The neighbourhood is the point's own side of a
+    thin sheet: of its 40 nearest (and ties), the parallel neighbours (normals within 30
+    degrees, either sign) off its tangent plane by more than tan 15 degrees of their distance
+    along it are dropped, and the 20 nearest of the rest (and ties) kept."""
     tree = cKDTree(model)
-    d, _ = tree.query(model, k=min(QUADRIC_NEIGHBOURS, len(model)))
-    reach = np.sqrt(d.reshape(len(model), -1)[:, -1] ** 2 * (1 + QUADRIC_TIE))
-    hoods = [np.asarray(sorted(h), dtype=np.intp) for h in tree.query_ball_point(model, reach)]
+    k_fit = min(QUADRIC_NEIGHBOURS, len(model))
+
+    def ball(k: int) -> list[np.ndarray]:
+        d, _ = tree.query(model, k=k)
+        reach = np.sqrt(d.reshape(len(model), -1)[:, -1] ** 2 * (1 + QUADRIC_TIE))
+        return [np.asarray(h, dtype=np.intp) for h in tree.query_ball_point(model, reach)]
+
+    def pca(hoods: list[np.ndarray]) -> np.ndarray:
+        out = np.empty((len(model), 3))
+        for i, h in enumerate(hoods):
+            d = model[h] - model[h].mean(axis=0)
+            out[i] = np.linalg.eigh(d.T @ d)[1][:, 0]
+        return out
+
+    wide = ball(min(2 * QUADRIC_NEIGHBOURS, len(model)))
+
+    def one_side(normals: np.ndarray) -> list[np.ndarray]:
+        hoods = []
+        for i, h in enumerate(wide):
+            v = model[h] - model[i]
+            z = v @ normals[i]
+            d2 = np.einsum("ij,ij->i", v, v)
+            rho = np.sqrt(np.maximum(d2 - z * z, 0.0))
+            other = (np.abs(normals[h] @ normals[i]) >= SHEET_PARALLEL) & (
+                np.abs(z) > SHEET_SLOPE * rho
+            )
+            h, d2 = h[~other], d2[~other]
+            if len(h) > k_fit:
+                h = h[d2 <= np.sort(d2)[k_fit - 1] * (1 + QUADRIC_TIE)]
+            hoods.append(np.sort(h))
+        return hoods
+
+    if normals is None:
+        # PCA over the 40 nearest, then over the side those normals leave: the 20 nearest of
+        # a sheet about as thick as they are wide tilt it
+        normals = pca(one_side(pca(wide)))
+    else:
+        normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    hoods = one_side(normals)
     frames = np.empty((len(model), 3, 3))
     coefs = np.zeros((len(model), 6))
     shared = np.empty(len(model))
@@ -108,11 +149,7 @@ def quadric_patches(model: Array, normals: Array | None = None):
     outward = np.zeros((len(model), 3))
     for i, hood in enumerate(model[h] for h in hoods):
         k = len(hood)
-        if normals is None:
-            d = hood - hood.mean(axis=0)
-            n = np.linalg.eigh(d.T @ d)[1][:, 0]
-        else:
-            n = normals[i] / np.linalg.norm(normals[i])
+        n = normals[i]
         # any tangent basis: the fitted surface does not depend on it
         t1 = np.linalg.svd(np.eye(3) - np.outer(n, n))[0][:, 0]
         frame = np.array([t1, np.cross(n, t1), n])
@@ -238,20 +275,22 @@ class ReferenceTracker:
         points = np.vstack([scene, tactile])
         is_tactile = np.r_[np.zeros(len(scene), bool), np.ones(len(tactile), bool)]
         gates = np.where(is_tactile, self.tactile_gate, self.gate)
-        s2 = 0.0 if self.measurement == "quadric" else self.spacing**2 / 12.0
-        variances = np.where(is_tactile, self.tactile_sigma**2, self.sensor_sigma**2) + s2
+        sensor = np.where(is_tactile, self.tactile_sigma**2, self.sensor_sigma**2)
         L = np.linalg.cholesky((6 + self.lam) * P_prior)
         xi = np.vstack([np.zeros(6), L.T, -L.T])  # rows: xi_i
         x = T_prior
         P_post = P_prior
-        for _ in range(self.iterations):
+        for it in range(self.iterations):
+            # with quadric rows and more than one iteration, the first takes point rows
+            quadric = self.patches is not None and (it > 0 or self.iterations == 1)
+            variances = sensor + (0.0 if quadric else self.spacing**2 / 12.0)
             sigmas = [x @ exp(v) for v in xi]
             d, idx0 = self.tree.query(act(inv(sigmas[0]), points))
             inl = d <= gates
             if not inl.any():
                 break
             pts = points[inl]
-            if self.patches is not None:
+            if quadric:
                 frames, coefs, shared, support, outward = self.patches
                 c = idx0[inl]
                 h = np.empty((len(pts), 13))

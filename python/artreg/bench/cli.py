@@ -60,6 +60,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "frame to frame on the same budget",
     )
     p.add_argument(
+        "--sequence-measurement",
+        choices=("quadric", "point", "plane"),
+        default=None,
+        help="artreg's measurement rows in the sequence protocol (TrackerConfig.measurement; "
+        "default: the tracker's default)",
+    )
+    p.add_argument(
         "--segments",
         choices=("mask", "none"),
         default="mask",
@@ -115,6 +122,12 @@ def _sources(objects: str, seed: int, data: Path) -> list[str]:
     return [str(p) for p in find_objects(objects)]
 
 
+def _default_measurement() -> str:
+    from artreg import TrackerConfig
+
+    return str(TrackerConfig().measurement)
+
+
 def _split(objects: str, sources: list[str]) -> str:
     from artreg.splits import object_split
 
@@ -147,6 +160,7 @@ def _run_partnet(args: argparse.Namespace) -> int:
             max_scene_points=args.scene_points,
             budget=args.budget,
             noise=args.noise,
+            sequence_measurement=args.sequence_measurement,
         )
     except ValueError as exc:
         print(f"artreg bench partnet: {exc}", file=sys.stderr)
@@ -165,6 +179,8 @@ def _run_partnet(args: argparse.Namespace) -> int:
         "n_model_points": args.points,
         "max_scene_points": args.scene_points,
         "budget": args.budget,
+        # what artreg tracked the sequence protocol with, the default resolved
+        "sequence_measurement": args.sequence_measurement or _default_measurement(),
     }
     # Each finished trial goes into the journal as it arrives: a long run that stops keeps
     # its trials, and --resume runs the others. Object folders must be at the same path on

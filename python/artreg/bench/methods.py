@@ -60,12 +60,14 @@ from artreg.registration import RegistrationConfig
 __all__ = [
     "METHODS",
     "NOT_RUN",
+    "SEQUENCE_MEASUREMENTS",
     "ArtRegMethod",
     "FilterRegMethod",
     "IcpMethod",
     "Method",
     "ModelInput",
     "ParticleFilterMethod",
+    "check_sequence_measurement",
     "make_method",
 ]
 
@@ -549,14 +551,38 @@ ARTREG_SEQUENCE_ABSOLUTE: dict[str, Any] = {
 
 METHODS: tuple[str, ...] = ("artreg", "filterreg", "icp-p2p", "icp-p2l", "pf")
 
+# The measurement rows artreg can track a sequence with (TrackerConfig.measurement; "surface"
+# is the static fit's final stage and needs its patch settings).
+SEQUENCE_MEASUREMENTS: tuple[str, ...] = ("quadric", "point", "plane")
 
-def make_method(name: str, budget: int = 50, seed: int = 0) -> Method:
-    """Build a method by its benchmark name (see :data:`METHODS`)."""
+
+def check_sequence_measurement(value: str | None) -> None:
+    """Raise ValueError unless ``value`` is one of :data:`SEQUENCE_MEASUREMENTS` or ``None``."""
+    if value is not None and value not in SEQUENCE_MEASUREMENTS:
+        raise ValueError(
+            f"sequence_measurement must be one of {SEQUENCE_MEASUREMENTS} or None (the "
+            f"tracker's default), got {value!r}"
+        )
+
+
+def make_method(
+    name: str, budget: int = 50, seed: int = 0, sequence_measurement: str | None = None
+) -> Method:
+    """Build a method by its benchmark name (see :data:`METHODS`).
+
+    ``sequence_measurement`` (one of :data:`SEQUENCE_MEASUREMENTS`, ``None`` for
+    :class:`artreg.TrackerConfig`'s default) sets artreg's measurement rows in the sequence
+    protocol; the other methods ignore it.
+    """
+    check_sequence_measurement(sequence_measurement)
     if name == "artreg":
+        absolute = dict(ARTREG_SEQUENCE_ABSOLUTE)
+        if sequence_measurement is not None:
+            absolute["measurement"] = sequence_measurement
         return ArtRegMethod(
             budget=budget,
             sequence_relative=dict(ARTREG_SEQUENCE_RELATIVE),
-            sequence_absolute=dict(ARTREG_SEQUENCE_ABSOLUTE),
+            sequence_absolute=absolute,
         )
     if name == "icp-p2p":
         return IcpMethod(plane=False, budget=budget)

@@ -337,6 +337,13 @@ def _section(title: str, text: str, columns: Sequence[str]) -> list[str]:
     ]
 
 
+def _measurement_note(settings: dict[str, Any]) -> str:
+    """The sequence protocol's artreg measurement rows, for the report's settings line."""
+    if settings.get("protocol") != "sequence" or "sequence_measurement" not in settings:
+        return ""
+    return f" (artreg measurement `{settings['sequence_measurement']}`)"
+
+
 def write_report(
     path: str | Path, doc: dict[str, Any], not_run: dict[str, str] | None = None
 ) -> Path:
@@ -350,7 +357,8 @@ def write_report(
         "# PartNet-Mobility benchmark",
         "",
         f"Split `{st.get('split')}`, sensor `{st.get('noise', 'none')}`, "
-        f"protocol `{st.get('protocol')}`, segments `{st.get('segments')}`, "
+        f"protocol `{st.get('protocol')}`{_measurement_note(st)}, "
+        f"segments `{st.get('segments')}`, "
         f"objects `{st.get('objects')}`, "
         f"{st.get('poses')} poses per object, seed {st.get('seed')}, scale {st.get('scale')}, "
         f"{st.get('n_model_points')} model points per link, at most "

@@ -16,7 +16,9 @@ Protocols (paper Sec. 4.5):
   every method starts from the link poses at fraction 0 and spends its whole budget on it.
 - ``sequence``: the joints move linearly from 0 to those fractions over ``SEQUENCE_FRAMES``
   frames at 5 Hz; every method tracks frame to frame with ``budget // SEQUENCE_FRAMES``
-  rounds a frame, so a trial costs the same budget in both protocols.
+  rounds a frame, so a trial costs the same budget in both protocols. ``artreg`` tracks with
+  the ``sequence_measurement`` rows (:class:`artreg.TrackerConfig`'s ``measurement``; ``None``:
+  its default).
 """
 
 from __future__ import annotations
@@ -77,6 +79,7 @@ class TrialSpec:
     max_scene_points: int = 2000
     budget: int = 50
     noise: str = "none"
+    sequence_measurement: str | None = None
 
 
 @contextlib.contextmanager
@@ -132,11 +135,12 @@ def plan_trials(
         raise ValueError(f"segments must be 'mask' or 'none', got {segments!r}")
     if not isinstance(poses, int) or poses < 1:
         raise ValueError(f"poses must be a positive int, got {poses!r}")
-    from artreg.bench.methods import METHODS
+    from artreg.bench.methods import METHODS, check_sequence_measurement
     from artreg.bench.partnet import load_object
     from artreg.sim.sensor import sensor_profile
 
     sensor_profile(kwargs.get("noise", "none"))  # ValueError naming `noise`
+    check_sequence_measurement(kwargs.get("sequence_measurement"))
     bad = [m for m in methods if m not in METHODS]
     if bad or not methods:
         raise ValueError(f"methods must be a non-empty subset of {METHODS}, got {list(methods)}")
@@ -236,7 +240,9 @@ def run_trial(spec: TrialSpec) -> list[dict[str, Any]]:
     rounds = spec.budget if spec.protocol == "static" else max(1, spec.budget // SEQUENCE_FRAMES)
     records = []
     for name in spec.methods:
-        method = make_method(name, budget=rounds, seed=spec.seed)
+        method = make_method(
+            name, budget=rounds, seed=spec.seed, sequence_measurement=spec.sequence_measurement
+        )
         t0 = time.perf_counter()
         est = method.track(models, init, frames)
         elapsed = time.perf_counter() - t0

@@ -688,13 +688,7 @@ impl Tracker {
         tactile_points: &[[f64; 3]],
         stats: &mut GateStats,
     ) -> Result<ukf::UpdateOutcome<SE3, 6>> {
-        // The surface rows' own share of the model's error comes with each row (quadric_rows).
-        let spacing = match self.config.measurement {
-            MeasurementKind::Quadric => 0.0,
-            _ => self.spacing,
-        };
-        let r_camera = point_variance(self.config.sensor_sigma, spacing);
-        let r_tactile = point_variance(self.config.tactile_sigma, spacing);
+        let mut iteration = 0;
         let mut inliers = Inliers::default();
         iterated_update(
             &self.pose,
@@ -702,6 +696,16 @@ impl Tracker {
             &self.weights,
             self.config.iterations,
             |sp: &SigmaPoints<SE3, 6>| {
+                let kind = self.rows_at(iteration);
+                iteration += 1;
+                // The surface rows' own share of the model's error comes with each row
+                // (quadric_rows).
+                let spacing = match kind {
+                    MeasurementKind::Quadric => 0.0,
+                    _ => self.spacing,
+                };
+                let r_camera = point_variance(self.config.sensor_sigma, spacing);
+                let r_tactile = point_variance(self.config.tactile_sigma, spacing);
                 *stats = self.gate(
                     sp,
                     scene_points,
@@ -712,9 +716,28 @@ impl Tracker {
                 if inliers.points.is_empty() {
                     return Ok(None);
                 }
-                Ok(Some(self.innovation(sp, &inliers)))
+                Ok(Some(self.innovation(sp, &inliers, kind)))
             },
         )
+    }
+
+    /// The rows of the update's linearisation `iteration` (from 0). With
+    /// [`MeasurementKind::Quadric`] and more than one iteration, the first takes
+    /// [`MeasurementKind::Point`]'s rows, to move the iterate only: a quadric row is linear
+    /// about its match at `sigma_0`, so the update sees a slide along a surface only as far as
+    /// that match's patch reaches (about two spacings), while a point row re-matches at every
+    /// sigma point and so sees the model's outline anywhere within the prior's spread. A knife's
+    /// blade sliding 9 cm a frame out of its handle, its length in view, was otherwise left
+    /// behind by 50-80 cm after ten frames. The quadric rows of the later iterations, at the
+    /// iterate that the point rows found, give the estimate and its covariance (the iterated
+    /// form uses the last linearisation alone, [`crate::ukf::iterated_update`]).
+    fn rows_at(&self, iteration: usize) -> MeasurementKind {
+        match self.config.measurement {
+            MeasurementKind::Quadric if iteration == 0 && self.config.iterations > 1 => {
+                MeasurementKind::Point
+            }
+            kind => kind,
+        }
     }
 
     /// The inlier set at one iterate, fixed from `sigma_0` (its current value): every sigma
@@ -819,18 +842,23 @@ impl Tracker {
     /// [`MeasurementKind::Point`] (paper eq. 12): 3 rows per point, `d_i = sigma_i m_{c_i} - s`
     /// (world frame, centred on the scene point so no world-scale coordinate is subtracted from
     /// another). [`MeasurementKind::Plane`]: 1 row per point, see [`MeasurementKind`].
-    fn innovation(&self, sp: &SigmaPoints<SE3, 6>, inliers: &Inliers) -> ukf::Innovation {
+    fn innovation(
+        &self,
+        sp: &SigmaPoints<SE3, 6>,
+        inliers: &Inliers,
+        kind: MeasurementKind,
+    ) -> ukf::Innovation {
         let model = self.index.points();
         // Each sigma point as (R, t) and its inverse (R^T, -R^T t), row-major arrays.
         let inv: Vec<Rigid> = sp.points.iter().map(|x| rigid(&x.inverse())).collect();
-        let matches = match self.config.measurement {
+        let matches = match kind {
             // one fixed surface or plane per point: no search at the other sigma points
             MeasurementKind::Quadric
             | MeasurementKind::Surface {
                 sigma_matches: false,
                 ..
             } => Vec::new(),
-            _ => self.matches(&inv, inliers),
+            _ => self.matches(&inv, inliers, kind),
         };
         let mut acc = Sums::new();
         let inv_sd: Vec<f64> = inliers.variance.iter().map(|r| 1.0 / r.sqrt()).collect();
@@ -840,7 +868,7 @@ impl Tracker {
             .zip(&inv_sd)
             .zip(&inliers.matched0)
             .zip(matches.chunks_exact(S - 1));
-        match self.config.measurement {
+        match kind {
             MeasurementKind::Quadric => self.quadric_rows(&inv, inliers, &mut acc),
             MeasurementKind::Point => {
                 let fwd: Vec<Rigid> = sp.points.iter().map(rigid).collect();
@@ -956,9 +984,9 @@ impl Tracker {
     /// then fall in the grid cells (or kd-tree leaves) the previous ones left in L1, while
     /// [`Tracker::innovation`] still sums the rows in inlier order (the same sums, bit for bit,
     /// whatever the order of the searches).
-    fn matches(&self, inv: &[Rigid], inliers: &Inliers) -> Vec<u32> {
+    fn matches(&self, inv: &[Rigid], inliers: &Inliers, kind: MeasurementKind) -> Vec<u32> {
         let mut out = vec![0u32; inliers.points.len() * (S - 1)];
-        let surface = match self.config.measurement {
+        let surface = match kind {
             MeasurementKind::Surface {
                 neighbours, patch, ..
             } if neighbours > 1 && patch > 0.0 => Some((neighbours, patch * self.spacing)),
@@ -1428,7 +1456,7 @@ mod tests {
             let mut inl = Inliers::default();
             let stats = trk.gate(&sp, &scene, &[], [1e-6, 1e-6], &mut inl);
             assert_eq!(stats.camera, scene.len() - 1);
-            let fused = trk.innovation(&sp, &inl);
+            let fused = trk.innovation(&sp, &inl, trk.config.measurement);
 
             let n = inl.points.len();
             let mut h = DMatrix::<f64>::zeros(3 * n, 13);
@@ -1502,7 +1530,7 @@ mod tests {
             let n = inl.points.len();
             assert_eq!(stats.camera, n);
             assert!(n > 80, "{n} inliers");
-            let fused = trk.innovation(&sp, &inl);
+            let fused = trk.innovation(&sp, &inl, trk.config.measurement);
 
             let normals = trk.index.normals();
             let mut h = DMatrix::<f64>::zeros(n, 13);
@@ -1564,7 +1592,7 @@ mod tests {
             trk.gate(&sp, &scene, &[], [r0, r0], &mut inl);
             let n = inl.points.len();
             assert!(n > 400, "{n} inliers");
-            let fused = trk.innovation(&sp, &inl);
+            let fused = trk.innovation(&sp, &inl, trk.config.measurement);
 
             let (pts, normals) = (trk.index.points(), trk.index.normals());
             let plane = |c: usize, q: &Vector3<f64>| {
@@ -1671,7 +1699,7 @@ mod tests {
         trk.gate(&sp, &scene, &[], [r0, r0], &mut inl);
         let n = inl.points.len();
         assert!(n > 200, "{n} inliers");
-        let fused = trk.innovation(&sp, &inl);
+        let fused = trk.innovation(&sp, &inl, trk.config.measurement);
 
         let mut shared: HashMap<usize, f64> = HashMap::new();
         for &c in &inl.matched0 {

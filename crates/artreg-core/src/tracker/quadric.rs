@@ -99,25 +99,49 @@ impl Patch {
     }
 }
 
-/// The patches of every model point of `index`, in order; `normals` (unit, one per point, any
-/// sign) replace the PCA normal of each neighbourhood.
+/// The patches of every model point of `index`, in order, each fitted to its neighbourhood on
+/// its own side of the surface ([`one_side`]); `normals` (unit, one per point, any sign)
+/// replace the PCA normal of each point's [`NEIGHBOURS`] nearest points.
 pub fn fit(index: &ModelIndex, normals: Option<&[[f64; 3]]>) -> Vec<Patch> {
     let points = index.points();
     let k = NEIGHBOURS.min(points.len());
-    let mut found = Vec::with_capacity(k);
+    let mut found = Vec::with_capacity(2 * k);
+    // Every point's normal first: the side test of a neighbourhood reads its points' normals.
+    let normals: Vec<Vector3<f64>> = match normals {
+        Some(n) => n.iter().map(|v| Vector3::from(*v).normalize()).collect(),
+        None => {
+            let pca = |found: &[(f64, u32)]| {
+                Vector3::from(pca_normal(found.iter().map(|&(_, j)| points[j as usize])))
+            };
+            let rough: Vec<Vector3<f64>> = points
+                .iter()
+                .map(|p| {
+                    neighbourhood(index, p, (2 * k).min(points.len()), &mut found);
+                    pca(&found)
+                })
+                .collect();
+            // Rough normals over twice the neighbourhood, for the side test only: over the 20
+            // nearest points of a sheet about as thick as they are wide, both faces tilt the
+            // PCA normal (13 degrees median on a 2 mm sheet sampled every 2 mm per face).
+            // Then the normal over the side they leave: the face's. Where the side is the
+            // whole neighbourhood, the normal is that of the 20 nearest.
+            (0..points.len())
+                .map(|i| {
+                    one_side(index, &rough, i, k, &mut found);
+                    pca(&found)
+                })
+                .collect()
+        }
+    };
     let mut hoods = Vec::with_capacity(points.len());
     let mut patches: Vec<Patch> = points
         .iter()
         .enumerate()
         .map(|(i, p)| {
-            neighbourhood(index, p, k, &mut found);
+            one_side(index, &normals, i, k, &mut found);
             hoods.push(found.iter().map(|&(_, j)| j).collect::<Vec<u32>>());
             let hood: Vec<[f64; 3]> = found.iter().map(|&(_, j)| points[j as usize]).collect();
-            let n = match normals {
-                Some(n) => n[i],
-                None => pca_normal(hood.iter().copied()),
-            };
-            fit_one(p, &Vector3::from(n), &hood)
+            fit_one(p, &normals[i], &hood)
         })
         .collect();
     // A boundary runs along the edge: a few gaps together (random sampling leaves one in a
@@ -189,6 +213,50 @@ fn neighbourhood(index: &ModelIndex, p: &[f64; 3], k: usize, found: &mut Vec<(f6
             return;
         }
         want *= 2;
+    }
+}
+
+/// A neighbour whose normal is within this cosine of the point's (either sign: a model's normals
+/// may point either way) is on the point's surface or on a face parallel to it ([`one_side`]).
+const PARALLEL: f64 = 0.866; // cos 30 degrees
+
+/// A parallel neighbour steeper than this off the point's tangent plane, `|z| > SIDE_SLOPE rho`
+/// (`z` along the normal, `rho` across it), lies on the other side of a thin sheet
+/// ([`one_side`]). A smooth surface of curvature `kappa` rises `kappa rho^2 / 2` within the
+/// neighbourhood, a slope `kappa rho / 2` below it while `rho < 0.54 / kappa` (a 20-point
+/// neighbourhood spans about two spacings, well inside that on any surface the model samples
+/// finely enough to fit); the other face of a sheet of thickness `t` is steeper while
+/// `rho < 3.7 t`.
+const SIDE_SLOPE: f64 = 0.268; // tan 15 degrees
+
+/// The neighbourhood of model point `i` on its own side of the surface, in `found`: of its
+/// `2k` nearest (and the points tied with the last), those not on the other face of a thin
+/// sheet (a parallel neighbour off the tangent plane by more than [`SIDE_SLOPE`] of its
+/// distance along it), the `k` nearest of them and every point tied with the `k`-th. A
+/// neighbourhood wider than a sheet's thickness (a knife's blade, a door panel, the two
+/// sides of a wall) would otherwise hold both faces, and its quadric would lie between them,
+/// off both by half the thickness, its variance that of the thickness. Elsewhere the
+/// neighbourhood is the `k` nearest points, as [`neighbourhood`] finds them.
+fn one_side(
+    index: &ModelIndex,
+    normals: &[Vector3<f64>],
+    i: usize,
+    k: usize,
+    found: &mut Vec<(f64, u32)>,
+) {
+    let points = index.points();
+    let (p, n) = (Vector3::from(points[i]), &normals[i]);
+    neighbourhood(index, &points[i], (2 * k).min(points.len()), found);
+    found.retain(|&(dist_sq, j)| {
+        let j = j as usize;
+        let z = n.dot(&(Vector3::from(points[j]) - p));
+        let rho = (dist_sq - z * z).max(0.0).sqrt();
+        normals[j].dot(n).abs() < PARALLEL || z.abs() <= SIDE_SLOPE * rho
+    });
+    if found.len() > k {
+        let edge = found[k - 1].0 * (1.0 + TIE);
+        let keep = found.partition_point(|e| e.0 <= edge);
+        found.truncate(keep);
     }
 }
 
@@ -428,6 +496,38 @@ mod tests {
             at(0.01),
             at(0.02)
         );
+    }
+
+    /// A two-sided sheet 2 mm thick, each face a 2 mm lattice (a neighbourhood of 20 points
+    /// spans ~4 mm, both faces): every patch inside fits its own face, exactly (height 0 at its
+    /// own face, the thickness at the other, no variance), not the plane half-way between.
+    #[test]
+    fn a_thin_sheet_patch_fits_its_own_face() {
+        let (t, s) = (0.002, 0.002);
+        let mut pts = Vec::new();
+        for i in 0..25 {
+            for j in 0..25 {
+                let (a, b) = (s * i as f64, s * j as f64);
+                pts.push([a, b, 0.0]);
+                // the other face's lattice shifted half a spacing: no point right above another
+                pts.push([a + 0.5 * s, b + 0.5 * s, t]);
+            }
+        }
+        let patches = fit(&index(&pts), None);
+        let mut inside = 0;
+        for (p, patch) in pts.iter().zip(&patches) {
+            if p[0] < 0.01 || p[0] > 0.038 || p[1] < 0.01 || p[1] > 0.038 {
+                continue;
+            }
+            inside += 1;
+            let own = patch.height(&[0.003, -0.001, 0.0]);
+            let across = if p[2] == 0.0 { t } else { -t };
+            let other = patch.height(&[0.001, 0.002, across]).abs();
+            assert!(own.abs() < 1e-12, "{p:?}: {own}");
+            assert!((other - t).abs() < 1e-12, "{p:?}: {other}");
+            assert!(patch.variance < 1e-20, "{p:?}: {}", patch.variance);
+        }
+        assert!(inside > 400, "{inside}");
     }
 
     /// Degenerate neighbourhoods fall back to fewer terms instead of wild coefficients: points
