@@ -73,8 +73,9 @@ pub struct TrackerConfig {
 ///   its slide as unobserved, and a contact on its edge (a row along the edge's normal) fixes
 ///   it. Its variance is the sensor's plus the fit's error shared by the points matched to the
 ///   same model point, and a robust weight keeps outliers within the gate from outvoting the
-///   surface ([`Tracker::quadric_rows`]). Chosen over the others on the accuracy benchmark and
-///   on NEES (BENCHMARKS.md, "Covariance consistency").
+///   surface ([`Tracker::quadric_rows`]). With more than one iteration the first takes
+///   `Point`'s rows, which move the iterate only ([`Tracker::rows_at`]). Chosen over the
+///   others on the accuracy benchmark and on NEES (BENCHMARKS.md, "Covariance consistency").
 ///
 /// * `Point` (paper eq. 12): `h_i = sigma_i m_{c_i}`, observed as `s`, 3 rows per point. The
 ///   matched point is a sample of the surface, so on a face sampled at spacing `s` the

@@ -1,6 +1,7 @@
 //! The model's local surfaces for [`MeasurementKind::Quadric`](super::MeasurementKind): at
-//! every model point, a quadric height field fitted to its [`NEIGHBOURS`] nearest model points,
-//! and how well it fits them.
+//! every model point, a quadric height field fitted to its [`NEIGHBOURS`] nearest model points
+//! on its own side of the surface ([`one_side`]: not the far face of a thin sheet), and how
+//! well it fits them.
 //!
 //! With `m` the model point, `n` its unit normal and `t1`, `t2` a tangent basis, a point `q`
 //! of the model frame has local coordinates `(a, b, z) = (t1, t2, n) . (q - m)`. The fit is
