@@ -11,15 +11,27 @@ axis / pivot errors are saved beside them: those are the estimator the trial ran
 verdicts and final types against the truth, old (as recorded) beside new:
 
 - the per-action verdicts again (``belief.verdict`` on each action's views at rest before and
-  after), and the belief replayed over the same actions (the policy would have chosen the
-  same actions only while the verdicts agree: a replay, not a new exploration);
+  after, under ``--verdict-noise``, default the pipeline's ``ExploreSettings.verdict_noise``),
+  and the belief replayed over the same actions (the policy would have chosen the same actions
+  only while the verdicts agree: a replay, not a new exploration);
 - the joint of the replayed type fitted to the views at rest (``session._fit``), scored as the
   trial scores it (axis error; pivot error for hinges);
 - ``estimate_joint`` choosing the type itself from all views at rest (offline fitting).
 
+``--changes`` measures what the verdicts' noise should be: the change of the relative pose
+(part 2 in part 1's frame) from each informative action's view at rest before to the one
+after, in the directions the simulated joint cannot move (simulator truth): all of it for a
+rigid pair; the orientation, and the position across the slide, for a slide; the orientation
+about the axes across the hinge, and the position off the true circle (the tracked turn about
+the true axis), for hinges. Per class: the share of changes that are zero (below 1e-6:
+views at rest the observer explained as the pair keeping its pose), their median and 90th
+percentile, and the rms per axis and view (the change's over sqrt(2): the noise of one view that two
+independent views would give).
+
     nice -n 10 .venv/bin/python benches/bench_joint_refit.py --record --joints rigid revolute \\
         --seeds 0 40 --out bench-out/refit
     .venv/bin/python benches/bench_joint_refit.py --report --out bench-out/refit
+    .venv/bin/python benches/bench_joint_refit.py --changes --out bench-out/refit
 
 Record with the code whose verdicts are the baseline (a copy of the installed package on
 ``PYTHONPATH``, say), report with the code under test.
@@ -89,8 +101,9 @@ def record(joint: str, seed: int, out: Path) -> dict[str, Any]:
     return row
 
 
-def refit(path: Path) -> dict[str, Any]:
-    """The saved trial at `path` fitted again with the installed code (module doc)."""
+def refit(path: Path, verdict_noise: np.ndarray | None = None) -> dict[str, Any]:
+    """The saved trial at `path` fitted again with the installed code (module doc), its
+    verdicts under `verdict_noise` (per part; None: the noise recorded)."""
     from artreg.interaction import session
     from artreg.interaction.belief import KinematicBelief
     from artreg.interaction.joints import (
@@ -119,7 +132,9 @@ def refit(path: Path) -> dict[str, Any]:
         return out
     static, noise = z["static"], (z["noise"] if len(z["noise"]) else None)
     alts = [z["alts0"], z["alts1"]] if "alts0" in z else None
-    belief = KinematicBelief(noise=noise)
+    belief = KinematicBelief(
+        noise=noise if verdict_noise is None or noise is None else verdict_noise
+    )
     verdicts = []
     for i, (kind, part, old) in enumerate(zip(z["kinds"], z["parts"], z["verdicts"], strict=True)):
         if i + 1 >= len(static) or old == "void":  # void: nothing moved, or the view fell
@@ -145,6 +160,70 @@ def refit(path: Path) -> dict[str, Any]:
         if truth == "revolute":
             out["new_pivot"] = float(line_distance(point, axis, origin, true_axis))
     return out
+
+
+def changes(path: Path) -> dict[str, list[float]]:
+    """The saved trial's view-to-view changes in the directions its joint cannot move
+    (``--changes``, module doc): lists of norms, keyed ``"orientation/DIMS"`` (degrees) and
+    ``"position/DIMS"`` (mm), DIMS the directions measured."""
+    from artreg import se3
+    from artreg.interaction.joints import models, relative_poses
+
+    z = np.load(path)
+    row = json.loads(str(z["row"]))
+    out: dict[str, list[float]] = {}
+    if "static" not in z:
+        return out
+    static, truth = z["static"], row["true_joint"]
+    rel = relative_poses(static[:, 0], static[:, 1])
+    # The joint's line in part 1's frame, from the view it was scored at.
+    scored = static[0, 0] if bool(z["at_start"]) else static[-1, 0]
+    axis = scored[:3, :3].T @ z["line_axis"]
+    origin = scored[:3, :3].T @ (z["line_origin"] - scored[:3, 3])
+    for i, verdict in enumerate(z["verdicts"][: len(static) - 1]):
+        if str(verdict) == "void":
+            continue
+        w = models.rotvec(rel[i + 1, :3, :3] @ rel[i, :3, :3].T)  # part 1's frame
+        dt = rel[i + 1, :3, 3] - rel[i, :3, 3]
+        if truth == "rigid":
+            found = {"orientation/3": w, "position/3": dt}
+        elif truth == "prismatic":
+            found = {"orientation/3": w, "position/2": dt - (dt @ axis) * axis}
+        else:
+            turn = se3.exp(np.r_[0.0, 0.0, 0.0, (w @ axis) * axis])[:3, :3]
+            on_circle = origin + turn @ (rel[i, :3, 3] - origin)
+            found = {
+                "orientation/2": w - (w @ axis) * axis,
+                "position/3": rel[i + 1, :3, 3] - on_circle,
+            }
+        for key, v in found.items():
+            scale = np.degrees(1.0) if key.startswith("orientation") else 1e3
+            out.setdefault(key, []).append(float(np.linalg.norm(v)) * scale)
+    return out
+
+
+def _changes_table(paths: list[Path], joints: list[str]) -> str:
+    lines = [
+        "| class | channel | changes | zero | median | p90 | max | rms per axis and view |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for joint in joints:
+        pooled: dict[str, list[float]] = {}
+        for p in paths:
+            if p.stem.rsplit("-", 1)[0] == joint:
+                for key, v in changes(p).items():
+                    pooled.setdefault(key, []).extend(v)
+        for key in sorted(pooled):
+            arr = np.array(pooled[key])
+            channel, dims = key.split("/")
+            unit = "deg" if channel == "orientation" else "mm"
+            rms = np.sqrt((arr**2).mean() / int(dims) / 2.0)
+            lines.append(
+                f"| {joint} | {channel} ({dims} axes) | {len(arr)} | {(arr < 1e-6).mean():.0%} | "
+                f"{np.median(arr):.2f} {unit} | {np.percentile(arr, 90):.2f} | {arr.max():.2f} | "
+                f"{rms:.2f} {unit} |"
+            )
+    return "\n".join(lines)
 
 
 def _table(rows: list[dict[str, Any]]) -> str:
@@ -183,12 +262,27 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--record", action="store_true", help="run the trials and save their tracks")
     ap.add_argument("--report", action="store_true", help="fit the saved tracks again")
+    ap.add_argument(
+        "--changes",
+        action="store_true",
+        help="measure the views' changes where the joint cannot move (the verdicts' noise)",
+    )
+    ap.add_argument(
+        "--verdict-noise",
+        nargs=2,
+        type=float,
+        metavar=("MM", "DEG"),
+        help="the verdicts' noise per part for --report (default: the pipeline's)",
+    )
     ap.add_argument("--joints", nargs="+", choices=JOINTS, default=list(JOINTS))
     ap.add_argument("--seeds", nargs=2, type=int, default=[0, 40], metavar=("FIRST", "END"))
     ap.add_argument("--out", type=Path, default=Path("bench-out/refit"))
     args = ap.parse_args()
-    if args.record == args.report:
-        ap.error("give one of --record and --report")
+    if args.record + args.report + args.changes != 1:
+        ap.error("give one of --record, --report and --changes")
+    if args.changes:
+        print(_changes_table(sorted(args.out.glob("*.npz")), args.joints))
+        return
     if args.record:
         args.out.mkdir(parents=True, exist_ok=True)
         for seed in range(*args.seeds):
@@ -198,7 +292,18 @@ def main() -> None:
                     f"{joint} {seed}: {row.get('inferred_joint')} {row.get('verdicts')}", flush=True
                 )
         return
-    rows = [refit(p) for p in sorted(args.out.glob("*.npz"))]
+    if args.verdict_noise is None:
+        from artreg.pipeline import ExploreSettings
+
+        verdict_noise = np.asarray(ExploreSettings().verdict_noise)
+    else:
+        mm, deg = args.verdict_noise
+        verdict_noise = np.r_[np.full(3, mm * 1e-3), np.full(3, np.radians(deg))]
+    print(
+        f"verdict noise per part: {verdict_noise[0] * 1e3:g} mm, "
+        f"{np.degrees(verdict_noise[3]):g} deg"
+    )
+    rows = [refit(p, verdict_noise) for p in sorted(args.out.glob("*.npz"))]
     rows = [r for r in rows if r["joint"] in args.joints]
     print(_table(rows))
     print()

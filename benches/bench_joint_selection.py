@@ -8,6 +8,21 @@ suite asserts on seeds 20000-20199 (tests/test_interaction_joints_selection.py).
 
     .venv/bin/python benches/bench_joint_selection.py --seeds 0 200
     .venv/bin/python benches/bench_joint_selection.py --seeds 20000 20200 --frames 150 300
+
+``--detectability`` fits nothing: per door, what its positions hold against a straight line,
+from the simulated truth. ``delta`` is the true path's distance from its own best straight line
+in position-noise sigmas (``sqrt(sum_k d_k^2) / sigma``, the noncentrality of the curvature):
+the Neyman-Pearson bound on finding the door with positions alone by any test that misreads at
+most 1 % of straight paths is ``Phi(delta - z_0.99)``; a BIC with a door's two extra parameters
+misses it with the probability that a noncentral chi-square (2 degrees, ``delta^2``) stays
+under ``2 log K`` (Gaussian noise, the best fits found; straight paths then read curved with
+chi-square(2) above ``2 log K``: 0.3-0.7 % at 150-300 frames). Printed: those sums over the
+doors, and for the lowest-delta doors the evidence this track's positions hold (``2 dLL``: the
+best straight line's squared residuals less the best arc's, least squares from the true arc,
+over sigma^2, frames within 5 sigma of the truth) beside ``estimate_joint``'s (the difference
+of its two BICs plus ``2 log K``).
+
+    .venv/bin/python benches/bench_joint_selection.py --seeds 20000 20200 --detectability
 """
 
 from __future__ import annotations
@@ -16,6 +31,7 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -29,7 +45,15 @@ def main() -> None:
     ap.add_argument("--seeds", nargs=2, type=int, default=[0, 200], metavar=("FIRST", "END"))
     ap.add_argument("--frames", nargs=2, type=int, default=[150, 300], metavar=("FEWEST", "MOST"))
     ap.add_argument("--misses", action="store_true", help="print every track read wrong")
+    ap.add_argument(
+        "--detectability",
+        action="store_true",
+        help="what the doors' positions hold against a straight line (module doc); no fits",
+    )
     args = ap.parse_args()
+    if args.detectability:
+        detectability(range(*args.seeds), tuple(args.frames))
+        return
     print(
         "| kind | mode | tracks | type right | axis error median / p95 "
         "| pivot error median / p95 | CPU per fit |"
@@ -69,6 +93,68 @@ def main() -> None:
                 f"{1e3 * cpu / n:.0f} ms |",
                 flush=True,
             )
+
+
+def detectability(seeds: range, frames: tuple[int, int], alpha: float = 0.01) -> None:
+    """Print the doors' curvature evidence and its bounds (module doc)."""
+    from scipy.stats import ncx2, norm
+
+    rows = []
+    for seed in seeds:
+        tr = simulate("revolute", seed, frames)
+        clean = tr.clean[:, :3, 3]
+        sigma = float(np.median(np.abs(tr.poses[:, :3, 3] - clean)) / 0.6745)
+        centred = clean - clean.mean(axis=0)
+        off_line = np.linalg.eigvalsh(centred.T @ centred)[:2].sum()  # about the best line
+        delta = float(np.sqrt(off_line) / sigma)
+        k = len(clean)
+        bic_miss = float(ncx2.cdf(2 * np.log(k), 2, delta**2))
+        rows.append((delta, seed, np.degrees(tr.travel), sigma, k, bic_miss))
+    rows.sort()
+    found = sum(norm.cdf(r[0] - norm.ppf(1 - alpha)) for r in rows)
+    missed = sum(r[5] for r in rows)
+    print(
+        f"doors {len(rows)}: Neyman-Pearson bound at {alpha:.0%} straight paths misread: "
+        f"{found:.1f} found; a BIC's expected misses (Gaussian, best fits): {missed:.2f}"
+    )
+    for delta, seed, turn, sigma, k, miss in rows[:6]:
+        tr = simulate("revolute", seed, frames)
+        est = estimate_joint(tr.poses[:, :3, 3])
+        fitted = est.scores["prismatic"].bic - est.scores["revolute"].bic + 2 * np.log(k)
+        print(
+            f"  seed {seed}: turned {turn:.1f} deg, sigma {1e3 * sigma:.1f} mm, {k} frames: "
+            f"delta {delta:.2f}, P(BIC misses) {miss:.3f}; 2 dLL held {_arc_evidence(tr):.1f}, "
+            f"fitted {fitted:.1f}, BIC needs {2 * np.log(k):.1f} (chose {est.type})"
+        )
+
+
+def _arc_evidence(tr: Any) -> float:
+    """``2 dLL`` of the best arc over the best straight line for `tr`'s positions (module
+    doc), from the true arc."""
+    from scipy.optimize import least_squares
+
+    clean, t = tr.clean[:, :3, 3], tr.poses[:, :3, 3]
+    sigma = float(np.median(np.abs(t - clean)) / 0.6745)
+    p = t[np.linalg.norm(t - clean, axis=1) < 5 * sigma]
+    centred = p - p.mean(axis=0)
+    line = np.linalg.eigvalsh(centred.T @ centred)[:2].sum()
+
+    def off_circle(x: np.ndarray) -> np.ndarray:
+        centre, (th, ph, r) = x[:3], x[3:]
+        a = np.array([np.sin(th) * np.cos(ph), np.sin(th) * np.sin(ph), np.cos(th)])
+        d = p - centre
+        h = d @ a
+        return np.r_[h, np.linalg.norm(d - h[:, None] * a, axis=1) - r]
+
+    a = tr.axis
+    x0 = np.r_[
+        tr.pivot + ((clean[0] - tr.pivot) @ a) * a,
+        np.arccos(np.clip(a[2], -1.0, 1.0)),
+        np.arctan2(a[1], a[0]),
+        np.linalg.norm(np.cross(clean[0] - tr.pivot, a)),
+    ]
+    arc = float((least_squares(off_circle, x0).fun ** 2).sum())
+    return float((line - arc) / sigma**2)
 
 
 if __name__ == "__main__":

@@ -247,7 +247,7 @@ def test_the_fakes_implement_the_protocols():
 
 
 def _explore(joint, **kw):
-    own = ("first", "heading", "max_actions", "noise", "targets")
+    own = ("first", "heading", "max_actions", "noise", "targets", "verdict_noise")
     world, pusher, holder = _rig(joint, **{k: v for k, v in kw.items() if k not in own})
     lines = []
     res = explore_pair(
@@ -503,6 +503,20 @@ def test_a_hinge_whose_pivot_is_uncertain_is_turned_further_within_the_budget():
     assert abs(axis[2]) == pytest.approx(1.0, abs=1e-6)
     _, met, _ = _explore_refined((None, 1.0))
     assert len(met.steps) == n
+
+
+def test_the_verdicts_take_their_own_noise():
+    """`verdict_noise`, not `noise`, decides what a verdict counts as motion: the fake
+    hinge's pushes (turns of tens of degrees) are revolute under the tracker-like noise, and
+    nothing under a verdict noise of 30 degrees and 10 cm per part, which such turns are
+    within; the joint fit keeps `noise` either way."""
+    _, plain, _ = _explore("revolute", noise=NOISE, targets=(None, None))
+    assert plain.joint_type == "revolute" and plain.final
+    assert plain.steps[0].verdict == "revolute"
+    wide = np.r_[np.full(3, 0.1), np.full(3, np.radians(30.0))]
+    _, blind, _ = _explore("revolute", noise=NOISE, targets=(None, None), verdict_noise=wide)
+    assert blind.steps[0].decision.kind == "push" and blind.steps[0].verdict == "none"
+    assert blind.joint_type != "revolute"
 
 
 def test_noise_and_targets_go_together():

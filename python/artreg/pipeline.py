@@ -83,6 +83,20 @@ class ExploreSettings:
         joint estimate's uncertainty: 2 mm and 2 degrees, between the median (0.8 mm, 0.5
         degree) and the 90th percentile (6-18 mm, 4-20 degrees) of the tracked errors at the
         views at rest of hinge trials (seeds 0-19, development).
+    verdict_noise : (6,) tuple of float
+        The noise per part of the *change* of a view at rest into the next (same units), for
+        the verdicts (:class:`~artreg.interaction.belief.KinematicBelief`): an action's
+        verdict compares the views before and after it, and most of a view's error against
+        the truth (`pose_noise`) is a bias the next view keeps (the same model, the same
+        look-alike turn), which every model's free pose absorbs. Orientation 1 degree: the
+        rms change of the relative orientation, per axis and view, about the axes the joint
+        cannot turn about, is 0.14 (slides), 0.34 (side hinges) and 1.29 degrees (stacked
+        hinges; 0.91 per part), and 0 for rigid pairs. Position 2 mm, as `pose_noise`
+        (left there: the change off the joint's path, 0.2-1.5 mm rms relative, is 9.8 mm
+        for stacked lids, heavy-tailed -- median 2.1, 90th percentile 30 mm -- and no one
+        value fits both; at 1 mm more pushes' tracked shifts read as slides). Development
+        trials (stacked seeds 0-29, the other classes' 0-25; ``benches/bench_joint_refit.py
+        --changes``).
     pivot_target : float
         One-sigma target of a hinge's pivot (m): the hinge is turned further while the
         estimate's pivot is more uncertain, within the budget.
@@ -100,6 +114,7 @@ class ExploreSettings:
     consistent: int = 3
     settle_frames: int = 2
     pose_noise: tuple[float, ...] = (2e-3, 2e-3, 2e-3, *(float(np.radians(2.0)),) * 3)
+    verdict_noise: tuple[float, ...] = (2e-3, 2e-3, 2e-3, *(float(np.radians(1.0)),) * 3)
     pivot_target: float = 0.01
     slide_target: float = float(np.radians(45.0))
 
@@ -264,6 +279,7 @@ def explore_object(
         report=report,
         settle_frames=ex.settle_frames,
         noise=np.asarray(ex.pose_noise, dtype=np.float64),
+        verdict_noise=np.asarray(ex.verdict_noise, dtype=np.float64),
         targets=(None, ex.pivot_target),
         slide_target=ex.slide_target,
     )

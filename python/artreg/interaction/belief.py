@@ -36,7 +36,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from artreg.interaction.joints import estimate_joint
+from artreg.interaction.joints import estimate_joint, relative_noise
 
 __all__ = ["BELIEFS", "Iteration", "JointThresholds", "KinematicBelief", "verdict"]
 
@@ -159,6 +159,8 @@ class KinematicBelief:
             raise TypeError(f"thresholds must be a JointThresholds, got {kind}")
         self.consistent = int(consistent)
         self.thresholds = thresholds or JointThresholds()
+        if noise is not None:
+            relative_noise(noise)  # a ValueError naming `noise` now, not at the first verdict
         self.noise = None if noise is None else np.array(noise, dtype=np.float64)
         self._history: list[Iteration] = []
 

@@ -239,6 +239,7 @@ def explore_pair(
     noise: Array | None = None,
     targets: tuple[float | None, float | None] | None = None,
     slide_target: float | None = None,
+    verdict_noise: Array | None = None,
 ) -> ExplorationResult:
     """Explore a two-part object until the kinematic belief is final (paper Sec. 3.4).
 
@@ -284,6 +285,12 @@ def explore_pair(
         large whatever the view (9.7-52 degrees, prismatic seeds 0-19), and the largest went
         with a view nothing checks (prismatic seed 19: 52 degrees, the axis 8 degrees off; a
         second pull gave 5.3 and 4.8).
+    verdict_noise : (6,) array_like, optional
+        The noise per part of the change from one view at rest to the next (same units as
+        `noise`), for each action's verdict, which compares the views before and after it
+        (:class:`KinematicBelief`); default `noise`. A tracker's error at a view is mostly
+        a bias the next view keeps, so this is smaller than `noise` (the pipeline's
+        :attr:`~artreg.pipeline.ExploreSettings.verdict_noise`).
 
     Returns
     -------
@@ -319,7 +326,7 @@ def explore_pair(
     grasps = [plan_hold_pull(boxes[1 - i], boxes[i], config).grasp_point for i in (0, 1)]
     pull = int(np.argmin([np.linalg.norm((g - ee)[:2]) for g in grasps]))
     policy = GreedyPolicy(first=first, heading=heading, pull=pull, max_actions=max_actions)
-    belief = KinematicBelief(consistent, noise=noise)
+    belief = KinematicBelief(consistent, noise=noise if verdict_noise is None else verdict_noise)
     steps: list[StepRecord] = []
     thr = belief.thresholds
     if slide_target is not None and noise is None:
