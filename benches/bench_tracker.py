@@ -70,10 +70,16 @@ Step = Callable[[np.ndarray], np.ndarray]
 
 
 def artreg_method(
-    iterations: int, measurement: str = TrackerConfig.measurement
+    iterations: int,
+    measurement: str = TrackerConfig.measurement,
+    step_tolerance: float = TrackerConfig.step_tolerance,
 ) -> Callable[[scenes.Scene, np.ndarray], Step]:
+    cfg = TrackerConfig(
+        iterations=iterations, measurement=measurement, step_tolerance=step_tolerance
+    )
+
     def make(sc: scenes.Scene, T0: np.ndarray) -> Step:
-        trk = Tracker(sc.model, T0, TrackerConfig(iterations=iterations, measurement=measurement))
+        trk = Tracker(sc.model, T0, cfg)
         return lambda cloud: trk.update(cloud).world_T_part
 
     return make
@@ -145,10 +151,13 @@ def filterreg_method(sc: scenes.Scene, T0: np.ndarray) -> Step:
 
 
 METHODS: dict[str, Callable[[scenes.Scene, np.ndarray], Step]] = {
-    "artreg (3 iterations)": artreg_method(3),
+    "artreg (default: at most 3 iterations, step tolerance 0.1 mm)": artreg_method(3),
+    "artreg (3 iterations always)": artreg_method(3, step_tolerance=0.0),
     "artreg (1 iteration)": artreg_method(1),
-    "artreg point (3 iterations, the default before issue 24)": artreg_method(3, "point"),
-    "artreg plane (3 iterations)": artreg_method(3, "plane"),
+    "artreg point (3 iterations, the default before issue 24)": artreg_method(
+        3, "point", step_tolerance=0.0
+    ),
+    "artreg plane (3 iterations)": artreg_method(3, "plane", step_tolerance=0.0),
     "artreg plane (1 iteration)": artreg_method(1, "plane"),
     "NumPy reference (3 iterations)": reference_method(3),
     "Open3D ICP point-to-plane": icp_method,
@@ -401,7 +410,17 @@ def main() -> None:
         default=0,
         help="accuracy: the first seed (below 10000 development, artreg.splits)",
     )
+    ap.add_argument(
+        "--step-tolerances",
+        default="",
+        help="accuracy: also artreg at these step tolerances (m, comma-separated; the sweep "
+        "that chose the default)",
+    )
     args = ap.parse_args()
+    for tol in filter(None, args.step_tolerances.split(",")):
+        METHODS[f"artreg (at most 3 iterations, step tolerance {float(tol) * 1e3:g} mm)"] = (
+            artreg_method(3, step_tolerance=float(tol))
+        )
     global stat
     stat = args.stat
     if args.part == "calls":

@@ -70,6 +70,7 @@ def test_rust_tracker_equals_the_numpy_reference(
         cfg.process_covariance(),
         iterations=iterations,
         measurement=measurement,
+        step_tolerance=cfg.step_tolerance,
     )
     for k in range(1, 6):
         cloud = sc.view(k, n=600)
@@ -82,6 +83,7 @@ def test_rust_tracker_equals_the_numpy_reference(
             est.covariance, P_ref, rtol=1e-8, atol=1e-8 * np.abs(P_ref).max()
         )
         assert est.nis == pytest.approx(rt.nis / rt.dim, rel=1e-8)
+        assert est.iterations == rt.used
         if measurement != "quadric":  # 3 rows per point, or 1; quadric adds boundary rows
             assert rt.dim == (3 if measurement == "point" else 1) * (
                 est.inliers + est.tactile_inliers
@@ -99,7 +101,12 @@ def test_rust_tracker_equals_the_reference_on_a_model_with_a_boundary(shape: str
     cfg = TrackerConfig(search="kdtree")
     trk = Tracker(model, T0, cfg)
     rt = ref.ReferenceTracker(
-        model, T0, cfg.initial_covariance(), cfg.process_covariance(), measurement="quadric"
+        model,
+        T0,
+        cfg.initial_covariance(),
+        cfg.process_covariance(),
+        measurement="quadric",
+        step_tolerance=cfg.step_tolerance,
     )
     assert np.any(rt.patches[4] != 0), "no boundary found"
     boundary_rows = 0

@@ -38,6 +38,7 @@ fn config(b: &mut Bytes<'_>, raw: bool) -> TrackerConfig {
     let lost_t = f(d.lost_translation_variance, 1e-4, 0.1);
     let lost_r = f(d.lost_rotation_variance, 1e-3, 1.0);
     let iterations = usize::from(b.u8() % 5); // 0 is refused by validate()
+    let step_tolerance = f(d.step_tolerance, 0.0, 0.01);
     let lost_after = usize::from(b.u8() % 5);
     // Mostly kd-trees; grids no finer than 1/4 of the model (see `coarse_cell`, set later).
     let search = match b.u8() % 8 {
@@ -61,6 +62,7 @@ fn config(b: &mut Bytes<'_>, raw: bool) -> TrackerConfig {
         tactile_sigma,
         tactile_gate,
         iterations,
+        step_tolerance,
         min_inlier_fraction,
         lost_after,
         lost_translation_variance: lost_t,

@@ -101,8 +101,15 @@ class TrackerConfig:
     tactile_sigma, tactile_gate : float
         The same for tactile contact points.
     iterations : int
-        Linearisations per frame, 1 to 1000 (re-gating and re-matching; the data are not
-        counted twice).
+        Most linearisations per frame, 1 to 1000 (re-gating and re-matching; the data are
+        not counted twice).
+    step_tolerance : float
+        A frame's iterations stop once one moved every model point by less than this (m,
+        >= 0): the next would linearise at the same place and change nothing measurable
+        (the iterated-EKF convergence test). 0 always runs ``iterations``. The default,
+        0.1 mm, a tenth of the sensor sigma, keeps the accuracy of three full iterations on
+        the tracker benchmark; a part at rest then costs one linearisation a frame
+        (``PoseEstimate.iterations`` says how many ran).
     min_inlier_fraction : float
         A frame with a lower inlier fraction counts towards losing the track.
     lost_after : int
@@ -167,6 +174,7 @@ class TrackerConfig:
     tactile_sigma: float = 0.001
     tactile_gate: float = 0.01
     iterations: int = 3
+    step_tolerance: float = 1e-4
     min_inlier_fraction: float = 0.3
     lost_after: int = 3
     lost_translation_variance: float = 0.05**2
@@ -238,6 +246,7 @@ class TrackerConfig:
             "tactile_sigma": self.tactile_sigma,
             "tactile_gate": self.tactile_gate,
             "iterations": self.iterations,
+            "step_tolerance": self.step_tolerance,
             "min_inlier_fraction": self.min_inlier_fraction,
             "lost_after": self.lost_after,
             "lost_translation_variance": self.lost_translation_variance,

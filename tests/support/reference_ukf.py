@@ -210,6 +210,7 @@ class ReferenceTracker:
         tactile_gate: float = 0.01,
         iterations: int = 3,
         measurement: str = "point",
+        step_tolerance: float = 0.0,
     ) -> None:
         self.model = np.asarray(model, dtype=np.float64)
         self.tree = cKDTree(self.model)
@@ -221,6 +222,9 @@ class ReferenceTracker:
         self.sensor_sigma, self.gate = sensor_sigma, gate
         self.tactile_sigma, self.tactile_gate = tactile_sigma, tactile_gate
         self.iterations = iterations
+        self.step_tolerance = step_tolerance
+        self.radius = float(np.linalg.norm(self.model, axis=1).max())
+        self.used = 0
         self.measurement = measurement
         self.normals = pca_normals(self.model) if measurement == "plane" else None
         self.patches = quadric_patches(self.model) if measurement == "quadric" else None
@@ -244,6 +248,7 @@ class ReferenceTracker:
         xi = np.vstack([np.zeros(6), L.T, -L.T])  # rows: xi_i
         x = T_prior
         P_post = P_prior
+        self.used = 0
         for _ in range(self.iterations):
             sigmas = [x @ exp(v) for v in xi]
             d, idx0 = self.tree.query(act(inv(sigmas[0]), points))
@@ -296,6 +301,11 @@ class ReferenceTracker:
             shift = self.wc * (xi @ delta)
             correction, P_post, self.nis = push_through(xi, self.wm, self.wc, h, y, r, shift)
             self.dim = len(y)
-            x = T_prior @ exp(correction)
+            x, previous = T_prior @ exp(correction), x
+            self.used += 1
+            step = log(inv(previous) @ x)
+            moved = np.linalg.norm(step[:3]) + np.linalg.norm(step[3:]) * self.radius
+            if moved < self.step_tolerance:  # every model point moved less than this
+                break
         self.T, self.P = x, P_post
         return self.T, self.P

@@ -2,8 +2,12 @@
 //! scene points and models of {2000, 20000} points, with the kd-tree and the exact grid (5 mm
 //! cells, the default); and
 //! the `13 x Q` nearest-neighbour queries of that update alone (the floor of its cost); and
-//! the update at the settings people run (`TrackerConfig::default()`: three iterations,
-//! quadric rows) at Q = |O| = 2000, beside the point rows and one iteration of each.
+//! the update at the settings people run (`TrackerConfig::default()`: at most three iterations,
+//! quadric rows) at Q = |O| = 2000, beside the point rows and one iteration of each; and
+//! the same on a moving box (2 mm and 0.015 rad a frame, back and forth over 40 frames: the
+//! random-walk model has no velocity, so the turn-around is just another frame), where the
+//! default's convergence test (`step_tolerance`) decides how many of its three iterations run,
+//! beside three always and one.
 //!
 //! Data: a 12 x 8 x 5 cm box, model points uniform on its surface, scene = the three faces a
 //! camera sees, 1 mm noise, the tracker converged on a static object (every call does the same
@@ -88,6 +92,42 @@ fn bench_default(c: &mut Criterion) {
     g.finish();
 }
 
+fn bench_moving(c: &mut Criterion) {
+    let start = SE3::exp(&Vector6::new(0.4, 0.1, 0.05, 0.2, -0.1, 0.7));
+    let per_frame = Vector6::new(0.002, 0.0, 0.0, 0.0, 0.0, 0.015);
+    let model = surface(2000, 0.0, false);
+    let frames: Vec<Vec<[f64; 3]>> = (0..40)
+        .map(|k| scene(2000, &start.plus(&(per_frame * f64::from(k)))))
+        .collect();
+    let order: Vec<usize> = (0..40).chain((1..39).rev()).collect();
+    let d = TrackerConfig::default();
+    let mut g = c.benchmark_group("tracker_update_moving");
+    g.throughput(Throughput::Elements(2000));
+    for (name, iterations, step_tolerance) in [
+        ("default", d.iterations, d.step_tolerance),
+        ("iterations3_always", 3, 0.0),
+        ("iterations1", 1, 0.0),
+    ] {
+        let cfg = TrackerConfig {
+            iterations,
+            step_tolerance,
+            ..TrackerConfig::default()
+        };
+        let mut trk = Tracker::new(&model, start, diag6(0.003, 0.03), cfg).unwrap();
+        let mut k = 0;
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let est = trk
+                    .update(&frames[order[k % order.len()]], &[], None)
+                    .unwrap();
+                k += 1;
+                black_box(est)
+            })
+        });
+    }
+    g.finish();
+}
+
 fn bench_searches(c: &mut Criterion) {
     let pose = SE3::exp(&Vector6::new(0.4, 0.1, 0.05, 0.2, -0.1, 0.7));
     let w = SigmaWeights::new(&UkfParams::default(), 6).unwrap();
@@ -124,5 +164,11 @@ fn bench_searches(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_update, bench_default, bench_searches);
+criterion_group!(
+    benches,
+    bench_update,
+    bench_default,
+    bench_moving,
+    bench_searches
+);
 criterion_main!(benches);

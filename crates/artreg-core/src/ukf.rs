@@ -527,19 +527,25 @@ pub struct UpdateOutcome<X, const D: usize> {
 /// are not counted twice. `measure` returns `None` when nothing is observed at an iterate:
 /// the update then stops with what it has (the prior if that happens at once).
 ///
+/// It stops early once `converged(X_j (-) X_{j+1})` holds for the step of an iteration (the
+/// iterated-EKF convergence test): the next linearisation would be at the same point, so the
+/// answer would not change. `|_| false` always runs `iterations`.
+///
 /// A measurement is either a [`Measurement`] (the matrix of the `h_i`) or its [`Innovation`]
 /// sums (what the tracker accumulates point by point, never forming the n x S matrix).
-pub fn iterated_update<X, M, F, const D: usize>(
+pub fn iterated_update<X, M, F, C, const D: usize>(
     x_prior: &X,
     p_prior: &SMatrix<f64, D, D>,
     weights: &SigmaWeights,
     iterations: usize,
+    converged: C,
     mut measure: F,
 ) -> Result<UpdateOutcome<X, D>>
 where
     X: Retraction<D>,
     M: Linearisation,
     F: FnMut(&SigmaPoints<X, D>) -> Result<Option<M>>,
+    C: Fn(&SVector<f64, D>) -> bool,
 {
     let l = regularised_cholesky(p_prior, 1.0)?;
     // (P-)^-1 v through the factor L L^T = P-.
@@ -574,7 +580,9 @@ where
                 .map(|(v, w)| w * v.dot(&delta)),
         );
         let gain = gain_from_innovation(&sp.xi, weights, &terms, Some(&shift))?;
-        x = x_prior.retract(&gain.correction);
+        let next = x_prior.retract(&gain.correction);
+        let step = x.lift(&next);
+        x = next;
         outcome = UpdateOutcome {
             x: x.clone(),
             p: gain.posterior,
@@ -582,6 +590,9 @@ where
             dim: n,
             iterations: outcome.iterations + 1,
         };
+        if converged(&step) {
+            break;
+        }
     }
     Ok(outcome)
 }

@@ -12,6 +12,11 @@ use artreg_core::SE3;
 use nalgebra::{DMatrix, DVector, Matrix6, SMatrix, SVector, Vector6};
 use tracker_support::Rng;
 
+/// Never converged: every update runs its full count of iterations.
+fn never<const D: usize>(_: &SVector<f64, D>) -> bool {
+    false
+}
+
 fn random_spd(rng: &mut Rng, scale: f64) -> Matrix6<f64> {
     let a = Matrix6::from_fn(|_, _| rng.normal());
     (a * a.transpose() + Matrix6::identity() * 0.1) * scale
@@ -112,7 +117,7 @@ fn iterations_on_a_linear_model_equal_one_step_and_closed_form() {
             r: r.clone(),
         }))
     };
-    let one = iterated_update(&x0, &p0, &w, 1, measure).unwrap();
+    let one = iterated_update(&x0, &p0, &w, 1, never, measure).unwrap();
 
     let p0d = DMatrix::from_fn(6, 6, |i, j| p0[(i, j)]);
     let s = &hm * &p0d * hm.transpose() + DMatrix::from_diagonal(&DVector::from_column_slice(&r));
@@ -126,7 +131,7 @@ fn iterations_on_a_linear_model_equal_one_step_and_closed_form() {
     assert!(rel_mat(&one.p, &p_kf6) < 1e-10);
 
     for iters in [2, 3, 7] {
-        let many = iterated_update(&x0, &p0, &w, iters, measure).unwrap();
+        let many = iterated_update(&x0, &p0, &w, iters, never, measure).unwrap();
         assert_eq!(many.iterations, iters);
         assert!(
             rel_mat(&many.x, &one.x) < 1e-10,
@@ -138,6 +143,13 @@ fn iterations_on_a_linear_model_equal_one_step_and_closed_form() {
         );
         assert!(rel(many.nis, one.nis) < 1e-8);
     }
+    // The second iteration's step is zero (up to rounding) on a linear model, so a convergence
+    // test stops there, with the same answer, whatever the count allowed.
+    let tiny = |step: &SVector<f64, 6>| step.norm() < 1e-9;
+    let early = iterated_update(&x0, &p0, &w, 7, tiny, measure).unwrap();
+    assert_eq!(early.iterations, 2);
+    assert!(rel_mat(&early.x, &one.x) < 1e-10);
+    assert!(rel_mat(&early.p, &one.p) < 1e-10);
 }
 
 /// On a nonlinear model (`y = exp(x) + e` per coordinate) iterating moves the estimate
@@ -171,8 +183,8 @@ fn iterations_approach_the_map_on_a_nonlinear_model() {
         }
     }
     let map = 0.5 * (a + b);
-    let one = iterated_update(&x0, &p0, &w, 1, measure).unwrap();
-    let five = iterated_update(&x0, &p0, &w, 5, measure).unwrap();
+    let one = iterated_update(&x0, &p0, &w, 1, never, measure).unwrap();
+    let five = iterated_update(&x0, &p0, &w, 5, never, measure).unwrap();
     let (e1, e5) = ((one.x[0] - map).abs(), (five.x[0] - map).abs());
     assert!(
         e5 < 0.5 * e1,
@@ -303,6 +315,7 @@ fn posterior_stays_symmetric_positive_definite() {
             &p,
             &w,
             2,
+            never,
             |sp: &artreg_core::ukf::SigmaPoints<SE3, 6>| {
                 let n = 3 * model.len();
                 let h = DMatrix::from_fn(n, 13, |row, col| {

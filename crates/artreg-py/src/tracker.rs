@@ -95,13 +95,14 @@ fn config_from(dict: &Bound<'_, PyDict>) -> PyResult<TrackerConfig> {
             .extract::<usize>()
             .map_err(|_| PyValueError::new_err(format!("{key} must be an integer in {range}")))
     };
-    const KEYS: [&str; 19] = [
+    const KEYS: [&str; 20] = [
         "process_noise",
         "sensor_sigma",
         "gate",
         "tactile_sigma",
         "tactile_gate",
         "iterations",
+        "step_tolerance",
         "min_inlier_fraction",
         "lost_after",
         "lost_translation_variance",
@@ -171,6 +172,7 @@ fn config_from(dict: &Bound<'_, PyDict>) -> PyResult<TrackerConfig> {
         tactile_sigma: f("tactile_sigma")?,
         tactile_gate: f("tactile_gate")?,
         iterations: u("iterations", &format!("[1, {MAX_ITERATIONS}]"))?,
+        step_tolerance: f("step_tolerance")?,
         min_inlier_fraction: f("min_inlier_fraction")?,
         lost_after: u("lost_after", &format!("[1, {}]", usize::MAX))?,
         lost_translation_variance: f("lost_translation_variance")?,
@@ -459,6 +461,7 @@ fn tracker_default_config<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> 
     d.set_item("tactile_sigma", c.tactile_sigma)?;
     d.set_item("tactile_gate", c.tactile_gate)?;
     d.set_item("iterations", c.iterations)?;
+    d.set_item("step_tolerance", c.step_tolerance)?;
     d.set_item("min_inlier_fraction", c.min_inlier_fraction)?;
     d.set_item("lost_after", c.lost_after)?;
     d.set_item("lost_translation_variance", c.lost_translation_variance)?;

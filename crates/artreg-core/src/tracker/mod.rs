@@ -43,8 +43,12 @@ pub struct TrackerConfig {
     pub tactile_sigma: f64,
     /// Gate of tactile contact points (m).
     pub tactile_gate: f64,
-    /// Linearisations per measurement update, in `[1, MAX_ITERATIONS]`.
+    /// Most linearisations per measurement update, in `[1, MAX_ITERATIONS]`.
     pub iterations: usize,
+    /// The update stops iterating once an iteration moved every model point by less than this
+    /// (m, `>= 0`; 0 always runs `iterations`): the next linearisation would then be at the
+    /// same place to well within the sensor's noise, and would not change the answer.
+    pub step_tolerance: f64,
     /// A frame whose inlier fraction is below this counts towards losing the track (`f_min`).
     pub min_inlier_fraction: f64,
     /// Consecutive low frames after which the track is lost (`k` >= 1).
@@ -176,6 +180,7 @@ impl Default for TrackerConfig {
             tactile_sigma: 0.001,
             tactile_gate: 0.01,
             iterations: 3,
+            step_tolerance: DEFAULT_STEP_TOLERANCE,
             min_inlier_fraction: 0.3,
             lost_after: 3,
             lost_translation_variance: 0.05 * 0.05,
@@ -197,6 +202,10 @@ pub fn diag6(st: f64, sr: f64) -> Matrix6<f64> {
 /// the sigma points so far that the residuals overflow (1e300 did), and refusing them here
 /// names the argument instead of failing inside a later update.
 pub const MAX_VARIANCE: f64 = 1e6;
+
+/// [`TrackerConfig::step_tolerance`] by default: a tenth of the default sensor sigma, chosen
+/// on the tracker accuracy benchmark's development seeds (BENCHMARKS.md, "Tracker").
+pub const DEFAULT_STEP_TOLERANCE: f64 = 1e-4;
 
 /// Most linearisations per update ([`TrackerConfig::iterations`]): 3 is the default and more
 /// than a few gain nothing (BENCHMARKS.md); a huge count would hang the caller.
@@ -256,6 +265,12 @@ impl TrackerConfig {
             return Err(Error::Invalid {
                 arg: "iterations",
                 message: format!("must be in [1, {MAX_ITERATIONS}] (got {})", self.iterations),
+            });
+        }
+        if !(self.step_tolerance.is_finite() && self.step_tolerance >= 0.0) {
+            return Err(Error::Invalid {
+                arg: "step_tolerance",
+                message: format!("must be finite and >= 0 (got {})", self.step_tolerance),
             });
         }
         if self.lost_after == 0 {
@@ -332,6 +347,9 @@ pub struct Tracker {
     /// Axis-aligned bounds of the model (model frame): a cheap outlier test before a search.
     lo: Vector3<f64>,
     hi: Vector3<f64>,
+    /// Largest distance of a model point from the part's origin: a step `(v, w)` moves every
+    /// model point by at most `|v| + |w| radius` (to first order).
+    radius: f64,
     spacing: f64,
     config: TrackerConfig,
     weights: SigmaWeights,
@@ -426,10 +444,12 @@ impl Tracker {
         )?;
         let mut lo = Vector3::repeat(f64::INFINITY);
         let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+        let mut radius: f64 = 0.0;
         for p in model_points {
             let v = Vector3::new(p[0], p[1], p[2]);
             lo = lo.inf(&v);
             hi = hi.sup(&v);
+            radius = radius.max(v.norm());
         }
         let spacing = index.mean_spacing();
         let patches = match config.measurement {
@@ -449,6 +469,7 @@ impl Tracker {
             index,
             lo,
             hi,
+            radius,
             spacing,
             config,
             weights,
@@ -696,11 +717,16 @@ impl Tracker {
         let r_camera = point_variance(self.config.sensor_sigma, spacing);
         let r_tactile = point_variance(self.config.tactile_sigma, spacing);
         let mut inliers = Inliers::default();
+        let (tolerance, radius) = (self.config.step_tolerance, self.radius);
+        let converged = |step: &nalgebra::Vector6<f64>| {
+            step.fixed_rows::<3>(0).norm() + step.fixed_rows::<3>(3).norm() * radius < tolerance
+        };
         iterated_update(
             &self.pose,
             &self.covariance,
             &self.weights,
             self.config.iterations,
+            converged,
             |sp: &SigmaPoints<SE3, 6>| {
                 *stats = self.gate(
                     sp,
@@ -927,28 +953,18 @@ impl Tracker {
         for &c in &inliers.matched0 {
             shared[c] += 1;
         }
-        let mut d = [0.0f64; S];
-        let rows = inliers.points.iter().zip(&inliers.variance);
-        for ((s, &r), &c) in rows.zip(&inliers.matched0) {
-            let (patch, m) = (&self.patches[c], &model[c]);
-            for (di, x) in d.iter_mut().zip(inv) {
-                let q = apply(x, s);
-                *di = patch.height(&[q[0] - m[0], q[1] - m[1], q[2] - m[2]]);
-            }
-            let q = apply(&inv[0], s);
-            let beyond = patch.beyond(&[q[0] - m[0], q[1] - m[1], q[2] - m[2]]);
-            let g = f64::from(shared[c]);
-            let r_height = r + g * patch.variance + beyond * beyond;
-            acc.push(&d, robust_inv_sd(d[0], r_height));
-            let o = &patch.outward;
-            if o[0] != 0.0 || o[1] != 0.0 || o[2] != 0.0 {
-                for (di, x) in d.iter_mut().zip(inv) {
-                    let q = apply(x, s);
-                    *di = o[0] * (q[0] - m[0]) + o[1] * (q[1] - m[1]) + o[2] * (q[2] - m[2]);
-                }
-                acc.push(&d, robust_inv_sd(d[0], r + (1.0 + g) * quantum));
-            }
-        }
+        let lanes = Lanes::new(inv);
+        // The loop in the widest vector instructions this CPU has (AVX2 and FMA where present;
+        // the wheel is built for baseline x86-64), with the same results.
+        pulp::Arch::new().dispatch(QuadricRows {
+            patches: &self.patches,
+            model,
+            lanes: &lanes,
+            inliers,
+            shared: &shared,
+            quantum,
+            acc,
+        });
     }
 
     /// Each inlier's matches at the sigma points `1..S` (`S - 1` model indices per inlier, in
@@ -1123,6 +1139,21 @@ impl Sums {
         }
     }
 
+    /// One measurement row given as [`LANES`] values, the `S` of `d_i` and padding (ignored):
+    /// `w = r^-1/2`.
+    #[inline(always)]
+    fn push_lanes(&mut self, d: &[f64; LANES], w: f64) {
+        let row = &mut self.block[self.rows * LANES..(self.rows + 1) * LANES];
+        for (i, (o, x)) in row.iter_mut().zip(d).enumerate() {
+            *o = if i < S { x * w } else { 0.0 };
+        }
+        self.rows += 1;
+        self.dim += 1;
+        if self.rows == BLOCK_ROWS {
+            self.flush();
+        }
+    }
+
     /// `D += B B^T` for the block `B` (`LANES` x rows, column-major: one column per row).
     fn flush(&mut self) {
         let n = self.rows;
@@ -1150,6 +1181,103 @@ impl Sums {
             nu_r_nu: wm.dot(&d_wm),
             dim: self.dim,
         }
+    }
+}
+
+/// [`Tracker::quadric_rows`]'s loop over the inliers, as a [`pulp::WithSimd`] so that it is
+/// compiled once per instruction set and the widest one present runs.
+struct QuadricRows<'a> {
+    patches: &'a [quadric::Patch],
+    model: &'a [[f64; 3]],
+    lanes: &'a Lanes,
+    inliers: &'a Inliers,
+    shared: &'a [u32],
+    quantum: f64,
+    acc: &'a mut Sums,
+}
+
+impl pulp::WithSimd for QuadricRows<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<V: pulp::Simd>(self, _: V) {
+        let Self {
+            patches,
+            model,
+            lanes,
+            inliers,
+            shared,
+            quantum,
+            acc,
+        } = self;
+        let rows = inliers.points.iter().zip(&inliers.variance);
+        for ((s, &r), &c) in rows.zip(&inliers.matched0) {
+            let (patch, m) = (&patches[c], &model[c]);
+            // q_i - m at every sigma point, a lane each (SIMD across the lanes).
+            let q = lanes.offsets(s, m);
+            let f = &patch.frame;
+            let k = &patch.coef;
+            let mut h = [0.0f64; LANES];
+            for i in 0..LANES {
+                let (x, y, z) = (q[0][i], q[1][i], q[2][i]);
+                let a = f[0][0] * x + f[0][1] * y + f[0][2] * z;
+                let b = f[1][0] * x + f[1][1] * y + f[1][2] * z;
+                let n = f[2][0] * x + f[2][1] * y + f[2][2] * z;
+                h[i] = k[0] + a * (k[1] + k[3] * a + k[4] * b) + b * (k[2] + k[5] * b) - n;
+            }
+            let beyond = patch.beyond(&[q[0][0], q[1][0], q[2][0]]);
+            let g = f64::from(shared[c]);
+            let r_height = r + g * patch.variance + beyond * beyond;
+            acc.push_lanes(&h, robust_inv_sd(h[0], r_height));
+            let o = &patch.outward;
+            if o[0] != 0.0 || o[1] != 0.0 || o[2] != 0.0 {
+                for (i, hi) in h.iter_mut().enumerate() {
+                    *hi = o[0] * q[0][i] + o[1] * q[1][i] + o[2] * q[2][i];
+                }
+                acc.push_lanes(&h, robust_inv_sd(h[0], r + (1.0 + g) * quantum));
+            }
+        }
+    }
+}
+
+/// The `S` inverse sigma poses of an iterate, structure of arrays: lane `i` of each rotation
+/// entry and translation coordinate is sigma point `i`'s (lanes past `S` are zero), so that a
+/// point's `S` transforms are a few vector operations across the lanes.
+struct Lanes {
+    r: [[[f64; LANES]; 3]; 3],
+    t: [[f64; LANES]; 3],
+}
+
+impl Lanes {
+    fn new(inv: &[Rigid]) -> Self {
+        let mut out = Self {
+            r: [[[0.0; LANES]; 3]; 3],
+            t: [[0.0; LANES]; 3],
+        };
+        for (i, (r, t)) in inv.iter().enumerate() {
+            for ((lanes, row), (lane_t, tk)) in out.r.iter_mut().zip(r).zip(out.t.iter_mut().zip(t))
+            {
+                for (lane, v) in lanes.iter_mut().zip(row) {
+                    lane[i] = *v;
+                }
+                lane_t[i] = *tk;
+            }
+        }
+        out
+    }
+
+    /// `sigma_i^-1 s - m`, coordinate `k` in row `k`, sigma point `i` in lane `i` (the same
+    /// arithmetic, in the same order, as [`apply`] then the difference).
+    #[inline(always)]
+    fn offsets(&self, s: &[f64; 3], m: &[f64; 3]) -> [[f64; LANES]; 3] {
+        let mut out = [[0.0; LANES]; 3];
+        for (k, row) in out.iter_mut().enumerate() {
+            let (r, t) = (&self.r[k], &self.t[k]);
+            for i in 0..LANES {
+                row[i] = (r[0][i] * s[0] + r[1][i] * s[1] + r[2][i] * s[2] + t[i]) - m[k];
+            }
+        }
+        out
     }
 }
 

@@ -95,7 +95,8 @@ impl Patch {
         let f = &self.frame;
         let a = f[0][0] * d[0] + f[0][1] * d[1] + f[0][2] * d[2] - self.support[0];
         let b = f[1][0] * d[0] + f[1][1] * d[1] + f[1][2] * d[2] - self.support[1];
-        (a.hypot(b) - self.support[2]).max(0.0)
+        // Not `hypot`: its overflow guard costs a tenth of an update, and these are metres.
+        ((a * a + b * b).sqrt() - self.support[2]).max(0.0)
     }
 }
 
