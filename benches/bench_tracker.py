@@ -15,12 +15,15 @@ Prints markdown tables (pasted into BENCHMARKS.md, section "Tracker"):
   (paper eq. 12, the default before issue 24) and plane; ``--methods`` keeps the methods
   whose names contain one of the words, and ``--model-points`` sets the model size (the
   scenes' default is 2000);
-* speed: artreg's update time against Q (one iteration, model of 2000 points, grid and
-  kd-tree, the default, point and plane measurement), the Python call overhead, and the NumPy
+* speed: the default update on a moving box at Q = |O| = 2000 beside 3 iterations always, 1
+  iteration, the old point default and Open3D point-to-plane ICP on the same frames; then
+  artreg's update time against Q (one iteration, model of 2000 points, grid and kd-tree, the
+  default, point and plane measurement, static box), the Python call overhead, and the NumPy
   reference, Open3D ICP and FilterReg on the same Q = 2000 cloud (the 13 x Q searches alone
   are timed in Rust: ``cargo bench -p artreg-core --bench tracker_cpu``);
-* multi: 7 parts x 2000 points with MultiTracker on 1 and 2 threads (separate processes, since
-  rayon's pool size is fixed at start-up), point and plane measurement;
+* multi: 7 parts x 2000 points with MultiTracker at the default config on 1 and 2 threads
+  (separate processes, since rayon's pool size is fixed at start-up), every part moving or
+  every part at rest;
 * calls: N calls of one method and nothing printed, for instruction counts under valgrind
   (``VS_ICP=1 benches/callgrind_tracker.sh``).
 
@@ -277,10 +280,6 @@ def speed(repeat: int) -> None:
     cloud = big[:2000]
     trk = Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=1))
     t_update = timed(lambda: trk.update(cloud), repeat)
-    trk3 = Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=3))
-    t3 = timed(lambda: trk3.update(cloud), repeat)
-    point3 = Tracker(sc.model, sc.poses[0], TrackerConfig(iterations=3, measurement="point"))
-    t_point3 = timed(lambda: point3.update(cloud), repeat)
     # The overhead of the Python layer, bounded from above by a call whose core work is nearly
     # nil: a lost track whose points are all far from its model (the core only runs a bounding
     # box test per point), with the same Q = 2000 arrays in and the same estimate out.
@@ -307,9 +306,7 @@ def speed(repeat: int) -> None:
     # The 13 x Q searches alone are timed in Rust, with the tracker's own index:
     # `cargo bench -p artreg-core --bench tracker_cpu`.
     print(
-        f"\nQ = |O| = 2000: artreg update {1e3 * t_update:.3f} ms (1 iteration), "
-        f"{1e3 * t3:.3f} ms (3 iterations, the default), point mode (the default before issue "
-        f"24) {1e3 * t_point3:.3f} ms (3 iterations, {t_point3 / t3:.2f}x); "
+        f"\nQ = |O| = 2000, static box: artreg update {1e3 * t_update:.3f} ms (1 iteration); "
         f"NumPy reference {1e3 * t_ref:.2f} ms "
         f"(1 iteration, {t_ref / t_update:.1f}x the update)"
         + "".join(f"; {name} {1e3 * t:.2f} ms ({t / t_update:.1f}x)" for name, t in peers.items())
@@ -319,6 +316,44 @@ def speed(repeat: int) -> None:
         f"Python layer (upper bound, a lost-track call with the same arrays): "
         f"{1e6 * t_lost:.1f} us = {100 * t_lost / t_update:.1f}% of the update."
     )
+
+
+def moving_speed(repeat: int) -> None:
+    """The update at the settings people run, on a moving part: Q = |O| = 2000 (box, one view
+    of 2000 points a frame, 1 mm noise, 10 % outliers, the accuracy benchmark's default
+    motion), each method stepping through the frames back and forth (the random walk has no
+    velocity, so the turn-around is one more frame), the median time of a call."""
+    frames = 40
+    sc = scenes.make_scene(0, "box", frames=frames, model_points=2000)
+    clouds = [sc.view(k, n=2000) for k in range(frames)]
+    order = [*range(frames), *range(frames - 2, 0, -1)]
+    methods = {
+        "artreg, default (at most 3 iterations)": artreg_method(3),
+        "artreg, 3 iterations always": artreg_method(3, step_tolerance=0.0),
+        "artreg, 1 iteration": artreg_method(1),
+        "artreg, point rows, 3 iterations (the default before issue 24)": artreg_method(
+            3, "point", step_tolerance=0.0
+        ),
+        "Open3D point-to-plane ICP (from the previous estimate)": icp_method,
+    }
+    times = {}
+    for name, make in methods.items():
+        step = make(sc, sc.poses[0])
+        state = {"k": 0}
+
+        def call(step: Step = step, state: dict[str, int] = state) -> None:
+            step(clouds[order[state["k"] % len(order)]])
+            state["k"] += 1
+
+        for _ in range(len(order)):  # onto the track first
+            call()
+        times[name] = timed(call, repeat)
+    base = times["artreg, default (at most 3 iterations)"]
+    print(f"\n### The default update on a moving box, Q = |O| = 2000 ({stat} of {repeat} calls)\n")
+    print("| method | time per frame (ms) | / artreg default |")
+    print("|---|---:|---:|")
+    for name, t in times.items():
+        print(f"| {name} | {1e3 * t:.3f} | {t / base:.2f}x |")
 
 
 def calls(method: str, n: int) -> None:
@@ -338,11 +373,11 @@ def calls(method: str, n: int) -> None:
         step(cloud)
 
 
-def multi_worker(threads: int, repeat: int, measurement: str) -> tuple[float, float]:
+def multi_worker(threads: int, repeat: int, motion: str) -> tuple[float, float]:
     env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
     code = (
         f"import sys; sys.path.insert(0, {str(Path(__file__).resolve().parent)!r}); "
-        f"import bench_tracker as b; print(*b.multi_time({repeat}, {measurement!r}))"
+        f"import bench_tracker as b; print(*b.multi_time({repeat}, {motion!r}))"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
@@ -351,36 +386,53 @@ def multi_worker(threads: int, repeat: int, measurement: str) -> tuple[float, fl
     return float(wall), float(cpu)
 
 
-def multi_time(repeat: int, measurement: str = "point") -> tuple[float, float]:
-    """Wall time per frame (median) and CPU time per frame of the whole process (all threads)."""
+MULTI_FRAMES = 40
+
+
+def multi_time(repeat: int, motion: str = "moving") -> tuple[float, float]:
+    """Wall time per frame (median) and CPU time per frame of the whole process (all threads)
+    of a MultiTracker at the default config: 7 boxes of 2000 model points, 2000 scene points
+    each, every part moving as in the accuracy benchmark (2 mm and 0.015 rad a frame, back and
+    forth over MULTI_FRAMES frames: the random walk has no velocity, so the turn-around is one
+    more frame) or every part at rest."""
     parts = []
-    clouds = []
+    frames = []
     for i in range(7):
         start = scenes.pose([0.0, 0.0, 0.3 * i], [0.25 * i, 0.0, 0.5])
-        sc = scenes.make_scene(i, "box", frames=2, model_points=2000, start=start)
-        cfg = TrackerConfig(iterations=1, measurement=measurement)
-        parts.append(Tracker(sc.model, sc.poses[0], cfg))
-        clouds.append(np.vstack([sc.view(0, n=1000, outliers=0.0) for _ in range(2)])[:2000])
+        sc = scenes.make_scene(i, "box", frames=MULTI_FRAMES, model_points=2000, start=start)
+        parts.append(Tracker(sc.model, sc.poses[0], TrackerConfig()))
+        ks = range(MULTI_FRAMES) if motion == "moving" else [0] * MULTI_FRAMES
+        frames.append([np.vstack([sc.view(k, n=1000, outliers=0.1) for _ in range(2)]) for k in ks])
+    order = [*range(MULTI_FRAMES), *range(MULTI_FRAMES - 2, 0, -1)]
     mt = MultiTracker(parts)
+    state = {"k": 0}
+
+    def step() -> None:
+        k = order[state["k"] % len(order)]
+        state["k"] += 1
+        mt.update([f[k] for f in frames])
+
+    for _ in range(len(order)):  # settle on the track first
+        step()
     # Wall time: the point is the parallel speed-up; run it on a quiet machine to read it.
-    wall = timed(lambda: mt.update(clouds), repeat, clock=time.perf_counter)
+    wall = timed(step, repeat, clock=time.perf_counter)
     t = time.process_time()
     for _ in range(repeat):
-        mt.update(clouds)
+        step()
     return wall, (time.process_time() - t) / repeat
 
 
 def multi(repeat: int) -> None:
-    print("\n### MultiTracker: 7 parts x 2000 points, one iteration\n")
     print(
-        "| measurement | threads | wall per frame (ms) | rate (Hz) "
-        "| CPU per frame, all threads (ms) |"
+        "\n### MultiTracker: 7 parts x 2000 model points, ~2000 scene points each (10 % "
+        "outliers), default config\n"
     )
+    print("| parts | threads | wall per frame (ms) | rate (Hz) | CPU per frame, all threads (ms) |")
     print("|---|---:|---:|---:|---:|")
-    for measurement in ("point", "plane"):
+    for motion in ("moving", "at rest"):
         for n in (1, 2):
-            wall, cpu = multi_worker(n, repeat, measurement)
-            print(f"| {measurement} | {n} | {1e3 * wall:.2f} | {1 / wall:.0f} | {1e3 * cpu:.2f} |")
+            wall, cpu = multi_worker(n, repeat, motion)
+            print(f"| {motion} | {n} | {1e3 * wall:.2f} | {1 / wall:.0f} | {1e3 * cpu:.2f} |")
 
 
 def main() -> None:
@@ -432,6 +484,7 @@ def main() -> None:
         f"NumPy {np.__version__}; times: {stat} of the calls"
     )
     if args.part in ("all", "speed"):
+        moving_speed(args.repeat)
         speed(args.repeat)
     if args.part in ("all", "multi"):
         multi(args.repeat)
