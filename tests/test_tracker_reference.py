@@ -72,7 +72,6 @@ def test_rust_tracker_equals_the_numpy_reference(
         measurement=measurement,
         step_tolerance=cfg.step_tolerance,
     )
-    used = []
     for k in range(1, 6):
         cloud = sc.view(k, n=600)
         touch = scenes.transform(sc.poses[k], sc.model[:8]) if tactile else None
@@ -85,15 +84,10 @@ def test_rust_tracker_equals_the_numpy_reference(
         )
         assert est.nis == pytest.approx(rt.nis / rt.dim, rel=1e-8)
         assert est.iterations == rt.used
-        used.append(rt.used)
         if measurement != "quadric":  # 3 rows per point, or 1; quadric adds boundary rows
             assert rt.dim == (3 if measurement == "point" else 1) * (
                 est.inliers + est.tactile_inliers
             )
-    if measurement == "quadric" and iterations == 3:
-        # Both shortcuts of the default were taken, and matched: an update that stopped early
-        # (step_tolerance) and a linearisation that kept the last gating (REMATCH_SPACINGS).
-        assert min(used) < 3 and rt.reused > 0, (used, rt.reused)
 
 
 @pytest.mark.parametrize("shape", ["box", "cylinder"])

@@ -109,9 +109,7 @@ class TrackerConfig:
         (the iterated-EKF convergence test). 0 always runs ``iterations``. The default,
         0.1 mm, a tenth of the sensor sigma, keeps the accuracy of three full iterations on
         the tracker benchmark; a part at rest then costs one linearisation a frame
-        (``PoseEstimate.iterations`` says how many ran). With ``measurement="quadric"`` an
-        iterate within half a model spacing of the last gated one also keeps that gating's
-        inliers and matches (a match only picks the local surface a row is measured against).
+        (``PoseEstimate.iterations`` says how many ran).
     min_inlier_fraction : float
         A frame with a lower inlier fraction counts towards losing the track.
     lost_after : int

@@ -89,7 +89,6 @@ QUADRIC_TIE = 1e-9  # the core's quadric::TIE
 ROBUST_DOF = 2.0
 BOUNDARY_GAP = 0.85 * np.pi
 BOUNDARY_RUN = 8
-REMATCH_SPACINGS = 0.5  # the core's tracker::REMATCH_SPACINGS
 
 
 def quadric_patches(model: Array, normals: Array | None = None):
@@ -226,17 +225,12 @@ class ReferenceTracker:
         self.step_tolerance = step_tolerance
         self.radius = float(np.linalg.norm(self.model, axis=1).max())
         self.used = 0
-        self.reused = 0  # linearisations that kept the last gating (quadric rows)
         self.measurement = measurement
         self.normals = pca_normals(self.model) if measurement == "plane" else None
         self.patches = quadric_patches(self.model) if measurement == "quadric" else None
         self.lam, self.wm, self.wc = weights()
         self.nis = 0.0
         self.dim = 0
-
-    def _moved(self, step: Array) -> float:
-        """Most that the step (right tangent) moves a model point, to first order."""
-        return float(np.linalg.norm(step[:3]) + np.linalg.norm(step[3:]) * self.radius)
 
     def update(self, scene: Array, tactile: Array | None = None, increment: Array | None = None):
         if increment is not None:
@@ -255,21 +249,10 @@ class ReferenceTracker:
         x = T_prior
         P_post = P_prior
         self.used = 0
-        gated_at = None
         for _ in range(self.iterations):
             sigmas = [x @ exp(v) for v in xi]
-            # Quadric rows keep the last gating's inliers and matches while the iterate stays
-            # within half a spacing of it (every model point moved less than that).
-            near = (
-                self.patches is not None
-                and gated_at is not None
-                and self._moved(log(inv(gated_at) @ x)) < REMATCH_SPACINGS * self.spacing
-            )
-            self.reused += near
-            if not near:
-                d, idx0 = self.tree.query(act(inv(sigmas[0]), points))
-                inl = d <= gates
-                gated_at = x
+            d, idx0 = self.tree.query(act(inv(sigmas[0]), points))
+            inl = d <= gates
             if not inl.any():
                 break
             pts = points[inl]
@@ -320,7 +303,9 @@ class ReferenceTracker:
             self.dim = len(y)
             x, previous = T_prior @ exp(correction), x
             self.used += 1
-            if self._moved(log(inv(previous) @ x)) < self.step_tolerance:
+            step = log(inv(previous) @ x)
+            moved = np.linalg.norm(step[:3]) + np.linalg.norm(step[3:]) * self.radius
+            if moved < self.step_tolerance:  # every model point moved less than this
                 break
         self.T, self.P = x, P_post
         return self.T, self.P

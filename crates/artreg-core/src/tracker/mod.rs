@@ -207,10 +207,6 @@ pub const MAX_VARIANCE: f64 = 1e6;
 /// on the tracker accuracy benchmark's development seeds (BENCHMARKS.md, "Tracker").
 pub const DEFAULT_STEP_TOLERANCE: f64 = 1e-4;
 
-/// With [`MeasurementKind::Quadric`], an iterate that moved every model point by less than this
-/// many model spacings since the last gating reuses its inliers and matches.
-pub const REMATCH_SPACINGS: f64 = 0.5;
-
 /// Most linearisations per update ([`TrackerConfig::iterations`]): 3 is the default and more
 /// than a few gain nothing (BENCHMARKS.md); a huge count would hang the caller.
 pub const MAX_ITERATIONS: usize = 1000;
@@ -722,37 +718,23 @@ impl Tracker {
         let r_tactile = point_variance(self.config.tactile_sigma, spacing);
         let mut inliers = Inliers::default();
         let (tolerance, radius) = (self.config.step_tolerance, self.radius);
-        let moved = |step: &nalgebra::Vector6<f64>| {
-            step.fixed_rows::<3>(0).norm() + step.fixed_rows::<3>(3).norm() * radius
+        let converged = |step: &nalgebra::Vector6<f64>| {
+            step.fixed_rows::<3>(0).norm() + step.fixed_rows::<3>(3).norm() * radius < tolerance
         };
-        // A quadric row's match only picks the surface patch it is measured against, and a
-        // patch spans a few spacings: an iterate this close to the last gated one keeps its
-        // inliers and matches.
-        let rematch = match self.config.measurement {
-            MeasurementKind::Quadric => REMATCH_SPACINGS * self.spacing,
-            _ => 0.0,
-        };
-        let mut gated_at: Option<SE3> = None;
         iterated_update(
             &self.pose,
             &self.covariance,
             &self.weights,
             self.config.iterations,
-            |step| moved(step) < tolerance,
+            converged,
             |sp: &SigmaPoints<SE3, 6>| {
-                let near = gated_at
-                    .as_ref()
-                    .is_some_and(|g| moved(&sp.points[0].minus(g)) < rematch);
-                if !near {
-                    *stats = self.gate(
-                        sp,
-                        scene_points,
-                        tactile_points,
-                        [r_camera, r_tactile],
-                        &mut inliers,
-                    );
-                    gated_at = Some(sp.points[0]);
-                }
+                *stats = self.gate(
+                    sp,
+                    scene_points,
+                    tactile_points,
+                    [r_camera, r_tactile],
+                    &mut inliers,
+                );
                 if inliers.points.is_empty() {
                     return Ok(None);
                 }
