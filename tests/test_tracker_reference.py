@@ -72,6 +72,7 @@ def test_rust_tracker_equals_the_numpy_reference(
         measurement=measurement,
         step_tolerance=cfg.step_tolerance,
     )
+    used = []
     for k in range(1, 6):
         cloud = sc.view(k, n=600)
         touch = scenes.transform(sc.poses[k], sc.model[:8]) if tactile else None
@@ -84,10 +85,13 @@ def test_rust_tracker_equals_the_numpy_reference(
         )
         assert est.nis == pytest.approx(rt.nis / rt.dim, rel=1e-8)
         assert est.iterations == rt.used
+        used.append(rt.used)
         if measurement != "quadric":  # 3 rows per point, or 1; quadric adds boundary rows
             assert rt.dim == (3 if measurement == "point" else 1) * (
                 est.inliers + est.tactile_inliers
             )
+    if measurement == "quadric" and iterations == 3:
+        assert min(used) < 3, f"no update stopped early (step_tolerance): {used}"
 
 
 @pytest.mark.parametrize("shape", ["box", "cylinder"])
