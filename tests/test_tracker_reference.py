@@ -70,6 +70,7 @@ def test_rust_tracker_equals_the_numpy_reference(
         cfg.process_covariance(),
         iterations=iterations,
         measurement=measurement,
+        step_tolerance=cfg.step_tolerance,
     )
     for k in range(1, 6):
         cloud = sc.view(k, n=600)
@@ -82,6 +83,7 @@ def test_rust_tracker_equals_the_numpy_reference(
             est.covariance, P_ref, rtol=1e-8, atol=1e-8 * np.abs(P_ref).max()
         )
         assert est.nis == pytest.approx(rt.nis / rt.dim, rel=1e-8)
+        assert est.iterations == rt.used
         if measurement != "quadric":  # 3 rows per point, or 1; quadric adds boundary rows
             assert rt.dim == (3 if measurement == "point" else 1) * (
                 est.inliers + est.tactile_inliers
@@ -99,7 +101,12 @@ def test_rust_tracker_equals_the_reference_on_a_model_with_a_boundary(shape: str
     cfg = TrackerConfig(search="kdtree")
     trk = Tracker(model, T0, cfg)
     rt = ref.ReferenceTracker(
-        model, T0, cfg.initial_covariance(), cfg.process_covariance(), measurement="quadric"
+        model,
+        T0,
+        cfg.initial_covariance(),
+        cfg.process_covariance(),
+        measurement="quadric",
+        step_tolerance=cfg.step_tolerance,
     )
     assert np.any(rt.patches[4] != 0), "no boundary found"
     boundary_rows = 0
@@ -114,3 +121,66 @@ def test_rust_tracker_equals_the_reference_on_a_model_with_a_boundary(shape: str
         assert est.nis == pytest.approx(rt.nis / rt.dim, rel=1e-8)
         boundary_rows += rt.dim - est.inliers
     assert boundary_rows > 20, boundary_rows
+
+
+@pytest.mark.parametrize(("seed", "shape"), list(enumerate(["box", "cylinder", "l_shape"])))
+def test_rust_tracker_equals_the_reference_with_a_first_point_iteration(
+    seed: int, shape: str
+) -> None:
+    """``point_first``: the first of three iterations takes point rows, the later ones quadric
+    rows, alike in both implementations; the point iteration is never the last."""
+    sc = scenes.make_scene(seed, shape, frames=6)
+    rng = np.random.default_rng(seed)
+    cfg = TrackerConfig(point_first=True)
+    T0 = sc.poses[0] @ ref.exp(rng.normal(0, [0.003] * 3 + [0.02] * 3))
+    trk = Tracker(sc.model, T0, cfg)
+    rt = ref.ReferenceTracker(
+        sc.model,
+        T0,
+        cfg.initial_covariance(),
+        cfg.process_covariance(),
+        measurement="quadric",
+        step_tolerance=cfg.step_tolerance,
+        point_first=True,
+    )
+    for k in range(1, 6):
+        cloud = sc.view(k, n=600)
+        est = trk.update(cloud)
+        T_ref, P_ref = rt.update(cloud)
+        np.testing.assert_allclose(est.world_T_part, T_ref, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(
+            est.covariance, P_ref, rtol=1e-8, atol=1e-8 * np.abs(P_ref).max()
+        )
+        assert est.iterations == rt.used >= 2
+
+
+@pytest.mark.parametrize("point_first", [True, False])
+def test_a_part_at_rest_stops_iterating_early(point_first: bool) -> None:
+    """``step_tolerance``: once the track has settled on a part at rest, an update without
+    ``point_first`` stops before its third iteration; with it, never before its first quadric one;
+    in both implementations alike."""
+    sc = scenes.make_scene(0, "box", frames=2)
+    cfg = TrackerConfig(point_first=point_first)
+    trk = Tracker(sc.model, sc.poses[0], cfg)
+    rt = ref.ReferenceTracker(
+        sc.model,
+        sc.poses[0],
+        cfg.initial_covariance(),
+        cfg.process_covariance(),
+        measurement="quadric",
+        step_tolerance=cfg.step_tolerance,
+        point_first=point_first,
+    )
+    rng = np.random.default_rng(5)
+    used = []
+    for _ in range(12):
+        cloud = sc.view(0, n=600) + rng.normal(0.0, 1e-5, (1, 3))  # fresh noise, same pose
+        est = trk.update(cloud)
+        T_ref, _ = rt.update(cloud)
+        np.testing.assert_allclose(est.world_T_part, T_ref, rtol=0, atol=1e-10)
+        assert est.iterations == rt.used
+        used.append(est.iterations)
+    if point_first:  # the point rows' iterate lies off the quadric rows' optimum
+        assert min(used) >= 2, used
+    else:  # the next view's noise moves the estimate by about the tolerance
+        assert max(used[2:]) < 3, used

@@ -101,8 +101,25 @@ class TrackerConfig:
     tactile_sigma, tactile_gate : float
         The same for tactile contact points.
     iterations : int
-        Linearisations per frame, 1 to 1000 (re-gating and re-matching; the data are not
-        counted twice).
+        Most linearisations per frame, 1 to 1000 (re-gating and re-matching; the data are
+        not counted twice).
+    step_tolerance : float
+        A frame's iterations stop once one moved every model point by less than this (m,
+        >= 0): the next would linearise at the same place and change nothing measurable
+        (the iterated-EKF convergence test). 0 always runs ``iterations``. The default,
+        0.1 mm, a tenth of the sensor sigma, keeps the accuracy of three full iterations on
+        the tracker benchmark; a part at rest then costs one linearisation a frame
+        (``PoseEstimate.iterations`` says how many ran).
+    point_first : bool
+        With ``measurement="quadric"`` and more than one iteration, the first takes
+        ``"point"`` rows (re-matched at every sigma point) on at most 500 of the camera points
+        (every k-th), to bring the iterate within reach of the surfaces' matches; the
+        estimate and its covariance come from the quadric rows of the later iterations on
+        every point. A quadric row is linear about its match, so an update alone sees a
+        slide along the surface only about two model spacings far: a blade sliding 9 cm a
+        frame out of its handle, or a thin two-sided sheet turning 2 degrees a frame, is
+        otherwise left behind. False saves that iteration where parts move far less than a
+        model spacing a frame.
     min_inlier_fraction : float
         A frame with a lower inlier fraction counts towards losing the track.
     lost_after : int
@@ -123,11 +140,8 @@ class TrackerConfig:
         points on its side of the surface (not the far face of a thin sheet: a blade, a door
         panel), with ``model_normals`` as their normal, 1 row per point, with a robust
         (Student's t) weight against outliers within the gate, and a second row across the
-        edge for points matched on the open edge of a one-view model. With more than one
-        ``iterations``, the first re-linearisation takes ``"point"`` rows, to bring the
-        iterate within reach of the surfaces' matches (a part sliding along itself, a
-        blade out of its handle, is otherwise left behind); the estimate and its covariance
-        come from the quadric rows at that iterate. A point sliding along
+        edge for points matched on the open edge of a one-view model (see ``point_first``
+        for motions of many model spacings a frame). A point sliding along
         the surface does not change it, so the covariance does not claim what the view cannot
         see: a slab's slide along the only face in view, a cylinder's turn about its axis; a
         tactile contact on a face the camera cannot see (the slab's edge) then fixes that
@@ -172,6 +186,8 @@ class TrackerConfig:
     tactile_sigma: float = 0.001
     tactile_gate: float = 0.01
     iterations: int = 3
+    step_tolerance: float = 1e-4
+    point_first: bool = True
     min_inlier_fraction: float = 0.3
     lost_after: int = 3
     lost_translation_variance: float = 0.05**2
@@ -217,6 +233,8 @@ class TrackerConfig:
             raise TypeError(f"surface_patch must be a number, got {type(patch).__name__}")
         if not patch >= 0:  # NaN too
             raise ValueError(f"surface_patch must be >= 0 (got {patch})")
+        if not isinstance(self.point_first, bool):
+            raise TypeError(f"point_first must be a bool, got {type(self.point_first).__name__}")
         if not isinstance(self.surface_sigma_matches, bool):
             raise TypeError(
                 "surface_sigma_matches must be a bool, got "
@@ -243,6 +261,8 @@ class TrackerConfig:
             "tactile_sigma": self.tactile_sigma,
             "tactile_gate": self.tactile_gate,
             "iterations": self.iterations,
+            "step_tolerance": self.step_tolerance,
+            "point_first": self.point_first,
             "min_inlier_fraction": self.min_inlier_fraction,
             "lost_after": self.lost_after,
             "lost_translation_variance": self.lost_translation_variance,

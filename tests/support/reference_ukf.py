@@ -89,6 +89,7 @@ QUADRIC_TIE = 1e-9  # the core's quadric::TIE
 ROBUST_DOF = 2.0
 BOUNDARY_GAP = 0.85 * np.pi
 BOUNDARY_RUN = 8
+POINT_FIRST_POINTS = 500  # the core's tracker::POINT_FIRST_POINTS
 SHEET_PARALLEL = 0.866  # the core's quadric::PARALLEL
 SHEET_SLOPE = 0.268  # the core's quadric::SIDE_SLOPE
 
@@ -247,6 +248,8 @@ class ReferenceTracker:
         tactile_gate: float = 0.01,
         iterations: int = 3,
         measurement: str = "point",
+        step_tolerance: float = 0.0,
+        point_first: bool = True,
     ) -> None:
         self.model = np.asarray(model, dtype=np.float64)
         self.tree = cKDTree(self.model)
@@ -258,6 +261,10 @@ class ReferenceTracker:
         self.sensor_sigma, self.gate = sensor_sigma, gate
         self.tactile_sigma, self.tactile_gate = tactile_sigma, tactile_gate
         self.iterations = iterations
+        self.step_tolerance = step_tolerance
+        self.point_first = point_first and measurement == "quadric"
+        self.radius = float(np.linalg.norm(self.model, axis=1).max())
+        self.used = 0
         self.measurement = measurement
         self.normals = pca_normals(self.model) if measurement == "plane" else None
         self.patches = quadric_patches(self.model) if measurement == "quadric" else None
@@ -280,13 +287,19 @@ class ReferenceTracker:
         xi = np.vstack([np.zeros(6), L.T, -L.T])  # rows: xi_i
         x = T_prior
         P_post = P_prior
+        self.used = 0
         for it in range(self.iterations):
-            # with quadric rows and more than one iteration, the first takes point rows
-            quadric = self.patches is not None and (it > 0 or self.iterations == 1)
+            # point_first: with quadric rows and more than one iteration, the first takes
+            # point rows (it moves the iterate only, and is never the converged one)
+            first_point = self.point_first and it == 0 and self.iterations > 1
+            quadric = self.patches is not None and not first_point
             variances = sensor + (0.0 if quadric else self.spacing**2 / 12.0)
             sigmas = [x @ exp(v) for v in xi]
             d, idx0 = self.tree.query(act(inv(sigmas[0]), points))
             inl = d <= gates
+            if first_point:  # every stride-th camera point (the core's POINT_FIRST_POINTS)
+                stride = max(1, -(-len(scene) // POINT_FIRST_POINTS))
+                inl &= is_tactile | (np.arange(len(points)) % stride == 0)
             if not inl.any():
                 break
             pts = points[inl]
@@ -335,6 +348,12 @@ class ReferenceTracker:
             shift = self.wc * (xi @ delta)
             correction, P_post, self.nis = push_through(xi, self.wm, self.wc, h, y, r, shift)
             self.dim = len(y)
-            x = T_prior @ exp(correction)
+            x, previous = T_prior @ exp(correction), x
+            self.used += 1
+            step = log(inv(previous) @ x)
+            moved = np.linalg.norm(step[:3]) + np.linalg.norm(step[3:]) * self.radius
+            # every model point moved less than this (never after the point rows of point_first)
+            if moved < self.step_tolerance and not first_point:
+                break
         self.T, self.P = x, P_post
         return self.T, self.P

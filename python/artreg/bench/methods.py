@@ -453,7 +453,9 @@ class ArtRegMethod:
         ``extent`` (m), ``budget`` iterations a frame."""
         from artreg import TrackerConfig
 
-        kw: dict[str, Any] = {k: v * extent for k, v in self.sequence_relative.items()}
+        # The budget is spent in full (no convergence stop).
+        kw: dict[str, Any] = {"step_tolerance": 0.0}
+        kw.update({k: v * extent for k, v in self.sequence_relative.items()})
         kw.update(self.sequence_absolute)
         kw["iterations"] = max(1, self.budget)
         return TrackerConfig(**kw)
