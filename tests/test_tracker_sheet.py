@@ -1,5 +1,5 @@
-"""The default (quadric) tracker on a thin two-sided sheet: a model that samples both faces of a
-3 mm sheet (a knife's blade, a door panel) every 2 mm is tracked as well as one that samples
+"""The quadric tracker (with `point_first`) on a thin two-sided sheet: a model that samples
+both faces of a 3 mm sheet (a knife's blade, a door panel) every 2 mm is tracked as well as one that samples
 only the face in view. The truth is the simulated pose; the sheet's slide along itself is not
 observable from one face, so the error is taken along what the face fixes: its offset along
 the normal and its tilt. (A sheet much thinner than the model's spacing is another matter: a
@@ -42,7 +42,10 @@ def _track(seed: int, two_sided: bool) -> tuple[float, float]:
     # started within half the thickness of the seen face (from farther, the far face fits it
     # as well: without oriented normals the two faces look alike)
     T0 = T @ ref.exp(np.r_[0.0, 0.0, 0.0005, 0.01, -0.01, 0.0])
-    trk = Tracker(model, T0, TrackerConfig(search="kdtree", sensor_sigma=SIGMA))
+    # A turn of 2 degrees a frame moves the sheet's rim by about a spacing: the first
+    # iteration's point rows (point_first) bring the iterate within the patches' reach.
+    cfg = TrackerConfig(search="kdtree", sensor_sigma=SIGMA, point_first=True)
+    trk = Tracker(model, T0, cfg)
     frame_rng = np.random.default_rng(1000 + seed)  # the same frames for both models
     for _ in range(FRAMES):
         T = T @ turn

@@ -118,8 +118,10 @@ class TrackerConfig:
         every point. A quadric row is linear about its match, so an update alone sees a
         slide along the surface only about two model spacings far: a blade sliding 9 cm a
         frame out of its handle, or a thin two-sided sheet turning 2 degrees a frame, is
-        otherwise left behind. False saves that iteration where parts move far less than a
-        model spacing a frame.
+        otherwise left behind. Off by default: where parts move far less than a model
+        spacing a frame it costs ~0.3 ms an update, and on the control trials' touching
+        parts (an articulated pair pushed by an arm) it sent pushes the wrong way. The
+        PartNet sequence protocol turns it on.
     min_inlier_fraction : float
         A frame with a lower inlier fraction counts towards losing the track.
     lost_after : int
@@ -187,7 +189,7 @@ class TrackerConfig:
     tactile_gate: float = 0.01
     iterations: int = 3
     step_tolerance: float = 1e-4
-    point_first: bool = True
+    point_first: bool = False
     min_inlier_fraction: float = 0.3
     lost_after: int = 3
     lost_translation_variance: float = 0.05**2

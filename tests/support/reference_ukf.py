@@ -249,7 +249,7 @@ class ReferenceTracker:
         iterations: int = 3,
         measurement: str = "point",
         step_tolerance: float = 0.0,
-        point_first: bool = True,
+        point_first: bool = False,
     ) -> None:
         self.model = np.asarray(model, dtype=np.float64)
         self.tree = cKDTree(self.model)

@@ -453,8 +453,10 @@ class ArtRegMethod:
         ``extent`` (m), ``budget`` iterations a frame."""
         from artreg import TrackerConfig
 
-        # The budget is spent in full (no convergence stop).
-        kw: dict[str, Any] = {"step_tolerance": 0.0}
+        # The poses of a sequence are far apart (a blade slides 9 cm a frame): the first
+        # iteration takes point rows to reach them (TrackerConfig.point_first), and the budget
+        # is spent in full (no convergence stop).
+        kw: dict[str, Any] = {"point_first": True, "step_tolerance": 0.0}
         kw.update({k: v * extent for k, v in self.sequence_relative.items()})
         kw.update(self.sequence_absolute)
         kw["iterations"] = max(1, self.budget)

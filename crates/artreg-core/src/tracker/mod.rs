@@ -52,7 +52,8 @@ pub struct TrackerConfig {
     /// With [`MeasurementKind::Quadric`] and more than one iteration, the first takes
     /// [`MeasurementKind::Point`]'s rows ([`Tracker::rows_at`]): it reaches motions of many model
     /// spacings a frame. It runs on at most [`POINT_FIRST_POINTS`] of the camera points (its
-    /// estimate only starts the later iterations).
+    /// estimate only starts the later iterations). Off by default: on the control trials'
+    /// touching parts it sent pushes the wrong way (BENCHMARKS.md, "Speed: one update").
     pub point_first: bool,
     /// A frame whose inlier fraction is below this counts towards losing the track (`f_min`).
     pub min_inlier_fraction: f64,
@@ -188,7 +189,7 @@ impl Default for TrackerConfig {
             tactile_gate: 0.01,
             iterations: 3,
             step_tolerance: DEFAULT_STEP_TOLERANCE,
-            point_first: true,
+            point_first: false,
             min_inlier_fraction: 0.3,
             lost_after: 3,
             lost_translation_variance: 0.05 * 0.05,
