@@ -1,9 +1,10 @@
 """The quadric tracker (with `point_first`) on a thin two-sided sheet: a model that samples
-both faces of a 3 mm sheet (a knife's blade, a door panel) every 2 mm is tracked as well as one that samples
-only the face in view. The truth is the simulated pose; the sheet's slide along itself is not
-observable from one face, so the error is taken along what the face fixes: its offset along
-the normal and its tilt. (A sheet much thinner than the model's spacing is another matter: a
-scene point's nearest model point is then often on the far face, whatever the fit.)"""
+both faces of a 3 mm sheet (a knife's blade, a door panel) every 2 mm is tracked as well as
+one that samples only the face in view. The truth is the simulated pose; the sheet's slide
+along itself is not observable from one face, so the error is taken along what the face
+fixes: its offset along the normal and its tilt. (A sheet much thinner than the model's
+spacing is another matter: a scene point's nearest model point is then often on the far
+face, whatever the fit.)"""
 
 from __future__ import annotations
 
