@@ -248,3 +248,38 @@ def test_an_arm_an_action_left_away_from_home_is_put_back_from_above(free):
     assert how == ("free" if free else "linear")
     np.testing.assert_allclose(last, home)
     np.testing.assert_allclose(arm.T, home)
+
+
+class _NoCrossingArm(_RecordingArm):
+    """A kinematic arm whose straight tool lines across (not up or down) are blocked, as
+    per-tick IK is on a line through a reconfiguration; joint-space moves go anywhere."""
+
+    def move_linear(self, world_T_ee_target, speed=0.05, stop=None):
+        from artreg.robots.types import MoveResult
+
+        T = np.asarray(world_T_ee_target, dtype=np.float64)
+        if np.linalg.norm(T[:2, 3] - self.T[:2, 3]) > 1e-9:
+            self.moves.append(("blocked", T.copy()))
+            return MoveResult(False, None, self.T.copy(), 0.0, 0.0)
+        return self._go("linear", T)
+
+
+@pytest.mark.parametrize("free", [True, False])
+def test_a_blocked_straight_approach_falls_back_to_a_free_space_move(free):
+    from artreg.interaction.execution import travel_to
+
+    start = _pose(0.15, -0.25, 90.0, 0.38)
+    target = _pose(0.05, 0.08, 0.0, 0.03)
+    arm = _NoCrossingArm(start, free)
+    reached = travel_to(arm, target, 0.1, 0.2)
+    if not free:  # no free-space move to fall back on: blocked
+        assert not reached and not any(how == "free" for how, _ in arm.moves)
+        return
+    assert reached
+    np.testing.assert_allclose(arm.T, target)
+    hows = [how for how, _ in arm.moves]
+    # Up, blocked across; back to the start; joint space to above the target; down onto it.
+    assert hows.index("blocked") < hows.index("free")
+    above = next(T for how, T in arm.moves if how == "free" and T[0, 3] == target[0, 3])
+    assert above[2, 3] == pytest.approx(target[2, 3] + 0.1)
+    assert arm.moves[-1][0] == "linear"

@@ -163,7 +163,9 @@ def execute_drag(
         return ActionResult("drag", done, contact, travelled, stopped), travelled * direction
 
     arm.open_gripper()
-    for way in _closings(box, closing):
+    for k, way in enumerate(_closings(box, closing)):
+        if k:  # the last approach left the hand where it was blocked: start again from home
+            retreat(arm, home, height, speed, free=True)
         grasp = grasp_pose(point, way)
         if travel_to(arm, grasp, height, speed, free):
             break

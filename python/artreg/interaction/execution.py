@@ -203,7 +203,9 @@ def travel_to(arm: Arm, target: Array, height: float, speed: float, free: bool =
     such as the camera arm's view, a straight tool line runs at the edge of the reach or
     through a reconfiguration per-tick IK cannot follow. Otherwise, or when that is blocked,
     the tool crosses in straight lines at the higher of the start and `height` above the
-    target.
+    target. When the straight route is blocked and free space was not tried, the arm goes
+    back to its start and tries the free-space move then (a planner's fallback): the line
+    from a pose left at an action's end can run through a reconfiguration too.
     """
     here = arm.state().world_T_ee.copy()
     low = target.copy()
@@ -211,14 +213,22 @@ def travel_to(arm: Arm, target: Array, height: float, speed: float, free: bool =
     ok = _free_move(arm, low) if free else None
     if ok is False:  # blocked on the way: back to the start, then the straight route
         retreat(arm, here, height, speed, free=True)
-    if not ok:
-        safe = max(here[2, 3], low[2, 3])
-        up, high = here.copy(), target.copy()
-        up[2, 3] = high[2, 3] = safe
-        for T in (up, high):
-            if not arm.move_linear(T, speed=speed).reached:
-                return False
+    if not ok and not _straight_above(arm, here, low, speed):
+        if free or not isinstance(arm, FreeSpaceArm):
+            return False
+        retreat(arm, here, height, speed, free=True)
+        if not _free_move(arm, low):
+            return False
     return arm.move_linear(target, speed=min(speed, 0.1), stop="unexpected_contact").reached
+
+
+def _straight_above(arm: Arm, here: Array, low: Array, speed: float) -> bool:
+    """Up from `here`, then across in a straight tool line to above `low`, at the higher of
+    the two; False if the arm did not get there."""
+    safe = max(here[2, 3], low[2, 3])
+    up, high = here.copy(), low.copy()
+    up[2, 3] = high[2, 3] = safe
+    return all(arm.move_linear(T, speed=speed).reached for T in (up, high))
 
 
 def retreat(arm: Arm, home: Array, height: float, speed: float, free: bool = False) -> None:
