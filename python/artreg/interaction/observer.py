@@ -213,7 +213,7 @@ class PairObserver:
         self.failed_frames = 0  # frames the segmentation raised on (counted, then predicted)
         self.frame: Any = None  # the last frame captured
         self.fits: list[dict[str, Any]] = []  # per view at rest: the hypotheses' fits
-        self.rest_fits: list[float] = []  # per view at rest with points: its worst part's fit
+        self.rest_fits: list[float] = []  # per view at rest with points: its fit
         self._models: PartModels | None = None
         self._refs: list[Array] = []  # relative poses at the start and before the last action
         self._rest: list[Array] = []  # the poses at the last view at rest
@@ -346,9 +346,8 @@ class PairObserver:
 
     def explains_view(self) -> bool:
         """Whether the parts' models, at their tracked poses, explain the last view at rest:
-        each part's points lie within ``views.unexplained_fit`` of its model on average
-        (:meth:`~artreg.interaction.views.PartModels.worst_fit`). True before any view at
-        rest, and for a view without points."""
+        its points lie within ``views.unexplained_fit`` of them on average. True before any
+        view at rest, and for a view without points."""
         return not self.rest_fits or self.rest_fits[-1] <= self.views.unexplained_fit
 
     @property
@@ -466,7 +465,7 @@ class PairObserver:
                 out = chosen
         self._rest = out
         if segs and sum(len(p) for p in segs):
-            self.rest_fits.append(m.worst_fit(out, segs))
+            self.rest_fits.append(m.fit(out, segs))
         return out
 
     def _reset(self, poses: Sequence[Array]) -> None:

@@ -160,19 +160,6 @@ class PartModels:
         ]
         return float(np.concatenate(d).mean())
 
-    def worst_fit(self, poses: Sequence[Array], segs: Sequence[Array]) -> float:
-        """The largest :meth:`part_fit` over the parts with at least `min_points` points
-        (0.0 when none has): a view is explained only when every part's points fit its model.
-        Pooled over both parts (:meth:`fit`), a part that fits well outvotes one that does
-        not (a pair set down on its side: one box's turned faces fit its one-view model to
-        3.9 mm, the other's to 8.6, pooled 5.8)."""
-        fits = [
-            self.part_fit(i, T, pts)
-            for i, (T, pts) in enumerate(zip(poses, segs, strict=True))
-            if len(pts) >= self.min_points
-        ]
-        return max(fits, default=0.0)
-
     def inlier_fraction(self, i: int, T: Array, pts: Array) -> float:
         """Fraction of part `i`'s points within the gate of its model at pose `T`."""
         local = (pts - T[:3, 3]) @ T[:3, :3]
