@@ -11,6 +11,24 @@ from support import reference_ukf as ref
 from support import scenes
 
 
+def _reference(model: np.ndarray, T0: np.ndarray, cfg: TrackerConfig) -> ref.ReferenceTracker:
+    """The NumPy reference with `cfg`'s settings (those the reference implements)."""
+    return ref.ReferenceTracker(
+        model,
+        T0,
+        cfg.initial_covariance(),
+        cfg.process_covariance(),
+        sensor_sigma=cfg.sensor_sigma,
+        gate=cfg.gate,
+        tactile_sigma=cfg.tactile_sigma,
+        tactile_gate=cfg.tactile_gate,
+        iterations=cfg.iterations,
+        measurement=cfg.measurement,
+        step_tolerance=cfg.step_tolerance,
+        point_first=cfg.point_first,
+    )
+
+
 @pytest.mark.parametrize("q", [1, 20, 200])
 def test_reference_push_through_equals_the_naive_solve(q: int) -> None:
     rng = np.random.default_rng(q)
@@ -63,15 +81,7 @@ def test_rust_tracker_equals_the_numpy_reference(
     cfg = TrackerConfig(search=search, iterations=iterations, measurement=measurement)
     T0 = sc.poses[0] @ ref.exp(rng.normal(0, [0.003] * 3 + [0.02] * 3))
     trk = Tracker(sc.model, T0, cfg)
-    rt = ref.ReferenceTracker(
-        sc.model,
-        T0,
-        cfg.initial_covariance(),
-        cfg.process_covariance(),
-        iterations=iterations,
-        measurement=measurement,
-        step_tolerance=cfg.step_tolerance,
-    )
+    rt = _reference(sc.model, T0, cfg)
     for k in range(1, 6):
         cloud = sc.view(k, n=600)
         touch = scenes.transform(sc.poses[k], sc.model[:8]) if tactile else None
@@ -100,14 +110,7 @@ def test_rust_tracker_equals_the_reference_on_a_model_with_a_boundary(shape: str
     T0 = sc.poses[0] @ ref.exp(rng.normal(0, [0.003] * 3 + [0.02] * 3))
     cfg = TrackerConfig(search="kdtree")
     trk = Tracker(model, T0, cfg)
-    rt = ref.ReferenceTracker(
-        model,
-        T0,
-        cfg.initial_covariance(),
-        cfg.process_covariance(),
-        measurement="quadric",
-        step_tolerance=cfg.step_tolerance,
-    )
+    rt = _reference(model, T0, cfg)
     assert np.any(rt.patches[4] != 0), "no boundary found"
     boundary_rows = 0
     for k in range(1, 6):
@@ -134,15 +137,7 @@ def test_rust_tracker_equals_the_reference_with_a_first_point_iteration(
     cfg = TrackerConfig(point_first=True)
     T0 = sc.poses[0] @ ref.exp(rng.normal(0, [0.003] * 3 + [0.02] * 3))
     trk = Tracker(sc.model, T0, cfg)
-    rt = ref.ReferenceTracker(
-        sc.model,
-        T0,
-        cfg.initial_covariance(),
-        cfg.process_covariance(),
-        measurement="quadric",
-        step_tolerance=cfg.step_tolerance,
-        point_first=True,
-    )
+    rt = _reference(sc.model, T0, cfg)
     for k in range(1, 6):
         cloud = sc.view(k, n=600)
         est = trk.update(cloud)
@@ -162,15 +157,7 @@ def test_a_part_at_rest_stops_iterating_early(point_first: bool) -> None:
     sc = scenes.make_scene(0, "box", frames=2)
     cfg = TrackerConfig(point_first=point_first)
     trk = Tracker(sc.model, sc.poses[0], cfg)
-    rt = ref.ReferenceTracker(
-        sc.model,
-        sc.poses[0],
-        cfg.initial_covariance(),
-        cfg.process_covariance(),
-        measurement="quadric",
-        step_tolerance=cfg.step_tolerance,
-        point_first=point_first,
-    )
+    rt = _reference(sc.model, sc.poses[0], cfg)
     rng = np.random.default_rng(5)
     used = []
     for _ in range(12):
