@@ -153,6 +153,8 @@ impl Grid {
             cu[a] = floor_i64(rel[a] / self.cell);
         }
         let top = self.top;
+        // Rings of cells that can hold a point within `radius` of `p`.
+        let rings = (radius / self.cell).ceil() as i64 + 1;
         let scan = |range: std::ops::Range<usize>, best: &mut Best| {
             for t in range {
                 let d2 = dist2(p, &self.points[t]);
@@ -196,6 +198,19 @@ impl Grid {
                 return;
             }
             r += 1;
+            if r >= 2 && rings - r >= 2 {
+                // Rings cost a binary search per column and z shell, O(r^3) in all: a query
+                // with little in reach (a point far from the rest) scans the whole cube of
+                // `radius` instead, one z run per column, O(rings^2), from scratch.
+                best.clear();
+                self.for_each_near(p, radius, |t| {
+                    let d2 = dist2(p, &self.points[t]);
+                    if d2 < bound {
+                        best.offer(d2, self.index[t]);
+                    }
+                });
+                return;
+            }
         }
     }
 
@@ -600,7 +615,7 @@ mod tests {
     fn queries_within_a_radius_match_brute_force() {
         let reference = cloud(700, 11);
         // Queries inside and around the cloud, some far outside it.
-        let mut queries = cloud(150, 12);
+        let mut queries = cloud(600, 12);
         queries.extend([[-1.0, 0.1, 0.0], [0.15, 0.15, 5.0], [0.3, 0.3, 0.005]]);
         for radius in [0.002, 0.01, 0.05, 3.0] {
             for (k, cell) in [(1, None), (4, None), (1, Some(0.004)), (3, Some(0.0007))] {
