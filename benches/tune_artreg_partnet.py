@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import pickle
 import time
 from collections import defaultdict
@@ -49,12 +50,34 @@ P0_5: dict[str, Any] = {
 # Figures (mean / median ADI cm, seed 7, 2 poses of the 10 real objects, 48 links; "hard": 8
 # trials of Knife_101085, Dishwasher_12553, Microwave_7310, Eyeglasses_101293) as quoted in
 # python/artreg/bench/methods.py.
+# The polish level's match (one surface match a point, at sigma_0) in every plane level.
+SURF: dict[str, Any] = {
+    "measurement": "surface",
+    "surface_neighbours": 8,
+    "surface_patch": math.inf,
+}
 VARIANTS: dict[str, dict[str, Any]] = {
     # Issue 6 (mesh normals in the plane rows; seed 7, 2 poses, 48 links): the chosen P0
     # 0.02 / process 0.01 x extent 0.356 / 0.037; the previous P0 0.05 / process 0.005
     # ("p0-5") 0.414 / 0.051 (0.420 / 0.057 with PCA normals, "pca"); "p0-2" 0.424 / 0.051;
     # "p0-2-c3" 0.398 / 0.046.
     "chosen": {},
+    # Issue 26 (register under 0.3 s a frame with 10k-point models): fewer searches.
+    "cp500": {"coarse_points": 500},
+    "cp1000": {"coarse_points": 1000},
+    "quad": {"absolute": {"measurement": "quadric"}},
+    "cp500-quad": {"coarse_points": 500, "absolute": {"measurement": "quadric"}},
+    "cp250-quad": {"coarse_points": 250, "absolute": {"measurement": "quadric"}},
+    "cp500-surf": {"coarse_points": 500, "absolute": SURF},
+    "cp250-surf": {"coarse_points": 250, "absolute": SURF},
+    "cp250-pp500": {"coarse_points": 250, "plane_points": 500},
+    "cp250-pp1000": {"coarse_points": 250, "plane_points": 1000},
+    "cp150-quad": {"coarse_points": 150, "absolute": {"measurement": "quadric"}},
+    "cp250-quad-s2": {
+        "coarse_points": 250,
+        "screen_rounds": 2,
+        "absolute": {"measurement": "quadric"},
+    },
     # Multi-start (issue 6; shifts along the link's first principal axis, fractions of its
     # length; "chosen" is "ms5" now): figures in python/artreg/bench/methods.py.
     "single": {"starts": ()},  # the single start (the setting before)
@@ -284,11 +307,13 @@ def _rendered(args: argparse.Namespace) -> list[tuple[Any, Any]]:
         segments=args.segments,
         seed=args.seed,
         n_model_points=args.points,
+        noise=args.noise,
     )
     out = []
     for k, spec in enumerate(specs):
         r = render_trial(spec)
-        r.obj = (r.obj.name, r.obj.category)  # the object holds paths; keep what we print
+        # the object holds paths; keep what we print, and which links its joints move
+        r.obj = (r.obj.name, r.obj.category, [r.obj.moves(lk.name) for lk in r.obj.mesh_links])
         out.append((spec, r))
         print(f"rendered {k + 1}/{len(specs)} {r.obj[0]}", flush=True)
     if args.cache:
@@ -374,6 +399,7 @@ def main() -> None:
     p.add_argument("--protocol", choices=("static", "sequence"), default="static")
     p.add_argument("--segments", choices=("mask", "none"), default="mask")
     p.add_argument("--budget", type=int, default=50)
+    p.add_argument("--noise", default="none", help="sensor profile of the frames (none, kinect)")
     p.add_argument("--cache", type=Path, default=None)
     p.add_argument("--variants", default="default")
     p.add_argument("--only", default="", help="comma-separated object names to run")
@@ -392,6 +418,7 @@ def main() -> None:
     for name in args.variants.split(","):
         rounds = args.budget if args.protocol == "static" else max(1, args.budget // 10)
         per_cat: dict[str, list[float]] = defaultdict(list)
+        moving: list[float] = []
         bad, cpu, n_frames, rows = 0, 0.0, 0, []
         for spec, r in trials:
             if only and r.obj[0] not in only:
@@ -405,6 +432,7 @@ def main() -> None:
                 adi(m.points, g, e) for m, g, e in zip(r.models, r.truth[-1], est[-1], strict=True)
             ]
             per_cat[r.obj[1]] += errs
+            moving += [e for e, m in zip(errs, r.obj[2], strict=True) if m]
             bad += sum(e > 0.02 * r.extent for e in errs)
             rows.append({"object": r.obj[0], "pose": spec.pose_index, "adi_m": errs})
             if args.trace is not None:
@@ -415,6 +443,10 @@ def main() -> None:
         print(
             f"all          mean {100 * np.mean(every):6.3f}  median {100 * np.median(every):6.3f}"
             f"  off {bad}/{len(every)}  cpu/frame {cpu / max(n_frames, 1):.2f} s"
+        )
+        print(
+            f"moving links mean {100 * np.mean(moving):6.3f}  median {100 * np.median(moving):6.3f}"
+            f"  ({len(moving)})"
         )
         for cat in sorted(per_cat):
             v = per_cat[cat]

@@ -144,6 +144,24 @@ def test_without_init_the_centroids_are_matched_first(fixture) -> None:
     assert t < 0.2e-3 and deg < 0.15
 
 
+def test_levels_match_every_kth_scene_point_and_all_of_them_when_they_are_few(fixture) -> None:
+    """``coarse_points`` / ``plane_points`` thin the scene those levels match to every
+    ``ceil(M / n)``-th point: with ``n`` at least the scene's ``M`` points the fit is the one
+    on every point, bit for bit; with fewer (the coarse levels on 150 of the 3150 points,
+    every 21st) it still ends within the known transform's tolerance."""
+    model, scene, normals = fixture["model"], fixture["scene"], fixture["normals"]
+    base = RegistrationConfig(coarse_points=0, plane_points=0)
+    every = register(model, scene, STARTS[-1], base, model_normals=normals)
+    many = dataclasses.replace(base, coarse_points=len(scene), plane_points=len(scene))
+    same = register(model, scene, STARTS[-1], many, model_normals=normals)
+    np.testing.assert_array_equal(same.world_T_part, every.world_T_part)
+    few = dataclasses.replace(base, coarse_points=150)
+    thinned = register(model, scene, STARTS[-1], few, model_normals=normals)
+    assert not np.array_equal(thinned.world_T_part, every.world_T_part)
+    t, deg = _error(thinned.world_T_part)
+    assert t < 0.2e-3 and deg < 0.15, (t, deg)
+
+
 def test_too_few_rounds_are_reported_as_not_converged(fixture) -> None:
     cfg = RegistrationConfig(rounds=2, levels=2, starts=())
     r = register(fixture["model"], fixture["scene"], STARTS[-1], cfg)
@@ -207,6 +225,8 @@ def test_bad_input_names_the_argument(args, kwargs, error, words) -> None:  # ty
     ("field", "value", "error"),
     [
         ("rounds", 0, ValueError),
+        ("coarse_points", -1, ValueError),
+        ("plane_points", 2.5, TypeError),
         ("anneal", 0.0, ValueError),
         ("starts", (np.nan,), ValueError),
         ("absolute", {"measurement": "planes"}, ValueError),

@@ -117,6 +117,20 @@ _COARSE: dict[str, Any] = {"measurement": "point", "process_sigma_rotation": 0.1
 # ...`) 0.658 / 0.048 cm single start, 0.127 / 0.041 these ("ms5"), 0.301 / 0.041 with a
 # 0.2 % inlier distance ("ms5-t2"), 0.426 / 0.046 with two starts at +-0.4 ("ms3").
 _STARTS = (0.25, -0.25, 0.5, -0.5)
+# Scene points the coarse and the plane levels match (issue 26, register in 0.3 s a frame
+# with 10k-point models): a round searches 13 x the points it matches (one search per sigma
+# point), which made 50 rounds on 2000-point segments 1.3 s a frame; the polish level
+# still matches every point (the final precision). Chosen on the development objects at
+# seed 7 (2 poses each, 48 links, 10k-point models, the Kinect sensor model;
+# `benches/tune_artreg_partnet.py --points 10000 --noise kinect --variants
+# chosen,cp500,cp250-pp500,...`), moving links mean / median ADI (cm), CPU a frame: all
+# points 2.875 / 0.549, 1.32 s; coarse 500 0.843 / 0.535, 0.67 s; coarse 250 and plane 500
+# (these) 0.830 / 0.540, 0.31 s; coarse 250 and plane 1000 0.832 / 0.534, 0.41 s. The
+# quadric rows in the plane levels (one search a point) fitted better (coarse 250: 0.710 /
+# 0.497) but cost 0.46 s a frame: their patches' fit, ~0.1 s a 10k-point model, is paid
+# for every link; the polish level's surface match there 0.827 / 0.557 at 0.29 s.
+_COARSE_POINTS = 250
+_PLANE_POINTS = 500
 # The last level runs at this fraction of the first level's process-noise sigmas (issue 6,
 # the converged floor). With 0.02 (the setting before) the last levels' prior outweighed the
 # data in the weakly seen directions: each update was a heavily damped Gauss-Newton step, a
@@ -231,6 +245,11 @@ class RegistrationConfig:
         at least half of them after the screening.
     screen_rounds : int
         Rounds each start runs before the best one is kept.
+    coarse_points : int
+        The coarse levels (and the starts' screening) match at most about this many scene
+        points, every ``ceil(M / coarse_points)``-th of the ``M`` given; 0 for all of them.
+    plane_points : int
+        The same for the levels between the coarse and the polish ones.
     score_inlier, score_reach : float
         The score of a start (fractions of ``extent``): the fraction of scene points within
         ``score_inlier`` of the model along its nearest point's normal and within
@@ -266,6 +285,8 @@ class RegistrationConfig:
     screen_rounds: int = 3
     score_inlier: float = 0.005
     score_reach: float = 0.02
+    coarse_points: int = _COARSE_POINTS
+    plane_points: int = _PLANE_POINTS
     thin_cap: float = _THIN_CAP
     thin_cap_coarse: float = 0.0
     thin_coarse_from: int = 0
@@ -276,7 +297,13 @@ class RegistrationConfig:
     def __post_init__(self) -> None:
         for name in ("rounds", "levels", "screen_rounds"):
             _integer(self, name, 1)
-        for name in ("coarse_levels", "polish_levels", "thin_coarse_from"):
+        for name in (
+            "coarse_levels",
+            "polish_levels",
+            "thin_coarse_from",
+            "coarse_points",
+            "plane_points",
+        ):
             _integer(self, name, 0)
         if not (_number(self, "anneal") and 0 < self.anneal <= 1):
             raise ValueError(f"anneal must be in (0, 1], got {self.anneal!r}")
@@ -380,9 +407,9 @@ class _Part:
 
 
 # A round: every part's tracker for its level (shared across the level's rounds), the
-# MultiTracker over them when the parts share one cloud, and each part's extra process
-# covariance for the round.
-_Round = tuple[list[Tracker], MultiTracker | None, list[Array]]
+# MultiTracker over them when the parts share one cloud, each part's extra process
+# covariance for the round, and how many scene points it matches at most (0: all).
+_Round = tuple[list[Tracker], MultiTracker | None, list[Array], int]
 
 
 def _points(x: Any, name: str, minimum: int) -> Array:
@@ -538,11 +565,12 @@ def _fit(
     schedule = _schedule(parts, config, extent, rounds, shared)
     if shared:
         assert isinstance(scene, np.ndarray)
-        for trackers, multi, extra in schedule:
+        for trackers, multi, extra, at_most in schedule:
             assert multi is not None  # built for every round when the parts share the cloud
             for part, trk, q in zip(parts, trackers, extra, strict=True):
                 trk.reset(part.pose, _symmetric(part.covariance + q))
-            for part, e in zip(parts, multi.update(scene).estimates, strict=True):
+            seen = _thinned(scene, at_most)
+            for part, e in zip(parts, multi.update(seen).estimates, strict=True):
                 _advance(part, e)
         return _results(parts, [scene] * len(parts), config, extent, shared=True)
     segments = list(scene)
@@ -579,12 +607,18 @@ def _advance(part: _Part, e: PoseEstimate) -> None:
     part.iterations += 1
 
 
+def _thinned(scene: Array, at_most: int) -> Array:
+    """Every ``ceil(M / at_most)``-th of the ``M`` scene points (all of them for 0)."""
+    step = -(-len(scene) // at_most) if at_most > 0 else 1
+    return scene[::step] if step > 1 else scene
+
+
 def _run(schedule: Sequence[_Round], k: int, segment: Array, part: _Part) -> None:
     """Part ``k``'s rounds of ``schedule`` on its own segment."""
-    for trackers, _, extra in schedule:
+    for trackers, _, extra, at_most in schedule:
         trk = trackers[k]
         trk.reset(part.pose, _symmetric(part.covariance + extra[k]))
-        _advance(part, trk.update(segment))
+        _advance(part, trk.update(_thinned(segment, at_most)))
 
 
 def _schedule(
@@ -601,13 +635,13 @@ def _schedule(
     per_level = np.diff(np.linspace(0, rounds, levels + 1).round()).astype(int)
     coarse = min(config.coarse_levels, levels)
     polish = min(config.polish_levels, levels - coarse)
-    phases: tuple[tuple[bool, Mapping[str, Any], range], ...] = (
-        (True, config.coarse, range(coarse)),
-        (False, {}, range(coarse, levels - polish)),
-        (False, config.polish, range(levels - polish, levels)),
+    phases: tuple[tuple[bool, Mapping[str, Any], range, int], ...] = (
+        (True, config.coarse, range(coarse), config.coarse_points),
+        (False, {}, range(coarse, levels - polish), config.plane_points),
+        (False, config.polish, range(levels - polish, levels), 0),
     )
     plan: list[_Round] = []
-    for is_coarse, overrides, lv in phases:
+    for is_coarse, overrides, lv, at_most in phases:
         if len(lv) == 0:
             continue
         cap = config.thin_cap_coarse if is_coarse else config.thin_cap
@@ -624,7 +658,7 @@ def _schedule(
             for p, c in zip(parts, configs, strict=True)
         ]
         multi = MultiTracker(trackers) if shared else None
-        plan += [(trackers, multi, [extra[i] for extra in extras]) for i in lv]
+        plan += [(trackers, multi, [extra[i] for extra in extras], at_most) for i in lv]
     return [r for r, n in zip(plan, per_level, strict=True) for _ in range(n)]
 
 

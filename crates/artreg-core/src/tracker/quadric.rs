@@ -28,6 +28,7 @@
 //! model, `v` is large and the rows count for less.
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use rayon::prelude::*;
 
 use crate::nn::{pca_normal, ModelIndex};
 
@@ -107,7 +108,9 @@ impl Patch {
 pub fn fit(index: &ModelIndex, normals: Option<&[[f64; 3]]>) -> Vec<Patch> {
     let points = index.points();
     let k = NEIGHBOURS.min(points.len());
-    let mut found = Vec::with_capacity(2 * k);
+    // Every point's neighbourhood and fit is its own: the passes run in parallel (rayon),
+    // each task with its own search buffer, collected in the points' order.
+    let scratch = || Vec::with_capacity(2 * k);
     // Every point's normal first: the side test of a neighbourhood reads its points' normals.
     let normals: Vec<Vector3<f64>> = match normals {
         Some(n) => n.iter().map(|v| Vector3::from(*v).normalize()).collect(),
@@ -116,10 +119,11 @@ pub fn fit(index: &ModelIndex, normals: Option<&[[f64; 3]]>) -> Vec<Patch> {
                 Vector3::from(pca_normal(found.iter().map(|&(_, j)| points[j as usize])))
             };
             let rough: Vec<Vector3<f64>> = points
-                .iter()
-                .map(|p| {
-                    neighbourhood(index, p, (2 * k).min(points.len()), &mut found);
-                    pca(&found)
+                .par_iter()
+                .with_min_len(FIT_BLOCK)
+                .map_init(scratch, |found, p| {
+                    neighbourhood(index, p, (2 * k).min(points.len()), found);
+                    pca(found)
                 })
                 .collect();
             // Rough normals over twice the neighbourhood, for the side test only: over the 20
@@ -128,24 +132,28 @@ pub fn fit(index: &ModelIndex, normals: Option<&[[f64; 3]]>) -> Vec<Patch> {
             // Then the normal over the side they leave: the face's. Where the side is the
             // whole neighbourhood, the normal is that of the 20 nearest.
             (0..points.len())
-                .map(|i| {
-                    one_side(index, &rough, i, k, &mut found);
-                    pca(&found)
+                .into_par_iter()
+                .with_min_len(FIT_BLOCK)
+                .map_init(scratch, |found, i| {
+                    one_side(index, &rough, i, k, found);
+                    pca(found)
                 })
                 .collect()
         }
     };
-    let mut hoods = Vec::with_capacity(points.len());
-    let mut patches: Vec<Patch> = points
-        .iter()
+    let (hoods, mut patches): (Vec<Vec<u32>>, Vec<Patch>) = points
+        .par_iter()
         .enumerate()
-        .map(|(i, p)| {
-            one_side(index, &normals, i, k, &mut found);
-            hoods.push(found.iter().map(|&(_, j)| j).collect::<Vec<u32>>());
+        .with_min_len(FIT_BLOCK)
+        .map_init(scratch, |found, (i, p)| {
+            one_side(index, &normals, i, k, found);
             let hood: Vec<[f64; 3]> = found.iter().map(|&(_, j)| points[j as usize]).collect();
-            fit_one(p, &normals[i], &hood)
+            (
+                found.iter().map(|&(_, j)| j).collect::<Vec<u32>>(),
+                fit_one(p, &normals[i], &hood),
+            )
         })
-        .collect();
+        .unzip();
     // A boundary runs along the edge: a few gaps together (random sampling leaves one in a
     // few hundred points inside a face, now and then side by side) are no boundary, and on a
     // sphere or a cylinder their rows would measure the turn nothing else sees. Boundary
@@ -186,6 +194,9 @@ pub fn fit(index: &ModelIndex, normals: Option<&[[f64; 3]]>) -> Vec<Patch> {
     }
     patches
 }
+
+/// Model points per parallel task of [`fit`].
+const FIT_BLOCK: usize = 64;
 
 /// Points within this relative difference of squared distance from the `k`-th neighbour are
 /// tied with it ([`neighbourhood`]): far above the rounding of the model's coordinates
