@@ -162,6 +162,18 @@ def test_levels_match_every_kth_scene_point_and_all_of_them_when_they_are_few(fi
     assert t < 0.2e-3 and deg < 0.15, (t, deg)
 
 
+def test_a_level_ends_at_its_first_round_that_moves_the_model_less_than_the_tolerance(
+    fixture,
+) -> None:
+    """``level_tolerance``: a tolerance no round can miss (the whole extent) leaves one round
+    a level (10 of the 50), and one no round can meet (1e-9 of the extent, 0.2 nm) every round."""
+    model, scene, normals = fixture["model"], fixture["scene"], fixture["normals"]
+    for tol, rounds in ((1.0, 10), (1e-9, 50), (0.0, 50)):
+        cfg = RegistrationConfig(starts=(), level_tolerance=tol)
+        r = register(model, scene, STARTS[0], cfg, model_normals=normals)
+        assert r.iterations == rounds, (tol, r.iterations)
+
+
 def test_too_few_rounds_are_reported_as_not_converged(fixture) -> None:
     cfg = RegistrationConfig(rounds=2, levels=2, starts=())
     r = register(fixture["model"], fixture["scene"], STARTS[-1], cfg)
@@ -226,6 +238,7 @@ def test_bad_input_names_the_argument(args, kwargs, error, words) -> None:  # ty
     [
         ("rounds", 0, ValueError),
         ("coarse_points", -1, ValueError),
+        ("level_tolerance", -1e-3, ValueError),
         ("plane_points", 2.5, TypeError),
         ("anneal", 0.0, ValueError),
         ("starts", (np.nan,), ValueError),

@@ -129,6 +129,10 @@ _STARTS = (0.25, -0.25, 0.5, -0.5)
 # quadric rows in the plane levels (one search a point) fitted better (coarse 250: 0.710 /
 # 0.497) but cost 0.46 s a frame: their patches' fit, ~0.1 s a 10k-point model, is paid
 # for every link; the polish level's surface match there 0.827 / 0.557 at 0.29 s.
+# An early end of a level (`level_tolerance`, off by default): once a round moves the model
+# by less than 1e-3 x extent the level's other rounds are skipped, 0.35 -> 0.23 s a frame on
+# the same trials (quiet machine), but 29 of the 48 links end farther off and 19 nearer
+# (all links 0.871 / 0.561 -> 0.889 / 0.600 cm); 1e-4 and 3e-4 skip almost nothing.
 _COARSE_POINTS = 250
 _PLANE_POINTS = 500
 # The last level runs at this fraction of the first level's process-noise sigmas (issue 6,
@@ -250,6 +254,10 @@ class RegistrationConfig:
         points, every ``ceil(M / coarse_points)``-th of the ``M`` given; 0 for all of them.
     plane_points : int
         The same for the levels between the coarse and the polish ones.
+    level_tolerance : float
+        With a segment per part, a level's remaining rounds are skipped once one of them
+        moved the model by less than this fraction of ``extent`` (RMS over the model
+        points); 0 runs every round.
     score_inlier, score_reach : float
         The score of a start (fractions of ``extent``): the fraction of scene points within
         ``score_inlier`` of the model along its nearest point's normal and within
@@ -287,6 +295,7 @@ class RegistrationConfig:
     score_reach: float = 0.02
     coarse_points: int = _COARSE_POINTS
     plane_points: int = _PLANE_POINTS
+    level_tolerance: float = 0.0
     thin_cap: float = _THIN_CAP
     thin_cap_coarse: float = 0.0
     thin_coarse_from: int = 0
@@ -311,7 +320,7 @@ class RegistrationConfig:
             value = getattr(self, name)
             if not (_number(self, name) and value > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-        for name in ("thin_cap", "thin_cap_coarse"):
+        for name in ("thin_cap", "thin_cap_coarse", "level_tolerance"):
             value = getattr(self, name)
             if not (_number(self, name) and value >= 0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
@@ -408,8 +417,8 @@ class _Part:
 
 # A round: every part's tracker for its level (shared across the level's rounds), the
 # MultiTracker over them when the parts share one cloud, each part's extra process
-# covariance for the round, and how many scene points it matches at most (0: all).
-_Round = tuple[list[Tracker], MultiTracker | None, list[Array], int]
+# covariance for the round, how many scene points it matches at most (0: all), and its level.
+_Round = tuple[list[Tracker], MultiTracker | None, list[Array], int, int]
 
 
 def _points(x: Any, name: str, minimum: int) -> Array:
@@ -565,7 +574,7 @@ def _fit(
     schedule = _schedule(parts, config, extent, rounds, shared)
     if shared:
         assert isinstance(scene, np.ndarray)
-        for trackers, multi, extra, at_most in schedule:
+        for trackers, multi, extra, at_most, _ in schedule:
             assert multi is not None  # built for every round when the parts share the cloud
             for part, trk, q in zip(parts, trackers, extra, strict=True):
                 trk.reset(part.pose, _symmetric(part.covariance + q))
@@ -574,6 +583,7 @@ def _fit(
                 _advance(part, e)
         return _results(parts, [scene] * len(parts), config, extent, shared=True)
     segments = list(scene)
+    settled = config.level_tolerance * extent
     done = 0
     if multistart:
         done = config.screen_rounds
@@ -583,7 +593,7 @@ def _fit(
             best: tuple[tuple[float, float], _Part] | None = None
             for i, start in enumerate(_starts(part.points, part.pose, config.starts)):
                 trial = _Part(part.points, part.normals, start, p0.copy(), start.copy())
-                _run(schedule[:done], k, seg, trial)
+                _run(schedule[:done], k, seg, trial, settled)
                 score = _fit_score(index, normals, seg, trial.pose, extent, config)
                 log.debug("start %d of part %d: score %s", i, k, score)
                 if best is None or score > best[0]:
@@ -592,7 +602,7 @@ def _fit(
             parts[k] = best[1]
             parts[k].iterations = n_starts * done
     for k, (part, seg) in enumerate(zip(parts, segments, strict=True)):
-        _run(schedule[done:], k, seg, part)
+        _run(schedule[done:], k, seg, part, settled)
     return _results(parts, segments, config, extent, shared=False)
 
 
@@ -613,12 +623,19 @@ def _thinned(scene: Array, at_most: int) -> Array:
     return scene[::step] if step > 1 else scene
 
 
-def _run(schedule: Sequence[_Round], k: int, segment: Array, part: _Part) -> None:
-    """Part ``k``'s rounds of ``schedule`` on its own segment."""
-    for trackers, _, extra, at_most in schedule:
+def _run(schedule: Sequence[_Round], k: int, segment: Array, part: _Part, settled: float) -> None:
+    """Part ``k``'s rounds of ``schedule`` on its own segment; a level's remaining rounds are
+    skipped once one of them moves the model by less than ``settled`` (RMS, m; 0: never)."""
+    skip_level = None
+    moments = _moments(part.points) if settled > 0 else None
+    for trackers, _, extra, at_most, level in schedule:
+        if level == skip_level:
+            continue
         trk = trackers[k]
         trk.reset(part.pose, _symmetric(part.covariance + extra[k]))
         _advance(part, trk.update(_thinned(segment, at_most)))
+        if moments is not None and _rms_motion_of(moments, part.previous, part.pose) < settled:
+            skip_level = level
 
 
 def _schedule(
@@ -658,7 +675,7 @@ def _schedule(
             for p, c in zip(parts, configs, strict=True)
         ]
         multi = MultiTracker(trackers) if shared else None
-        plan += [(trackers, multi, [extra[i] for extra in extras], at_most) for i in lv]
+        plan += [(trackers, multi, [extra[i] for extra in extras], at_most, i) for i in lv]
     return [r for r, n in zip(plan, per_level, strict=True) for _ in range(n)]
 
 
@@ -767,6 +784,20 @@ def _results(
             )
         )
     return out
+
+
+def _moments(points: Array) -> tuple[Array, Array]:
+    """The mean and the second moment ``mean(p p^T)`` of the points (for ``_rms_motion_of``)."""
+    return points.mean(axis=0), points.T @ points / len(points)
+
+
+def _rms_motion_of(moments: tuple[Array, Array], before: Array, after: Array) -> float:
+    """:func:`_rms_motion` from the points' moments: with ``D = before^-1 after = (R, t)``,
+    ``mean |(R - I) p + t|^2 = tr(A^T A M) + 2 t . (A c) + |t|^2``, ``A = R - I``."""
+    c, M = moments
+    delta = np.linalg.solve(before, after)
+    A, t = delta[:3, :3] - np.eye(3), delta[:3, 3]
+    return float(np.sqrt(max(np.trace(A.T @ A @ M) + 2.0 * t @ (A @ c) + t @ t, 0.0)))
 
 
 def _rms_motion(points: Array, before: Array, after: Array) -> float:
