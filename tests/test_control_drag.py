@@ -283,3 +283,36 @@ def test_a_blocked_straight_approach_falls_back_to_a_free_space_move(free):
     above = next(T for how, T in arm.moves if how == "free" and T[0, 3] == target[0, 3])
     assert above[2, 3] == pytest.approx(target[2, 3] + 0.1)
     assert arm.moves[-1][0] == "linear"
+
+
+class _ShortDescentArm(_RecordingArm):
+    """A kinematic arm whose descents end `short` metres above the target, stopped by
+    `stopped_by` (None: the move ran out without reaching, as IK at the edge of the reach)."""
+
+    def __init__(self, T, short, stopped_by):
+        super().__init__(T, False)
+        self.short, self.stopped_by = short, stopped_by
+
+    def move_linear(self, world_T_ee_target, speed=0.05, stop=None):
+        from artreg.robots.types import MoveResult
+
+        T = np.array(world_T_ee_target, dtype=np.float64)
+        if stop != "unexpected_contact":
+            return self._go("linear", T)
+        T[2, 3] += self.short
+        self.T = T
+        return MoveResult(False, self.stopped_by, T.copy(), 0.0, 0.0)
+
+
+@pytest.mark.parametrize(
+    ("short", "stopped_by", "reached"),
+    [(0.003, None, True), (0.008, None, False), (0.003, "unexpected_contact", False)],
+)
+def test_a_descent_ending_millimetres_short_with_nothing_touched_arrives(
+    short, stopped_by, reached
+):
+    from artreg.interaction.execution import APPROACH_TOLERANCE, travel_to
+
+    assert short < APPROACH_TOLERANCE or not reached
+    arm = _ShortDescentArm(_pose(0.15, -0.25, 90.0, 0.38), short, stopped_by)
+    assert travel_to(arm, _pose(0.05, 0.08, 0.0, 0.03), 0.1, 0.2) is reached

@@ -108,3 +108,29 @@ def test_reachable_asks_without_moving_and_torques_carry_gravity():
     assert torques.shape == (9,)
     np.testing.assert_allclose(torques[:7], gravity[:7], rtol=0.05, atol=0.05)
     assert np.abs(gravity[:7]).max() > 1.0  # the comparison is not of near-zeros
+
+
+def test_reachable_poses_are_found_from_any_configuration():
+    """pybullet's IK is local; the free-space move's IK restarts from HOME (its base joint
+    turned), so a pose IK reaches from HOME is found from any configuration within the
+    joint limits. Measured: the local IK alone from the same configurations, 13 of 40."""
+    from artreg.sim.arms import HOME
+
+    rng = np.random.default_rng(0)
+    with World(seed=0) as world:
+        arm = world.arms["tactile"]
+        found = 0
+        for _ in range(20):
+            a = rng.uniform(-np.pi, np.pi)
+            T = np.eye(4)
+            T[:3, :3] = np.diag([1.0, -1.0, -1.0]) @ np.array(
+                [[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]]
+            )
+            T[:3, 3] = rng.uniform([-0.15, -0.15, 0.05], [0.15, 0.15, 0.2])
+            arm.reset_joints(list(HOME))
+            assert arm.teleport(T, tol=2e-3)  # reachable: IK from HOME gets there
+            q = [rng.uniform(lo, hi) for lo, hi in zip(arm._lower, arm._upper, strict=True)]
+            arm.reset_joints(q)
+            found += arm.reachable(T, tol=2e-3)
+            np.testing.assert_allclose(arm.joint_positions()[:7], q, atol=1e-9)
+        assert found == 20

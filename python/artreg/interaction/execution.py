@@ -195,6 +195,10 @@ def _free_move(arm: Arm, target: Array) -> bool | None:
     return bool(arm.move_free(target).reached) if isinstance(arm, FreeSpaceArm) else None
 
 
+#: A travel ends at its target when the descent stops this near it with nothing touched (m).
+APPROACH_TOLERANCE = 0.005
+
+
 def travel_to(arm: Arm, target: Array, height: float, speed: float, free: bool = False) -> bool:
     """Up to `height` above the target, across, then down onto it; False if blocked.
 
@@ -219,7 +223,12 @@ def travel_to(arm: Arm, target: Array, height: float, speed: float, free: bool =
         retreat(arm, here, height, speed, free=True)
         if not _free_move(arm, low):
             return False
-    return arm.move_linear(target, speed=min(speed, 0.1), stop="unexpected_contact").reached
+    descent = arm.move_linear(target, speed=min(speed, 0.1), stop="unexpected_contact")
+    # A descent that touched nothing and ended a few millimetres short (an arm's IK at the
+    # edge of its reach settles 2-3 mm off) is where an action can start: its pre-contact
+    # gap and a grasp's finger clearance are centimetres.
+    off = np.linalg.norm(descent.world_T_ee[:3, 3] - target[:3, 3])
+    return bool(descent.reached or (descent.stopped_by is None and off <= APPROACH_TOLERANCE))
 
 
 def _straight_above(arm: Arm, here: Array, low: Array, speed: float) -> bool:

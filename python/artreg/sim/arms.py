@@ -33,6 +33,8 @@ __all__ = ["HAND_T_CAMERA", "SimArm", "panda_urdf"]
 _PANDA = Path(pybullet_data.getDataPath()) / "franka_panda"
 #: Tucked joint configuration, clear of the workspace.
 HOME = (0.0, -0.9, 0.0, -2.6, 0.0, 1.75, 0.785)
+#: Base-joint offsets from HOME (rad) that :meth:`SimArm.move_free`'s IK restarts from.
+IK_BASE_TURNS = (0.0, -0.6, 0.6, -1.2, 1.2)
 #: Wrist camera mount on the camera arm's hand: 8 cm beside the fingers, looking along them.
 HAND_T_CAMERA = np.array(
     [[1.0, 0.0, 0.0, 0.08], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.02], [0.0, 0.0, 0.0, 1.0]]
@@ -422,10 +424,23 @@ class SimArm:
 
     def _ik_solution(self, world_T_ee: NDArray[np.float64], tol: float) -> NDArray | None:
         """Arm joints putting the tool at `world_T_ee` within `tol` m (iterated IK), or None;
-        the arm is left as it was."""
+        the arm is left as it was.
+
+        pybullet's IK is local: from a configuration far from any solution (a wrist at its
+        limit after an action), its clipped iterations stall, and a pose well within reach
+        reads unreachable. The search starts from the arm's joints now, then from
+        :data:`HOME` with the base joint turned by each of :data:`IK_BASE_TURNS` (a planner's
+        restarts; deterministic, so a trial replays).
+        """
         q = self.joint_positions()
         try:
-            return self.joint_positions()[:7] if self.teleport(world_T_ee, tol=tol) else None
+            if self.teleport(world_T_ee, tol=tol):
+                return self.joint_positions()[:7]
+            for turn in IK_BASE_TURNS:
+                self.reset_joints([HOME[0] + turn, *HOME[1:]])
+                if self.teleport(world_T_ee, tol=tol):
+                    return self.joint_positions()[:7]
+            return None
         finally:
             self.reset_joints(q[:7].tolist())
             for j, qj in zip(self.finger_joints, q[7:], strict=True):
