@@ -134,7 +134,8 @@ def test_artreg_point_to_plane_beats_point_to_point_on_generated_objects() -> No
     # process noise hides it too on these coarse models: point 1.99, plane 1.69 cm mean),
     # and no thin-link clip (it came later still; with its 0.3 here: point 2.23, plane 1.77),
     # and no surface-match last level (later again; it would put the point fit's last level
-    # on planes too).
+    # on planes too), and every scene point in every level (the thinned coarse and plane
+    # levels came last: on these 600-point scenes the plane fit on 300 of them lost a link).
     import dataclasses
 
     from artreg.bench.runner import plan_trials, render_trial
@@ -159,6 +160,8 @@ def test_artreg_point_to_plane_beats_point_to_point_on_generated_objects() -> No
                 anneal=0.02,
                 thin_cap=0.0,
                 polish_levels=0,
+                coarse_points=0,
+                plane_points=0,
             )
             m = dataclasses.replace(m, registration=reg)
             est = m.track(r.models, r.init, r.frames)[-1]

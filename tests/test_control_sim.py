@@ -18,9 +18,10 @@ slow = pytest.mark.slow
 # loop that reaches half of its goals passes one row with probability 50 %, all four with
 # 6 %. The slide row is nearer its margin: end to end (its joint from the exploration) it
 # reached the goal in 8 of 12 development trials (seeds 700-711, `artreg control --object
-# prismatic --trials 12 --seed 700`) and in 13 of 20 on the report seeds 20000-20019 (20 of
-# 20 with the true joint: the exploration misreads slides), and at a true 65 % it fails with
-# probability 24 %; the side-hinge row reached 16 of 20 there (80 %: fails with 6 %).
+# prismatic --trials 12 --seed 700`) and in 15 of 20 on the report seeds 20000-20019 (20 of
+# 20 with the true joint: the exploration misreads slides), and at a true 75 % it fails with
+# probability 10 %; the side-hinge row reached 15 of 20 there too (BENCHMARKS.md, "End to
+# end on the report seeds").
 CONTROL_ROWS = [
     ("single", "standard"),
     ("single", "com"),  # a shifted centre of mass: pushes turn, the loop drags where they cannot
