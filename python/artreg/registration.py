@@ -123,8 +123,9 @@ _STARTS = (0.25, -0.25, 0.5, -0.5)
 # still matches every point (the final precision). Chosen on the development objects at
 # seed 7 (2 poses each, 48 links, 10k-point models, the Kinect sensor model;
 # `benches/tune_artreg_partnet.py --points 10000 --noise kinect --variants
-# chosen,cp500,cp250-pp500,...`), moving links mean / median ADI (cm), CPU a frame: all
-# points 2.875 / 0.549, 1.32 s; coarse 500 0.843 / 0.535, 0.67 s; coarse 250 and plane 500
+# chosen,cp500,cp250-pp500,...`), moving links mean / median ADI (cm), CPU a frame beside
+# other jobs (0.35 s for these on a quiet machine): all points 2.875 / 0.549, 1.32 s;
+# coarse 500 0.843 / 0.535, 0.67 s; coarse 250 and plane 500
 # (these) 0.830 / 0.540, 0.31 s; coarse 250 and plane 1000 0.832 / 0.534, 0.41 s. The
 # quadric rows in the plane levels (one search a point) fitted better (coarse 250: 0.710 /
 # 0.497) but cost 0.46 s a frame: their patches' fit, ~0.1 s a 10k-point model, is paid
