@@ -3,11 +3,12 @@
 Per kind (rigid, drawer, door), seeds FIRST..END-1: the share of tracks whose type is right,
 with full poses and with positions only; the median and 95th-percentile axis error and pivot
 error (revolute: distance between the estimated and the true axis lines); CPU per fit. Seeds
-0-999 and 10000-10199 are the development range (the estimator was tuned on them); the test
-suite asserts on seeds 20000-20199 (tests/test_interaction_joints_selection.py).
+0-999, 10000-10199 and 20000-20199 are the development range (the estimator was tuned on them
+or looked at while it changed); the report range, on which the test suite asserts, is
+40000-40199 (tests/test_interaction_joints_selection.py).
 
-    .venv/bin/python benches/bench_joint_selection.py --seeds 0 200
-    .venv/bin/python benches/bench_joint_selection.py --seeds 20000 20200 --frames 150 300
+    .venv/bin/python benches/bench_joint_selection.py --seeds 0 400
+    .venv/bin/python benches/bench_joint_selection.py --seeds 40000 40200 --frames 150 300
 
 ``--detectability`` fits nothing: per door, what its positions hold against a straight line,
 from the simulated truth. ``delta`` is the true path's distance from its own best straight line

@@ -318,18 +318,25 @@ def estimate_joint(
     lls = {k: models.log_likelihood(fit, temper) for k, fit in fits.items()}
     orient_sigma = {k: f.noise.orientation for k, f in fits.items()}
     if dense:
-        # Each model's orientation frames are counted by their effective number
+        # The orientations under each model, the positions' turn imposed: estimated noise is
+        # scored as a drift (a random walk plus white noise, models.drift_log_likelihood),
+        # which a tracker's orientation error is; so a drift agreeing by chance with a turn
+        # the positions hardly fix is little evidence of it. Given noise is white at the
+        # given sigma, its frames counted by their effective number
         # (models.effective_fraction) under the model that leaves them least correlated
-        # (the same count for every model, so the scores compare): a drifting orientation
-        # is few observations, and agreeing by chance with a turn the positions hardly fix
-        # is not evidence of it.
+        # (the same count for every model, so the scores compare).
         assert data.R is not None
         given_o = {
             k: models.orientations_given_positions(f, data.R, given) for k, f in fits.items()
         }
-        temper = (temper[0], max(models.effective_fraction(g[1], g[2]) for g in given_o.values()))
+        if given.fixed:
+            weight = max(models.effective_fraction(g[1], g[2]) for g in given_o.values())
+            for k, g in given_o.items():
+                lls[k] += weight * float(g[0].sum())
+        else:
+            for k, g in given_o.items():
+                lls[k] += models.drift_log_likelihood(g[1], g[2], g[4])
         for k, g in given_o.items():
-            lls[k] += temper[1] * float(g[0].sum())
             orient_sigma[k] = g[3].orientation
     scores = {}
     for k, fit in fits.items():

@@ -31,11 +31,13 @@ orientation), with a weak prior so that two or three frames still give a finite 
 held fixed when given.
 
 Correlated noise. Trackers' orientation errors drift: hundreds of frames of a slowly wandering
-error are far fewer independent observations. Each channel's log-likelihood is therefore
-counted with its effective number of frames, ``K / tau`` with ``tau`` the integrated
-autocorrelation time of its residuals (:func:`effective_fraction`), taken from the model that
-leaves them least correlated (the same for every model, so the scores stay comparable).
-Without this, an orientation drifting with a drawer's pull reads as a turn.
+error are far fewer independent observations. A dense track's orientations are therefore
+scored under each model as a random walk plus white noise (:func:`drift_log_likelihood`),
+and the positions' log-likelihood, and orientations of given white noise, are counted with
+their effective number of frames, ``K / tau`` with ``tau`` the integrated autocorrelation
+time of the residuals (:func:`effective_fraction`), taken from the model that leaves them
+least correlated (the same for every model, so the scores stay comparable). Without this, an
+orientation drifting with a drawer's pull reads as a turn.
 """
 
 from __future__ import annotations
@@ -66,6 +68,8 @@ OUTLIER_MARGIN = 0.25
 #: Hypotheses per model in the sample-consensus start, and expectation-maximisation rounds.
 HYPOTHESES = 96
 EM_ROUNDS = 10
+#: Most frames at each end of the joint's range that its fit may leave out of it (`_range`).
+RANGE_TRIM = 8
 #: Fewest frames of a dense track (a recording; fewer are views at rest): its residuals'
 #: autocorrelation is estimated (else taken as 0) and it is scored positions first.
 MIN_FRAMES_CORRELATION = 30
@@ -492,7 +496,8 @@ def _score(
         if kind == "revolute":  # angles about their circular mean, so an arc never wraps
             m = np.arctan2((inl * np.sin(q)).sum(1), (inl * np.cos(q)).sum(1))
             qr = np.angle(np.exp(1j * (q - m[:, None])))
-        lo, hi = _range(qr, tau, inl)
+        lo_p = _position_outlier_log_density(track.t)
+        lo, hi = _range(qr, tau, inl, log_in_p, gammas[0], lo_p)
         ll_q = _log_range_density(qr, lo, hi, tau)
         # The latent joint value's density is part of a position inlier's: a frame beyond the
         # range (a detection thrown along a slide) is an outlier, not a longer slide.
@@ -510,19 +515,55 @@ def _score(
     return ll_p, ll_o, q, res_p, res_o, r_p, r_o, share
 
 
-def _range(q: Array, tau: Array, located: NDArray[np.bool_]) -> tuple[Array, Array]:
-    """The joint's range per hypothesis, (H, 1) each: the lowest and highest ``q`` of the
-    inlier frames whose ``q`` is located about as well as most frames' (an outlier position
-    leaves a frame's ``q`` to a poor orientation, which would stretch the range)."""
+def _range(
+    q: Array,
+    tau: Array,
+    located: NDArray[np.bool_],
+    log_in: Array,
+    gamma: float,
+    log_out: float,
+) -> tuple[Array, Array]:
+    """The joint's range per hypothesis, (H, 1) each, by maximum likelihood over its ends.
+
+    The ends are those of the inlier frames whose ``q`` is located about as well as most
+    frames' (an outlier position leaves a frame's ``q`` to a poor orientation, which would
+    stretch the range), each moved inwards past up to `RANGE_TRIM` of the outermost frames
+    when that makes the frames likelier (`log_in`: each frame's position density without the
+    range's, mixed with the outliers' at `gamma`, `log_out`): a detection thrown along a
+    slide or an arc would otherwise stretch the range, thinning every frame's density, and
+    a model that bends away from it would win on the range alone.
+    """
     typical = _row_nanmedian(np.where(located, tau, np.nan))
     located = located & (tau <= 3.0 * typical)
     located[~located.any(axis=1)] = True
-    lo = np.where(located, q, np.inf).min(axis=1, keepdims=True)
-    hi = np.where(located, q, -np.inf).max(axis=1, keepdims=True)
-    # The extreme frames are blurred by their noise: the range's maximum-likelihood ends lie
-    # about one located-q deviation beyond them (at the observed extremes, the end frames
-    # would have half their mass outside; with two views, both).
-    return lo - typical, hi + typical
+    ordered = np.sort(np.where(located, q, np.nan), axis=1)  # NaN last
+    count = located.sum(axis=1)
+    H = len(q)
+    lo, hi = np.empty((H, 1)), np.empty((H, 1))
+    for h in range(H):
+        n = int(count[h])
+        trim = np.arange(min(RANGE_TRIM, max((n - 2) // 10, 0)) + 1)
+        # The extreme frames are blurred by their noise: the range's maximum-likelihood ends
+        # lie about one located-q deviation beyond them (at the observed extremes, the end
+        # frames would have half their mass outside; with two views, both).
+        ends_lo = ordered[h, trim][:, None] - typical[h]
+        ends_hi = ordered[h, n - 1 - trim][:, None] + typical[h]
+        lo[h], hi[h] = ends_lo[0], ends_hi[0]
+        if len(trim) == 1:
+            continue
+        frames = (q[h], tau[h], log_in[h], gamma, log_out)
+        # One end, then the other (each end's frames hardly change the other's).
+        lo[h] = ends_lo[_likeliest(*frames, ends_lo, np.broadcast_to(hi[h], ends_lo.shape))]
+        hi[h] = ends_hi[_likeliest(*frames, np.broadcast_to(lo[h], ends_hi.shape), ends_hi)]
+    return lo, hi
+
+
+def _likeliest(
+    q: Array, tau: Array, log_in: Array, gamma: float, log_out: float, lo: Array, hi: Array
+) -> int:
+    """Which of the candidate ranges (C, 1) makes one hypothesis's frames likeliest."""
+    dens = log_in + _log_range_density(q, lo, hi, tau)
+    return int(np.argmax(_mixture(dens, gamma, log_out)[0].sum(axis=1)))
 
 
 def _refit_closed_form(
@@ -744,7 +785,6 @@ def fit_model(
     """
     K = len(track)
     orient = track.R is not None
-    gam = (0.05, 0.05)
     w_p = np.ones(K)
     w_o = np.ones(K) if orient else None
     if start is not None:
@@ -768,6 +808,32 @@ def fit_model(
         if not hyps:
             return None
         params, fit_noise = _consensus(kind, track, hyps, noise)
+    first = Noise(fit_noise.position, fit_noise.orientation, fit_noise.fixed, fit_noise.whiten)
+    fit = _em(kind, track, params, fit_noise, w_p, w_o, temper)
+    if kind == "revolute" and start is None and not orient and K >= MIN_FRAMES_CORRELATION:
+        # A shallow arc's three-point circles are mostly noise, and EM from the best of them
+        # can stop at a circle well short of the best one; the positions' parabola starts a
+        # second fit near it, and the likelier of the two is kept.
+        arc = _arc_start(track.t, fit.w_p)
+        if arc is not None:
+            other = _em(kind, track, arc, first, np.ones(K), None, temper)
+            if other.frame_ll_p.sum() > fit.frame_ll_p.sum():
+                fit = other
+    return fit
+
+
+def _em(
+    kind: str,
+    track: Track,
+    params: dict[str, Array],
+    fit_noise: Noise,
+    w_p: Array,
+    w_o: Array | None,
+    temper: tuple[float, float],
+) -> ModelFit:
+    """`EM_ROUNDS` rounds of expectation-maximisation from `params` (module doc)."""
+    K = len(track)
+    gam = (0.05, 0.05)
     for _ in range(EM_ROUNDS):
         ll_p, ll_o, q, res_p, res_o, r_p, r_o, share = _score(
             kind, track, params, fit_noise, gam, w_p, w_o
@@ -814,6 +880,37 @@ def fit_model(
         ll_p[0],
         ll_o[0],
     )
+
+
+def _arc_start(t: Array, w: Array) -> dict[str, Array] | None:
+    """A hinge through the circle of curvature, at the positions' centre, of the parabola
+    fitted to the positions (weights `w`) along their main direction: ``(d . e_i) = a_i x^2
+    + b_i x + c_i`` for the two directions across it, ``x`` along it. None if the parabola
+    is straight to rounding (no finite circle)."""
+    w = np.maximum(w, 0.0)
+    if w.sum() <= 0.0:
+        return None
+    m = (w[:, None] * t).sum(0) / w.sum()
+    d = t - m
+    _, V = np.linalg.eigh((w[:, None, None] * d[:, :, None] * d[:, None, :]).sum(0))
+    along, across = V[:, 2], V[:, :2]
+    x = d @ along
+    sw = np.sqrt(w)[:, None]
+    design = np.c_[x**2, x, np.ones_like(x)] * sw
+    coef = np.linalg.lstsq(design, (d @ across) * sw, rcond=None)[0]  # (3, 2)
+    point = m + across @ coef[2]
+    tangent = along + across @ coef[1]
+    speed = float(np.linalg.norm(tangent))
+    tangent = tangent / speed
+    second = across @ (2.0 * coef[0])
+    bend = (second - (second @ tangent) * tangent) / speed**2  # the curvature vector
+    k = float(np.linalg.norm(bend))
+    if not np.isfinite(k) or k < 1e-12:
+        return None
+    normal = bend / k
+    centre = point + normal / k
+    axis = cross(tangent, normal)
+    return {"a": axis[None], "c": centre[None], "u": (point - centre)[None]}
 
 
 def position_fraction(fits: list[ModelFit]) -> float:
@@ -886,3 +983,51 @@ def orientations_given_positions(
         gamma,
         R0,
     )
+
+
+#: Ratios of the drift's per-frame variance to the white noise's over which the drift model's
+#: likelihood is maximised (`drift_log_likelihood`): none, then 1e-5 to 10.
+DRIFT_RATIOS = np.r_[0.0, np.logspace(-5.0, 1.0, 25)]
+
+
+def drift_log_likelihood(res: Array, w: Array, gamma: float) -> float:
+    """The log-likelihood of orientation residuals (K, 3) under a drifting error: a random
+    walk (the tracker's slowly wandering bias) plus white noise, both isotropic, each frame an
+    inlier or an outlier by its responsibility `w` (> 0.5: inlier), outliers at the rate
+    `gamma` uniform over SO(3).
+
+    The local-level model (Harvey 1989, "Forecasting, structural time series models and the
+    Kalman filter", ch. 2): ``x_k = x_(k-1) + eta_k``, ``y_k = x_k + eps_k``, its likelihood
+    by the Kalman filter's innovations (an outlier frame is a missing observation; the walk
+    goes on through it), maximised over the walk-to-white variance ratio (`DRIFT_RATIOS`)
+    with the scale in closed form. The level's prior is diffuse: the first inlier frame sets
+    it and is not scored (for every model alike). A turn the model does not explain is drift
+    here as far as a walk explains it, so a chance agreement of a drift with a turn is
+    hardly evidence.
+    """
+    inlier = np.flatnonzero(w > 0.5)
+    mixture = len(inlier) * float(np.log1p(-gamma)) + (len(w) - len(inlier)) * float(
+        np.log(gamma) + np.log(ORIENTATION_OUTLIER_DENSITY)
+    )
+    if len(inlier) < 2:
+        return mixture
+    y = res[inlier]
+    gaps = np.diff(inlier).astype(float)
+    r = DRIFT_RATIOS
+    # A diffuse prior on the level: after the first frame, that frame with its white noise.
+    level = np.broadcast_to(y[0], (len(r), 3)).copy()
+    P = np.ones(len(r))  # the level's variance, in units of the white noise's
+    weighted = np.zeros(len(r))
+    log_s = np.zeros(len(r))
+    for k in range(1, len(y)):
+        S = P + r * gaps[k - 1] + 1.0
+        nu = y[k] - level
+        weighted += (nu**2).sum(-1) / S
+        log_s += np.log(S)
+        gain = (S - 1.0) / S
+        level += gain[:, None] * nu
+        P = gain  # (1 - gain) * (S - 1) = (S - 1) / S
+    n = 3.0 * (len(y) - 1)
+    white = np.maximum(weighted / n, MIN_ORIENTATION_SIGMA**2)
+    ll = -0.5 * (n * np.log(2.0 * np.pi * white) + 3.0 * log_s + weighted / white)
+    return float(ll.max()) + mixture
