@@ -469,6 +469,7 @@ def _score(
     q, res_p, res_o = _residuals(kind, track, params, a_p, a_o)
     H, K = q.shape
     log_in_p = _gauss((res_p**2).sum(-1), noise.position)
+    lo_p = _position_outlier_log_density(track.t)
     share = np.ones((H, K))
     ll_q = np.zeros((H, K))
     if kind != "rigid":
@@ -496,13 +497,11 @@ def _score(
         if kind == "revolute":  # angles about their circular mean, so an arc never wraps
             m = np.arctan2((inl * np.sin(q)).sum(1), (inl * np.cos(q)).sum(1))
             qr = np.angle(np.exp(1j * (q - m[:, None])))
-        lo_p = _position_outlier_log_density(track.t)
         lo, hi = _range(qr, tau, inl, log_in_p, gammas[0], lo_p)
         ll_q = _log_range_density(qr, lo, hi, tau)
         # The latent joint value's density is part of a position inlier's: a frame beyond the
         # range (a detection thrown along a slide) is an outlier, not a longer slide.
         log_in_p = log_in_p + ll_q
-    lo_p = _position_outlier_log_density(track.t)
     ll_p, r_p = _mixture(log_in_p, gammas[0], lo_p)
     if res_o is not None:
         ll_o, r_o = _mixture(
