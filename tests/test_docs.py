@@ -72,6 +72,8 @@ def _register_a_model(ns: dict[str, Any]) -> None:
     other = se3.exp([0.3, 0.0, 0.0, 0.0, 0.0, 0.0]) @ ns["truth"]
     for fit, want in zip(ns["fits"], (ns["truth"], other), strict=True):
         assert np.linalg.norm(fit.world_T_part[:3, 3] - want[:3, 3]) < 1e-3
+    for fit, want in zip(ns["apart"], (ns["truth"], other), strict=True):
+        assert np.linalg.norm(fit.world_T_part[:3, 3] - want[:3, 3]) < 1e-3
 
 
 def _segment_a_frame(ns: dict[str, Any]) -> None:

@@ -1,18 +1,21 @@
 """``artreg.register``: a known transform recovered from perturbed starts (as small_gicp's
 registration test, with Open3D's ICP on the same fixture as the reference), the inputs users
-have (float32, Open3D clouds), its fitness and RMSE against Open3D's evaluation, the
-benchmark's method calling it, and bad input."""
+have (float32, Open3D clouds), its fitness and RMSE against Open3D's evaluation, several
+parts on their own segments on one or more threads, the benchmark's method calling it, and
+bad input."""
 
 from __future__ import annotations
 
 import dataclasses
+import threading
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
 import artreg
-from artreg import RegistrationConfig, register, register_parts
+import artreg.registration
+from artreg import RegistrationConfig, register, register_parts, register_segments
 from support.scenes import l_shape
 
 o3d = pytest.importorskip("open3d")
@@ -181,6 +184,80 @@ def test_too_few_rounds_are_reported_as_not_converged(fixture) -> None:
     assert _error(r.world_T_part)[0] > 0.2e-3
 
 
+def test_parts_on_their_own_segments_get_what_register_gives_each_on_any_thread_count(
+    fixture, monkeypatch
+) -> None:
+    """``register_segments`` of three parts (the fixture's model, a half-size copy of it and
+    its first 2000 points, each with its own segment and start): every part's result is the
+    one serial ``register`` of that part gives (the truth: no threads), bit for bit, pose and
+    covariance alike, with 1 thread and with 2 (which fit the parts on two worker threads)."""
+    rng = np.random.default_rng(3)
+    model, normals, scene = fixture["model"], fixture["normals"], fixture["scene"]
+    models = [model, 0.5 * model, model[:2000]]
+    model_normals = [normals, normals, normals[:2000]]
+    moves = [artreg.se3.exp(rng.normal(0.0, 0.3, 6)) for _ in models]
+    segments = [
+        artreg.se3.transform_points(moves[0], scene),
+        artreg.se3.transform_points(moves[1], 0.5 * scene[::2]),
+        artreg.se3.transform_points(moves[2], scene[1000:]),
+    ]
+    inits = [M @ T for M, T in zip(moves, STARTS[3:6], strict=True)]
+    extent = float(np.linalg.norm(np.ptp(model, axis=0)))
+    cfg = RegistrationConfig(extent=extent)
+    truth = [
+        register(m, seg, T, cfg, model_normals=n)
+        for m, seg, T, n in zip(models, segments, inits, model_normals, strict=True)
+    ]
+    fit = artreg.registration._fit_segment
+    ran_on: set[str] = set()
+
+    def recorded(*args, **kwargs):  # type: ignore[no-untyped-def]
+        ran_on.add(threading.current_thread().name)
+        return fit(*args, **kwargs)
+
+    monkeypatch.setattr(artreg.registration, "_fit_segment", recorded)
+    for threads in (1, 2):
+        ran_on.clear()
+        got = register_segments(
+            models, segments, inits, dataclasses.replace(cfg, threads=threads),
+            model_normals=model_normals,
+        )  # fmt: skip
+        assert len(ran_on) == threads, ran_on
+        for a, b in zip(got, truth, strict=True):
+            np.testing.assert_array_equal(a.world_T_part, b.world_T_part)
+            np.testing.assert_array_equal(a.covariance, b.covariance)
+            assert (a.fitness, a.inlier_rmse, a.converged, a.iterations, a.lost) == (
+                b.fitness, b.inlier_rmse, b.converged, b.iterations, b.lost
+            )  # fmt: skip
+
+
+def test_threads_zero_follows_rayon_num_threads_else_the_cores_and_never_exceeds_the_parts(
+    monkeypatch,
+) -> None:
+    threads = artreg.registration._threads
+    monkeypatch.setenv("RAYON_NUM_THREADS", "1")
+    assert threads(0, 4) == 1
+    monkeypatch.setenv("RAYON_NUM_THREADS", "3")
+    assert (threads(0, 4), threads(0, 2), threads(2, 4), threads(1, 4)) == (3, 2, 2, 1)
+    monkeypatch.delenv("RAYON_NUM_THREADS")
+    assert threads(0, 1000) == artreg.registration._cores() and threads(8, 1) == 1
+
+
+@pytest.mark.parametrize(
+    ("segments", "error", "words"),
+    [
+        ([np.ones((5, 3))], ValueError, ["segments", "one cloud per model (2)"]),
+        ([np.ones((5, 3)), np.ones((2, 3))], ValueError, ["segments[1]", "at least 3"]),
+        (np.ones((5, 3)), TypeError, ["segments", "sequence"]),
+    ],
+)
+def test_register_segments_names_the_bad_segment(segments, error, words) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(error) as info:
+        register_segments([np.ones((5, 3))] * 2, segments, [np.eye(4)] * 2)
+    for w in words:
+        assert w in str(info.value), (w, str(info.value))
+
+
 def test_the_benchmark_method_is_register_on_a_generated_object() -> None:
     """The PartNet benchmark's artreg method and ``register`` (the benchmark's settings, the
     object's extent, the mesh normals) give the same poses on a generated object, per link
@@ -245,11 +322,21 @@ def test_bad_input_names_the_argument(args, kwargs, error, words) -> None:  # ty
         ("absolute", {"measurement": "planes"}, ValueError),
         ("coarse", {"gate": "far"}, TypeError),
         ("relative", [1.0], TypeError),
+        ("threads", -1, ValueError),
+        ("threads", 2.0, TypeError),
+        ("threads", True, TypeError),
     ],
 )
 def test_bad_settings_are_refused_when_the_config_is_made(field, value, error) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(error):
         RegistrationConfig(**{field: value})
+
+
+def test_a_bad_thread_count_is_named() -> None:
+    with pytest.raises(ValueError, match="threads must be >= 0, got -1"):
+        RegistrationConfig(threads=-1)
+    with pytest.raises(TypeError, match="threads must be an int, got float"):
+        RegistrationConfig(threads=2.0)
 
 
 def test_module_docstring_example_runs() -> None:

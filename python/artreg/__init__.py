@@ -8,7 +8,13 @@ perception (``artreg[perception]``), simulation (``artreg[sim]``) and benchmarks
 
 from artreg import se3
 from artreg._core import __version__
-from artreg.registration import RegistrationConfig, RegistrationResult, register, register_parts
+from artreg.registration import (
+    RegistrationConfig,
+    RegistrationResult,
+    register,
+    register_parts,
+    register_segments,
+)
 from artreg.tracking import MultiTracker, PoseEstimate, Tracker, TrackerConfig
 
 __all__ = [
@@ -21,5 +27,6 @@ __all__ = [
     "__version__",
     "register",
     "register_parts",
+    "register_segments",
     "se3",
 ]

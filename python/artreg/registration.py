@@ -3,7 +3,9 @@
 :func:`register` finds the pose ``world_T_part`` that puts a model (points in its own frame)
 onto a scene (points in the world frame), as Open3D's ``registration_icp`` or small_gicp's
 ``align`` do, and returns with it the covariance of the pose, the fitness (inlier fraction)
-and the inlier RMSE. :func:`register_parts` fits several parts to one shared cloud.
+and the inlier RMSE. :func:`register_parts` fits several parts to one shared cloud,
+:func:`register_segments` several parts each to its own segment (side by side on a thread
+pool, ``RegistrationConfig.threads``).
 
 The fit is the ArtReg filter (:class:`artreg.Tracker`) given the same frame ``rounds`` times:
 a static frame is a sequence of identical measurements. Its random-walk process noise is
@@ -48,7 +50,9 @@ from __future__ import annotations
 
 import logging
 import math
+import os
 from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -59,7 +63,13 @@ from artreg import _core
 from artreg._inputs import as_cloud, as_core_array
 from artreg.tracking import MultiTracker, PoseEstimate, Tracker, TrackerConfig
 
-__all__ = ["RegistrationConfig", "RegistrationResult", "register", "register_parts"]
+__all__ = [
+    "RegistrationConfig",
+    "RegistrationResult",
+    "register",
+    "register_parts",
+    "register_segments",
+]
 
 Array = NDArray[np.float64]
 log = logging.getLogger(__name__)
@@ -279,6 +289,14 @@ class RegistrationConfig:
     tolerance : float
         The fit has converged when its last round moved the model's points by less than this
         fraction of ``extent`` (RMS over the model points).
+    threads : int
+        Threads that fit the parts of :func:`register_segments` side by side (each part's
+        fit is its own; the results are the same whatever the number); 1 fits them one
+        after another, 0 (the default) uses as many as the Rust core's own parallel loops:
+        ``RAYON_NUM_THREADS`` when it is set (the benchmark's sweep workers set 1), else every
+        core this process may run on, as Open3D uses every core unless told otherwise. Never
+        more than there are parts; a single part (:func:`register`) runs in the calling
+        thread.
     """
 
     rounds: int = 50
@@ -303,11 +321,13 @@ class RegistrationConfig:
     extent: float | None = None
     inlier_distance: float = 0.02
     tolerance: float = 1e-4
+    threads: int = 0
 
     def __post_init__(self) -> None:
         for name in ("rounds", "levels", "screen_rounds"):
             _integer(self, name, 1)
         for name in (
+            "threads",
             "coarse_levels",
             "polish_levels",
             "thin_coarse_from",
@@ -535,6 +555,62 @@ def register_parts(
     list of RegistrationResult
         One per part; a part's fitness and RMSE count the scene points nearest to it.
     """
+    parts, poses = _parts(models, inits, model_normals)
+    cloud = _points(as_cloud(scene, "scene").points, "scene", 3)
+    return _fit(parts, poses, cloud, config)
+
+
+def register_segments(
+    models: Sequence[Any],
+    segments: Sequence[Any],
+    inits: Sequence[ArrayLike],
+    config: RegistrationConfig = RegistrationConfig(),
+    *,
+    model_normals: Sequence[ArrayLike | None] | None = None,
+) -> list[RegistrationResult]:
+    """Fit several parts, each to its own segment: :func:`register` of every part, the parts
+    on ``config.threads`` threads side by side.
+
+    Each part's result is the one :func:`register` gives it with the same ``config`` (the
+    same ``extent``: by default the largest model's here, the part's own there).
+
+    Parameters
+    ----------
+    models : sequence of array_like (N_i, 3) or Open3D PointCloud
+        Each part's model in its own frame (with normals when an Open3D cloud has them).
+    segments : sequence of array_like (M_i, 3) or Open3D PointCloud
+        Each part's own scene points (world frame), M_i >= 3.
+    inits : sequence of (4, 4) array_like
+        Each part's initial ``world_T_part``.
+    config : RegistrationConfig, optional
+    model_normals : sequence of (N_i, 3) array_like or None, optional
+        Each model's normals (see :func:`register`).
+
+    Returns
+    -------
+    list of RegistrationResult
+        One per part, in order.
+    """
+    parts, poses = _parts(models, inits, model_normals)
+    if isinstance(segments, str | bytes) or not isinstance(segments, Sequence):
+        raise TypeError(f"segments must be a sequence of clouds, got {type(segments).__name__}")
+    if len(segments) != len(parts):
+        raise ValueError(
+            f"segments must have one cloud per model ({len(parts)}), got {len(segments)}"
+        )
+    clouds = [
+        _points(as_cloud(seg, f"segments[{i}]").points, f"segments[{i}]", 3)
+        for i, seg in enumerate(segments)
+    ]
+    return _fit(parts, poses, clouds, config)
+
+
+def _parts(
+    models: Sequence[Any],
+    inits: Sequence[ArrayLike],
+    model_normals: Sequence[ArrayLike | None] | None,
+) -> tuple[list[tuple[Array, Array | None]], list[Array]]:
+    """The checked models (with their normals) and initial poses of several parts."""
     if isinstance(models, str | bytes) or not isinstance(models, Sequence) or not models:
         raise TypeError("models must be a non-empty sequence of model clouds")
     normals = [None] * len(models) if model_normals is None else list(model_normals)
@@ -546,9 +622,7 @@ def register_parts(
     parts = [_model(m, n, f"models[{i}]") for i, (m, n) in pairs]
     if len(inits) != len(parts):
         raise ValueError(f"inits must have one pose per model ({len(parts)}), got {len(inits)}")
-    poses = [_pose(T, f"inits[{i}]") for i, T in enumerate(inits)]
-    cloud = _points(as_cloud(scene, "scene").points, "scene", 3)
-    return _fit(parts, poses, cloud, config)
+    return parts, [_pose(T, f"inits[{i}]") for i, T in enumerate(inits)]
 
 
 def _fit(
@@ -572,10 +646,9 @@ def _fit(
         n_starts > 1 and not shared and 2 * n_starts * config.screen_rounds <= config.rounds
     )
     rounds = config.rounds - (n_starts - 1) * config.screen_rounds if multistart else config.rounds
-    schedule = _schedule(parts, config, extent, rounds, shared)
     if shared:
         assert isinstance(scene, np.ndarray)
-        for trackers, multi, extra, at_most, _ in schedule:
+        for trackers, multi, extra, at_most, _ in _schedule(parts, config, extent, rounds, True):
             assert multi is not None  # built for every round when the parts share the cloud
             for part, trk, q in zip(parts, trackers, extra, strict=True):
                 trk.reset(part.pose, _symmetric(part.covariance + q))
@@ -584,27 +657,64 @@ def _fit(
                 _advance(part, e)
         return _results(parts, [scene] * len(parts), config, extent, shared=True)
     segments = list(scene)
+    threads = _threads(config.threads, len(parts))
+
+    def fit(k: int) -> _Part:
+        return _fit_segment(parts[k], segments[k], config, extent, rounds, multistart)
+
+    if threads == 1:
+        fitted = [fit(k) for k in range(len(parts))]
+    else:  # the filter steps release the GIL; every part has its own trackers
+        with ThreadPoolExecutor(threads, thread_name_prefix="artreg-register") as pool:
+            fitted = list(pool.map(fit, range(len(parts))))
+    return _results(fitted, segments, config, extent, shared=False)
+
+
+def _threads(threads: int, parts: int) -> int:
+    """The threads ``RegistrationConfig.threads`` asks for, for ``parts`` parts."""
+    if threads == 0:
+        env = os.environ.get("RAYON_NUM_THREADS", "")
+        threads = int(env) if env.isdigit() and int(env) > 0 else _cores()
+    return max(1, min(threads, parts))
+
+
+def _cores() -> int:
+    """The cores this process may run on."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
+def _fit_segment(
+    part: _Part,
+    segment: Array,
+    config: RegistrationConfig,
+    extent: float,
+    rounds: int,
+    multistart: bool,
+) -> _Part:
+    """One part's fit on its own segment: the starts' screening (``multistart``), then the
+    best start's remaining rounds; ``rounds`` are those of one start."""
+    schedule = _schedule([part], config, extent, rounds, shared=False)
     settled = config.level_tolerance * extent
     done = 0
     if multistart:
         done = config.screen_rounds
-        for k, (part, seg) in enumerate(zip(parts, segments, strict=True)):
-            index = _core.ModelIndex(part.points, "kdtree")
-            normals = part.normals if part.normals is not None else index.normals()
-            best: tuple[tuple[float, float], _Part] | None = None
-            for i, start in enumerate(_starts(part.points, part.pose, config.starts)):
-                trial = _Part(part.points, part.normals, start, p0.copy(), start.copy())
-                _run(schedule[:done], k, seg, trial, settled)
-                score = _fit_score(index, normals, seg, trial.pose, extent, config)
-                log.debug("start %d of part %d: score %s", i, k, score)
-                if best is None or score > best[0]:
-                    best = (score, trial)
-            assert best is not None
-            parts[k] = best[1]
-            parts[k].iterations = n_starts * done
-    for k, (part, seg) in enumerate(zip(parts, segments, strict=True)):
-        _run(schedule[done:], k, seg, part, settled)
-    return _results(parts, segments, config, extent, shared=False)
+        index = _core.ModelIndex(part.points, "kdtree")
+        normals = part.normals if part.normals is not None else index.normals()
+        best: tuple[tuple[float, float], _Part] | None = None
+        for i, start in enumerate(_starts(part.points, part.pose, config.starts)):
+            trial = _Part(part.points, part.normals, start, part.covariance.copy(), start.copy())
+            _run(schedule[:done], 0, segment, trial, settled)
+            score = _fit_score(index, normals, segment, trial.pose, extent, config)
+            log.debug("start %d: score %s", i, score)
+            if best is None or score > best[0]:
+                best = (score, trial)
+        assert best is not None
+        part = best[1]
+        part.iterations = (1 + len(config.starts)) * done
+    _run(schedule[done:], 0, segment, part, settled)
+    return part
 
 
 def _symmetric(P: Array) -> Array:

@@ -424,9 +424,10 @@ class ArtRegMethod:
 
     One frame (the static protocol) is :func:`artreg.register`'s annealed fit with the
     ``registration`` settings (its ``rounds`` are the method's ``budget``, its ``extent`` the
-    object's): with per-link segments each link is registered on its segment (a link with
-    fewer than 3 points keeps its pose), with the whole cloud :func:`artreg.register_parts`
-    shares the points among the links.
+    object's): with per-link segments each link is registered on its segment
+    (:func:`artreg.register_segments`, the links side by side on the registration's
+    ``threads``; a link with fewer than 3 points keeps its pose), with the whole cloud
+    :func:`artreg.register_parts` shares the points among the links.
 
     A sequence of several frames is tracked the way a robot's loop uses the filter: one
     persistent filter per link and one filter step per frame, the ``budget`` spent as
@@ -486,7 +487,7 @@ class ArtRegMethod:
         self, models: Sequence[ModelInput], poses: list[np.ndarray], frame: Frame, extent: float
     ) -> list[np.ndarray]:
         """One frame: the registration of every link (see the class doc)."""
-        from artreg.registration import register, register_parts
+        from artreg.registration import register_parts, register_segments
 
         config = dataclasses.replace(self.registration, rounds=self.budget, extent=extent)
         if isinstance(frame, np.ndarray):
@@ -494,13 +495,20 @@ class ArtRegMethod:
             clouds = [m.points for m in models]
             results = register_parts(clouds, frame, poses, config, model_normals=normals)
             return [r.world_T_part for r in results]
-        out = []
-        for m, T, seg in zip(models, poses, _segments(frame, len(models)), strict=True):
-            if len(seg) < 3:  # too few points to register: the link keeps its pose
-                out.append(T.copy())
-                continue
-            r = register(m.points, seg, T, config, model_normals=self._normals(m))
-            out.append(r.world_T_part)
+        segments = _segments(frame, len(models))
+        # a link with too few points to register keeps its pose
+        seen = [k for k, seg in enumerate(segments) if len(seg) >= 3]
+        out = [T.copy() for T in poses]
+        if seen:
+            results = register_segments(
+                [models[k].points for k in seen],
+                [segments[k] for k in seen],
+                [poses[k] for k in seen],
+                config,
+                model_normals=[self._normals(models[k]) for k in seen],
+            )
+            for k, r in zip(seen, results, strict=True):
+                out[k] = r.world_T_part
         return out
 
     def _track_sequence(
