@@ -321,9 +321,10 @@ def test_artreg_polish_runs_the_last_levels_with_its_measurement(monkeypatch) ->
     updates: list[str] = []
 
     class Recording(Tracker):
-        def __init__(self, *args, **kwargs) -> None:
-            super().__init__(*args, **kwargs)
-            made.append(self.config.measurement)
+        @classmethod
+        def _from_index(cls, *args, **kwargs):  # type: ignore[no-untyped-def]
+            made.append(kwargs["config"].measurement)  # the registration's trackers share an index
+            return super()._from_index(*args, **kwargs)
 
         def update(self, *args, **kwargs):  # type: ignore[no-untyped-def]
             updates.append(self.config.measurement)

@@ -231,6 +231,38 @@ def test_parts_on_their_own_segments_get_what_register_gives_each_on_any_thread_
             )  # fmt: skip
 
 
+def test_a_part_builds_one_model_index_and_fits_what_trackers_with_their_own_give(
+    fixture, monkeypatch
+) -> None:
+    """One ``ModelIndex`` a part serves its three phases' trackers, the starts' scores and
+    the result; the fit is bit for bit the one whose trackers build their own index (the
+    truth: ``Tracker(points, ...)``), with the mesh normals and with the PCA ones."""
+    model, normals, scene = fixture["model"], fixture["normals"], fixture["scene"]
+
+    def fits() -> list[artreg.RegistrationResult]:
+        return [register(model, scene, STARTS[2], model_normals=n) for n in (normals, None)]
+
+    def own_index(cls, index, world_T_part, config, covariance=None, model_normals=None):  # type: ignore[no-untyped-def]
+        return artreg.Tracker(index.points, world_T_part, config, covariance, model_normals)
+
+    with monkeypatch.context() as m:
+        m.setattr(artreg.Tracker, "_from_index", classmethod(own_index))
+        truth = fits()
+    built = []
+    index_type = artreg.registration._core.ModelIndex
+
+    def counted(*args):  # type: ignore[no-untyped-def]
+        built.append(args)
+        return index_type(*args)
+
+    monkeypatch.setattr(artreg.registration._core, "ModelIndex", counted)
+    for a, b in zip(fits(), truth, strict=True):
+        np.testing.assert_array_equal(a.world_T_part, b.world_T_part)
+        np.testing.assert_array_equal(a.covariance, b.covariance)
+        assert (a.fitness, a.inlier_rmse, a.iterations) == (b.fitness, b.inlier_rmse, b.iterations)
+    assert len(built) == 2  # one a fit
+
+
 def test_threads_zero_follows_rayon_num_threads_else_the_cores_and_never_exceeds_the_parts(
     monkeypatch,
 ) -> None:

@@ -105,6 +105,14 @@ class Tracker:
         model_normals: Any | None = None,
     ) -> Tracker: ...
     @staticmethod
+    def from_index(
+        index: ModelIndex,
+        world_T_part: Any,
+        covariance: Any,
+        config: dict[str, Any],
+        model_normals: Any | None = None,
+    ) -> Tracker: ...
+    @staticmethod
     def from_segment(
         points: Any,
         up: Any,

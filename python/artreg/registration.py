@@ -20,6 +20,9 @@ rebuilding the model's index at every level). The levels come in three phases:
 - and the last ``polish_levels`` match each point to the model surface it lies on
   (``TrackerConfig(measurement="surface")``, the final precision near edges).
 
+A phase has one tracker a part; the three trackers of a part, the starts' scores and the
+result share one model index (its kd-tree, spacing and PCA normals built once).
+
 With one part's scene the fit starts from several poses (``starts``): ``init``, and ``init``
 shifted along the model's first principal axis by fractions of its length, which reach
 slides a single start cannot (a blade's middle matching the visible blade is a local
@@ -53,7 +56,7 @@ import math
 import os
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -434,6 +437,25 @@ class _Part:
     previous: Array  # the pose before the last round (convergence)
     estimate: PoseEstimate | None = None
     iterations: int = 0
+    # The model's indices by search (`_index`), shared by its trackers, starts and scores.
+    indices: dict[tuple[Any, ...], Any] = field(default_factory=dict)
+
+
+def _index(part: _Part, config: TrackerConfig | None = None) -> Any:
+    """The part's model index for trackers of ``config``, built once for all of them (its
+    kd-tree, spacing and PCA normals); without ``config`` any of the part's indices (all are
+    exact, ties to the lowest model index: the same matches), for the starts' scores and the
+    results."""
+    if config is None:
+        if part.indices:
+            return next(iter(part.indices.values()))
+        config = TrackerConfig(search="kdtree")
+    key: tuple[Any, ...] = ("kdtree",)
+    if config.search != "kdtree":  # a grid reaches the gates, as a tracker's own does
+        key = (config.search, config.grid_cell, max(config.gate, config.tactile_gate))
+    if key not in part.indices:
+        part.indices[key] = _core.ModelIndex(part.points, *key)
+    return part.indices[key]
 
 
 # A round: every part's tracker for its level (shared across the level's rounds), the
@@ -700,11 +722,13 @@ def _fit_segment(
     done = 0
     if multistart:
         done = config.screen_rounds
-        index = _core.ModelIndex(part.points, "kdtree")
+        index = _index(part)
         normals = part.normals if part.normals is not None else index.normals()
         best: tuple[tuple[float, float], _Part] | None = None
         for i, start in enumerate(_starts(part.points, part.pose, config.starts)):
-            trial = _Part(part.points, part.normals, start, part.covariance.copy(), start.copy())
+            trial = replace(
+                part, pose=start, covariance=part.covariance.copy(), previous=start.copy()
+            )
             _run(schedule[:done], 0, segment, trial, settled)
             score = _fit_score(index, normals, segment, trial.pose, extent, config)
             log.debug("start %d: score %s", i, score)
@@ -782,7 +806,7 @@ def _schedule(
             q0 = config.tracker_config(extent, overrides=overrides).process_covariance()
             extras.append([(x**2 - f[-1] ** 2) * q0 for x in f])
         trackers = [
-            Tracker(p.points, p.pose, config=c, model_normals=p.normals)
+            Tracker._from_index(_index(p, c), p.pose, config=c, model_normals=p.normals)
             for p, c in zip(parts, configs, strict=True)
         ]
         multi = MultiTracker(trackers) if shared else None
@@ -872,8 +896,7 @@ def _results(
 ) -> list[RegistrationResult]:
     """Each part's pose with its fitness, RMSE and convergence."""
     dists = [
-        np.sqrt(_core.ModelIndex(p.points, "kdtree").query(_local(s, p.pose))[1])
-        for p, s in zip(parts, scenes, strict=True)
+        np.sqrt(_index(p).query(_local(s, p.pose))[1]) for p, s in zip(parts, scenes, strict=True)
     ]
     # With a shared cloud each point counts for the part it lies nearest to.
     owner = np.argmin(np.stack(dists), axis=0) if shared else None

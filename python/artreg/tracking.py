@@ -66,6 +66,11 @@ def _optional(x: Any, name: str) -> Any:
     return None if x is None else _points(x, name)
 
 
+def _covariance(config: TrackerConfig, covariance: ArrayLike | None) -> Any:
+    """The initial covariance given, else the config's."""
+    return config.initial_covariance() if covariance is None else _points(covariance, "covariance")
+
+
 def _check_config(config: Any) -> None:
     if not isinstance(config, TrackerConfig):
         raise TypeError(f"config must be a TrackerConfig, got {type(config).__name__}")
@@ -424,18 +429,46 @@ class Tracker:
         model_normals: ArrayLike | None = None,
     ) -> None:
         _check_config(config)
-        cov = (
-            config.initial_covariance() if covariance is None else _points(covariance, "covariance")
-        )
         self._config = config
         self._lock = threading.Lock()
         self._native = _core.Tracker(
             _points(model_points, "model_points"),
             _points(world_T_part, "world_T_part"),
-            cov,
+            _covariance(config, covariance),
             config._native(),
             _optional(model_normals, "model_normals"),
         )
+
+    @classmethod
+    def _wrap(cls, native: Any, config: TrackerConfig) -> Tracker:
+        self = cls.__new__(cls)
+        self._config = config
+        self._lock = threading.Lock()
+        self._native = native
+        return self
+
+    @classmethod
+    def _from_index(
+        cls,
+        index: Any,
+        world_T_part: ArrayLike,
+        config: TrackerConfig = TrackerConfig(),
+        covariance: ArrayLike | None = None,
+        model_normals: ArrayLike | None = None,
+    ) -> Tracker:
+        """``Tracker(index.points, ...)`` on an ``artreg._core.ModelIndex`` of the model built
+        once (of ``config.search``'s kind), shared with the other trackers on it: its kd-tree,
+        spacing and PCA normals are not built again (``artreg.registration``'s phases of one
+        part). The same results as the tracker that builds its own."""
+        _check_config(config)
+        native = _core.Tracker.from_index(
+            index,
+            _points(world_T_part, "world_T_part"),
+            _covariance(config, covariance),
+            config._native(),
+            _optional(model_normals, "model_normals"),
+        )
+        return cls._wrap(native, config)
 
     @classmethod
     def from_segment(
@@ -483,21 +516,15 @@ class Tracker:
             isinstance(support_height, bool) or not isinstance(support_height, int | float)
         ):
             raise TypeError(f"support_height must be a number, got {type(support_height).__name__}")
-        self = cls.__new__(cls)
-        cov = (
-            config.initial_covariance() if covariance is None else _points(covariance, "covariance")
-        )
-        self._config = config
-        self._lock = threading.Lock()
-        self._native = _core.Tracker.from_segment(
+        native = _core.Tracker.from_segment(
             _points(points, "points"),
             _points(up, "up"),
             bool(complete),
             None if support_height is None else float(support_height),
-            cov,
+            _covariance(config, covariance),
             config._native(),
         )
-        return self
+        return cls._wrap(native, config)
 
     @property
     def config(self) -> TrackerConfig:

@@ -4,6 +4,8 @@
 //! shape `(N, 3)`, finite, within `arrays::MAX_COORDINATE`), the build and batched queries run
 //! with the GIL released, and every error is a `ValueError`/`TypeError` naming the argument.
 
+use std::sync::Arc;
+
 use artreg_core::nn::{ModelIndex, Nearest, SearchKind};
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -44,10 +46,18 @@ fn metres(obj: Option<&Bound<'_, PyAny>>, arg: &str, default: f64) -> PyResult<f
 /// ``kind`` ``"kdtree"`` or ``"grid"`` (an exact precomputed grid of cubic cells of side
 /// ``cell`` metres over the model's bounding box grown by at least ``margin`` metres, kd-tree
 /// fallback outside it; ``cell`` and ``margin`` are ignored for ``"kdtree"``).
-/// Ties go to the lowest model index. Distances are squared.
+/// Ties go to the lowest model index. Distances are squared. Trackers built on it
+/// (``Tracker.from_index``) share it.
 #[pyclass(name = "ModelIndex", module = "artreg._core", frozen)]
 pub struct PyModelIndex {
-    inner: ModelIndex,
+    inner: Arc<ModelIndex>,
+}
+
+impl PyModelIndex {
+    /// The index, shared (for the trackers built on it).
+    pub(crate) fn shared(&self) -> Arc<ModelIndex> {
+        Arc::clone(&self.inner)
+    }
 }
 
 #[pymethods]
@@ -88,7 +98,9 @@ impl PyModelIndex {
         let inner = py
             .detach(|| ModelIndex::build_with_margin(&pts, &search, margin))
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        Ok(PyModelIndex { inner })
+        Ok(PyModelIndex {
+            inner: Arc::new(inner),
+        })
     }
 
     /// Nearest model point of each query: ``(indices int64 (N,), dist_sq float64 (N,))``.

@@ -21,6 +21,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::arrays::{f64_array, matrix, points_n3, translation_within};
+use crate::nn::PyModelIndex;
 
 /// A core error as `ValueError`; the index's `cell` is the config's `grid_cell` here.
 fn value_error(e: Error) -> PyErr {
@@ -224,6 +225,25 @@ fn estimate_out<'py>(py: Python<'py>, e: &PoseEstimate) -> EstimateTuple<'py> {
     )
 }
 
+/// A new tracker's pose, covariance, settings and optional model normals, checked.
+type Start = (SE3, Matrix6<f64>, TrackerConfig, Option<Vec<[f64; 3]>>);
+
+fn start(
+    world_T_part: &Bound<'_, PyAny>,
+    covariance: &Bound<'_, PyAny>,
+    config: &Bound<'_, PyDict>,
+    model_normals: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Start> {
+    Ok((
+        pose(world_T_part, "world_T_part")?,
+        mat6(covariance, "covariance")?,
+        config_from(config)?,
+        model_normals
+            .map(|n| points(n, "model_normals"))
+            .transpose()?,
+    ))
+}
+
 /// One part's tracker (the native half of `artreg.Tracker`).
 ///
 /// ``Tracker(model_points, world_T_part, covariance, config, model_normals=None)``: model points
@@ -265,17 +285,39 @@ impl PyTracker {
         if model.is_empty() {
             return Err(PyValueError::new_err("model_points must not be empty"));
         }
-        let pose = pose(world_T_part, "world_T_part")?;
-        let cov = mat6(covariance, "covariance")?;
-        let cfg = config_from(config)?;
-        let normals = model_normals
-            .map(|n| points(n, "model_normals"))
-            .transpose()?;
+        let (pose, cov, cfg, normals) = start(world_T_part, covariance, config, model_normals)?;
         let inner = py
             .detach(|| match &normals {
                 Some(n) => Tracker::with_normals(&model, n, pose, cov, cfg),
                 None => Tracker::new(&model, pose, cov, cfg),
             })
+            .map_err(value_error)?;
+        Ok(Self { inner: Some(inner) })
+    }
+
+    /// ``Tracker.from_index(index, world_T_part, covariance, config, model_normals=None)``: a
+    /// tracker whose model is a `ModelIndex`'s points, searched in that index (shared, not
+    /// copied: its spacing and PCA normals are computed once for every tracker on it); the
+    /// index's kind must be ``config``'s ``search``. The same tracker as ``Tracker(index.points,
+    /// ...)``.
+    #[staticmethod]
+    #[pyo3(signature = (index, world_T_part, covariance, config, model_normals=None))]
+    fn from_index(
+        py: Python<'_>,
+        index: &Bound<'_, PyAny>,
+        world_T_part: &Bound<'_, PyAny>,
+        covariance: &Bound<'_, PyAny>,
+        config: &Bound<'_, PyDict>,
+        model_normals: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let index = index
+            .cast::<PyModelIndex>()
+            .map_err(|_| PyTypeError::new_err("index must be a ModelIndex"))?
+            .get()
+            .shared();
+        let (pose, cov, cfg, normals) = start(world_T_part, covariance, config, model_normals)?;
+        let inner = py
+            .detach(|| Tracker::with_index(index, normals.as_deref(), pose, cov, cfg))
             .map_err(value_error)?;
         Ok(Self { inner: Some(inner) })
     }

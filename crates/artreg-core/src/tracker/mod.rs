@@ -20,6 +20,8 @@ pub mod model;
 pub mod multi;
 pub mod quadric;
 
+use std::sync::Arc;
+
 use nalgebra::{DMatrix, DVector, Matrix6, Vector3};
 
 use crate::error::{Error, Result};
@@ -353,10 +355,11 @@ pub struct PoseEstimate {
     pub iterations: usize,
 }
 
-/// One part's tracker: model index (built once, model frame), state and track status.
+/// One part's tracker: model index (built once, model frame; trackers of one model may share
+/// it, [`Tracker::with_index`]), state and track status.
 #[derive(Debug, Clone)]
 pub struct Tracker {
-    index: ModelIndex,
+    index: Arc<ModelIndex>,
     /// Axis-aligned bounds of the model (model frame): a cheap outlier test before a search.
     lo: Vector3<f64>,
     hi: Vector3<f64>,
@@ -455,10 +458,56 @@ impl Tracker {
                 other => other,
             },
         )?;
+        Self::assemble(Arc::new(index), normals, world_T_part, covariance, config)
+    }
+
+    /// A tracker that searches `index`, an index of its model built once (e.g. shared by the
+    /// trackers of one model's several settings, whose builds would otherwise repeat the same
+    /// kd-tree, spacing and PCA normals); `normals` as [`Tracker::with_normals`]' (`None`: the
+    /// index's PCA normals, computed once for all who share it). The same tracker as
+    /// [`Tracker::new`] on the index's points, whose results it gives bit for bit.
+    ///
+    /// Errors: as [`Tracker::with_normals`], and an index of another [`SearchKind`] than
+    /// `config.search` ([`Error::Invalid`] naming `index`). A grid index should reach the
+    /// gates beyond the model (as [`Tracker::new`] builds it): one that does not is still
+    /// exact, only slower.
+    pub fn with_index(
+        index: Arc<ModelIndex>,
+        normals: Option<&[[f64; 3]]>,
+        world_T_part: SE3,
+        covariance: Matrix6<f64>,
+        config: TrackerConfig,
+    ) -> Result<Self> {
+        config.validate()?;
+        check_covariance(&covariance, "covariance")?;
+        if index.kind() != config.search {
+            return Err(Error::Invalid {
+                arg: "index",
+                message: format!(
+                    "is a {:?} index, the config's search is {:?}",
+                    index.kind(),
+                    config.search
+                ),
+            });
+        }
+        let normals = normals
+            .map(|n| model::unit_normals(n, index.points().len()))
+            .transpose()?;
+        Self::assemble(index, normals, world_T_part, covariance, config)
+    }
+
+    /// The tracker on a built `index` (checked settings and normals).
+    fn assemble(
+        index: Arc<ModelIndex>,
+        normals: Option<Vec<[f64; 3]>>,
+        world_T_part: SE3,
+        covariance: Matrix6<f64>,
+        config: TrackerConfig,
+    ) -> Result<Self> {
         let mut lo = Vector3::repeat(f64::INFINITY);
         let mut hi = Vector3::repeat(f64::NEG_INFINITY);
         let mut radius: f64 = 0.0;
-        for p in model_points {
+        for p in index.points() {
             let v = Vector3::new(p[0], p[1], p[2]);
             lo = lo.inf(&v);
             hi = hi.sup(&v);

@@ -343,6 +343,39 @@ pub fn model_from_segment(
 /// denormal) vector has no direction.
 const MIN_NORMAL_NORM: f64 = 1e-9;
 
+/// Given model normals, one per model point (`points` of them), checked and normalised.
+pub(crate) fn unit_normals(normals: &[[f64; 3]], points: usize) -> Result<Vec<[f64; 3]>> {
+    if normals.len() != points {
+        return Err(Error::Invalid {
+            arg: "model_normals",
+            message: format!(
+                "must hold one normal per model point ({}), got {}",
+                points,
+                normals.len()
+            ),
+        });
+    }
+    if normals.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(Error::NonFinite {
+            arg: "model_normals",
+        });
+    }
+    let mut unit = Vec::with_capacity(normals.len());
+    for (i, n) in normals.iter().enumerate() {
+        let v = Vector3::new(n[0], n[1], n[2]);
+        let norm = v.norm();
+        if norm < MIN_NORMAL_NORM {
+            return Err(Error::Invalid {
+                arg: "model_normals",
+                message: format!("normal {i} has length {norm:e}: it has no direction"),
+            });
+        }
+        let u = v / norm;
+        unit.push([u.x, u.y, u.z]);
+    }
+    Ok(unit)
+}
+
 impl Tracker {
     /// [`Tracker::new`] with the model's own unit surface normals, one per model point (part
     /// frame, same order; the sign is free), for the point-to-plane measurement instead of the
@@ -360,34 +393,7 @@ impl Tracker {
         covariance: Matrix6<f64>,
         config: TrackerConfig,
     ) -> Result<Tracker> {
-        if normals.len() != model_points.len() {
-            return Err(Error::Invalid {
-                arg: "model_normals",
-                message: format!(
-                    "must hold one normal per model point ({}), got {}",
-                    model_points.len(),
-                    normals.len()
-                ),
-            });
-        }
-        if normals.iter().flatten().any(|v| !v.is_finite()) {
-            return Err(Error::NonFinite {
-                arg: "model_normals",
-            });
-        }
-        let mut unit = Vec::with_capacity(normals.len());
-        for (i, n) in normals.iter().enumerate() {
-            let v = Vector3::new(n[0], n[1], n[2]);
-            let norm = v.norm();
-            if norm < MIN_NORMAL_NORM {
-                return Err(Error::Invalid {
-                    arg: "model_normals",
-                    message: format!("normal {i} has length {norm:e}: it has no direction"),
-                });
-            }
-            let u = v / norm;
-            unit.push([u.x, u.y, u.z]);
-        }
+        let unit = unit_normals(normals, model_points.len())?;
         Tracker::build(model_points, Some(unit), world_T_part, covariance, config)
     }
 
