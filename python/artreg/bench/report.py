@@ -365,7 +365,13 @@ def write_report(
         f"{st.get('max_scene_points')} scene points per segment, "
         f"budget {st.get('budget')} rounds per link per frame.",
         f"Machine: {doc['machine']['processor']}, {doc['machine']['platform']}, "
-        f"{st.get('workers')} worker processes x 1 thread.",
+        + (
+            # the serial executor runs in the calling process, with its threads
+            "this process, each library on its own threads (artreg's "
+            "RegistrationConfig.threads, Open3D's), unless the environment limits them."
+            if st.get("executor") == "serial"
+            else f"{st.get('workers')} worker processes x 1 thread."
+        ),
         "",
         "## Moving links (the headline)",
         "",
