@@ -294,12 +294,13 @@ class RegistrationConfig:
         fraction of ``extent`` (RMS over the model points).
     threads : int
         Threads that fit the parts of :func:`register_segments` side by side (each part's
-        fit is its own; the results are the same whatever the number); 1 fits them one
-        after another, 0 (the default) uses as many as the Rust core's own parallel loops:
-        ``RAYON_NUM_THREADS`` when it is set (the benchmark's sweep workers set 1), else every
-        core this process may run on, as Open3D uses every core unless told otherwise. Never
-        more than there are parts; a single part (:func:`register`) runs in the calling
-        thread.
+        fit is its own: the results are the same whatever the number); 1 fits them one
+        after another. 0 (the default) takes as many as the Rust core's own parallel loops
+        (:func:`register_parts`' shared cloud): ``RAYON_NUM_THREADS`` when it is set (the
+        benchmark's sweep workers set 1), else every core this process may run on, as
+        Open3D's parallel loops do unless told otherwise; a library call is expected to use
+        the machine. Never more than there are parts: a single part (:func:`register`) runs
+        in the calling thread.
     """
 
     rounds: int = 50
@@ -446,12 +447,10 @@ def _index(part: _Part, config: TrackerConfig | None = None) -> Any:
     kd-tree, spacing and PCA normals); without ``config`` any of the part's indices (all are
     exact, ties to the lowest model index: the same matches), for the starts' scores and the
     results."""
-    if config is None:
-        if part.indices:
-            return next(iter(part.indices.values()))
-        config = TrackerConfig(search="kdtree")
+    if config is None and part.indices:
+        return next(iter(part.indices.values()))
     key: tuple[Any, ...] = ("kdtree",)
-    if config.search != "kdtree":  # a grid reaches the gates, as a tracker's own does
+    if config is not None and config.search != "kdtree":  # reaching the gates, as a tracker's
         key = (config.search, config.grid_cell, max(config.gate, config.tactile_gate))
     if key not in part.indices:
         part.indices[key] = _core.ModelIndex(part.points, *key)
