@@ -66,11 +66,13 @@ def test_a_drawer_whose_orientation_turns_with_the_pull_stays_a_drawer():
 
 def test_a_revolute_fit_uses_the_circle_of_the_positions():
     """A door whose orientations are noise alone (30 degrees, drifting): the hinge comes
-    from its positions' arc (axis across the arc's plane, through its centre), as the fit
-    of the positions alone has it: the noise moves the axis by less than the positions' fit
-    is uncertain of it (its reported one-sigma, ~2 degrees on this 23-degree arc), and
-    the hinge is the simulated one within issue 25's tolerances."""
+    from its positions' arc (axis across the arc's plane, through its centre). The final
+    fit with the orientations weighed is within 0.25 degrees of the same fit with them not
+    weighed at all (EM restarted from the positions' fit, which alone moves the axis by
+    about a degree, within the 2-degree uncertainty the positions leave on this 23-degree
+    arc), and the hinge is the simulated one within issue 25's tolerances."""
     from artreg import se3
+    from artreg.interaction.joints import models
 
     tr = simulate("revolute", 10_500)
     poses = tr.poses.copy()
@@ -81,7 +83,16 @@ def test_a_revolute_fit_uses_the_circle_of_the_positions():
     est = estimate_joint(poses)
     circle = estimate_joint(poses[:, :3, 3])
     assert est.type == circle.type == "revolute"
-    assert np.degrees(axis_angle_error(est.axis, circle.axis)) < circle.axis_std_deg
+    noise = models.Noise(models.PRIOR_POSITION_SIGMA, models.PRIOR_ORIENTATION_SIGMA)
+    arc = models.fit_model(
+        "revolute", models.Track(poses[:, :3, 3], None), noise, np.random.default_rng(0)
+    )
+    full = models.Track(poses[:, :3, 3], poses[:, :3, :3])
+    unweighed = models.fit_model(
+        "revolute", full, noise, np.random.default_rng(0), (1.0, 0.0), start=arc
+    )
+    assert unweighed is not None
+    assert np.degrees(axis_angle_error(est.axis, unweighed.params["a"][0])) < 0.25
     assert line_distance(est.pivot, est.axis, circle.pivot, circle.axis) < 0.002
     assert np.degrees(axis_angle_error(est.axis, tr.axis)) < 3.0
     assert line_distance(est.pivot, est.axis, tr.pivot, tr.axis) < 0.01
