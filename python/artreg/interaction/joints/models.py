@@ -42,7 +42,7 @@ orientation drifting with a drawer's pull reads as a turn.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -807,7 +807,7 @@ def fit_model(
         if not hyps:
             return None
         params, fit_noise = _consensus(kind, track, hyps, noise)
-    first = Noise(fit_noise.position, fit_noise.orientation, fit_noise.fixed, fit_noise.whiten)
+    first = replace(fit_noise)  # the start's noise: the second start's EM begins from it
     fit = _em(kind, track, params, fit_noise, w_p, w_o, temper)
     if kind == "revolute" and start is None and not orient and K >= MIN_FRAMES_CORRELATION:
         # A shallow arc's three-point circles are mostly noise, and EM from the best of them
